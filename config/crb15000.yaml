@@ -1,0 +1,75 @@
+# crb_stability — default parameters: ABB CRB 15000 (GoFa), six joints.
+#
+# A ROS 2 parameters file. The "/**" section applies to every node, so this one file configures
+# sim_node and monitor_node alike:
+#   ros2 run crb_stability sim_node --ros-args --params-file crb15000.yaml
+#
+# Provenance tags used below:
+#   [T1]..[T6]  Mustary et al., Computers 2023, 12, 190, Tables 1-6.
+#   [DS]        ABB CRB 15000 datasheet as carried by ROS-Industrial abb_crb15000_support
+#               (joint limits of the 5 kg / 0.95 m variant).
+#   [ASSUMED]   not in the paper; the reasoning is written next to the value and in README.md.
+# Per-joint arrays are ordered like joint_names and must all have its length.
+/**:
+  ros__parameters:
+    robot_model: "ABB CRB 15000"
+    # Joint names as in ROS-Industrial abb_crb15000_support.
+    joint_names: [joint_1, joint_2, joint_3, joint_4, joint_5, joint_6]
+
+    # ---- Link geometry [T1] ----------------------------------------------------------------
+    link_length: [0.265, 0.444, 0.110, 0.470, 0.101, 0.08]            # L [m]
+    link_mass: [4.21, 6.76, 1.67, 7.2, 1.2, 0.96]                     # m [kg]
+    link_inner_diameter: [0.103, 0.0985, 0.0985, 0.0985, 0.074, 0.074]  # d [m]
+    link_outer_diameter: [0.135, 0.130, 0.130, 0.130, 0.105, 0.105]     # D [m]
+
+    # ---- Joint spring and damping [T2] -----------------------------------------------------
+    # S1..S6. The paper prints the unit "N/m", but S enters PE = 1/2 S beta^2 with beta an
+    # angle (eq. 2), so it is a torsional stiffness [N m/rad]. Used as printed.
+    joint_stiffness: [0.0533933, 0.0624217, 0.0310255, 0.0644157357, 0.0163124297, 0.0145902]
+    # D1..D6, used as the viscous damping Ct on the motor-side speed (eq. 9) [N m s/rad].
+    joint_damping: [0.043, 0.019, 0.220, 0.0176, 0.7696, 0.6499]
+
+    # ---- Moments of inertia [T5] -----------------------------------------------------------
+    # "Without capacity": the hollow cylinder 1/2 m (r1^2 + r2^2) of [T1] (a test checks this
+    # to 4 significant figures). "At capacity": with the rated payload. [kg m^2]
+    inertia_without_payload: [0.0151738, 0.0224789, 0.0055532, 0.02394, 0.002475, 0.00198012]
+    inertia_at_capacity: [2.6608, 21.322, 0.5051, 57.2572, 0.5998, 0.0061]
+    # Chooses the column of [T5] that plays the arm inertia I_arm (sim) and the moment of
+    # inertia fed to the fuzzy inference (monitor). Changeable at runtime.
+    payload_attached: false
+    # I1, the motor-side ("base", eq. 1) inertia [kg m^2]. [ASSUMED] The paper names I1 but gives
+    # no value. We take the unloaded link tube of [T5] ("without capacity"), which turns rigidly
+    # with the gearbox output, so I1 = I_arm when no payload is attached.
+    motor_side_inertia: [0.0151738, 0.0224789, 0.0055532, 0.02394, 0.002475, 0.00198012]
+
+    # ---- Servo motor [T3], [T4] ------------------------------------------------------------
+    armature_voltage_max: 24.0     # Va [V] [T3]; profiles and commands are clamped to +/-Va
+    gearbox_efficiency: 0.94       # eta_g [-] [T3]
+    motor_efficiency: 0.988        # eta_m [-] [T3] prints "98.80": a percentage, so 0.988
+    armature_resistance: 12.0      # Ra [ohm] [T4]
+    torque_constant: 0.11          # Kt [N m/A] [T4]
+    back_emf_constant: 0.11        # Km [V s/rad] [T4], Km = Kt
+    # ig [-]. [ASSUMED] The paper does not give it. Chosen per joint so that the no-load speed
+    # Va / (ig Km) equals the datasheet's maximum axis speed [DS]: 24/(0.11 x 125 deg/s) for axes
+    # 1-2, 24/(0.11 x 140 deg/s) for axis 3, 24/(0.11 x 200 deg/s) for axes 4-6 (a test checks it).
+    gear_ratio: [100.007179, 100.007179, 89.292124, 62.504487, 62.504487, 62.504487]
+
+    # ---- Joint limits [DS] -----------------------------------------------------------------
+    # Axes 1-2 and 4-6: +/-180 deg; axis 3: -225 deg .. +85 deg. [rad]
+    position_lower_limit: [-3.14159265, -3.14159265, -3.92699082, -3.14159265, -3.14159265, -3.14159265]
+    position_upper_limit: [3.14159265, 3.14159265, 1.48352986, 3.14159265, 3.14159265, 3.14159265]
+    # 125, 125, 140, 200, 200, 200 deg/s [rad/s]
+    velocity_limit: [2.18166156, 2.18166156, 2.44346095, 3.49065850, 3.49065850, 3.49065850]
+
+    # ---- sim_node ----------------------------------------------------------------------------
+    rate_hz: 100.0                 # integration and publish rate [Hz]; sustains 1000
+    sensor_noise_std: 1.0e-5       # Gaussian noise on published positions [rad] and velocities [rad/s]; 0 = off
+    noise_seed: -1                 # seed of the noise generator; -1 = fresh entropy each start
+    # Built-in armature voltage profile, used while no /motor_voltages command is fresh.
+    voltage_profile: "sine"        # constant | step | sine | chirp
+    voltage_amplitude: [6.0, 6.0, 6.0, 6.0, 6.0, 6.0]   # [V] per joint, clamped to +/-Va
+    voltage_frequency: 0.5         # sine frequency, chirp start frequency [Hz]
+    chirp_end_frequency: 5.0       # chirp frequency reached at chirp_duration [Hz]
+    chirp_duration: 20.0           # chirp sweep length; the sweep repeats [s]
+    step_time: 1.0                 # step profile: 0 V before, amplitude after [s]
+    command_timeout: 0.5           # /motor_voltages older than this hands back to the profile [s]

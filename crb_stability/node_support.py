@@ -1,0 +1,117 @@
+"""ROS 2 glue shared by the nodes: parameters from specs, runtime validation, the main loop."""
+
+import math
+import sys
+
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+import rclpy
+from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
+                              ParameterImmutableException)
+from rclpy.executors import ExternalShutdownException
+
+from .params import ParameterError, validate
+
+
+def descriptor_for(spec):
+    """Build the ParameterDescriptor of a :class:`~crb_stability.params.ParamSpec`."""
+    unit = f' [{spec.unit}]' if spec.unit else ''
+    descriptor = ParameterDescriptor(
+        name=spec.name, description=spec.description + unit,
+        additional_constraints=spec.expected(), read_only=spec.read_only,
+        # Numbers are checked by validate(), so a YAML "1000" is as good as "1000.0".
+        dynamic_typing=True)
+    finite = math.isfinite(spec.low) and math.isfinite(spec.high)
+    if spec.kind == 'float' and finite:
+        descriptor.floating_point_range = [FloatingPointRange(
+            from_value=float(spec.low), to_value=float(spec.high), step=0.0)]
+    elif spec.kind == 'int' and finite:
+        descriptor.integer_range = [IntegerRange(
+            from_value=int(spec.low), to_value=int(spec.high), step=0)]
+    return descriptor
+
+
+def declare_parameters(node, specs, defaults):
+    """
+    Declare ``specs`` on ``node`` with ``defaults`` and return the validated values.
+
+    Values given on the command line or in ``--params-file`` override the defaults.
+    Raises :class:`~crb_stability.params.ParameterError` naming the first bad parameter.
+    """
+    raw = {}
+    for spec in specs:
+        try:
+            raw[spec.name] = node.declare_parameter(
+                spec.name, defaults[spec.name], descriptor_for(spec)).value
+        except (InvalidParameterTypeException, InvalidParameterValueException) as err:
+            raise ParameterError(spec.name, f'{err}; expected {spec.expected()}') from None
+    return validate(raw, specs)
+
+
+class ValidatedParameters:
+    """
+    Keeps a node's parameter values valid at runtime.
+
+    Registers an on-set callback that validates the whole candidate set (so that cross-checks
+    such as array lengths hold) and rejects an invalid change with the validator's reason; after
+    a successful change ``apply(values)`` is called with the new validated values.
+    """
+
+    def __init__(self, node, specs, values, apply, check=None):
+        self._specs = tuple(specs)
+        self._names = {spec.name for spec in self._specs}
+        self.values = values
+        self._apply = apply
+        self._check = check
+        self._pending = None
+        node.add_on_set_parameters_callback(self._on_set)
+        node.add_post_set_parameters_callback(self._on_post_set)
+
+    def _on_set(self, parameters):
+        candidate = dict(self.values)
+        for parameter in parameters:
+            if parameter.name in self._names:
+                candidate[parameter.name] = parameter.value
+        try:
+            checked = validate(candidate, self._specs)
+            if self._check is not None:
+                self._check(checked)
+        except (ParameterError, ValueError) as err:
+            return SetParametersResult(successful=False, reason=str(err))
+        self._pending = checked
+        return SetParametersResult(successful=True)
+
+    def _on_post_set(self, parameters):
+        if self._pending is not None:
+            self.values, self._pending = self._pending, None
+            self._apply(self.values)
+
+
+def run_node(node_class, args=None):
+    """
+    Run ``node_class()`` until Ctrl-C or shutdown; exit 1 with one error line on bad parameters.
+
+    Returns the process exit code.
+    """
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = node_class()
+        rclpy.spin(node)
+    except (ParameterError, ParameterImmutableException) as err:
+        rclpy.logging.get_logger(node_class.NODE_NAME).error(str(err))
+        return 1
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def main_for(node_class):
+    """Return a console-script ``main()`` for ``node_class``."""
+    def main(args=None):
+        sys.exit(run_node(node_class, args))
+    return main

@@ -1,0 +1,140 @@
+"""Shared fixtures: an isolated DDS domain per test run, node subprocesses, a listening node."""
+
+import os
+from pathlib import Path
+import subprocess
+import sys
+import time
+
+import pytest
+
+PACKAGE_ROOT = Path(__file__).resolve().parent.parent
+
+# A DDS domain of this run's own, on loopback only, so parallel runs never hear each other.
+# Subprocesses inherit it. Domains 1..100 avoid 0, the default every other ROS user is on.
+os.environ['ROS_DOMAIN_ID'] = str(1 + os.getpid() % 100)
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+os.environ.pop('ROS_STATIC_PEERS', None)
+os.environ['PYTHONPATH'] = os.pathsep.join(
+    [str(PACKAGE_ROOT)] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p])
+os.environ['PYTHONUNBUFFERED'] = '1'
+
+
+class NodeProcess:
+    """A package node run as a real process: ``python -m crb_stability.<module> [args]``."""
+
+    def __init__(self, module, *args, cwd=None):
+        self.command = [sys.executable, '-m', f'crb_stability.{module}', *args]
+        self.process = subprocess.Popen(self.command, stdout=subprocess.PIPE,
+                                        stderr=subprocess.PIPE, text=True, cwd=cwd)
+
+    def alive(self):
+        """Return True while the process runs."""
+        return self.process.poll() is None
+
+    def wait(self, timeout=20.0):
+        """Wait for exit; return (returncode, stdout, stderr)."""
+        out, err = self.process.communicate(timeout=timeout)
+        return self.process.returncode, out, err
+
+    def stop(self):
+        """Stop with SIGINT (as Ctrl-C), kill if it does not stop; return the exit code."""
+        if self.alive():
+            self.process.send_signal(2)
+            try:
+                self.process.communicate(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.communicate()
+        return self.process.returncode
+
+
+@pytest.fixture
+def start_node():
+    """Start package nodes as processes; all are stopped at the end of the test."""
+    started = []
+
+    def start(module, *args):
+        node = NodeProcess(module, *args)
+        started.append(node)
+        return node
+
+    yield start
+    for node in started:
+        node.stop()
+
+
+@pytest.fixture(scope='session')
+def rclpy_context():
+    """Initialise rclpy once for the test process."""
+    import rclpy
+    rclpy.init()
+    try:
+        yield
+    finally:
+        rclpy.try_shutdown()
+
+
+@pytest.fixture
+def listener(rclpy_context):
+    """Give a node in the test process with helpers to collect messages and call services."""
+    from rclpy.node import Node
+
+    node = Node(f'test_listener_{os.getpid()}_{time.monotonic_ns()}')
+    helper = Listener(node)
+    yield helper
+    node.destroy_node()
+
+
+class Listener:
+    """Collects messages of topics with their arrival times (time.monotonic)."""
+
+    def __init__(self, node):
+        self.node = node
+        self.messages = {}
+
+    def subscribe(self, msg_type, topic, qos=10):
+        """Collect ``(arrival_time, msg)`` of ``topic``; return the list that fills up."""
+        received = self.messages.setdefault(topic, [])
+        self.node.create_subscription(msg_type, topic,
+                                      lambda msg: received.append((time.monotonic(), msg)), qos)
+        return received
+
+    def spin_for(self, seconds):
+        """Process callbacks for ``seconds``."""
+        import rclpy
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            rclpy.spin_once(self.node, timeout_sec=0.01)
+
+    def spin_until(self, condition, timeout):
+        """Process callbacks until ``condition()`` is true; return whether it became true."""
+        import rclpy
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if condition():
+                return True
+            rclpy.spin_once(self.node, timeout_sec=0.01)
+        return condition()
+
+    def call(self, srv_type, name, request, timeout=10.0):
+        """Call a service and return its response (fails the test on timeout)."""
+        import rclpy
+        client = self.node.create_client(srv_type, name)
+        try:
+            assert client.wait_for_service(timeout_sec=timeout), f'service {name} not available'
+            future = client.call_async(request)
+            rclpy.spin_until_future_complete(self.node, future, timeout_sec=timeout)
+            assert future.done(), f'service {name} did not answer'
+            return future.result()
+        finally:
+            self.node.destroy_client(client)
+
+    def set_parameters(self, node_name, **values):
+        """Set parameters of a remote node (what ``ros2 param set`` does); return the results."""
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+        request = SetParameters.Request()
+        request.parameters = [Parameter(name, value=value).to_parameter_msg()
+                              for name, value in values.items()]
+        return self.call(SetParameters, f'{node_name}/set_parameters', request).results
