@@ -73,3 +73,50 @@
     chirp_duration: 20.0           # chirp sweep length; the sweep repeats [s]
     step_time: 1.0                 # step profile: 0 V before, amplitude after [s]
     command_timeout: 0.5           # /motor_voltages older than this hands back to the profile [s]
+
+    # ---- monitor_node: Mamdani fuzzy inference [T6] ------------------------------------------
+    # Inputs per link: tip acceleration |alpha| L [m/s^2], moment of inertia [kg m^2] (Table 5
+    # column chosen by payload_attached), tip deflection |beta| L [m]. Output: stability [0, 1].
+    # Membership functions: 3 breakpoints = triangle, 4 = trapezoid. Each term peaks on the value
+    # Table 6 uses for it, with shoulders out to the universe ends, so at every Table 6 input
+    # exactly its own rule fires (strength 1) and the row gets its printed state. Mamdani:
+    # and = min, implication = min, aggregation = max, exact centroid of the aggregated set. Universes
+    # cover the largest values of Tables 2 and 5 (1471.96 m/s^2, 57.2572 kg m^2, 0.0492 m);
+    # inputs outside are clipped, NaN goes to the least stable end.
+    fuzzy:
+      acceleration:
+        universe: [0.0, 1500.0]
+        low: [0.0, 0.0, 0.16424, 686.0]
+        medium: [0.16424, 686.0, 1472.0]
+        high: [686.0, 1472.0, 1500.0, 1500.0]
+      moment_of_inertia:
+        universe: [0.0, 60.0]
+        low: [0.0, 0.0, 0.0061, 27.0]
+        medium: [0.0061, 27.0, 57.5]
+        high: [27.0, 57.5, 60.0, 60.0]
+      deflection:
+        universe: [0.0, 0.05]
+        low: [0.0, 0.0, 0.00139, 0.025]
+        medium: [0.00139, 0.025, 0.0492]
+        high: [0.025, 0.0492, 0.05, 0.05]
+      # [ASSUMED] The paper shows no output membership functions; three triangles on [0, 1].
+      # The grade is the term with the largest membership at the centroid score: low below
+      # 0.25, medium up to 0.75, high above (ties go to the lower grade).
+      stability:
+        universe: [0.0, 1.0]
+        low: [0.0, 0.0, 0.5]
+        medium: [0.0, 0.5, 1.0]
+        high: [0.5, 1.0, 1.0]
+      # Table 6, row by row: "<acceleration> <moment_of_inertia> <deflection> -> <stability>".
+      rules: [
+        "low low low -> medium", "low low medium -> medium", "low low high -> low",
+        "low medium low -> low", "low medium medium -> low", "low medium high -> low",
+        "low high low -> low", "low high medium -> low", "low high high -> low",
+        "medium low low -> high", "medium low medium -> high", "medium low high -> high",
+        "medium medium low -> medium", "medium medium medium -> medium",
+        "medium medium high -> low",
+        "medium high low -> medium", "medium high medium -> low", "medium high high -> low",
+        "high low low -> high", "high low medium -> high", "high low high -> high",
+        "high medium low -> medium", "high medium medium -> medium",
+        "high medium high -> medium",
+        "high high low -> medium", "high high medium -> medium", "high high high -> low"]

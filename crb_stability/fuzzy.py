@@ -1,0 +1,445 @@
+"""
+Mamdani fuzzy stability inference of Mustary et al. (2023), section 4 and Table 6.
+
+Three inputs, each with the terms low / medium / high: link tip acceleration [m/s^2], moment of
+inertia [kg m^2] and deflection [m]. One output, stability in [0, 1], with the same three terms.
+Rules combine one term of each input with ``and`` = min; a rule's consequent is clipped at its
+firing strength (min implication), consequents are aggregated with max, and the crisp score is
+the centroid of the aggregated set - as in scikit-fuzzy's ``ControlSystemSimulation``, but
+computed exactly (the set is piecewise linear; see :meth:`StabilityClassifier.defuzzify`)
+instead of on a sampled universe, and vectorised over any number of inferences in one call.
+scikit-fuzzy interpolates linearly between its universe samples (and the points where a term
+meets its cut level), so it cuts the corners where two clipped terms cross; its score converges
+to this one as its universe is refined, the difference shrinking with the square of the sample
+spacing (about 3e-5 at 201 samples on [0, 1]; see test_fuzzy.py).
+
+The default design (:meth:`StabilityClassifier.default`, the ``fuzzy:`` section of the packaged
+``config/crb15000.yaml``) has Table 6's 27 rows as its rules and places each term's peak on the value
+Table 6 uses for it (low/medium/high acceleration 0.16424/686/1472 m/s^2, moment of inertia
+0.0061/27/57.5 kg m^2, deflection 0.00139/0.025/0.0492 m), with shoulders to the universe ends.
+At a Table 6 input exactly one term of each input has membership 1 and the others 0, so exactly
+Table 6's own rule fires, fully, and the score is the centroid of its consequent: every row gets
+its stability state. No rclpy import here.
+"""
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from .params import ParameterError, ParamSpec, read_params_file
+
+TERMS = ('low', 'medium', 'high')
+INPUTS = ('acceleration', 'moment_of_inertia', 'deflection')
+OUTPUT = 'stability'
+#: Where a NaN input is put: at the universe end that is least stable (Table 6: stability
+#: rises with acceleration and falls with moment of inertia and deflection).
+PESSIMISTIC_END = {'acceleration': 0, 'moment_of_inertia': 1, 'deflection': 1}
+
+#: Parameter specs of the fuzzy design; the values are in the parameters file (``fuzzy:``).
+FUZZY_SPECS = tuple(
+    [ParamSpec(f'fuzzy.{name}.universe', 'float_array', '', f'Universe [lower, upper] of {name}.')
+     for name in INPUTS + (OUTPUT,)]
+    + [ParamSpec(f'fuzzy.{name}.{term}', 'float_array', '',
+                 f'Membership function of {name} {term}: 3 (triangle) or 4 (trapezoid) '
+                 'breakpoints.') for name in INPUTS + (OUTPUT,) for term in TERMS]
+    + [ParamSpec('fuzzy.rules', 'string_array', '', 'Rules "<acceleration> <moment_of_inertia> '
+                 '<deflection> -> <stability>", e.g. "low low high -> low".')])
+
+
+_TINY = np.finfo(float).tiny
+_MAX = np.finfo(float).max
+
+
+def stability_index(acceleration, moment_of_inertia, deflection):
+    """
+    Return the paper's crisp index Acc / (MI x deflection) (section 3), guarded.
+
+    Parameters
+    ----------
+    acceleration : array_like
+        Link tip acceleration magnitude [m/s^2].
+    moment_of_inertia : array_like
+        [kg m^2].
+    deflection : array_like
+        Link tip deflection magnitude [m].
+
+    Returns
+    -------
+    ndarray
+        Broadcast shape of the inputs, [1/(kg m s^2)]. Magnitudes are used; a zero denominator
+        is floored at the smallest normal float; NaN (from NaN inputs or inf/inf) gives 0, the
+        least stable value; the result is never NaN and at most the largest finite float.
+
+    """
+    acc = np.abs(np.asarray(acceleration, dtype=float), dtype=float)
+    denominator = np.abs(np.asarray(moment_of_inertia, dtype=float) * np.asarray(deflection,
+                                                                                   dtype=float))
+    with np.errstate(invalid='ignore', over='ignore', divide='ignore'):
+        index = acc / np.maximum(denominator, _TINY)
+    return np.minimum(np.where(np.isnan(index), 0.0, index), _MAX)
+
+
+@dataclass(frozen=True)
+class FuzzyVariable:
+    """
+    A fuzzy variable with the terms low / medium / high.
+
+    ``universe`` is ``(lower, upper)``; ``breakpoints[term]`` are 3 (triangle) or 4 (trapezoid)
+    non-decreasing abscissae, in the variable's unit.
+    """
+
+    name: str
+    universe: tuple
+    breakpoints: dict
+
+    def __post_init__(self):
+        """Check the universe and the membership functions."""
+        universe = np.asarray(self.universe, dtype=float)
+        if universe.shape != (2,) or not np.isfinite(universe).all() or universe[0] >= universe[1]:
+            raise ParameterError(f'fuzzy.{self.name}.universe',
+                                 f'got {list(self.universe)}; expected [lower, upper] with '
+                                 'finite lower < upper')
+        if set(self.breakpoints) != set(TERMS):
+            raise ParameterError(f'fuzzy.{self.name}', f'terms {sorted(self.breakpoints)}; '
+                                 f'expected exactly {", ".join(TERMS)}')
+        for term, points in self.breakpoints.items():
+            points = np.asarray(points, dtype=float)
+            if (points.ndim != 1 or points.size not in (3, 4) or not np.isfinite(points).all()
+                    or np.any(np.diff(points) < 0) or points[0] == points[-1]):
+                raise ParameterError(
+                    f'fuzzy.{self.name}.{term}', f'got {points.tolist()}; expected 3 '
+                    '(triangle) or 4 (trapezoid) finite, non-decreasing values, not all equal')
+
+    def trapezoids(self):
+        """Return the breakpoints as trapezoids ``[a, b, c, d]``, shape (3, 4), term order."""
+        out = []
+        for term in TERMS:
+            points = list(self.breakpoints[term])
+            out.append(points[:2] + points[1:] if len(points) == 3 else points)
+        return np.array(out, dtype=float)
+
+    def membership(self, values):
+        """
+        Return the membership of ``values`` in each term.
+
+        Parameters
+        ----------
+        values : array_like, shape (...)
+            Crisp values [the variable's unit].
+
+        Returns
+        -------
+        ndarray, shape (3, ...)
+            Membership in low, medium, high.
+
+        """
+        values = np.asarray(values, dtype=float)
+        return _Trapezoids(self.trapezoids())(values.reshape(1, -1)).reshape((3,) + values.shape)
+
+
+class _Trapezoids:
+    """
+    k trapezoidal membership functions with precomputed edge lines.
+
+    Called on x of shape (k, M) or (1, M), returns the memberships, shape (k, M): terms on the
+    first axis, samples on the last, so every operation runs along a long contiguous axis.
+    ``[a, b, c, d]`` with ``a == b`` (``c == d``) is a vertical left (right) edge: membership 1
+    from ``b`` on (up to ``c``), as scikit-fuzzy's trimf/trapmf. ``domain`` (k, 2), optional, is
+    the range the inputs are known to lie in (the universe, after clipping): a vertical edge at
+    the end of its domain then needs no support mask.
+    """
+
+    def __init__(self, trapezoids, domain=None):
+        a, b, c, d = np.asarray(trapezoids, dtype=float).T
+        rising, falling = b > a, d > c
+        # Edge lines: rising x * rise + rise_offset, falling x * fall + fall_offset; a vertical
+        # edge is the constant 1, cut off by the support mask [a, d].
+        rise = np.where(rising, 1.0 / np.where(rising, b - a, 1.0), 0.0)
+        fall = np.where(falling, -1.0 / np.where(falling, d - c, 1.0), 0.0)
+        column = (lambda v: np.asarray(v, dtype=float)[:, None])
+        self.a, self.d = column(a), column(d)
+        self.rise, self.rise_offset = column(rise), column(np.where(rising, -a * rise, 1.0))
+        self.fall, self.fall_offset = column(fall), column(np.where(falling, -d * fall, 1.0))
+        if domain is None:
+            lower, upper = np.full(a.shape, -np.inf), np.full(a.shape, np.inf)
+        else:
+            lower, upper = np.asarray(domain, dtype=float).T
+        self.needs_mask = bool(np.any((~rising & (a > lower)) | (~falling & (d < upper))))
+
+    def __call__(self, x):
+        m = np.minimum(x * self.rise + self.rise_offset, x * self.fall + self.fall_offset)
+        np.minimum(m, 1.0, out=m)
+        np.maximum(m, 0.0, out=m)
+        if self.needs_mask:
+            m *= (x >= self.a) & (x <= self.d)
+        return m
+
+
+def parse_rule(text):
+    """
+    Parse ``'low medium high -> low'`` into ``((0, 1, 2), 0)`` (term indices).
+
+    The three antecedent terms are those of acceleration, moment of inertia and deflection, in
+    that order; the consequent is the stability term.
+    """
+    if not isinstance(text, str) or text.count('->') != 1:
+        raise ParameterError('fuzzy.rules', f'rule {text!r}: expected "<acceleration> '
+                             '<moment_of_inertia> <deflection> -> <stability>", e.g. '
+                             '"low low high -> low"')
+    left, right = (part.split() for part in text.split('->'))
+    if len(left) != len(INPUTS) or len(right) != 1:
+        raise ParameterError('fuzzy.rules', f'rule {text!r}: expected {len(INPUTS)} terms '
+                             'before "->" and 1 after')
+    unknown = [t for t in left + right if t not in TERMS]
+    if unknown:
+        raise ParameterError('fuzzy.rules', f'rule {text!r}: unknown term(s) {unknown}; '
+                             f'terms are {", ".join(TERMS)}')
+    return tuple(TERMS.index(t) for t in left), TERMS.index(right[0])
+
+
+class StabilityResult(NamedTuple):
+    """Result of :meth:`StabilityClassifier.evaluate`, each of the broadcast input shape."""
+
+    score: np.ndarray   #: defuzzified stability in the output universe ([0, 1] by default)
+    grade: np.ndarray   #: 'low', 'medium' or 'high': the output term strongest at ``score``
+    index: np.ndarray   #: the paper's crisp index Acc / (MI x deflection)
+
+
+class StabilityClassifier:
+    """
+    Vectorised Mamdani inference: (acceleration, moment of inertia, deflection) -> stability.
+
+    Parameters
+    ----------
+    inputs : sequence of 3 FuzzyVariable
+        Acceleration [m/s^2], moment of inertia [kg m^2], deflection [m], in that order.
+    output : FuzzyVariable
+        Stability.
+    rules : sequence of str
+        Rules as ``'low low high -> low'`` (see :func:`parse_rule`); an antecedent may appear
+        only once.
+
+    """
+
+    def __init__(self, inputs, output, rules):
+        self.inputs = tuple(inputs)
+        self.output = output
+        if [v.name for v in self.inputs] != list(INPUTS):
+            raise ValueError(f'inputs must be {INPUTS}')
+        rules = list(rules)
+        if not rules:
+            raise ParameterError('fuzzy.rules', 'empty; expected at least one rule')
+        parsed = [parse_rule(rule) for rule in rules]
+        seen = {}
+        for text, (antecedent, _) in zip(rules, parsed):
+            if antecedent in seen:
+                raise ParameterError('fuzzy.rules', f'rules {seen[antecedent]!r} and {text!r} '
+                                     'have the same antecedent')
+            seen[antecedent] = text
+        self.rules = tuple(rules)
+        bounds = np.array([v.universe for v in self.inputs], dtype=float)         # (3, 2)
+        self._lower, self._upper = bounds[:, :1], bounds[:, 1:]                   # (3, 1)
+        self._pessimistic = np.array([[bounds[i, PESSIMISTIC_END[name]]]
+                                      for i, name in enumerate(INPUTS)])
+        # All 9 input terms at once: input i, term t is row 3 i + t; row 9 is a never-firing
+        # sentinel. Rules are sorted by consequent, each group led by the sentinel, so that one
+        # maximum.reduceat gives every output term its strongest rule (aggregation by max only
+        # needs that: max_r min(w_r, mu) = min(max_r w_r, mu)).
+        self._input_terms = _Trapezoids(np.concatenate([v.trapezoids() for v in self.inputs]),
+                                        np.repeat(bounds, len(TERMS), axis=0))
+        sentinel = len(INPUTS) * len(TERMS)
+        columns, starts = [], []
+        for k in range(len(TERMS)):
+            starts.append(len(columns))
+            columns.append([sentinel] * len(INPUTS))
+            columns += [[3 * i + t for i, t in enumerate(antecedent)]
+                        for antecedent, consequent in parsed if consequent == k]
+        self._rule_columns = np.array(columns).T                                  # (3, R + 3)
+        self._term_starts = np.array(starts)
+        self._output_terms = _Trapezoids(output.trapezoids(), [output.universe] * len(TERMS))
+        self._output_bounds = tuple(float(v) for v in output.universe)
+        self._prepare_centroid(output.trapezoids())
+
+    def _prepare_centroid(self, trapezoids):
+        """
+        Precompute where the aggregated output set can bend.
+
+        The aggregated set max_k min(w_k, mu_k(x)) is piecewise linear. It can bend only at
+        the universe ends and breakpoints, where two edges of different terms cross (both
+        fixed), and where an edge reaches a firing level w_j (moves with w). Between
+        consecutive such points it is linear, so its area and first moment are exact sums.
+        """
+        lower, upper = self._output_bounds
+        a, b, c, d = trapezoids.T
+        fixed = [lower, upper, *a, *b, *c, *d]
+        # Edges as x = start + level * run: rising from (a, 0) to (b, 1), falling (d, 0)-(c, 1).
+        starts = np.concatenate([a, d])
+        runs = np.concatenate([b - a, c - d])
+        term_of_edge = np.concatenate([np.arange(len(a))] * 2)
+        for i in range(starts.size):
+            for j in range(i + 1, starts.size):
+                if term_of_edge[i] != term_of_edge[j] and runs[i] != runs[j]:
+                    level = (starts[j] - starts[i]) / (runs[i] - runs[j])
+                    if 0.0 < level < 1.0:
+                        fixed.append(starts[i] + level * runs[i])
+        self._fixed_points = np.clip(np.unique(fixed), lower, upper)[:, None]      # (F, 1)
+        sloped = runs != 0.0
+        self._edge_starts = starts[sloped][:, None, None]                          # (E, 1, 1)
+        self._edge_runs = runs[sloped][:, None, None]
+        self._segment_ones = np.ones(self._fixed_points.shape[0] + 3 * int(sloped.sum()) - 1)
+
+    @classmethod
+    def default(cls):
+        """Return the paper's design, as shipped in the packaged parameters file (module doc)."""
+        return cls.from_params(read_params_file(None))
+
+    @classmethod
+    def from_params(cls, values):
+        """
+        Build a classifier from parameter values named as in the ROS parameters file.
+
+        Parameters
+        ----------
+        values : mapping
+            ``fuzzy.<variable>.universe`` ([lower, upper]), ``fuzzy.<variable>.<term>``
+            (breakpoints) and ``fuzzy.rules`` (list of rule strings); ``<variable>`` is
+            acceleration, moment_of_inertia, deflection or stability. Other names are ignored.
+
+        Raises
+        ------
+        ParameterError
+            Naming the bad parameter: unknown term, wrong number of terms, empty or inverted
+            universe, malformed membership function.
+
+        """
+        for spec in FUZZY_SPECS:
+            if spec.name not in values:
+                raise ParameterError(spec.name, f'missing; expected {spec.expected()}')
+        variables = []
+        for name in INPUTS + (OUTPUT,):
+            universe = tuple(_floats(values, f'fuzzy.{name}.universe'))
+            breakpoints = {t: tuple(_floats(values, f'fuzzy.{name}.{t}')) for t in TERMS}
+            variables.append(FuzzyVariable(name, universe, breakpoints))
+        rules = values['fuzzy.rules']
+        if isinstance(rules, str) or not hasattr(rules, '__iter__'):
+            raise ParameterError('fuzzy.rules', f'got {rules!r}; expected a list of strings')
+        return cls(variables[:3], variables[3], list(rules))
+
+    def clip_inputs(self, acceleration, moment_of_inertia, deflection):
+        """
+        Broadcast the inputs, flatten them and put them inside their universes.
+
+        Returns an array of shape (3, N), one row per input, and the broadcast shape. NaN goes
+        to the least stable end of its universe (low acceleration, high moment of inertia,
+        high deflection); everything else, +/-inf included, is clipped to the universe.
+        """
+        values = [np.asarray(v, dtype=float)
+                  for v in (acceleration, moment_of_inertia, deflection)]
+        shape = values[0].shape
+        if not shape == values[1].shape == values[2].shape:
+            values = np.broadcast_arrays(*values)
+            shape = values[0].shape
+        x = np.stack([v.ravel() for v in values])
+        x = np.where(np.isnan(x), self._pessimistic, x)
+        return np.minimum(np.maximum(x, self._lower), self._upper), shape
+
+    def firing_strengths(self, x):
+        """
+        Return the strongest firing of each output term.
+
+        Parameters
+        ----------
+        x : ndarray, shape (3, N)
+            Clipped inputs (see :meth:`clip_inputs`).
+
+        Returns
+        -------
+        ndarray, shape (3, N)
+            For each output term (low, medium, high), the largest min-membership of its rules.
+
+        """
+        membership = np.zeros((len(INPUTS) * len(TERMS) + 1, x.shape[1]))
+        membership[:-1] = self._input_terms(np.repeat(x, len(TERMS), axis=0))
+        first, second, third = self._rule_columns
+        strength = np.minimum(np.minimum(membership[first], membership[second]),
+                              membership[third])
+        return np.maximum.reduceat(strength, self._term_starts, axis=0)
+
+    def defuzzify(self, strengths):
+        """
+        Return the exact centroid of the aggregated output set, shape (N,).
+
+        ``strengths`` (3, N) are the firing levels of the output terms. Where no rule fires
+        (zero area) the score is the lower end of the output universe, the least stable grade:
+        an input the rules do not cover never reads as healthy.
+        """
+        n = strengths.shape[1]
+        lower, upper = self._output_bounds
+        fixed = self._fixed_points.shape[0]
+        points = np.empty((fixed + self._edge_starts.shape[0] * strengths.shape[0], n))
+        points[:fixed] = self._fixed_points
+        moving = (self._edge_starts + strengths * self._edge_runs).reshape(-1, n)
+        np.minimum(np.maximum(moving, lower), upper, out=points[fixed:])
+        points.sort(axis=0)
+        left = points[:-1]
+        width = points[1:] - left                                                 # (S, N)
+        # The set is linear inside each segment (it may jump at a vertical edge, on a segment
+        # end): two interior samples give its area and moment exactly.
+        segments = width.shape[0]
+        samples = np.concatenate([left + 0.25 * width, left + 0.75 * width])     # (2S, N)
+        clipped = np.minimum(self._output_terms(samples.reshape(1, -1)).reshape(
+            -1, 2 * segments, n), strengths[:, None, :])                        # (3, 2S, N)
+        aggregated = clipped[0]
+        for term in clipped[1:]:
+            aggregated = np.maximum(aggregated, term)
+        f1, f3 = aggregated[:segments], aggregated[segments:]
+        mean = 0.5 * (f1 + f3)
+        area = self._segment_ones @ (width * mean)
+        moment = self._segment_ones @ (width * ((left + 0.5 * width) * mean + width * (f3 - f1) / 6.0))
+        fired = area > 0.0
+        return np.where(fired, moment / np.where(fired, area, 1.0), lower)
+
+    def grade_of(self, score):
+        """Return the output term ('low'/'medium'/'high') with the largest membership at score."""
+        score = np.asarray(score, dtype=float)
+        membership = self._output_terms(score.reshape(1, -1))
+        return np.asarray(TERMS)[np.argmax(membership, axis=0)].reshape(score.shape)
+
+    def evaluate(self, acceleration, moment_of_inertia, deflection):
+        """
+        Grade stability for any number of inputs in one vectorised call.
+
+        Parameters
+        ----------
+        acceleration : array_like
+            Link tip acceleration magnitude [m/s^2].
+        moment_of_inertia : array_like
+            [kg m^2].
+        deflection : array_like
+            Link tip deflection magnitude [m].
+            The three broadcast together; any values are accepted (see :meth:`clip_inputs`).
+
+        Returns
+        -------
+        StabilityResult
+            ``score``, ``grade`` and ``index``, each of the broadcast shape.
+
+        """
+        x, shape = self.clip_inputs(acceleration, moment_of_inertia, deflection)
+        score = self.defuzzify(self.firing_strengths(x)).reshape(shape)
+        return StabilityResult(score=score, grade=self.grade_of(score),
+                               index=stability_index(acceleration, moment_of_inertia,
+                                                     deflection))
+
+
+def _floats(values, name):
+    value = values[name]
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(name, f'got {value!r}; expected a list of numbers') from None
+    if array.ndim != 1:
+        raise ParameterError(name, f'got {value!r}; expected a list of numbers')
+    return array.tolist()
+
