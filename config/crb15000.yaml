@@ -74,6 +74,16 @@
     step_time: 1.0                 # step profile: 0 V before, amplitude after [s]
     command_timeout: 0.5           # /motor_voltages older than this hands back to the profile [s]
 
+    # ---- monitor_node ----------------------------------------------------------------------
+    stability_rate_hz: 10.0        # /stability arrays per second; 0 = one per joint state [Hz]
+    stale_timeout: 1.0             # no valid data for this long -> STALE [s]
+    deflection_source: "dual_encoder"  # dual_encoder (link - motor position) | torque_sensor (effort / S)
+    estimation_window: 0.1         # local polynomial fit window for the acceleration [s]
+    estimation_polyorder: 2        # its degree
+    max_sample_gap: 0.5            # a longer stamp gap (or jump back) restarts the estimator [s]
+    motor_state_max_age: 0.05      # joint/motor state stamp matching tolerance [s]
+    diagnostics_period: 1.0        # period of the copies on /diagnostics [s]
+
     # ---- monitor_node: Mamdani fuzzy inference [T6] ------------------------------------------
     # Inputs per link: tip acceleration |alpha| L [m/s^2], moment of inertia [kg m^2] (Table 5
     # column chosen by payload_attached), tip deflection |beta| L [m]. Output: stability [0, 1].

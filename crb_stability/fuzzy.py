@@ -14,8 +14,8 @@ to this one as its universe is refined, the difference shrinking with the square
 spacing (about 3e-5 at 201 samples on [0, 1]; see test_fuzzy.py).
 
 The default design (:meth:`StabilityClassifier.default`, the ``fuzzy:`` section of the packaged
-``config/crb15000.yaml``) has Table 6's 27 rows as its rules and places each term's peak on the value
-Table 6 uses for it (low/medium/high acceleration 0.16424/686/1472 m/s^2, moment of inertia
+``config/crb15000.yaml``) has Table 6's 27 rows as its rules and places each term's peak on the
+value Table 6 uses for it (low/medium/high acceleration 0.16424/686/1472 m/s^2, moment of inertia
 0.0061/27/57.5 kg m^2, deflection 0.00139/0.025/0.0492 m), with shoulders to the universe ends.
 At a Table 6 input exactly one term of each input has membership 1 and the others 0, so exactly
 Table 6's own rule fires, fully, and the score is the centroid of its consequent: every row gets
@@ -72,9 +72,9 @@ def stability_index(acceleration, moment_of_inertia, deflection):
         least stable value; the result is never NaN and at most the largest finite float.
 
     """
-    acc = np.abs(np.asarray(acceleration, dtype=float), dtype=float)
-    denominator = np.abs(np.asarray(moment_of_inertia, dtype=float) * np.asarray(deflection,
-                                                                                   dtype=float))
+    acc = np.abs(np.asarray(acceleration, dtype=float))
+    mi = np.asarray(moment_of_inertia, dtype=float)
+    denominator = np.abs(mi * np.asarray(deflection, dtype=float))
     with np.errstate(invalid='ignore', over='ignore', divide='ignore'):
         index = acc / np.maximum(denominator, _TINY)
     return np.minimum(np.where(np.isnan(index), 0.0, index), _MAX)
@@ -396,7 +396,8 @@ class StabilityClassifier:
         f1, f3 = aggregated[:segments], aggregated[segments:]
         mean = 0.5 * (f1 + f3)
         area = self._segment_ones @ (width * mean)
-        moment = self._segment_ones @ (width * ((left + 0.5 * width) * mean + width * (f3 - f1) / 6.0))
+        moment = self._segment_ones @ (width * ((left + 0.5 * width) * mean
+                                                + width * (f3 - f1) / 6.0))
         fired = area > 0.0
         return np.where(fired, moment / np.where(fired, area, 1.0), lower)
 
@@ -442,4 +443,3 @@ def _floats(values, name):
     if array.ndim != 1:
         raise ParameterError(name, f'got {value!r}; expected a list of numbers')
     return array.tolist()
-

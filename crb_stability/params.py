@@ -135,7 +135,27 @@ SIM_SPECS = (
               'hands control back to the profile.', low=0.0, low_open=True, high=1e6),
 )
 
-MONITOR_SPECS = ()
+DEFLECTION_SOURCES = ('dual_encoder', 'torque_sensor')
+
+MONITOR_SPECS = (
+    ParamSpec('stability_rate_hz', 'float', 'Hz', 'Rate of /stability arrays; 0 = one array per '
+              'received joint state.', low=0.0, high=10000.0),
+    ParamSpec('stale_timeout', 'float', 's', 'A joint without valid data for this long is '
+              'STALE.', low=0.0, low_open=True, high=3600.0),
+    ParamSpec('deflection_source', 'string', '', 'dual_encoder: link minus motor position '
+              '(joint_states and motor_states); torque_sensor: joint_states effort / stiffness.',
+              choices=DEFLECTION_SOURCES),
+    ParamSpec('estimation_window', 'float', 's', 'Window of the local polynomial fit that '
+              'differentiates the link velocity.', low=0.0, low_open=True, high=10.0),
+    ParamSpec('estimation_polyorder', 'int', '', 'Degree of that polynomial.', low=1, high=4),
+    ParamSpec('max_sample_gap', 'float', 's', 'A stamp gap (or jump back) longer than this '
+              'restarts the estimator.', low=0.0, low_open=True, high=3600.0),
+    ParamSpec('motor_state_max_age', 'float', 's', 'Largest stamp difference between a joint '
+              'state and the motor state it is matched with.', low=0.0, low_open=True,
+              high=10.0),
+    ParamSpec('diagnostics_period', 'float', 's', 'Period of the copies on /diagnostics.',
+              low=0.0, low_open=True, high=3600.0),
+)
 
 
 def validate(values, specs):

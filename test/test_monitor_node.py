@@ -1,0 +1,172 @@
+"""sim_node + monitor_node as real processes: /stability end to end over DDS."""
+
+import time
+
+from crb_stability.params import load_robot_params, read_params_file
+import numpy as np
+import pytest
+import yaml
+
+pytestmark = pytest.mark.ros
+
+STARTUP_TIMEOUT_S = 20.0
+KEYS = ['grade', 'score', 'index', 'acceleration', 'deflection', 'moment_of_inertia']
+LEVELS = {'high': b'\x00', 'medium': b'\x01', 'low': b'\x02'}
+STALE = b'\x03'
+
+
+def _params_file(tmp_path, **values):
+    path = tmp_path / 'monitor.yaml'
+    path.write_text(yaml.safe_dump({'/**': {'ros__parameters': values}}))
+    return str(path)
+
+
+def _graded(array):
+    return all(status.level != STALE for status in array.status)
+
+
+def test_stability_reports_every_joint_with_all_keys(start_node, listener):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+    arrays = listener.subscribe(DiagnosticArray, 'stability')
+    joints = listener.subscribe(JointState, 'joint_states')
+    diagnostics = listener.subscribe(DiagnosticArray, '/diagnostics')
+    start_node('sim_node')
+    start_node('monitor_node')
+    assert listener.spin_until(lambda: arrays and _graded(arrays[-1][1]), STARTUP_TIMEOUT_S)
+    listener.spin_for(1.5)
+    robot = load_robot_params()
+    joint_stamps = {(m.header.stamp.sec, m.header.stamp.nanosec) for _, m in joints}
+    graded = [m for _, m in arrays if _graded(m)]
+    assert graded
+    for array in graded:
+        assert [s.name for s in array.status] == list(robot.joint_names)
+        assert (array.header.stamp.sec, array.header.stamp.nanosec) in joint_stamps
+        for status, inertia in zip(array.status, robot.inertia_without_payload):
+            values = {kv.key: kv.value for kv in status.values}
+            assert list(values) == KEYS
+            assert status.hardware_id == 'ABB CRB 15000'
+            assert status.level == LEVELS[values['grade']]
+            assert values['grade'] in status.message
+            assert 0.0 <= float(values['score']) <= 1.0
+            assert float(values['moment_of_inertia']) == inertia
+            assert float(values['acceleration']) >= 0 and float(values['deflection']) >= 0
+    # The same statuses, named as diagnostic_updater does, and the node's input status.
+    assert listener.spin_until(lambda: diagnostics, 5.0)
+    names = [s.name for s in diagnostics[-1][1].status]
+    assert names == [f'monitor_node: {j}' for j in robot.joint_names] + ['monitor_node: input']
+    arrival = [t for t, m in arrays]
+    rate = (len(arrival) - 1) / (arrival[-1] - arrival[0])
+    assert rate == pytest.approx(10.0, rel=0.15)
+
+
+def test_stale_before_data_then_when_the_simulator_dies_and_back_when_it_restarts(
+        start_node, listener):
+    from diagnostic_msgs.msg import DiagnosticArray
+    arrays = listener.subscribe(DiagnosticArray, 'stability')
+    start_node('monitor_node')
+    assert listener.spin_until(lambda: arrays, STARTUP_TIMEOUT_S)
+    assert all(s.level == STALE for s in arrays[-1][1].status)
+    sim = start_node('sim_node')
+    assert listener.spin_until(lambda: _graded(arrays[-1][1]), STARTUP_TIMEOUT_S)
+    sim.process.kill()
+    killed = time.monotonic()
+    stale_timeout = read_params_file(None)['stale_timeout']
+
+    def all_stale():
+        return all(s.level == STALE for s in arrays[-1][1].status)
+
+    assert listener.spin_until(all_stale, stale_timeout + 1.0)
+    assert time.monotonic() - killed <= stale_timeout + 1.0
+    start_node('sim_node')
+    assert listener.spin_until(lambda: _graded(arrays[-1][1]), STARTUP_TIMEOUT_S)
+
+
+def test_rate_zero_gives_one_array_per_joint_state(start_node, listener, tmp_path):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+    arrays = listener.subscribe(DiagnosticArray, 'stability')
+    joints = listener.subscribe(JointState, 'joint_states')
+    start_node('sim_node')
+    start_node('monitor_node', '--ros-args', '--params-file',
+               _params_file(tmp_path, stability_rate_hz=0))
+    assert listener.spin_until(lambda: arrays and _graded(arrays[-1][1]), STARTUP_TIMEOUT_S)
+    listener.spin_for(1.0)
+    joints.clear()
+    arrays.clear()
+    listener.spin_for(3.0)
+    joint_stamps = [(m.header.stamp.sec, m.header.stamp.nanosec) for _, m in joints]
+    array_stamps = {(m.header.stamp.sec, m.header.stamp.nanosec) for _, m in arrays}
+    # Messages in flight at the window edges aside, every joint state has its array.
+    covered = sum(stamp in array_stamps for stamp in joint_stamps[5:-5])
+    assert covered >= 0.98 * len(joint_stamps[5:-5])
+
+
+def test_rate_override_through_params_file(start_node, listener, tmp_path):
+    from diagnostic_msgs.msg import DiagnosticArray
+    arrays = listener.subscribe(DiagnosticArray, 'stability')
+    start_node('monitor_node', '--ros-args', '--params-file',
+               _params_file(tmp_path, stability_rate_hz=25.0))
+    assert listener.spin_until(lambda: len(arrays) > 5, STARTUP_TIMEOUT_S)
+    arrays.clear()
+    start = time.monotonic()
+    listener.spin_for(2.0)
+    assert len(arrays) / (time.monotonic() - start) == pytest.approx(25.0, rel=0.1)
+
+
+def test_malformed_flood_leaves_the_monitor_alive_and_publishing(start_node, listener):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+    arrays = listener.subscribe(DiagnosticArray, 'stability')
+    diagnostics = listener.subscribe(DiagnosticArray, '/diagnostics')
+    publisher = listener.node.create_publisher(JointState, 'joint_states', 10)
+    monitor = start_node('monitor_node')
+    start_node('sim_node')
+    assert listener.spin_until(lambda: arrays and _graded(arrays[-1][1]), STARTUP_TIMEOUT_S)
+    names = list(load_robot_params().joint_names)
+    rng = np.random.default_rng(5)
+    bad = [
+        JointState(name=names, position=[0.0] * 5, velocity=[0.0] * 6),
+        JointState(name=names[:5] + ['joint_1'], position=[0.0] * 6, velocity=[0.0] * 6),
+        JointState(name=names, position=[float('nan')] * 6, velocity=[float('inf')] * 6),
+        JointState(name=['nobody'], position=[1.0], velocity=[1.0]),
+        JointState(),
+    ]
+    for k in range(500):
+        msg = bad[k % len(bad)]
+        msg.header.stamp.sec = int(rng.integers(0, 2 ** 31 - 1))
+        publisher.publish(msg)
+        if k % 25 == 0:
+            listener.spin_for(0.01)
+    arrays.clear()
+    listener.spin_for(3.0)
+    assert monitor.alive()
+    assert len(arrays) >= 20
+    counts = {kv.key: int(kv.value) for kv in diagnostics[-1][1].status[-1].values}
+    assert counts['rejected_length_mismatch'] > 0 and counts['rejected_duplicate_names'] > 0
+    assert counts['rejected_no_known_joints'] > 0 and counts['rejected_empty_name'] > 0
+    assert diagnostics[-1][1].status[-1].level == b'\x01'
+
+
+def test_payload_change_at_runtime_switches_the_inertia(start_node, listener):
+    from diagnostic_msgs.msg import DiagnosticArray
+    arrays = listener.subscribe(DiagnosticArray, 'stability')
+    start_node('sim_node')
+    start_node('monitor_node')
+    assert listener.spin_until(lambda: arrays and _graded(arrays[-1][1]), STARTUP_TIMEOUT_S)
+    result, = listener.set_parameters('/monitor_node', payload_attached=True)
+    assert result.successful
+    bad, = listener.set_parameters('/monitor_node', **{'fuzzy.rules': ['low -> high']})
+    assert not bad.successful and 'fuzzy.rules' in bad.reason
+    arrays.clear()
+    assert listener.spin_until(lambda: arrays, 2.0)
+    inertia = [float({kv.key: kv.value for kv in s.values}['moment_of_inertia'])
+               for s in arrays[-1][1].status]
+    assert inertia == list(load_robot_params().inertia_at_capacity)
+
+
+def test_invalid_fuzzy_design_in_file_exits_naming_it(start_node, tmp_path):
+    node = start_node('monitor_node', '--ros-args', '--params-file',
+                      _params_file(tmp_path, **{'fuzzy': {'rules': ['low low huge -> low']}}))
+    returncode, _, stderr = node.wait(timeout=30)
+    assert returncode != 0 and "'fuzzy.rules'" in stderr and 'unknown term' in stderr
