@@ -19,9 +19,10 @@ $(STAMP): requirements.txt constraints.txt
 	rm -f $(VENV)/.installed-*
 	touch $@
 
-## Run sim_node with the default CRB 15000 parameters and print what it publishes (Ctrl-C stops).
+## Run sim_node + monitor_node with the default CRB 15000 parameters and show /stability live
+## (Ctrl-C stops). Extra ROS arguments: make demo ARGS="--ros-args -p voltage_profile:=chirp"
 demo: $(STAMP)
-	$(PY) -m crb_stability.demo
+	$(PY) -m crb_stability.bringup --view $(ARGS)
 
 ## Run the whole test suite.
 test: $(STAMP)

@@ -24,6 +24,10 @@ setup(
     entry_points={
         'console_scripts': [
             'sim_node = crb_stability.sim_node:main',
+            'monitor_node = crb_stability.monitor_node:main',
+            'bringup = crb_stability.bringup:main',
+            'stability_view = crb_stability.view:main',
+            'stability_report = crb_stability.report:main',
         ],
     },
 )

@@ -47,8 +47,8 @@ FUZZY_SPECS = tuple(
                  '<deflection> -> <stability>", e.g. "low low high -> low".')])
 
 
-_TINY = np.finfo(float).tiny
-_MAX = np.finfo(float).max
+_GAUSS_OFFSET = 1.0 / np.sqrt(3.0)
+_BIG, _SMALL = 1e150, 1e-150
 
 
 def stability_index(acceleration, moment_of_inertia, deflection):
@@ -67,17 +67,18 @@ def stability_index(acceleration, moment_of_inertia, deflection):
     Returns
     -------
     ndarray
-        Broadcast shape of the inputs, [1/(kg m s^2)]. Magnitudes are used; a zero denominator
-        is floored at the smallest normal float; NaN (from NaN inputs or inf/inf) gives 0, the
-        least stable value; the result is never NaN and at most the largest finite float.
+        Broadcast shape of the inputs, [1/(kg m s^2)]. Magnitudes are used, each at most 1e150
+        (so +/-inf counts as 1e150); a denominator below 1e-150 (zero) counts as 1e-150; a NaN
+        input gives 0, the least stable value. The result is finite, in [0, 1e300].
 
     """
-    acc = np.abs(np.asarray(acceleration, dtype=float))
-    mi = np.asarray(moment_of_inertia, dtype=float)
-    denominator = np.abs(mi * np.asarray(deflection, dtype=float))
-    with np.errstate(invalid='ignore', over='ignore', divide='ignore'):
-        index = acc / np.maximum(denominator, _TINY)
-    return np.minimum(np.where(np.isnan(index), 0.0, index), _MAX)
+    # Magnitudes clamped to [0, 1e150] and a denominator floored at 1e-150 keep every step
+    # finite (no overflow, no inf/inf); NaN passes through silently and becomes 0.
+    acc = np.minimum(np.abs(acceleration), _BIG)
+    denominator = np.maximum(np.minimum(np.abs(moment_of_inertia), _BIG)
+                             * np.minimum(np.abs(deflection), _BIG), _SMALL)
+    index = acc / denominator
+    return np.where(np.isnan(index), 0.0, index)
 
 
 @dataclass(frozen=True)
@@ -242,19 +243,20 @@ class StabilityClassifier:
         self._lower, self._upper = bounds[:, :1], bounds[:, 1:]                   # (3, 1)
         self._pessimistic = np.array([[bounds[i, PESSIMISTIC_END[name]]]
                                       for i, name in enumerate(INPUTS)])
-        # All 9 input terms at once: input i, term t is row 3 i + t; row 9 is a never-firing
-        # sentinel. Rules are sorted by consequent, each group led by the sentinel, so that one
-        # maximum.reduceat gives every output term its strongest rule (aggregation by max only
-        # needs that: max_r min(w_r, mu) = min(max_r w_r, mu)).
+        # All 9 input terms at once: input i, term t is row 3 i + t. Rules are sorted by
+        # consequent, so that one maximum.reduceat gives every output term its strongest rule
+        # (aggregation by max only needs that: max_r min(w_r, mu) = min(max_r w_r, mu)); a
+        # term no rule concludes gets a never-firing sentinel rule (row 9, membership 0).
         self._input_terms = _Trapezoids(np.concatenate([v.trapezoids() for v in self.inputs]),
                                         np.repeat(bounds, len(TERMS), axis=0))
         sentinel = len(INPUTS) * len(TERMS)
+        self._needs_sentinel = {c for _, c in parsed} != set(range(len(TERMS)))
         columns, starts = [], []
         for k in range(len(TERMS)):
             starts.append(len(columns))
-            columns.append([sentinel] * len(INPUTS))
-            columns += [[3 * i + t for i, t in enumerate(antecedent)]
-                        for antecedent, consequent in parsed if consequent == k]
+            group = [[3 * i + t for i, t in enumerate(antecedent)]
+                     for antecedent, consequent in parsed if consequent == k]
+            columns += group or [[sentinel] * len(INPUTS)]
         self._rule_columns = np.array(columns).T                                  # (3, R + 3)
         self._term_starts = np.array(starts)
         self._output_terms = _Trapezoids(output.trapezoids(), [output.universe] * len(TERMS))
@@ -287,7 +289,8 @@ class StabilityClassifier:
         sloped = runs != 0.0
         self._edge_starts = starts[sloped][:, None, None]                          # (E, 1, 1)
         self._edge_runs = runs[sloped][:, None, None]
-        self._segment_ones = np.ones(self._fixed_points.shape[0] + 3 * int(sloped.sum()) - 1)
+        segments = self._fixed_points.shape[0] + 3 * int(sloped.sum()) - 1
+        self._sample_ones = np.ones(2 * segments)
 
     @classmethod
     def default(cls):
@@ -340,7 +343,9 @@ class StabilityClassifier:
         if not shape == values[1].shape == values[2].shape:
             values = np.broadcast_arrays(*values)
             shape = values[0].shape
-        x = np.stack([v.ravel() for v in values])
+        x = np.empty((len(INPUTS), values[0].size))
+        for row, value in zip(x, values):
+            row[:] = value.ravel()
         x = np.where(np.isnan(x), self._pessimistic, x)
         return np.minimum(np.maximum(x, self._lower), self._upper), shape
 
@@ -359,8 +364,9 @@ class StabilityClassifier:
             For each output term (low, medium, high), the largest min-membership of its rules.
 
         """
-        membership = np.zeros((len(INPUTS) * len(TERMS) + 1, x.shape[1]))
-        membership[:-1] = self._input_terms(np.repeat(x, len(TERMS), axis=0))
+        membership = self._input_terms(np.repeat(x, len(TERMS), axis=0))
+        if self._needs_sentinel:
+            membership = np.concatenate([membership, np.zeros((1, x.shape[1]))])
         first, second, third = self._rule_columns
         strength = np.minimum(np.minimum(membership[first], membership[second]),
                               membership[third])
@@ -383,21 +389,22 @@ class StabilityClassifier:
         np.minimum(np.maximum(moving, lower), upper, out=points[fixed:])
         points.sort(axis=0)
         left = points[:-1]
-        width = points[1:] - left                                                 # (S, N)
+        half = 0.5 * (points[1:] - left)                                          # (S, N)
         # The set is linear inside each segment (it may jump at a vertical edge, on a segment
-        # end): two interior samples give its area and moment exactly.
-        segments = width.shape[0]
-        samples = np.concatenate([left + 0.25 * width, left + 0.75 * width])     # (2S, N)
+        # end), so two-point Gauss-Legendre quadrature (exact to degree 3) gives its area and
+        # first moment exactly, from samples strictly inside the segments.
+        middle = left + half
+        offset = half * _GAUSS_OFFSET
+        samples = np.concatenate([middle - offset, middle + offset])               # (2S, N)
+        weights = np.concatenate([half, half])
         clipped = np.minimum(self._output_terms(samples.reshape(1, -1)).reshape(
-            -1, 2 * segments, n), strengths[:, None, :])                        # (3, 2S, N)
+            -1, samples.shape[0], n), strengths[:, None, :])                     # (3, 2S, N)
         aggregated = clipped[0]
         for term in clipped[1:]:
             aggregated = np.maximum(aggregated, term)
-        f1, f3 = aggregated[:segments], aggregated[segments:]
-        mean = 0.5 * (f1 + f3)
-        area = self._segment_ones @ (width * mean)
-        moment = self._segment_ones @ (width * ((left + 0.5 * width) * mean
-                                                + width * (f3 - f1) / 6.0))
+        weighted = weights * aggregated
+        area = self._sample_ones @ weighted
+        moment = self._sample_ones @ (weighted * samples)
         fired = area > 0.0
         return np.where(fired, moment / np.where(fired, area, 1.0), lower)
 

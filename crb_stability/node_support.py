@@ -8,7 +8,7 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 import rclpy
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
                               ParameterImmutableException)
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
 from .params import ParameterError, validate
 
@@ -87,31 +87,36 @@ class ValidatedParameters:
             self._apply(self.values)
 
 
-def run_node(node_class, args=None):
+def run_nodes(node_factories, args=None):
     """
-    Run ``node_class()`` until Ctrl-C or shutdown; exit 1 with one error line on bad parameters.
+    Create the nodes and spin them in one executor until Ctrl-C or shutdown.
 
-    Returns the process exit code.
+    ``node_factories`` are callables returning nodes (node classes). On invalid parameters one
+    error line is logged and the exit code is 1. Returns the process exit code.
     """
     rclpy.init(args=args)
-    node = None
+    nodes = []
+    executor = SingleThreadedExecutor()
     try:
-        node = node_class()
-        rclpy.spin(node)
+        for factory in node_factories:
+            nodes.append(factory())
+            executor.add_node(nodes[-1])
+        executor.spin()
     except (ParameterError, ParameterImmutableException) as err:
-        rclpy.logging.get_logger(node_class.NODE_NAME).error(str(err))
+        rclpy.logging.get_logger(getattr(factory, 'NODE_NAME', 'crb_stability')).error(str(err))
         return 1
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        if node is not None:
+        executor.shutdown()
+        for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
 
 
 def main_for(node_class):
-    """Return a console-script ``main()`` for ``node_class``."""
+    """Return a console-script ``main()`` running ``node_class``."""
     def main(args=None):
-        sys.exit(run_node(node_class, args))
+        sys.exit(run_nodes([node_class], args))
     return main

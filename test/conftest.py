@@ -38,14 +38,18 @@ class NodeProcess:
         return self.process.returncode, out, err
 
     def stop(self):
-        """Stop with SIGINT (as Ctrl-C), kill if it does not stop; return the exit code."""
+        """
+        Stop with SIGINT (as Ctrl-C), kill if it does not stop; return the exit code.
+
+        What the process printed is kept in ``stdout`` and ``stderr``.
+        """
         if self.alive():
             self.process.send_signal(2)
             try:
-                self.process.communicate(timeout=10)
+                self.stdout, self.stderr = self.process.communicate(timeout=10)
             except subprocess.TimeoutExpired:
                 self.process.kill()
-                self.process.communicate()
+                self.stdout, self.stderr = self.process.communicate()
         return self.process.returncode
 
 

@@ -12,7 +12,7 @@ ROOT = Path(__file__).resolve().parent.parent
 # What a source checkout of the package holds (no virtualenv, no build outputs).
 PACKAGE_ENTRIES = ('package.xml', 'setup.py', 'setup.cfg', 'resource', 'config', 'launch',
                    'crb_stability', 'README.md')
-EXECUTABLES = ('sim_node',)
+EXECUTABLES = ('sim_node', 'monitor_node', 'bringup', 'stability_view', 'stability_report')
 
 pytestmark = pytest.mark.ros
 

@@ -3,42 +3,9 @@
 from crb_stability.fuzzy import (FUZZY_SPECS, INPUTS, OUTPUT, stability_index,
                                  StabilityClassifier, TERMS)
 from crb_stability.params import ParameterError, read_params_file
+from crb_stability.table6 import TABLE6, TERM_VALUES
 import numpy as np
 import pytest
-
-# Table 6 of Mustary et al. 2023, transcribed: acceleration, MI, deflection, printed index, state.
-TABLE6 = [
-    (0.16424, 0.0061, 0.00139, 19370.20875, 'medium'),
-    (0.16424, 0.0061, 0.025, 1076.983607, 'medium'),
-    (0.16424, 0.0061, 0.0492, 547.2477676, 'low'),
-    (0.16424, 27, 0.00139, 4.376232347, 'low'),
-    (0.16424, 27, 0.025, 0.243318519, 'low'),
-    (0.16424, 27, 0.0492, 0.123637459, 'low'),
-    (0.16424, 57.5, 0.00139, 2.054926494, 'low'),
-    (0.16424, 57.5, 0.025, 0.114253913, 'low'),
-    (0.16424, 57.5, 0.0492, 0.05805585, 'low'),
-    (686, 0.0061, 0.00139, 80905767.19, 'high'),
-    (686, 0.0061, 0.025, 4498360.656, 'high'),
-    (686, 0.0061, 0.0492, 2285752.366, 'high'),
-    (686, 27, 0.00139, 18278.71037, 'medium'),
-    (686, 27, 0.025, 1016.296296, 'medium'),
-    (686, 27, 0.0492, 516.4107197, 'low'),
-    (686, 57.5, 0.00139, 8583.046606, 'medium'),
-    (686, 57.5, 0.025, 477.2173913, 'low'),
-    (686, 57.5, 0.0492, 242.4885118, 'low'),
-    (1472, 0.0061, 0.00139, 173605378, 'high'),
-    (1472, 0.0061, 0.025, 9652459.016, 'high'),
-    (1472, 0.0061, 0.0492, 4904704.785, 'high'),
-    (1472, 27, 0.00139, 39221.95577, 'medium'),
-    (1472, 27, 0.025, 2180.740741, 'medium'),
-    (1472, 27, 0.0492, 1108.09997, 'medium'),
-    (1472, 57.5, 0.00139, 18417.26619, 'medium'),
-    (1472, 57.5, 0.025, 1024, 'medium'),
-    (1472, 57.5, 0.0492, 520.3252033, 'low'),
-]
-TABLE6_TERMS = {'acceleration': (0.16424, 686, 1472), 'moment_of_inertia': (0.0061, 27, 57.5),
-                'deflection': (0.00139, 0.025, 0.0492)}
-
 
 @pytest.fixture(scope='module')
 def classifier():
@@ -56,7 +23,7 @@ def test_table6_row_gets_its_state_and_index(classifier, row):
 def test_default_rules_are_table6(classifier):
     rules = set()
     for acc, mi, deflection, _, state in TABLE6:
-        terms = [TERMS[TABLE6_TERMS[name].index(value)]
+        terms = [TERMS[TERM_VALUES[name].index(value)]
                  for name, value in zip(INPUTS, (acc, mi, deflection))]
         rules.add(' '.join(terms) + ' -> ' + state)
     assert set(classifier.rules) == rules and len(classifier.rules) == 27
@@ -209,7 +176,9 @@ def test_inputs_outside_the_universe_are_clipped(classifier):
 
 
 def test_index_guards():
-    assert stability_index(1.0, 0.0, 0.01) > 1e300          # zero MI: huge, not inf or NaN
+    # Zero MI: the denominator counts as 1e-150, so the index is huge but finite.
+    assert stability_index(1.0, 0.0, 0.01) == pytest.approx(1e150)
+    assert stability_index(np.inf, 0.0, 0.0) == pytest.approx(1e300)
     assert stability_index(0.0, 0.0, 0.0) == 0.0
     assert stability_index(np.nan, 1.0, 1.0) == 0.0
     assert stability_index(2.0, -4.0, 0.5) == pytest.approx(1.0)   # magnitudes
