@@ -75,8 +75,8 @@ def main():
     reference_s = (time.perf_counter() - start) / acc.size
     agreement = float(np.max(np.abs(classifier.evaluate(acc, mi, deflection).score
                                     - np.array(reference_scores))))
-    rows = [('scikit-fuzzy ControlSystemSimulation (cache on, distinct inputs)', 1, reference_s * 1e6, 1.0 / reference_s,
-             1.0, agreement)]
+    rows = [('scikit-fuzzy ControlSystemSimulation (cache on, distinct inputs)', 1,
+             reference_s * 1e6, 1.0 / reference_s, 1.0, agreement)]
     for batch in BATCHES:
         a, m, d = random_inputs(rng, batch)
         seconds = best_time(lambda: classifier.evaluate(a, m, d))

@@ -31,7 +31,7 @@ def best_time(function, repeat=5, number=None, budget_s=0.2):
 
 
 def percentile(values, q):
-    """Return the q-th percentile (0..100) of values."""
+    """Return the percentile ``q`` (0 to 100) of ``values``, nearest rank."""
     ordered = sorted(values)
     if not ordered:
         return float('nan')

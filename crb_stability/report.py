@@ -37,11 +37,14 @@ def table6_rows(classifier):
     """Return Table 6 reproduced: one dict per row, keys :data:`COLUMNS`."""
     acc, mi, deflection = (np.array([getattr(r, name) for r in TABLE6]) for name in INPUTS)
     result = classifier.evaluate(acc, mi, deflection)
-    return [dict(zip(COLUMNS, (row.acceleration, row.moment_of_inertia, row.deflection,
-                                row.index, float(result.index[i]), float(result.score[i]),
-                                str(result.grade[i]), row.state,
-                                str(result.grade[i]) == row.state)))
-            for i, row in enumerate(TABLE6)]
+    rows = []
+    for i, row in enumerate(TABLE6):
+        grade = str(result.grade[i])
+        cells = (row.acceleration, row.moment_of_inertia, row.deflection, row.index,
+                 float(result.index[i]), float(result.score[i]), grade, row.state,
+                 grade == row.state)
+        rows.append(dict(zip(COLUMNS, cells)))
+    return rows
 
 
 def write_table(rows, out_dir):
@@ -53,7 +56,7 @@ def write_table(rows, out_dir):
         writer.writerows(rows)
     matches = sum(row['match'] for row in rows)
     lines = ['# Table 6 of Mustary et al. (2023), reproduced', '',
-             f'{matches} of {len(rows)} rows get the paper\'s stability state.', '',
+             f"{matches} of {len(rows)} rows get the paper's stability state.", '',
              '| ' + ' | '.join(COLUMNS) + ' |', '|' + '---|' * len(COLUMNS)]
     for row in rows:
         cells = [f'{row[c]:.6g}' if isinstance(row[c], float) else str(row[c]) for c in COLUMNS]

@@ -7,6 +7,7 @@ from crb_stability.table6 import TABLE6, TERM_VALUES
 import numpy as np
 import pytest
 
+
 @pytest.fixture(scope='module')
 def classifier():
     return StabilityClassifier.default()

@@ -1,0 +1,35 @@
+"""The README documents every parameter, executable and rejection reason that exists."""
+
+from pathlib import Path
+
+from crb_stability.fuzzy import FUZZY_SPECS
+from crb_stability.monitor import REJECTION_REASONS
+from crb_stability.params import MONITOR_SPECS, ROBOT_SPECS, SIM_SPECS
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+README = (ROOT / 'README.md').read_text(encoding='utf-8')
+
+
+@pytest.mark.parametrize('name', [s.name for s in ROBOT_SPECS + SIM_SPECS + MONITOR_SPECS])
+def test_parameter_is_documented(name):
+    assert f'`{name}`' in README or f'`{name}`,' in README
+
+
+def test_fuzzy_parameters_are_documented():
+    assert '`fuzzy.<input>.universe`' in README and '`fuzzy.rules`' in README
+    assert len(FUZZY_SPECS) == 4 + 4 * 3 + 1
+
+
+@pytest.mark.parametrize('reason', REJECTION_REASONS)
+def test_rejection_reason_is_documented(reason):
+    assert f'| `{reason}` |' in README
+
+
+def test_every_console_script_is_documented():
+    setup = (ROOT / 'setup.py').read_text(encoding='utf-8')
+    scripts = [line.split('=')[0].strip().strip("'") for line in setup.splitlines()
+               if ' = crb_stability.' in line]
+    assert scripts
+    for script in scripts:
+        assert f'`{script}' in README, script
