@@ -10,6 +10,8 @@ longer than ``max_gap`` (or a stamp that jumps back further than that: a publish
 restarts the estimate instead of differentiating across the gap. No rclpy import here.
 """
 
+import math
+
 import numpy as np
 
 
@@ -46,7 +48,7 @@ class SlidingPolynomialFit:
         self._values = np.full((capacity, n_signals), np.nan)
         self._next = 0
         self._newest = None
-        self._powers = np.arange(self.polyorder + 1)
+        self._weights_cache = {}
         #: number of restarts caused by gaps or stamps jumping back
         self.restarts = 0
 
@@ -115,9 +117,27 @@ class SlidingPolynomialFit:
         # Time in units of the window keeps the normal equations well conditioned.
         s = relative[in_window] / self.window
         y = self._values[in_window]
+        k = derivative_order
+        factor = math.factorial(k) / self.window ** k
         weight = np.isfinite(y)
+        if weight.all():
+            # Every signal has every sample: one weight vector serves them all, and a periodic
+            # stream repeats its sample pattern, so the least-squares weights are cached.
+            if s.size < self.min_samples:
+                return np.full(self.n_signals, np.nan)
+            # Keyed on the sample times to the microsecond: a float stamp near 1.8e9 s resolves
+            # only 0.24 us, so finer keys would never repeat.
+            key = (k, np.rint(relative[in_window] * 1e6).astype(np.int64).tobytes())
+            weights = self._weights_cache.get(key)
+            if weights is None:
+                basis = np.vander(s, self.polyorder + 1, increasing=True)          # (m, p + 1)
+                weights = np.linalg.solve(basis.T @ basis, basis.T)[k] * factor  # (m,)
+                if len(self._weights_cache) >= 16:
+                    self._weights_cache.clear()
+                self._weights_cache[key] = weights
+            return weights @ y
         y = np.where(weight, y, 0.0)
-        basis = s[:, None] ** self._powers                                  # (m, p + 1)
+        basis = np.vander(s, self.polyorder + 1, increasing=True)
         order = self.polyorder + 1
         # Per-signal normal equations, as matrix products (weights differ per signal).
         products = (basis[:, :, None] * basis[:, None, :]).reshape(s.size, order * order)
@@ -126,6 +146,4 @@ class SlidingPolynomialFit:
         enough = weight.sum(axis=0) >= self.min_samples
         gram[~enough] = np.eye(order)
         coefficients = np.linalg.solve(gram, rhs[:, :, None])[:, :, 0]
-        k = derivative_order
-        factor = np.prod(np.arange(1, k + 1)) / self.window ** k if k else 1.0
         return np.where(enough, coefficients[:, k] * factor, np.nan)

@@ -79,7 +79,7 @@ class _MotorHistory:
     """The last few motor-side positions, to match joint states by stamp."""
 
     def __init__(self, n_joints, size=32):
-        self.times = np.full(size, np.nan)
+        self.times = np.full(size, np.inf)      # empty slots are infinitely far from any stamp
         self.positions = np.full((size, n_joints), np.nan)
         self._next = 0
 
@@ -91,9 +91,8 @@ class _MotorHistory:
     def nearest(self, time, max_age):
         """Return positions (n,) nearest ``time`` within ``max_age``, or None."""
         distance = np.abs(self.times - time)
-        if not np.any(distance <= max_age):
-            return None
-        return self.positions[np.nanargmin(distance)]
+        nearest = np.argmin(distance)
+        return self.positions[nearest] if distance[nearest] <= max_age else None
 
 
 class StabilityMonitor:

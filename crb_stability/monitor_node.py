@@ -25,6 +25,7 @@ from .params import default_params_path, MONITOR_SPECS, read_params_file, ROBOT_
     RobotParams
 
 WARN_THROTTLE_S = 5.0
+VALUE_KEYS = ('grade', 'score', 'index', 'acceleration', 'deflection', 'moment_of_inertia')
 LEVEL_OF_GRADE = {'high': DiagnosticStatus.OK, 'medium': DiagnosticStatus.WARN,
                   'low': DiagnosticStatus.ERROR}
 SPECS = ROBOT_SPECS + MONITOR_SPECS + FUZZY_SPECS
@@ -32,11 +33,6 @@ SPECS = ROBOT_SPECS + MONITOR_SPECS + FUZZY_SPECS
 
 def _stamp_seconds(stamp):
     return stamp.sec + 1e-9 * stamp.nanosec
-
-
-def _number(value):
-    """Return a plain decimal string, as diagnostics KeyValues carry numbers."""
-    return repr(float(value))
 
 
 def build_monitor(values):
@@ -61,14 +57,18 @@ class MonitorNode(Node):
         self._last_publish = None
         sensor_qos = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                                 reliability=ReliabilityPolicy.BEST_EFFORT)
+        self._sensor_qos = sensor_qos
         self.create_subscription(JointState, 'joint_states', self._on_joint_state, sensor_qos)
-        self.create_subscription(JointState, 'motor_states', self._on_motor_state, sensor_qos)
+        self._motor_subscription = None
         self._stability_pub = self.create_publisher(DiagnosticArray, 'stability', 10)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._rate_timer = None
         self._watchdog = None
         self._diagnostics_timer = None
         self._apply(values)
+        self._stability_set = self._status_set()
+        self._diagnostics_set = self._status_set(
+            self.get_fully_qualified_name().lstrip('/') + ': ')
         self.get_logger().info(
             f'monitoring {len(self._names)} joints of {values["robot_model"]}, '
             f'/stability at {values["stability_rate_hz"]:g} Hz (0 = per joint state)')
@@ -84,6 +84,14 @@ class MonitorNode(Node):
             self._monitor = build_monitor(values)    # new estimator windows: start afresh
         else:
             self._monitor.reconfigure(robot, StabilityClassifier.from_params(values))
+        # motor_states only when the deflection comes from them: each message costs a wake-up.
+        dual_encoder = values['deflection_source'] == 'dual_encoder'
+        if dual_encoder and self._motor_subscription is None:
+            self._motor_subscription = self.create_subscription(
+                JointState, 'motor_states', self._on_motor_state, self._sensor_qos)
+        elif not dual_encoder and self._motor_subscription is not None:
+            self.destroy_subscription(self._motor_subscription)
+            self._motor_subscription = None
         for timer in (self._rate_timer, self._watchdog, self._diagnostics_timer):
             if timer is not None:
                 self.destroy_timer(timer)
@@ -100,50 +108,60 @@ class MonitorNode(Node):
             throttle_duration_sec=WARN_THROTTLE_S)
 
     def _on_joint_state(self, msg):
+        now = self._now()
         reason = self._monitor.add_joint_state(
             _stamp_seconds(msg.header.stamp), msg.name, msg.position, msg.velocity, msg.effort,
-            self._now())
+            now)
         if reason is not None:
             self._warn_rejected('joint_states', reason)
             return
         self._newest_stamp_msg = msg.header.stamp
         if self._params.values['stability_rate_hz'] == 0:
-            self._publish()
+            self._publish(now)
 
     def _on_motor_state(self, msg):
-        if self._params.values['deflection_source'] != 'dual_encoder':
-            return
         reason = self._monitor.add_motor_state(_stamp_seconds(msg.header.stamp), msg.name,
                                                msg.position)
         if reason is not None:
             self._warn_rejected('motor_states', reason)
 
-    def _statuses(self):
-        assessment = self._monitor.assess(self._now())
+    def _status_set(self, prefix=''):
+        """Return reusable statuses for every joint, their graded and their stale values."""
         hardware_id = self._params.values['robot_model']
-        statuses = []
-        for j, name in enumerate(self._names):
-            status = DiagnosticStatus(name=name, hardware_id=hardware_id)
+        statuses = [DiagnosticStatus(name=prefix + name, hardware_id=hardware_id,
+                                     level=DiagnosticStatus.STALE, message='no valid data yet')
+                    for name in self._names]
+        graded = [[KeyValue(key=key) for key in VALUE_KEYS] for _ in self._names]
+        stale = [[KeyValue(key='grade', value='stale')] for _ in self._names]
+        for status, values in zip(statuses, stale):
+            status.values = values
+        return statuses, graded, stale
+
+    def _fill(self, status_set, now):
+        """Update a status set from an assessment at ``now``; return its statuses."""
+        statuses, graded, stale = status_set
+        assessment = self._monitor.assess(now)
+        for j, status in enumerate(statuses):
             if assessment.valid[j]:
                 grade = str(assessment.grade[j])
+                score = float(assessment.score[j])
                 status.level = LEVEL_OF_GRADE[grade]
-                status.message = f'{grade} stability (score {assessment.score[j]:.3f})'
-                status.values = [
-                    KeyValue(key='grade', value=grade),
-                    KeyValue(key='score', value=_number(assessment.score[j])),
-                    KeyValue(key='index', value=_number(assessment.index[j])),
-                    KeyValue(key='acceleration', value=_number(assessment.acceleration[j])),
-                    KeyValue(key='deflection', value=_number(assessment.deflection[j])),
-                    KeyValue(key='moment_of_inertia',
-                             value=_number(assessment.moment_of_inertia[j])),
-                ]
+                status.message = f'{grade} stability (score {score:.3f})'
+                values = graded[j]
+                values[0].value = grade
+                values[1].value = repr(score)
+                values[2].value = repr(float(assessment.index[j]))
+                values[3].value = repr(float(assessment.acceleration[j]))
+                values[4].value = repr(float(assessment.deflection[j]))
+                values[5].value = repr(float(assessment.moment_of_inertia[j]))
             else:
-                status.level = DiagnosticStatus.STALE
                 age = assessment.age[j]
+                status.level = DiagnosticStatus.STALE
                 status.message = ('no valid data yet' if age == float('inf')
                                   else f'no valid data for {age:.2f} s')
-                status.values = [KeyValue(key='grade', value='stale')]
-            statuses.append(status)
+                values = stale[j]
+            if status.values is not values:
+                status.values = values
         return statuses
 
     def _array(self, statuses):
@@ -152,9 +170,11 @@ class MonitorNode(Node):
                               else self.get_clock().now().to_msg())
         return array
 
-    def _publish(self):
-        self._stability_pub.publish(self._array(self._statuses()))
-        self._last_publish = self._now()
+    def _publish(self, now=None):
+        now = self._now() if now is None else now
+        # The message objects are reused: publish() serialises them at once.
+        self._stability_pub.publish(self._array(self._fill(self._stability_set, now)))
+        self._last_publish = now
 
     def _watch(self):
         period = min(0.5, self._params.values['stale_timeout'] / 2)
@@ -163,9 +183,7 @@ class MonitorNode(Node):
 
     def _publish_diagnostics(self):
         prefix = self.get_fully_qualified_name().lstrip('/') + ': '
-        statuses = self._statuses()
-        for status in statuses:
-            status.name = prefix + status.name
+        statuses = list(self._fill(self._diagnostics_set, self._now()))
         statuses.append(self._input_status(prefix))
         self._diagnostics_pub.publish(self._array(statuses))
 

@@ -1,0 +1,142 @@
+"""
+Node benchmarks, real processes over DDS on loopback.
+
+- sim_node timing at rate_hz 100 and 1000: achieved rate and inter-arrival jitter seen by a
+  subscriber in another process (this one);
+- end to end: sim_node + monitor_node (stability_rate_hz 0) at 100 Hz and 1 kHz, and at 1 kHz
+  the minimal rclpy relay (bench/relay.py) in the monitor's place: fraction of joint states that
+  produce a /stability array, latency from the joint-state stamp to the array's arrival, CPU
+  share of each process;
+- scale: one sim_node with 96 joints (16 arms x 6) and one monitor_node at 100 Hz.
+
+``python -m bench.bench_nodes [--seconds S]``
+"""
+
+import argparse
+import sys
+import time
+
+from .common import percentile, report
+from .harness import CpuMeter, isolate, params_file, start, stop
+
+WARM_UP_S = 4.0
+
+
+def _collector():
+    import rclpy
+    from rclpy.node import Node
+    rclpy.init()
+    return rclpy, Node('bench_collector')
+
+
+def _spin(rclpy, node, seconds):
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+
+
+def sim_timing(rclpy, node, rate_hz, seconds):
+    """Return (achieved rate, jitter p50, p99, max [ms], sim CPU share)."""
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import JointState
+    arrivals = []
+    subscription = node.create_subscription(JointState, 'joint_states',
+                                            lambda _: arrivals.append(time.monotonic()),
+                                            qos_profile_sensor_data)
+    sim = start('crb_stability.sim_node', '--ros-args', '-p', f'rate_hz:={rate_hz}')
+    try:
+        _spin(rclpy, node, WARM_UP_S)
+        cpu = CpuMeter(sim=sim)
+        arrivals.clear()
+        _spin(rclpy, node, seconds)
+        shares = cpu.shares()
+    finally:
+        stop(sim)
+        node.destroy_subscription(subscription)
+    period = 1.0 / rate_hz
+    jitter = [abs(b - a - period) * 1e3 for a, b in zip(arrivals, arrivals[1:])]
+    rate = (len(arrivals) - 1) / (arrivals[-1] - arrivals[0])
+    return rate, percentile(jitter, 50), percentile(jitter, 99), max(jitter), shares['sim']
+
+
+def end_to_end(rclpy, node, rate_hz, seconds, consumer, n_joints=6, source='dual_encoder'):
+    """Return (kept fraction, latency p50, p99 [ms], sim CPU, consumer CPU, CPU per message)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    received = []
+
+    def on_array(msg):
+        received.append((time.time(), msg.header.stamp.sec, msg.header.stamp.nanosec))
+
+    subscription = node.create_subscription(DiagnosticArray, 'stability', on_array, 100)
+    values = {'rate_hz': float(rate_hz), 'stability_rate_hz': 0.0, 'deflection_source': source}
+    if n_joints != 6:
+        values.update(_tiled_values(n_joints))
+    path = params_file(values)
+    sim = start('crb_stability.sim_node', '--ros-args', '--params-file', path)
+    module = 'crb_stability.monitor_node' if consumer == 'monitor_node' else 'bench.relay'
+    other = start(module, '--ros-args', '--params-file', path)
+    try:
+        _spin(rclpy, node, WARM_UP_S)
+        cpu = CpuMeter(sim=sim, consumer=other)
+        received.clear()
+        _spin(rclpy, node, seconds)
+        shares = cpu.shares()
+    finally:
+        stop(sim, other)
+        node.destroy_subscription(subscription)
+    stamps = sorted({(sec, nsec) for _, sec, nsec in received})
+    first, last = (s[0] + 1e-9 * s[1] for s in (stamps[0], stamps[-1]))
+    expected = round((last - first) * rate_hz) + 1
+    latency = [(arrival - sec - 1e-9 * nsec) * 1e3 for arrival, sec, nsec in received]
+    messages = expected
+    per_message_us = shares['consumer'] * seconds / messages * 1e6
+    return (len(stamps) / expected, percentile(latency, 50), percentile(latency, 99),
+            shares['sim'], shares['consumer'], per_message_us)
+
+
+def _tiled_values(n_joints):
+    from crb_stability.params import read_params_file
+    values = read_params_file(None)
+    tiled = {key: [value[i % 6] for i in range(n_joints)]
+             for key, value in values.items() if isinstance(value, list) and len(value) == 6}
+    tiled['joint_names'] = [f'arm{i // 6 + 1}_joint_{i % 6 + 1}' for i in range(n_joints)]
+    return tiled
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description='node benchmarks')
+    parser.add_argument('--seconds', type=float, default=10.0, help='measurement window [s]')
+    args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    isolate()
+    rclpy, node = _collector()
+    try:
+        rows = []
+        for rate in (100, 1000):
+            measured = sim_timing(rclpy, node, rate, args.seconds)
+            rows.append((rate, measured[0], 100 * (measured[0] / rate - 1), *measured[1:]))
+        report('sim_timing', 'sim_node timing, seen by a subscriber in another process',
+               ('rate_hz', 'achieved [Hz]', 'error [%]', 'jitter p50 [ms]', 'jitter p99 [ms]',
+                'jitter max [ms]', 'sim CPU [core]'), rows)
+        rows = []
+        for rate, consumer, joints, source in (
+                (100, 'relay', 6, '-'), (100, 'monitor_node', 6, 'dual_encoder'),
+                (1000, 'relay', 6, '-'),
+                (1000, 'monitor_node', 6, 'torque_sensor'),
+                (1000, 'monitor_node', 6, 'dual_encoder'),
+                (100, 'monitor_node', 96, 'dual_encoder')):
+            measured = end_to_end(rclpy, node, rate, args.seconds, consumer, joints,
+                                  source if source != '-' else 'dual_encoder')
+            rows.append((rate, joints, consumer, source, *measured))
+        report('end_to_end', 'End to end: sim_node -> consumer -> /stability (rate 0)',
+               ('rate_hz', 'joints', 'consumer', 'deflection source', 'kept fraction',
+                'latency p50 [ms]',
+                'latency p99 [ms]', 'sim CPU [core]', 'consumer CPU [core]',
+                'consumer CPU per message [us]'), rows)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,55 @@
+"""
+The baseline of the end-to-end benchmark: the least an rclpy node can do per joint state.
+
+Answers every ``joint_states`` message with a DiagnosticArray of the same shape as
+monitor_node's (one status per joint, six KeyValues each, stamped with the joint state's
+stamp), computing nothing. ``python -m bench.relay``.
+"""
+
+import sys
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+
+KEYS = ('grade', 'score', 'index', 'acceleration', 'deflection', 'moment_of_inertia')
+
+
+class Relay(Node):
+    """Subscribe joint_states, publish a same-shaped stability array per message."""
+
+    def __init__(self):
+        super().__init__('relay')
+        qos = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
+                         reliability=ReliabilityPolicy.BEST_EFFORT)
+        self.create_subscription(JointState, 'joint_states', self._on_joint_state, qos)
+        self._publisher = self.create_publisher(DiagnosticArray, 'stability', 10)
+
+    def _on_joint_state(self, msg):
+        array = DiagnosticArray()
+        array.header.stamp = msg.header.stamp
+        array.status = [DiagnosticStatus(level=DiagnosticStatus.OK, name=name, message='ok',
+                                         hardware_id='relay',
+                                         values=[KeyValue(key=k, value='0.0') for k in KEYS])
+                        for name in msg.name]
+        self._publisher.publish(array)
+
+
+def main():
+    rclpy.init()
+    node = Relay()
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
