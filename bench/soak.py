@@ -64,10 +64,10 @@ def main(argv=None):
         node.destroy_node()
         rclpy.try_shutdown()
     growth = rows[-1][1] - rows[0][1] if rows else float('nan')
+    headers = ('minute', 'monitor RSS [MB]', 'sim RSS [MB]', 'arrays so far',
+               'dropped fraction (period)', 'stale events so far')
     report('soak', f'Soak: sim_node + monitor_node at {args.rate_hz:g} Hz, '
-           f'{args.minutes:g} min', ('minute', 'monitor RSS [MB]', 'sim RSS [MB]',
-                                      'arrays so far', 'dropped fraction (period)',
-                                      'stale events so far'), rows,
+           f'{args.minutes:g} min', headers, rows,
            {'monitor RSS growth from first report [MB]': round(growth, 2)})
     return 0
 

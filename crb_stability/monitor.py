@@ -126,8 +126,14 @@ class StabilityMonitor:
         self._newest_stamp = np.nan
         self._last_motor_stamp = None
         self.received = {'joint_states': 0, 'motor_states': 0}
+        self.accepted = {'joint_states': 0, 'motor_states': 0}
         self.rejected = dict.fromkeys(REJECTION_REASONS, 0)
         self._layout_cache = {}
+
+    @property
+    def newest_stamp(self):
+        """Return the stamp of the newest joint state used [s], NaN before the first."""
+        return self._newest_stamp
 
     @property
     def estimator_restarts(self):
@@ -160,8 +166,9 @@ class StabilityMonitor:
             return 'no_known_joints'
         layout = (np.array(columns), np.array([self._index_of[key[c]] for c in columns]),
                   len(columns) != len(key))
-        if len(self._layout_cache) < 64:
-            self._layout_cache[key] = layout
+        if len(self._layout_cache) >= 64:      # many layouts: a flood of garbage names
+            self._layout_cache.clear()
+        self._layout_cache[key] = layout
         return layout
 
     def _count(self, reason):
@@ -188,6 +195,7 @@ class StabilityMonitor:
         values[joints] = np.asarray(position, dtype=float)[columns]
         values[~np.isfinite(values)] = np.nan
         self._motor.push(stamp, values)
+        self.accepted['motor_states'] += 1
         if unknown:
             self._count('unknown_joint')
         return None
@@ -244,6 +252,7 @@ class StabilityMonitor:
             else:
                 self._count('non_finite')
         self._newest_stamp = stamp
+        self.accepted['joint_states'] += 1
         self._deflection_angle[finite] = beta[finite]
         self._last_valid_arrival[finite] = arrival
         return None

@@ -47,13 +47,14 @@ class MonitorNode(Node):
 
     NODE_NAME = 'monitor_node'
 
-    def __init__(self):
-        super().__init__(self.NODE_NAME)
+    def __init__(self, **node_options):
+        super().__init__(self.NODE_NAME, **node_options)
         values = declare_parameters(self, SPECS, read_params_file(default_params_path()))
         self._monitor = build_monitor(values)
         self._params = ValidatedParameters(self, SPECS, values, self._apply, check=build_monitor)
         self._names = list(self._monitor.robot.joint_names)
         self._newest_stamp_msg = None
+        self._rate_window = None
         self._last_publish = None
         sensor_qos = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                                 reliability=ReliabilityPolicy.BEST_EFFORT)
@@ -196,10 +197,23 @@ class MonitorNode(Node):
         status.message = f'{rejected} messages rejected' if rejected else 'all input valid'
         status.values = [KeyValue(key=f'received_{topic}', value=str(count))
                          for topic, count in monitor.received.items()]
+        status.values += [KeyValue(key=f'accepted_{topic}', value=str(count))
+                          for topic, count in monitor.accepted.items()]
         status.values += [KeyValue(key=f'rejected_{reason}', value=str(count))
                           for reason, count in monitor.rejected.items()]
         status.values.append(KeyValue(key='estimator_restarts',
                                       value=str(monitor.estimator_restarts)))
+        # Accepted joint states per second since the previous input status.
+        now = self._now()
+        accepted = monitor.accepted['joint_states']
+        if self._rate_window is not None:
+            then, count = self._rate_window
+            rate = (accepted - count) / (now - then) if now > then else 0.0
+            status.values.append(KeyValue(key='input_rate_hz', value=repr(rate)))
+        self._rate_window = (now, accepted)
+        newest = monitor.newest_stamp
+        status.values.append(KeyValue(key='last_valid_stamp',
+                                      value=repr(newest) if newest == newest else 'none'))
         return status
 
 

@@ -33,8 +33,8 @@ class SimNode(Node):
 
     NODE_NAME = 'sim_node'
 
-    def __init__(self):
-        super().__init__(self.NODE_NAME)
+    def __init__(self, **node_options):
+        super().__init__(self.NODE_NAME, **node_options)
         specs = ROBOT_SPECS + SIM_SPECS
         defaults_path = default_params_path()
         values = declare_parameters(self, specs, read_params_file(defaults_path))
