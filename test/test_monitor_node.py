@@ -142,7 +142,8 @@ def test_malformed_flood_leaves_the_monitor_alive_and_publishing(start_node, lis
     listener.spin_for(3.0)
     assert monitor.alive()
     assert len(arrays) >= 20
-    counts = {kv.key: int(kv.value) for kv in diagnostics[-1][1].status[-1].values}
+    counts = {kv.key: int(kv.value) for kv in diagnostics[-1][1].status[-1].values
+              if kv.key.startswith(('rejected_', 'received_', 'accepted_'))}
     assert counts['rejected_length_mismatch'] > 0 and counts['rejected_duplicate_names'] > 0
     assert counts['rejected_no_known_joints'] > 0 and counts['rejected_empty_name'] > 0
     assert diagnostics[-1][1].status[-1].level == b'\x01'
