@@ -47,7 +47,7 @@ FUZZY_SPECS = tuple(
                  '<deflection> -> <stability>", e.g. "low low high -> low".')])
 
 
-_GAUSS_OFFSET = 1.0 / np.sqrt(3.0)
+_GAUSS_SIGNS = np.array([-1.0, 1.0])[:, None, None] / np.sqrt(3.0)
 _BIG, _SMALL = 1e150, 1e-150
 
 
@@ -287,6 +287,9 @@ class StabilityClassifier:
                         fixed.append(starts[i] + level * runs[i])
         self._fixed_points = np.clip(np.unique(fixed), lower, upper)[:, None]      # (F, 1)
         sloped = runs != 0.0
+        ends = starts + runs
+        self._edges_leave_universe = bool(np.any(np.minimum(starts, ends) < lower)
+                                          or np.any(np.maximum(starts, ends) > upper))
         self._edge_starts = starts[sloped][:, None, None]                          # (E, 1, 1)
         self._edge_runs = runs[sloped][:, None, None]
         segments = self._fixed_points.shape[0] + 3 * int(sloped.sum()) - 1
@@ -385,28 +388,29 @@ class StabilityClassifier:
         fixed = self._fixed_points.shape[0]
         points = np.empty((fixed + self._edge_starts.shape[0] * strengths.shape[0], n))
         points[:fixed] = self._fixed_points
-        moving = (self._edge_starts + strengths * self._edge_runs).reshape(-1, n)
-        np.minimum(np.maximum(moving, lower), upper, out=points[fixed:])
+        moving = points[fixed:].reshape(self._edge_starts.shape[0], strengths.shape[0], n)
+        np.multiply(strengths, self._edge_runs, out=moving)
+        moving += self._edge_starts
+        if self._edges_leave_universe:
+            np.minimum(np.maximum(moving, lower, out=moving), upper, out=moving)
         points.sort(axis=0)
         left = points[:-1]
         half = 0.5 * (points[1:] - left)                                          # (S, N)
         # The set is linear inside each segment (it may jump at a vertical edge, on a segment
         # end), so two-point Gauss-Legendre quadrature (exact to degree 3) gives its area and
         # first moment exactly, from samples strictly inside the segments.
-        middle = left + half
-        offset = half * _GAUSS_OFFSET
-        samples = np.concatenate([middle - offset, middle + offset])               # (2S, N)
-        weights = np.concatenate([half, half])
-        clipped = np.minimum(self._output_terms(samples.reshape(1, -1)).reshape(
-            -1, samples.shape[0], n), strengths[:, None, :])                     # (3, 2S, N)
+        samples = (left + half) + half * _GAUSS_SIGNS                              # (2, S, N)
+        membership = self._output_terms(samples.reshape(1, -1))
+        clipped = np.minimum(membership.reshape((-1,) + samples.shape),
+                             strengths[:, None, None, :])                         # (3, 2, S, N)
         aggregated = clipped[0]
         for term in clipped[1:]:
             aggregated = np.maximum(aggregated, term)
-        weighted = weights * aggregated
+        weighted = (aggregated * half).reshape(-1, n)                               # (2S, N)
         area = self._sample_ones @ weighted
-        moment = self._sample_ones @ (weighted * samples)
-        fired = area > 0.0
-        return np.where(fired, moment / np.where(fired, area, 1.0), lower)
+        moment = self._sample_ones @ (weighted * samples.reshape(-1, n))
+        score = np.full(n, lower)
+        return np.divide(moment, area, out=score, where=area > 0.0)
 
     def grade_of(self, score):
         """Return the output term ('low'/'medium'/'high') with the largest membership at score."""

@@ -75,6 +75,24 @@ class Assessment(NamedTuple):
     stamp: float                   #: stamp of the newest joint state used [s], or NaN
 
 
+class _Layout(NamedTuple):
+    """Where the joints of a message's name list go."""
+
+    columns: np.ndarray   # message positions of configured joints
+    joints: np.ndarray    # their joint indices
+    unknown: bool         # the message names joints that are not configured
+    identity: bool        # the message names exactly the configured joints, in order
+    present: np.ndarray   # bool (n,): joints in the message
+
+    def scatter(self, values, n_joints):
+        """Return the message values per joint (n,), NaN for joints not in the message."""
+        if self.identity:
+            return np.array(values, dtype=float)
+        out = np.full(n_joints, np.nan)
+        out[self.joints] = np.asarray(values, dtype=float)[self.columns]
+        return out
+
+
 class _MotorHistory:
     """The last few motor-side positions, to match joint states by stamp."""
 
@@ -164,8 +182,11 @@ class StabilityMonitor:
         columns = [c for c, name in enumerate(key) if name in self._index_of]
         if not columns:
             return 'no_known_joints'
-        layout = (np.array(columns), np.array([self._index_of[key[c]] for c in columns]),
-                  len(columns) != len(key))
+        joints = np.array([self._index_of[key[c]] for c in columns])
+        present = np.zeros(self.robot.n_joints, dtype=bool)
+        present[joints] = True
+        identity = key == self.robot.joint_names
+        layout = _Layout(np.array(columns), joints, len(columns) != len(key), identity, present)
         if len(self._layout_cache) >= 64:      # many layouts: a flood of garbage names
             self._layout_cache.clear()
         self._layout_cache[key] = layout
@@ -190,13 +211,11 @@ class StabilityMonitor:
                 <= self.settings.max_sample_gap:
             return self._count('stamp_not_increasing')
         self._last_motor_stamp = stamp
-        columns, joints, unknown = layout
-        values = np.full(self.robot.n_joints, np.nan)
-        values[joints] = np.asarray(position, dtype=float)[columns]
+        values = layout.scatter(position, self.robot.n_joints)
         values[~np.isfinite(values)] = np.nan
         self._motor.push(stamp, values)
         self.accepted['motor_states'] += 1
-        if unknown:
+        if layout.unknown:
             self._count('unknown_joint')
         return None
 
@@ -225,28 +244,21 @@ class StabilityMonitor:
         layout = self._layout(names, arrays, need_effort=torque)
         if isinstance(layout, str):
             return self._count(layout)
-        columns, joints, unknown = layout
         n = self.robot.n_joints
-        link_velocity = np.full(n, np.nan)
-        link_velocity[joints] = np.asarray(velocity, dtype=float)[columns]
+        link_velocity = layout.scatter(velocity, n)
         if torque:
-            beta = np.full(n, np.nan)
-            beta[joints] = (np.asarray(effort, dtype=float)[columns]
-                            / self.robot.joint_stiffness[joints])
+            beta = layout.scatter(effort, n) / self.robot.joint_stiffness
         else:
-            link_position = np.full(n, np.nan)
-            link_position[joints] = np.asarray(position, dtype=float)[columns]
             motor_position = self._motor.nearest(stamp, self.settings.motor_state_max_age)
-            beta = (link_position - motor_position if motor_position is not None
+            beta = (layout.scatter(position, n) - motor_position if motor_position is not None
                     else np.full(n, np.nan))
         finite = np.isfinite(link_velocity) & np.isfinite(beta)
-        present = np.zeros(n, dtype=bool)
-        present[joints] = True
-        if not self._velocity_fit.push(stamp, np.where(finite, link_velocity, np.nan)):
+        link_velocity[~finite] = np.nan
+        if not self._velocity_fit.push(stamp, link_velocity):
             return self._count('stamp_not_increasing')
-        if unknown:
+        if layout.unknown:
             self._count('unknown_joint')
-        if np.any(present & ~finite):
+        if not finite[layout.present].all():
             if not torque and motor_position is None:
                 self._count('no_motor_state')
             else:
@@ -273,8 +285,7 @@ class StabilityMonitor:
         """
         # Keep the last estimate through an estimator restart (until the joint goes stale).
         estimate = self._velocity_fit.estimate(1)
-        fresh = np.isfinite(estimate)
-        self._link_acceleration[fresh] = estimate[fresh]
+        np.copyto(self._link_acceleration, estimate, where=np.isfinite(estimate))
         length = self.robot.link_length
         acceleration = np.abs(self._link_acceleration) * length
         deflection = np.abs(self._deflection_angle) * length

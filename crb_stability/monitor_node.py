@@ -141,22 +141,23 @@ class MonitorNode(Node):
     def _fill(self, status_set, now):
         """Update a status set from an assessment at ``now``; return its statuses."""
         statuses, graded, stale = status_set
-        assessment = self._monitor.assess(now)
-        for j, status in enumerate(statuses):
-            if assessment.valid[j]:
-                grade = str(assessment.grade[j])
-                score = float(assessment.score[j])
+        a = self._monitor.assess(now)
+        rows = zip(a.valid.tolist(), a.grade.tolist(), a.score.tolist(), a.index.tolist(),
+                   a.acceleration.tolist(), a.deflection.tolist(),
+                   a.moment_of_inertia.tolist(), a.age.tolist())
+        for j, (status, row) in enumerate(zip(statuses, rows)):
+            valid, grade, score, index, acceleration, deflection, inertia, age = row
+            if valid:
                 status.level = LEVEL_OF_GRADE[grade]
                 status.message = f'{grade} stability (score {score:.3f})'
                 values = graded[j]
                 values[0].value = grade
                 values[1].value = repr(score)
-                values[2].value = repr(float(assessment.index[j]))
-                values[3].value = repr(float(assessment.acceleration[j]))
-                values[4].value = repr(float(assessment.deflection[j]))
-                values[5].value = repr(float(assessment.moment_of_inertia[j]))
+                values[2].value = repr(index)
+                values[3].value = repr(acceleration)
+                values[4].value = repr(deflection)
+                values[5].value = repr(inertia)
             else:
-                age = assessment.age[j]
                 status.level = DiagnosticStatus.STALE
                 status.message = ('no valid data yet' if age == float('inf')
                                   else f'no valid data for {age:.2f} s')
