@@ -142,20 +142,16 @@ class SimNode(Node):
         else:
             noise = np.zeros((4, n))
         stamp_msg = stamp.to_msg()
-        motor = JointState()
-        motor.header.stamp = stamp_msg
-        motor.name = self._names
-        motor.position = (out.motor_position + noise[2]).tolist()
-        motor.velocity = (out.motor_velocity + noise[3]).tolist()
-        motor.effort = out.motor_torque.tolist()
-        self._motor_pub.publish(motor)
-        joint = JointState()
-        joint.header.stamp = stamp_msg
-        joint.name = self._names
-        joint.position = (out.link_position + noise[0]).tolist()
-        joint.velocity = (out.link_velocity + noise[1]).tolist()
-        joint.effort = out.spring_torque.tolist()
-        self._joint_pub.publish(joint)
+        self._motor_pub.publish(self._message(stamp_msg, out.motor_position + noise[2],
+                                              out.motor_velocity + noise[3], out.motor_torque))
+        self._joint_pub.publish(self._message(stamp_msg, out.link_position + noise[0],
+                                              out.link_velocity + noise[1], out.spring_torque))
+
+    def _message(self, stamp_msg, position, velocity, effort):
+        msg = JointState(name=self._names, position=position.tolist(),
+                         velocity=velocity.tolist(), effort=effort.tolist())
+        msg.header.stamp = stamp_msg
+        return msg
 
 
 main = main_for(SimNode)

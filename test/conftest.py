@@ -121,6 +121,14 @@ class Listener:
             rclpy.spin_once(self.node, timeout_sec=0.01)
         return condition()
 
+    def rate(self, received, seconds=2.0, settle=0.5):
+        """Return messages per second arriving in ``received`` over ``seconds``, after settling."""
+        self.spin_for(settle)
+        received.clear()
+        start = time.monotonic()
+        self.spin_for(seconds)
+        return len(received) / (time.monotonic() - start)
+
     def call(self, srv_type, name, request, timeout=10.0):
         """Call a service and return its response (fails the test on timeout)."""
         import rclpy

@@ -29,12 +29,15 @@ def test_stability_reports_every_joint_with_all_keys(start_node, listener):
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
     arrays = listener.subscribe(DiagnosticArray, 'stability')
-    joints = listener.subscribe(JointState, 'joint_states')
+    # A deep queue: every joint state the monitor saw must reach this listener too.
+    joints = listener.subscribe(JointState, 'joint_states', qos=1000)
     diagnostics = listener.subscribe(DiagnosticArray, '/diagnostics')
     start_node('sim_node')
     start_node('monitor_node')
-    assert listener.spin_until(lambda: arrays and _graded(arrays[-1][1]), STARTUP_TIMEOUT_S)
-    listener.spin_for(1.5)
+    # Discovery is per pair of processes: wait until this listener hears the simulator too.
+    assert listener.spin_until(lambda: joints and arrays and _graded(arrays[-1][1]),
+                               STARTUP_TIMEOUT_S)
+    assert listener.rate(arrays) == pytest.approx(10.0, rel=0.15)
     robot = load_robot_params()
     joint_stamps = {(m.header.stamp.sec, m.header.stamp.nanosec) for _, m in joints}
     graded = [m for _, m in arrays if _graded(m)]
@@ -55,9 +58,6 @@ def test_stability_reports_every_joint_with_all_keys(start_node, listener):
     assert listener.spin_until(lambda: diagnostics, 5.0)
     names = [s.name for s in diagnostics[-1][1].status]
     assert names == [f'monitor_node: {j}' for j in robot.joint_names] + ['monitor_node: input']
-    arrival = [t for t, m in arrays]
-    rate = (len(arrival) - 1) / (arrival[-1] - arrival[0])
-    assert rate == pytest.approx(10.0, rel=0.15)
 
 
 def test_stale_before_data_then_when_the_simulator_dies_and_back_when_it_restarts(
@@ -85,12 +85,13 @@ def test_stale_before_data_then_when_the_simulator_dies_and_back_when_it_restart
 def test_rate_zero_gives_one_array_per_joint_state(start_node, listener, tmp_path):
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
-    arrays = listener.subscribe(DiagnosticArray, 'stability')
-    joints = listener.subscribe(JointState, 'joint_states')
+    arrays = listener.subscribe(DiagnosticArray, 'stability', qos=1000)
+    joints = listener.subscribe(JointState, 'joint_states', qos=1000)
     start_node('sim_node')
     start_node('monitor_node', '--ros-args', '--params-file',
                _params_file(tmp_path, stability_rate_hz=0))
-    assert listener.spin_until(lambda: arrays and _graded(arrays[-1][1]), STARTUP_TIMEOUT_S)
+    assert listener.spin_until(lambda: joints and arrays and _graded(arrays[-1][1]),
+                               STARTUP_TIMEOUT_S)
     listener.spin_for(1.0)
     joints.clear()
     arrays.clear()
@@ -98,6 +99,7 @@ def test_rate_zero_gives_one_array_per_joint_state(start_node, listener, tmp_pat
     joint_stamps = [(m.header.stamp.sec, m.header.stamp.nanosec) for _, m in joints]
     array_stamps = {(m.header.stamp.sec, m.header.stamp.nanosec) for _, m in arrays}
     # Messages in flight at the window edges aside, every joint state has its array.
+    assert len(joint_stamps) > 250                 # 3 s at 100 Hz
     covered = sum(stamp in array_stamps for stamp in joint_stamps[5:-5])
     assert covered >= 0.98 * len(joint_stamps[5:-5])
 
@@ -108,10 +110,7 @@ def test_rate_override_through_params_file(start_node, listener, tmp_path):
     start_node('monitor_node', '--ros-args', '--params-file',
                _params_file(tmp_path, stability_rate_hz=25.0))
     assert listener.spin_until(lambda: len(arrays) > 5, STARTUP_TIMEOUT_S)
-    arrays.clear()
-    start = time.monotonic()
-    listener.spin_for(2.0)
-    assert len(arrays) / (time.monotonic() - start) == pytest.approx(25.0, rel=0.1)
+    assert listener.rate(arrays, settle=0.0) == pytest.approx(25.0, rel=0.1)
 
 
 def test_malformed_flood_leaves_the_monitor_alive_and_publishing(start_node, listener):

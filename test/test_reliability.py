@@ -1,7 +1,5 @@
 """Faults, restarts and runtime parameter changes, with real processes over DDS."""
 
-import time
-
 from crb_stability.params import load_robot_params, read_params_file
 import numpy as np
 import pytest
@@ -63,14 +61,14 @@ def test_simulator_restart_grades_within_one_window_without_a_spike(start_node, 
     assert listener.spin_until(lambda: arrays and all(s.level == STALE
                                                       for s in arrays[-1][1].status),
                                DEFAULTS['stale_timeout'] + 1.0)
+    last_old_stamp = max(_stamp(a) for _, a in arrays)
     joints.clear()
     arrays.clear()
     start_node('sim_node')
-    assert listener.spin_until(lambda: _graded(arrays), STARTUP_TIMEOUT_S)
+    assert listener.spin_until(lambda: joints and _graded(arrays), STARTUP_TIMEOUT_S)
     # At stability_rate_hz 0 every joint state the monitor takes gives an array stamped with
     # it (STALE or not), so the first new stamp it saw is known whatever discovery took.
-    restarted = min(_stamp(m) for _, m in joints)
-    first_seen = min(_stamp(a) for _, a in arrays if _stamp(a) >= restarted)
+    first_seen = min(_stamp(a) for _, a in arrays if _stamp(a) > last_old_stamp)
     first_graded = min(_stamp(a) for _, a in arrays
                        if all(s.level != STALE for s in a.status))
     # Graded again from the new samples alone, within one estimation window of stamps.
@@ -89,11 +87,7 @@ def test_monitor_parameters_change_at_runtime_or_are_rejected(start_node, listen
     assert listener.spin_until(lambda: _graded(arrays), STARTUP_TIMEOUT_S)
     result, = listener.set_parameters('/monitor_node', stability_rate_hz=25.0)
     assert result.successful
-    listener.spin_for(0.5)
-    arrays.clear()
-    start = time.monotonic()
-    listener.spin_for(2.0)
-    assert len(arrays) / (time.monotonic() - start) == pytest.approx(25.0, rel=0.15)
+    assert listener.rate(arrays) == pytest.approx(25.0, rel=0.15)
     for name, value in (('stale_timeout', -1.0), ('stability_rate_hz', float('nan')),
                         ('deflection_source', 'laser'), ('estimation_polyorder', 0),
                         ('fuzzy.acceleration.universe', [5.0, 1.0])):

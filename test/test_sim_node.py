@@ -22,12 +22,7 @@ def test_publishes_joint_and_motor_states_at_rate(start_node, listener):
     motors = listener.subscribe(JointState, 'motor_states')
     start_node('sim_node', '--ros-args', '-p', 'sensor_noise_std:=0.0')
     assert listener.spin_until(lambda: joints and motors, STARTUP_TIMEOUT_S)
-    listener.spin_for(0.5)
-    joints.clear()
-    start = time.monotonic()
-    listener.spin_for(3.0)
-    elapsed = time.monotonic() - start
-    assert len(joints) / elapsed == pytest.approx(100.0, rel=0.05)
+    assert listener.rate(joints, 3.0) == pytest.approx(100.0, rel=0.05)
 
     robot = load_robot_params()
     names = list(robot.joint_names)
@@ -65,11 +60,7 @@ def test_params_file_overrides_rate_and_joint_names(start_node, listener, tmp_pa
     joints = listener.subscribe(JointState, 'joint_states')
     start_node('sim_node', '--ros-args', '--params-file', str(_two_joint_file(tmp_path)))
     assert listener.spin_until(lambda: joints, STARTUP_TIMEOUT_S)
-    listener.spin_for(0.5)
-    joints.clear()
-    start = time.monotonic()
-    listener.spin_for(3.0)
-    assert len(joints) / (time.monotonic() - start) == pytest.approx(50.0, rel=0.05)
+    assert listener.rate(joints, 3.0) == pytest.approx(50.0, rel=0.05)
     assert all(list(m.name) == ['shoulder', 'elbow'] and len(m.position) == 2
                for _, m in joints)
 
@@ -122,11 +113,7 @@ def test_runtime_parameter_changes_are_validated(start_node, listener):
     # A valid rate change takes effect at once.
     faster, = listener.set_parameters('/sim_node', rate_hz=200.0)
     assert faster.successful
-    listener.spin_for(0.5)
-    joints.clear()
-    start = time.monotonic()
-    listener.spin_for(2.0)
-    assert len(joints) / (time.monotonic() - start) == pytest.approx(200.0, rel=0.05)
+    assert listener.rate(joints) == pytest.approx(200.0, rel=0.05)
 
 
 def test_voltage_commands_drive_the_motors_and_bad_ones_are_rejected(start_node, listener):
