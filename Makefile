@@ -28,9 +28,10 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest
 
-## Run the benchmarks (not part of CI).
+## Run the benchmarks, a 10-minute soak last (not part of CI). Skip the soak:
+## make bench ARGS="--soak-minutes 0"
 bench: $(STAMP)
-	$(PY) -m bench.run_all
+	$(PY) -m bench.run_all $(ARGS)
 
 clean:
 	rm -rf $(VENV) build install log .pytest_cache

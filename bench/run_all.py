@@ -1,18 +1,26 @@
 """
 Run every benchmark in turn; each prints its table and writes bench/results/<name>.json.
 
-The soak run is separate (``python -m bench.soak --minutes 10``): it takes ten minutes.
+``python -m bench.run_all [--soak-minutes M]``: the soak (memory over time at 1 kHz) runs
+last, 10 minutes by default; 0 skips it.
 """
 
+import argparse
 import sys
 
-from . import bench_fuzzy, bench_nodes, bench_simulation
+from . import bench_fuzzy, bench_nodes, bench_simulation, soak
 
 
-def main():
+def main(argv=None):
+    parser = argparse.ArgumentParser(description='run every benchmark')
+    parser.add_argument('--soak-minutes', type=float, default=10.0,
+                        help='length of the soak run (0 skips it)')
+    args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     bench_fuzzy.main()
     bench_simulation.main()
     bench_nodes.main([])
+    if args.soak_minutes > 0:
+        soak.main(['--minutes', str(args.soak_minutes)])
     return 0
 
 

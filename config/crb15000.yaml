@@ -61,6 +61,9 @@
     # 125, 125, 140, 200, 200, 200 deg/s [rad/s]
     velocity_limit: [2.18166156, 2.18166156, 2.44346095, 3.49065850, 3.49065850, 3.49065850]
 
+    # ---- both nodes ------------------------------------------------------------------------
+    diagnostics_period: 1.0        # period of each node's statuses on /diagnostics [s]
+
     # ---- sim_node ----------------------------------------------------------------------------
     rate_hz: 100.0                 # integration and publish rate [Hz]; sustains 1000
     sensor_noise_std: 1.0e-5       # Gaussian noise on published positions [rad] and velocities [rad/s]; 0 = off
@@ -82,7 +85,6 @@
     estimation_polyorder: 2        # its degree
     max_sample_gap: 0.5            # a longer stamp gap (or jump back) restarts the estimator [s]
     motor_state_max_age: 0.05      # joint/motor state stamp matching tolerance [s]
-    diagnostics_period: 1.0        # period of the copies on /diagnostics [s]
 
     # ---- monitor_node: Mamdani fuzzy inference [T6] ------------------------------------------
     # Inputs per link: tip acceleration |alpha| L [m/s^2], moment of inertia [kg m^2] (Table 5

@@ -21,14 +21,14 @@ from sensor_msgs.msg import JointState
 from .fuzzy import FUZZY_SPECS, StabilityClassifier
 from .monitor import MonitorSettings, REJECTION_REASONS, StabilityMonitor
 from .node_support import declare_parameters, main_for, ValidatedParameters
-from .params import default_params_path, MONITOR_SPECS, read_params_file, ROBOT_SPECS, \
-    RobotParams
+from .params import default_params_path, MONITOR_SPECS, NODE_SPECS, read_params_file, \
+    ROBOT_SPECS, RobotParams
 
 WARN_THROTTLE_S = 5.0
 VALUE_KEYS = ('grade', 'score', 'index', 'acceleration', 'deflection', 'moment_of_inertia')
 LEVEL_OF_GRADE = {'high': DiagnosticStatus.OK, 'medium': DiagnosticStatus.WARN,
                   'low': DiagnosticStatus.ERROR}
-SPECS = ROBOT_SPECS + MONITOR_SPECS + FUZZY_SPECS
+SPECS = ROBOT_SPECS + MONITOR_SPECS + NODE_SPECS + FUZZY_SPECS
 
 
 def _stamp_seconds(stamp):

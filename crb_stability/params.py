@@ -153,8 +153,12 @@ MONITOR_SPECS = (
     ParamSpec('motor_state_max_age', 'float', 's', 'Largest stamp difference between a joint '
               'state and the motor state it is matched with.', low=0.0, low_open=True,
               high=10.0),
-    ParamSpec('diagnostics_period', 'float', 's', 'Period of the copies on /diagnostics.',
-              low=0.0, low_open=True, high=3600.0),
+)
+
+#: Declared by both nodes.
+NODE_SPECS = (
+    ParamSpec('diagnostics_period', 'float', 's', "Period of the node's statuses on "
+              '/diagnostics.', low=0.0, low_open=True, high=3600.0),
 )
 
 
@@ -197,7 +201,7 @@ def validate(values, specs):
 
 
 def _spec_by_name(name):
-    for spec in ROBOT_SPECS + SIM_SPECS + MONITOR_SPECS:
+    for spec in ROBOT_SPECS + SIM_SPECS + MONITOR_SPECS + NODE_SPECS:
         if spec.name == name:
             return spec
     raise KeyError(name)

@@ -10,8 +10,11 @@ Publishes (relative names, so ``--ros-args -r __ns:=/arm3`` moves them):
 
 Subscribes ``motor_voltages`` (std_msgs/Float64MultiArray, one voltage per joint [V]); a fresh
 command overrides the built-in profile, which takes over again after ``command_timeout``.
+Every ``diagnostics_period`` its own status goes to ``/diagnostics`` (``sim_node: input``):
+commands received, accepted and rejected per reason, joint-limit warnings, skipped steps.
 """
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -20,10 +23,13 @@ from std_msgs.msg import Float64MultiArray
 
 from .dynamics import FlexibleJointArm
 from .node_support import declare_parameters, main_for, ValidatedParameters
-from .params import default_params_path, read_params_file, ROBOT_SPECS, RobotParams, SIM_SPECS
+from .params import default_params_path, NODE_SPECS, read_params_file, ROBOT_SPECS, \
+    RobotParams, SIM_SPECS
 from .profiles import voltage_profile
 
 WARN_THROTTLE_S = 5.0
+#: Reasons a motor_voltages command is rejected (counted per reason on /diagnostics).
+COMMAND_REJECTIONS = ('length_mismatch', 'non_finite')
 #: Most model steps integrated in one timer callback; a longer stall skips ahead instead.
 MAX_CATCH_UP_STEPS = 1000
 
@@ -35,7 +41,7 @@ class SimNode(Node):
 
     def __init__(self, **node_options):
         super().__init__(self.NODE_NAME, **node_options)
-        specs = ROBOT_SPECS + SIM_SPECS
+        specs = ROBOT_SPECS + SIM_SPECS + NODE_SPECS
         defaults_path = default_params_path()
         values = declare_parameters(self, specs, read_params_file(defaults_path))
         self._robot = RobotParams.from_values(values)
@@ -45,7 +51,8 @@ class SimNode(Node):
         n = self._robot.n_joints
         self._state = np.zeros((n, 4))
         self._command = None            # (receive time, voltages)
-        self.rejected_commands = 0
+        self.commands = {'received': 0, 'accepted': 0}
+        self.rejected_commands = dict.fromkeys(COMMAND_REJECTIONS, 0)
         self.limit_violations = 0
         self.skipped_steps = 0
         self._rng = np.random.default_rng(None if values['noise_seed'] < 0
@@ -53,6 +60,8 @@ class SimNode(Node):
         self._joint_pub = self.create_publisher(JointState, 'joint_states', 10)
         self._motor_pub = self.create_publisher(JointState, 'motor_states', 10)
         self.create_subscription(Float64MultiArray, 'motor_voltages', self._on_voltages, 10)
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._diagnostics_timer = None
         self._timer = None
         self._dt = None
         self._model_time_offset = 0.0
@@ -77,17 +86,25 @@ class SimNode(Node):
             if self._timer is not None:
                 self.destroy_timer(self._timer)
             self._timer = self.create_timer(dt, self._tick)
+        if self._diagnostics_timer is not None:
+            self.destroy_timer(self._diagnostics_timer)
+        self._diagnostics_timer = self.create_timer(values['diagnostics_period'],
+                                                    self._publish_diagnostics)
 
     def _on_voltages(self, msg):
+        self.commands['received'] += 1
         data = np.asarray(msg.data, dtype=float)
         n = self._robot.n_joints
-        if data.shape != (n,) or not np.all(np.isfinite(data)):
-            self.rejected_commands += 1
+        reason = ('length_mismatch' if data.shape != (n,) else
+                  'non_finite' if not np.all(np.isfinite(data)) else None)
+        if reason is not None:
+            self.rejected_commands[reason] += 1
             self.get_logger().warn(
-                f'rejected motor_voltages command #{self.rejected_commands}: expected {n} finite '
-                f'values [V], got {data.size} ({data.tolist()[:n + 1]})',
-                throttle_duration_sec=WARN_THROTTLE_S)
+                f'rejected motor_voltages command ({reason}, {self.rejected_commands[reason]} so '
+                f'far): expected {n} finite values [V], got {data.size} '
+                f'({data.tolist()[:n + 1]})', throttle_duration_sec=WARN_THROTTLE_S)
             return
+        self.commands['accepted'] += 1
         vmax = self._robot.armature_voltage_max
         self._command = (self.get_clock().now(), np.clip(data, -vmax, vmax))
 
@@ -152,6 +169,24 @@ class SimNode(Node):
                          velocity=velocity.tolist(), effort=effort.tolist())
         msg.header.stamp = stamp_msg
         return msg
+
+    def _publish_diagnostics(self):
+        """Publish the node's own status: commands received, rejected by reason, stalls."""
+        rejected = sum(self.rejected_commands.values())
+        status = DiagnosticStatus(
+            name=self.get_fully_qualified_name().lstrip('/') + ': input',
+            hardware_id=self._robot.robot_model,
+            level=DiagnosticStatus.WARN if rejected else DiagnosticStatus.OK,
+            message=f'{rejected} motor_voltages commands rejected' if rejected
+            else 'all commands valid')
+        counts = {f'{k}_commands': v for k, v in self.commands.items()}
+        counts.update({f'rejected_{k}': v for k, v in self.rejected_commands.items()})
+        counts.update(limit_violations=self.limit_violations, skipped_steps=self.skipped_steps,
+                      model_steps=self._steps)
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in counts.items()]
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self._diagnostics_pub.publish(array)
 
 
 main = main_for(SimNode)

@@ -149,7 +149,18 @@ def test_malformed_input_on_every_topic_is_survived(start_node, listener):
     listener.spin_for(2.5)
     assert sim.alive() and monitor.alive()
     assert _graded(arrays)
-    counts = _values(diagnostics[-1][1].status[-1])
+
+    def by_name():
+        return {s.name: s for _, array in diagnostics for s in array.status}
+
+    assert listener.spin_until(lambda: {'sim_node: input', 'monitor_node: input'}
+                               <= set(by_name()), 5.0)
+    statuses = by_name()
+    commands = _values(statuses['sim_node: input'])
+    assert int(commands['rejected_length_mismatch']) > 0      # [], 5 and 7 values
+    assert int(commands['rejected_non_finite']) > 0           # NaN, inf
+    assert statuses['sim_node: input'].level == b'\x01'
+    counts = _values(statuses['monitor_node: input'])
     assert int(counts['rejected_length_mismatch']) > 0
     assert int(counts['rejected_empty_name']) > 0
     assert float(counts['input_rate_hz']) == pytest.approx(100.0, rel=0.2)
