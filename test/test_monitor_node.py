@@ -55,8 +55,12 @@ def test_stability_reports_every_joint_with_all_keys(start_node, listener):
             assert float(values['moment_of_inertia']) == inertia
             assert float(values['acceleration']) >= 0 and float(values['deflection']) >= 0
     # The same statuses, named as diagnostic_updater does, and the node's input status.
-    assert listener.spin_until(lambda: diagnostics, 5.0)
-    names = [s.name for s in diagnostics[-1][1].status]
+
+    def monitor_arrays():
+        return [a for _, a in diagnostics if a.status[0].name.startswith('monitor_node')]
+
+    assert listener.spin_until(monitor_arrays, 5.0)
+    names = [s.name for s in monitor_arrays()[-1].status]
     assert names == [f'monitor_node: {j}' for j in robot.joint_names] + ['monitor_node: input']
 
 
@@ -141,11 +145,13 @@ def test_malformed_flood_leaves_the_monitor_alive_and_publishing(start_node, lis
     listener.spin_for(3.0)
     assert monitor.alive()
     assert len(arrays) >= 20
-    counts = {kv.key: int(kv.value) for kv in diagnostics[-1][1].status[-1].values
+    status = [s for _, array in diagnostics for s in array.status
+              if s.name == 'monitor_node: input'][-1]
+    counts = {kv.key: int(kv.value) for kv in status.values
               if kv.key.startswith(('rejected_', 'received_', 'accepted_'))}
     assert counts['rejected_length_mismatch'] > 0 and counts['rejected_duplicate_names'] > 0
     assert counts['rejected_no_known_joints'] > 0 and counts['rejected_empty_name'] > 0
-    assert diagnostics[-1][1].status[-1].level == b'\x01'
+    assert status.level == b'\x01'
 
 
 def test_payload_change_at_runtime_switches_the_inertia(start_node, listener):
