@@ -9,6 +9,7 @@ import rclpy
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
                               ParameterImmutableException)
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 from .params import ParameterError, validate
 
@@ -107,6 +108,11 @@ def run_nodes(node_factories, args=None):
         return 1
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except _rclpy.RCLError:
+        # Ctrl-C can shut the context down while the executor builds its next wait set; rclpy
+        # then raises RCLError ("context is not valid") instead of ExternalShutdownException.
+        if rclpy.ok():
+            raise
     finally:
         executor.shutdown()
         for node in nodes:
