@@ -50,7 +50,11 @@ def test_simulator_restart_grades_within_one_window_without_a_spike(start_node, 
     from sensor_msgs.msg import JointState
     arrays = listener.subscribe(DiagnosticArray, 'stability')
     joints = listener.subscribe(JointState, 'joint_states')
-    start_node('monitor_node', '--ros-args', '-p', 'stability_rate_hz:=0.0')
+    # The torque-sensor source needs joint_states only: with dual encoders the new motor_states
+    # writer is discovered on its own schedule (measured up to 0.34 s later), which would time
+    # discovery, not the estimator restart this test is about.
+    start_node('monitor_node', '--ros-args', '-p', 'stability_rate_hz:=0.0',
+               '-p', 'deflection_source:=torque_sensor')
     sim = start_node('sim_node')
     assert listener.spin_until(lambda: _graded(arrays), STARTUP_TIMEOUT_S)
     listener.spin_for(2.0)
