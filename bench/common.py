@@ -4,7 +4,6 @@ import json
 import os
 from pathlib import Path
 import platform
-import statistics
 import time
 
 RESULTS = Path(__file__).resolve().parent / 'results'
@@ -73,8 +72,3 @@ def _cell(value):
     if isinstance(value, float):
         return f'{value:.4g}'
     return str(value)
-
-
-def median(values):
-    """Return the median of values."""
-    return statistics.median(values)

@@ -52,11 +52,6 @@ class SlidingPolynomialFit:
         #: number of restarts caused by gaps or stamps jumping back
         self.restarts = 0
 
-    @property
-    def newest_time(self):
-        """Stamp of the newest accepted sample [s], or None."""
-        return self._newest
-
     def reset(self):
         """Forget all samples."""
         self._times[:] = -np.inf

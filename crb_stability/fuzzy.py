@@ -120,24 +120,6 @@ class FuzzyVariable:
             out.append(points[:2] + points[1:] if len(points) == 3 else points)
         return np.array(out, dtype=float)
 
-    def membership(self, values):
-        """
-        Return the membership of ``values`` in each term.
-
-        Parameters
-        ----------
-        values : array_like, shape (...)
-            Crisp values [the variable's unit].
-
-        Returns
-        -------
-        ndarray, shape (3, ...)
-            Membership in low, medium, high.
-
-        """
-        values = np.asarray(values, dtype=float)
-        return _Trapezoids(self.trapezoids())(values.reshape(1, -1)).reshape((3,) + values.shape)
-
 
 class _Trapezoids:
     """
