@@ -159,3 +159,31 @@ def test_namespace_remap_moves_the_topics(start_node, listener):
     motors = listener.subscribe(JointState, '/arm3/motor_states')
     start_node('sim_node', '--ros-args', '-r', '__ns:=/arm3')
     assert listener.spin_until(lambda: joints and motors, STARTUP_TIMEOUT_S)
+
+
+def test_stamps_follow_the_simulated_clock(start_node, listener):
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+    joints = listener.subscribe(JointState, 'joint_states')
+    clock = listener.node.create_publisher(Clock, '/clock', 10)
+    start_node('sim_node', '--ros-args', '-p', 'use_sim_time:=true')
+    sim_time = 5000.0                       # far from the wall clock: 1.8e9 s
+
+    def tick(seconds):
+        nonlocal sim_time
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            sim_time += 0.002
+            msg = Clock()
+            msg.clock.sec, msg.clock.nanosec = int(sim_time), int(sim_time % 1 * 1e9)
+            clock.publish(msg)
+            listener.spin_for(0.002)
+
+    end = time.monotonic() + STARTUP_TIMEOUT_S
+    while not joints and time.monotonic() < end:
+        tick(0.1)
+    assert joints
+    tick(1.0)
+    stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for _, m in joints]
+    assert all(5000.0 <= s <= sim_time for s in stamps)
+    assert np.all(np.diff(stamps) > 0)
