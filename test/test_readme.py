@@ -34,3 +34,12 @@ def test_every_console_script_is_documented():
     assert scripts
     for script in scripts:
         assert f'`{script}' in README, script
+
+
+def test_python_example_runs():
+    block = README.split('```python\n', 1)[1].split('```', 1)[0]
+    namespace = {}
+    exec(compile(block, 'README.md', 'exec'), namespace)   # noqa: S102 - our own README
+    result = namespace['result']
+    assert result.grade.tolist() == ['medium', 'medium', 'low']   # Table 6 rows 13-15
+    assert namespace['states'].shape == (1001, 6, 4)
