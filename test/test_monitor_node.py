@@ -176,3 +176,32 @@ def test_invalid_fuzzy_design_in_file_exits_naming_it(start_node, tmp_path):
                       _params_file(tmp_path, **{'fuzzy': {'rules': ['low low huge -> low']}}))
     returncode, _, stderr = node.wait(timeout=30)
     assert returncode != 0 and "'fuzzy.rules'" in stderr and 'unknown term' in stderr
+
+
+def test_best_effort_publishers_are_heard(start_node, listener):
+    from crb_stability.dynamics import FlexibleJointArm
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import JointState
+    arrays = listener.subscribe(DiagnosticArray, 'stability')
+    joints = listener.node.create_publisher(JointState, 'joint_states', qos_profile_sensor_data)
+    motors = listener.node.create_publisher(JointState, 'motor_states', qos_profile_sensor_data)
+    start_node('monitor_node')
+    assert listener.spin_until(lambda: arrays, STARTUP_TIMEOUT_S)
+    robot = load_robot_params()
+    arm = FlexibleJointArm(robot)
+    states = arm.simulate(np.full((400, 6), 6.0), 0.01)
+    out = arm.outputs(states, 6.0)
+    names = list(robot.joint_names)
+    start = listener.node.get_clock().now().nanoseconds
+    for k in range(400):
+        stamp = start + k * 10_000_000
+        for publisher, position, velocity in ((motors, out.motor_position, out.motor_velocity),
+                                              (joints, out.link_position, out.link_velocity)):
+            msg = JointState(name=names, position=list(position[k]), velocity=list(velocity[k]))
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 10 ** 9)
+            publisher.publish(msg)
+        listener.spin_for(0.01)
+        if _graded(arrays[-1][1]):
+            break
+    assert _graded(arrays[-1][1])

@@ -187,3 +187,24 @@ def test_stamps_follow_the_simulated_clock(start_node, listener):
     stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for _, m in joints]
     assert all(5000.0 <= s <= sim_time for s in stamps)
     assert np.all(np.diff(stamps) > 0)
+
+
+def test_parameters_are_described_with_units_and_ranges(start_node, listener):
+    from rcl_interfaces.srv import DescribeParameters
+    from sensor_msgs.msg import JointState
+    joints = listener.subscribe(JointState, 'joint_states')
+    start_node('sim_node')
+    assert listener.spin_until(lambda: joints, STARTUP_TIMEOUT_S)
+    names = ['rate_hz', 'motor_efficiency', 'link_mass', 'joint_names', 'voltage_profile']
+    response = listener.call(DescribeParameters, '/sim_node/describe_parameters',
+                             DescribeParameters.Request(names=names))
+    described = dict(zip(names, response.descriptors))
+    rate = described['rate_hz']
+    assert '[Hz]' in rate.description
+    assert (rate.floating_point_range[0].from_value, rate.floating_point_range[0].to_value) \
+        == (0.0, 10000.0)
+    assert described['motor_efficiency'].floating_point_range[0].to_value == 1.0
+    assert 'one per joint' in described['link_mass'].additional_constraints
+    assert '[kg]' in described['link_mass'].description
+    assert described['joint_names'].read_only
+    assert 'chirp' in described['voltage_profile'].additional_constraints
