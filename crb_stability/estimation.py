@@ -15,6 +15,16 @@ import math
 import numpy as np
 
 
+def repeats_or_reorders(previous, stamp, max_gap):
+    """
+    Return True if ``stamp`` [s] is not after ``previous`` but at most ``max_gap`` before it.
+
+    Such a sample is a repeat or a reordered message: dropped. A jump of more than
+    ``max_gap`` either way is a restart instead (``previous`` None: the first sample).
+    """
+    return previous is not None and -max_gap <= stamp - previous <= 0.0
+
+
 class SlidingPolynomialFit:
     """
     Sliding-window least-squares polynomial fit of n signals sampled at common, irregular times.
@@ -76,13 +86,11 @@ class SlidingPolynomialFit:
             ``max_gap`` before it: a repeated or reordered stamp.
 
         """
-        if self._newest is not None:
-            step = time - self._newest
-            if -self.max_gap <= step <= 0.0:
-                return False
-            if abs(step) > self.max_gap:
-                self.reset()
-                self.restarts += 1
+        if repeats_or_reorders(self._newest, time, self.max_gap):
+            return False
+        if self._newest is not None and abs(time - self._newest) > self.max_gap:
+            self.reset()
+            self.restarts += 1
         self._times[self._next] = time
         self._values[self._next] = values
         self._next = (self._next + 1) % self._times.size

@@ -29,7 +29,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .estimation import SlidingPolynomialFit
+from .estimation import repeats_or_reorders, SlidingPolynomialFit
 from .params import DEFLECTION_SOURCES
 
 REJECTION_REASONS = (
@@ -167,10 +167,14 @@ class StabilityMonitor:
         if classifier is not None:
             self.classifier = classifier
 
-    def _layout(self, names, arrays, need_effort):
-        """Map message names to joint indices; return (columns, joints) or a rejection reason."""
+    def _layout(self, names, arrays):
+        """
+        Return the _Layout of a message's names, or a rejection reason.
+
+        ``arrays`` are the value fields the message must carry, one value per name.
+        """
         key = tuple(names)
-        if any(len(a) != len(key) for a in arrays) or (need_effort and not arrays[-1:]):
+        if any(len(a) != len(key) for a in arrays):
             return 'length_mismatch'
         cached = self._layout_cache.get(key)
         if cached is not None:
@@ -204,11 +208,10 @@ class StabilityMonitor:
         accepted, else the rejection reason (counted).
         """
         self.received['motor_states'] += 1
-        layout = self._layout(names, (position,), need_effort=False)
+        layout = self._layout(names, (position,))
         if isinstance(layout, str):
             return self._count(layout)
-        if self._last_motor_stamp is not None and 0.0 <= self._last_motor_stamp - stamp \
-                <= self.settings.max_sample_gap:
+        if repeats_or_reorders(self._last_motor_stamp, stamp, self.settings.max_sample_gap):
             return self._count('stamp_not_increasing')
         self._last_motor_stamp = stamp
         values = layout.scatter(position, self.robot.n_joints)
@@ -241,7 +244,7 @@ class StabilityMonitor:
         self.received['joint_states'] += 1
         torque = self.settings.deflection_source == 'torque_sensor'
         arrays = (position, velocity, effort) if torque else (position, velocity)
-        layout = self._layout(names, arrays, need_effort=torque)
+        layout = self._layout(names, arrays)
         if isinstance(layout, str):
             return self._count(layout)
         n = self.robot.n_joints
