@@ -50,16 +50,16 @@ class MonitorNode(Node):
     def __init__(self, **node_options):
         super().__init__(self.NODE_NAME, **node_options)
         values = declare_parameters(self, SPECS, read_params_file(default_params_path()))
-        self._monitor = build_monitor(values)
         self._params = ValidatedParameters(self, SPECS, values, self._apply, check=build_monitor)
-        self._names = list(self._monitor.robot.joint_names)
+        self._names = list(values['joint_names'])
+        self._monitor = None
         self._newest_stamp_msg = None
         self._rate_window = None
         self._last_publish = None
-        sensor_qos = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
-                                reliability=ReliabilityPolicy.BEST_EFFORT)
-        self._sensor_qos = sensor_qos
-        self.create_subscription(JointState, 'joint_states', self._on_joint_state, sensor_qos)
+        self._sensor_qos = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
+                                      reliability=ReliabilityPolicy.BEST_EFFORT)
+        self.create_subscription(JointState, 'joint_states', self._on_joint_state,
+                                 self._sensor_qos)
         self._motor_subscription = None
         self._stability_pub = self.create_publisher(DiagnosticArray, 'stability', 10)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
@@ -79,12 +79,11 @@ class MonitorNode(Node):
 
     def _apply(self, values):
         """Take validated parameter values into effect (at start and after set_parameters)."""
-        robot = RobotParams.from_values(values)
-        settings = MonitorSettings.from_values(values)
-        if settings != self._monitor.settings:
-            self._monitor = build_monitor(values)    # new estimator windows: start afresh
+        monitor = build_monitor(values)
+        if self._monitor is None or monitor.settings != self._monitor.settings:
+            self._monitor = monitor                   # new estimator windows: start afresh
         else:
-            self._monitor.reconfigure(robot, StabilityClassifier.from_params(values))
+            self._monitor.reconfigure(monitor.robot, monitor.classifier)
         # motor_states only when the deflection comes from them: each message costs a wake-up.
         dual_encoder = values['deflection_source'] == 'dual_encoder'
         if dual_encoder and self._motor_subscription is None:
@@ -99,7 +98,8 @@ class MonitorNode(Node):
         rate = values['stability_rate_hz']
         self._rate_timer = self.create_timer(1.0 / rate, self._publish) if rate > 0 else None
         # Keeps /stability coming (and STALE visible) when no joint states drive it.
-        self._watchdog = self.create_timer(min(0.5, values['stale_timeout'] / 2), self._watch)
+        self._watch_period = min(0.5, values['stale_timeout'] / 2)
+        self._watchdog = self.create_timer(self._watch_period, self._watch)
         self._diagnostics_timer = self.create_timer(values['diagnostics_period'],
                                                     self._publish_diagnostics)
 
@@ -179,8 +179,7 @@ class MonitorNode(Node):
         self._last_publish = now
 
     def _watch(self):
-        period = min(0.5, self._params.values['stale_timeout'] / 2)
-        if self._last_publish is None or self._now() - self._last_publish >= period:
+        if self._last_publish is None or self._now() - self._last_publish >= self._watch_period:
             self._publish()
 
     def _publish_diagnostics(self):

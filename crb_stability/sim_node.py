@@ -44,11 +44,10 @@ class SimNode(Node):
         specs = ROBOT_SPECS + SIM_SPECS + NODE_SPECS
         defaults_path = default_params_path()
         values = declare_parameters(self, specs, read_params_file(defaults_path))
-        self._robot = RobotParams.from_values(values)
         self._params = ValidatedParameters(self, specs, values, self._apply,
                                            check=RobotParams.from_values)
-        self._names = list(self._robot.joint_names)
-        n = self._robot.n_joints
+        self._names = list(values['joint_names'])
+        n = len(self._names)
         self._state = np.zeros((n, 4))
         self._command = None            # (receive time, voltages)
         self.commands = {'received': 0, 'accepted': 0}
@@ -67,7 +66,7 @@ class SimNode(Node):
         self._model_time_offset = 0.0
         self._apply(values)
         self.get_logger().info(
-            f"simulating {n} joints of {self._robot.robot_model} at {values['rate_hz']:g} Hz, "
+            f"simulating {n} joints of {values['robot_model']} at {values['rate_hz']:g} Hz, "
             f"profile '{values['voltage_profile']}'; defaults from {defaults_path}")
 
     def _apply(self, values):
