@@ -95,12 +95,10 @@ def end_to_end(rclpy, node, rate_hz, seconds, consumer, n_joints=6, source='dual
 
 
 def _tiled_values(n_joints):
-    from crb_stability.params import read_params_file
-    values = read_params_file(None)
-    tiled = {key: [value[i % 6] for i in range(n_joints)]
-             for key, value in values.items() if isinstance(value, list) and len(value) == 6}
-    tiled['joint_names'] = [f'arm{i // 6 + 1}_joint_{i % 6 + 1}' for i in range(n_joints)]
-    return tiled
+    """Return the default arm repeated to ``n_joints``: arms of six, named armK_joint_J."""
+    from crb_stability.params import read_params_file, select_joints
+    return select_joints(read_params_file(None), [i % 6 for i in range(n_joints)],
+                         [f'arm{i // 6 + 1}_joint_{i % 6 + 1}' for i in range(n_joints)])
 
 
 def main(argv=None):

@@ -10,7 +10,7 @@ import sys
 import time
 
 from crb_stability.dynamics import FlexibleJointArm
-from crb_stability.params import read_params_file, RobotParams
+from crb_stability.params import read_params_file, RobotParams, select_joints
 import numpy as np
 from scipy.integrate import solve_ivp
 
@@ -21,15 +21,9 @@ DT = 0.001
 
 def arm_of(n_joints):
     """Return the default arm's joints repeated to ``n_joints``."""
-    values = read_params_file(None)
-    tiled = {}
-    for key, value in values.items():
-        if isinstance(value, list) and len(value) == 6:
-            tiled[key] = [value[i % 6] for i in range(n_joints)]
-        else:
-            tiled[key] = value
-    tiled['joint_names'] = [f'joint_{i + 1}' for i in range(n_joints)]
-    return FlexibleJointArm(RobotParams.from_values(tiled))
+    values = select_joints(read_params_file(None), [i % 6 for i in range(n_joints)],
+                           [f'joint_{i + 1}' for i in range(n_joints)])
+    return FlexibleJointArm(RobotParams.from_values(values))
 
 
 def voltages(steps, n_joints):

@@ -162,6 +162,38 @@ NODE_SPECS = (
 )
 
 
+def select_joints(values, indices, joint_names=None):
+    """
+    Return parameter values for another set of joints, taken from the joints of ``values``.
+
+    Parameters
+    ----------
+    values : mapping
+        Parameter values (e.g. from :func:`read_params_file`).
+    indices : sequence of int
+        For each new joint, the joint of ``values`` it copies; repeats are allowed (``[i % 6
+        for i in range(96)]`` makes 16 copies of a six-joint arm).
+    joint_names : sequence of str, optional
+        Names of the new joints; by default the names of the copied joints (give names when
+        ``indices`` repeat: joint names must be distinct).
+
+    Returns
+    -------
+    dict
+        ``values`` with every per-joint array (the ``joint_array`` specs) and ``joint_names``
+        re-indexed; other values unchanged.
+
+    """
+    out = dict(values)
+    for spec in ROBOT_SPECS + SIM_SPECS:
+        if spec.kind == 'joint_array' and spec.name in values:
+            out[spec.name] = [values[spec.name][i] for i in indices]
+    names = list(values['joint_names'])
+    out['joint_names'] = (list(joint_names) if joint_names is not None
+                          else [names[i] for i in indices])
+    return out
+
+
 def validate(values, specs):
     """
     Check and normalise parameter values.

@@ -1,7 +1,8 @@
 """Flexible-joint model against hand derivation and analytic results."""
 
 from crb_stability.dynamics import FlexibleJointArm
-from crb_stability.params import load_robot_params, read_params_file, RobotParams
+from crb_stability.params import load_robot_params, read_params_file, RobotParams, \
+    select_joints
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -129,8 +130,7 @@ def test_joints_are_independent_and_vectorised():
     together = arm.simulate(voltages, 0.002)
     values = read_params_file(None)
     for j in range(6):
-        single = {k: (v[j:j + 1] if isinstance(v, list) and len(v) == 6 else v)
-                  for k, v in values.items()}
+        single = select_joints(values, [j])
         alone = FlexibleJointArm(RobotParams.from_values(single)).simulate(
             voltages[:, j:j + 1], 0.002)
         np.testing.assert_allclose(together[:, j], alone[:, 0], rtol=1e-12, atol=1e-15)

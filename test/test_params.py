@@ -3,7 +3,8 @@
 import math
 
 from crb_stability.params import (load_robot_params, ParameterError, read_params_file,
-                                  ROBOT_SPECS, RobotParams, SIM_SPECS, validate)
+                                  ROBOT_SPECS, RobotParams, select_joints, SIM_SPECS,
+                                  validate)
 import numpy as np
 import pytest
 import yaml
@@ -114,10 +115,7 @@ def test_efficiency_of_exactly_one_and_integer_rates_are_accepted():
 
 
 def test_params_file_for_two_joints_and_node_section_override(tmp_path):
-    values = default_values()
-    two = {key: (value[:2] if isinstance(value, list) and len(value) == 6 else value)
-           for key, value in values.items()}
-    two['joint_names'] = ['shoulder', 'elbow']
+    two = select_joints(default_values(), [0, 1], ['shoulder', 'elbow'])
     document = {'/**': {'ros__parameters': two},
                 'sim_node': {'ros__parameters': {'rate_hz': 250.0}}}
     path = tmp_path / 'two.yaml'
@@ -133,3 +131,15 @@ def test_nested_mappings_flatten_like_ros(tmp_path):
     path.write_text('/**:\n  ros__parameters:\n    fuzzy:\n      acceleration:\n'
                     '        low: [0.0, 1.0]\n')
     assert read_params_file(path) == {'fuzzy.acceleration.low': [0.0, 1.0]}
+
+
+def test_select_joints_reindexes_every_per_joint_array():
+    values = default_values()
+    three = select_joints(values, [5, 5, 0], ['a', 'b', 'c'])     # repeats allowed
+    robot = RobotParams.from_values(three)
+    assert robot.joint_names == ('a', 'b', 'c')
+    assert select_joints(values, [2])['joint_names'] == ['joint_3']
+    for spec in ROBOT_SPECS + SIM_SPECS:
+        if spec.kind == 'joint_array':
+            assert three[spec.name] == [values[spec.name][i] for i in (5, 5, 0)], spec.name
+    assert three['rate_hz'] == values['rate_hz']

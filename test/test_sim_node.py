@@ -2,7 +2,7 @@
 
 import time
 
-from crb_stability.params import load_robot_params, read_params_file
+from crb_stability.params import load_robot_params, read_params_file, select_joints
 import numpy as np
 import pytest
 import yaml
@@ -45,10 +45,8 @@ def test_publishes_joint_and_motor_states_at_rate(start_node, listener):
 
 
 def _two_joint_file(tmp_path, **overrides):
-    values = read_params_file(None)
-    two = {key: (value[:2] if isinstance(value, list) and len(value) == 6 else value)
-           for key, value in values.items()}
-    two.update(joint_names=['shoulder', 'elbow'], rate_hz=50)
+    two = select_joints(read_params_file(None), [0, 1], ['shoulder', 'elbow'])
+    two.update(rate_hz=50)
     two.update(overrides)
     path = tmp_path / 'params.yaml'
     path.write_text(yaml.safe_dump({'/**': {'ros__parameters': two}}))
