@@ -17,16 +17,9 @@ import sys
 import time
 
 from .common import percentile, report
-from .harness import CpuMeter, isolate, params_file, start, stop
+from .harness import collector, CpuMeter, isolate, params_file, start, stop
 
 WARM_UP_S = 4.0
-
-
-def _collector():
-    import rclpy
-    from rclpy.node import Node
-    rclpy.init()
-    return rclpy, Node('bench_collector')
 
 
 def _spin(rclpy, node, seconds):
@@ -68,9 +61,9 @@ def end_to_end(rclpy, node, rate_hz, seconds, consumer, n_joints=6, source='dual
         received.append((time.time(), msg.header.stamp.sec, msg.header.stamp.nanosec))
 
     subscription = node.create_subscription(DiagnosticArray, 'stability', on_array, 100)
-    values = {'rate_hz': float(rate_hz), 'stability_rate_hz': 0.0, 'deflection_source': source}
-    if n_joints != 6:
-        values.update(_tiled_values(n_joints))
+    # The scenario's settings go on top of the (tiled) defaults.
+    values = _tiled_values(n_joints) if n_joints != 6 else {}
+    values.update(rate_hz=float(rate_hz), stability_rate_hz=0.0, deflection_source=source)
     path = params_file(values)
     sim = start('crb_stability.sim_node', '--ros-args', '--params-file', path)
     module = 'crb_stability.monitor_node' if consumer == 'monitor_node' else 'bench.relay'
@@ -106,7 +99,7 @@ def main(argv=None):
     parser.add_argument('--seconds', type=float, default=10.0, help='measurement window [s]')
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     isolate()
-    rclpy, node = _collector()
+    rclpy, node = collector('bench_collector')
     try:
         rows = []
         for rate in (100, 1000):

@@ -21,6 +21,14 @@ def isolate():
         [str(ROOT)] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p])
 
 
+def collector(name):
+    """Initialise rclpy in this process and return ``(rclpy, node)`` for measuring."""
+    import rclpy
+    from rclpy.node import Node
+    rclpy.init()
+    return rclpy, Node(name)
+
+
 def params_file(values, node_sections=None):
     """Write a parameters file: ``values`` for every node, plus per-node sections."""
     document = {'/**': {'ros__parameters': values}}

@@ -3,14 +3,12 @@ The baseline of the end-to-end benchmark: the least an rclpy node can do per joi
 
 Answers every ``joint_states`` message with a DiagnosticArray of the same shape as
 monitor_node's (one status per joint, six KeyValues each, stamped with the joint state's
-stamp), computing nothing. ``python -m bench.relay``.
+stamp), computing nothing, spun by the same executor loop as the package's nodes.
+``python -m bench.relay``.
 """
 
-import sys
-
+from crb_stability.node_support import main_for
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -21,8 +19,10 @@ KEYS = ('grade', 'score', 'index', 'acceleration', 'deflection', 'moment_of_iner
 class Relay(Node):
     """Subscribe joint_states, publish a same-shaped stability array per message."""
 
+    NODE_NAME = 'relay'
+
     def __init__(self):
-        super().__init__('relay')
+        super().__init__(self.NODE_NAME)
         qos = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                          reliability=ReliabilityPolicy.BEST_EFFORT)
         self.create_subscription(JointState, 'joint_states', self._on_joint_state, qos)
@@ -38,18 +38,7 @@ class Relay(Node):
         self._publisher.publish(array)
 
 
-def main():
-    rclpy.init()
-    node = Relay()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
-
+main = main_for(Relay)
 
 if __name__ == '__main__':
-    sys.exit(main())
+    main()

@@ -11,7 +11,7 @@ import sys
 import time
 
 from .common import report
-from .harness import isolate, params_file, resident_mb, start, stop
+from .harness import collector, isolate, params_file, resident_mb, start, stop
 
 
 def main(argv=None):
@@ -21,11 +21,8 @@ def main(argv=None):
     parser.add_argument('--every', type=float, default=60.0, help='report period [s]')
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     isolate()
-    import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
-    from rclpy.node import Node
-    rclpy.init()
-    node = Node('soak_collector')
+    rclpy, node = collector('soak_collector')
     counts = {'arrays': 0, 'stale_events': 0}
     stamps = []
     was_stale = {}
