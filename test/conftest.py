@@ -121,6 +121,16 @@ class Listener:
             rclpy.spin_once(self.node, timeout_sec=0.01)
         return condition()
 
+    def wait_for_subscribers(self, *publishers, timeout=20.0):
+        """
+        Return whether every publisher has been matched with a subscription.
+
+        Discovery is per pair of processes: a node that already talks to another may not have
+        matched this test's publisher yet, and what is published before then is lost.
+        """
+        return self.spin_until(
+            lambda: all(p.get_subscription_count() > 0 for p in publishers), timeout)
+
     def rate(self, received, seconds=2.0, settle=0.5):
         """Return messages per second arriving in ``received`` over ``seconds``, after settling."""
         self.spin_for(settle)

@@ -126,6 +126,7 @@ def test_malformed_flood_leaves_the_monitor_alive_and_publishing(start_node, lis
     monitor = start_node('monitor_node')
     start_node('sim_node')
     assert listener.spin_until(lambda: arrays and _graded(arrays[-1][1]), STARTUP_TIMEOUT_S)
+    assert listener.wait_for_subscribers(publisher)
     names = list(load_robot_params().joint_names)
     rng = np.random.default_rng(5)
     bad = [
@@ -188,6 +189,7 @@ def test_best_effort_publishers_are_heard(start_node, listener):
     motors = listener.node.create_publisher(JointState, 'motor_states', qos_profile_sensor_data)
     start_node('monitor_node')
     assert listener.spin_until(lambda: arrays, STARTUP_TIMEOUT_S)
+    assert listener.wait_for_subscribers(joints, motors)
     robot = load_robot_params()
     arm = FlexibleJointArm(robot)
     states = arm.simulate(np.full((400, 6), 6.0), 0.01)

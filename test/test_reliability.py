@@ -139,6 +139,7 @@ def test_malformed_input_on_every_topic_is_survived(start_node, listener):
     sim = start_node('sim_node')
     monitor = start_node('monitor_node')
     assert listener.spin_until(lambda: _graded(arrays), STARTUP_TIMEOUT_S)
+    assert listener.wait_for_subscribers(motor_states, voltages)
     names = list(load_robot_params().joint_names)
     bad_states = [JointState(name=names, position=[0.0] * 3),
                   JointState(name=[''] * 6, position=[0.0] * 6),

@@ -121,6 +121,7 @@ def test_voltage_commands_drive_the_motors_and_bad_ones_are_rejected(start_node,
     publisher = listener.node.create_publisher(Float64MultiArray, 'motor_voltages', 10)
     node = start_node('sim_node', '--ros-args', '-p', 'sensor_noise_std:=0.0')
     assert listener.spin_until(lambda: motors, STARTUP_TIMEOUT_S)
+    assert listener.wait_for_subscribers(publisher)
     robot = load_robot_params()
     eta_kt = robot.motor_efficiency * robot.gearbox_efficiency * robot.torque_constant
     ig = robot.gear_ratio
