@@ -9,7 +9,6 @@ import rclpy
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
                               ParameterImmutableException)
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 from .params import ParameterError, validate
 
@@ -108,9 +107,11 @@ def run_nodes(node_factories, args=None):
         return 1
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except _rclpy.RCLError:
-        # Ctrl-C can shut the context down while the executor builds its next wait set; rclpy
-        # then raises RCLError ("context is not valid") instead of ExternalShutdownException.
+    except Exception:
+        # Ctrl-C shuts the context down under a running executor, and rclpy then does not always
+        # raise ExternalShutdownException: seen here, RCLError ("context is not valid") while it
+        # builds a wait set and RuntimeError while it takes a message. Once the context is down,
+        # such an exception is the shutdown itself; before that, it is a real error.
         if rclpy.ok():
             raise
     finally:

@@ -15,5 +15,5 @@ def test_bringup_with_view_publishes_and_prints(start_node, listener):
         lambda: joints and arrays and all(s.level != b'\x03' for s in arrays[-1][1].status),
         20.0)
     listener.spin_for(1.0)
-    assert node.stop() == 0           # Ctrl-C: a clean exit
+    assert node.stop() == 0, node.stderr      # Ctrl-C: a clean exit
     assert 'joint_1' in node.stdout and 'moment_of_inertia' in node.stdout
