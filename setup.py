@@ -18,7 +18,7 @@ setup(
     zip_safe=True,
     maintainer='crb_stability developers',
     maintainer_email='crb-stability@example.com',
-    description='Joint-by-joint stability monitor for the ABB CRB 15000 (GoFa).',
+    description='Joint-by-joint stability monitor for the ABB CRB 15000 (GoFa) and other arms.',
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={
@@ -28,6 +28,7 @@ setup(
             'bringup = crb_stability.bringup:main',
             'stability_view = crb_stability.view:main',
             'stability_report = crb_stability.report:main',
+            'stability_analyze = crb_stability.analyze:main',
         ],
     },
 )

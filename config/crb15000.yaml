@@ -80,11 +80,22 @@
     # ---- monitor_node ----------------------------------------------------------------------
     stability_rate_hz: 10.0        # /stability arrays per second; 0 = one per joint state [Hz]
     stale_timeout: 1.0             # no valid data for this long -> STALE [s]
-    deflection_source: "dual_encoder"  # dual_encoder (link - motor position) | torque_sensor (effort / S)
-    estimation_window: 0.1         # local polynomial fit window for the acceleration [s]
+    # dual_encoder: link - motor position, joint_states paired with motor_states by stamp;
+    # torque_sensor: joint_states effort / S; model: -I_arm alpha / S (eq. 10), joint_states
+    # alone [ASSUMED for a real arm: no gravity, no coupling between links, as the model].
+    deflection_source: "dual_encoder"
+    # Local polynomial fit of the link velocity (degree estimation_polyorder), or of the link
+    # position (one degree more, second derivative) for messages without velocities [s].
+    estimation_window: 0.1
     estimation_polyorder: 2        # its degree
     max_sample_gap: 0.5            # a longer stamp gap (or jump back) restarts the estimator [s]
-    motor_state_max_age: 0.05      # joint/motor state stamp matching tolerance [s]
+    # A joint state waits this long for the motor state of its own stamp, then takes the
+    # nearest within this stamp difference [s]; it bounds the delay pairing adds.
+    motor_state_max_age: 0.05
+    # Values bit-identical on every joint this long while stamps advance -> STALE (a driver
+    # republishing its last values) [s]; 0 disables. A robot at rest with coarse encoders can
+    # trip it: set 0 for such a driver.
+    frozen_timeout: 2.0
 
     # ---- monitor_node: Mamdani fuzzy inference [T6] ------------------------------------------
     # Inputs per link: tip acceleration |alpha| L [m/s^2], moment of inertia [kg m^2] (Table 5
@@ -96,17 +107,23 @@
     # cover the largest values of Tables 2 and 5 (1471.96 m/s^2, 57.2572 kg m^2, 0.0492 m);
     # inputs outside are clipped, NaN goes to the least stable end.
     fuzzy:
+      # joint_scale: per joint, the fuzzy system sees input / joint_scale; 1 for the paper's
+      # design, which is in physical units ([m/s^2], [kg m^2], [m]). A calibrated design
+      # (stability_analyze --calibrate) sets them.
       acceleration:
+        joint_scale: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
         universe: [0.0, 1500.0]
         low: [0.0, 0.0, 0.16424, 686.0]
         medium: [0.16424, 686.0, 1472.0]
         high: [686.0, 1472.0, 1500.0, 1500.0]
       moment_of_inertia:
+        joint_scale: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
         universe: [0.0, 60.0]
         low: [0.0, 0.0, 0.0061, 27.0]
         medium: [0.0061, 27.0, 57.5]
         high: [27.0, 57.5, 60.0, 60.0]
       deflection:
+        joint_scale: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
         universe: [0.0, 0.05]
         low: [0.0, 0.0, 0.00139, 0.025]
         medium: [0.00139, 0.025, 0.0492]

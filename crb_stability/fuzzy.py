@@ -48,6 +48,8 @@ FUZZY_SPECS = tuple(
 
 
 _GAUSS_SIGNS = np.array([-1.0, 1.0])[:, None, None] / np.sqrt(3.0)
+#: Inferences computed together at most.
+BLOCK = 1024
 _BIG, _SMALL = 1e150, 1e-150
 
 
@@ -421,7 +423,10 @@ class StabilityClassifier:
 
         """
         x, shape = self.clip_inputs(acceleration, moment_of_inertia, deflection)
-        score = self.defuzzify(self.firing_strengths(x)).reshape(shape)
+        # Blocks of inferences whose working set stays in cache (the centroid's samples are
+        # about 80 values per inference): a big batch is as fast per inference as a mid one.
+        score = np.concatenate([self.defuzzify(self.firing_strengths(x[:, i:i + BLOCK]))
+                                for i in range(0, max(x.shape[1], 1), BLOCK)]).reshape(shape)
         return StabilityResult(score=score, grade=self.grade_of(score),
                                index=stability_index(acceleration, moment_of_inertia,
                                                      deflection))

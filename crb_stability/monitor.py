@@ -1,38 +1,55 @@
 """
-Per-joint stability monitoring from joint-state samples: input checks, estimation, grading.
+Per-joint stability monitoring from joint-state messages: input rules, estimation, grading.
 
-:class:`StabilityMonitor` is what monitor_node runs, without ROS: it takes joint-state samples
-as plain arrays (names, positions, velocities, efforts, stamp), rejects and counts bad ones,
-estimates per link the tip acceleration and deflection, and grades stability with a
-:class:`~crb_stability.fuzzy.StabilityClassifier`. No rclpy import here.
+:class:`StabilityMonitor` is what monitor_node runs and what ``stability_analyze`` runs on a
+recording, without ROS. It takes blocks of decoded JointState messages (see
+:mod:`crb_stability.cdr`) with their arrival times, one message at a time (the live node) or a
+whole chunk of a recording at once (the analyser): the result is the same however the stream is
+cut into blocks (tested), because every rule below is a function of the messages, their order and
+their arrival times only. Times are integer nanoseconds; arrival times are on the caller's clock
+(the node clock live, the bag's receive time offline).
 
 Input rules (each rejection is counted under its reason, see :data:`REJECTION_REASONS`):
 
-- a message whose position/velocity (and, when used, effort) lengths differ from ``name``, whose
-  names repeat or are empty, or that names none of the configured joints is dropped whole;
+- bytes that are not a JointState are dropped (``malformed``);
+- a message whose position (and velocity, unless empty; and effort, with the torque sensor)
+  length differs from ``name``, whose names repeat or are empty, or that names none of the
+  configured joints is dropped whole;
 - a message whose stamp is not after the previous one (repeat or reorder, within
   ``max_sample_gap``) is dropped; a jump of more than ``max_sample_gap`` either way restarts
   the estimators (a publisher restart or a clock jump), and is counted as a restart;
 - names that are not configured joints are ignored (counted once per message);
-- a joint whose values in the message are NaN or infinite is skipped for that message; the
-  other joints are used;
-- for the deflection from dual encoders, a joint state is matched with the motor state of the
-  nearest stamp within ``motor_state_max_age``; without one the joint's deflection is not
-  updated (counted).
+- a joint whose values in the message are NaN or infinite is skipped for that message;
+- values bit-identical on every joint for ``frozen_timeout`` while stamps advance (a source
+  republishing its last values) are not used, and their joints are STALE (``frozen``);
+- dual encoders: a joint state is used once the motor state of its own stamp is in, whichever
+  arrived first (``paired_exact``); if none arrives within ``motor_state_max_age`` of the joint
+  state's arrival, the motor state nearest in stamp within ``motor_state_max_age`` among those
+  arrived by then (``paired_approximate``); without one, its joints' deflection is not updated
+  (``no_motor_state``). Only motor states that arrived at most ``max_sample_gap`` before the
+  joint state are candidates (so a restarted publisher's old states never pair). Joint states
+  are used in arrival order, so one waiting delays those behind it: a joint state is used at
+  most ``motor_state_max_age`` after it arrived. Motor states may arrive in any order; one
+  repeating the stamp of a motor state that arrived at most ``max_sample_gap`` before is
+  dropped (``stamp_not_increasing``).
 
 A joint is valid once it has an acceleration estimate and a deflection, and stays so while its
 last valid sample arrived less than ``stale_timeout`` ago; invalid data never updates it.
 """
 
 from dataclasses import dataclass
+import math
 from typing import NamedTuple
 
 import numpy as np
 
-from .estimation import repeats_or_reorders, SlidingPolynomialFit
-from .params import DEFLECTION_SOURCES
+from .estimation import accept_stamps, LocalPolynomial, SampleHistory
+from .fuzzy import FUZZY_SPECS, stability_index, StabilityClassifier
+from .params import (ARM_SPECS, ArmParams, DEFLECTION_SOURCES, MONITOR_SPECS, NODE_SPECS,
+                     ParameterError, STIFFNESS_SOURCES)
 
 REJECTION_REASONS = (
+    'malformed',             # not a serialized JointState (a recording's corrupt data)
     'length_mismatch',       # position/velocity/effort length differs from name
     'duplicate_names',       # a joint named twice
     'empty_name',            # no names, or an empty name
@@ -40,8 +57,24 @@ REJECTION_REASONS = (
     'stamp_not_increasing',  # stamp repeats or goes back (within max_sample_gap)
     'non_finite',            # a joint's position/velocity (or effort) is NaN or infinite
     'unknown_joint',         # a message names joints that are not configured (ignored)
-    'no_motor_state',        # dual encoder: no motor state near the joint-state stamp
+    'no_motor_state',        # dual encoder: no motor state paired with the joint state
+    'frozen',                # values bit-identical on every joint for frozen_timeout
 )
+#: How dual-encoder joint states found their motor state (counted, not rejections).
+PAIRINGS = ('paired_exact', 'paired_approximate')
+#: Every parameter of the monitor (monitor_node declares them; stability_analyze takes them).
+MONITOR_PARAMETERS = ARM_SPECS + MONITOR_SPECS + NODE_SPECS + FUZZY_SPECS
+#: Most motor states kept for pairing (at 1 kHz with the defaults about 550 are needed).
+MOTOR_HISTORY = 16384
+#: Samples a fit window holds at most.
+WINDOW_CAPACITY = 256
+#: "Never" on an int64 nanosecond clock, far enough from the limits that differences stay exact.
+NEVER = -(2 ** 62)
+
+
+def seconds_to_ns(seconds):
+    """Return ``seconds`` as integer nanoseconds."""
+    return int(round(seconds * 1e9))
 
 
 @dataclass(frozen=True)
@@ -54,6 +87,7 @@ class MonitorSettings:
     estimation_polyorder: int = 2
     max_sample_gap: float = 0.5
     motor_state_max_age: float = 0.05
+    frozen_timeout: float = 2.0
 
     @classmethod
     def from_values(cls, values):
@@ -61,8 +95,38 @@ class MonitorSettings:
         return cls(**{name: values[name] for name in cls.__dataclass_fields__})
 
 
-class Assessment(NamedTuple):
-    """Per-joint state of the monitor, arrays of shape (n,)."""
+class Messages(NamedTuple):
+    """A block of messages of one topic: decoded, and when each arrived."""
+
+    batch: object             #: crb_stability.cdr.DecodedBatch (or :func:`batch_of`)
+    arrival_ns: np.ndarray    #: (k,) int64 arrival times [ns] on the caller's clock
+
+
+def batch_of(messages):
+    """
+    Build a decoded batch from message fields.
+
+    What :class:`~crb_stability.cdr.JointStateDecoder` gives from serialized messages;
+    ``messages`` are ``(stamp_ns, names, position, velocity, effort)`` tuples.
+    """
+    from .cdr import DecodedBatch, JointStateGroup
+    stamps = np.array([m[0] for m in messages], dtype=np.int64)
+    shapes = {}
+    for i, (_, names, *arrays) in enumerate(messages):
+        key = (tuple(names),) + tuple(len(a) for a in arrays)
+        shapes.setdefault(key, []).append(i)
+    groups = []
+    for key, index in shapes.items():
+        index = np.array(index, dtype=np.intp)
+        fields = [np.array([messages[i][2 + f] for i in index], dtype=float).reshape(
+            index.size, key[1 + f]) for f in range(3)]
+        groups.append(JointStateGroup(key[0], index, *fields))
+    groups.sort(key=lambda g: g.index[0])
+    return DecodedBatch(stamps, groups, np.zeros(len(messages), dtype=bool), {})
+
+
+class Assessments(NamedTuple):
+    """The monitor's grading at K instants; per-joint arrays have shape (K, n)."""
 
     valid: np.ndarray              #: bool: graded from data younger than stale_timeout
     acceleration: np.ndarray       #: link tip acceleration |alpha| L [m/s^2]
@@ -72,7 +136,30 @@ class Assessment(NamedTuple):
     grade: np.ndarray              #: 'low' / 'medium' / 'high'
     index: np.ndarray              #: crisp index Acc / (MI x deflection)
     age: np.ndarray                #: time since the last valid sample [s]; inf if never
-    stamp: float                   #: stamp of the newest joint state used [s], or NaN
+    frozen_for: np.ndarray         #: how long the values have been frozen [s]; NaN if not
+    stamp_ns: np.ndarray           #: (K,) stamp of the newest joint state used [ns]; -1: none
+    now_ns: np.ndarray             #: (K,) when each assessment holds [ns], caller's clock
+    requested: np.ndarray          #: (K,) bool: at an ``assess_at`` instant (else: per state)
+
+    def __len__(self):
+        """Return the number of instants K."""
+        return self.now_ns.size
+
+
+class WindowAdvice(NamedTuple):
+    """The estimation window holds too few samples at the observed rate."""
+
+    observed_rate_hz: float
+    samples_in_window: int
+    samples_needed: int
+    suggested_window_s: float
+
+    def message(self, window_s):
+        """Return the advice in words."""
+        return (f'estimation_window {window_s:g} s holds {self.samples_in_window} sample(s) at '
+                f'the observed {self.observed_rate_hz:.3g} Hz, the fit needs '
+                f'{self.samples_needed}: set estimation_window to at least '
+                f'{self.suggested_window_s:g} s')
 
 
 class _Layout(NamedTuple):
@@ -82,35 +169,35 @@ class _Layout(NamedTuple):
     joints: np.ndarray    # their joint indices
     unknown: bool         # the message names joints that are not configured
     identity: bool        # the message names exactly the configured joints, in order
-    present: np.ndarray   # bool (n,): joints in the message
-
-    def scatter(self, values, n_joints):
-        """Return the message values per joint (n,), NaN for joints not in the message."""
-        if self.identity:
-            return np.array(values, dtype=float)
-        out = np.full(n_joints, np.nan)
-        out[self.joints] = np.asarray(values, dtype=float)[self.columns]
-        return out
 
 
-class _MotorHistory:
-    """The last few motor-side positions, to match joint states by stamp."""
+class _Rows(NamedTuple):
+    """Joint states in arrival order, scattered to the configured joints (NaN: absent)."""
 
-    def __init__(self, n_joints, size=32):
-        self.times = np.full(size, np.inf)      # empty slots are infinitely far from any stamp
-        self.positions = np.full((size, n_joints), np.nan)
-        self._next = 0
+    stamp: np.ndarray       # (k,) int64
+    arrival: np.ndarray     # (k,) int64
+    position: np.ndarray    # (k, n)
+    velocity: np.ndarray    # (k, n)
+    effort: np.ndarray      # (k, n)
+    present: np.ndarray     # (k, n) bool: the joint is in the message
+    kinematic: np.ndarray   # (k, n) bool: present with finite values
+    restart: np.ndarray     # (k,) bool: starts a new estimation segment
+    frozen_for: np.ndarray  # (k,) float [s]: NaN, or how long the values are frozen
 
-    def push(self, time, positions):
-        self.times[self._next] = time
-        self.positions[self._next] = positions
-        self._next = (self._next + 1) % self.times.size
+    def take(self, index):
+        return _Rows(*(field[index] for field in self))
 
-    def nearest(self, time, max_age):
-        """Return positions (n,) nearest ``time`` within ``max_age``, or None."""
-        distance = np.abs(self.times - time)
-        nearest = np.argmin(distance)
-        return self.positions[nearest] if distance[nearest] <= max_age else None
+    @staticmethod
+    def concat(parts):
+        return _Rows(*(np.concatenate(fields) for fields in zip(*parts)))
+
+
+def _empty_rows(n):
+    nothing = np.zeros(0, dtype=np.int64)
+    joint = np.zeros((0, n))
+    flag = np.zeros((0, n), dtype=bool)
+    return _Rows(nothing, nothing, joint, joint, joint, flag, flag, np.zeros(0, dtype=bool),
+                 np.zeros(0))
 
 
 class StabilityMonitor:
@@ -119,184 +206,614 @@ class StabilityMonitor:
 
     Parameters
     ----------
-    robot : crb_stability.params.RobotParams
-        Joint names, link lengths, stiffness, inertia columns and ``payload_attached``.
+    arm : crb_stability.params.ArmParams
+        Joint names, link lengths, stiffness (torque_sensor, model), inertia columns and
+        ``payload_attached``.
     classifier : crb_stability.fuzzy.StabilityClassifier
     settings : MonitorSettings
+    joint_scale : tuple of 3 arrays (n,), optional
+        The fuzzy system sees acceleration, moment of inertia and deflection divided by these
+        (``fuzzy.<input>.joint_scale``); ones by default.
 
     """
 
-    def __init__(self, robot, classifier, settings=MonitorSettings()):
+    def __init__(self, arm, classifier, settings=MonitorSettings(), joint_scale=None):
         if settings.deflection_source not in DEFLECTION_SOURCES:
             raise ValueError(f'deflection_source must be one of {DEFLECTION_SOURCES}')
-        self.robot = robot
+        n = arm.n_joints
+        self.arm = arm
         self.classifier = classifier
         self.settings = settings
-        n = robot.n_joints
-        self._index_of = {name: i for i, name in enumerate(robot.joint_names)}
-        self._velocity_fit = SlidingPolynomialFit(
-            n, settings.estimation_window, settings.estimation_polyorder,
-            settings.max_sample_gap)
-        self._motor = _MotorHistory(n)
+        self.reconfigure(arm, classifier, joint_scale)
+        self._index_of = {name: i for i, name in enumerate(arm.joint_names)}
+        self._layouts = {}
+        self._window_ns = seconds_to_ns(settings.estimation_window)
+        self._max_gap_ns = seconds_to_ns(settings.max_sample_gap)
+        self._max_age_ns = seconds_to_ns(settings.motor_state_max_age)
+        self._frozen_ns = seconds_to_ns(settings.frozen_timeout)
+        self._stale_ns = seconds_to_ns(settings.stale_timeout)
+        self._history = SampleHistory(n, ('velocity', 'position'), self._window_ns,
+                                      WINDOW_CAPACITY)
+        p = settings.estimation_polyorder
+        self._velocity_fit = LocalPolynomial(self._window_ns, p, 1)
+        self._position_fit = LocalPolynomial(self._window_ns, p + 1, 2)
+        # Motor states that can still pair, in stamp order.
+        self._motor_stamp = np.zeros(0, dtype=np.int64)
+        self._motor_arrival = np.zeros(0, dtype=np.int64)
+        self._motor_position = np.zeros((0, n))
+        self._last_joint_stamp = None
+        self._pending = _empty_rows(n)           # admitted joint states not used yet
+        self._last_ready = NEVER
+        # Frozen detection: the previous admitted message's values and when they last changed.
+        self._previous = None                    # (present, position, velocity, effort)
+        self._unchanged_since = None
+        # Per joint, as of the newest used joint state.
         self._deflection_angle = np.full(n, np.nan)     # beta [rad] of the last valid sample
-        self._link_acceleration = np.full(n, np.nan)    # alpha [rad/s^2], last estimate
-        self._last_valid_arrival = np.full(n, -np.inf)  # caller's clock [s]
-        self._newest_stamp = np.nan
-        self._last_motor_stamp = None
+        self._last_valid_arrival = np.full(n, NEVER)
+        self._frozen_for = np.full(n, np.nan)
+        self._held_acceleration = np.full(n, np.nan)    # alpha [rad/s^2], last estimate
+        self._estimated_at = np.full(n, NEVER)          # arrival of its newest sample [ns]
+        self._newest_arrival = NEVER                    # of the newest joint state used
+        self._newest_stamp = -1
+        self._newest_has_velocity = True
         self.received = {'joint_states': 0, 'motor_states': 0}
         self.accepted = {'joint_states': 0, 'motor_states': 0}
         self.rejected = dict.fromkeys(REJECTION_REASONS, 0)
-        self._layout_cache = {}
+        self.pairings = dict.fromkeys(PAIRINGS, 0)
+        #: WindowAdvice while the window holds too few samples for the fit, else None
+        self.window_advice = None
+
+    @classmethod
+    def from_values(cls, values):
+        """Build a monitor from validated parameter values (raises ParameterError)."""
+        return cls(ArmParams.from_values(values), StabilityClassifier.from_params(values),
+                   MonitorSettings.from_values(values), joint_scale(values))
 
     @property
-    def newest_stamp(self):
-        """Return the stamp of the newest joint state used [s], NaN before the first."""
+    def newest_stamp_ns(self):
+        """Return the stamp of the newest joint state used [ns], -1 before the first."""
         return self._newest_stamp
 
     @property
     def estimator_restarts(self):
         """Return the number of estimator restarts (gaps, stamps jumping back)."""
-        return self._velocity_fit.restarts
+        return self._history.restarts
 
-    def reconfigure(self, robot=None, classifier=None):
+    @property
+    def pending(self):
+        """Return the number of joint states waiting for their motor state."""
+        return self._pending.stamp.size
+
+    def reconfigure(self, arm, classifier, joint_scale=None):
         """Swap parameters that need no new estimator state (payload, fuzzy design, ...)."""
-        if robot is not None:
-            if robot.joint_names != self.robot.joint_names:
-                raise ValueError('joint_names cannot change at runtime')
-            self.robot = robot
-        if classifier is not None:
-            self.classifier = classifier
+        if arm.joint_names != self.arm.joint_names:
+            raise ValueError('joint_names cannot change at runtime')
+        if (self.settings.deflection_source in STIFFNESS_SOURCES
+                and arm.joint_stiffness is None):
+            raise ParameterError('joint_stiffness', 'missing; deflection_source '
+                                 f'{self.settings.deflection_source} needs it (one positive '
+                                 'value per joint [N m/rad])')
+        n = arm.n_joints
+        self.arm = arm
+        self.classifier = classifier
+        scale = joint_scale if joint_scale is not None else (np.ones(n),) * 3
+        self._scale = tuple(np.asarray(s, dtype=float) for s in scale)
 
-    def _layout(self, names, arrays):
-        """
-        Return the _Layout of a message's names, or a rejection reason.
+    # ---- input ---------------------------------------------------------------------------
 
-        ``arrays`` are the value fields the message must carry, one value per name.
-        """
-        key = tuple(names)
-        if any(len(a) != len(key) for a in arrays):
-            return 'length_mismatch'
-        cached = self._layout_cache.get(key)
+    def _layout(self, names):
+        """Return the _Layout of a message's names, or a rejection reason."""
+        cached = self._layouts.get(names)
         if cached is not None:
             return cached
-        if not key or not all(isinstance(n, str) and n for n in key):
-            return 'empty_name'
-        if len(set(key)) != len(key):
-            return 'duplicate_names'
-        columns = [c for c, name in enumerate(key) if name in self._index_of]
-        if not columns:
-            return 'no_known_joints'
-        joints = np.array([self._index_of[key[c]] for c in columns])
-        present = np.zeros(self.robot.n_joints, dtype=bool)
-        present[joints] = True
-        identity = key == self.robot.joint_names
-        layout = _Layout(np.array(columns), joints, len(columns) != len(key), identity, present)
-        if len(self._layout_cache) >= 64:      # many layouts: a flood of garbage names
-            self._layout_cache.clear()
-        self._layout_cache[key] = layout
+        if not names or not all(names):
+            layout = 'empty_name'
+        elif len(set(names)) != len(names):
+            layout = 'duplicate_names'
+        else:
+            columns = [c for c, name in enumerate(names) if name in self._index_of]
+            if not columns:
+                layout = 'no_known_joints'
+            else:
+                layout = _Layout(np.array(columns), np.array([self._index_of[names[c]]
+                                                              for c in columns]),
+                                 len(columns) != len(names), names == self.arm.joint_names)
+        if len(self._layouts) >= 64:      # many layouts: a flood of garbage names
+            self._layouts.clear()
+        self._layouts[names] = layout
         return layout
 
-    def _count(self, reason):
-        self.rejected[reason] += 1
-        return reason
+    def _count(self, reason, count=1):
+        self.rejected[reason] += int(count)
 
-    def add_motor_state(self, stamp, names, position):
+    def _scatter(self, messages, use_velocity, need_effort):
         """
-        Take one motor-side state (sensor_msgs/JointState of motor_states).
+        Lay out a block on the configured joints.
 
-        ``stamp`` [s], ``names`` and ``position`` [rad] are the message fields. Returns None if
-        accepted, else the rejection reason (counted).
+        Returns (rows ok, stamps, position, velocity, effort, present, unknown, has_velocity)
+        for the whole block, in arrival order; rows not ok are counted under their reason.
         """
-        self.received['motor_states'] += 1
-        layout = self._layout(names, (position,))
-        if isinstance(layout, str):
-            return self._count(layout)
-        if repeats_or_reorders(self._last_motor_stamp, stamp, self.settings.max_sample_gap):
-            return self._count('stamp_not_increasing')
-        self._last_motor_stamp = stamp
-        values = layout.scatter(position, self.robot.n_joints)
-        values[~np.isfinite(values)] = np.nan
-        self._motor.push(stamp, values)
-        self.accepted['motor_states'] += 1
-        if layout.unknown:
-            self._count('unknown_joint')
-        return None
-
-    def add_joint_state(self, stamp, names, position, velocity, effort, arrival):
-        """
-        Take one link-side joint state (sensor_msgs/JointState of joint_states).
-
-        Parameters
-        ----------
-        stamp : float
-            header.stamp [s].
-        names, position, velocity, effort : sequences
-            The message fields; effort is needed only with ``deflection_source`` torque_sensor.
-        arrival : float
-            Receive time on the caller's clock [s], for staleness.
-
-        Returns
-        -------
-        str or None
-            None if the message was used, else the rejection reason (counted).
-
-        """
-        self.received['joint_states'] += 1
-        torque = self.settings.deflection_source == 'torque_sensor'
-        arrays = (position, velocity, effort) if torque else (position, velocity)
-        layout = self._layout(names, arrays)
-        if isinstance(layout, str):
-            return self._count(layout)
-        n = self.robot.n_joints
-        link_velocity = layout.scatter(velocity, n)
-        if torque:
-            beta = layout.scatter(effort, n) / self.robot.joint_stiffness
-        else:
-            motor_position = self._motor.nearest(stamp, self.settings.motor_state_max_age)
-            beta = (layout.scatter(position, n) - motor_position if motor_position is not None
-                    else np.full(n, np.nan))
-        finite = np.isfinite(link_velocity) & np.isfinite(beta)
-        link_velocity[~finite] = np.nan
-        if not self._velocity_fit.push(stamp, link_velocity):
-            return self._count('stamp_not_increasing')
-        if layout.unknown:
-            self._count('unknown_joint')
-        if not finite[layout.present].all():
-            if not torque and motor_position is None:
-                self._count('no_motor_state')
+        batch = messages.batch
+        k = batch.stamp_ns.size
+        n = self.arm.n_joints
+        self._count('malformed', batch.malformed.sum())
+        ok = np.zeros(k, dtype=bool)
+        unknown = np.zeros(k, dtype=bool)
+        position = np.full((k, n), np.nan)
+        velocity = np.full((k, n), np.nan)
+        effort = np.full((k, n), np.nan)
+        present = np.zeros((k, n), dtype=bool)
+        has_velocity = np.zeros(k, dtype=bool)
+        for group in batch.groups:
+            names = group.names
+            count = len(names)
+            layout = self._layout(names)
+            if not isinstance(layout, str):
+                # Velocities, when used, one per name or none (positions only).
+                lengths_ok = (group.position.shape[1] == count
+                              and (not use_velocity or group.velocity.shape[1] in (0, count))
+                              and (not need_effort or group.effort.shape[1] == count))
+                if not lengths_ok:
+                    layout = 'length_mismatch'
+            elif group.position.shape[1] != count:
+                layout = 'length_mismatch'      # the length rule is checked first, as before
+            if isinstance(layout, str):
+                self._count(layout, group.index.size)
+                continue
+            index = group.index
+            ok[index] = True
+            unknown[index] = layout.unknown
+            has_velocity[index] = use_velocity and group.velocity.shape[1] > 0
+            if layout.identity:
+                target, columns = (index, slice(None)), slice(None)
             else:
-                self._count('non_finite')
-        self._newest_stamp = stamp
-        self.accepted['joint_states'] += 1
-        self._deflection_angle[finite] = beta[finite]
-        self._last_valid_arrival[finite] = arrival
-        return None
+                target, columns = (index[:, None], layout.joints), layout.columns
+            position[target] = group.position[:, columns]
+            if use_velocity and group.velocity.shape[1]:
+                velocity[target] = group.velocity[:, columns]
+            if need_effort:
+                effort[target] = group.effort[:, columns]
+            present[target] = True
+        return ok, batch.stamp_ns, position, velocity, effort, present, unknown, has_velocity
 
-    def assess(self, now):
+    def _add_motor_states(self, messages):
+        k = messages.arrival_ns.size
+        self.received['motor_states'] += k
+        if not k:
+            return
+        ok, stamps, position, _, _, present, unknown, _ = self._scatter(messages, False, False)
+        rows = np.flatnonzero(ok)
+        if not rows.size:
+            return
+        arrivals = messages.arrival_ns[rows]
+        stamps = stamps[rows]
+        # A repeat: the stamp of a motor state that arrived at most max_sample_gap before.
+        repeat = np.zeros(rows.size, dtype=bool)
+        slot = np.searchsorted(self._motor_stamp, stamps)
+        for i in np.flatnonzero(slot < self._motor_stamp.size):
+            j = slot[i]
+            while j < self._motor_stamp.size and self._motor_stamp[j] == stamps[i]:
+                repeat[i] |= self._motor_arrival[j] >= arrivals[i] - self._max_gap_ns
+                j += 1
+        if rows.size > 1:
+            order = np.lexsort((np.arange(rows.size), stamps))
+            same = np.zeros(rows.size, dtype=bool)
+            same[order[1:]] = stamps[order[1:]] == stamps[order[:-1]]
+            for i in np.flatnonzero(same):                # repeats within the block
+                earlier = np.flatnonzero((stamps[:i] == stamps[i]) & ~repeat[:i])
+                repeat[i] |= bool(earlier.size) and \
+                    arrivals[earlier[-1]] >= arrivals[i] - self._max_gap_ns
+        self._count('stamp_not_increasing', repeat.sum())
+        rows, stamps, arrivals = rows[~repeat], stamps[~repeat], arrivals[~repeat]
+        if not rows.size:
+            return
+        finite = np.isfinite(position[rows])
+        self._count('non_finite', (~finite & present[rows]).any(axis=1).sum())
+        self._count('unknown_joint', unknown[rows].sum())
+        self.accepted['motor_states'] += rows.size
+        # Kept in stamp order (motor states may arrive reordered), for pairing by stamp.
+        all_stamps = np.concatenate([self._motor_stamp, stamps])
+        order = np.argsort(all_stamps, kind='stable')
+        self._motor_stamp = all_stamps[order]
+        self._motor_arrival = np.concatenate([self._motor_arrival, arrivals])[order]
+        self._motor_position = np.concatenate(
+            [self._motor_position, np.where(finite, position[rows], np.nan)])[order]
+
+    def _trim_motor_history(self, now_ns):
         """
-        Grade every joint from the data so far.
+        Forget motor states no joint state can pair with any more.
+
+        A joint state that arrives at ``a`` pairs only with motor states that arrived between
+        ``a - max_sample_gap`` and ``a + motor_state_max_age``: kept are those that arrived at
+        most max_sample_gap before ``now_ns`` or before the oldest joint state waiting. So
+        trimming does not change any pairing (unless more than MOTOR_HISTORY motor states are
+        that recent: then the oldest go).
+        """
+        oldest = now_ns
+        if self._pending.stamp.size:
+            oldest = min(now_ns, int(self._pending.arrival[0]))
+        keep = self._motor_arrival >= oldest - self._max_gap_ns
+        if keep.sum() > MOTOR_HISTORY:
+            newest = np.argsort(self._motor_arrival, kind='stable')[-MOTOR_HISTORY:]
+            keep = np.zeros(keep.size, dtype=bool)
+            keep[newest] = True
+        if not keep.all():
+            self._motor_stamp = self._motor_stamp[keep]
+            self._motor_arrival = self._motor_arrival[keep]
+            self._motor_position = self._motor_position[keep]
+
+    def _add_joint_states(self, messages):
+        k = messages.arrival_ns.size
+        self.received['joint_states'] += k
+        if not k:
+            return
+        torque = self.settings.deflection_source == 'torque_sensor'
+        ok, stamps, position, velocity, effort, present, unknown, has_velocity = self._scatter(
+            messages, True, torque)
+        rows = np.flatnonzero(ok)
+        accepted, restart, self._last_joint_stamp = accept_stamps(
+            stamps[rows], self._last_joint_stamp, self._max_gap_ns)
+        self._count('stamp_not_increasing', (~accepted).sum())
+        rows, restart = rows[accepted], restart[accepted]
+        if not rows.size:
+            return
+        position, velocity, effort = position[rows], velocity[rows], effort[rows]
+        present, stamps, has_velocity = present[rows], stamps[rows], has_velocity[rows]
+        finite = np.isfinite(position) & (np.isfinite(velocity) | ~has_velocity[:, None])
+        if torque:
+            finite &= np.isfinite(effort)
+        kinematic = present & finite
+        self._count('non_finite', (present & ~finite).any(axis=1).sum())
+        self._count('unknown_joint', unknown[rows].sum())
+        frozen_for = self._frozen_durations(stamps, present, position, velocity, effort)
+        frozen = ~np.isnan(frozen_for)
+        self._count('frozen', frozen.sum())
+        self.accepted['joint_states'] += int((~frozen).sum())
+        self._newest_has_velocity = bool(has_velocity[-1])
+        block = _Rows(stamps, messages.arrival_ns[rows], np.where(kinematic, position, np.nan),
+                      np.where(kinematic, velocity, np.nan), np.where(kinematic, effort, np.nan),
+                      present, kinematic, restart, frozen_for)
+        self._pending = _Rows.concat([self._pending, block])
+
+    def _frozen_durations(self, stamps, present, position, velocity, effort):
+        """Return, per admitted message, NaN or for how long [s] its values have been frozen."""
+        k = stamps.size
+        if self._frozen_ns <= 0:
+            self._previous = None
+            return np.full(k, np.nan)
+        if self._previous is None:
+            previous = (np.zeros((1,) + present.shape[1:], dtype=bool),
+                        *(np.zeros((1,) + present.shape[1:]),) * 3)
+        else:
+            previous = self._previous
+        all_present = np.concatenate([previous[0], present])
+        equal = np.ones(present.shape, dtype=bool)
+        for before, now in zip(previous[1:], (position, velocity, effort)):
+            bits = np.concatenate([before, now]).view(np.int64)          # bit patterns
+            equal &= bits[1:] == bits[:-1]
+        same = equal | ~all_present[1:]
+        unchanged = same.all(axis=1) & (all_present[1:] <= all_present[:-1]).all(axis=1) \
+            & present.any(axis=1)
+        if self._previous is None:
+            unchanged[0] = False
+        # When the values last changed: the stamp of the newest message at or before each that
+        # changed (by position in the stream: stamps may jump back at a restart).
+        changed = np.maximum.accumulate(np.where(~unchanged, np.arange(k), -1))
+        since = np.where(changed >= 0, stamps[np.maximum(changed, 0)],
+                         self._unchanged_since if self._unchanged_since is not None else 0)
+        self._previous = (present[-1:], position[-1:], velocity[-1:], effort[-1:])
+        self._unchanged_since = int(since[-1])
+        frozen = unchanged & (stamps - since >= self._frozen_ns)
+        return np.where(frozen, (stamps - since) * 1e-9, np.nan)
+
+    # ---- pairing and use -------------------------------------------------------------------
+
+    def _pair(self, now_ns):
+        """
+        Decide which pending joint states can be used by ``now_ns``, and with which motor state.
+
+        Returns (count of pending rows used, their ready times, partner index into the motor
+        history or -1, exact flag).
+        """
+        rows = self._pending
+        k = rows.stamp.size
+        frozen = ~np.isnan(rows.frozen_for)
+        if self.settings.deflection_source != 'dual_encoder':
+            return k, rows.arrival.copy(), np.full(k, -1), np.zeros(k, dtype=bool)
+        stamps, arrivals = self._motor_stamp, self._motor_arrival
+        earliest = rows.arrival - self._max_gap_ns         # candidates arrived from here ...
+        deadline = rows.arrival + self._max_age_ns         # ... to here
+        partner = np.full(k, -1)
+        ready = rows.arrival.copy()
+        decided = frozen.copy()
+        exact = np.zeros(k, dtype=bool)
+        if stamps.size:
+            low = np.searchsorted(stamps, rows.stamp, side='left')
+            high = np.searchsorted(stamps, rows.stamp, side='right')
+            # Its own stamp, once: the motor state at `low`, if it arrived in the window.
+            once = (high - low == 1) & ~frozen
+            slot = np.minimum(low, stamps.size - 1)
+            exact = once & (arrivals[slot] >= earliest) & (arrivals[slot] <= deadline)
+            partner[exact] = slot[exact]
+            for i in np.flatnonzero((high - low > 1) & ~frozen):
+                # The stamp came twice (max_sample_gap apart): the latest arrived in the window.
+                window = np.arange(low[i], high[i])
+                fits = window[(arrivals[window] >= earliest[i])
+                              & (arrivals[window] <= deadline[i])]
+                if fits.size:
+                    exact[i], partner[i] = True, fits[np.argmax(arrivals[fits])]
+            ready[exact] = np.maximum(rows.arrival[exact], arrivals[partner[exact]])
+            decided |= exact
+        late = np.flatnonzero(~decided & (deadline <= now_ns))
+        if late.size:
+            ready[late] = deadline[late]
+            decided[late] = True
+            if stamps.size:
+                partner[late] = self._nearest(rows.stamp[late], earliest[late], deadline[late])
+        used = k if decided.all() else int(np.argmin(decided))
+        ready = np.maximum.accumulate(np.maximum(ready[:used], self._last_ready))
+        return used, ready, partner[:used], exact[:used]
+
+    def _nearest(self, stamps_ns, earliest, deadline):
+        """
+        Return, per joint state, the index of its nearest motor state in stamp, or -1.
+
+        Candidates lie within motor_state_max_age of the joint state's stamp and arrived in
+        ``[earliest, deadline]``; ties go to the earlier stamp.
+        """
+        stamps, arrivals = self._motor_stamp, self._motor_arrival
+        low = np.searchsorted(stamps, stamps_ns - self._max_age_ns, side='left')
+        high = np.searchsorted(stamps, stamps_ns + self._max_age_ns, side='right')
+        counts = high - low
+        out = np.full(stamps_ns.size, -1)
+        total = int(counts.sum())
+        if not total:
+            return out
+        row = np.repeat(np.arange(stamps_ns.size), counts)
+        start = np.repeat(np.cumsum(counts) - counts, counts)
+        index = low[row] + np.arange(total) - start
+        arrived = (arrivals[index] >= earliest[row]) & (arrivals[index] <= deadline[row])
+        row, index = row[arrived], index[arrived]
+        if not row.size:
+            return out
+        distance = np.abs(stamps[index] - stamps_ns[row])
+        order = np.lexsort((index, distance, row))
+        rows, first = np.unique(row[order], return_index=True)
+        out[rows] = index[order][first]
+        return out
+
+    def process(self, joint_states=None, motor_states=None, now_ns=None, assess_each=False,
+                assess_at=()):
+        """
+        Take blocks of messages and grade at the requested instants.
 
         Parameters
         ----------
-        now : float
-            Current time on the clock of ``arrival`` [s].
+        joint_states, motor_states : Messages, optional
+            Blocks in arrival order (motor states only with dual encoders).
+        now_ns : int
+            The caller's clock [ns], at or after every arrival given so far: joint states that
+            have waited ``motor_state_max_age`` by then are used without an exact partner.
+        assess_each : bool
+            Grade after each joint state used (``stability_rate_hz`` 0).
+        assess_at : sequence of int
+            Also grade at these instants [ns] (increasing, at most ``now_ns``), each after the
+            joint states used by then.
 
         Returns
         -------
-        Assessment
+        Assessments
+            In time order: one per joint state used (``assess_each``) and one per
+            ``assess_at``, an assessment at an instant coming after the joint states used by
+            then.
 
         """
-        # Keep the last estimate through an estimator restart (until the joint goes stale).
-        estimate = self._velocity_fit.estimate(1)
-        np.copyto(self._link_acceleration, estimate, where=np.isfinite(estimate))
-        length = self.robot.link_length
-        acceleration = np.abs(self._link_acceleration) * length
-        deflection = np.abs(self._deflection_angle) * length
-        inertia = self.robot.arm_inertia
-        result = self.classifier.evaluate(acceleration, inertia, deflection)
-        age = now - self._last_valid_arrival
-        valid = (age <= self.settings.stale_timeout) & np.isfinite(acceleration) \
-            & np.isfinite(deflection)
-        return Assessment(valid=valid, acceleration=acceleration, deflection=deflection,
-                          moment_of_inertia=inertia, score=result.score, grade=result.grade,
-                          index=result.index, age=age, stamp=self._newest_stamp)
+        if motor_states is not None and self.settings.deflection_source == 'dual_encoder':
+            self._add_motor_states(motor_states)
+        elif motor_states is not None:
+            self.received['motor_states'] += motor_states.arrival_ns.size
+        if joint_states is not None:
+            self._add_joint_states(joint_states)
+        used, ready, partner, exact = self._pair(now_ns)
+        rows = self._pending.take(slice(0, used))
+        self._pending = self._pending.take(slice(used, None))
+        result = self._use(rows, ready, partner, exact, assess_each,
+                           np.asarray(assess_at, dtype=np.int64))
+        self._trim_motor_history(now_ns)
+        return result
+
+    def assess(self, now_ns):
+        """Grade every joint at ``now_ns`` from the data used so far; Assessments with K = 1."""
+        return self.process(now_ns=now_ns, assess_at=[now_ns])
+
+    def _use(self, rows, ready, partner, exact, assess_each, assess_at):
+        n = self.arm.n_joints
+        u = rows.stamp.size
+        frozen = ~np.isnan(rows.frozen_for)
+        normal = ~frozen
+        dual = self.settings.deflection_source == 'dual_encoder'
+        beta = np.full((u, n), np.nan)
+        if dual:
+            paired = partner >= 0
+            beta[paired] = rows.position[paired] - self._motor_position[partner[paired]]
+            counted = normal & ~paired
+            self._count('no_motor_state', counted.sum())
+            self.pairings['paired_exact'] += int((exact & normal).sum())
+            self.pairings['paired_approximate'] += int((paired & ~exact & normal).sum())
+        elif self.settings.deflection_source == 'torque_sensor':
+            beta = rows.effort / self.arm.joint_stiffness
+        graded = rows.kinematic & normal[:, None]
+        if self.settings.deflection_source != 'model':
+            graded &= np.isfinite(beta)
+        # Estimation: the used, unfrozen joint states, in order.
+        samples = np.flatnonzero(normal)
+        before = len(self._history)
+        if samples.size:
+            self._history.append(rows.stamp[samples],
+                                 {'velocity': rows.velocity[samples],
+                                  'position': rows.position[samples]},
+                                 rows.restart[samples])
+            first_new = self._history.first_new
+        else:
+            first_new = before
+        # Which row of the history is the newest sample as of each used row.
+        sample_of_row = np.cumsum(normal) - 1 + first_new       # -1 + first_new: none new
+        if ready.size:
+            self._last_ready = int(ready[-1])
+        # Assessment instants, as the number of used rows before each and the time it holds:
+        # after each used unfrozen row, and at the requested times.
+        at_times = np.searchsorted(ready, assess_at, side='right')
+        each = np.flatnonzero(normal) + 1 if assess_each else np.zeros(0, dtype=np.intp)
+        order = np.argsort(np.concatenate([each * 2, at_times * 2 + 1]), kind='stable')
+        counts = np.concatenate([each, at_times])[order]
+        nows = np.concatenate([ready[each - 1], assess_at])[order]
+        requested = (np.arange(order.size) >= each.size)[order]
+        result = self._grade(rows, beta, graded, sample_of_row, counts, nows, requested)
+        self._update_state(rows, beta, graded, normal)
+        self._update_advice()
+        return result
+
+    def _state_at(self, counts, per_row, mask, initial):
+        """Per assessment, the value of the newest row (among the first ``counts``) in mask."""
+        u = mask.shape[0]
+        if not u:
+            return np.broadcast_to(initial, (counts.size, mask.shape[1])).copy()
+        last = np.maximum.accumulate(np.where(mask, np.arange(u)[:, None], -1), axis=0)
+        at = np.where(counts[:, None] > 0, last[np.maximum(counts - 1, 0)], -1)
+        joint = np.arange(mask.shape[1])
+        return np.where(at >= 0, per_row[np.maximum(at, 0), joint], initial)
+
+    def _grade(self, rows, beta, graded, sample_of_row, counts, nows, requested):
+        n = self.arm.n_joints
+        K = counts.size
+        if not K:
+            return _no_assessments(n)
+        arrival = np.broadcast_to(rows.arrival[:, None], graded.shape)
+        last_arrival = self._state_at(counts, arrival, graded, self._last_valid_arrival)
+        angle = self._state_at(counts, beta, graded, self._deflection_angle)
+        frozen_for = self._state_at(
+            counts, np.broadcast_to(rows.frozen_for[:, None], graded.shape), rows.present,
+            self._frozen_for)
+        # The newest sample in the history as of each assessment, and its fits.
+        newest = np.where(counts > 0, sample_of_row[np.maximum(counts - 1, 0)],
+                          self._history.first_new - 1) if rows.stamp.size else \
+            np.full(K, len(self._history) - 1)
+        estimate = np.full((K, n), np.nan)
+        have = newest >= 0
+        if have.any():
+            ends = newest[have]
+            starts = self._history.windows(ends)
+            history = self._history
+            fits = self._velocity_fit.evaluate(history.stamps_ns, history.values['velocity'],
+                                               starts, ends)
+            missing = np.isnan(fits).any(axis=1)
+            if missing.any():
+                by_position = self._position_fit.evaluate(
+                    history.stamps_ns, history.values['position'], starts[missing],
+                    ends[missing])
+                fits[missing] = np.where(np.isnan(fits[missing]), by_position, fits[missing])
+            estimate[have] = fits
+        # The newest unfrozen joint state used as of each assessment (row of this block).
+        if rows.stamp.size:
+            normal = np.isnan(rows.frozen_for)
+            newest_row = np.maximum.accumulate(np.where(normal, np.arange(normal.size), -1))
+            at = np.where(counts > 0, newest_row[np.maximum(counts - 1, 0)], -1)
+            stamp_rows = np.where(at >= 0, rows.stamp[np.maximum(at, 0)], self._newest_stamp)
+            sample_arrival = np.where(at >= 0, rows.arrival[np.maximum(at, 0)],
+                                      self._newest_arrival)
+        else:
+            stamp_rows = np.full(K, self._newest_stamp)
+            sample_arrival = np.full(K, self._newest_arrival)
+        # Keep the last estimate through an estimator restart, but only while it is recent:
+        # it ages from the arrival of the newest sample it was made from.
+        held = np.concatenate([self._held_acceleration[None, :], estimate])
+        made = np.concatenate([self._estimated_at[None, :],
+                               np.broadcast_to(sample_arrival[:, None], (K, n))])
+        last = np.maximum.accumulate(np.where(np.isfinite(held), np.arange(K + 1)[:, None], 0),
+                                     axis=0)
+        alpha = held[last, np.arange(n)][1:]
+        estimated_at = made[last, np.arange(n)][1:]
+        self._held_acceleration = alpha[-1].copy()
+        self._estimated_at = estimated_at[-1].copy()
+        arm = self.arm
+        length = arm.link_length
+        acceleration = np.abs(alpha) * length
+        if self.settings.deflection_source == 'model':
+            # Eq. (10): I_arm (gamma'' + beta'') + S beta = 0, so beta = -I_arm alpha / S.
+            deflection = arm.arm_inertia * acceleration / arm.joint_stiffness
+        else:
+            deflection = np.abs(angle) * length
+        inertia = np.broadcast_to(arm.arm_inertia, (K, n))
+        scale_acc, scale_mi, scale_def = self._scale
+        result = self.classifier.evaluate(acceleration / scale_acc, inertia / scale_mi,
+                                          deflection / scale_def)
+        age_ns = nows[:, None] - last_arrival
+        age = np.where(last_arrival == NEVER, np.inf, age_ns * 1e-9)
+        valid = ((age_ns <= self._stale_ns) & np.isfinite(acceleration)
+                 & np.isfinite(deflection) & np.isnan(frozen_for) & (last_arrival != NEVER)
+                 & (nows[:, None] - estimated_at <= self._stale_ns))
+        return Assessments(valid=valid, acceleration=acceleration, deflection=deflection,
+                           moment_of_inertia=np.array(inertia), score=result.score,
+                           grade=result.grade,
+                           index=stability_index(acceleration, inertia, deflection), age=age,
+                           frozen_for=frozen_for, stamp_ns=stamp_rows, now_ns=nows,
+                           requested=requested)
+
+    def _update_state(self, rows, beta, graded, normal):
+        if not rows.stamp.size:
+            return
+        counts = np.array([rows.stamp.size])
+        arrival = np.broadcast_to(rows.arrival[:, None], graded.shape)
+        self._last_valid_arrival = self._state_at(counts, arrival, graded,
+                                                  self._last_valid_arrival)[0]
+        self._deflection_angle = self._state_at(counts, beta, graded, self._deflection_angle)[0]
+        self._frozen_for = self._state_at(
+            counts, np.broadcast_to(rows.frozen_for[:, None], graded.shape), rows.present,
+            self._frozen_for)[0]
+        if normal.any():
+            self._newest_stamp = int(rows.stamp[normal][-1])
+            self._newest_arrival = int(rows.arrival[normal][-1])
+
+    def _update_advice(self):
+        """Say when the window cannot hold the samples the fit needs at the observed rate."""
+        history = self._history
+        m = len(history)
+        if not m:
+            return
+        fit = self._velocity_fit if self._newest_has_velocity else self._position_fit
+        needed = fit.min_samples
+        segment = history.stamps_ns[history.segment_start[m - 1]:]
+        if segment.size < 4:                 # too few to tell the rate
+            return
+        # The typical interval: one missing or late sample does not change it.
+        interval_ns = float(np.median(np.diff(segment[-16:])))
+        holds = int(self._window_ns // interval_ns) + 1
+        if holds >= needed:
+            self.window_advice = None
+            return
+        interval = interval_ns * 1e-9
+        # The shortest window that holds `needed` samples with half an interval to spare for
+        # jitter: a longer one only adds bias (the fit is evaluated at the newest sample).
+        self.window_advice = WindowAdvice(1.0 / interval, holds, needed,
+                                          _round_up((needed - 0.5) * interval))
+
+
+def _round_up(value, digits=2):
+    """Return ``value`` > 0 rounded up to ``digits`` significant digits."""
+    scale = 10.0 ** (math.floor(math.log10(value)) - digits + 1)
+    return round(math.ceil(round(value / scale, 9)) * scale, 12)
+
+
+def joint_scale(values):
+    """Return the three ``fuzzy.<input>.joint_scale`` arrays of validated values."""
+    return tuple(values[f'fuzzy.{name}.joint_scale']
+                 for name in ('acceleration', 'moment_of_inertia', 'deflection'))
+
+
+def _no_assessments(n):
+    empty = np.zeros((0, n))
+    return Assessments(valid=np.zeros((0, n), dtype=bool), acceleration=empty, deflection=empty,
+                       moment_of_inertia=empty, score=empty,
+                       grade=np.zeros((0, n), dtype='<U6'), index=empty, age=empty,
+                       frozen_for=empty, stamp_ns=np.zeros(0, dtype=np.int64),
+                       now_ns=np.zeros(0, dtype=np.int64), requested=np.zeros(0, dtype=bool))

@@ -10,7 +10,7 @@ from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterVal
                               ParameterImmutableException)
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
-from .params import ParameterError, validate
+from .params import defaults_for, ParameterError, read_params_file, validate
 
 
 def descriptor_for(spec):
@@ -31,20 +31,29 @@ def descriptor_for(spec):
     return descriptor
 
 
-def declare_parameters(node, specs, defaults):
+def declare_parameters(node, specs):
     """
-    Declare ``specs`` on ``node`` with ``defaults`` and return the validated values.
+    Declare ``specs`` on ``node`` and return the validated values.
 
-    Values given on the command line or in ``--params-file`` override the defaults.
-    Raises :class:`~crb_stability.params.ParameterError` naming the first bad parameter.
+    ``joint_names`` is declared first; the defaults of the others follow it
+    (:func:`~crb_stability.params.defaults_for`: the packaged CRB 15000 values, but no
+    per-joint arrays for another robot). Values given on the command line or in
+    ``--params-file`` override the defaults. Raises
+    :class:`~crb_stability.params.ParameterError` naming the first bad or missing parameter.
     """
     raw = {}
-    for spec in specs:
+    ordered = sorted(specs, key=lambda spec: spec.name != 'joint_names')
+    defaults = {'joint_names': read_params_file(None)['joint_names']}
+    for spec in ordered:
         try:
             raw[spec.name] = node.declare_parameter(
                 spec.name, defaults[spec.name], descriptor_for(spec)).value
         except (InvalidParameterTypeException, InvalidParameterValueException) as err:
             raise ParameterError(spec.name, f'{err}; expected {spec.expected()}') from None
+        if spec.name == 'joint_names':
+            if not isinstance(raw['joint_names'], (list, tuple)):
+                validate(raw, [spec])            # raises, naming joint_names
+            defaults = defaults_for(specs, raw['joint_names'])
     return validate(raw, specs)
 
 

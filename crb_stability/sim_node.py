@@ -23,8 +23,7 @@ from std_msgs.msg import Float64MultiArray
 
 from .dynamics import FlexibleJointArm
 from .node_support import declare_parameters, main_for, ValidatedParameters
-from .params import default_params_path, NODE_SPECS, read_params_file, ROBOT_SPECS, \
-    RobotParams, SIM_SPECS
+from .params import default_params_path, NODE_SPECS, ROBOT_SPECS, RobotParams, SIM_SPECS
 from .profiles import voltage_profile
 
 WARN_THROTTLE_S = 5.0
@@ -43,7 +42,7 @@ class SimNode(Node):
         super().__init__(self.NODE_NAME, **node_options)
         specs = ROBOT_SPECS + SIM_SPECS + NODE_SPECS
         defaults_path = default_params_path()
-        values = declare_parameters(self, specs, read_params_file(defaults_path))
+        values = declare_parameters(self, specs)
         self._params = ValidatedParameters(self, specs, values, self._apply,
                                            check=RobotParams.from_values)
         self._names = list(values['joint_names'])

@@ -12,7 +12,8 @@ ROOT = Path(__file__).resolve().parent.parent
 # What a source checkout of the package holds (no virtualenv, no build outputs).
 PACKAGE_ENTRIES = ('package.xml', 'setup.py', 'setup.cfg', 'resource', 'config', 'launch',
                    'crb_stability', 'README.md')
-EXECUTABLES = ('sim_node', 'monitor_node', 'bringup', 'stability_view', 'stability_report')
+EXECUTABLES = ('sim_node', 'monitor_node', 'bringup', 'stability_view', 'stability_report',
+               'stability_analyze')
 
 pytestmark = pytest.mark.ros
 
@@ -54,6 +55,7 @@ def test_install_layout(workspace):
     share = workspace / 'install' / 'crb_stability' / 'share' / 'crb_stability'
     assert (share / 'package.xml').is_file()
     assert (share / 'config' / 'crb15000.yaml').is_file()
+    assert (share / 'config' / 'my_robot.yaml').is_file()
     index = workspace / 'install' / 'crb_stability' / 'share' / 'ament_index'
     assert (index / 'resource_index' / 'packages' / 'crb_stability').is_file()
 

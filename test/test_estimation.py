@@ -1,29 +1,49 @@
-"""Acceleration estimator against exact derivatives and the simulator's exact states."""
+"""Derivative estimation against exact derivatives and the simulator's exact states."""
 
 from crb_stability.dynamics import FlexibleJointArm
-from crb_stability.estimation import SlidingPolynomialFit
+from crb_stability.estimation import (accept_stamps, LocalPolynomial, SampleHistory,
+                                      SlidingPolynomialFit)
 from crb_stability.params import load_robot_params, read_params_file
 from crb_stability.profiles import voltage_profile
+from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
+
+MS = 1_000_000                   # ns
+T0 = 1_797_000_000 * 10 ** 9     # a stamp of today, where float seconds lose resolution
+
+
+def _push_all(fit, stamps, values):
+    for stamp, value in zip(stamps, values):
+        fit.push(int(stamp), value)
 
 
 def test_quadratic_signal_is_differentiated_exactly_on_irregular_stamps():
     rng = np.random.default_rng(0)
     fit = SlidingPolynomialFit(2, window=0.1, polyorder=2)
-    t = np.cumsum(rng.uniform(0.002, 0.02, 200))
-    for ti in t:
-        fit.push(ti, [3.0 * ti ** 2 - ti + 2.0, -0.5 * ti])
+    stamps = T0 + np.cumsum(rng.integers(2 * MS, 20 * MS, 200))
+    t = (stamps - T0) * 1e-9
+    _push_all(fit, stamps, np.stack([3.0 * t ** 2 - t + 2.0, -0.5 * t], axis=1))
     np.testing.assert_allclose(fit.estimate(1), [6.0 * t[-1] - 1.0, -0.5], rtol=1e-9)
     np.testing.assert_allclose(fit.estimate(0), [3.0 * t[-1] ** 2 - t[-1] + 2.0, -0.5 * t[-1]],
                                rtol=1e-9)
+    np.testing.assert_allclose(fit.estimate(2), [6.0, 0.0], atol=1e-6)
+
+
+def test_cubic_position_gives_the_acceleration_exactly():
+    # Positions only: a degree-3 fit's second derivative at the newest stamp.
+    stamps = T0 + np.arange(1, 60) * 33 * MS
+    t = (stamps - T0) * 1e-9
+    fit = SlidingPolynomialFit(1, window=0.5, polyorder=3)
+    _push_all(fit, stamps, (0.2 * t ** 3 - t ** 2)[:, None])
+    assert fit.estimate(2)[0] == pytest.approx(1.2 * t[-1] - 2.0, rel=1e-9)
 
 
 def test_missing_values_weigh_zero_for_that_signal_only():
     fit = SlidingPolynomialFit(2, window=1.0, polyorder=1)
     for k in range(20):
         t = 0.01 * k
-        fit.push(t, [2.0 * t, np.nan if k % 2 else 5.0 * t])
+        fit.push(T0 + k * 10 * MS, [2.0 * t, np.nan if k % 2 else 5.0 * t])
     np.testing.assert_allclose(fit.estimate(1), [2.0, 5.0], rtol=1e-9)
 
 
@@ -31,24 +51,116 @@ def test_too_few_samples_give_nan_not_an_exception():
     fit = SlidingPolynomialFit(3, window=0.1, polyorder=2)
     assert np.isnan(fit.estimate(1)).all()
     for k in range(3):
-        fit.push(0.01 * k, [1.0, 2.0, 3.0])
-    assert np.isnan(fit.estimate(1)).all()
-    fit.push(0.03, [1.0, 2.0, 3.0])
+        fit.push(T0 + k * 10 * MS, [1.0, 2.0, 3.0])
+    assert np.isnan(fit.estimate(1)).all()             # 3 < polyorder + 2
+    fit.push(T0 + 30 * MS, [1.0, 2.0, 3.0])
     np.testing.assert_allclose(fit.estimate(1), 0.0, atol=1e-9)
+
+
+def test_window_is_inclusive_at_its_start_and_limited_by_capacity():
+    history = SampleHistory(1, ('v',), window_ns=100 * MS, capacity=8)
+    history.append(np.arange(20, dtype=np.int64) * 10 * MS, {'v': np.zeros((20, 1))},
+                   np.zeros(20, dtype=bool))
+    # A sample exactly one window before the end belongs to it: 11 samples, capped at 8.
+    assert history.count_in_window(19) == 8
+    wide = SampleHistory(1, ('v',), window_ns=100 * MS, capacity=256)
+    wide.append(np.arange(20, dtype=np.int64) * 10 * MS, {'v': np.zeros((20, 1))},
+                np.zeros(20, dtype=bool))
+    assert wide.count_in_window(19) == 11
+    assert wide.count_in_window(0) == 1
 
 
 def test_repeated_stamp_is_ignored_and_a_gap_restarts():
     fit = SlidingPolynomialFit(1, window=0.1, polyorder=1, max_gap=0.5)
     for k in range(10):
-        assert fit.push(0.01 * k, [1.0 * k])
-    assert not fit.push(0.09, [100.0])           # repeat
-    assert not fit.push(0.05, [100.0])           # reordered
-    assert fit.estimate(1)[0] == pytest.approx(100.0)
-    assert fit.push(10.0, [0.0])                 # gap: restart, nothing across the gap
+        assert fit.push(T0 + k * 10 * MS, [1.0 * k])
+    assert not fit.push(T0 + 90 * MS, [100.0])          # repeat
+    assert not fit.push(T0 + 50 * MS, [100.0])          # reordered
+    assert fit.estimate(1)[0] == pytest.approx(100.0)  # 1 per 10 ms
+    assert fit.push(T0 + 10 * 10 ** 9, [0.0])           # gap: restart, nothing across it
     assert fit.restarts == 1
     assert np.isnan(fit.estimate(1)).all()
-    assert fit.push(2.0, [0.0])                  # jump back beyond max_gap: restart too
+    assert fit.push(T0 + 2 * 10 ** 9, [0.0])            # jump back beyond max_gap: restart too
     assert fit.restarts == 2
+
+
+def _stamp_rule_reference(stamps, previous, max_gap):
+    """Apply the documented rule one stamp at a time."""
+    accepted, restart = [], []
+    for stamp in stamps:
+        if previous is not None and -max_gap <= stamp - previous <= 0:
+            accepted.append(False)
+            restart.append(False)
+            continue
+        accepted.append(True)
+        restart.append(previous is not None and abs(stamp - previous) > max_gap)
+        previous = stamp
+    return accepted, restart, previous
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.integers(-30, 30), max_size=30), st.one_of(st.none(), st.integers(-5, 5)))
+def test_block_stamp_rule_is_the_one_at_a_time_rule(steps, previous):
+    stamps = np.cumsum(np.array(steps, dtype=np.int64)) + 1000
+    prior = None if previous is None else 1000 + previous
+    accepted, restart, newest = accept_stamps(stamps, prior, 10)
+    expected = _stamp_rule_reference(stamps.tolist(), prior, 10)
+    assert (accepted.tolist(), restart.tolist(), newest) == expected
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.integers(1, 40), min_size=8, max_size=60),
+       st.lists(st.integers(0, 59), max_size=6), st.integers(1, 3))
+def test_block_evaluation_is_bit_identical_to_one_sample_at_a_time(steps, holes, polyorder):
+    """Whatever the block sizes, each estimate is exactly the one-sample-at-a-time one."""
+    stamps = T0 + np.cumsum(np.array(steps, dtype=np.int64)) * MS
+    rng = np.random.default_rng(len(steps))
+    values = rng.normal(size=(stamps.size, 3))
+    for hole in holes:
+        values[hole % stamps.size, hole % 3] = np.nan
+    restart = np.zeros(stamps.size, dtype=bool)
+    fit = LocalPolynomial(100 * MS, polyorder, 1)
+    whole = SampleHistory(3, ('v',), 100 * MS, capacity=16)
+    whole.append(stamps, {'v': values}, restart)
+    ends = np.arange(stamps.size)
+    together = fit.evaluate(whole.stamps_ns, whole.values['v'], whole.windows(ends), ends)
+    single = SampleHistory(3, ('v',), 100 * MS, capacity=16)
+    one_fit = LocalPolynomial(100 * MS, polyorder, 1)
+    for k in range(stamps.size):
+        single.append(stamps[k:k + 1], {'v': values[k:k + 1]}, restart[k:k + 1])
+        end = len(single) - 1
+        alone = one_fit.evaluate(single.stamps_ns, single.values['v'], single.windows([end]),
+                                 [end])
+        np.testing.assert_array_equal(alone[0], together[k])
+
+
+def test_cached_weights_equal_a_fresh_solve():
+    stamps = T0 + np.arange(30, dtype=np.int64) * 10 * MS        # periodic: one pattern
+    values = np.sin(np.arange(30.0))[:, None]
+    cached = LocalPolynomial(100 * MS, 2, 1)
+    history = SampleHistory(1, ('v',), 100 * MS)
+    history.append(stamps, {'v': values}, np.zeros(30, dtype=bool))
+    ends = np.arange(10, 30)
+    first = cached.evaluate(history.stamps_ns, history.values['v'], history.windows(ends), ends)
+    again = cached.evaluate(history.stamps_ns, history.values['v'], history.windows(ends), ends)
+    fresh = [LocalPolynomial(100 * MS, 2, 1).evaluate(history.stamps_ns, history.values['v'],
+                                                      history.windows([e]), [e])[0, 0]
+             for e in ends]
+    np.testing.assert_array_equal(first[:, 0], fresh)
+    np.testing.assert_array_equal(again, first)
+
+
+def _simulated_link(dt=0.001, seconds=20.0):
+    values = read_params_file(None)
+    robot = load_robot_params()
+    arm = FlexibleJointArm(robot)
+    t = np.arange(1, int(seconds / dt) + 1) * dt
+    voltages = np.array([voltage_profile('sine', ti - dt, values['voltage_amplitude'],
+                                         robot.armature_voltage_max,
+                                         values['voltage_frequency']) for ti in t])
+    states = arm.simulate(voltages, dt)[1:]
+    out = arm.outputs(states, voltages)
+    return values, t, out, arm.link_acceleration(states)
 
 
 def test_link_acceleration_from_simulated_noisy_velocity():
@@ -59,17 +171,7 @@ def test_link_acceleration_from_simulated_noisy_velocity():
     of the largest, per joint, with stamps 8-12 ms apart (100 Hz with jitter), 5 % of the
     samples dropped, the default window (0.1 s) and degree (2). Measured: 0.6-0.9 %.
     """
-    values = read_params_file(None)
-    robot = load_robot_params()
-    arm = FlexibleJointArm(robot)
-    dt = 0.001
-    t = np.arange(1, 20001) * dt
-    voltages = np.array([voltage_profile('sine', ti - dt, values['voltage_amplitude'],
-                                         robot.armature_voltage_max,
-                                         values['voltage_frequency']) for ti in t])
-    states = arm.simulate(voltages, dt)[1:]
-    link_velocity = arm.outputs(states, voltages).link_velocity
-    exact = arm.link_acceleration(states)
+    values, t, out, exact = _simulated_link()
     rng = np.random.default_rng(1)
     picks = np.cumsum(rng.integers(8, 13, size=2000))
     picks = picks[picks < t.size]
@@ -79,7 +181,7 @@ def test_link_acceleration_from_simulated_noisy_velocity():
     noise = values['sensor_noise_std']
     estimates = []
     for i in picks:
-        fit.push(t[i], link_velocity[i] + rng.normal(0.0, noise, 6))
+        fit.push(T0 + round(t[i] * 1e9), out.link_velocity[i] + rng.normal(0.0, noise, 6))
         estimates.append(fit.estimate(1))
     settled = t[picks] > 2.0
     error = (np.array(estimates) - exact[picks])[settled]

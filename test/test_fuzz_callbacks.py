@@ -1,4 +1,9 @@
-"""Fuzzing monitor_node's message handling in-process: garbage never raises nor poisons."""
+"""
+Fuzzing monitor_node's message handling in-process: garbage never raises nor poisons.
+
+The node takes messages serialized (as DDS delivers them), so the fuzzed messages are serialized
+by rclpy and some of them then corrupted byte by byte.
+"""
 
 from crb_stability.dynamics import FlexibleJointArm
 from crb_stability.params import load_robot_params
@@ -76,8 +81,21 @@ def _valid_stream(JointState, start_sec, steps=300, dt=0.01):
     return stream
 
 
+def _serialized(rng, msg):
+    from rclpy.serialization import serialize_message
+    data = bytearray(serialize_message(msg))
+    if rng.random() < 0.1 and data:                 # corrupted on the way (a bag, a bridge)
+        for _ in range(rng.integers(1, 4)):
+            data[rng.integers(0, len(data))] = int(rng.integers(0, 256))
+    if rng.random() < 0.05:
+        data = data[:rng.integers(0, len(data) + 1)]  # truncated
+    return bytes(data)
+
+
 def test_fuzzed_callbacks_never_raise_and_leave_no_trace(rclpy_context):
+    from crb_stability.monitor import REJECTION_REASONS
     from crb_stability.monitor_node import MonitorNode
+    from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
     fuzzed = MonitorNode(cli_args=['--ros-args', '-r', '__node:=fuzzed_monitor',
                                    '-p', 'stability_rate_hz:=0.0'])
@@ -86,21 +104,22 @@ def test_fuzzed_callbacks_never_raise_and_leave_no_trace(rclpy_context):
     try:
         rng = np.random.default_rng(2023)
         for k in range(FUZZ_MESSAGES):
-            msg = _random_state(rng, JointState)
+            data = _serialized(rng, _random_state(rng, JointState))
             if k % 3:
-                fuzzed._on_joint_state(msg)       # publishes an array when accepted (rate 0)
+                fuzzed._on_joint_state(data)      # publishes an array when accepted (rate 0)
             else:
-                fuzzed._on_motor_state(msg)
+                fuzzed._on_motor_state(data)
         counts = fuzzed._monitor.rejected
         assert sum(counts.values()) > FUZZ_MESSAGES / 3
-        for reason in ('length_mismatch', 'duplicate_names', 'empty_name', 'no_known_joints',
-                       'non_finite', 'unknown_joint', 'stamp_not_increasing'):
-            assert counts[reason] > 0, reason
+        # Every reason occurs ("frozen" needs 2 s of identical values: not fuzzed here).
+        for reason in REJECTION_REASONS:
+            if reason != 'frozen':
+                assert counts[reason] > 0, reason
         for node in (fuzzed, fresh):
             for motor, joint in _valid_stream(JointState, LAST_FUZZ_SEC + 100):
-                node._on_motor_state(motor)
-                node._on_joint_state(joint)
-        after, clean = (node._monitor.assess(node._now()) for node in (fuzzed, fresh))
+                node._on_motor_state(serialize_message(motor))
+                node._on_joint_state(serialize_message(joint))
+        after, clean = (node._monitor.assess(node._now_ns()) for node in (fuzzed, fresh))
         assert clean.valid.all() and after.valid.all()
         np.testing.assert_array_equal(after.grade, clean.grade)
         np.testing.assert_array_equal(after.score, clean.score)

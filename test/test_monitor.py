@@ -1,16 +1,26 @@
-"""StabilityMonitor (the core of monitor_node) fed with samples in-process."""
+"""StabilityMonitor, the core of monitor_node and stability_analyze, fed in-process."""
 
 import dataclasses
+from pathlib import Path
 
-from crb_stability.dynamics import FlexibleJointArm
+from crb_stability.cdr import JointStateDecoder
 from crb_stability.fuzzy import StabilityClassifier
-from crb_stability.monitor import MonitorSettings, StabilityMonitor
-from crb_stability.params import load_robot_params, read_params_file, RobotParams
+from crb_stability.monitor import (batch_of, Messages, MONITOR_PARAMETERS, MonitorSettings,
+                                   REJECTION_REASONS, StabilityMonitor)
+from crb_stability.params import (ArmParams, ParameterError, read_params_file, resolve,
+                                  RobotParams)
+from crb_stability.recording import serializer, Stream
+from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
 import pytest
 
-NAMES = [f'joint_{i}' for i in range(1, 7)]
-DT = 0.01
+NAMES = tuple(f'joint_{i}' for i in range(1, 7))
+MS = 1_000_000
+T0 = 1_797_000_000 * 10 ** 9
+DT = 10 * MS
+DEFAULTS = read_params_file(None)
+LENGTH = np.array(DEFAULTS['link_length'])
+CONFIG = Path(__file__).resolve().parent.parent / 'config'
 
 
 @pytest.fixture(scope='module')
@@ -18,162 +28,590 @@ def classifier():
     return StabilityClassifier.default()
 
 
-def make_monitor(classifier, **settings):
-    base = MonitorSettings.from_values(read_params_file(None))
-    return StabilityMonitor(load_robot_params(), classifier,
+def make_monitor(classifier, arm=None, **settings):
+    base = MonitorSettings.from_values(DEFAULTS)
+    return StabilityMonitor(arm or ArmParams.from_values(DEFAULTS), classifier,
                             dataclasses.replace(base, **settings))
 
 
-def feed(monitor, steps, start=0.0, beta=0.01, accel=2.0, names=NAMES):
-    """Feed consistent joint and motor states: beta [rad] constant, link accel [rad/s^2]."""
+def one(message, arrival):
+    return Messages(batch_of([message]), np.array([arrival], dtype=np.int64))
+
+
+def feed(monitor, steps, start=T0, beta=0.01, accel=2.0, names=NAMES, per_state=False):
+    """Consistent joint and motor states every 10 ms: beta [rad], link accel [rad/s^2]."""
+    results = []
     for k in range(steps):
-        t = start + k * DT
-        motor = np.full(6, 0.1 * t)
-        monitor.add_motor_state(t, names, motor)
-        assert monitor.add_joint_state(t, names, motor + beta, np.full(6, accel * t),
-                                       [], arrival=t) is None
-    return start + steps * DT
+        stamp = start + k * DT
+        t = (stamp - T0) * 1e-9
+        motor = np.full(len(names), 0.1 * t)
+        monitor.process(motor_states=one((stamp, names, motor, [], []), stamp + MS),
+                        now_ns=stamp + MS)
+        results.append(monitor.process(
+            joint_states=one((stamp, names, motor + beta, np.full(len(names), accel * t), []),
+                             stamp + MS), now_ns=stamp + MS, assess_each=per_state))
+    return start + steps * DT, results
 
 
 def test_valid_stream_is_graded_from_estimates(classifier):
     monitor = make_monitor(classifier)
-    end = feed(monitor, 50)
-    assessment = monitor.assess(now=end)
-    robot = load_robot_params()
-    assert assessment.valid.all()
-    np.testing.assert_allclose(assessment.acceleration, 2.0 * robot.link_length, rtol=1e-6)
-    np.testing.assert_allclose(assessment.deflection, 0.01 * robot.link_length, rtol=1e-6)
-    np.testing.assert_array_equal(assessment.moment_of_inertia, robot.inertia_without_payload)
-    expected = classifier.evaluate(assessment.acceleration, assessment.moment_of_inertia,
-                                   assessment.deflection)
-    np.testing.assert_array_equal(assessment.grade, expected.grade)
-    assert assessment.stamp == pytest.approx(end - DT)
+    end, _ = feed(monitor, 50)
+    a = monitor.assess(end)
+    assert a.valid.all()
+    np.testing.assert_allclose(a.acceleration[0], 2.0 * LENGTH, rtol=1e-6)
+    np.testing.assert_allclose(a.deflection[0], 0.01 * LENGTH, rtol=1e-9)
+    np.testing.assert_array_equal(a.moment_of_inertia[0], DEFAULTS['inertia_without_payload'])
+    # Low acceleration, low moment of inertia, deflection between Table 6's low and medium:
+    # the rules "low low low" and "low low medium" both conclude medium.
+    assert a.grade[0].tolist() == ['medium'] * 6
+    assert a.stamp_ns[0] == end - DT
+    assert monitor.accepted == {'joint_states': 50, 'motor_states': 50}
+    assert sum(monitor.rejected.values()) == 0
+    assert monitor.pairings == {'paired_exact': 50, 'paired_approximate': 0}
 
 
-def test_before_data_and_after_timeout_joints_are_not_valid(classifier):
+def test_before_data_and_after_the_timeout_joints_are_not_valid(classifier):
     monitor = make_monitor(classifier)
-    assert not monitor.assess(now=0.0).valid.any()
-    end = feed(monitor, 30)
-    assert monitor.assess(now=end + 0.9).valid.all()
-    stale = monitor.assess(now=end + 1.1)
-    assert not stale.valid.any() and np.all(stale.age > 1.0)
+    first = monitor.assess(T0)
+    assert not first.valid.any() and np.all(first.age == np.inf)
+    end, _ = feed(monitor, 30)
+    last_arrival = end - DT + MS
+    assert monitor.assess(last_arrival + 1000 * MS).valid.all()    # exactly stale_timeout
+    stale = monitor.assess(last_arrival + 1000 * MS + 1)
+    assert not stale.valid.any()
+    np.testing.assert_allclose(stale.age, 1.0 + 1e-9)
 
 
-@pytest.mark.parametrize('names, position, velocity, reason', [
-    (NAMES, [0.0] * 5, [0.0] * 6, 'length_mismatch'),
-    (NAMES, [0.0] * 6, [0.0] * 7, 'length_mismatch'),
-    (NAMES[:5] + ['joint_1'], [0.0] * 6, [0.0] * 6, 'duplicate_names'),
-    (NAMES[:5] + [''], [0.0] * 6, [0.0] * 6, 'empty_name'),
-    ([], [], [], 'empty_name'),
-    (['gripper'], [0.0], [0.0], 'no_known_joints'),
+@pytest.mark.parametrize('fields, reason, count', [
+    # A motor state needs its positions only: a wrong velocity length does not matter there.
+    ((NAMES, [0.0] * 5, [0.0] * 6, []), 'length_mismatch', 2),
+    ((NAMES, [0.0] * 6, [0.0] * 7, []), 'length_mismatch', 1),
+    ((NAMES[:5] + ('joint_1',), [0.0] * 6, [0.0] * 6, []), 'duplicate_names', 2),
+    ((NAMES[:5] + ('',), [0.0] * 6, [0.0] * 6, []), 'empty_name', 2),
+    (((), [], [], []), 'empty_name', 2),
+    ((('gripper',), [0.0], [0.0], []), 'no_known_joints', 2),
 ])
-def test_malformed_messages_are_rejected_and_counted(classifier, names, position, velocity,
-                                                     reason):
+def test_malformed_messages_are_rejected_and_counted(classifier, fields, reason, count):
     monitor = make_monitor(classifier)
-    assert monitor.add_joint_state(1.0, names, position, velocity, [], arrival=1.0) == reason
-    assert monitor.rejected[reason] == 1
-    assert monitor.add_motor_state(1.0, names, position) in (reason, None)
+    monitor.process(joint_states=one((T0, *fields), T0), now_ns=T0)
+    monitor.process(motor_states=one((T0, *fields), T0), now_ns=T0)
+    assert monitor.rejected == dict(dict.fromkeys(REJECTION_REASONS, 0), **{reason: count})
+    assert monitor.accepted['joint_states'] == 0
+    assert monitor.received == {'joint_states': 1, 'motor_states': 1}
+
+
+def test_bytes_that_are_no_joint_state_count_as_malformed(classifier):
+    monitor = make_monitor(classifier)
+    _, serialize = serializer('mcap')
+    good = bytes(serialize(T0, NAMES, np.zeros(6), np.zeros(6), []))
+    batch = JointStateDecoder().decode([good[:-20], b'\x00\x01\x00\x00garbage', good])
+    monitor.process(joint_states=Messages(batch, np.full(3, T0)), now_ns=T0)
+    assert monitor.rejected['malformed'] == 2
+    assert monitor.accepted['joint_states'] == 1
+
+
+def test_positions_only_messages_are_accepted(classifier):
+    monitor = make_monitor(classifier, deflection_source='model')
+    monitor.process(joint_states=one((T0, NAMES, np.zeros(6), [], []), T0), now_ns=T0)
+    assert sum(monitor.rejected.values()) == 0 and monitor.accepted['joint_states'] == 1
 
 
 def test_repeated_and_backward_stamps_are_rejected(classifier):
     monitor = make_monitor(classifier)
-    end = feed(monitor, 20)
+    end, _ = feed(monitor, 20)
     last = end - DT
-    motor = np.zeros(6)
-    assert monitor.add_joint_state(last, NAMES, motor, motor, [], arrival=end) \
-        == 'stamp_not_increasing'
-    assert monitor.add_joint_state(last - 0.05, NAMES, motor, motor, [], arrival=end) \
-        == 'stamp_not_increasing'
-    assert monitor.rejected['stamp_not_increasing'] == 2
+    zero = np.zeros(6)
+    for stamp in (last, last - 50 * MS, last - 500 * MS):      # repeat, reorder, at max_gap
+        monitor.process(joint_states=one((stamp, NAMES, zero, zero, []), end), now_ns=end)
+    assert monitor.rejected['stamp_not_increasing'] == 3
+    assert monitor.estimator_restarts == 0
 
 
 def test_one_bogus_future_stamp_does_not_poison_the_stream(classifier):
-    monitor = make_monitor(classifier)
-    end = feed(monitor, 30)
-    motor = np.zeros(6)
-    assert monitor.add_joint_state(end + 3 * 3600.0, NAMES, motor, motor, [],
-                                   arrival=end) is None
-    # The stream goes on with its real stamps: a restart, then valid estimates again.
-    later = feed(monitor, 30, start=end)
-    assessment = monitor.assess(now=later)
-    assert assessment.valid.all()
-    np.testing.assert_allclose(assessment.acceleration, 2.0 * load_robot_params().link_length,
-                               rtol=1e-6)
+    monitor = make_monitor(classifier, deflection_source='torque_sensor')
+    stiffness = np.array(DEFAULTS['joint_stiffness'])
+
+    def state(stamp, t):
+        return (stamp, NAMES, np.zeros(6), np.full(6, 2.0 * t), stiffness * 0.01)
+
+    for k in range(30):
+        monitor.process(joint_states=one(state(T0 + k * DT, k * 0.01), T0 + k * DT),
+                        now_ns=T0 + k * DT)
+    monitor.process(joint_states=one(state(T0 + 3 * 3600 * 10 ** 9, 0.0), T0 + 30 * DT),
+                    now_ns=T0 + 30 * DT)
+    for k in range(30, 60):         # the real stamps go on: a restart, then estimates again
+        monitor.process(joint_states=one(state(T0 + k * DT, k * 0.01), T0 + k * DT),
+                        now_ns=T0 + k * DT)
+    a = monitor.assess(T0 + 60 * DT)
+    assert a.valid.all()
+    np.testing.assert_allclose(a.acceleration[0], 2.0 * LENGTH, rtol=1e-6)
     assert monitor.estimator_restarts == 2
 
 
 def test_non_finite_joint_is_skipped_others_used(classifier):
     monitor = make_monitor(classifier)
-    end = feed(monitor, 30)
-    for k in range(150):                     # joint_3 sends NaN velocity for 1.5 s
-        t = end + k * DT
-        motor = np.full(6, 0.1 * t)
-        monitor.add_motor_state(t, NAMES, motor)
-        velocity = np.full(6, 2.0 * t)
+    end, _ = feed(monitor, 30)
+    for k in range(150):                     # joint_3 sends a NaN velocity for 1.5 s
+        stamp = end + k * DT
+        motor = np.full(6, 0.1 * (stamp - T0) * 1e-9)
+        velocity = np.full(6, 2.0 * (stamp - T0) * 1e-9)
         velocity[2] = np.nan
-        monitor.add_joint_state(t, NAMES, motor + 0.01, velocity, [], arrival=t)
-    assessment = monitor.assess(now=end + 1.5)
+        monitor.process(motor_states=one((stamp, NAMES, motor, [], []), stamp), now_ns=stamp)
+        monitor.process(joint_states=one((stamp, NAMES, motor + 0.01, velocity, []), stamp),
+                        now_ns=stamp)
+    a = monitor.assess(end + 149 * DT)
     assert monitor.rejected['non_finite'] == 150
-    assert not assessment.valid[2]
-    assert assessment.valid[[0, 1, 3, 4, 5]].all()
+    assert a.valid[0].tolist() == [True, True, False, True, True, True]
 
 
 def test_unknown_joints_are_ignored_missing_ones_go_stale(classifier):
     monitor = make_monitor(classifier)
-    names = NAMES[:5] + ['gripper']          # joint_6 missing, gripper unknown
-    end = feed(monitor, 150, names=names)
-    assessment = monitor.assess(now=end)
-    assert assessment.valid[:5].all() and not assessment.valid[5]
+    names = NAMES[:5] + ('gripper',)          # joint_6 missing, gripper unknown
+    end, _ = feed(monitor, 150, names=names)
+    assert monitor.assess(end).valid[0].tolist() == [True] * 5 + [False]
     assert monitor.rejected['unknown_joint'] == 300   # joint and motor states
 
 
-def test_joint_states_without_motor_states_have_no_deflection(classifier):
+def test_a_joint_that_vanishes_mid_stream_goes_stale(classifier):
     monitor = make_monitor(classifier)
-    for k in range(30):
-        t = k * DT
-        assert monitor.add_joint_state(t, NAMES, np.zeros(6), np.full(6, t), [],
-                                       arrival=t) is None
-    assert monitor.rejected['no_motor_state'] == 30
-    assert not monitor.assess(now=0.3).valid.any()
+    end, _ = feed(monitor, 50)
+    later, _ = feed(monitor, 150, start=end, names=NAMES[:5])
+    arrival = later - DT + MS
+    a = monitor.assess(arrival)
+    # Its last valid sample arrived 150 samples (1.5 s) ago: more than stale_timeout.
+    assert a.valid[0].tolist() == [True] * 5 + [False]
+    assert a.age[0, 5] == pytest.approx(1.5)
 
 
 def test_torque_sensor_deflection_is_effort_over_stiffness(classifier):
     monitor = make_monitor(classifier, deflection_source='torque_sensor')
-    robot = load_robot_params()
+    stiffness = np.array(DEFAULTS['joint_stiffness'])
     beta = np.linspace(0.001, 0.006, 6)
     for k in range(30):
-        t = k * DT
-        assert monitor.add_joint_state(t, NAMES, np.zeros(6), np.full(6, t),
-                                       robot.joint_stiffness * beta, arrival=t) is None
-    assessment = monitor.assess(now=0.3)
-    assert assessment.valid.all()
-    np.testing.assert_allclose(assessment.deflection, beta * robot.link_length, rtol=1e-12)
+        stamp = T0 + k * DT
+        monitor.process(joint_states=one((stamp, NAMES, np.zeros(6), np.full(6, k * 0.01),
+                                          stiffness * beta), stamp), now_ns=stamp)
+    a = monitor.assess(T0 + 29 * DT)
+    assert a.valid.all()
+    np.testing.assert_allclose(a.deflection[0], beta * LENGTH, rtol=1e-12)
     # Without effort the message cannot be used.
-    assert monitor.add_joint_state(0.5, NAMES, np.zeros(6), np.zeros(6), [],
-                                   arrival=0.5) == 'length_mismatch'
+    monitor.process(joint_states=one((T0 + 30 * DT, NAMES, np.zeros(6), np.zeros(6), []),
+                                     T0 + 30 * DT), now_ns=T0 + 30 * DT)
+    assert monitor.rejected['length_mismatch'] == 1
 
+
+def test_model_deflection_follows_eq_10(classifier):
+    # beta = -I_arm alpha / S: for a constant 2 rad/s^2 link acceleration, exactly that.
+    monitor = make_monitor(classifier, deflection_source='model')
+    for k in range(30):
+        stamp = T0 + k * DT
+        monitor.process(joint_states=one((stamp, NAMES, np.zeros(6), np.full(6, 2.0 * k * 0.01),
+                                          []), stamp), now_ns=stamp)
+    a = monitor.assess(T0 + 29 * DT)
+    inertia = np.array(DEFAULTS['inertia_without_payload'])
+    stiffness = np.array(DEFAULTS['joint_stiffness'])
+    np.testing.assert_allclose(a.deflection[0], inertia * 2.0 / stiffness * LENGTH, rtol=1e-9)
+    assert a.valid.all()
+
+
+@pytest.mark.parametrize('noise, bound', [(0.0, 0.012), (1e-5, 0.012)])
+def test_model_deflection_against_the_simulators_true_beta(classifier, noise, bound):
+    """
+    The model source on the simulator's own stream (100 Hz, velocities): RMS error of |beta| L.
+
+    The simulator obeys eq. 10 exactly, so the error is the acceleration estimate's: measured
+    0.83 % with sensor noise off and on (documented in the README).
+    """
+    stream = Stream(DEFAULTS, 100.0, 30.0, noise_std=noise, seed=4)
+    position, velocity, _ = stream.joint_states()
+    messages = [(int(t), NAMES, position[k], velocity[k], []) for k, t in
+                enumerate(stream.stamps_ns)]
+    monitor = make_monitor(classifier, deflection_source='model')
+    arrival = stream.stamps_ns + MS
+    a = monitor.process(joint_states=Messages(batch_of(messages), arrival),
+                        now_ns=int(arrival[-1]), assess_each=True)
+    exact = np.abs(stream.states[:, :, 1]) * LENGTH
+    settled = stream.stamps_ns - stream.stamps_ns[0] > 3e9
+    error = a.deflection[settled] - exact[settled]
+    rms = np.sqrt(np.mean(error ** 2, axis=0)) / np.sqrt(np.mean(exact[settled] ** 2, axis=0))
+    assert np.all(rms <= bound), rms
+    assert a.valid[settled].all()
+
+
+# Positions only (velocities stripped): documented accuracy (RMS error of the tip acceleration
+# relative to its RMS, worst joint, 4 seeds) at the window the monitor suggests, with sensor
+# noise off and at the default 1e-5 rad.
+POSITION_ONLY = [
+    (5.0, 0.9, 0.0, 0.55),       # measured 0.504 (either noise): the window spans 0.8 s
+    (5.0, 0.9, 1e-5, 0.55),      # of a motion whose components have periods of 2-4 s
+    (30.0, 0.15, 0.0, 0.02),     # measured 0.016
+    (30.0, 0.15, 1e-5, 0.06),    # measured 0.046-0.048
+    (250.0, 0.1, 0.0, 0.012),    # measured 0.009
+    (250.0, 0.1, 1e-5, 0.06),    # measured 0.044-0.046
+]
+
+
+@pytest.mark.parametrize('rate, window, noise, bound', POSITION_ONLY)
+def test_positions_only_acceleration_at_5_30_250_hz(classifier, rate, window, noise, bound):
+    stream = Stream(DEFAULTS, rate, 60.0, noise_std=noise, seed=2)
+    position, _, _ = stream.joint_states()
+    messages = [(int(t), NAMES, position[k], [], []) for k, t in enumerate(stream.stamps_ns)]
+    arrival = stream.stamps_ns + MS
+    default = make_monitor(classifier, deflection_source='model')
+    default.process(joint_states=Messages(batch_of(messages), arrival), now_ns=int(arrival[-1]))
+    advice = default.window_advice
+    if rate < 250.0:
+        # The default 0.1 s window is too short at this rate: said, with the window to use.
+        assert advice is not None and advice.suggested_window_s == window
+        assert advice.observed_rate_hz == pytest.approx(rate)
+        assert advice.samples_needed == 5                 # degree 3 fit + 2
+        assert not default.assess(int(arrival[-1])).valid.any()
+    else:
+        assert advice is None
+    monitor = make_monitor(classifier, deflection_source='model', estimation_window=window)
+    a = monitor.process(joint_states=Messages(batch_of(messages), arrival),
+                        now_ns=int(arrival[-1]), assess_each=True)
+    assert monitor.window_advice is None
+    settled = stream.stamps_ns - stream.stamps_ns[0] > 3e9
+    exact = np.abs(stream.link_acceleration[settled]) * LENGTH
+    error = a.acceleration[settled] - exact
+    rms = np.sqrt(np.mean(error ** 2, axis=0)) / np.sqrt(np.mean(exact ** 2, axis=0))
+    assert np.all(rms <= bound), rms
+    assert a.valid[settled].all()
+
+
+def test_window_advice_for_a_slow_velocity_stream(classifier):
+    monitor = make_monitor(classifier, deflection_source='model')
+    for k in range(10):                                  # 5 Hz, velocities
+        stamp = T0 + k * 200 * MS
+        monitor.process(joint_states=one((stamp, NAMES, np.zeros(6), np.full(6, 0.1 * k), []),
+                                         stamp), now_ns=stamp)
+    advice = monitor.window_advice
+    assert advice.samples_in_window == 1 and advice.samples_needed == 4
+    assert advice.suggested_window_s == 0.7             # 3.5 intervals of 0.2 s
+    assert 'set estimation_window to at least 0.7 s' in advice.message(0.1)
+
+
+# ---- dual encoders: pairing by stamp -------------------------------------------------------
+
+def _pair_monitor(classifier):
+    return make_monitor(classifier)
+
+
+def _motor(stamp, value):
+    return (stamp, NAMES, np.full(6, value), [], [])
+
+
+def _joint(stamp, link, velocity=0.0):
+    return (stamp, NAMES, np.full(6, link), np.full(6, velocity), [])
+
+
+def _prime(monitor, start=T0, count=10):
+    """Give the estimator enough samples; return the next stamp."""
+    for k in range(count):
+        stamp = start + k * DT
+        monitor.process(motor_states=one(_motor(stamp, 0.0), stamp), now_ns=stamp)
+        monitor.process(joint_states=one(_joint(stamp, 0.0), stamp), now_ns=stamp)
+    return start + count * DT
+
+
+def test_motor_state_first_pairs_exactly_at_once(classifier):
+    monitor = _pair_monitor(classifier)
+    stamp = _prime(monitor)
+    monitor.process(motor_states=one(_motor(stamp, 0.25), stamp), now_ns=stamp)
+    a = monitor.process(joint_states=one(_joint(stamp, 0.5), stamp + MS), now_ns=stamp + MS,
+                        assess_each=True)
+    assert len(a) == 1 and a.now_ns[0] == stamp + MS
+    np.testing.assert_allclose(a.deflection[0], 0.25 * LENGTH, rtol=1e-12)
+    assert monitor.pairings['paired_exact'] == 11
+
+
+def test_joint_state_first_waits_for_its_own_motor_state(classifier):
+    monitor = _pair_monitor(classifier)
+    stamp = _prime(monitor)
+    # An older motor state of another stamp is there: the joint state does not take it.
+    monitor.process(motor_states=one(_motor(stamp - 1, 9.0), stamp), now_ns=stamp)
+    waiting = monitor.process(joint_states=one(_joint(stamp, 0.5), stamp + MS),
+                              now_ns=stamp + MS, assess_each=True)
+    assert len(waiting) == 0 and monitor.pending == 1
+    arrived = stamp + 30 * MS                              # within motor_state_max_age
+    a = monitor.process(motor_states=one(_motor(stamp, 0.2), arrived), now_ns=arrived,
+                        assess_each=True)
+    assert len(a) == 1 and a.now_ns[0] == arrived and monitor.pending == 0
+    np.testing.assert_allclose(a.deflection[0], 0.3 * LENGTH, rtol=1e-12)
+    assert monitor.pairings == {'paired_exact': 11, 'paired_approximate': 0}
+
+
+def test_without_its_own_motor_state_the_nearest_one_after_the_maximum_age(classifier):
+    monitor = _pair_monitor(classifier)
+    stamp = _prime(monitor)
+    monitor.process(motor_states=one(_motor(stamp - 3 * MS, 0.1), stamp), now_ns=stamp)
+    monitor.process(motor_states=one(_motor(stamp + 4 * MS, 0.3), stamp + 4 * MS),
+                    now_ns=stamp + 4 * MS)
+    arrival = stamp + 5 * MS
+    assert len(monitor.process(joint_states=one(_joint(stamp, 0.5), arrival), now_ns=arrival,
+                               assess_each=True)) == 0
+    # 49.999 ms later it still waits; at 50 ms (motor_state_max_age) it takes the nearest.
+    assert len(monitor.process(now_ns=arrival + 50 * MS - 1, assess_each=True)) == 0
+    a = monitor.process(now_ns=arrival + 50 * MS + 7, assess_each=True)
+    assert len(a) == 1 and a.now_ns[0] == arrival + 50 * MS
+    np.testing.assert_allclose(a.deflection[0], 0.4 * LENGTH, rtol=1e-12)   # |0.5 - 0.1|
+    assert monitor.pairings == {'paired_exact': 10, 'paired_approximate': 1}
+
+
+def test_its_own_motor_state_after_the_maximum_age_is_too_late(classifier):
+    monitor = _pair_monitor(classifier)
+    stamp = _prime(monitor)
+    arrival = stamp + MS
+    monitor.process(joint_states=one(_joint(stamp, 0.5), arrival), now_ns=arrival)
+    # Its partner arrives 50 ms + 1 ns after it: the joint state has been settled without it.
+    late = arrival + 50 * MS + 1
+    a = monitor.process(motor_states=one(_motor(stamp, 0.2), late), now_ns=late,
+                        assess_each=True)
+    # It took the nearest arrived in time: the primed one 10 ms before it (motor 0.0), not
+    # its own (motor 0.2), which came too late.
+    assert monitor.pairings == {'paired_exact': 10, 'paired_approximate': 1}
+    assert len(a) == 1 and a.now_ns[0] == arrival + 50 * MS
+    np.testing.assert_allclose(a.deflection[0], 0.5 * LENGTH, rtol=1e-12)
+
+
+def test_nothing_near_in_stamp_means_no_motor_state(classifier):
+    monitor = _pair_monitor(classifier)
+    stamp = _prime(monitor)
+    arrival = stamp + MS
+    monitor.process(joint_states=one(_joint(stamp + 60 * MS, 0.5), arrival), now_ns=arrival)
+    monitor.process(now_ns=arrival + 50 * MS)
+    assert monitor.rejected['no_motor_state'] == 1
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.tuples(st.integers(0, 40), st.integers(0, 45)), min_size=20, max_size=60))
+def test_any_arrival_order_gives_the_deflection_of_the_same_stamp(delays):
+    """
+    Interleaved topics, motor states reordered: each message arrives up to 45 ms late.
+
+    Joint states keep their order (as DDS delivers one writer's samples; a reordered joint
+    state is dropped, tested above); motor states may come in any order.
+    """
+    classifier = StabilityClassifier.default()
+    monitor = make_monitor(classifier)
+    rng = np.random.default_rng(len(delays))
+    link = rng.normal(size=(len(delays), 6))
+    motor = rng.normal(size=(len(delays), 6))
+    events = []
+    joint_arrival = 0
+    for k, (joint_delay, motor_delay) in enumerate(delays):
+        stamp = T0 + k * DT
+        joint_arrival = max(stamp + joint_delay * MS, joint_arrival + 1)
+        events.append((joint_arrival, 1, k))
+        events.append((stamp + motor_delay * MS, 0, k))
+    events.sort()
+    results = []
+    for arrival, is_joint, k in events:
+        stamp = T0 + k * DT
+        if is_joint:
+            block = {'joint_states': one((stamp, NAMES, link[k], np.zeros(6), []), arrival)}
+        else:
+            block = {'motor_states': one((stamp, NAMES, motor[k], [], []), arrival)}
+        results.append(monitor.process(now_ns=arrival, assess_each=True, **block))
+    a = [r for r in results if len(r)]
+    deflection = np.concatenate([r.deflection for r in a])
+    stamps = np.concatenate([r.stamp_ns for r in a])
+    order = (stamps - T0) // DT
+    np.testing.assert_allclose(deflection, np.abs(link[order] - motor[order]) * LENGTH,
+                               rtol=1e-12)
+    assert monitor.pairings['paired_exact'] == len(delays)
+    # Joint states are used in order, each at most motor_state_max_age after it arrived.
+    arrivals = {k: arrival for arrival, is_joint, k in events if is_joint}
+    used_at = np.concatenate([r.now_ns for r in a])
+    assert list(order) == sorted(order)
+    assert all(0 <= used_at[i] - arrivals[k] <= 50 * MS for i, k in enumerate(order))
+
+
+# ---- the same result however the stream is cut into blocks ------------------------------
+
+def _faulty_stream(rng, steps=400):
+    """Joint and motor states with faults of every kind, and their arrival times."""
+    stream = Stream(DEFAULTS, 100.0, steps / 100.0, seed=int(rng.integers(0, 1000)))
+    position, velocity, effort = stream.joint_states()
+    motor = stream.motor_states()[0]
+    joint_messages, motor_messages = [], []
+    for k, base in enumerate(stream.stamps_ns.tolist()):
+        pause = 2 * 10 ** 9 if k >= 250 else 0               # 2 s without data: STALE, restart
+        stamp = base + pause
+        names = NAMES
+        p, v = position[k].copy(), velocity[k].copy()
+        kind = rng.random()
+        if 150 <= k < 200:
+            p, v = position[149], velocity[149]              # frozen source for 0.5 s
+        elif kind < 0.03:
+            p = p[:5]                                        # length mismatch
+        elif kind < 0.06:
+            v[rng.integers(0, 6)] = np.nan                   # non-finite
+        elif kind < 0.08:
+            names = NAMES[:4] + ('tool',) + NAMES[5:]        # unknown, one joint missing
+        elif kind < 0.10 and 10 < k < 250:
+            stamp = stream.stamps_ns[k - 3]                  # reordered
+        delay = 0 if 150 <= k < 200 else int(rng.integers(0, 30)) * MS
+        joint_arrival = stamp + delay
+        joint_messages.append(((int(stamp), names, p, v, effort[k]), joint_arrival))
+        if rng.random() > 0.05 and not 300 <= k < 320:       # motor states lost
+            motor_messages.append(((base + pause, NAMES, motor[k], [], []),
+                                   base + pause + int(rng.integers(0, 70)) * MS))
+    return joint_messages, motor_messages
+
+
+def _run_blocks(classifier, joint_messages, motor_messages, cuts, **settings):
+    monitor = make_monitor(classifier, frozen_timeout=0.2, **settings)
+    events = sorted([(a, 0, m) for m, a in motor_messages]
+                    + [(a, 1, m) for m, a in joint_messages], key=lambda e: (e[0], e[1]))
+    bounds = [0] + sorted(set(cuts)) + [len(events)]
+    results = []
+    for start, stop in zip(bounds, bounds[1:]):
+        part = events[start:stop]
+        if not part:
+            continue
+        blocks = {}
+        for kind, name in ((0, 'motor_states'), (1, 'joint_states')):
+            chosen = [(m, a) for a, k, m in part if k == kind]
+            if chosen:
+                blocks[name] = Messages(batch_of([m for m, _ in chosen]),
+                                        np.array([a for _, a in chosen], dtype=np.int64))
+        # Up to just before the last arrival: the next block may hold one of the same time.
+        now = part[-1][0] - 1 if stop < len(events) else part[-1][0] + 100 * MS
+        results.append(monitor.process(now_ns=now, assess_each=True, **blocks))
+    return monitor, results
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 10_000), st.lists(st.integers(1, 799), max_size=30))
+def test_any_cut_into_blocks_gives_the_same_result(seed, cuts):
+    classifier = StabilityClassifier.default()
+    rng = np.random.default_rng(seed)
+    joint_messages, motor_messages = _faulty_stream(rng)
+    total = len(joint_messages) + len(motor_messages)
+    one_by_one, single = _run_blocks(classifier, joint_messages, motor_messages,
+                                     list(range(1, total)))
+    blocks, cut = _run_blocks(classifier, joint_messages, motor_messages,
+                              [c for c in cuts if c < total])
+    assert one_by_one.rejected == blocks.rejected and one_by_one.pairings == blocks.pairings
+    assert one_by_one.accepted == blocks.accepted
+    assert one_by_one.rejected['frozen'] > 0 and one_by_one.rejected['no_motor_state'] > 0
+    a = [np.concatenate([getattr(r, f) for r in single if len(r)]) for f in
+         ('valid', 'grade', 'acceleration', 'deflection', 'score', 'stamp_ns', 'now_ns')]
+    b = [np.concatenate([getattr(r, f) for r in cut if len(r)]) for f in
+         ('valid', 'grade', 'acceleration', 'deflection', 'score', 'stamp_ns', 'now_ns')]
+    for x, y in zip(a[:4] + a[5:], b[:4] + b[5:]):
+        np.testing.assert_array_equal(x, y)
+    np.testing.assert_allclose(a[4], b[4], rtol=0, atol=1e-12)       # fuzzy: summation order
+
+
+# ---- frozen sources -------------------------------------------------------------------------
+
+def test_republished_values_with_fresh_stamps_go_stale_as_frozen(classifier):
+    monitor = make_monitor(classifier, deflection_source='torque_sensor')
+    stiffness = np.array(DEFAULTS['joint_stiffness'])
+
+    def send(k, t):
+        stamp = T0 + k * 33 * MS                              # 30 Hz, as Franka's default
+        monitor.process(joint_states=one((stamp, NAMES, np.full(6, t), np.full(6, 0.5 * t),
+                                          stiffness * 0.01 * (1 + t)), stamp), now_ns=stamp)
+        return stamp
+
+    for k in range(30):
+        send(k, 0.01 * k)
+    assert monitor.assess(T0 + 29 * 33 * MS).valid.all()
+    # The source dies; a joint_state_publisher republishes its last values, stamps advance.
+    frozen_from = 29
+    for k in range(30, 30 + 61):                                # 2.0 s of the same values
+        stamp = send(k, 0.01 * frozen_from)
+    a = monitor.assess(stamp)
+    assert not a.valid.any()
+    assert np.all(a.frozen_for >= 2.0)
+    assert monitor.rejected['frozen'] == 1                     # the first past 2 s
+    # Values move again: graded again at once (the data is recent).
+    send(91, 0.5)
+    assert monitor.assess(T0 + 91 * 33 * MS).valid.all()
+    assert monitor.window_advice is None
+
+
+def test_frozen_timeout_zero_disables_the_detection(classifier):
+    monitor = make_monitor(classifier, deflection_source='model', frozen_timeout=0.0)
+    for k in range(100):
+        stamp = T0 + k * DT
+        monitor.process(joint_states=one((stamp, NAMES, np.ones(6), np.ones(6), []), stamp),
+                        now_ns=stamp)
+    assert monitor.rejected['frozen'] == 0
+    assert monitor.assess(T0 + 99 * DT).valid.all()
+
+
+# ---- parameters of other robots ------------------------------------------------------------
 
 def test_payload_switches_the_moment_of_inertia(classifier):
     monitor = make_monitor(classifier)
-    end = feed(monitor, 30)
-    values = read_params_file(None)
-    values['payload_attached'] = True
-    monitor.reconfigure(robot=RobotParams.from_values(values))
-    np.testing.assert_array_equal(monitor.assess(now=end).moment_of_inertia,
-                                  load_robot_params().inertia_at_capacity)
+    end, _ = feed(monitor, 30)
+    values = dict(DEFAULTS, payload_attached=True)
+    monitor.reconfigure(ArmParams.from_values(values), classifier)
+    np.testing.assert_array_equal(monitor.assess(end).moment_of_inertia[0],
+                                  DEFAULTS['inertia_at_capacity'])
 
 
-def test_simulated_joint_deflection_is_recovered_from_both_encoders(classifier):
-    robot = load_robot_params()
-    arm = FlexibleJointArm(robot)
-    states = arm.simulate(np.full((200, 6), 5.0), DT)
-    out = arm.outputs(states, np.full((201, 6), 5.0))
-    monitor = make_monitor(classifier)
-    for k in range(201):
-        t = k * DT
-        monitor.add_motor_state(t, NAMES, out.motor_position[k])
-        monitor.add_joint_state(t, NAMES, out.link_position[k], out.link_velocity[k], [],
-                                arrival=t)
-    assessment = monitor.assess(now=2.0)
-    np.testing.assert_allclose(assessment.deflection,
-                               np.abs(states[-1, :, 1]) * robot.link_length, rtol=1e-9)
+def test_a_seven_joint_robot_from_the_template_is_graded(classifier):
+    values = resolve(read_params_file(CONFIG / 'my_robot.yaml'), MONITOR_PARAMETERS)
+    monitor = StabilityMonitor.from_values(values)
+    names = tuple(values['joint_names'])
+    assert len(names) == 7 and values['deflection_source'] == 'torque_sensor'
+    for k in range(30):
+        stamp = T0 + k * DT
+        monitor.process(joint_states=one((stamp, names, np.zeros(7), np.full(7, 0.01 * k),
+                                          np.full(7, 100.0)), stamp), now_ns=stamp)
+    a = monitor.assess(T0 + 29 * DT)
+    assert a.valid.all() and a.grade.shape == (1, 7)
+    np.testing.assert_allclose(a.deflection[0], 100.0 / values['joint_stiffness']
+                               * values['link_length'], rtol=1e-12)
+
+
+def test_stiffness_is_required_by_the_sources_that_use_it(classifier):
+    values = read_params_file(CONFIG / 'my_robot.yaml')
+    del values['joint_stiffness']
+    for source in ('torque_sensor', 'model'):
+        values['deflection_source'] = source
+        with pytest.raises(ParameterError, match='joint_stiffness') as caught:
+            StabilityMonitor.from_values(resolve(values, MONITOR_PARAMETERS))
+        assert caught.value.name == 'joint_stiffness'
+    values['deflection_source'] = 'dual_encoder'
+    assert StabilityMonitor.from_values(resolve(values, MONITOR_PARAMETERS)).arm.n_joints == 7
+
+
+def test_joint_scale_divides_the_inputs_of_the_fuzzy_system(classifier):
+    # A monitor that halves every input grades like one fed half the motion.
+    robot = RobotParams.from_values(DEFAULTS)
+    halved = make_monitor(classifier)
+    halved.reconfigure(robot, classifier, (np.full(6, 2.0), np.full(6, 2.0), np.full(6, 2.0)))
+    plain = make_monitor(classifier)
+    plain.reconfigure(robot, classifier, (np.ones(6), np.full(6, 2.0), np.ones(6)))
+    end, _ = feed(halved, 40, beta=0.02, accel=4.0)
+    feed(plain, 40, beta=0.01, accel=2.0)
+    a, b = halved.assess(end), plain.assess(end)
+    np.testing.assert_allclose(a.acceleration, 2.0 * b.acceleration, rtol=1e-9)
+    np.testing.assert_allclose(a.score, b.score, rtol=1e-12)
+
+
+def test_an_estimate_held_through_a_restart_ages_like_data(classifier):
+    monitor = make_monitor(classifier, deflection_source='model')
+    for k in range(30):                                    # 100 Hz: estimates
+        stamp = T0 + k * DT
+        monitor.process(joint_states=one((stamp, NAMES, np.zeros(6), np.full(6, 0.02 * k), []),
+                                         stamp), now_ns=stamp)
+    last_estimate = T0 + 29 * DT
+    assert monitor.assess(last_estimate).valid.all()
+    # A gap (restart), then 5 Hz: fresh samples, but the window never holds enough for a fit.
+    for k in range(12):
+        stamp = last_estimate + 10 ** 9 + k * 200 * MS
+        monitor.process(joint_states=one((stamp, NAMES, np.zeros(6), np.full(6, 0.1), []),
+                                         stamp), now_ns=stamp)
+        a = monitor.assess(stamp)
+        # The held estimate serves while it is at most stale_timeout old, then the joint is
+        # STALE although samples keep arriving.
+        assert a.valid.all() == (stamp - last_estimate <= 10 ** 9)
+    assert monitor.estimator_restarts == 1 and monitor.window_advice is not None

@@ -1,5 +1,7 @@
 """sim_node + monitor_node as real processes: /stability end to end over DDS."""
 
+import math
+from pathlib import Path
 import time
 
 from crb_stability.params import load_robot_params, read_params_file
@@ -207,3 +209,207 @@ def test_best_effort_publishers_are_heard(start_node, listener):
         if _graded(arrays[-1][1]):
             break
     assert _graded(arrays[-1][1])
+
+
+# ---- real robots (issue 8): other arms, what drivers publish, offline = live ----------------
+
+CONFIG = Path(__file__).resolve().parent.parent / 'config'
+
+
+def _publish_stream(listener, publisher, names, positions, velocities, efforts, period,
+                    start_ns=None, stop=None):
+    """Publish JointStates stamped start + k period, paced at ``period``; spin in between."""
+    from sensor_msgs.msg import JointState
+    start_ns = listener.node.get_clock().now().nanoseconds if start_ns is None else start_ns
+    begin = time.monotonic()
+    for k in range(len(positions)):
+        msg = JointState(name=list(names), position=list(positions[k]),
+                         velocity=list(velocities[k]), effort=list(efforts[k]))
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(start_ns + round(k * period * 1e9),
+                                                                10 ** 9)
+        publisher.publish(msg)
+        listener.spin_until(lambda: time.monotonic() - begin >= (k + 1) * period, 1.0)
+        if stop is not None and stop():
+            break
+
+
+def _input_status(diagnostics):
+    return [s for _, array in diagnostics for s in array.status
+            if s.name == 'monitor_node: input'][-1]
+
+
+def test_a_seven_joint_arm_with_only_monitoring_parameters(start_node, listener):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+    arrays = listener.subscribe(DiagnosticArray, 'stability')
+    scores = listener.subscribe(Float64MultiArray, 'stability_scores')
+    publisher = listener.node.create_publisher(JointState, 'joint_states', 10)
+    start_node('monitor_node', '--ros-args', '--params-file', str(CONFIG / 'my_robot.yaml'))
+    assert listener.spin_until(lambda: arrays, STARTUP_TIMEOUT_S)
+    assert listener.wait_for_subscribers(publisher)
+    values = read_params_file(CONFIG / 'my_robot.yaml')
+    names = values['joint_names']
+    steps = 150
+    t = np.arange(steps) * 0.01
+    positions = np.outer(0.5 * t ** 2, np.ones(7))
+    _publish_stream(listener, publisher, names, positions, np.outer(t, np.ones(7)),
+                    np.full((steps, 7), 500.0), 0.01)
+    assert listener.spin_until(lambda: _graded(arrays[-1][1]), 5.0)
+    array = arrays[-1][1]
+    assert [s.name for s in array.status] == names
+    assert all(s.hardware_id == 'my 7-joint arm' for s in array.status)
+    deflection = [float({kv.key: kv.value for kv in s.values}['deflection'])
+                  for s in array.status]
+    np.testing.assert_allclose(deflection, 500.0 / np.array(values['joint_stiffness'])
+                               * np.array(values['link_length']), rtol=1e-9)
+    # stability_scores: one score per joint in joint_names order, published with each array.
+    assert listener.spin_until(lambda: scores, 2.0)
+    latest = scores[-1][1]
+    assert latest.layout.dim[0].label == 'joints' and latest.layout.dim[0].size == 7
+    assert len(latest.data) == 7
+
+
+def test_a_missing_per_joint_parameter_of_another_robot_is_named(start_node, tmp_path):
+    values = read_params_file(CONFIG / 'my_robot.yaml')
+    del values['inertia_at_capacity']
+    node = start_node('monitor_node', '--ros-args', '--params-file',
+                      _params_file(tmp_path, **values))
+    returncode, _, stderr = node.wait(timeout=30)
+    assert returncode == 1
+    assert "invalid parameter 'inertia_at_capacity': missing; expected a list of finite " \
+        'numbers, one per joint' in stderr
+    assert 'Traceback' not in stderr
+
+
+def test_stability_scores_follow_stability(start_node, listener):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from std_msgs.msg import Float64MultiArray
+    arrays = listener.subscribe(DiagnosticArray, 'stability', qos=100)
+    scores = listener.subscribe(Float64MultiArray, 'stability_scores', qos=100)
+    start_node('monitor_node')
+    assert listener.spin_until(lambda: arrays and scores, STARTUP_TIMEOUT_S)
+    assert all(math.isnan(v) for v in scores[-1][1].data)       # STALE: no score
+    start_node('sim_node')
+    assert listener.spin_until(lambda: _graded(arrays[-1][1]), STARTUP_TIMEOUT_S)
+    listener.spin_for(1.0)
+
+    def expected(array):
+        return [float({kv.key: kv.value for kv in s.values}.get('score', 'nan'))
+                for s in array.status]
+
+    # Published together, in order (the two subscriptions may have matched at different
+    # times, so the lists start apart): the arrays' scores, in order, are the score arrays'.
+    wanted = [expected(a) for _, a in arrays[-10:-2]]
+    got = [list(s.data) for _, s in scores]
+    starts = [i for i in range(len(got) - 7)
+              if np.array_equal(got[i:i + 8], wanted, equal_nan=True)]
+    assert len(starts) == 1, (wanted, got[-12:])
+
+
+def test_positions_only_frozen_and_slow_streams(start_node, listener, tmp_path):
+    """What real drivers publish: no velocities, republished values, 5 Hz."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+    arrays = listener.subscribe(DiagnosticArray, 'stability')
+    diagnostics = listener.subscribe(DiagnosticArray, '/diagnostics')
+    publisher = listener.node.create_publisher(JointState, 'joint_states', 10)
+    start_node('monitor_node', '--ros-args', '--params-file', _params_file(
+        tmp_path, deflection_source='model', frozen_timeout=0.5, diagnostics_period=0.2))
+    assert listener.spin_until(lambda: arrays, STARTUP_TIMEOUT_S)
+    assert listener.wait_for_subscribers(publisher)
+    names = list(load_robot_params().joint_names)
+    steps = 60
+    t = np.arange(steps) * 0.02
+    positions = np.outer(np.sin(t), np.ones(6))
+    empty = np.zeros((steps, 0))
+    _publish_stream(listener, publisher, names, positions, empty, empty, 0.02)
+    assert listener.spin_until(lambda: _graded(arrays[-1][1]), 3.0)
+    status = _input_status(diagnostics)
+    counts = {kv.key: kv.value for kv in status.values}
+    assert counts['rejected_length_mismatch'] == '0'
+    assert int(counts['accepted_joint_states']) > 40
+    # The source dies, a republisher keeps sending its last values with fresh stamps.
+    frozen = np.repeat(positions[-1:], 50, axis=0)
+    now = listener.node.get_clock().now().nanoseconds
+    _publish_stream(listener, publisher, names, frozen, empty[:50], empty[:50], 0.02, now)
+    assert listener.spin_until(lambda: all(s.level == STALE for s in arrays[-1][1].status),
+                               2.0)
+    assert 'values frozen for' in arrays[-1][1].status[0].message
+    listener.spin_for(0.5)
+    counts = {kv.key: kv.value for kv in _input_status(diagnostics).values}
+    assert int(counts['rejected_frozen']) > 0
+    # A 5 Hz stream: the window cannot hold the samples the fit needs; the input status says
+    # which window would.
+    now = listener.node.get_clock().now().nanoseconds + 10 ** 9
+    slow = np.outer(np.arange(12) * 0.1, np.ones(6))
+    _publish_stream(listener, publisher, names, slow, empty[:12], empty[:12], 0.2, now)
+    listener.spin_for(0.5)
+    status = _input_status(diagnostics)
+    counts = {kv.key: kv.value for kv in status.values}
+    assert status.level == b'\x01'
+    assert 'set estimation_window to at least 0.9 s' in status.message
+    assert float(counts['observed_rate_hz']) == pytest.approx(5.0)
+    assert float(counts['suggested_estimation_window']) == 0.9
+    assert 'no acceleration estimate' in arrays[-1][1].status[0].message
+
+
+def test_a_recording_replayed_over_dds_grades_as_stability_analyze(
+        start_node, listener, tmp_path):
+    """The same stream, live through DDS and offline from the bag: the same scores."""
+    from crb_stability.analyze import analyze
+    from crb_stability.monitor import MONITOR_PARAMETERS
+    from crb_stability.params import resolve
+    from crb_stability.recording import Stream, write_stream
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rosbags.highlevel import AnyReader
+    from sensor_msgs.msg import JointState
+    import csv
+    stream = Stream(read_params_file(None), 100.0, 5.0, seed=9)
+    names = list(load_robot_params().joint_names)
+    bag = tmp_path / 'recording'
+    write_stream(bag, 'mcap', stream, names)
+    values = resolve(dict(read_params_file(None), stability_rate_hz=0.0), MONITOR_PARAMETERS)
+    analyze([bag], values, out_dir=tmp_path, progress=False)
+    with open(tmp_path / 'stability.csv', encoding='utf-8') as handle:
+        offline = {}
+        for row in csv.DictReader(handle):
+            offline.setdefault(row['stamp'], {})[row['joint']] = row
+    arrays = listener.subscribe(DiagnosticArray, 'stability', qos=1000)
+    diagnostics = listener.subscribe(DiagnosticArray, '/diagnostics')
+    joints = listener.node.create_publisher(JointState, 'joint_states', 100)
+    motors = listener.node.create_publisher(JointState, 'motor_states', 100)
+    start_node('monitor_node', '--ros-args', '-p', 'stability_rate_hz:=0.0')
+    assert listener.spin_until(lambda: arrays, STARTUP_TIMEOUT_S)
+    assert listener.wait_for_subscribers(joints, motors)
+    arrays.clear()
+    # Replay the recorded bytes in recorded order, paced at half speed.
+    publisher = {'/joint_states': joints, '/motor_states': motors}
+    with AnyReader([bag]) as reader:
+        recorded = [(c.topic, raw) for c, _, raw in reader.messages()]
+    begin = time.monotonic()
+    for k, (topic, raw) in enumerate(recorded):
+        publisher[topic].publish(bytes(raw))
+        listener.spin_until(lambda: time.monotonic() - begin >= (k + 1) * 0.01, 1.0)
+    listener.spin_until(lambda: len(arrays) >= 500, 5.0)
+    listener.spin_for(1.5)
+    counts = {kv.key: kv.value for kv in _input_status(diagnostics).values}
+    assert counts['received_joint_states'] == counts['received_motor_states'] == '500'
+    assert counts['paired_exact'] == '500'
+    live = {f'{a.header.stamp.sec}.{a.header.stamp.nanosec:09d}': a for _, a in arrays}
+    common = sorted(set(live) & set(offline))
+    assert len(common) == 500
+    # Compared where both graded: a loaded machine may delay the replay by more than
+    # stale_timeout (arrival times differ from the bag's), which makes joints STALE live only.
+    compared = 0
+    for stamp in common:
+        for status in live[stamp].status:
+            row = offline[stamp][status.name]
+            value = {kv.key: kv.value for kv in status.values}
+            if row['grade'] != 'stale' and value['grade'] != 'stale':
+                assert value['grade'] == row['grade']
+                for key in ('score', 'acceleration', 'deflection'):
+                    assert float(value[key]) == pytest.approx(float(row[key]), rel=1e-9,
+                                                              abs=1e-12)
+                compared += 1
+    assert compared >= 0.9 * 6 * 500

@@ -143,3 +143,61 @@ def test_select_joints_reindexes_every_per_joint_array():
         if spec.kind == 'joint_array':
             assert three[spec.name] == [values[spec.name][i] for i in (5, 5, 0)], spec.name
     assert three['rate_hz'] == values['rate_hz']
+
+
+TRICKY_SCALARS = """/**:
+  ros__parameters:
+    exponent: 4.4e4
+    octal: 017
+    hex: 0x1A
+    negative: -5
+    underscored: 1_000
+    yes_bool: yes
+    quoted_yes: "yes"
+    off_bool: Off
+    infinite: .inf
+    minus_infinite: -.inf
+    overflow: 1e999
+    plain: 1.5
+    word: abc
+    doubles: [1.0, 2.5e3]
+    strings: [a, "0x1"]
+    nested:
+      inner: 3
+"""
+
+
+def test_params_files_are_read_as_rcl_reads_them(rclpy_context, tmp_path):
+    """Our reader against rcl's own parser (a node given the file), scalar by scalar."""
+    from rclpy.node import Node
+    path = tmp_path / 'tricky.yaml'
+    path.write_text(TRICKY_SCALARS)
+    node = Node('rcl_reader', cli_args=['--ros-args', '--params-file', str(path)],
+                automatically_declare_parameters_from_overrides=True)
+    try:
+        by_rcl = {name: parameter.value for name, parameter in node.get_parameters_by_prefix(
+            '').items() if name not in ('use_sim_time', 'start_type_description_service')}
+    finally:
+        node.destroy_node()
+    ours = read_params_file(path)
+    assert set(ours) == set(by_rcl)
+    for name, value in by_rcl.items():
+        value = list(value) if isinstance(value, (list, tuple)) or hasattr(value, 'tolist') \
+            else value
+        assert type(ours[name]) is type(value) or isinstance(value, list), name
+        assert ours[name] == value, name
+    assert ours['exponent'] == 44000.0 and ours['octal'] == 15 and ours['hex'] == 26
+    assert ours['quoted_yes'] == 'yes' and ours['overflow'] == '1e999'
+
+
+def test_mixed_sequences_and_empty_values_are_errors(tmp_path):
+    path = tmp_path / 'mixed.yaml'
+    path.write_text('/**:\n  ros__parameters:\n    link_length: [1, 2.5]\n')
+    with pytest.raises(ParameterError, match='mixes types'):
+        read_params_file(path)
+    path.write_text('/**:\n  ros__parameters:\n    link_length:\n')
+    with pytest.raises(ParameterError, match='no value'):
+        read_params_file(path)
+    path.write_text('just text')
+    with pytest.raises(ParameterError, match='parameters file'):
+        read_params_file(path)

@@ -1,0 +1,202 @@
+"""The CDR codec against serializers that are not ours: rclpy's and rosbags'."""
+
+from crb_stability.cdr import (encode_diagnostic_array, encode_float64_multi_array,
+                               JointStateDecoder, MalformedMessage, MAX_LAYOUTS, MAX_SLACK,
+                               parse_joint_state)
+from hypothesis import given, settings, strategies as st
+import numpy as np
+import pytest
+from rosbags.typesys import get_typestore, Stores
+
+ROS2 = get_typestore(Stores.ROS2_JAZZY)
+ROS1 = get_typestore(Stores.ROS1_NOETIC)
+JOINT_STATE = 'sensor_msgs/msg/JointState'
+
+
+def _rosbags_message(store, stamp_ns, names, position, velocity, effort, frame_id='', ros1=False):
+    types = store.types
+    sec, nanosec = divmod(stamp_ns, 10 ** 9)
+    stamp = types['builtin_interfaces/msg/Time'](sec=sec, nanosec=nanosec)
+    header = (types['std_msgs/msg/Header'](seq=7, stamp=stamp, frame_id=frame_id) if ros1
+              else types['std_msgs/msg/Header'](stamp=stamp, frame_id=frame_id))
+    return types[JOINT_STATE](header=header, name=list(names),
+                              position=np.asarray(position, dtype=float),
+                              velocity=np.asarray(velocity, dtype=float),
+                              effort=np.asarray(effort, dtype=float))
+
+
+def _random_fields(rng):
+    n = int(rng.integers(0, 8))
+    names = [''.join(rng.choice(list('abcjoint_123é'), int(rng.integers(1, 12))))
+             for _ in range(n)]
+    sizes = [n if rng.random() < 0.7 else int(rng.integers(0, 9)) for _ in range(3)]
+    arrays = [rng.normal(0.0, 10.0, size) for size in sizes]
+    stamp = int(rng.integers(0, 2 ** 31 - 1)) * 10 ** 9 + int(rng.integers(0, 10 ** 9))
+    frame = ''.join(rng.choice(list('base_link'), int(rng.integers(0, 9))))
+    return stamp, names, *arrays, frame
+
+
+def _check_batch(decoded, fields):
+    assert not decoded.malformed.any(), decoded.errors
+    seen = 0
+    for group in decoded.groups:
+        for row, i in enumerate(group.index):
+            stamp, names, position, velocity, effort, _ = fields[i]
+            assert group.names == tuple(names)
+            assert decoded.stamp_ns[i] == stamp
+            np.testing.assert_array_equal(group.position[row], position)
+            np.testing.assert_array_equal(group.velocity[row], velocity)
+            np.testing.assert_array_equal(group.effort[row], effort)
+            seen += 1
+    assert seen == len(fields)
+
+
+@pytest.mark.parametrize('serializer', ['rclpy', 'rosbags_cdr', 'rosbags_ros1'])
+def test_joint_states_of_any_shape_decode_as_serialized(rclpy_context, serializer):
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+    rng = np.random.default_rng(3)
+    fields = [_random_fields(rng) for _ in range(300)]
+    # Repeat some messages with new numbers: the template path, not only the field parser.
+    fields += [(f[0] + 1, f[1], *(a + 1.0 for a in f[2:5]), f[5]) for f in fields[:100]]
+    blobs = []
+    for stamp, names, position, velocity, effort, frame in fields:
+        if serializer == 'rclpy':
+            msg = JointState(name=names, position=list(position), velocity=list(velocity),
+                             effort=list(effort))
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 10 ** 9)
+            msg.header.frame_id = frame
+            blobs.append(serialize_message(msg))
+        elif serializer == 'rosbags_cdr':
+            blobs.append(ROS2.serialize_cdr(_rosbags_message(
+                ROS2, stamp, names, position, velocity, effort, frame), JOINT_STATE))
+        else:
+            blobs.append(ROS1.serialize_ros1(_rosbags_message(
+                ROS1, stamp, names, position, velocity, effort, frame, ros1=True), JOINT_STATE))
+    ros1 = serializer == 'rosbags_ros1'
+    decoder = JointStateDecoder(ros1=ros1)
+    _check_batch(decoder.decode(blobs), fields)
+    # One message at a time (the live node's path), and the field-by-field parser.
+    for blob, field in zip(blobs, fields):
+        _check_batch(decoder.decode([blob]), [field])
+        stamp, names, position, velocity, effort = parse_joint_state(blob, ros1=ros1)
+        assert (stamp, names) == (field[0], tuple(field[1]))
+        np.testing.assert_array_equal(position, field[2])
+
+
+def test_messages_of_one_length_but_other_names_are_told_apart():
+    a = ROS2.serialize_cdr(_rosbags_message(ROS2, 5, ['joint_1', 'joint_2'], [1.0, 2.0],
+                                            [3.0, 4.0], []), JOINT_STATE)
+    b = ROS2.serialize_cdr(_rosbags_message(ROS2, 6, ['joint_2', 'joint_1'], [5.0, 6.0],
+                                            [7.0, 8.0], []), JOINT_STATE)
+    assert len(a) == len(b)
+    decoded = JointStateDecoder().decode([a, b, a])
+    by_names = {g.names: g for g in decoded.groups}
+    assert set(by_names) == {('joint_1', 'joint_2'), ('joint_2', 'joint_1')}
+    np.testing.assert_array_equal(by_names[('joint_2', 'joint_1')].position, [[5.0, 6.0]])
+    np.testing.assert_array_equal(by_names[('joint_1', 'joint_2')].index, [0, 2])
+
+
+def _valid_blob():
+    message = _rosbags_message(ROS2, 123, ['a', 'bb'], [1.0, 2.0], [3.0], [4.0, 5.0], 'base')
+    return bytes(ROS2.serialize_cdr(message, JOINT_STATE))
+
+
+def test_every_truncation_is_malformed_and_nothing_raises():
+    blob = _valid_blob()
+    cut = [blob[:size] for size in range(len(blob))]
+    decoded = JointStateDecoder().decode(cut + [blob])
+    assert decoded.malformed.tolist() == [True] * len(cut) + [False]
+    assert set(decoded.errors) == set(range(len(cut)))
+    for size in range(len(blob)):
+        with pytest.raises(MalformedMessage):
+            parse_joint_state(blob[:size])
+
+
+def test_slack_after_the_message_is_accepted_up_to_the_limit():
+    blob = _valid_blob()
+    decoded = JointStateDecoder().decode([blob + b'\0' * MAX_SLACK,
+                                          blob + b'\0' * (MAX_SLACK + 1)])
+    assert decoded.malformed.tolist() == [False, True]
+    assert 'bytes after the message' in decoded.errors[1]
+    # ROS 1 serialization has no slack.
+    ros1 = bytes(ROS1.serialize_ros1(_rosbags_message(ROS1, 1, ['a'], [1.0], [], [],
+                                                      ros1=True), JOINT_STATE))
+    assert JointStateDecoder(ros1=True).decode([ros1, ros1 + b'\0']).malformed.tolist() == \
+        [False, True]
+
+
+def test_big_endian_and_foreign_bytes_are_malformed():
+    blob = _valid_blob()
+    decoded = JointStateDecoder().decode([b'\x00\x00' + blob[2:], b'', b'\xff' * 40])
+    assert decoded.malformed.all()
+    assert 'encapsulation' in decoded.errors[0]
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 200), st.integers(0, 255)), max_size=6),
+       st.integers(0, 3))
+def test_corrupted_bytes_never_raise_and_agree_with_the_field_parser(flips, learned):
+    blob = bytearray(_valid_blob())
+    for position, value in flips:
+        if position < len(blob):
+            blob[position] = value
+    decoder = JointStateDecoder()
+    # Teach the decoder the valid layout first: a corrupted copy must not pass as it.
+    decoder.decode([_valid_blob()] * learned)
+    decoded = decoder.decode([bytes(blob)])
+    try:
+        stamp, names, position, velocity, effort = parse_joint_state(bytes(blob))
+    except MalformedMessage:
+        assert decoded.malformed[0]
+        return
+    assert not decoded.malformed[0]
+    group, = decoded.groups
+    assert group.names == names and decoded.stamp_ns[0] == stamp
+    np.testing.assert_array_equal(group.position[0], position)
+    np.testing.assert_array_equal(group.velocity[0], velocity)
+    np.testing.assert_array_equal(group.effort[0], effort)
+
+
+def test_a_flood_of_layouts_keeps_the_cache_bounded():
+    decoder = JointStateDecoder()
+    blobs = [ROS2.serialize_cdr(_rosbags_message(ROS2, k, [f'j{k}'], [float(k)], [], []),
+                                JOINT_STATE) for k in range(3 * MAX_LAYOUTS)]
+    decoded = decoder.decode(blobs)
+    assert not decoded.malformed.any()
+    assert sum(len(v) for v in decoder._layouts.values()) <= MAX_LAYOUTS
+    assert [g.names for g in decoded.groups] == [(f'j{k}',) for k in range(3 * MAX_LAYOUTS)]
+
+
+def test_diagnostic_array_encodes_what_rclpy_and_rosbags_decode(rclpy_context):
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from rclpy.serialization import deserialize_message, serialize_message
+    statuses = [(level, f'joint_{level}é', 'm' * level, 'ABB CRB 15000',
+                 [('grade', 'low'), ('score', repr(0.1 * level)), ('', 'x' * level)])
+                for level in range(4)] + [(0, '', '', '', [])]
+    encoded = encode_diagnostic_array(1_797_000_000_123_456_789, statuses, frame_id='f')
+    expected = DiagnosticArray()
+    expected.header.stamp.sec, expected.header.stamp.nanosec = 1_797_000_000, 123_456_789
+    expected.header.frame_id = 'f'
+    expected.status = [DiagnosticStatus(level=bytes([lv]), name=n, message=m, hardware_id=h,
+                                        values=[KeyValue(key=k, value=v) for k, v in kv])
+                       for lv, n, m, h, kv in statuses]
+    assert deserialize_message(encoded, DiagnosticArray) == expected
+    # Byte for byte as rclpy's, but for padding: rclpy leaves it uninitialised.
+    reference = serialize_message(expected)
+    assert len(encoded) == len(reference)
+    decoded = ROS2.deserialize_cdr(encoded, 'diagnostic_msgs/msg/DiagnosticArray')
+    assert [s.name for s in decoded.status] == [s[1] for s in statuses]
+    assert [s.level for s in decoded.status] == [0, 1, 2, 3, 0]
+
+
+def test_float64_multi_array_encodes_what_rclpy_decodes(rclpy_context):
+    from rclpy.serialization import deserialize_message
+    from std_msgs.msg import Float64MultiArray
+    data = [0.5, float('nan'), -1e300, 2.0]
+    decoded = deserialize_message(encode_float64_multi_array(data, 'joints'), Float64MultiArray)
+    np.testing.assert_array_equal(decoded.data, data)
+    dim, = decoded.layout.dim
+    assert (dim.label, dim.size, dim.stride, decoded.layout.data_offset) == ('joints', 4, 4, 0)
+    empty = deserialize_message(encode_float64_multi_array([], 'joints'), Float64MultiArray)
+    assert list(empty.data) == [] and empty.layout.dim[0].size == 0
