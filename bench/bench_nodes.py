@@ -87,6 +87,21 @@ def end_to_end(rclpy, node, rate_hz, seconds, consumer, n_joints=6, source='dual
             shares['sim'], shares['consumer'], per_message_us)
 
 
+def monitor_cpu(rclpy, node, rate_hz, seconds, stability_rate_hz):
+    """Return (monitor CPU share, sim CPU share) with sim_node at rate_hz, /stability at a rate."""
+    path = params_file({'rate_hz': float(rate_hz), 'stability_rate_hz': stability_rate_hz})
+    sim = start('crb_stability.sim_node', '--ros-args', '--params-file', path)
+    monitor = start('crb_stability.monitor_node', '--ros-args', '--params-file', path)
+    try:
+        _spin(rclpy, node, WARM_UP_S)
+        cpu = CpuMeter(sim=sim, monitor=monitor)
+        _spin(rclpy, node, seconds)
+        shares = cpu.shares()
+    finally:
+        stop(sim, monitor)
+    return shares['monitor'], shares['sim']
+
+
 def _tiled_values(n_joints):
     """Return the default arm repeated to ``n_joints``: arms of six, named armK_joint_J."""
     from crb_stability.params import read_params_file, select_joints
@@ -118,6 +133,10 @@ def main(argv=None):
             measured = end_to_end(rclpy, node, rate, args.seconds, consumer, joints,
                                   source if source != '-' else 'dual_encoder')
             rows.append((rate, joints, consumer, source, *measured))
+        rows.append((1000, 6, 'monitor_node, 10 Hz out', 'dual_encoder', float('nan'),
+                     float('nan'), float('nan'),
+                     *reversed(monitor_cpu(rclpy, node, 1000, args.seconds, 10.0)),
+                     float('nan')))
         report('end_to_end', 'End to end: sim_node -> consumer -> /stability (rate 0)',
                ('rate_hz', 'joints', 'consumer', 'deflection source', 'kept fraction',
                 'latency p50 [ms]',

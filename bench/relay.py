@@ -9,6 +9,7 @@ stamp), computing nothing, spun by the same executor loop as the package's nodes
 
 from crb_stability.node_support import main_for
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -38,7 +39,8 @@ class Relay(Node):
         self._publisher.publish(array)
 
 
-main = main_for(Relay)
+# The baseline is plain rclpy: its SingleThreadedExecutor, one callback per message.
+main = main_for(Relay, SingleThreadedExecutor)
 
 if __name__ == '__main__':
     main()

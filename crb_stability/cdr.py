@@ -268,10 +268,10 @@ class JointStateDecoder:
 
         """
         k = len(messages)
-        if k == 1:
-            single = self._decode_one(messages[0])
-            if single is not None:
-                return single
+        if 0 < k <= 16:
+            few = self._decode_few(messages)
+            if few is not None:
+                return few
         stamps = np.zeros(k, dtype=np.int64)
         malformed = np.zeros(k, dtype=bool)
         errors = {}
@@ -321,24 +321,27 @@ class JointStateDecoder:
         groups.sort(key=lambda g: g.index[0])
         return DecodedBatch(stamps, groups, malformed, errors)
 
-    def _decode_one(self, data):
-        """Decode one message of a known layout (the live path); None if the layout is new."""
-        for layout, dtype in self._layouts.get(len(data), ()):
-            if all(data[a:b] == fixed for a, b, fixed in layout.fixed_ranges):
-                record = np.frombuffer(data, dtype, 1)[0]
-                stamp = record['stamp']
+    def _decode_few(self, messages):
+        """
+        Decode a few messages of one known layout (the live path), else None.
+
+        Each is checked against the layout's fixed bytes directly, without joining them.
+        """
+        candidates = self._layouts.get(len(messages[0]), ())
+        for layout, dtype in candidates:
+            ranges = layout.fixed_ranges
+            if all(len(data) == layout.length and all(data[a:b] == fixed for a, b, fixed in ranges)
+                   for data in messages):
+                records = (np.frombuffer(messages[0], dtype, 1) if len(messages) == 1 else
+                           np.frombuffer(b''.join(messages), dtype))
+                stamp = records['stamp']
+                k = len(messages)
                 return DecodedBatch(
-                    np.array([int(stamp['sec']) * 1_000_000_000 + int(stamp['nanosec'])]),
-                    [JointStateGroup(layout.names, _ONE, record['position'][None, :],
-                                     record['velocity'][None, :], record['effort'][None, :])],
-                    _NOT_MALFORMED, {})
+                    stamp['sec'].astype(np.int64) * 1_000_000_000 + stamp['nanosec'],
+                    [JointStateGroup(layout.names, np.arange(k), records['position'],
+                                     records['velocity'], records['effort'])],
+                    np.zeros(k, dtype=bool), {})
         return None
-
-
-_ONE = np.zeros(1, dtype=np.intp)
-_NOT_MALFORMED = np.zeros(1, dtype=bool)
-_ONE.setflags(write=False)
-_NOT_MALFORMED.setflags(write=False)
 
 
 class CdrWriter:
@@ -397,6 +400,20 @@ def _stamp_parts(stamp_ns):
     return sec, nanosec
 
 
+_STRINGS = {}          # text -> its CDR string without padding (length, bytes, NUL)
+_PAD = (b'', b'\x00\x00\x00', b'\x00\x00', b'\x00')    # to the next multiple of 4, by size % 4
+
+
+def _cdr_string(text):
+    chunk = _STRINGS.get(text)
+    if chunk is None:
+        data = text.encode('utf-8')
+        chunk = _U32.pack(len(data) + 1) + data + b'\x00'
+        if len(_STRINGS) < 4096:      # names, keys and grades repeat; numbers rarely do
+            _STRINGS[text] = chunk
+    return chunk
+
+
 def encode_diagnostic_array(stamp_ns, statuses, frame_id=''):
     """
     Serialize a diagnostic_msgs/DiagnosticArray.
@@ -416,21 +433,37 @@ def encode_diagnostic_array(stamp_ns, statuses, frame_id=''):
         CDR, as rclpy's ``serialize_message`` gives it (padding zeroed).
 
     """
-    out = CdrWriter()
-    out.i32_u32(*_stamp_parts(stamp_ns))
-    out.string(frame_id)
+    # Every string and sequence length is a uint32 aligned to 4: the padding before one
+    # follows from the size so far (the level octet needs none). One pass, one join.
+    string = _cdr_string
     statuses = list(statuses)
-    out.u32(len(statuses))
+    head = _I32_U32.pack(*_stamp_parts(stamp_ns)) + string(frame_id)
+    size = len(head)                          # bytes after the encapsulation header
+    pad = _PAD[size % 4]
+    parts = [CDR_HEADER, head, pad, _U32.pack(len(statuses))]
+    size += len(pad) + 4
+    append = parts.append
     for level, name, message, hardware_id, values in statuses:
-        out.u8(level)
-        out.string(name)
-        out.string(message)
-        out.string(hardware_id)
-        out.u32(len(values))
+        append(bytes((level,)))
+        size += 1
+        for text in (name, message, hardware_id):
+            pad = _PAD[size % 4]
+            chunk = string(text)
+            append(pad)
+            append(chunk)
+            size += len(pad) + len(chunk)
+        pad = _PAD[size % 4]
+        append(pad)
+        append(_U32.pack(len(values)))
+        size += len(pad) + 4
         for key, value in values:
-            out.string(key)
-            out.string(value)
-    return out.getvalue()
+            for text in (key, value):
+                pad = _PAD[size % 4]
+                chunk = string(text)
+                append(pad)
+                append(chunk)
+                size += len(pad) + len(chunk)
+    return b''.join(parts)
 
 
 def encode_float64_multi_array(data, label='', stride=None):

@@ -119,8 +119,14 @@ class LocalPolynomial:
     def _shared_weights(self, relative_ns):
         """Return weights (K, m) for windows whose every sample is valid."""
         count = relative_ns.shape[0]
-        if count == 1:
-            unique, inverse = relative_ns, np.zeros(1, dtype=np.intp)
+        if count <= 64:
+            # Few windows: tell their patterns apart by their bytes (np.unique costs more).
+            first = {}
+            inverse = np.array([first.setdefault(row.tobytes(), i)
+                                for i, row in enumerate(relative_ns)], dtype=np.intp)
+            chosen = np.array(sorted(set(inverse.tolist())), dtype=np.intp)
+            unique = relative_ns[chosen]
+            inverse = np.searchsorted(chosen, inverse)
         else:
             unique, inverse = np.unique(relative_ns, axis=0, return_inverse=True)
             inverse = inverse.reshape(-1)

@@ -47,7 +47,9 @@ FUZZY_SPECS = tuple(
                  '<deflection> -> <stability>", e.g. "low low high -> low".')])
 
 
-_GAUSS_SIGNS = np.array([-1.0, 1.0])[:, None, None] / np.sqrt(3.0)
+#: Two-point Gauss-Legendre nodes on a segment [0, 1], as fractions of its length.
+_GAUSS_POINTS = (0.5 + np.array([-0.5, 0.5]) / np.sqrt(3.0))[:, None, None]
+_TINY = 1e-300
 #: Inferences computed together at most.
 BLOCK = 1024
 _BIG, _SMALL = 1e150, 1e-150
@@ -151,14 +153,40 @@ class _Trapezoids:
         else:
             lower, upper = np.asarray(domain, dtype=float).T
         self.needs_mask = bool(np.any((~rising & (a > lower)) | (~falling & (d < upper))))
+        self._by_ndim = {}
 
-    def __call__(self, x):
-        m = np.minimum(x * self.rise + self.rise_offset, x * self.fall + self.fall_offset)
-        np.minimum(m, 1.0, out=m)
-        np.maximum(m, 0.0, out=m)
+    def __call__(self, x, out=None, work=None, clip=True):
+        """
+        Return the memberships at x (k, M), or at x of any shape for each term (k, *x.shape).
+
+        ``out`` and ``work`` are optional arrays of the result's shape to compute in;
+        ``clip=False`` leaves values below 0 and above 1 (the caller clips).
+        """
+        if x.ndim > 1 and x.shape[0] != self.rise.shape[0] and x.shape[0] != 1:
+            rise, rise_offset, fall, fall_offset, a, d = self._shaped(x.ndim)
+        else:
+            rise, rise_offset, fall, fall_offset, a, d = (
+                self.rise, self.rise_offset, self.fall, self.fall_offset, self.a, self.d)
+        m = np.multiply(x, rise, out=out)
+        m += rise_offset
+        w = np.multiply(x, fall, out=work)
+        w += fall_offset
+        np.minimum(m, w, out=m)
+        if clip:
+            np.minimum(m, 1.0, out=m)
+            np.maximum(m, 0.0, out=m)
         if self.needs_mask:
-            m *= (x >= self.a) & (x <= self.d)
+            m *= (x >= a) & (x <= d)
         return m
+
+    def _shaped(self, ndim):
+        """Return the coefficients shaped (k, 1, ..., 1) to broadcast over x of ``ndim``."""
+        shaped = self._by_ndim.get(ndim)
+        if shaped is None:
+            shape = (self.rise.shape[0],) + (1,) * ndim
+            shaped = self._by_ndim[ndim] = tuple(v.reshape(shape) for v in (
+                self.rise, self.rise_offset, self.fall, self.fall_offset, self.a, self.d))
+        return shaped
 
 
 def parse_rule(text):
@@ -181,6 +209,25 @@ def parse_rule(text):
         raise ParameterError('fuzzy.rules', f'rule {text!r}: unknown term(s) {unknown}; '
                              f'terms are {", ".join(TERMS)}')
     return tuple(TERMS.index(t) for t in left), TERMS.index(right[0])
+
+
+class _Workspace:
+    """Arrays for n inferences, reused from call to call (the work is the same)."""
+
+    def __init__(self, classifier, n):
+        terms = len(INPUTS) * len(TERMS)
+        self.inputs = np.empty((terms, n))
+        self.input_work = np.empty((terms, n))
+        self.membership = np.empty((terms, n))
+        self.grid = np.zeros((28, n))                          # row 27: the sentinel, 0
+        self.rules = np.empty((classifier._rule_order.size, n))
+        fixed = classifier._fixed_points.shape[0]
+        self.points = np.empty((fixed + classifier._edge_starts.shape[0] * len(TERMS), n))
+        segments = self.points.shape[0] - 1
+        self.length = np.empty((segments, n))
+        self.samples = np.empty((2, segments, n))
+        self.terms = np.empty((len(TERMS), 2, segments, n))
+        self.term_work = np.empty((len(TERMS), 2, segments, n))
 
 
 class StabilityResult(NamedTuple):
@@ -243,9 +290,15 @@ class StabilityClassifier:
             columns += group or [[sentinel] * len(INPUTS)]
         self._rule_columns = np.array(columns).T                                  # (3, R + 3)
         self._term_starts = np.array(starts)
+        # The same rules as cells of the 3 x 3 x 3 grid of term combinations (27: sentinel).
+        self._rule_order = np.array([9 * c[0] + 3 * (c[1] - 3) + (c[2] - 6) if c[0] != sentinel
+                                     else 27 for c in columns])
         self._output_terms = _Trapezoids(output.trapezoids(), [output.universe] * len(TERMS))
         self._output_bounds = tuple(float(v) for v in output.universe)
         self._prepare_centroid(output.trapezoids())
+        self._prepare_grades()
+        self._input_rows = np.repeat(np.arange(len(INPUTS)), len(TERMS))
+        self._workspaces = {}
 
     def _prepare_centroid(self, trapezoids):
         """
@@ -276,8 +329,37 @@ class StabilityClassifier:
                                           or np.any(np.maximum(starts, ends) > upper))
         self._edge_starts = starts[sloped][:, None, None]                          # (E, 1, 1)
         self._edge_runs = runs[sloped][:, None, None]
-        segments = self._fixed_points.shape[0] + 3 * int(sloped.sum()) - 1
-        self._sample_ones = np.ones(2 * segments)
+
+    def _prepare_grades(self):
+        """
+        Tabulate which output term is strongest where.
+
+        The memberships are piecewise linear: which is largest can change only at the fixed
+        points of the centroid (breakpoints, edge crossings, universe ends). So the term of the
+        largest membership (ties to the lower term) is that at each fixed point, and between
+        two, that at their middle.
+        """
+        points = self._fixed_points[:, 0]
+        middles = 0.5 * (points[1:] + points[:-1])
+        # For a score s, (points < s).sum() + (points <= s).sum() is 2k + 1 at s = points[k]
+        # and 2k + 2 strictly between points[k] and points[k + 1]: one code per place.
+        at = np.argmax(self._output_terms(points[None, :]), axis=0)
+        between = np.argmax(self._output_terms(middles[None, :]), axis=0)
+        table = np.zeros(2 * points.size + 1, dtype=np.intp)
+        table[1::2] = at
+        table[2:-1:2] = between
+        table[0], table[-1] = at[0], at[-1]         # outside the universe: its nearest end
+        self._grade_points = points
+        self._grade_table = np.asarray(TERMS)[table]
+
+    def _workspace(self, n):
+        """Return preallocated arrays for n inferences (kept for a few sizes)."""
+        space = self._workspaces.get(n)
+        if space is None:
+            if len(self._workspaces) >= 8:
+                self._workspaces.clear()
+            space = self._workspaces[n] = _Workspace(self, n)
+        return space
 
     @classmethod
     def default(cls):
@@ -330,11 +412,10 @@ class StabilityClassifier:
         if not shape == values[1].shape == values[2].shape:
             values = np.broadcast_arrays(*values)
             shape = values[0].shape
-        x = np.empty((len(INPUTS), values[0].size))
-        for row, value in zip(x, values):
-            row[:] = value.ravel()
-        x = np.where(np.isnan(x), self._pessimistic, x)
-        return np.minimum(np.maximum(x, self._lower), self._upper), shape
+        x = np.array(values, dtype=float).reshape(len(INPUTS), -1)
+        np.copyto(x, self._pessimistic, where=np.isnan(x))
+        np.maximum(x, self._lower, out=x)
+        return np.minimum(x, self._upper, out=x), shape
 
     def firing_strengths(self, x):
         """
@@ -351,13 +432,17 @@ class StabilityClassifier:
             For each output term (low, medium, high), the largest min-membership of its rules.
 
         """
-        membership = self._input_terms(np.repeat(x, len(TERMS), axis=0))
-        if self._needs_sentinel:
-            membership = np.concatenate([membership, np.zeros((1, x.shape[1]))])
-        first, second, third = self._rule_columns
-        strength = np.minimum(np.minimum(membership[first], membership[second]),
-                              membership[third])
-        return np.maximum.reduceat(strength, self._term_starts, axis=0)
+        space = self._workspace(x.shape[1])
+        membership = self._input_terms(np.take(x, self._input_rows, axis=0, out=space.inputs),
+                                       out=space.membership, work=space.input_work)
+        # Every combination of one term per input at once (min of three broadcast rows), then
+        # for each output term the strongest of its rules (a never-firing 0 for none).
+        low, middle, high = membership[0:3], membership[3:6], membership[6:9]
+        grid = space.grid[:27].reshape(3, 3, 3, -1)
+        np.minimum(low[:, None, None], middle[None, :, None], out=grid)
+        np.minimum(grid, high[None, None, :], out=grid)
+        return np.maximum.reduceat(np.take(space.grid, self._rule_order, axis=0,
+                                           out=space.rules), self._term_starts, axis=0)
 
     def defuzzify(self, strengths):
         """
@@ -368,39 +453,53 @@ class StabilityClassifier:
         an input the rules do not cover never reads as healthy.
         """
         n = strengths.shape[1]
+        space = self._workspace(n)
         lower, upper = self._output_bounds
+        points = space.points
         fixed = self._fixed_points.shape[0]
-        points = np.empty((fixed + self._edge_starts.shape[0] * strengths.shape[0], n))
-        points[:fixed] = self._fixed_points
+        points[:fixed] = self._fixed_points                 # the sort below moved them
         moving = points[fixed:].reshape(self._edge_starts.shape[0], strengths.shape[0], n)
         np.multiply(strengths, self._edge_runs, out=moving)
         moving += self._edge_starts
         if self._edges_leave_universe:
             np.minimum(np.maximum(moving, lower, out=moving), upper, out=moving)
         points.sort(axis=0)
-        left = points[:-1]
-        half = 0.5 * (points[1:] - left)                                          # (S, N)
+        length, samples = space.length, space.samples              # (S, N), (2, S, N)
+        np.subtract(points[1:], points[:-1], out=length)
         # The set is linear inside each segment (it may jump at a vertical edge, on a segment
         # end), so two-point Gauss-Legendre quadrature (exact to degree 3) gives its area and
-        # first moment exactly, from samples strictly inside the segments.
-        samples = (left + half) + half * _GAUSS_SIGNS                              # (2, S, N)
-        membership = self._output_terms(samples.reshape(1, -1))
-        clipped = np.minimum(membership.reshape((-1,) + samples.shape),
-                             strengths[:, None, None, :])                         # (3, 2, S, N)
-        aggregated = clipped[0]
-        for term in clipped[1:]:
-            aggregated = np.maximum(aggregated, term)
-        weighted = (aggregated * half).reshape(-1, n)                               # (2S, N)
-        area = self._sample_ones @ weighted
-        moment = self._sample_ones @ (weighted * samples.reshape(-1, n))
-        score = np.full(n, lower)
-        return np.divide(moment, area, out=score, where=area > 0.0)
+        # first moment exactly, from samples strictly inside the segments. Both are twice the
+        # true ones (segment lengths instead of half lengths): the factor cancels.
+        np.multiply(length, _GAUSS_POINTS, out=samples)
+        samples += points[:-1]
+        # Each term clipped at its strength (<= 1, so no clip at 1 is needed), then the
+        # largest; below 0 (outside every support) is 0.
+        clipped = self._output_terms(samples, out=space.terms, work=space.term_work,
+                                     clip=False)
+        np.minimum(clipped, strengths[:, None, None, :], out=clipped)
+        aggregated = clipped.max(axis=0)
+        np.maximum(aggregated, 0.0, out=aggregated)
+        aggregated *= length
+        area = aggregated.sum(axis=(0, 1))
+        aggregated *= samples
+        moment = aggregated.sum(axis=(0, 1))
+        # Where no rule fires (zero area, zero moment) the score is the lower end: with the
+        # area floored at a tiny positive value the quotient is then 0, measured from there.
+        if lower != 0.0:
+            moment -= lower * area
+        np.maximum(area, _TINY, out=area)
+        score = np.divide(moment, area, out=moment)
+        if lower != 0.0:
+            score += lower
+        return score
 
     def grade_of(self, score):
         """Return the output term ('low'/'medium'/'high') with the largest membership at score."""
         score = np.asarray(score, dtype=float)
-        membership = self._output_terms(score.reshape(1, -1))
-        return np.asarray(TERMS)[np.argmax(membership, axis=0)].reshape(score.shape)
+        points = self._grade_points
+        code = np.searchsorted(points, score, side='left')
+        code += np.searchsorted(points, score, side='right')
+        return self._grade_table[code]
 
     def evaluate(self, acceleration, moment_of_inertia, deflection):
         """
@@ -425,8 +524,11 @@ class StabilityClassifier:
         x, shape = self.clip_inputs(acceleration, moment_of_inertia, deflection)
         # Blocks of inferences whose working set stays in cache (the centroid's samples are
         # about 80 values per inference): a big batch is as fast per inference as a mid one.
-        score = np.concatenate([self.defuzzify(self.firing_strengths(x[:, i:i + BLOCK]))
-                                for i in range(0, max(x.shape[1], 1), BLOCK)]).reshape(shape)
+        if x.shape[1] <= BLOCK:
+            score = self.defuzzify(self.firing_strengths(x)).reshape(shape)
+        else:
+            score = np.concatenate([self.defuzzify(self.firing_strengths(x[:, i:i + BLOCK]))
+                                    for i in range(0, x.shape[1], BLOCK)]).reshape(shape)
         return StabilityResult(score=score, grade=self.grade_of(score),
                                index=stability_index(acceleration, moment_of_inertia,
                                                      deflection))

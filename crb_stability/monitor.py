@@ -200,6 +200,51 @@ def _empty_rows(n):
                  np.zeros(0))
 
 
+class _BlockState(NamedTuple):
+    """Per used row of a block: where each joint's newest valid data are (for assessments)."""
+
+    rows: _Rows
+    beta: np.ndarray            # (u, n) deflection angle, or None (model source)
+    newest_graded: np.ndarray   # (u, n) newest row so far with a grading sample of the joint
+    newest_present: np.ndarray  # (u, n) newest row so far naming the joint
+    newest_normal: np.ndarray   # (u,) newest unfrozen row so far
+    sample_of_row: np.ndarray   # (u,) history index of the newest sample as of each row
+
+    def at(self, counts, monitor):
+        """
+        Return the per-joint state after the first ``counts`` rows, per entry of ``counts``.
+
+        ``(last valid arrival, deflection angle, frozen_for)`` (K, n) and the newest unfrozen
+        row's ``(stamp, arrival)`` (K,); the monitor's state where no row applies.
+        """
+        before = counts - 1                     # -1: none of the block's rows yet
+        rows = self.rows
+        graded = self.newest_graded[before] if before.min() >= 0 else np.where(
+            before[:, None] >= 0, self.newest_graded[np.maximum(before, 0)], -1)
+        present = np.where(before[:, None] >= 0, self.newest_present[np.maximum(before, 0)], -1)
+        normal = np.where(before >= 0, self.newest_normal[np.maximum(before, 0)], -1)
+        joints = np.arange(graded.shape[1])
+        hit = graded >= 0
+        pick = np.maximum(graded, 0)
+        arrival = np.where(hit, rows.arrival[pick], monitor._last_valid_arrival)
+        if self.beta is None:
+            angle = np.broadcast_to(monitor._deflection_angle, graded.shape)
+        else:
+            angle = np.where(hit, self.beta[pick, joints], monitor._deflection_angle)
+        frozen_for = np.where(present >= 0, rows.frozen_for[np.maximum(present, 0)],
+                              monitor._frozen_for)
+        seen = normal >= 0
+        stamp = np.where(seen, rows.stamp[np.maximum(normal, 0)], monitor._newest_stamp)
+        sample_arrival = np.where(seen, rows.arrival[np.maximum(normal, 0)],
+                                  monitor._newest_arrival)
+        return arrival, angle, frozen_for, stamp, sample_arrival
+
+    def newest_sample(self, counts, first_new):
+        """Return the history index of the newest sample after the first ``counts`` rows."""
+        return np.where(counts > 0, self.sample_of_row[np.maximum(counts - 1, 0)],
+                        first_new - 1)
+
+
 class StabilityMonitor:
     """
     Joint-by-joint stability from a stream of joint states (and motor states).
@@ -241,6 +286,7 @@ class StabilityMonitor:
         self._motor_stamp = np.zeros(0, dtype=np.int64)
         self._motor_arrival = np.zeros(0, dtype=np.int64)
         self._motor_position = np.zeros((0, n))
+        self._motor_kept = 0
         self._last_joint_stamp = None
         self._pending = _empty_rows(n)           # admitted joint states not used yet
         self._last_ready = NEVER
@@ -256,6 +302,7 @@ class StabilityMonitor:
         self._newest_arrival = NEVER                    # of the newest joint state used
         self._newest_stamp = -1
         self._newest_has_velocity = True
+        self._nothing = _no_assessments(n)
         self.received = {'joint_states': 0, 'motor_states': 0}
         self.accepted = {'joint_states': 0, 'motor_states': 0}
         self.rejected = dict.fromkeys(REJECTION_REASONS, 0)
@@ -336,7 +383,22 @@ class StabilityMonitor:
         batch = messages.batch
         k = batch.stamp_ns.size
         n = self.arm.n_joints
-        self._count('malformed', batch.malformed.sum())
+        if batch.errors:
+            self._count('malformed', len(batch.errors))
+        if len(batch.groups) == 1 and batch.groups[0].index.size == k:
+            # The usual case: every message names exactly the configured joints, in order.
+            group = batch.groups[0]
+            layout = self._layout(group.names)
+            velocities = group.velocity.shape[1]
+            if (not isinstance(layout, str) and layout.identity and group.position.shape[1] == n
+                    and (not use_velocity or velocities in (0, n))
+                    and (not need_effort or group.effort.shape[1] == n)):
+                velocity = (group.velocity if use_velocity and velocities
+                            else np.full((k, n), np.nan))
+                return (np.ones(k, dtype=bool), batch.stamp_ns, group.position, velocity,
+                        group.effort if need_effort else np.full((k, n), np.nan),
+                        np.ones((k, n), dtype=bool), np.zeros(k, dtype=bool),
+                        np.full(k, use_velocity and velocities > 0))
         ok = np.zeros(k, dtype=bool)
         unknown = np.zeros(k, dtype=bool)
         position = np.full((k, n), np.nan)
@@ -387,6 +449,13 @@ class StabilityMonitor:
             return
         arrivals = messages.arrival_ns[rows]
         stamps = stamps[rows]
+        history = self._motor_stamp
+        if ((not history.size or stamps[0] > history[-1])
+                and (rows.size == 1 or np.all(stamps[1:] > stamps[:-1]))):
+            # The usual case: newer than every motor state kept, in order: no repeat, no sort.
+            self._append_motor_states(rows, stamps, arrivals, position, present, unknown,
+                                      in_order=True)
+            return
         # A repeat: the stamp of a motor state that arrived at most max_sample_gap before.
         repeat = np.zeros(rows.size, dtype=bool)
         slot = np.searchsorted(self._motor_stamp, stamps)
@@ -405,19 +474,30 @@ class StabilityMonitor:
                     arrivals[earlier[-1]] >= arrivals[i] - self._max_gap_ns
         self._count('stamp_not_increasing', repeat.sum())
         rows, stamps, arrivals = rows[~repeat], stamps[~repeat], arrivals[~repeat]
-        if not rows.size:
-            return
-        finite = np.isfinite(position[rows])
-        self._count('non_finite', (~finite & present[rows]).any(axis=1).sum())
-        self._count('unknown_joint', unknown[rows].sum())
+        if rows.size:
+            self._append_motor_states(rows, stamps, arrivals, position, present, unknown,
+                                      in_order=False)
+
+    def _append_motor_states(self, rows, stamps, arrivals, position, present, unknown,
+                             in_order):
+        """Count accepted motor states and keep them in stamp order, for pairing by stamp."""
+        position = position[rows]
+        finite = np.isfinite(position)
+        if not finite.all():
+            self._count('non_finite', (~finite & present[rows]).any(axis=1).sum())
+            position = np.where(finite, position, np.nan)
+        if unknown.any():
+            self._count('unknown_joint', unknown[rows].sum())
         self.accepted['motor_states'] += rows.size
-        # Kept in stamp order (motor states may arrive reordered), for pairing by stamp.
         all_stamps = np.concatenate([self._motor_stamp, stamps])
-        order = np.argsort(all_stamps, kind='stable')
-        self._motor_stamp = all_stamps[order]
-        self._motor_arrival = np.concatenate([self._motor_arrival, arrivals])[order]
-        self._motor_position = np.concatenate(
-            [self._motor_position, np.where(finite, position[rows], np.nan)])[order]
+        all_arrivals = np.concatenate([self._motor_arrival, arrivals])
+        all_positions = np.concatenate([self._motor_position, position])
+        if not in_order:                  # motor states may arrive reordered
+            order = np.argsort(all_stamps, kind='stable')
+            all_stamps, all_arrivals, all_positions = (all_stamps[order], all_arrivals[order],
+                                                       all_positions[order])
+        self._motor_stamp, self._motor_arrival, self._motor_position = (
+            all_stamps, all_arrivals, all_positions)
 
     def _trim_motor_history(self, now_ns):
         """
@@ -429,6 +509,9 @@ class StabilityMonitor:
         trimming does not change any pairing (unless more than MOTOR_HISTORY motor states are
         that recent: then the oldest go).
         """
+        # Trimming changes no pairing: do it when the history has doubled since the last time.
+        if self._motor_stamp.size < max(64, 2 * self._motor_kept):
+            return
         oldest = now_ns
         if self._pending.stamp.size:
             oldest = min(now_ns, int(self._pending.arrival[0]))
@@ -441,6 +524,7 @@ class StabilityMonitor:
             self._motor_stamp = self._motor_stamp[keep]
             self._motor_arrival = self._motor_arrival[keep]
             self._motor_position = self._motor_position[keep]
+        self._motor_kept = self._motor_stamp.size
 
     def _add_joint_states(self, messages):
         k = messages.arrival_ns.size
@@ -450,12 +534,15 @@ class StabilityMonitor:
         torque = self.settings.deflection_source == 'torque_sensor'
         ok, stamps, position, velocity, effort, present, unknown, has_velocity = self._scatter(
             messages, True, torque)
-        rows = np.flatnonzero(ok)
+        rows = slice(None) if ok.all() else np.flatnonzero(ok)
         accepted, restart, self._last_joint_stamp = accept_stamps(
             stamps[rows], self._last_joint_stamp, self._max_gap_ns)
-        self._count('stamp_not_increasing', (~accepted).sum())
-        rows, restart = rows[accepted], restart[accepted]
-        if not rows.size:
+        if not accepted.all():
+            self._count('stamp_not_increasing', (~accepted).sum())
+            rows = np.flatnonzero(ok)[accepted]
+            restart = restart[accepted]
+        arrival = messages.arrival_ns[rows]
+        if not arrival.size:
             return
         position, velocity, effort = position[rows], velocity[rows], effort[rows]
         present, stamps, has_velocity = present[rows], stamps[rows], has_velocity[rows]
@@ -463,17 +550,22 @@ class StabilityMonitor:
         if torque:
             finite &= np.isfinite(effort)
         kinematic = present & finite
-        self._count('non_finite', (present & ~finite).any(axis=1).sum())
-        self._count('unknown_joint', unknown[rows].sum())
+        if not kinematic.all():
+            self._count('non_finite', (present & ~finite).any(axis=1).sum())
+            position, velocity, effort = (np.where(kinematic, v, np.nan)
+                                          for v in (position, velocity, effort))
+        if unknown.any():
+            self._count('unknown_joint', unknown[rows].sum())
         frozen_for = self._frozen_durations(stamps, present, position, velocity, effort)
         frozen = ~np.isnan(frozen_for)
-        self._count('frozen', frozen.sum())
-        self.accepted['joint_states'] += int((~frozen).sum())
+        if frozen.any():
+            self._count('frozen', frozen.sum())
+        self.accepted['joint_states'] += int(frozen.size - frozen.sum())
         self._newest_has_velocity = bool(has_velocity[-1])
-        block = _Rows(stamps, messages.arrival_ns[rows], np.where(kinematic, position, np.nan),
-                      np.where(kinematic, velocity, np.nan), np.where(kinematic, effort, np.nan),
-                      present, kinematic, restart, frozen_for)
-        self._pending = _Rows.concat([self._pending, block])
+        block = _Rows(stamps, arrival, position, velocity, effort, present, kinematic, restart,
+                      frozen_for)
+        self._pending = (block if not self._pending.stamp.size
+                         else _Rows.concat([self._pending, block]))
 
     def _frozen_durations(self, stamps, present, position, velocity, effort):
         """Return, per admitted message, NaN or for how long [s] its values have been frozen."""
@@ -486,14 +578,15 @@ class StabilityMonitor:
                         *(np.zeros((1,) + present.shape[1:]),) * 3)
         else:
             previous = self._previous
-        all_present = np.concatenate([previous[0], present])
-        equal = np.ones(present.shape, dtype=bool)
-        for before, now in zip(previous[1:], (position, velocity, effort)):
-            bits = np.concatenate([before, now]).view(np.int64)          # bit patterns
-            equal &= bits[1:] == bits[:-1]
-        same = equal | ~all_present[1:]
-        unchanged = same.all(axis=1) & (all_present[1:] <= all_present[:-1]).all(axis=1) \
-            & present.any(axis=1)
+        # Each message against the one before it (the first against the previous block's last).
+        earlier = (previous if k == 1 else
+                   tuple(np.concatenate([p, v[:-1]]) for p, v in zip(
+                       previous, (present, position, velocity, effort))))
+        equal = ((position.view(np.int64) == earlier[1].view(np.int64))        # bit patterns
+                 & (velocity.view(np.int64) == earlier[2].view(np.int64))
+                 & (effort.view(np.int64) == earlier[3].view(np.int64)))
+        unchanged = ((equal | ~present).all(axis=1) & (present <= earlier[0]).all(axis=1)
+                     & present.any(axis=1))
         if self._previous is None:
             unchanged[0] = False
         # When the values last changed: the stamp of the newest message at or before each that
@@ -614,11 +707,18 @@ class StabilityMonitor:
             self.received['motor_states'] += motor_states.arrival_ns.size
         if joint_states is not None:
             self._add_joint_states(joint_states)
-        used, ready, partner, exact = self._pair(now_ns)
-        rows = self._pending.take(slice(0, used))
-        self._pending = self._pending.take(slice(used, None))
-        result = self._use(rows, ready, partner, exact, assess_each,
-                           np.asarray(assess_at, dtype=np.int64))
+        assess_at = np.asarray(assess_at, dtype=np.int64)
+        used = 0
+        if self._pending.stamp.size:
+            used, ready, partner, exact = self._pair(now_ns)
+        if used:
+            rows = self._pending.take(slice(0, used))
+            self._pending = self._pending.take(slice(used, None))
+            result = self._use(rows, ready, partner, exact, assess_each, assess_at)
+        elif assess_at.size:
+            result = self._grade(None, assess_at.size, assess_at, None, None)
+        else:
+            result = self._nothing
         self._trim_motor_history(now_ns)
         return result
 
@@ -629,81 +729,90 @@ class StabilityMonitor:
     def _use(self, rows, ready, partner, exact, assess_each, assess_at):
         n = self.arm.n_joints
         u = rows.stamp.size
-        frozen = ~np.isnan(rows.frozen_for)
-        normal = ~frozen
-        dual = self.settings.deflection_source == 'dual_encoder'
-        beta = np.full((u, n), np.nan)
-        if dual:
+        normal = np.isnan(rows.frozen_for)
+        source = self.settings.deflection_source
+        if source == 'dual_encoder':
+            beta = np.full((u, n), np.nan)
             paired = partner >= 0
             beta[paired] = rows.position[paired] - self._motor_position[partner[paired]]
-            counted = normal & ~paired
-            self._count('no_motor_state', counted.sum())
+            self._count('no_motor_state', (normal & ~paired).sum())
             self.pairings['paired_exact'] += int((exact & normal).sum())
             self.pairings['paired_approximate'] += int((paired & ~exact & normal).sum())
-        elif self.settings.deflection_source == 'torque_sensor':
+        elif source == 'torque_sensor':
             beta = rows.effort / self.arm.joint_stiffness
+        else:
+            beta = None                            # model: from the acceleration, per assessment
         graded = rows.kinematic & normal[:, None]
-        if self.settings.deflection_source != 'model':
+        if beta is not None:
             graded &= np.isfinite(beta)
         # Estimation: the used, unfrozen joint states, in order.
-        samples = np.flatnonzero(normal)
-        before = len(self._history)
-        if samples.size:
+        first_new = len(self._history)
+        if normal.any():
+            samples = normal if not normal.all() else slice(None)
             self._history.append(rows.stamp[samples],
                                  {'velocity': rows.velocity[samples],
                                   'position': rows.position[samples]},
                                  rows.restart[samples])
             first_new = self._history.first_new
-        else:
-            first_new = before
-        # Which row of the history is the newest sample as of each used row.
-        sample_of_row = np.cumsum(normal) - 1 + first_new       # -1 + first_new: none new
-        if ready.size:
-            self._last_ready = int(ready[-1])
+        self._last_ready = int(ready[-1])
         # Assessment instants, as the number of used rows before each and the time it holds:
         # after each used unfrozen row, and at the requested times.
-        at_times = np.searchsorted(ready, assess_at, side='right')
-        each = np.flatnonzero(normal) + 1 if assess_each else np.zeros(0, dtype=np.intp)
-        order = np.argsort(np.concatenate([each * 2, at_times * 2 + 1]), kind='stable')
-        counts = np.concatenate([each, at_times])[order]
-        nows = np.concatenate([ready[each - 1], assess_at])[order]
-        requested = (np.arange(order.size) >= each.size)[order]
-        result = self._grade(rows, beta, graded, sample_of_row, counts, nows, requested)
-        self._update_state(rows, beta, graded, normal)
-        self._update_advice()
+        each = np.flatnonzero(normal) + 1 if assess_each else None
+        if assess_at.size:
+            at_times = np.searchsorted(ready, assess_at, side='right')
+            if each is not None and each.size:
+                order = np.argsort(np.concatenate([each * 2, at_times * 2 + 1]), kind='stable')
+                counts = np.concatenate([each, at_times])[order]
+                nows = np.concatenate([ready[each - 1], assess_at])[order]
+                requested = (np.arange(order.size) >= each.size)[order]
+            else:
+                counts, nows = at_times, assess_at
+                requested = np.ones(at_times.size, dtype=bool)
+        elif each is not None:
+            counts, nows, requested = each, ready[each - 1], np.zeros(each.size, dtype=bool)
+        else:
+            counts = None
+        # Per joint, the newest row (so far) whose sample grades it, and that names it.
+        index = np.arange(u)[:, None]
+        newest_graded = np.maximum.accumulate(np.where(graded, index, -1), axis=0)
+        newest_present = np.maximum.accumulate(np.where(rows.present, index, -1), axis=0)
+        newest_normal = np.maximum.accumulate(np.where(normal, np.arange(u), -1))
+        state = _BlockState(rows, beta, newest_graded, newest_present, newest_normal,
+                            np.cumsum(normal) - 1 + first_new)
+        result = (self._grade(state, counts.size, nows, counts, requested)
+                  if counts is not None and counts.size else self._nothing)
+        self._take_state(state, np.array([u]))
+        if normal.any():
+            self._update_advice()
         return result
 
-    def _state_at(self, counts, per_row, mask, initial):
-        """Per assessment, the value of the newest row (among the first ``counts``) in mask."""
-        u = mask.shape[0]
-        if not u:
-            return np.broadcast_to(initial, (counts.size, mask.shape[1])).copy()
-        last = np.maximum.accumulate(np.where(mask, np.arange(u)[:, None], -1), axis=0)
-        at = np.where(counts[:, None] > 0, last[np.maximum(counts - 1, 0)], -1)
-        joint = np.arange(mask.shape[1])
-        return np.where(at >= 0, per_row[np.maximum(at, 0), joint], initial)
+    def _take_state(self, state, counts):
+        """Move the per-joint state to what it is after the first ``counts[0]`` used rows."""
+        (self._last_valid_arrival, self._deflection_angle, self._frozen_for, stamp,
+         arrival) = (v[0] for v in state.at(counts, self))
+        self._newest_stamp, self._newest_arrival = int(stamp), int(arrival)
 
-    def _grade(self, rows, beta, graded, sample_of_row, counts, nows, requested):
+    def _grade(self, state, K, nows, counts, requested):
+        """Grade at K instants: after the first ``counts`` rows of ``state`` (None: no rows)."""
         n = self.arm.n_joints
-        K = counts.size
-        if not K:
-            return _no_assessments(n)
-        arrival = np.broadcast_to(rows.arrival[:, None], graded.shape)
-        last_arrival = self._state_at(counts, arrival, graded, self._last_valid_arrival)
-        angle = self._state_at(counts, beta, graded, self._deflection_angle)
-        frozen_for = self._state_at(
-            counts, np.broadcast_to(rows.frozen_for[:, None], graded.shape), rows.present,
-            self._frozen_for)
-        # The newest sample in the history as of each assessment, and its fits.
-        newest = np.where(counts > 0, sample_of_row[np.maximum(counts - 1, 0)],
-                          self._history.first_new - 1) if rows.stamp.size else \
-            np.full(K, len(self._history) - 1)
+        if state is None:
+            last_arrival = np.broadcast_to(self._last_valid_arrival, (K, n))
+            angle = np.broadcast_to(self._deflection_angle, (K, n))
+            frozen_for = np.broadcast_to(self._frozen_for, (K, n))
+            stamp_rows = np.full(K, self._newest_stamp)
+            sample_arrival = np.full(K, self._newest_arrival)
+            newest = np.full(K, len(self._history) - 1)
+            requested = np.ones(K, dtype=bool)
+        else:
+            last_arrival, angle, frozen_for, stamp_rows, sample_arrival = state.at(counts, self)
+            newest = state.newest_sample(counts, self._history.first_new)
+        # The fits at the newest sample as of each assessment.
         estimate = np.full((K, n), np.nan)
         have = newest >= 0
         if have.any():
-            ends = newest[have]
-            starts = self._history.windows(ends)
+            ends = newest if have.all() else newest[have]
             history = self._history
+            starts = history.windows(ends)
             fits = self._velocity_fit.evaluate(history.stamps_ns, history.values['velocity'],
                                                starts, ends)
             missing = np.isnan(fits).any(axis=1)
@@ -713,17 +822,6 @@ class StabilityMonitor:
                     ends[missing])
                 fits[missing] = np.where(np.isnan(fits[missing]), by_position, fits[missing])
             estimate[have] = fits
-        # The newest unfrozen joint state used as of each assessment (row of this block).
-        if rows.stamp.size:
-            normal = np.isnan(rows.frozen_for)
-            newest_row = np.maximum.accumulate(np.where(normal, np.arange(normal.size), -1))
-            at = np.where(counts > 0, newest_row[np.maximum(counts - 1, 0)], -1)
-            stamp_rows = np.where(at >= 0, rows.stamp[np.maximum(at, 0)], self._newest_stamp)
-            sample_arrival = np.where(at >= 0, rows.arrival[np.maximum(at, 0)],
-                                      self._newest_arrival)
-        else:
-            stamp_rows = np.full(K, self._newest_stamp)
-            sample_arrival = np.full(K, self._newest_arrival)
         # Keep the last estimate through an estimator restart, but only while it is recent:
         # it ages from the arrival of the newest sample it was made from.
         held = np.concatenate([self._held_acceleration[None, :], estimate])
@@ -731,48 +829,33 @@ class StabilityMonitor:
                                np.broadcast_to(sample_arrival[:, None], (K, n))])
         last = np.maximum.accumulate(np.where(np.isfinite(held), np.arange(K + 1)[:, None], 0),
                                      axis=0)
-        alpha = held[last, np.arange(n)][1:]
-        estimated_at = made[last, np.arange(n)][1:]
+        joints = np.arange(n)
+        alpha = held[last, joints][1:]
+        estimated_at = made[last, joints][1:]
         self._held_acceleration = alpha[-1].copy()
         self._estimated_at = estimated_at[-1].copy()
         arm = self.arm
-        length = arm.link_length
-        acceleration = np.abs(alpha) * length
+        acceleration = np.abs(alpha) * arm.link_length
         if self.settings.deflection_source == 'model':
             # Eq. (10): I_arm (gamma'' + beta'') + S beta = 0, so beta = -I_arm alpha / S.
             deflection = arm.arm_inertia * acceleration / arm.joint_stiffness
         else:
-            deflection = np.abs(angle) * length
+            deflection = np.abs(angle) * arm.link_length
         inertia = np.broadcast_to(arm.arm_inertia, (K, n))
         scale_acc, scale_mi, scale_def = self._scale
         result = self.classifier.evaluate(acceleration / scale_acc, inertia / scale_mi,
                                           deflection / scale_def)
+        never = last_arrival == NEVER
         age_ns = nows[:, None] - last_arrival
-        age = np.where(last_arrival == NEVER, np.inf, age_ns * 1e-9)
         valid = ((age_ns <= self._stale_ns) & np.isfinite(acceleration)
-                 & np.isfinite(deflection) & np.isnan(frozen_for) & (last_arrival != NEVER)
+                 & np.isfinite(deflection) & np.isnan(frozen_for) & ~never
                  & (nows[:, None] - estimated_at <= self._stale_ns))
         return Assessments(valid=valid, acceleration=acceleration, deflection=deflection,
                            moment_of_inertia=np.array(inertia), score=result.score,
                            grade=result.grade,
-                           index=stability_index(acceleration, inertia, deflection), age=age,
-                           frozen_for=frozen_for, stamp_ns=stamp_rows, now_ns=nows,
-                           requested=requested)
-
-    def _update_state(self, rows, beta, graded, normal):
-        if not rows.stamp.size:
-            return
-        counts = np.array([rows.stamp.size])
-        arrival = np.broadcast_to(rows.arrival[:, None], graded.shape)
-        self._last_valid_arrival = self._state_at(counts, arrival, graded,
-                                                  self._last_valid_arrival)[0]
-        self._deflection_angle = self._state_at(counts, beta, graded, self._deflection_angle)[0]
-        self._frozen_for = self._state_at(
-            counts, np.broadcast_to(rows.frozen_for[:, None], graded.shape), rows.present,
-            self._frozen_for)[0]
-        if normal.any():
-            self._newest_stamp = int(rows.stamp[normal][-1])
-            self._newest_arrival = int(rows.arrival[normal][-1])
+                           index=stability_index(acceleration, inertia, deflection),
+                           age=np.where(never, np.inf, age_ns * 1e-9), frozen_for=frozen_for,
+                           stamp_ns=stamp_rows, now_ns=nows, requested=requested)
 
     def _update_advice(self):
         """Say when the window cannot hold the samples the fit needs at the observed rate."""

@@ -24,11 +24,20 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from .cdr import encode_diagnostic_array, JointStateDecoder
+from .lean_executor import batched, unbatched
 from .monitor import joint_scale, Messages, MONITOR_PARAMETERS, StabilityMonitor
 from .node_support import declare_parameters, main_for, ValidatedParameters
 from .statuses import input_status, joint_statuses, stability_array, stability_scores
 
 WARN_THROTTLE_S = 5.0
+#: Queue depth of the input subscriptions: a batch taken every HOLD_S holds at most this many.
+QUEUE_DEPTH = 100
+#: With stability_rate_hz > 0, messages coalesce this long before being taken as one batch.
+HOLD_S = 0.02
+#: With stability_rate_hz 0 and joint states faster than FAST_INPUT_HZ, they coalesce this long
+#: (one wake-up and one block for a few: what makes 1 kHz affordable; latency + at most this).
+FAST_INPUT_HOLD_S = 0.005
+FAST_INPUT_HZ = 250.0
 
 
 class MonitorNode(Node):
@@ -48,13 +57,14 @@ class MonitorNode(Node):
         self._rate_window = None
         self._last_publish = None
         self._advised = False
-        self._sensor_qos = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
+        self._sensor_qos = QoSProfile(depth=QUEUE_DEPTH, history=HistoryPolicy.KEEP_LAST,
                                       reliability=ReliabilityPolicy.BEST_EFFORT)
-        self.create_subscription(JointState, 'joint_states', self._on_joint_state,
-                                 self._sensor_qos, raw=True)
+        self._joint_subscription = self.create_subscription(
+            JointState, 'joint_states', self._on_joint_state, self._sensor_qos, raw=True)
         self._motor_subscription = None
-        self._stability_pub = self.create_publisher(DiagnosticArray, 'stability', 10)
-        self._scores_pub = self.create_publisher(Float64MultiArray, 'stability_scores', 10)
+        self._stability_pub = self.create_publisher(DiagnosticArray, 'stability', QUEUE_DEPTH)
+        self._scores_pub = self.create_publisher(Float64MultiArray, 'stability_scores',
+                                                 QUEUE_DEPTH)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._rate_timer = None
         self._watchdog = None
@@ -81,8 +91,14 @@ class MonitorNode(Node):
             self._motor_subscription = self.create_subscription(
                 JointState, 'motor_states', self._on_motor_state, self._sensor_qos, raw=True)
         elif not dual_encoder and self._motor_subscription is not None:
+            unbatched(self, [self._motor_subscription])
             self.destroy_subscription(self._motor_subscription)
             self._motor_subscription = None
+        # With the lean executor, every waiting message is taken at each wake-up; with a rate,
+        # messages coalesce for HOLD_S first (one wake-up for many), at 0 each is answered.
+        inputs = [self._joint_subscription] + ([self._motor_subscription] if dual_encoder
+                                               else [])
+        self._batches = batched(self, inputs, self._on_batch, self._hold_s())
         for timer in (self._rate_timer, self._watchdog, self._diagnostics_timer):
             if timer is not None:
                 self.destroy_timer(timer)
@@ -94,6 +110,12 @@ class MonitorNode(Node):
         self._diagnostics_timer = self.create_timer(values['diagnostics_period'],
                                                     self._publish_diagnostics)
 
+    def _hold_s(self, input_rate_hz=0.0):
+        """Return how long input messages coalesce before they are taken (see HOLD_S)."""
+        if self._params.values['stability_rate_hz'] > 0:
+            return HOLD_S
+        return FAST_INPUT_HOLD_S if input_rate_hz > FAST_INPUT_HZ else 0.0
+
     def _warn_rejected(self, before):
         for reason, count in self._monitor.rejected.items():
             if count > before[reason] and reason != 'no_motor_state':
@@ -101,29 +123,34 @@ class MonitorNode(Node):
                     f'dropped or skipped input: {reason} ({count} so far)',
                     throttle_duration_sec=WARN_THROTTLE_S)
 
-    def _take(self, topic, data):
-        """Feed one serialized message to the core; publish what it assesses."""
+    def _take(self, joint_states=(), motor_states=()):
+        """Feed serialized messages to the core as one block; publish what it assesses."""
         now = self._now_ns()
-        messages = Messages(self._decoders[topic].decode([data]), np.array([now]))
+        blocks = {}
+        for topic, data in (('joint_states', joint_states), ('motor_states', motor_states)):
+            if data:
+                blocks[topic] = Messages(self._decoders[topic].decode(data),
+                                         np.full(len(data), now, dtype=np.int64))
         before = dict(self._monitor.rejected)
-        per_joint_state = self._params.values['stability_rate_hz'] == 0
-        if topic == 'joint_states':
-            result = self._monitor.process(joint_states=messages, now_ns=now,
-                                           assess_each=per_joint_state)
-        else:
-            result = self._monitor.process(motor_states=messages, now_ns=now,
-                                           assess_each=per_joint_state)
+        result = self._monitor.process(now_ns=now, assess_each=self._params.values[
+            'stability_rate_hz'] == 0, **blocks)
         if self._monitor.rejected != before:
             self._warn_rejected(before)
         self._advise()
         for k in range(len(result)):
             self._publish(result, k, now)
 
+    def _on_batch(self, batch):
+        """Take what the lean executor drained from the input subscriptions."""
+        self._take(batch.get(self._joint_subscription, ()),
+                   batch.get(self._motor_subscription, ()) if self._motor_subscription
+                   else ())
+
     def _on_joint_state(self, data):
-        self._take('joint_states', data)
+        self._take(joint_states=[data])
 
     def _on_motor_state(self, data):
-        self._take('motor_states', data)
+        self._take(motor_states=[data])
 
     def _advise(self):
         """Say once, as a warning, when the estimation window is too short for the input."""
@@ -163,6 +190,8 @@ class MonitorNode(Node):
             then, count = self._rate_window
             rate = (accepted - count) / ((now - then) * 1e-9) if now > then else 0.0
         self._rate_window = (now, accepted)
+        if rate is not None:
+            self._batches.hold_ns = round(self._hold_s(rate) * 1e9)
         statuses.append(input_status(self._monitor, self._prefix + 'input',
                                      values['robot_model'], values['estimation_window'], rate))
         self._diagnostics_pub.publish(encode_diagnostic_array(now, statuses))

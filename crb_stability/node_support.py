@@ -8,8 +8,9 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 import rclpy
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
                               ParameterImmutableException)
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 
+from .lean_executor import LeanExecutor
 from .params import defaults_for, ParameterError, read_params_file, validate
 
 
@@ -96,16 +97,17 @@ class ValidatedParameters:
             self._apply(self.values)
 
 
-def run_nodes(node_factories, args=None):
+def run_nodes(node_factories, args=None, executor_class=LeanExecutor):
     """
     Create the nodes and spin them in one executor until Ctrl-C or shutdown.
 
     ``node_factories`` are callables returning nodes (node classes). On invalid parameters one
-    error line is logged and the exit code is 1. Returns the process exit code.
+    error line is logged and the exit code is 1. Returns the process exit code. The executor
+    is the :class:`~crb_stability.lean_executor.LeanExecutor` unless another is given.
     """
     rclpy.init(args=args)
     nodes = []
-    executor = SingleThreadedExecutor()
+    executor = executor_class()
     try:
         for factory in node_factories:
             nodes.append(factory())
@@ -131,8 +133,8 @@ def run_nodes(node_factories, args=None):
     return 0
 
 
-def main_for(node_class):
+def main_for(node_class, executor_class=LeanExecutor):
     """Return a console-script ``main()`` running ``node_class``."""
     def main(args=None):
-        sys.exit(run_nodes([node_class], args))
+        sys.exit(run_nodes([node_class], args, executor_class))
     return main

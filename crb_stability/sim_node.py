@@ -53,6 +53,7 @@ class SimNode(Node):
         self.rejected_commands = dict.fromkeys(COMMAND_REJECTIONS, 0)
         self.limit_violations = 0
         self.skipped_steps = 0
+        self.published_states = 0
         self._rng = np.random.default_rng(None if values['noise_seed'] < 0
                                           else values['noise_seed'])
         self._joint_pub = self.create_publisher(JointState, 'joint_states', 10)
@@ -132,12 +133,15 @@ class SimNode(Node):
                                    throttle_duration_sec=WARN_THROTTLE_S)
             self._steps = due - 1
             behind = 1
+        # Every step due is published, stamped when it holds: a late tick catches up with a
+        # burst of the states it owes, none is dropped.
         for _ in range(behind):
             voltage = self._voltage(now, self._model_time_offset + self._steps * self._dt)
             self._state = self._arm.step(self._state, voltage, self._dt)
             self._steps += 1
-        stamp = (self._origin + Duration(nanoseconds=round(self._steps * self._dt * 1e9)))
-        self._publish(stamp, voltage)
+            stamp = self._origin + Duration(nanoseconds=round(self._steps * self._dt * 1e9))
+            self._publish(stamp, voltage)
+            self.published_states += 1
 
     def _publish(self, stamp, voltage):
         out = self._arm.outputs(self._state, voltage)
@@ -180,7 +184,7 @@ class SimNode(Node):
         counts = {f'{k}_commands': v for k, v in self.commands.items()}
         counts.update({f'rejected_{k}': v for k, v in self.rejected_commands.items()})
         counts.update(limit_violations=self.limit_violations, skipped_steps=self.skipped_steps,
-                      model_steps=self._steps)
+                      model_steps=self._steps, published_states=self.published_states)
         status.values = [KeyValue(key=k, value=str(v)) for k, v in counts.items()]
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()

@@ -34,8 +34,8 @@ def test_stability_reports_every_joint_with_all_keys(start_node, listener):
     # A deep queue: every joint state the monitor saw must reach this listener too.
     joints = listener.subscribe(JointState, 'joint_states', qos=1000)
     diagnostics = listener.subscribe(DiagnosticArray, '/diagnostics')
-    start_node('sim_node')
-    start_node('monitor_node')
+    sim = start_node('sim_node')
+    monitor = start_node('monitor_node')
     # Discovery is per pair of processes: wait until this listener hears the simulator too.
     assert listener.spin_until(lambda: joints and arrays and _graded(arrays[-1][1]),
                                STARTUP_TIMEOUT_S)
@@ -64,6 +64,9 @@ def test_stability_reports_every_joint_with_all_keys(start_node, listener):
     assert listener.spin_until(monitor_arrays, 5.0)
     names = [s.name for s in monitor_arrays()[-1].status]
     assert names == [f'monitor_node: {j}' for j in robot.joint_names] + ['monitor_node: input']
+    # Ctrl-C (SIGINT): both stop cleanly, exit status 0, no traceback.
+    for node in (monitor, sim):
+        assert node.stop() == 0 and 'Traceback' not in node.stderr, node.stderr
 
 
 def test_stale_before_data_then_when_the_simulator_dies_and_back_when_it_restarts(
@@ -413,3 +416,33 @@ def test_a_recording_replayed_over_dds_grades_as_stability_analyze(
                                                               abs=1e-12)
                 compared += 1
     assert compared >= 0.9 * 6 * 500
+
+
+def test_live_deflection_is_that_of_the_joint_states_own_stamp(start_node, listener):
+    """Dual encoders, noise off: /stability's deflection is |link - motor| L of its stamp."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+    arrays = listener.subscribe(DiagnosticArray, 'stability', qos=1000)
+    joints = listener.subscribe(JointState, 'joint_states', qos=1000)
+    motors = listener.subscribe(JointState, 'motor_states', qos=1000)
+    start_node('sim_node', '--ros-args', '-p', 'sensor_noise_std:=0.0')
+    start_node('monitor_node', '--ros-args', '-p', 'stability_rate_hz:=0.0')
+    assert listener.spin_until(lambda: arrays and _graded(arrays[-1][1]), STARTUP_TIMEOUT_S)
+    listener.spin_until(lambda: len(arrays) > 600, 20.0)
+    length = load_robot_params().link_length
+
+    def by_stamp(received):
+        return {(m.header.stamp.sec, m.header.stamp.nanosec): m for _, m in received}
+
+    link, motor = by_stamp(joints), by_stamp(motors)
+    checked = 0
+    for _, array in arrays:
+        stamp = (array.header.stamp.sec, array.header.stamp.nanosec)
+        if stamp not in link or stamp not in motor or not _graded(array):
+            continue
+        expected = np.abs(np.subtract(link[stamp].position, motor[stamp].position)) * length
+        deflection = [float({kv.key: kv.value for kv in s.values}['deflection'])
+                      for s in array.status]
+        np.testing.assert_allclose(deflection, expected, rtol=1e-9, atol=0)
+        checked += 1
+    assert checked > 500
