@@ -2,13 +2,15 @@
 Fuzzy inference: the package's engine vs scikit-fuzzy ControlSystemSimulation, same run.
 
 Prints time per inference, throughput at batch sizes 1, 6, 600 and 60 000, and agreement
-(max |score difference|) with scikit-fuzzy on the inputs it was timed on.
+(max |score difference|) with scikit-fuzzy on the inputs it was timed on; then every inference
+method (Mamdani / Takagi-Sugeno, and = min / product) at batches 6 and 600, each against the
+same scikit-fuzzy time (scikit-fuzzy has no Takagi-Sugeno: the reference is its Mamdani-min).
 """
 
 import sys
 import time
 
-from crb_stability.fuzzy import INPUTS, OUTPUT, StabilityClassifier, TERMS
+from crb_stability.fuzzy import AND_METHODS, INPUTS, METHODS, OUTPUT, StabilityClassifier, TERMS
 from crb_stability.params import read_params_file
 import numpy as np
 
@@ -83,6 +85,15 @@ def main():
         per_inference = seconds / batch
         rows.append(('crb_stability StabilityClassifier', batch, per_inference * 1e6,
                      1.0 / per_inference, reference_s / per_inference, agreement))
+    for method in METHODS:
+        for and_method in AND_METHODS:
+            other = StabilityClassifier.default(method, and_method)
+            for batch in (6, 600):
+                a, m, d = random_inputs(rng, batch)
+                per_inference = best_time(lambda: other.evaluate(a, m, d)) / batch
+                rows.append((f'{method}, and = {and_method}', batch, per_inference * 1e6,
+                             1.0 / per_inference, reference_s / per_inference,
+                             agreement if (method, and_method) == ('mamdani', 'min') else ''))
     six = next(r for r in rows[1:] if r[1] == 6)
     report('fuzzy', 'Fuzzy inference: time per inference and throughput',
            ('engine', 'batch', 'us/inference', 'inferences/s', 'speed-up vs skfuzzy',

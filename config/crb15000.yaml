@@ -27,6 +27,10 @@
     # angle (eq. 2), so it is a torsional stiffness [N m/rad]. Used as printed.
     joint_stiffness: [0.0533933, 0.0624217, 0.0310255, 0.0644157357, 0.0163124297, 0.0145902]
     # D1..D6, used as the viscous damping Ct on the motor-side speed (eq. 9) [N m s/rad].
+    # With the motor's back-EMF k_e it damps only the motor side: the flexible mode of every
+    # joint is nearly undamped (zeta 0.0006-0.0053, omega_n 1.6-2.7 rad/s without payload;
+    # README "Modes and Lyapunov certificate"). Ct + k_e <= 0 (a negative Ct) makes the model
+    # unstable: monitor_node then reports the joint as ERROR on /diagnostics.
     joint_damping: [0.043, 0.019, 0.220, 0.0176, 0.7696, 0.6499]
 
     # ---- Moments of inertia [T5] -----------------------------------------------------------
@@ -136,6 +140,20 @@
         low: [0.0, 0.0, 0.5]
         medium: [0.0, 0.5, 1.0]
         high: [0.5, 1.0, 1.0]
+      # mamdani: the paper's inference (above). sugeno: zero-order Takagi-Sugeno, the paper's
+      # suggested validation (section 5): the same antecedents and rules, each rule's
+      # consequent a constant, score = sum(w z) / sum(w); the same grade thresholds.
+      method: mamdani
+      # A rule's strength from its three memberships: min (the paper's MATLAB design) or
+      # product. sugeno + product is the design that is exactly monotone (README, "Fuzzy
+      # methods"): the terms of each input sum to 1, so it interpolates the rule table.
+      and_method: min
+      # Takagi-Sugeno constants per stability term. [ASSUMED] The paper gives none; unset, they
+      # are the centroids of the output terms above (1/6, 1/2, 5/6). Set all three or none:
+      # sugeno: {low: 0.1667, medium: 0.5, high: 0.8333}
+      # A MATLAB Fuzzy Logic Toolbox .fis file (stability_report writes design.fis): its design
+      # replaces every fuzzy.* value here but the joint scales. Empty: none.
+      fis_file: ""
       # Table 6, row by row: "<acceleration> <moment_of_inertia> <deflection> -> <stability>".
       rules: [
         "low low low -> medium", "low low medium -> medium", "low low high -> low",

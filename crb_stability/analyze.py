@@ -145,10 +145,11 @@ def select_connections(reader, topic):
 class Progress:
     """Messages done / total and the rate, redrawn on a terminal; silent otherwise."""
 
-    def __init__(self, total, stream=sys.stderr):
+    def __init__(self, total, stream=None):
         self.total = total
-        self.stream = stream
-        self.enabled = stream.isatty()
+        # sys.stderr looked up per call: a default bound at import outlives a replaced stderr.
+        self.stream = sys.stderr if stream is None else stream
+        self.enabled = self.stream.isatty()
         self.start = time.monotonic()
         self.shown = 0.0
 

@@ -46,6 +46,25 @@ FUZZY_SPECS = tuple(
     + [ParamSpec('fuzzy.rules', 'string_array', '', 'Rules "<acceleration> <moment_of_inertia> '
                  '<deflection> -> <stability>", e.g. "low low high -> low".')])
 
+METHODS = ('mamdani', 'sugeno')
+AND_METHODS = ('min', 'product')
+#: How the design is inferred, and where it may come from instead of the parameters above.
+FUZZY_METHOD_SPECS = (
+    ParamSpec('fuzzy.method', 'string', '', "mamdani: the paper's min implication, max "
+              'aggregation and centroid; sugeno: zero-order Takagi-Sugeno, the same rules with '
+              'constant consequents (fuzzy.sugeno.<term>) and the weighted average.',
+              choices=METHODS),
+    ParamSpec('fuzzy.and_method', 'string', '', 'How a rule combines its three antecedents: '
+              "min (the paper's MATLAB design) or product.", choices=AND_METHODS),
+) + tuple(
+    ParamSpec(f'fuzzy.sugeno.{term}', 'float', '', f'Takagi-Sugeno consequent of the {term} '
+              'stability term; unset: the centroid of its Mamdani output term.', required=False)
+    for term in TERMS) + (
+    ParamSpec('fuzzy.fis_file', 'string', '', 'A MATLAB Fuzzy Logic Toolbox .fis file whose '
+              'design replaces every other fuzzy.* parameter but the joint scales; empty: '
+              'none.'),
+)
+
 
 #: Two-point Gauss-Legendre nodes on a segment [0, 1], as fractions of its length.
 _GAUSS_POINTS = (0.5 + np.array([-0.5, 0.5]) / np.sqrt(3.0))[:, None, None]
@@ -251,10 +270,27 @@ class StabilityClassifier:
     rules : sequence of str
         Rules as ``'low low high -> low'`` (see :func:`parse_rule`); an antecedent may appear
         only once.
+    method : {'mamdani', 'sugeno'}
+        Mamdani (min implication, max aggregation, exact centroid) or zero-order Takagi-Sugeno
+        (score = sum_r w_r z_r / sum_r w_r over the rules, z_r the constant of the rule's
+        consequent term). Where no rule fires, either gives the lower end of the output universe.
+    and_method : {'min', 'product'}
+        A rule's firing strength w_r: the min or the product of its antecedent memberships.
+    sugeno_constants : sequence of 3 float, optional
+        z of the low, medium, high output terms (Takagi-Sugeno); default: the centroids of the
+        output terms (1/6, 1/2, 5/6 for the default design).
 
     """
 
-    def __init__(self, inputs, output, rules):
+    def __init__(self, inputs, output, rules, method='mamdani', and_method='min',
+                 sugeno_constants=None):
+        if method not in METHODS:
+            raise ParameterError('fuzzy.method', f'got {method!r}; expected one of '
+                                 f'{", ".join(METHODS)}')
+        if and_method not in AND_METHODS:
+            raise ParameterError('fuzzy.and_method', f'got {and_method!r}; expected one of '
+                                 f'{", ".join(AND_METHODS)}')
+        self.method, self.and_method = method, and_method
         self.inputs = tuple(inputs)
         self.output = output
         if [v.name for v in self.inputs] != list(INPUTS):
@@ -299,6 +335,21 @@ class StabilityClassifier:
         self._prepare_grades()
         self._input_rows = np.repeat(np.arange(len(INPUTS)), len(TERMS))
         self._workspaces = {}
+        if sugeno_constants is None:
+            sugeno_constants = [term_centroid(points) for points in output.trapezoids()]
+        constants = np.asarray(sugeno_constants, dtype=float)
+        for term, value in zip(TERMS, np.atleast_1d(constants)):
+            if not np.isfinite(value):
+                raise ParameterError(f'fuzzy.sugeno.{term}', f'got {value!r}; expected a finite '
+                                     'number')
+        if constants.shape != (len(TERMS),):
+            raise ParameterError('fuzzy.sugeno', f'got {constants.tolist()}; expected one '
+                                 'constant per stability term (low, medium, high)')
+        self.sugeno_constants = tuple(constants.tolist())
+        # The constant of each row of the rule strengths (sentinel rows never fire).
+        consequent_of_row = np.repeat(np.arange(len(TERMS)),
+                                      np.diff(np.append(self._term_starts, len(columns))))
+        self._row_constants = constants[consequent_of_row][:, None]
 
     def _prepare_centroid(self, trapezoids):
         """
@@ -362,9 +413,28 @@ class StabilityClassifier:
         return space
 
     @classmethod
-    def default(cls):
-        """Return the paper's design, as shipped in the packaged parameters file (module doc)."""
-        return cls.from_params(read_params_file(None))
+    def default(cls, method='mamdani', and_method='min'):
+        """
+        Return the paper's design, as shipped in the packaged parameters file (module doc).
+
+        ``method`` and ``and_method`` as in the class; the default is the paper's Mamdani-min.
+        """
+        values = read_params_file(None)
+        values.update({'fuzzy.method': method, 'fuzzy.and_method': and_method})
+        return cls.from_params(values)
+
+    def design_values(self):
+        """Return this design as ``fuzzy.*`` parameter values (what :meth:`from_params` takes)."""
+        values = {'fuzzy.method': self.method, 'fuzzy.and_method': self.and_method,
+                  'fuzzy.rules': list(self.rules)}
+        for variable in self.inputs + (self.output,):
+            values[f'fuzzy.{variable.name}.universe'] = [float(v) for v in variable.universe]
+            for term in TERMS:
+                values[f'fuzzy.{variable.name}.{term}'] = [float(v) for v in
+                                                           variable.breakpoints[term]]
+        for term, value in zip(TERMS, self.sugeno_constants):
+            values[f'fuzzy.sugeno.{term}'] = value
+        return values
 
     @classmethod
     def from_params(cls, values):
@@ -378,13 +448,24 @@ class StabilityClassifier:
             (breakpoints) and ``fuzzy.rules`` (list of rule strings); ``<variable>`` is
             acceleration, moment_of_inertia, deflection or stability. Other names are ignored.
 
+            ``fuzzy.method``, ``fuzzy.and_method`` (default mamdani, min), ``fuzzy.sugeno.<term>``
+            (default: the output terms' centroids); a non-empty ``fuzzy.fis_file`` replaces all
+            of these by the design in that MATLAB .fis file (:mod:`crb_stability.fis`).
+
         Raises
         ------
         ParameterError
             Naming the bad parameter: unknown term, wrong number of terms, empty or inverted
-            universe, malformed membership function.
+            universe, malformed membership function, unknown method; or the .fis file and what
+            in it is not supported.
 
         """
+        fis_file = values.get('fuzzy.fis_file') or ''
+        if fis_file:
+            from .fis import read_fis          # fis builds classifiers: imported when needed
+            # A Sugeno file has only constants: the output terms here keep grading its score.
+            terms = {t: values.get(f'fuzzy.{OUTPUT}.{t}') for t in TERMS}
+            return read_fis(fis_file, None if None in terms.values() else terms)
         for spec in FUZZY_SPECS:
             if spec.name not in values:
                 raise ParameterError(spec.name, f'missing; expected {spec.expected()}')
@@ -396,7 +477,17 @@ class StabilityClassifier:
         rules = values['fuzzy.rules']
         if isinstance(rules, str) or not hasattr(rules, '__iter__'):
             raise ParameterError('fuzzy.rules', f'got {rules!r}; expected a list of strings')
-        return cls(variables[:3], variables[3], list(rules))
+        constants = [values.get(f'fuzzy.sugeno.{term}') for term in TERMS]
+        if all(value is None for value in constants):
+            constants = None
+        elif any(value is None for value in constants):
+            term = TERMS[constants.index(None)]
+            raise ParameterError(f'fuzzy.sugeno.{term}', 'missing; set all three '
+                                 'fuzzy.sugeno.<term> constants or none')
+        return cls(variables[:3], variables[3], list(rules),
+                   method=values.get('fuzzy.method') or 'mamdani',
+                   and_method=values.get('fuzzy.and_method') or 'min',
+                   sugeno_constants=constants)
 
     def clip_inputs(self, acceleration, moment_of_inertia, deflection):
         """
@@ -417,9 +508,9 @@ class StabilityClassifier:
         np.maximum(x, self._lower, out=x)
         return np.minimum(x, self._upper, out=x), shape
 
-    def firing_strengths(self, x):
+    def rule_strengths(self, x):
         """
-        Return the strongest firing of each output term.
+        Return the firing strength of every rule.
 
         Parameters
         ----------
@@ -428,21 +519,48 @@ class StabilityClassifier:
 
         Returns
         -------
-        ndarray, shape (3, N)
-            For each output term (low, medium, high), the largest min-membership of its rules.
+        ndarray, shape (R', N)
+            One row per rule, sorted by consequent term, plus a never-firing 0 row for a term
+            no rule concludes: the min (or product, ``and_method``) of its memberships.
 
         """
         space = self._workspace(x.shape[1])
         membership = self._input_terms(np.take(x, self._input_rows, axis=0, out=space.inputs),
                                        out=space.membership, work=space.input_work)
-        # Every combination of one term per input at once (min of three broadcast rows), then
-        # for each output term the strongest of its rules (a never-firing 0 for none).
-        low, middle, high = membership[0:3], membership[3:6], membership[6:9]
+        # Every combination of one term per input at once (three broadcast rows), then the
+        # rules' cells of it.
+        combine = np.minimum if self.and_method == 'min' else np.multiply
+        acceleration, inertia, deflection = membership[0:3], membership[3:6], membership[6:9]
         grid = space.grid[:27].reshape(3, 3, 3, -1)
-        np.minimum(low[:, None, None], middle[None, :, None], out=grid)
-        np.minimum(grid, high[None, None, :], out=grid)
-        return np.maximum.reduceat(np.take(space.grid, self._rule_order, axis=0,
-                                           out=space.rules), self._term_starts, axis=0)
+        combine(acceleration[:, None, None], inertia[None, :, None], out=grid)
+        combine(grid, deflection[None, None, :], out=grid)
+        return np.take(space.grid, self._rule_order, axis=0, out=space.rules)
+
+    def firing_strengths(self, x):
+        """
+        Return the strongest firing of each output term, shape (3, N) (Mamdani aggregation).
+
+        ``x`` (3, N) clipped inputs; for each output term (low, medium, high) the largest
+        strength of its rules (:meth:`rule_strengths`).
+        """
+        return np.maximum.reduceat(self.rule_strengths(x), self._term_starts, axis=0)
+
+    def weighted_average(self, strengths):
+        """
+        Return the zero-order Takagi-Sugeno score, shape (N,), of rule ``strengths`` (R', N).
+
+        sum_r w_r z_r / sum_r w_r; where no rule fires, the lower end of the output universe.
+        """
+        total = strengths.sum(axis=0)
+        weighted = (strengths * self._row_constants).sum(axis=0)
+        fired = total > 0.0
+        return np.where(fired, weighted / np.where(fired, total, 1.0), self._output_bounds[0])
+
+    def _score(self, x):
+        """Return the crisp score of clipped inputs x (3, N) by the design's method."""
+        if self.method == 'sugeno':
+            return self.weighted_average(self.rule_strengths(x))
+        return self.defuzzify(self.firing_strengths(x))
 
     def defuzzify(self, strengths):
         """
@@ -525,13 +643,23 @@ class StabilityClassifier:
         # Blocks of inferences whose working set stays in cache (the centroid's samples are
         # about 80 values per inference): a big batch is as fast per inference as a mid one.
         if x.shape[1] <= BLOCK:
-            score = self.defuzzify(self.firing_strengths(x)).reshape(shape)
+            score = self._score(x).reshape(shape)
         else:
-            score = np.concatenate([self.defuzzify(self.firing_strengths(x[:, i:i + BLOCK]))
+            score = np.concatenate([self._score(x[:, i:i + BLOCK])
                                     for i in range(0, x.shape[1], BLOCK)]).reshape(shape)
         return StabilityResult(score=score, grade=self.grade_of(score),
                                index=stability_index(acceleration, moment_of_inertia,
                                                      deflection))
+
+
+def term_centroid(trapezoid):
+    """Return the centroid of the trapezoid ``[a, b, c, d]`` (a triangle when b == c)."""
+    a, b, c, d = (float(v) for v in trapezoid)
+    # Split into the rising triangle, the plateau and the falling triangle.
+    parts = ((0.5 * (b - a), (a + 2.0 * b) / 3.0), (c - b, 0.5 * (b + c)),
+             (0.5 * (d - c), (2.0 * c + d) / 3.0))
+    area = sum(w for w, _ in parts)
+    return sum(w * x for w, x in parts) / area
 
 
 def _floats(values, name):

@@ -37,16 +37,16 @@ A joint is valid once it has an acceleration estimate and a deflection, and stay
 last valid sample arrived less than ``stale_timeout`` ago; invalid data never updates it.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 from typing import NamedTuple
 
 import numpy as np
 
 from .estimation import accept_stamps, LocalPolynomial, SampleHistory
-from .fuzzy import FUZZY_SPECS, stability_index, StabilityClassifier
-from .params import (ARM_SPECS, ArmParams, DEFLECTION_SOURCES, MONITOR_SPECS, NODE_SPECS,
-                     ParameterError, STIFFNESS_SOURCES)
+from .fuzzy import FUZZY_METHOD_SPECS, FUZZY_SPECS, stability_index, StabilityClassifier
+from .params import (ARM_SPECS, ArmParams, DEFLECTION_SOURCES, MODEL_ONLY_SPECS, MONITOR_SPECS,
+                     NODE_SPECS, ParameterError, STIFFNESS_SOURCES)
 
 REJECTION_REASONS = (
     'malformed',             # not a serialized JointState (a recording's corrupt data)
@@ -63,7 +63,10 @@ REJECTION_REASONS = (
 #: How dual-encoder joint states found their motor state (counted, not rejections).
 PAIRINGS = ('paired_exact', 'paired_approximate')
 #: Every parameter of the monitor (monitor_node declares them; stability_analyze takes them).
-MONITOR_PARAMETERS = ARM_SPECS + MONITOR_SPECS + NODE_SPECS + FUZZY_SPECS
+#: The model's own parameters are optional: without them there is no modal analysis.
+MONITOR_PARAMETERS = (ARM_SPECS + tuple(replace(spec, required=False)
+                                        for spec in MODEL_ONLY_SPECS)
+                      + MONITOR_SPECS + NODE_SPECS + FUZZY_SPECS + FUZZY_METHOD_SPECS)
 #: Most motor states kept for pairing (at 1 kHz with the defaults about 550 are needed).
 MOTOR_HISTORY = 16384
 #: Samples a fit window holds at most.

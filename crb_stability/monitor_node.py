@@ -10,7 +10,9 @@ Publishes ``stability`` (diagnostic_msgs/DiagnosticArray), one DiagnosticStatus 
 (std_msgs/Float64MultiArray, one score per joint in ``joint_names`` order, NaN when STALE);
 ``header.stamp`` of ``stability`` is the stamp of the newest joint state used. Every
 ``diagnostics_period`` the same statuses (names prefixed with the node's name, as
-diagnostic_updater does) and a status of the node's own input go to ``/diagnostics``.
+diagnostic_updater does), with each joint's modes (:mod:`crb_stability.lyapunov`: natural
+frequency, damping ratio, decay rates; ERROR where the model is not asymptotically stable) when
+the model's parameters are set, and a status of the node's own input go to ``/diagnostics``.
 
 The node only translates: messages, parameters and timers in, :class:`StabilityMonitor` (the
 same core the offline analyser runs) does the rest.
@@ -25,9 +27,11 @@ from std_msgs.msg import Float64MultiArray
 
 from .cdr import encode_diagnostic_array, JointStateDecoder
 from .lean_executor import batched, unbatched
+from .lyapunov import analyze_values
 from .monitor import joint_scale, Messages, MONITOR_PARAMETERS, StabilityMonitor
 from .node_support import declare_parameters, main_for, ValidatedParameters
-from .statuses import input_status, joint_statuses, stability_array, stability_scores
+from .statuses import (input_status, joint_statuses, stability_array, stability_scores,
+                       with_modal_analysis)
 
 WARN_THROTTLE_S = 5.0
 #: Queue depth of the input subscriptions: a batch taken every HOLD_S holds at most this many.
@@ -69,6 +73,7 @@ class MonitorNode(Node):
         self._rate_timer = None
         self._watchdog = None
         self._diagnostics_timer = None
+        self._modes, self._modes_missing = None, None
         self._apply(values)
         self.get_logger().info(
             f'monitoring {len(self._names)} joints of {values["robot_model"]}, '
@@ -80,6 +85,7 @@ class MonitorNode(Node):
 
     def _apply(self, values):
         """Take validated parameter values into effect (at start and after set_parameters)."""
+        self._report_modes(values)
         monitor = StabilityMonitor.from_values(values)
         if self._monitor is None or monitor.settings != self._monitor.settings:
             self._monitor = monitor                   # new estimator windows: start afresh
@@ -109,6 +115,18 @@ class MonitorNode(Node):
         self._watchdog = self.create_timer(self._watch_period_ns * 1e-9, self._watch)
         self._diagnostics_timer = self.create_timer(values['diagnostics_period'],
                                                     self._publish_diagnostics)
+
+    def _report_modes(self, values):
+        """(Re)compute the modal analysis for the inertia case in force; log what changes."""
+        self._modes, missing = analyze_values(values)
+        if missing and missing != self._modes_missing:
+            self.get_logger().info('no modal analysis on /diagnostics: needs '
+                                   + ', '.join(missing))
+        self._modes_missing = missing
+        for name, reason in zip(values['joint_names'], self._modes.reason if self._modes
+                                else ()):
+            if reason:
+                self.get_logger().error(f'{name}: model {reason}')
 
     def _hold_s(self, input_rate_hz=0.0):
         """Return how long input messages coalesce before they are taken (see HOLD_S)."""
@@ -183,6 +201,8 @@ class MonitorNode(Node):
         statuses = joint_statuses(assessments, 0, self._names, values['robot_model'],
                                   self._prefix, self._monitor.window_advice,
                                   values['estimation_window'])
+        if self._modes is not None:
+            statuses = with_modal_analysis(statuses, self._modes)
         # Accepted joint states per second since the previous input status.
         accepted = self._monitor.accepted['joint_states']
         rate = None

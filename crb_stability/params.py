@@ -11,7 +11,9 @@ the provenance of every value. No rclpy import here: usable offline.
 
 The monitor needs only what it uses (:data:`ARM_SPECS`): joint names, link lengths, the two
 inertia columns, the payload switch and, for the ``torque_sensor`` and ``model`` deflection
-sources, the joint stiffness. The simulator needs the whole arm (:data:`ROBOT_SPECS`).
+sources, the joint stiffness; with the model's parameters too (:data:`MODEL_ONLY_SPECS`,
+optional there) it reports the modal analysis of :mod:`crb_stability.lyapunov`. The simulator
+needs the whole arm (:data:`ROBOT_SPECS`).
 """
 
 from dataclasses import dataclass, replace
@@ -102,17 +104,13 @@ ARM_SPECS = (
               'inertia; false: the without-payload inertia.'),
 )
 
-#: The whole arm, as the simulator needs it: every value required.
-ROBOT_SPECS = tuple(replace(spec, required=True) for spec in ARM_SPECS) + (
-    _positive_joint_array('link_mass', 'kg', 'Link mass m (Table 1).'),
-    _positive_joint_array('link_inner_diameter', 'm', 'Link tube inner diameter d (Table 1).'),
-    _positive_joint_array('link_outer_diameter', 'm', 'Link tube outer diameter D (Table 1).'),
+#: What the dynamic model needs beyond ARM_SPECS (the monitor's modal analysis, optional there).
+MODEL_ONLY_SPECS = (
     ParamSpec('joint_damping', 'joint_array', 'N m s/rad',
-              'Viscous damping Ct on the motor-side speed (Table 2 D).', low=0.0),
+              'Viscous damping Ct on the motor-side speed (Table 2 D); negative values inject '
+              'energy (Ct + k_e <= 0: the model is not asymptotically stable).'),
     _positive_joint_array('motor_side_inertia', 'kg m^2', 'Motor-side inertia I1 (assumed, see '
                           'README).'),
-    ParamSpec('armature_voltage_max', 'float', 'V', 'Armature voltage Va; voltages are clamped '
-              'to +/-Va (Table 3).', low=0.0, low_open=True, high=1e4),
     ParamSpec('gearbox_efficiency', 'float', '', 'Gearbox efficiency eta_g (Table 3).',
               low=0.0, low_open=True, high=1.0),
     ParamSpec('motor_efficiency', 'float', '', 'Motor efficiency eta_m (Table 3, 98.80 %).',
@@ -124,6 +122,18 @@ ROBOT_SPECS = tuple(replace(spec, required=True) for spec in ARM_SPECS) + (
     ParamSpec('back_emf_constant', 'float', 'V s/rad', 'Back-EMF constant Km (Table 4).',
               low=0.0, high=1e3),
     _positive_joint_array('gear_ratio', '', 'Gear ratio ig (assumed, see README).'),
+)
+
+#: The dynamic model of every joint: every value required.
+MODEL_SPECS = tuple(replace(spec, required=True) for spec in ARM_SPECS) + MODEL_ONLY_SPECS
+
+#: The whole arm, as the simulator needs it: every value required.
+ROBOT_SPECS = MODEL_SPECS + (
+    _positive_joint_array('link_mass', 'kg', 'Link mass m (Table 1).'),
+    _positive_joint_array('link_inner_diameter', 'm', 'Link tube inner diameter d (Table 1).'),
+    _positive_joint_array('link_outer_diameter', 'm', 'Link tube outer diameter D (Table 1).'),
+    ParamSpec('armature_voltage_max', 'float', 'V', 'Armature voltage Va; voltages are clamped '
+              'to +/-Va (Table 3).', low=0.0, low_open=True, high=1e4),
     ParamSpec('position_lower_limit', 'joint_array', 'rad', 'Lower joint position limit.'),
     ParamSpec('position_upper_limit', 'joint_array', 'rad', 'Upper joint position limit.'),
     _positive_joint_array('velocity_limit', 'rad/s', 'Joint velocity limit.'),
@@ -544,7 +554,27 @@ class ArmParams:
 
 
 @dataclass(frozen=True)
-class RobotParams(ArmParams):
+class ModelParams(ArmParams):
+    """
+    What the dynamic model of an n-joint arm needs (:mod:`crb_stability.dynamics`).
+
+    Attribute names are the parameter names of :data:`MODEL_SPECS`; units are SI, as there.
+    """
+
+    SPECS = MODEL_SPECS
+
+    joint_damping: np.ndarray
+    motor_side_inertia: np.ndarray
+    gearbox_efficiency: float
+    motor_efficiency: float
+    armature_resistance: float
+    torque_constant: float
+    back_emf_constant: float
+    gear_ratio: np.ndarray
+
+
+@dataclass(frozen=True)
+class RobotParams(ModelParams):
     """
     Validated physical parameters of an n-joint arm, as the simulator needs them.
 
@@ -556,15 +586,7 @@ class RobotParams(ArmParams):
     link_mass: np.ndarray
     link_inner_diameter: np.ndarray
     link_outer_diameter: np.ndarray
-    joint_damping: np.ndarray
-    motor_side_inertia: np.ndarray
     armature_voltage_max: float
-    gearbox_efficiency: float
-    motor_efficiency: float
-    armature_resistance: float
-    torque_constant: float
-    back_emf_constant: float
-    gear_ratio: np.ndarray
     position_lower_limit: np.ndarray
     position_upper_limit: np.ndarray
     velocity_limit: np.ndarray

@@ -64,6 +64,29 @@ def joint_statuses(assessments, k, joint_names, hardware_id, prefix='', advice=N
     return out
 
 
+def with_modal_analysis(statuses, analysis):
+    """
+    Add each joint's modes to its status (``/diagnostics`` only: ``/stability`` keeps its keys).
+
+    ``statuses`` from :func:`joint_statuses`, ``analysis`` a
+    :class:`~crb_stability.lyapunov.ModalAnalysis` of the inertia case in force. Adds
+    ``natural_frequency`` [rad/s], ``damping_ratio``, ``decay_rate`` and
+    ``certified_decay_rate`` [1/s]; a joint whose model is not certified asymptotically stable is
+    ERROR (whatever its data), its message led by the reason.
+    """
+    out = []
+    for j, (level, name, message, hardware_id, values) in enumerate(statuses):
+        values = values + [('natural_frequency', repr(float(analysis.natural_frequency[j]))),
+                           ('damping_ratio', repr(float(analysis.damping_ratio[j]))),
+                           ('decay_rate', repr(float(analysis.decay_rate[j]))),
+                           ('certified_decay_rate',
+                            repr(float(analysis.certified_decay_rate[j])))]
+        if not analysis.certified[j]:
+            level, message = ERROR, f'model {analysis.reason[j]}; {message}'
+        out.append((level, name, message, hardware_id, values))
+    return out
+
+
 def array_stamp(assessments, k):
     """
     Return the stamp [ns] of assessment ``k``'s array.

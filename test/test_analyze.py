@@ -382,6 +382,22 @@ def test_progress_is_shown_on_a_terminal_only(recordings, tmp_path):
     assert b'1600/1600 messages (100 %)' in shown and b'messages/s' in shown
 
 
+def test_progress_goes_to_the_stderr_of_the_moment(recordings, tmp_path, monkeypatch):
+    """A caller that replaces sys.stderr (pytest, a GUI) gets progress there, not on the old."""
+    import io
+    import crb_stability.analyze as analyze_module
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    terminal = Terminal()
+    monkeypatch.setattr(sys, 'stderr', terminal)
+    assert analyze_module.Progress(4).stream is terminal
+    assert main([str(recordings['sqlite3']), '--out', str(tmp_path / 'o')]) == 0
+    assert '1600/1600 messages (100 %)' in terminal.getvalue()
+
+
 def test_a_slow_position_only_stream_says_which_window_to_use(tmp_path, capsys):
     stream = Stream(DEFAULTS, 5.0, 30.0, seed=3)
     path = tmp_path / 'rws'

@@ -24,16 +24,26 @@ def one_joint(**overrides):
 
 
 def test_state_matrices_match_hand_derivation():
-    # I1 = 2, I_arm = 4, S = 8, Ct = 0.5, eta = 1, Kt = Km = 0.5, Ra = 2, ig = 2:
-    # b = 1*0.5*2/2 = 0.5 N m/V; k_e = b ig Km = 0.5; c = k_e + Ct = 1.0.
-    arm = FlexibleJointArm(one_joint())
+    # I1 = 2, I_arm = 4, S = 8, Ct = 0.5, eta_m = 0.9, eta_g = 0.8, Kt = 0.5, Km = 0.25,
+    # Ra = 2, ig = 2: b = 0.9 * 0.8 * 0.5 * 2 / 2 = 0.36 N m/V; k_e = b ig Km = 0.18;
+    # c = k_e + Ct = 0.68. Distinct efficiencies and Kt != Km: swapping any two shows.
+    arm = FlexibleJointArm(one_joint(motor_efficiency=0.9, gearbox_efficiency=0.8,
+                                     back_emf_constant=0.25))
     expected_a = [[0, 0, 1, 0],
                   [0, 0, 0, 1],
-                  [0, 8 / 2, -1.0 / 2, 0],
-                  [0, -8 * (1 / 2 + 1 / 4), 1.0 / 2, 0]]
+                  [0, 8 / 2, -0.68 / 2, 0],
+                  [0, -8 * (1 / 2 + 1 / 4), 0.68 / 2, 0]]
     np.testing.assert_allclose(arm.A[0], expected_a, rtol=0, atol=1e-15)
-    np.testing.assert_allclose(arm.B[0], [0, 0, 0.5 / 2, -0.5 / 2], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(arm.B[0], [0, 0, 0.36 / 2, -0.36 / 2], rtol=0, atol=1e-15)
     assert arm.A.shape == (1, 4, 4) and arm.B.shape == (1, 4)
+    assert arm.torque_per_volt[0] == pytest.approx(0.36)
+    assert arm.back_emf_damping[0] == pytest.approx(0.18)
+    # With the payload, the arm inertia is the at-capacity column: 40.
+    loaded = FlexibleJointArm(one_joint(payload_attached=True))
+    assert loaded.A[0, 3, 1] == pytest.approx(-8 * (1 / 2 + 1 / 40))
+    assert loaded.A[0, 2, 1] == pytest.approx(8 / 2)
+    state = np.array([[0.0, 0.1, 0.0, 0.0]])
+    assert loaded.link_acceleration(state)[0] == pytest.approx(-8 * 0.1 / 40)
 
 
 def test_default_arm_shapes_and_stable_poles():
@@ -48,10 +58,11 @@ def test_default_arm_shapes_and_stable_poles():
     np.testing.assert_allclose(real_parts[:, 3], 0.0, atol=1e-9)
 
 
-def test_energy_is_conserved_and_beta_oscillates_at_the_modal_frequency():
-    robot = one_joint(joint_damping=[0.0], back_emf_constant=0.0)
+@pytest.mark.parametrize('payload, i_arm', [(False, 4.0), (True, 40.0)])
+def test_energy_is_conserved_and_beta_oscillates_at_the_modal_frequency(payload, i_arm):
+    robot = one_joint(joint_damping=[0.0], back_emf_constant=0.0, payload_attached=payload)
     arm = FlexibleJointArm(robot)
-    i1, i_arm, stiffness = 2.0, 4.0, 8.0
+    i1, stiffness = 2.0, 8.0
     omega = np.sqrt(stiffness * (1 / i1 + 1 / i_arm))
     period = 2 * np.pi / omega
     dt = period / 64

@@ -38,7 +38,7 @@ def test_table6_states_are_ordered_by_the_crisp_index():
     assert max(by_state['medium']) < min(by_state['high'])
 
 
-def _skfuzzy_system(values, output_samples):
+def _skfuzzy_system(values, output_samples, and_func=np.fmin):
     """Build the same system with scikit-fuzzy's control API (the reference)."""
     import skfuzzy as fuzz
     from skfuzzy import control as ctrl
@@ -68,7 +68,8 @@ def _skfuzzy_system(values, output_samples):
         a, m, d = left.split()
         rules.append(ctrl.Rule(antecedents['acceleration'][a]
                                & antecedents['moment_of_inertia'][m]
-                               & antecedents['deflection'][d], output[right.strip()]))
+                               & antecedents['deflection'][d], output[right.strip()],
+                               and_func=and_func))
     return ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules))
 
 
@@ -158,22 +159,43 @@ def test_non_finite_zero_and_negative_inputs_never_give_nan(classifier):
     assert np.all(np.isfinite(result.index)) and np.all(result.index >= 0.0)
 
 
-def test_nan_inputs_take_the_least_stable_end(classifier):
+def _edge_design():
+    """Return the default design with high terms past the universe (plateau at its end)."""
+    values = read_params_file(None)
+    values['fuzzy.acceleration.high'] = [686.0, 1472.0, 1500.0, 1600.0]
+    values['fuzzy.moment_of_inertia.high'] = [27.0, 57.5, 60.0, 70.0]
+    values['fuzzy.deflection.high'] = [0.025, 0.0492, 0.05, 0.06]
+    values['fuzzy.acceleration.low'] = [-10.0, 0.0, 0.16424, 686.0]
+    values['fuzzy.moment_of_inertia.low'] = [-1.0, 0.0, 0.0061, 27.0]
+    values['fuzzy.deflection.low'] = [-0.01, 0.0, 0.00139, 0.025]
+    return StabilityClassifier.from_params(values)
+
+
+def test_nan_inputs_take_the_least_stable_end():
+    # In this design an input beyond the universe has membership 0 in every term, so only
+    # putting NaN at the right end of the universe gives the end's score.
+    design = _edge_design()
     nan = float('nan')
-    # NaN acceleration -> as low acceleration; NaN MI or deflection -> as high.
-    assert classifier.evaluate(nan, 0.0061, 0.00139).score == pytest.approx(
-        classifier.evaluate(0.0, 0.0061, 0.00139).score)
-    assert classifier.evaluate(1472, nan, 0.00139).score == pytest.approx(
-        classifier.evaluate(1472, 60.0, 0.00139).score)
-    assert classifier.evaluate(1472, 0.0061, nan).score == pytest.approx(
-        classifier.evaluate(1472, 0.0061, 0.05).score)
+    cases = [((nan, 0.0061, 0.00139), (0.0, 0.0061, 0.00139), (1500.0, 0.0061, 0.00139)),
+             ((1472.0, nan, 0.00139), (1472.0, 60.0, 0.00139), (1472.0, 0.0, 0.00139)),
+             ((0.16424, 0.0061, nan), (0.16424, 0.0061, 0.05), (0.16424, 0.0061, 0.0))]
+    for with_nan, least_stable, other_end in cases:
+        score = design.evaluate(*with_nan).score
+        assert score == design.evaluate(*least_stable).score
+        assert score != design.evaluate(*other_end).score
 
 
-def test_inputs_outside_the_universe_are_clipped(classifier):
-    assert classifier.evaluate(1e6, 0.0061, 0.00139).score == pytest.approx(
-        classifier.evaluate(1500.0, 0.0061, 0.00139).score)
-    assert classifier.evaluate(1472, 1e9, 1.0).score == pytest.approx(
-        classifier.evaluate(1472, 60.0, 0.05).score)
+def test_inputs_outside_the_universe_are_clipped():
+    # Unclipped, 1e6 m/s^2 or 1e9 kg m^2 would fall outside every term (membership 0); clipped
+    # to the universe end they are "high" fully.
+    design = _edge_design()
+    assert design.evaluate(1e6, 0.0061, 0.00139).score == \
+        design.evaluate(1500.0, 0.0061, 0.00139).score
+    assert design.evaluate(-1e6, 0.0061, 0.00139).score == \
+        design.evaluate(0.0, 0.0061, 0.00139).score
+    assert design.evaluate(1472.0, 1e9, 1.0).score == design.evaluate(1472.0, 60.0, 0.05).score
+    assert design.evaluate(np.inf, -np.inf, np.inf).score == \
+        design.evaluate(1500.0, 0.0, 0.05).score
 
 
 def test_index_guards():

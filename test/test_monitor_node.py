@@ -177,6 +177,68 @@ def test_payload_change_at_runtime_switches_the_inertia(start_node, listener):
     assert inertia == list(load_robot_params().inertia_at_capacity)
 
 
+def _joint_diagnostics(diagnostics, robot):
+    """Return the newest /diagnostics status of every joint, by joint name."""
+    wanted = {f'monitor_node: {j}': j for j in robot.joint_names}
+    latest = {}
+    for _, array in diagnostics:
+        for status in array.status:
+            if status.name in wanted:
+                latest[wanted[status.name]] = status
+    return latest
+
+
+def test_diagnostics_carry_the_modes_of_the_inertia_case_in_force(
+        start_node, listener, tmp_path):
+    from crb_stability.lyapunov import analyze
+    from diagnostic_msgs.msg import DiagnosticArray
+    diagnostics = listener.subscribe(DiagnosticArray, '/diagnostics')
+    arrays = listener.subscribe(DiagnosticArray, 'stability')
+    start_node('monitor_node', '--ros-args', '--params-file',
+               _params_file(tmp_path, diagnostics_period=0.2))
+    robot = load_robot_params()
+
+    def modes_are(payload):
+        expected = analyze(robot, payload_attached=payload)
+        latest = _joint_diagnostics(diagnostics, robot)
+        if len(latest) != robot.n_joints:
+            return False
+        for j, name in enumerate(robot.joint_names):
+            values = {kv.key: kv.value for kv in latest[name].values}
+            if values.get('natural_frequency') != repr(float(expected.natural_frequency[j])):
+                return False
+            assert values['damping_ratio'] == repr(float(expected.damping_ratio[j]))
+            assert values['certified_decay_rate'] == repr(
+                float(expected.certified_decay_rate[j]))
+        return True
+
+    assert listener.spin_until(lambda: modes_are(False), STARTUP_TIMEOUT_S)
+    result, = listener.set_parameters('/monitor_node', payload_attached=True)
+    assert result.successful
+    assert listener.spin_until(lambda: modes_are(True), 5.0)
+    # /stability keeps its contract: no modal keys there.
+    assert listener.spin_until(lambda: arrays, 5.0)
+    assert all(list({kv.key: kv.value for kv in s.values}) == ['grade']
+               for s in arrays[-1][1].status)
+
+
+def test_an_unstable_model_is_an_error_on_diagnostics(start_node, listener, tmp_path):
+    from diagnostic_msgs.msg import DiagnosticArray
+    diagnostics = listener.subscribe(DiagnosticArray, '/diagnostics')
+    robot = load_robot_params()
+    # Ct = -20 N m s/rad outweighs the back-EMF damping (3.7-9.4) on every joint.
+    node = start_node('monitor_node', '--ros-args', '--params-file', _params_file(
+        tmp_path, diagnostics_period=0.2, joint_damping=[-20.0] * robot.n_joints))
+    assert listener.spin_until(
+        lambda: len(_joint_diagnostics(diagnostics, robot)) == robot.n_joints,
+        STARTUP_TIMEOUT_S)
+    for status in _joint_diagnostics(diagnostics, robot).values():
+        assert status.level == b'\x02'
+        assert status.message.startswith('model not asymptotically stable')
+        assert 'Ct + k_e' in status.message
+    assert node.alive()
+
+
 def test_invalid_fuzzy_design_in_file_exits_naming_it(start_node, tmp_path):
     node = start_node('monitor_node', '--ros-args', '--params-file',
                       _params_file(tmp_path, **{'fuzzy': {'rules': ['low low huge -> low']}}))
@@ -428,21 +490,32 @@ def test_live_deflection_is_that_of_the_joint_states_own_stamp(start_node, liste
     start_node('sim_node', '--ros-args', '-p', 'sensor_noise_std:=0.0')
     start_node('monitor_node', '--ros-args', '-p', 'stability_rate_hz:=0.0')
     assert listener.spin_until(lambda: arrays and _graded(arrays[-1][1]), STARTUP_TIMEOUT_S)
-    listener.spin_until(lambda: len(arrays) > 600, 20.0)
     length = load_robot_params().link_length
 
     def by_stamp(received):
         return {(m.header.stamp.sec, m.header.stamp.nanosec): m for _, m in received}
 
-    link, motor = by_stamp(joints), by_stamp(motors)
     checked = 0
-    for _, array in arrays:
-        stamp = (array.header.stamp.sec, array.header.stamp.nanosec)
-        if stamp not in link or stamp not in motor or not _graded(array):
-            continue
-        expected = np.abs(np.subtract(link[stamp].position, motor[stamp].position)) * length
-        deflection = [float({kv.key: kv.value for kv in s.values}['deflection'])
-                      for s in array.status]
-        np.testing.assert_allclose(deflection, expected, rtol=1e-9, atol=0)
-        checked += 1
-    assert checked > 500
+
+    def check_all():
+        nonlocal checked
+        link, motor = by_stamp(joints), by_stamp(motors)
+        checked = 0
+        for _, array in arrays:
+            stamp = (array.header.stamp.sec, array.header.stamp.nanosec)
+            if stamp not in link or stamp not in motor or not _graded(array):
+                continue
+            expected = np.abs(np.subtract(link[stamp].position, motor[stamp].position)) * length
+            deflection = [float({kv.key: kv.value for kv in s.values}['deflection'])
+                          for s in array.status]
+            np.testing.assert_allclose(deflection, expected, rtol=1e-9, atol=0)
+            checked += 1
+        return checked
+
+    # A count, not a rate: under load fewer arrays arrive per second, so spin until enough
+    # stamps were seen on all three topics (hang guard only).
+    target = 300
+    end = time.monotonic() + 90.0
+    while check_all() < target and time.monotonic() < end:
+        listener.spin_until(lambda: False, 1.0)
+    assert checked >= target

@@ -75,6 +75,12 @@ def _mutations():
     return st.one_of(numbers, st.lists(numbers, max_size=8))
 
 
+#: Parameters whose error may name another one: relations between two, and the joint count.
+RELATED = {'link_outer_diameter': {'link_inner_diameter'},
+           'position_upper_limit': {'position_lower_limit'},
+           'joint_names': {s.name for s in ROBOT_SPECS + SIM_SPECS if s.kind == 'joint_array'}}
+
+
 @settings(max_examples=400, deadline=None)
 @given(st.sampled_from([s.name for s in ROBOT_SPECS + SIM_SPECS]), _mutations())
 def test_parameter_loading_gives_valid_values_or_one_clear_error(name, value):
@@ -84,7 +90,11 @@ def test_parameter_loading_gives_valid_values_or_one_clear_error(name, value):
         checked = validate(values, ROBOT_SPECS + SIM_SPECS)
         robot = RobotParams.from_values(checked)
     except ParameterError as err:
-        assert err.name in str(err) and 'expected' in str(err) or 'must' in str(err)
+        # The error names the parameter that was broken (or the one it must agree with) and
+        # says what is expected of it.
+        assert err.name == name or err.name in RELATED.get(name, ()), (name, str(err))
+        assert str(err).startswith(f"invalid parameter '{err.name}': ")
+        assert 'expected' in str(err) or 'must' in str(err)
         return
     # Accepted: then it is usable, and every array has one value per joint.
     assert all(np.all(np.isfinite(getattr(robot, s.name))) for s in ROBOT_SPECS

@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from crb_stability.fuzzy import FUZZY_SPECS
+from crb_stability.fuzzy import FUZZY_METHOD_SPECS, FUZZY_SPECS
 from crb_stability.monitor import REJECTION_REASONS
 from crb_stability.params import MONITOR_SPECS, NODE_SPECS, ROBOT_SPECS, SIM_SPECS
 import pytest
@@ -12,7 +12,7 @@ README = (ROOT / 'README.md').read_text(encoding='utf-8')
 
 
 @pytest.mark.parametrize('name', [s.name for s in ROBOT_SPECS + SIM_SPECS + MONITOR_SPECS
-                                  + NODE_SPECS])
+                                  + NODE_SPECS + FUZZY_METHOD_SPECS])
 def test_parameter_is_documented(name):
     assert f'`{name}`' in README or f'`{name}`,' in README
 

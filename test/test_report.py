@@ -1,9 +1,22 @@
-"""stability_report writes Table 6 reproduced and the three Figure 5 surfaces."""
+"""stability_report: Table 6, Figure 5, design.fis, the methods and the modes of the arm."""
 
 import csv
+from pathlib import Path
 
+from crb_stability.fis import read_fis
+from crb_stability.fuzzy import StabilityClassifier
+from crb_stability.lyapunov import analyze
+from crb_stability.params import load_robot_params
 from crb_stability.report import main
 from crb_stability.table6 import TABLE6
+import numpy as np
+
+CONFIG = Path(__file__).resolve().parent.parent / 'config'
+
+
+def _rows(path):
+    with open(path, encoding='utf-8') as stream:
+        return list(csv.DictReader(stream))
 
 
 def test_report_files(tmp_path, capsys):
@@ -23,7 +36,49 @@ def test_report_files(tmp_path, capsys):
 
 
 def test_report_with_invalid_design_fails_cleanly(tmp_path, capsys):
+    # Only the rules are overridden: every other part of the design is the packaged one, so
+    # the error is the bad rule's.
     bad = tmp_path / 'bad.yaml'
     bad.write_text('/**:\n  ros__parameters:\n    fuzzy:\n      rules: ["low -> low"]\n')
     assert main([str(tmp_path / 'out'), '--params-file', str(bad)]) == 1
-    assert 'fuzzy' in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert err.startswith("stability_report: invalid parameter 'fuzzy.rules': rule 'low -> low'")
+    assert 'expected 3 terms' in err
+    assert not (tmp_path / 'out').exists()
+
+
+def test_report_has_the_design_the_methods_and_the_modes(tmp_path, capsys):
+    out = tmp_path / 'out'
+    assert main([str(out)]) == 0
+    # design.fis is the design in force.
+    x = np.random.default_rng(4).uniform([0, 0, 0], [1500, 60, 0.05], (500, 3)).T
+    np.testing.assert_array_equal(read_fis(out / 'design.fis').evaluate(*x).score,
+                                  StabilityClassifier.default().evaluate(*x).score)
+    methods = {(r['method'], r['and_method']): r for r in _rows(out / 'methods.csv')}
+    assert set(methods) == {(m, a) for m in ('mamdani', 'sugeno') for a in ('min', 'product')}
+    assert all(r['table6_matches'] == '27' for r in methods.values())
+    assert float(methods['mamdani', 'min']['grade_agreement']) == 1.0
+    exact = methods['sugeno', 'product']
+    assert max(float(exact[f'reversal_{n}']) for n in
+               ('acceleration', 'moment_of_inertia', 'deflection')) <= 1e-12
+    assert float(methods['mamdani', 'min']['reversal_acceleration']) > 1e-3
+    modes = _rows(out / 'modes.csv')
+    robot = load_robot_params()
+    assert len(modes) == 2 * robot.n_joints
+    for payload in (False, True):
+        expected = analyze(robot, payload_attached=payload)
+        rows = [r for r in modes if r['payload_attached'] == str(payload)]
+        assert [r['joint'] for r in rows] == list(robot.joint_names)
+        np.testing.assert_array_equal([float(r['natural_frequency_rad_s']) for r in rows],
+                                      expected.natural_frequency)
+        assert all(r['certified'] == 'True' for r in rows)
+    assert (out / 'poles.png').read_bytes().startswith(b'\x89PNG')
+    printed = capsys.readouterr().out
+    assert str(out / 'modes.md') in printed and str(out / 'design.fis') in printed
+
+
+def test_report_without_the_model_says_so_and_writes_the_rest(tmp_path, capsys):
+    out = tmp_path / 'out'
+    assert main([str(out), '--params-file', str(CONFIG / 'my_robot.yaml')]) == 0
+    assert 'no modal analysis' in capsys.readouterr().err
+    assert not (out / 'modes.csv').exists() and (out / 'methods.csv').exists()
