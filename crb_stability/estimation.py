@@ -242,13 +242,6 @@ class SampleHistory:
         """Return the number of samples held (kept and new)."""
         return self.stamps_ns.size
 
-    def reset(self):
-        """Forget every sample (a new segment starts with the next one)."""
-        self.stamps_ns = self.stamps_ns[:0]
-        self.values = {name: v[:0] for name, v in self.values.items()}
-        self.segment_start = self.segment_start[:0]
-        self.first_new = 0
-
     def append(self, stamps_ns, values, restart):
         """
         Add a block of samples.

@@ -13,8 +13,10 @@ first row and column. Its characteristic polynomial, with :math:`c = C_t + k_e`,
 
 Hurwitz (Routh) exactly when c > 0 for positive S, I1, I_arm. Its roots are one real pole (the
 decay of the rigid-body speed, near :math:`-c/(I_1 + I_{arm})` for small c) and the flexible
-mode, a complex pair :math:`-\zeta\omega_n \pm j\omega_n\sqrt{1-\zeta^2}` (if all three roots
-are real, the flexible mode is the two other than the root nearest :math:`-c/(I_1+I_{arm})`).
+mode, a complex pair :math:`-\zeta\omega_n \pm j\omega_n\sqrt{1-\zeta^2}`. If all three roots
+are real (overdamped: :math:`I_1 \ll I_{arm}` and a large c), the slowest is the rigid-speed
+pole (near :math:`-c/(I_1+I_{arm})`, always the slowest then) and the other two the flexible
+mode, with :math:`\zeta \ge 1`.
 Limits: :math:`c \to 0` gives :math:`\omega_n \to \sqrt{S(1/I_1 + 1/I_{arm})}`, :math:`\zeta
 \to 0`; :math:`I_1 \to \infty` (a locked motor) gives :math:`\omega_n \to \sqrt{S/I_{arm}}`.
 
@@ -40,6 +42,7 @@ No rclpy here: the monitor node, stability_report and tests share these function
 
 import dataclasses
 from typing import NamedTuple
+import warnings
 
 import numpy as np
 import scipy.linalg
@@ -86,14 +89,13 @@ def with_payload(robot, payload_attached):
     return dataclasses.replace(robot, payload_attached=bool(payload_attached))
 
 
-def energy_matrix(robot, payload_attached=None):
+def energy_matrix(robot):
     """
     Return the stored-energy matrix E, shape (n, 3, 3).
 
     V = 1/2 x_r^T E x_r is the stored energy [J] for x_r = [beta, gamma_dot, beta_dot] in
     [rad, rad/s, rad/s].
     """
-    robot = with_payload(robot, payload_attached)
     i1, i_arm = robot.motor_side_inertia, robot.arm_inertia
     energy = np.zeros((robot.n_joints, 3, 3))
     energy[:, 0, 0] = robot.joint_stiffness
@@ -105,7 +107,7 @@ def energy_matrix(robot, payload_attached=None):
 
 def stored_energy(robot, state):
     """Return V [J], shape (..., n), of states [gamma, beta, gamma_dot, beta_dot] (..., n, 4)."""
-    state = np.asarray(state, dtype=float)
+    state = np.asarray(state)
     link_speed = state[..., 2] + state[..., 3]
     return 0.5 * (robot.motor_side_inertia * state[..., 2] ** 2
                   + robot.arm_inertia * link_speed ** 2
@@ -119,27 +121,29 @@ def energy_rate(robot, state, voltage):
     ``state`` (..., n, 4) as :func:`stored_energy`, ``voltage`` (..., n) [V] held constant.
     """
     arm = FlexibleJointArm(robot)
-    speed = np.asarray(state, dtype=float)[..., 2]
+    speed = np.asarray(state)[..., 2]
     damping = arm.back_emf_damping + robot.joint_damping
     return -damping * speed ** 2 + arm.torque_per_volt * np.asarray(voltage) * speed
 
 
-def reduced_matrix(robot, payload_attached=None):
+def reduced_matrix(robot):
     """Return A_r, shape (n, 3, 3): the state matrix of x_r = [beta, gamma_dot, beta_dot]."""
-    return FlexibleJointArm(with_payload(robot, payload_attached)).A[:, 1:, 1:].copy()
+    return FlexibleJointArm(robot).A[:, 1:, 1:].copy()
 
 
-def _flexible_pair(poles, rigid_limit):
-    """Order one joint's three poles: the real (rigid-speed) pole, then the flexible pair."""
-    complex_poles = poles[np.abs(poles.imag) > 0]
-    if len(complex_poles) == 2:
-        real = poles[np.abs(poles.imag) == 0][0]
-        pair = complex_poles[np.argsort(-complex_poles.imag)]
-    else:
-        poles = poles.real
-        k = int(np.argmin(np.abs(poles - rigid_limit)))
-        real, pair = poles[k], np.delete(poles, k)
-    return np.array([real, *pair], dtype=complex)
+def _flexible_pair(poles):
+    """
+    Order one joint's three poles: the real (rigid-speed) pole, then the flexible pair.
+
+    A complex pair (positive imaginary part first) is the flexible mode; of three real poles,
+    the slowest is the rigid-speed pole (module docstring).
+    """
+    if np.any(poles.imag != 0):
+        k = int(np.argmin(np.abs(poles.imag)))
+        pair = np.delete(poles, k)
+        return np.array([poles[k].real, *pair[np.argsort(-pair.imag)]])
+    k = int(np.argmin(np.abs(poles)))
+    return np.array([poles[k], *np.delete(poles, k)])
 
 
 def analyze(robot, payload_attached=None):
@@ -165,50 +169,39 @@ def analyze(robot, payload_attached=None):
     q = energy_matrix(robot)
     n = robot.n_joints
     damping = FlexibleJointArm(robot).back_emf_damping + robot.joint_damping
-    rigid_limit = -damping / (robot.motor_side_inertia + robot.arm_inertia)
     poles = np.empty((n, 3), dtype=complex)
-    p = np.full((n, 3, 3), np.nan)
-    residual = np.full(n, np.inf)
-    p_min = np.full(n, np.nan)
-    certified_rate = np.zeros(n)
+    p = np.empty((n, 3, 3))
+    residual, p_min, certified_rate = np.empty(n), np.empty(n), np.zeros(n)
     certified = np.zeros(n, dtype=bool)
     reasons = []
     for j in range(n):
-        raw = np.linalg.eigvals(a_r[j])
-        # A pair whose imaginary parts vanish to rounding is a real double root.
-        raw = np.where(np.abs(raw.imag) <= 1e-12 * np.abs(raw), raw.real, raw)
-        poles[j] = _flexible_pair(raw, rigid_limit[j])
-        reason = ''
-        try:
+        poles[j] = _flexible_pair(np.linalg.eigvals(a_r[j]).astype(complex))
+        with warnings.catch_warnings():
+            # c = 0 puts eigenvalues 0 and +/-j omega on the axis: scipy perturbs and warns;
+            # the certificate below then fails, and the reason says so.
+            warnings.simplefilter('ignore', RuntimeWarning)
             candidate = scipy.linalg.solve_continuous_lyapunov(a_r[j].T, -q[j])
-        except (np.linalg.LinAlgError, ValueError) as err:
-            candidate, reason = None, f'no Lyapunov solution ({err})'
-        if candidate is not None and np.all(np.isfinite(candidate)):
-            candidate = 0.5 * (candidate + candidate.T)
-            p[j] = candidate
-            residual[j] = (np.linalg.norm(a_r[j].T @ candidate + candidate @ a_r[j] + q[j])
-                           / np.linalg.norm(q[j]))
-            p_min[j] = np.linalg.eigvalsh(candidate)[0]
-            if p_min[j] > 0 and residual[j] <= RESIDUAL_TOLERANCE:
-                certified[j] = True
-                # The rate of W = x^T P x is at least min eig(P^-1 Q); ||x|| decays at half.
-                rates = scipy.linalg.eigh(q[j], candidate, eigvals_only=True)
-                certified_rate[j] = 0.5 * rates[0]
-        elif candidate is not None:
-            reason = 'no finite Lyapunov solution'
-        if not certified[j]:
+        p[j] = candidate = 0.5 * (candidate + candidate.T)
+        residual[j] = (np.linalg.norm(a_r[j].T @ candidate + candidate @ a_r[j] + q[j])
+                       / np.linalg.norm(q[j]))
+        p_min[j] = np.linalg.eigvalsh(candidate)[0]
+        certified[j] = p_min[j] > 0 and residual[j] <= RESIDUAL_TOLERANCE
+        if certified[j]:
+            # The rate of W = x^T P x is at least min eig(P^-1 Q); ||x|| decays at half that.
+            certified_rate[j] = 0.5 * scipy.linalg.eigh(q[j], candidate, eigvals_only=True)[0]
+            reasons.append('')
+        else:
+            # Routh: with S, I1, I_arm > 0, A_r is Hurwitz exactly when c > 0.
             worst = poles[j][np.argmax(poles[j].real)]
-            reason = reason or (f'P is not positive definite (smallest eigenvalue '
-                                f'{p_min[j]:.3g})' if p_min[j] <= 0 else
-                                f'Lyapunov residual {residual[j]:.3g}')
-            reason = (f'not asymptotically stable: pole {worst:.4g} 1/s, damping Ct + k_e = '
-                      f'{damping[j]:.4g} N m s/rad (must be > 0); {reason}')
-        reasons.append(reason)
-    pair = poles[:, 1]
-    # Complex pair: |lambda|; real pair: the geometric mean of the two (zeta >= 1 then).
-    natural = np.where(np.abs(pair.imag) > 0, np.abs(pair),
-                       np.sqrt(np.abs(poles[:, 1].real * poles[:, 2].real)))
-    ratio = -0.5 * (poles[:, 1].real + poles[:, 2].real) / natural
+            what = ('not asymptotically stable: damping Ct + k_e = '
+                    f'{damping[j]:.4g} N m s/rad (must be > 0), pole {worst:.4g} 1/s'
+                    if damping[j] <= 0 else 'Lyapunov certificate not verified')
+            reasons.append(f'{what}; P smallest eigenvalue {p_min[j]:.3g}, residual '
+                           f'{residual[j]:.3g} (needs > 0 and <= {RESIDUAL_TOLERANCE:g})')
+    # omega_n^2 = lambda_1 lambda_2 of the pair (|lambda|^2 for a complex pair), and
+    # 2 zeta omega_n = -(lambda_1 + lambda_2): zeta >= 1 for a real pair.
+    natural = np.sqrt(np.abs((poles[:, 1] * poles[:, 2]).real))
+    ratio = -0.5 * (poles[:, 1] + poles[:, 2]).real / natural
     return ModalAnalysis(
         natural_frequency=natural, damping_ratio=ratio,
         decay_rate=-poles.real.max(axis=1), certified_decay_rate=certified_rate,

@@ -3,8 +3,8 @@
 import numpy as np
 
 
-def voltage_profile(kind, time, amplitude, voltage_max, frequency=0.5, chirp_end_frequency=5.0,
-                    chirp_duration=20.0, step_time=1.0):
+def voltage_profile(kind, time, amplitude, voltage_max, frequency, chirp_end_frequency,
+                    chirp_duration, step_time):
     """
     Armature voltage of every joint at ``time``.
 
@@ -32,7 +32,7 @@ def voltage_profile(kind, time, amplitude, voltage_max, frequency=0.5, chirp_end
         Voltage [V].
 
     """
-    amplitude = np.asarray(amplitude, dtype=float)
+    amplitude = np.asarray(amplitude)
     if kind == 'constant':
         shape = 1.0
     elif kind == 'step':

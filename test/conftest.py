@@ -20,6 +20,23 @@ os.environ['PYTHONPATH'] = os.pathsep.join(
 os.environ['PYTHONUNBUFFERED'] = '1'
 
 
+def stamp_ns(msg):
+    """Return ``msg.header.stamp`` as integer nanoseconds."""
+    return msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec
+
+
+def stamp_steps_ns(received):
+    """Return the differences between consecutive header stamps [ns] of ``(t, msg)`` pairs."""
+    stamps = [stamp_ns(m) for _, m in received]
+    return [b - a for a, b in zip(stamps, stamps[1:])]
+
+
+def most_common_step_ns(received):
+    """Return the most frequent stamp step [ns]: the period, whatever the machine's load."""
+    steps = stamp_steps_ns(received)
+    return max(set(steps), key=steps.count)
+
+
 class NodeProcess:
     """A package node run as a real process: ``python -m crb_stability.<module> [args]``."""
 
@@ -131,13 +148,10 @@ class Listener:
         return self.spin_until(
             lambda: all(p.get_subscription_count() > 0 for p in publishers), timeout)
 
-    def rate(self, received, seconds=2.0, settle=0.5):
-        """Return messages per second arriving in ``received`` over ``seconds``, after settling."""
-        self.spin_for(settle)
+    def collect(self, received, count, timeout=30.0):
+        """Clear ``received`` and spin until it holds ``count`` messages (hang guard only)."""
         received.clear()
-        start = time.monotonic()
-        self.spin_for(seconds)
-        return len(received) / (time.monotonic() - start)
+        return self.spin_until(lambda: len(received) >= count, timeout)
 
     def call(self, srv_type, name, request, timeout=10.0):
         """Call a service and return its response (fails the test on timeout)."""

@@ -133,6 +133,21 @@ def test_constant_voltage_result_does_not_depend_on_step_size():
         np.testing.assert_allclose(final, finals[0], rtol=1e-9, atol=1e-12)
 
 
+def test_one_step_at_a_time_is_the_simulation():
+    # sim_node advances with step(); it must be the same exact integration as simulate().
+    arm = FlexibleJointArm(load_robot_params())
+    rng = np.random.default_rng(4)
+    voltages = rng.uniform(-24, 24, size=(40, 6))
+    x0 = rng.normal(size=(6, 4))
+    state = x0
+    expected = arm.simulate(voltages, 0.005, x0)
+    for k in range(40):
+        state = arm.step(state, voltages[k], 0.005)
+        np.testing.assert_allclose(state, expected[k + 1], rtol=1e-12, atol=1e-14)
+    with pytest.raises(ValueError, match='dt'):
+        arm.step(state, voltages[0], -1.0)
+
+
 def test_joints_are_independent_and_vectorised():
     robot = load_robot_params()
     arm = FlexibleJointArm(robot)
@@ -156,6 +171,7 @@ def test_outputs_are_link_and_motor_readings():
     assert out.link_velocity[0] == pytest.approx(0.15)
     assert out.spring_torque[0] == pytest.approx(8.0 * 0.1)
     assert out.motor_position[0] == pytest.approx(0.3)
+    assert out.motor_velocity[0] == pytest.approx(0.2)
     # T = b Va - k_e gamma_dot = 0.5 * 4 - 0.5 * 0.2
     assert out.motor_torque[0] == pytest.approx(1.9)
     assert arm.link_acceleration(state)[0] == pytest.approx(-8.0 * 0.1 / 4.0)
@@ -163,8 +179,10 @@ def test_outputs_are_link_and_motor_readings():
 
 def test_bad_shapes_and_steps_raise():
     arm = FlexibleJointArm(load_robot_params())
-    with pytest.raises(ValueError, match='shape'):
+    with pytest.raises(ValueError, match=r'voltages must have shape \(steps, 6\), got \(5, 3\)'):
         arm.simulate(np.zeros((5, 3)), 0.01)
+    with pytest.raises(ValueError, match=r'voltages must have shape \(steps, 6\), got \(6,\)'):
+        arm.simulate(np.zeros(6), 0.01)
     with pytest.raises(ValueError, match='dt'):
         arm.simulate(np.zeros((5, 6)), 0.0)
     with pytest.raises(ValueError, match='x0'):

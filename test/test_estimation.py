@@ -157,7 +157,8 @@ def _simulated_link(dt=0.001, seconds=20.0):
     t = np.arange(1, int(seconds / dt) + 1) * dt
     voltages = np.array([voltage_profile('sine', ti - dt, values['voltage_amplitude'],
                                          robot.armature_voltage_max,
-                                         values['voltage_frequency']) for ti in t])
+                                         values['voltage_frequency'], 0.0, 1.0, 0.0)
+                         for ti in t])
     states = arm.simulate(voltages, dt)[1:]
     out = arm.outputs(states, voltages)
     return values, t, out, arm.link_acceleration(states)
@@ -190,3 +191,37 @@ def test_link_acceleration_from_simulated_noisy_velocity():
     largest = np.max(np.abs(error), axis=0) / np.max(np.abs(reference), axis=0)
     assert np.all(rms <= 0.015), rms
     assert np.all(largest <= 0.02), largest
+
+
+def test_sliding_fit_defaults_are_the_documented_ones():
+    # SlidingPolynomialFit(n, window, polyorder=2, max_gap=0.5): a quadratic is exact (degree
+    # 2), a 0.4 s gap is bridged, a 0.6 s gap restarts.
+    fit = SlidingPolynomialFit(1, window=0.1)
+    assert (fit.window_ns, fit.max_gap_ns, fit.polyorder) == (100 * MS, 500 * MS, 2)
+    stamps = T0 + np.arange(20) * 5 * MS
+    t = (stamps - T0) * 1e-9
+    _push_all(fit, stamps, (4.0 * t ** 2)[:, None])
+    assert fit.estimate()[0] == pytest.approx(8.0 * t[-1], rel=1e-9)     # order 1 by default
+    assert fit.push(int(stamps[-1]) + 400 * MS, [0.0]) and fit.restarts == 0
+    assert fit.push(int(stamps[-1]) + 1000 * MS, [0.0]) and fit.restarts == 1
+    assert np.isnan(fit.estimate(1)).all()           # nothing across the gap: one sample
+
+
+@pytest.mark.parametrize('kwargs', [{'window': 0.0}, {'window': -1.0}, {'max_gap': 0.0},
+                                    {'polyorder': 0}, {'capacity': 3, 'polyorder': 2}])
+def test_sliding_fit_refuses_what_cannot_fit(kwargs):
+    arguments = {'window': 0.1, 'polyorder': 2, 'max_gap': 0.5, 'capacity': 256}
+    arguments.update(kwargs)
+    with pytest.raises(ValueError, match='need window > 0, max_gap > 0, polyorder >= 1, '
+                                         'capacity >= polyorder \\+ 2'):
+        SlidingPolynomialFit(2, **arguments)
+    # The boundary cases are accepted.
+    SlidingPolynomialFit(2, window=1e-9, polyorder=1, max_gap=1e-9, capacity=3)
+
+
+def test_sliding_fit_keeps_at_most_its_capacity():
+    fit = SlidingPolynomialFit(1, window=10.0, polyorder=1, capacity=8)
+    for k in range(20):
+        fit.push(T0 + k * 10 * MS, [float(k)])
+    assert fit.history.count_in_window(len(fit.history) - 1) == 8
+    assert fit.estimate(1)[0] == pytest.approx(100.0)

@@ -241,3 +241,15 @@ def test_missing_design_value_is_named():
 def test_every_design_parameter_is_in_the_shipped_file():
     values = read_params_file(None)
     assert {spec.name for spec in FUZZY_SPECS} <= set(values)
+
+
+@pytest.mark.parametrize('score, grade', [
+    (0.0, 'low'), (0.2499999, 'low'), (0.25, 'low'),          # a tie goes to the lower grade
+    (0.2500001, 'medium'), (0.5, 'medium'), (0.75, 'medium'),
+    (0.7500001, 'high'), (1.0, 'high'),
+    (-0.5, 'low'), (1.5, 'high'),                             # outside: the nearest end
+])
+def test_grade_thresholds_are_a_quarter_and_three_quarters(classifier, score, grade):
+    # The README's rule for the default output terms (triangles peaking at 0, 0.5, 1): the
+    # grade is the term with the largest membership, low below 0.25, high above 0.75.
+    assert classifier.grade_of(score) == grade

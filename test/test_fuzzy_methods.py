@@ -116,6 +116,31 @@ def test_each_inputs_terms_sum_to_one_over_its_universe():
         np.testing.assert_allclose(total, 1.0, atol=1e-12)
 
 
+def test_a_flat_design_has_no_reversal_anywhere():
+    # Every rule concludes medium: Takagi-Sugeno gives exactly 1/2 everywhere.
+    values = dict(DEFAULTS, **{'fuzzy.method': 'sugeno',
+                               'fuzzy.rules': [r.split('->')[0] + '-> medium'
+                                               for r in DEFAULTS['fuzzy.rules']]})
+    found = reversals(StabilityClassifier.from_params(values), points=9)
+    assert all(r == (0.0, None) for r in found.values())
+
+
+def test_a_reversal_is_reported_where_it_starts_on_the_default_grid():
+    classifier = StabilityClassifier.default()
+    found = reversals(classifier)                    # 61 points per universe
+    axes = [np.linspace(*v.universe, 61) for v in classifier.inputs]
+    for axis, name in enumerate(INPUTS):
+        where = found[name].where
+        k = [int(np.argmin(np.abs(a - w))) for a, w in zip(axes, where)]
+        assert all(np.isclose(axes[i][k[i]], where[i], rtol=0, atol=1e-12) for i in range(3))
+        step = list(k)
+        step[axis] += 1
+        here = classifier.evaluate(*[axes[i][k[i]] for i in range(3)]).score
+        there = classifier.evaluate(*[axes[i][step[i]] for i in range(3)]).score
+        sign = 1 if name == 'acceleration' else -1
+        assert sign * (here - there) == pytest.approx(found[name].size, rel=1e-12)
+
+
 def test_sugeno_with_product_honours_the_claimed_monotonicity_exactly():
     found = reversals(StabilityClassifier.default('sugeno', 'product'), points=61)
     assert max(r.size for r in found.values()) <= 1e-12
@@ -136,7 +161,17 @@ def test_comparison_of_mamdani_and_sugeno_on_the_grid():
     mamdani, sugeno = StabilityClassifier.default(), StabilityClassifier.default('sugeno')
     same = compare(mamdani, mamdani, points=20)
     assert same.agreement == 1.0 and same.largest_difference == 0.0
-    result = compare(mamdani, sugeno, points=40)
+    assert same.points == 20 and same.mean_difference == 0.0
+    result = compare(mamdani, sugeno)
+    assert result.points == 40
+    # The grid: 40 samples of each universe, ends included; the mean over all of it.
+    axes = [np.linspace(*v.universe, 40) for v in mamdani.inputs]
+    assert all(np.any(np.isclose(axis, w, rtol=0, atol=1e-12)) for axis, w in
+               zip(axes, result.where))
+    mesh = np.meshgrid(*axes, indexing='ij')
+    difference = np.abs(mamdani.evaluate(*mesh).score - sugeno.evaluate(*mesh).score)
+    assert result.mean_difference == pytest.approx(difference.mean(), rel=1e-12)
+    assert result.largest_difference == difference.max()
     assert 0.80 < result.agreement < 0.90           # measured 0.857
     assert 0.2 < result.largest_difference < 0.3    # measured 0.235
     # The reported place is where the difference is.

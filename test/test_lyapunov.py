@@ -34,6 +34,12 @@ def test_the_papers_arm_has_a_nearly_undamped_flexible_mode():
     assert np.all(1.0 / modes.decay_rate > 100.0)
     assert modes.P.shape == (6, 3, 3) and modes.poles.shape == (6, 3)
     np.testing.assert_array_equal(modes.P, np.swapaxes(modes.P, 1, 2))
+    assert modes.certified.dtype == bool and modes.reason == ('',) * 6
+    np.testing.assert_allclose(modes.damping, _damping(ROBOT), rtol=1e-15)
+    # The real pole first, then the pair, positive imaginary part first.
+    assert np.all(modes.poles[:, 0].imag == 0) and np.all(modes.poles[:, 1].imag > 0)
+    np.testing.assert_array_equal(modes.poles[:, 2], np.conj(modes.poles[:, 1]))
+    np.testing.assert_array_equal(modes.rigid_pole, modes.poles[:, 0].real)
 
 
 def test_payload_none_is_the_robots_own_case():
@@ -89,13 +95,27 @@ def test_p_is_positive_definite_exactly_when_the_reduced_system_is_hurwitz(seed)
     np.testing.assert_array_equal(modes.certified, hurwitz)
     np.testing.assert_array_equal(hurwitz, _damping(robot) > 0)        # Routh: c > 0
     np.testing.assert_array_equal(modes.p_min_eigenvalue > 0, hurwitz)
+    np.testing.assert_allclose(modes.p_min_eigenvalue,
+                               [np.linalg.eigvalsh(p).min() for p in modes.P], rtol=1e-12)
     assert np.all(modes.residual[hurwitz] < 1e-8)
+    # P solves the Lyapunov equation for Q = E (what the residual measures).
+    from crb_stability.lyapunov import energy_matrix
+    a_r, q = reduced_matrix(robot), energy_matrix(robot)
+    for j in np.flatnonzero(hurwitz):
+        np.testing.assert_allclose(a_r[j].T @ modes.P[j] + modes.P[j] @ a_r[j], -q[j],
+                                   atol=1e-8 * np.abs(q[j]).max())
     # A certificate never promises more than the slowest pole gives, and where none exists
     # the reason says why.
     assert np.all(modes.certified_decay_rate[hurwitz] <= modes.decay_rate[hurwitz] * (1 + 1e-9))
     assert np.all(modes.certified_decay_rate[hurwitz] > 0)
     assert np.all(modes.certified_decay_rate[~hurwitz] == 0)
-    assert all(('not asymptotically stable' in r) != h for r, h in zip(modes.reason, hurwitz))
+    assert all(r.startswith('not asymptotically stable') != h
+               for r, h in zip(modes.reason, hurwitz))
+    assert all((r == '') == h for r, h in zip(modes.reason, hurwitz))
+    # The pole named is the one furthest right.
+    for j in np.flatnonzero(~hurwitz):
+        eigenvalues = np.linalg.eigvals(reduced_matrix(robot)[j]).astype(complex)
+        assert f'pole {eigenvalues[np.argmax(eigenvalues.real)]:.4g} 1/s' in modes.reason[j]
 
 
 @pytest.mark.parametrize('seed', range(4))
@@ -121,6 +141,39 @@ def test_an_overdamped_joint_reports_a_damping_ratio_above_one():
     assert np.all(modes.poles.imag == 0)
     assert np.all(modes.damping_ratio >= 1.0)
     assert np.all(modes.certified)
+    # The rigid-speed pole is the root nearest -c / (I1 + I_arm); the other two the pair.
+    c, i1, i_arm, s = (_damping(robot), robot.motor_side_inertia, robot.arm_inertia,
+                       robot.joint_stiffness)
+    for j in range(6):
+        roots = np.sort(np.roots([1.0, c[j] / i1[j], s[j] * (1 / i1[j] + 1 / i_arm[j]),
+                                  c[j] * s[j] / (i1[j] * i_arm[j])]).real)
+        rigid = roots[np.argmin(np.abs(roots + c[j] / (i1[j] + i_arm[j])))]
+        assert modes.rigid_pole[j] == pytest.approx(rigid, rel=1e-9)
+        pair = np.sort(modes.poles[j, 1:].real)
+        np.testing.assert_allclose(pair, [r for r in roots if r != rigid], rtol=1e-9)
+        assert modes.natural_frequency[j] == pytest.approx(np.sqrt(pair[0] * pair[1]), rel=1e-9)
+
+
+def test_no_damping_at_all_is_not_asymptotically_stable():
+    # c = 0 exactly: poles 0 and +/-j omega on the axis; no certificate, the reason says why.
+    robot = _with(joint_damping=-FlexibleJointArm(ROBOT).back_emf_damping)
+    modes = analyze(robot)
+    assert np.all(modes.damping == 0.0) and not modes.certified.any()
+    assert np.all(modes.certified_decay_rate == 0)
+    assert all(r.startswith('not asymptotically stable: damping Ct + k_e = 0 N m s/rad (must '
+                            'be > 0), pole ') for r in modes.reason)
+    np.testing.assert_allclose(modes.decay_rate, 0.0, atol=1e-9)
+
+
+def test_a_certificate_lost_to_rounding_is_not_called_instability():
+    # c = 1e-12 k_e > 0: Hurwitz, but the poles crowd the axis and the Lyapunov residual exceeds
+    # the tolerance: the joint is reported unverified, not unstable.
+    ke = FlexibleJointArm(ROBOT).back_emf_damping
+    modes = analyze(_with(joint_damping=-ke + 1e-12 * ke))
+    assert np.all(modes.damping > 0) and not modes.certified.any()
+    assert np.all(modes.residual > 1e-8)
+    assert all(r.startswith('Lyapunov certificate not verified; P smallest eigenvalue ')
+               for r, p in zip(modes.reason, modes.p_min_eigenvalue) if p > 0)
 
 
 def test_stored_energy_rate_is_the_input_power_minus_dissipation():
@@ -129,7 +182,7 @@ def test_stored_energy_rate_is_the_input_power_minus_dissipation():
     dt = 1e-5          # the rigid pole is near -2000 1/s: steps well below its time constant
     t = np.arange(50000) * dt
     voltages = np.array([voltage_profile('chirp', tk, np.full(6, 20.0), ROBOT.armature_voltage_max,
-                                         2.0, 20.0, 0.5) for tk in t])
+                                         2.0, 20.0, 0.5, 0.0) for tk in t])
     states = arm.simulate(voltages, dt)
     energy = stored_energy(ROBOT, states)
     # dV/dt over each step vs the rate averaged over it (trapezoid; the voltage is held).

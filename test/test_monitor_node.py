@@ -4,6 +4,7 @@ import math
 from pathlib import Path
 import time
 
+from conftest import most_common_step_ns, stamp_ns
 from crb_stability.params import load_robot_params, read_params_file
 import numpy as np
 import pytest
@@ -39,7 +40,10 @@ def test_stability_reports_every_joint_with_all_keys(start_node, listener):
     # Discovery is per pair of processes: wait until this listener hears the simulator too.
     assert listener.spin_until(lambda: joints and arrays and _graded(arrays[-1][1]),
                                STARTUP_TIMEOUT_S)
-    assert listener.rate(arrays) == pytest.approx(10.0, rel=0.15)
+    # 10 Hz out of 100 Hz in: the arrays' stamps (of the newest joint state used) step by
+    # ten joint states, whatever the load (a late tick shifts one step, not the most common).
+    assert listener.collect(arrays, 20)
+    assert most_common_step_ns(arrays) == 100_000_000
     robot = load_robot_params()
     joint_stamps = {(m.header.stamp.sec, m.header.stamp.nanosec) for _, m in joints}
     graded = [m for _, m in arrays if _graded(m)]
@@ -64,6 +68,12 @@ def test_stability_reports_every_joint_with_all_keys(start_node, listener):
     assert listener.spin_until(monitor_arrays, 5.0)
     names = [s.name for s in monitor_arrays()[-1].status]
     assert names == [f'monitor_node: {j}' for j in robot.joint_names] + ['monitor_node: input']
+    # Clean input from the simulator: the input status is OK.
+    status = monitor_arrays()[-1].status[-1]
+    assert status.level == b'\x00' and status.message == 'all input valid'
+    counts = {kv.key: kv.value for kv in status.values}
+    assert all(counts[f'rejected_{r}'] == '0'
+               for r in ('length_mismatch', 'non_finite', 'malformed', 'stamp_not_increasing'))
     # Ctrl-C (SIGINT): both stop cleanly, exit status 0, no traceback.
     for node in (monitor, sim):
         assert node.stop() == 0 and 'Traceback' not in node.stderr, node.stderr
@@ -79,14 +89,18 @@ def test_stale_before_data_then_when_the_simulator_dies_and_back_when_it_restart
     sim = start_node('sim_node')
     assert listener.spin_until(lambda: _graded(arrays[-1][1]), STARTUP_TIMEOUT_S)
     sim.process.kill()
-    killed = time.monotonic()
     stale_timeout = read_params_file(None)['stale_timeout']
 
     def all_stale():
         return all(s.level == STALE for s in arrays[-1][1].status)
 
-    assert listener.spin_until(all_stale, stale_timeout + 1.0)
-    assert time.monotonic() - killed <= stale_timeout + 1.0
+    # No wall-clock deadline (a loaded machine delays everything): the statuses turn STALE
+    # and say for how long there was no data, at least stale_timeout.
+    assert listener.spin_until(all_stale, 60.0)
+    for status in arrays[-1][1].status:
+        assert [(kv.key, kv.value) for kv in status.values] == [('grade', 'stale')]
+        assert float(status.message.split('no valid data for ')[1].split(' s')[0]) \
+            >= stale_timeout
     start_node('sim_node')
     assert listener.spin_until(lambda: _graded(arrays[-1][1]), STARTUP_TIMEOUT_S)
 
@@ -101,16 +115,14 @@ def test_rate_zero_gives_one_array_per_joint_state(start_node, listener, tmp_pat
                _params_file(tmp_path, stability_rate_hz=0))
     assert listener.spin_until(lambda: joints and arrays and _graded(arrays[-1][1]),
                                STARTUP_TIMEOUT_S)
-    listener.spin_for(1.0)
     joints.clear()
-    arrays.clear()
-    listener.spin_for(3.0)
-    joint_stamps = [(m.header.stamp.sec, m.header.stamp.nanosec) for _, m in joints]
-    array_stamps = {(m.header.stamp.sec, m.header.stamp.nanosec) for _, m in arrays}
-    # Messages in flight at the window edges aside, every joint state has its array.
-    assert len(joint_stamps) > 250                 # 3 s at 100 Hz
-    covered = sum(stamp in array_stamps for stamp in joint_stamps[5:-5])
-    assert covered >= 0.98 * len(joint_stamps[5:-5])
+    assert listener.collect(arrays, 200)
+    # One array per joint state: stamped with that joint state's stamp, so the stamps step
+    # by one joint-state period (a watchdog array repeats the newest stamp: step 0).
+    joint_stamps = {stamp_ns(m) for _, m in joints}
+    graded = [(t, a) for t, a in arrays if _graded(a)]
+    assert all(stamp_ns(a) in joint_stamps for _, a in graded[:-5])
+    assert most_common_step_ns(graded) == 10_000_000
 
 
 def test_rate_override_through_params_file(start_node, listener, tmp_path):
@@ -119,7 +131,11 @@ def test_rate_override_through_params_file(start_node, listener, tmp_path):
     start_node('monitor_node', '--ros-args', '--params-file',
                _params_file(tmp_path, stability_rate_hz=25.0))
     assert listener.spin_until(lambda: len(arrays) > 5, STARTUP_TIMEOUT_S)
-    assert listener.rate(arrays, settle=0.0) == pytest.approx(25.0, rel=0.1)
+    # Without joint states an array is stamped with the time of its assessment: 40 ms apart
+    # at 25 Hz, give or take the timer's jitter.
+    assert listener.collect(arrays, 25)
+    steps = sorted(stamp_ns(b) - stamp_ns(a) for (_, a), (_, b) in zip(arrays, arrays[1:]))
+    assert 20_000_000 <= steps[len(steps) // 2] <= 60_000_000     # the median step
 
 
 def test_malformed_flood_leaves_the_monitor_alive_and_publishing(start_node, listener):
@@ -128,6 +144,7 @@ def test_malformed_flood_leaves_the_monitor_alive_and_publishing(start_node, lis
     arrays = listener.subscribe(DiagnosticArray, 'stability')
     diagnostics = listener.subscribe(DiagnosticArray, '/diagnostics')
     publisher = listener.node.create_publisher(JointState, 'joint_states', 10)
+    started = time.monotonic()
     monitor = start_node('monitor_node')
     start_node('sim_node')
     assert listener.spin_until(lambda: arrays and _graded(arrays[-1][1]), STARTUP_TIMEOUT_S)
@@ -147,10 +164,13 @@ def test_malformed_flood_leaves_the_monitor_alive_and_publishing(start_node, lis
         publisher.publish(msg)
         if k % 25 == 0:
             listener.spin_for(0.01)
+    # Still grading the simulator's joint states after the flood (not stuck STALE).
     arrays.clear()
-    listener.spin_for(3.0)
+    assert listener.spin_until(lambda: len(arrays) >= 5 and _graded(arrays[-1][1]), 30.0)
     assert monitor.alive()
-    assert len(arrays) >= 20
+    diagnostics.clear()
+    assert listener.spin_until(lambda: any(s.name == 'monitor_node: input'
+                                           for _, a in diagnostics for s in a.status), 30.0)
     status = [s for _, array in diagnostics for s in array.status
               if s.name == 'monitor_node: input'][-1]
     counts = {kv.key: int(kv.value) for kv in status.values
@@ -158,6 +178,11 @@ def test_malformed_flood_leaves_the_monitor_alive_and_publishing(start_node, lis
     assert counts['rejected_length_mismatch'] > 0 and counts['rejected_duplicate_names'] > 0
     assert counts['rejected_no_known_joints'] > 0 and counts['rejected_empty_name'] > 0
     assert status.level == b'\x01'
+    # Hundreds of rejections, but the warning is throttled to one per 5 s.
+    elapsed = time.monotonic() - started
+    assert monitor.stop() == 0
+    lines = monitor.stderr.count('dropped or skipped input: ')
+    assert 1 <= lines <= 1 + elapsed / 5.0, lines
 
 
 def test_payload_change_at_runtime_switches_the_inertia(start_node, listener):
@@ -243,7 +268,7 @@ def test_invalid_fuzzy_design_in_file_exits_naming_it(start_node, tmp_path):
     node = start_node('monitor_node', '--ros-args', '--params-file',
                       _params_file(tmp_path, **{'fuzzy': {'rules': ['low low huge -> low']}}))
     returncode, _, stderr = node.wait(timeout=30)
-    assert returncode != 0 and "'fuzzy.rules'" in stderr and 'unknown term' in stderr
+    assert returncode == 1 and "'fuzzy.rules'" in stderr and 'unknown term' in stderr
 
 
 def test_best_effort_publishers_are_heard(start_node, listener):

@@ -43,3 +43,22 @@ def test_python_example_runs():
     result = namespace['result']
     assert result.grade.tolist() == ['medium', 'medium', 'low']   # Table 6 rows 13-15
     assert namespace['states'].shape == (1001, 6, 4)
+
+
+def test_every_test_the_claims_table_names_exists():
+    import re
+    claims = (ROOT / 'doc' / 'claims.md').read_text(encoding='utf-8')
+    sources = {p.name: p.read_text(encoding='utf-8') for p in (ROOT / 'test').glob('test_*.py')}
+    named = 0
+    for row in claims.splitlines():
+        current = None
+        for file, test in re.findall(r'`(test_\w+\.py)?(?:::(test_\w+))?', row):
+            if file:
+                assert file in sources, file
+                current = file
+            if test:
+                assert current is not None, row
+                # "test_x_…" abbreviates a long name: its start must name one test.
+                assert f'def {test}' in sources[current], (current, test)
+                named += 1
+    assert named > 80

@@ -1,5 +1,6 @@
 """Faults, restarts and runtime parameter changes, with real processes over DDS."""
 
+from conftest import most_common_step_ns, stamp_ns
 from crb_stability.params import load_robot_params, read_params_file
 import numpy as np
 import pytest
@@ -83,15 +84,34 @@ def test_simulator_restart_grades_within_one_window_without_a_spike(start_node, 
     assert max(after) <= 2.0 * before              # no spike across the gap
 
 
+def _deflection_from_effort_holds(arrays, joints, robot):
+    """Return, per graded array with a known stamp, whether deflection = |effort| / S * L."""
+    by_stamp = {stamp_ns(m): m for _, m in joints}
+    out = []
+    for _, array in arrays:
+        joint = by_stamp.get(stamp_ns(array))
+        if joint is None or any(s.level == STALE for s in array.status):
+            continue
+        deflection = np.array([float(_values(s)['deflection']) for s in array.status])
+        expected = np.abs(joint.effort) / robot.joint_stiffness * robot.link_length
+        out.append(bool(np.allclose(deflection, expected, rtol=1e-9, atol=0)))
+    return out
+
+
 def test_monitor_parameters_change_at_runtime_or_are_rejected(start_node, listener):
     from diagnostic_msgs.msg import DiagnosticArray
-    arrays = listener.subscribe(DiagnosticArray, 'stability')
+    from sensor_msgs.msg import JointState
+    arrays = listener.subscribe(DiagnosticArray, 'stability', qos=100)
+    joints = listener.subscribe(JointState, 'joint_states', qos=1000)
     start_node('sim_node')
     start_node('monitor_node')
     assert listener.spin_until(lambda: _graded(arrays), STARTUP_TIMEOUT_S)
     result, = listener.set_parameters('/monitor_node', stability_rate_hz=25.0)
     assert result.successful
-    assert listener.rate(arrays) == pytest.approx(25.0, rel=0.15)
+    # The newest joint state used at each 25 Hz tick: stamps four joint states apart.
+    listener.spin_for(0.2)
+    assert listener.collect(arrays, 25)
+    assert most_common_step_ns(arrays) == 40_000_000
     for name, value in (('stale_timeout', -1.0), ('stability_rate_hz', float('nan')),
                         ('deflection_source', 'laser'), ('estimation_polyorder', 0),
                         ('fuzzy.acceleration.universe', [5.0, 1.0])):
@@ -101,11 +121,18 @@ def test_monitor_parameters_change_at_runtime_or_are_rejected(start_node, listen
                 'fuzzy.acceleration.universe') == [DEFAULTS['stale_timeout'],
                                                    DEFAULTS['deflection_source'],
                                                    DEFAULTS['fuzzy.acceleration.universe']]
-    # The torque sensor as deflection source: still graded, from joint_states alone.
+    # The torque sensor as deflection source: graded from joint_states alone, the deflection
+    # now |effort| / S * L of the array's own joint state (the noisy encoders gave another).
+    robot = load_robot_params()
+    before = _deflection_from_effort_holds(arrays, joints, robot)
+    assert before and not any(before)
     result, = listener.set_parameters('/monitor_node', deflection_source='torque_sensor')
     assert result.successful
-    arrays.clear()
-    assert listener.spin_until(lambda: _graded(arrays), 5.0)
+    listener.spin_for(0.5)
+    joints.clear()
+    assert listener.collect(arrays, 10)
+    after = _deflection_from_effort_holds(arrays, joints, robot)
+    assert after and all(after)
 
 
 def test_simulator_profile_changes_at_runtime_or_is_rejected(start_node, listener):
@@ -168,17 +195,32 @@ def test_malformed_input_on_every_topic_is_survived(start_node, listener):
     counts = _values(statuses['monitor_node: input'])
     assert int(counts['rejected_length_mismatch']) > 0
     assert int(counts['rejected_empty_name']) > 0
-    assert float(counts['input_rate_hz']) == pytest.approx(100.0, rel=0.2)
     assert float(counts['last_valid_stamp']) > 0
+    # input_rate_hz: the joint states accepted between two input statuses over the time
+    # between them (their arrays' stamps), exactly.
+    inputs = [(array.header.stamp, _values(s)) for _, array in diagnostics for s in array.status
+              if s.name == 'monitor_node: input']
+    for (then, old), (now, new) in zip(inputs, inputs[1:]):
+        seconds = (now.sec - then.sec) + 1e-9 * (now.nanosec - then.nanosec)
+        accepted = int(new['accepted_joint_states']) - int(old['accepted_joint_states'])
+        assert float(new['input_rate_hz']) == pytest.approx(accepted / seconds, rel=1e-9)
+    assert float(inputs[-1][1]['input_rate_hz']) > 0
 
 
 def test_both_nodes_move_into_a_namespace(start_node, listener):
     from diagnostic_msgs.msg import DiagnosticArray
     arrays = listener.subscribe(DiagnosticArray, '/arm3/stability')
     root = listener.subscribe(DiagnosticArray, '/stability')
+    diagnostics = listener.subscribe(DiagnosticArray, '/diagnostics')
+    moved = listener.subscribe(DiagnosticArray, '/arm3/diagnostics')
     start_node('sim_node', '--ros-args', '-r', '__ns:=/arm3')
     start_node('monitor_node', '--ros-args', '-r', '__ns:=/arm3')
     assert listener.spin_until(lambda: _graded(arrays), STARTUP_TIMEOUT_S)
     assert not root
+    # /diagnostics stays absolute; the statuses name the node with its namespace.
+    names = {'arm3/monitor_node: input', 'arm3/monitor_node: joint_1', 'arm3/sim_node: input'}
+    assert listener.spin_until(
+        lambda: names <= {s.name for _, a in diagnostics for s in a.status}, 10.0)
+    assert not moved
     result, = listener.set_parameters('/arm3/monitor_node', payload_attached=True)
     assert result.successful

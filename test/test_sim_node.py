@@ -2,6 +2,7 @@
 
 import time
 
+from conftest import most_common_step_ns, stamp_steps_ns
 from crb_stability.params import load_robot_params, read_params_file, select_joints
 import numpy as np
 import pytest
@@ -22,7 +23,8 @@ def test_publishes_joint_and_motor_states_at_rate(start_node, listener):
     motors = listener.subscribe(JointState, 'motor_states')
     start_node('sim_node', '--ros-args', '-p', 'sensor_noise_std:=0.0')
     assert listener.spin_until(lambda: joints and motors, STARTUP_TIMEOUT_S)
-    assert listener.rate(joints, 3.0) == pytest.approx(100.0, rel=0.05)
+    assert listener.collect(joints, 100)
+    _assert_on_the_stamp_grid(joints, 100.0)
 
     robot = load_robot_params()
     names = list(robot.joint_names)
@@ -44,6 +46,14 @@ def test_publishes_joint_and_motor_states_at_rate(start_node, listener):
     assert np.all(np.ptp([m.velocity for _, m in motors], axis=0) > 0)
 
 
+def _assert_on_the_stamp_grid(received, rate_hz):
+    """Step k is stamped start + k / rate: every step a whole number of periods, most one."""
+    period_ns = round(1e9 / rate_hz)
+    steps = stamp_steps_ns(received)
+    assert all(step > 0 and step % period_ns == 0 for step in steps), steps
+    assert most_common_step_ns(received) == period_ns
+
+
 def _two_joint_file(tmp_path, **overrides):
     two = select_joints(read_params_file(None), [0, 1], ['shoulder', 'elbow'])
     two.update(rate_hz=50)
@@ -58,7 +68,8 @@ def test_params_file_overrides_rate_and_joint_names(start_node, listener, tmp_pa
     joints = listener.subscribe(JointState, 'joint_states')
     start_node('sim_node', '--ros-args', '--params-file', str(_two_joint_file(tmp_path)))
     assert listener.spin_until(lambda: joints, STARTUP_TIMEOUT_S)
-    assert listener.rate(joints, 3.0) == pytest.approx(50.0, rel=0.05)
+    assert listener.collect(joints, 50)
+    _assert_on_the_stamp_grid(joints, 50.0)
     assert all(list(m.name) == ['shoulder', 'elbow'] and len(m.position) == 2
                for _, m in joints)
 
@@ -74,7 +85,7 @@ def test_invalid_file_value_exits_nonzero_naming_the_parameter(start_node, tmp_p
     node = start_node('sim_node', '--ros-args', '--params-file',
                       str(_two_joint_file(tmp_path, **{name: value})))
     returncode, _, stderr = node.wait(timeout=30)
-    assert returncode != 0
+    assert returncode == 1                          # the README's promise: exit code 1
     assert f"'{name}'" in stderr
     assert 'expected' in stderr
     assert 'Traceback' not in stderr
@@ -111,7 +122,9 @@ def test_runtime_parameter_changes_are_validated(start_node, listener):
     # A valid rate change takes effect at once.
     faster, = listener.set_parameters('/sim_node', rate_hz=200.0)
     assert faster.successful
-    assert listener.rate(joints) == pytest.approx(200.0, rel=0.05)
+    listener.spin_for(0.2)
+    assert listener.collect(joints, 100)
+    assert most_common_step_ns(joints) == 5_000_000
 
 
 def test_voltage_commands_drive_the_motors_and_bad_ones_are_rejected(start_node, listener):
@@ -126,25 +139,34 @@ def test_voltage_commands_drive_the_motors_and_bad_ones_are_rejected(start_node,
     eta_kt = robot.motor_efficiency * robot.gearbox_efficiency * robot.torque_constant
     ig = robot.gear_ratio
     command = 12.0
-    steady = eta_kt * ig * command / (eta_kt * ig ** 2 * robot.back_emf_constant
+
+    def steady(volts):
+        return eta_kt * ig * volts / (eta_kt * ig ** 2 * robot.back_emf_constant
                                       + robot.joint_damping * robot.armature_resistance)
 
-    def send(data, seconds):
+    def send(commands, seconds):
         end = time.monotonic() + seconds
+        k = 0
         while time.monotonic() < end:
-            publisher.publish(Float64MultiArray(data=data))
+            publisher.publish(Float64MultiArray(data=commands[k % len(commands)]))
+            k += 1
             listener.spin_for(0.05)
 
-    send([command] * 6, 1.5)
-    speed = np.array(motors[-1][1].velocity)
+    send([[command] * 6], 1.5)
     # The motor pole is ~ms fast; the light link oscillation perturbs the speed by ~S beta / c.
-    np.testing.assert_allclose(speed, steady, rtol=0.02)
-    send([float('nan')] * 6, 0.5)
-    send([command] * 3, 0.5)
-    send([1e308, -1e308, 0.0, 0.0, 0.0, 0.0], 0.3)   # finite: clamped to +/-Va, accepted
-    assert node.alive()
+    np.testing.assert_allclose(motors[-1][1].velocity, steady(command), rtol=0.02)
+    # NaN and wrong-length commands among valid ones are never applied: the speed stays.
+    send([[command] * 6, [float('nan')] * 6, [command] * 3, [command] * 6], 1.0)
+    np.testing.assert_allclose(motors[-1][1].velocity, steady(command), rtol=0.02)
     assert all(np.all(np.isfinite(m.velocity)) and np.all(np.isfinite(m.position))
                for _, m in motors)
+    # +/-1e308 is finite: accepted and clamped to +/-Va (24 V), so the speeds are those of Va.
+    send([[1e308, -1e308, 0.0, 0.0, 0.0, 0.0]], 1.0)
+    speed = np.array(motors[-1][1].velocity)
+    va = robot.armature_voltage_max
+    np.testing.assert_allclose(speed[:2], [steady(va)[0], -steady(va)[1]], rtol=0.02)
+    assert np.all(np.abs(speed[2:]) < 0.02 * steady(va)[2:])
+    assert node.alive()
     # Stop commanding: after command_timeout the sine profile takes over again.
     motors.clear()
     listener.spin_for(1.5)
@@ -207,3 +229,80 @@ def test_parameters_are_described_with_units_and_ranges(start_node, listener):
     assert '[kg]' in described['link_mass'].description
     assert described['joint_names'].read_only
     assert 'chirp' in described['voltage_profile'].additional_constraints
+
+
+def test_noise_is_on_positions_and_velocities_not_on_efforts(start_node, listener):
+    from sensor_msgs.msg import JointState
+    joints = listener.subscribe(JointState, 'joint_states', qos=1000)
+    start_node('sim_node', '--ros-args', '-p', 'sensor_noise_std:=0.5')
+    assert listener.spin_until(lambda: joints, STARTUP_TIMEOUT_S)
+    assert listener.collect(joints, 50)
+    position = np.array([m.position for _, m in joints])
+    velocity = np.array([m.velocity for _, m in joints])
+    effort = np.array([m.effort for _, m in joints])
+    # Noise of 0.5 rad moves positions and velocities by about that from step to step; the
+    # effort S beta (a torque sensor's reading) moves by the physics only, < 1e-3 N m per step.
+    assert np.median(np.abs(np.diff(position, axis=0))) > 0.1
+    assert np.median(np.abs(np.diff(velocity, axis=0))) > 0.1
+    assert np.max(np.abs(np.diff(effort, axis=0))) < 1e-3
+
+
+@pytest.mark.parametrize('seed_b, same', [(7, True), (8, False)])
+def test_a_noise_seed_reproduces_the_noise(start_node, listener, seed_b, same):
+    from sensor_msgs.msg import JointState
+    a = listener.subscribe(JointState, '/a/joint_states', qos=1000)
+    b = listener.subscribe(JointState, '/b/joint_states', qos=1000)
+    for namespace, seed in (('/a', 7), ('/b', seed_b)):
+        start_node('sim_node', '--ros-args', '-r', f'__ns:={namespace}',
+                   '-p', 'sensor_noise_std:=0.001', '-p', f'noise_seed:={seed}')
+    assert listener.spin_until(lambda: len(a) > 200 and len(b) > 200, 60.0)
+    # Step k of either simulator is the same state plus noise drawn k-th from its generator:
+    # with one seed the two publish identical positions step for step (started apart, so the
+    # stamps differ), with two seeds never.
+    seen = {tuple(m.position) for _, m in a}
+    common = sum(tuple(m.position) in seen for _, m in b)
+    if same:
+        assert common > 100
+    else:
+        assert common == 0
+
+
+def test_status_counts_steps_limits_and_stalls(start_node, listener, tmp_path):
+    import os
+    import signal
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+    joints = listener.subscribe(JointState, 'joint_states', qos=1000)
+    diagnostics = listener.subscribe(DiagnosticArray, '/diagnostics')
+    # Limits a few mrad wide: the sine drives every link past them.
+    path = tmp_path / 'limits.yaml'
+    path.write_text(yaml.safe_dump({'/**': {'ros__parameters': {
+        'rate_hz': 1000.0, 'diagnostics_period': 0.2,
+        'position_lower_limit': [-0.001] * 6, 'position_upper_limit': [0.001] * 6}}}))
+    started = time.monotonic()
+    node = start_node('sim_node', '--ros-args', '--params-file', str(path))
+    assert listener.spin_until(lambda: joints, STARTUP_TIMEOUT_S)
+
+    def status():
+        found = [s for _, a in diagnostics for s in a.status if s.name == 'sim_node: input']
+        return {kv.key: int(kv.value) for kv in found[-1].values} if found else None
+
+    assert listener.spin_until(lambda: status() and status()['limit_violations'] > 500, 30.0)
+    assert status()['skipped_steps'] == 0
+    # A stall longer than 1000 steps (1.5 s at 1 kHz, the process stopped): skipped, counted.
+    os.kill(node.process.pid, signal.SIGSTOP)
+    time.sleep(1.5)
+    os.kill(node.process.pid, signal.SIGCONT)
+    assert listener.spin_until(lambda: status()['skipped_steps'] >= 500, 10.0)
+    counts = status()
+    # Every model step is either published or skipped, never lost.
+    assert counts['model_steps'] == counts['published_states'] + counts['skipped_steps']
+    assert counts['published_states'] > 0
+    assert counts['received_commands'] == counts['accepted_commands'] == 0
+    # Thousands of violating steps, but the warning is throttled to one per 5 s.
+    elapsed = time.monotonic() - started
+    assert node.stop() == 0
+    assert 'stalled for' in node.stderr
+    warnings = node.stderr.count('link position outside the joint limits')
+    assert counts['limit_violations'] > 500
+    assert 1 <= warnings <= 1 + elapsed / 5.0

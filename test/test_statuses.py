@@ -2,10 +2,22 @@
 
 import math
 
+from crb_stability.lyapunov import analyze
 from crb_stability.monitor import Assessments, WindowAdvice
-from crb_stability.statuses import (array_stamp, joint_statuses, OK, STALE, stale_reason,
-                                    WARN)
+from crb_stability.params import load_robot_params
+from crb_stability.statuses import (array_stamp, ERROR, input_status, joint_statuses, OK,
+                                    stability_array, stability_scores, STALE, stale_reason,
+                                    WARN, with_modal_analysis)
 import numpy as np
+import pytest
+
+from test_monitor import feed, make_monitor, NAMES, one, T0
+
+
+@pytest.fixture(scope='module')
+def classifier():
+    from crb_stability.fuzzy import StabilityClassifier
+    return StabilityClassifier.default()
 
 
 def _assessments(valid, grade, score=0.5, frozen=math.nan, age=0.1, stamp=-1, now=7):
@@ -16,6 +28,11 @@ def _assessments(valid, grade, score=0.5, frozen=math.nan, age=0.1, stamp=-1, no
                        grade=np.array([grade] * n)[None, :], index=full(3.0), age=full(age),
                        frozen_for=full(frozen), stamp_ns=np.array([stamp]),
                        now_ns=np.array([now]), requested=np.array([False]))
+
+
+def _decode(data, message_type):
+    from rclpy.serialization import deserialize_message
+    return deserialize_message(data, message_type)
 
 
 def test_graded_status_fields():
@@ -46,3 +63,105 @@ def test_stale_statuses_carry_only_the_grade_and_say_why():
 def test_the_array_stamp_is_the_joint_states_or_the_assessments():
     assert array_stamp(_assessments([True], 'low', stamp=-1, now=7), 0) == 7
     assert array_stamp(_assessments([True], 'low', stamp=5, now=7), 0) == 5
+    assert array_stamp(_assessments([True], 'low', stamp=0, now=7), 0) == 0   # time 0 is a time
+
+
+def test_a_joint_state_stamped_zero_is_a_valid_stamp(classifier):
+    # Simulated time starts at 0: the newest stamp used is then 0.0 s, not "none".
+    monitor = make_monitor(classifier)
+    monitor.process(motor_states=one((0, NAMES, [0.0] * 6, [], []), 5), now_ns=5)
+    monitor.process(joint_states=one((0, NAMES, [0.0] * 6, [0.0] * 6, []), 5), now_ns=5)
+    assert dict(input_status(monitor, 'm: input', 'arm', 0.1)[4])['last_valid_stamp'] == '0.0'
+
+
+def test_without_a_prefix_the_name_is_the_joints():
+    (_, name, *_), = joint_statuses(_assessments([True], 'low'), 0, ['elbow'], 'arm')
+    assert name == 'elbow'
+
+
+def test_a_stale_joint_with_window_advice_says_which_window_to_use():
+    advice = WindowAdvice(5.0, 1, 5, 0.9)
+    (level, _, message, _, _), = joint_statuses(_assessments([False], 'low'), 0, ['j'], 'arm',
+                                                advice=advice, window_s=0.1)
+    assert level == STALE
+    assert message == stale_reason(0.1, math.nan, advice, 0.1)
+    assert 'estimation_window 0.1 s' in message and 'at least 0.9 s' in message
+
+
+def test_stability_array_and_scores_decode_as_the_messages():
+    advice = WindowAdvice(5.0, 1, 5, 0.9)
+    assessments = _assessments([True, False], 'high', score=0.875, stamp=3 * 10 ** 9 + 5)
+    from diagnostic_msgs.msg import DiagnosticArray
+    from std_msgs.msg import Float64MultiArray
+    array = _decode(stability_array(assessments, 0, ['a', 'b'], 'arm', advice, 0.1),
+                    DiagnosticArray)
+    assert (array.header.stamp.sec, array.header.stamp.nanosec) == (3, 5)
+    assert [s.name for s in array.status] == ['a', 'b']
+    assert [s.level for s in array.status] == [bytes([OK]), bytes([STALE])]
+    assert array.status[0].message == 'high stability (score 0.875)'
+    assert array.status[1].message.startswith('no acceleration estimate: estimation_window 0.1')
+    scores = _decode(stability_scores(assessments, 0), Float64MultiArray)
+    assert scores.data[0] == 0.875 and math.isnan(scores.data[1])
+    assert (scores.layout.dim[0].label, scores.layout.dim[0].size) == ('joints', 2)
+
+
+def test_input_status_is_ok_for_clean_input_and_warns_with_rejections(classifier):
+    monitor = make_monitor(classifier)
+    end, _ = feed(monitor, 20)
+    level, name, message, hardware, values = input_status(monitor, 'm: input', 'arm', 0.1, 99.5)
+    values = dict(values)
+    assert (level, name, message, hardware) == (OK, 'm: input', 'all input valid', 'arm')
+    assert values['received_joint_states'] == values['accepted_joint_states'] == '20'
+    assert values['paired_exact'] == '20' and values['rejected_length_mismatch'] == '0'
+    assert values['input_rate_hz'] == '99.5'
+    assert values['last_valid_stamp'] == repr((end - 10 ** 7) * 1e-9)
+    assert values['pending_joint_states'] == '0' and values['estimator_restarts'] == '0'
+    # An ignored unknown joint does not warn; a rejected message does.
+    monitor.process(joint_states=one((end, NAMES + ('extra',), [0.0] * 7, [0.0] * 7, []),
+                                     end), now_ns=end)
+    assert input_status(monitor, 'm: input', 'arm', 0.1)[0] == OK
+    monitor.process(joint_states=one((end + 1, NAMES, [0.0] * 5, [], []), end), now_ns=end)
+    level, _, message, _, values = input_status(monitor, 'm: input', 'arm', 0.1)
+    assert (level, message) == (WARN, '1 messages rejected')
+    assert dict(values)['rejected_length_mismatch'] == '1'
+    assert 'input_rate_hz' not in dict(values)
+
+
+def test_input_status_without_data_and_with_a_too_short_window(classifier):
+    monitor = make_monitor(classifier)
+    level, _, _, _, values = input_status(monitor, 'm: input', 'arm', 0.1)
+    assert level == OK and dict(values)['last_valid_stamp'] == 'none'
+    # Joint states 200 ms apart: a 0.1 s window holds one sample; the status says so.
+    for k in range(12):
+        stamp = T0 + k * 200_000_000
+        monitor.process(joint_states=one((stamp, NAMES, [0.01 * k] * 6, [0.1] * 6, []), stamp),
+                        now_ns=stamp)
+    level, _, message, _, values = input_status(monitor, 'm: input', 'arm', 0.1)
+    values = dict(values)
+    assert level == WARN and message.startswith('estimation_window 0.1 s holds 1 sample')
+    assert float(values['observed_rate_hz']) == pytest.approx(5.0)
+    assert float(values['suggested_estimation_window']) == pytest.approx(0.7)  # 3.5 periods
+
+
+def test_modes_are_added_to_each_status_and_an_unstable_joint_is_an_error():
+    import dataclasses
+    robot = load_robot_params()
+    statuses = joint_statuses(_assessments([True] * 6, 'high', 0.9), 0, list(robot.joint_names),
+                              'arm')
+    modes = analyze(robot)
+    out = with_modal_analysis(statuses, modes)
+    for j, (level, name, message, _, values) in enumerate(out):
+        assert (level, name, message) == statuses[j][:3]
+        assert values[:6] == statuses[j][4]
+        assert values[6:] == [('natural_frequency', repr(float(modes.natural_frequency[j]))),
+                              ('damping_ratio', repr(float(modes.damping_ratio[j]))),
+                              ('decay_rate', repr(float(modes.decay_rate[j]))),
+                              ('certified_decay_rate',
+                               repr(float(modes.certified_decay_rate[j])))]
+    damping = robot.joint_damping.copy()
+    damping[2] = -50.0
+    unstable = analyze(dataclasses.replace(robot, joint_damping=damping))
+    out = with_modal_analysis(statuses, unstable)
+    assert [level for level, *_ in out] == [OK, OK, ERROR, OK, OK, OK]
+    assert out[2][2] == f'model {unstable.reason[2]}; high stability (score 0.900)'
+    assert out[2][2].startswith('model not asymptotically stable: damping Ct + k_e = ')
