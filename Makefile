@@ -42,17 +42,27 @@ bench: $(STAMP)
 	$(PY) -m bench.run_all $(ARGS)
 
 ## Mutation testing of the core modules against the core tests (setup.cfg [mutmut]); not part
-## of CI: hours for every module on 2 cores. A subset: make mutation MUTANTS='crb_stability.dynamics*'
+## of CI: hours for every module on 2 cores. Runs in a copy of the tree (build/mutation). A
+## subset: make mutation MUTANTS='crb_stability.dynamics*'; against some tests only (a lower
+## bound of the score, much faster): MUTATION_TESTS='test/test_fuzzy.py test/test_fis.py'.
 ## Prints killed / survived / score per module; results and equivalents: doc/mutation.md.
+MUTATION_DIR := build/mutation
 mutation: $(STAMP)
 	$(PY) -m pip install --quiet -r requirements-dev.txt -c constraints.txt
-	rm -rf mutants
-	$(VENV)/bin/mutmut run --max-children 2 $(MUTANTS) > /dev/null || true
-	$(VENV)/bin/mutmut results --all true | awk -F': ' '$$2 != "not checked" { \
-	    split($$1, part, ".x"); m = part[1]; gsub(/ /, "", m); n[m]++; \
-	    if ($$2 == "killed" || $$2 == "timeout") k[m]++; else if ($$2 == "survived") s[m]++ } \
-	    END { printf "%-32s %8s %8s %8s %8s\n", "module", "mutants", "killed", "survived", "score"; \
-	    for (m in n) printf "%-32s %8d %8d %8d %7.1f%%\n", m, n[m], k[m], s[m], 100 * k[m] / n[m] }'
+	rm -rf $(MUTATION_DIR) && mkdir -p $(MUTATION_DIR)
+	git ls-files -z --cached --others --exclude-standard | xargs -0 cp --parents -t $(MUTATION_DIR)
+	[ -z "$(MUTATION_TESTS)" ] || $(PY) -c "import re, sys; p = sys.argv[1]; s = open(p).read(); \
+	  open(p, 'w').write(re.sub(r'(pytest_add_cli_args_test_selection=\n)(    .*\n)+', \
+	  lambda m: m.group(1) + ''.join(f'    {t}\n' for t in sys.argv[2:]), s))" \
+	  $(MUTATION_DIR)/setup.cfg $(MUTATION_TESTS)
+	cd $(MUTATION_DIR) && PYTHONPATH= $(abspath $(VENV))/bin/mutmut run --max-children 2 \
+	  $(foreach m,$(MUTANTS),'$(m)') > /dev/null || true
+	cd $(MUTATION_DIR) && $(abspath $(VENV))/bin/mutmut results --all true | awk -F': ' \
+	  '$$2 != "not checked" { split($$1, part, ".x"); m = part[1]; gsub(/ /, "", m); n[m]++; \
+	    if ($$2 == "killed") k[m]++; else if ($$2 == "timeout") t[m]++; else s[m]++ } \
+	    END { printf "%-28s %8s %8s %8s %8s %7s\n", "module", "mutants", "killed", "timeout", \
+	    "survived", "score"; for (m in n) printf "%-28s %8d %8d %8d %8d %6.1f%%\n", m, n[m], \
+	    k[m], t[m], s[m], 100 * (k[m] + t[m]) / n[m] }'
 
 clean:
 	rm -rf $(VENV) build install log .pytest_cache

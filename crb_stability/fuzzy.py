@@ -23,6 +23,7 @@ its stability state. No rclpy import here.
 """
 
 from dataclasses import dataclass
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -151,12 +152,12 @@ class _Trapezoids:
     Called on x of shape (k, M) or (1, M), returns the memberships, shape (k, M): terms on the
     first axis, samples on the last, so every operation runs along a long contiguous axis.
     ``[a, b, c, d]`` with ``a == b`` (``c == d``) is a vertical left (right) edge: membership 1
-    from ``b`` on (up to ``c``), as scikit-fuzzy's trimf/trapmf. ``domain`` (k, 2), optional, is
-    the range the inputs are known to lie in (the universe, after clipping): a vertical edge at
-    the end of its domain then needs no support mask.
+    from ``b`` on (up to ``c``), as scikit-fuzzy's trimf/trapmf. ``domain`` (k, 2) is the range
+    the inputs are known to lie in (the universe, after clipping): a vertical edge at the end of
+    its domain then needs no support mask.
     """
 
-    def __init__(self, trapezoids, domain=None):
+    def __init__(self, trapezoids, domain):
         a, b, c, d = np.asarray(trapezoids, dtype=float).T
         rising, falling = b > a, d > c
         # Edge lines: rising x * rise + rise_offset, falling x * fall + fall_offset; a vertical
@@ -167,10 +168,7 @@ class _Trapezoids:
         self.a, self.d = column(a), column(d)
         self.rise, self.rise_offset = column(rise), column(np.where(rising, -a * rise, 1.0))
         self.fall, self.fall_offset = column(fall), column(np.where(falling, -d * fall, 1.0))
-        if domain is None:
-            lower, upper = np.full(a.shape, -np.inf), np.full(a.shape, np.inf)
-        else:
-            lower, upper = np.asarray(domain, dtype=float).T
+        lower, upper = np.asarray(domain, dtype=float).T
         self.needs_mask = bool(np.any((~rising & (a > lower)) | (~falling & (d < upper))))
         self._by_ndim = {}
 
@@ -317,14 +315,12 @@ class StabilityClassifier:
         self._input_terms = _Trapezoids(np.concatenate([v.trapezoids() for v in self.inputs]),
                                         np.repeat(bounds, len(TERMS), axis=0))
         sentinel = len(INPUTS) * len(TERMS)
-        self._needs_sentinel = {c for _, c in parsed} != set(range(len(TERMS)))
         columns, starts = [], []
         for k in range(len(TERMS)):
             starts.append(len(columns))
             group = [[3 * i + t for i, t in enumerate(antecedent)]
                      for antecedent, consequent in parsed if consequent == k]
             columns += group or [[sentinel] * len(INPUTS)]
-        self._rule_columns = np.array(columns).T                                  # (3, R + 3)
         self._term_starts = np.array(starts)
         # The same rules as cells of the 3 x 3 x 3 grid of term combinations (27: sentinel).
         self._rule_order = np.array([9 * c[0] + 3 * (c[1] - 3) + (c[2] - 6) if c[0] != sentinel
@@ -338,8 +334,8 @@ class StabilityClassifier:
         if sugeno_constants is None:
             sugeno_constants = [term_centroid(points) for points in output.trapezoids()]
         constants = np.asarray(sugeno_constants, dtype=float)
-        for term, value in zip(TERMS, np.atleast_1d(constants)):
-            if not np.isfinite(value):
+        for term, value in zip(TERMS, np.atleast_1d(constants).tolist()):
+            if not math.isfinite(value):
                 raise ParameterError(f'fuzzy.sugeno.{term}', f'got {value!r}; expected a finite '
                                      'number')
         if constants.shape != (len(TERMS),):

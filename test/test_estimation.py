@@ -40,11 +40,70 @@ def test_cubic_position_gives_the_acceleration_exactly():
 
 
 def test_missing_values_weigh_zero_for_that_signal_only():
-    fit = SlidingPolynomialFit(2, window=1.0, polyorder=1)
+    # A window of 0.25 s: the derivatives carry the window's scale (1/0.25 s, 2/0.25^2 s^2).
+    fit = SlidingPolynomialFit(2, window=0.25, polyorder=2)
     for k in range(20):
         t = 0.01 * k
-        fit.push(T0 + k * 10 * MS, [2.0 * t, np.nan if k % 2 else 5.0 * t])
-    np.testing.assert_allclose(fit.estimate(1), [2.0, 5.0], rtol=1e-9)
+        fit.push(T0 + k * 10 * MS, [2.0 * t ** 2, np.nan if k % 2 else 5.0 * t ** 2])
+    np.testing.assert_allclose(fit.estimate(1), [4.0 * 0.19, 10.0 * 0.19], rtol=1e-9)
+    np.testing.assert_allclose(fit.estimate(2), [4.0, 10.0], rtol=1e-9)
+
+
+def test_a_signal_with_exactly_polyorder_plus_two_valid_samples_is_fitted():
+    # polyorder 1 needs 3 valid samples: 3 of 4 are enough, 2 are not, whatever the others.
+    fit = SlidingPolynomialFit(3, window=1.0, polyorder=1)
+    nan = np.nan
+    for k in range(4):
+        t = 0.01 * k
+        fit.push(T0 + k * 10 * MS, [3.0 * t, nan if k == 0 else 7.0 * t, nan if k < 2 else t])
+    np.testing.assert_allclose(fit.estimate(1), [3.0, 7.0, nan], rtol=1e-9)
+
+
+def test_weights_are_solved_once_per_pattern_and_the_cache_is_bounded(monkeypatch):
+    solved = []
+    solve = np.linalg.solve
+
+    def counting_solve(a, b):
+        solved.append(a.shape[0])                   # the systems solved in one call
+        return solve(a, b)
+    monkeypatch.setattr(np.linalg, 'solve', counting_solve)
+    # Steps growing by 1 ms: every window of 4 samples is a pattern of relative stamps of its
+    # own.
+    stamps = T0 + np.cumsum(np.arange(9, 19, dtype=np.int64)) * MS
+    values = np.ones((stamps.size, 1))
+    fit = LocalPolynomial(1000 * MS, 1, 1, cache_size=4)
+
+    def systems_solved(ends):
+        solved.clear()
+        ends = np.asarray(ends)
+        assert fit.evaluate(stamps, values, ends - 3, ends) == pytest.approx(0.0, abs=1e-9)
+        return sum(solved)
+    assert systems_solved([3, 4, 5, 6]) == 4        # four new patterns, solved at once ...
+    assert systems_solved([6, 3, 5, 4]) == 0        # ... and kept: the cache holds 4
+    assert systems_solved([7]) == 1                 # a fifth empties the full cache
+    assert systems_solved([3]) == 1                 # so an old one is solved again
+    assert systems_solved([7, 3]) == 0
+    assert systems_solved([4, 5]) == 2              # 2 + 2: full, not over: nothing dropped
+    assert systems_solved([7, 3, 4, 5]) == 0
+
+
+def test_the_default_cache_holds_64_patterns(monkeypatch):
+    solved = []
+    solve = np.linalg.solve
+
+    def counting_solve(a, b):
+        solved.append(a.shape[0])
+        return solve(a, b)
+    monkeypatch.setattr(np.linalg, 'solve', counting_solve)
+    stamps = T0 + np.cumsum(np.arange(9, 78, dtype=np.int64)) * MS     # 69 samples
+    values = np.ones((stamps.size, 1))
+    for patterns, again in ((64, 0), (65, 65)):        # more than fit at once: none is kept
+        fit = LocalPolynomial(1000 * MS, 1, 1)
+        ends = np.arange(3, 3 + patterns)
+        for expected in (patterns, again):
+            solved.clear()
+            fit.evaluate(stamps, values, ends - 3, ends)
+            assert sum(solved) == expected
 
 
 def test_too_few_samples_give_nan_not_an_exception():
@@ -68,6 +127,44 @@ def test_window_is_inclusive_at_its_start_and_limited_by_capacity():
                 np.zeros(20, dtype=bool))
     assert wide.count_in_window(19) == 11
     assert wide.count_in_window(0) == 1
+
+
+@pytest.mark.parametrize('window_ms, counts', [(5, [1] * 10),
+                                               (50, [1, 2, 3, 4, 5, 6, 6, 6, 6, 6])])
+def test_windows_of_a_block_whose_segments_jump_back_stay_in_their_segment(window_ms, counts):
+    # One block of three segments, each starting earlier than the one before (a clock reset in
+    # a recording): a window holds the samples of its own segment only (inclusive start).
+    stamps = np.concatenate([1000 + 10 * np.arange(10), 500 + 10 * np.arange(10),
+                             10 * np.arange(10)]).astype(np.int64) * MS
+    restart = np.zeros(30, dtype=bool)
+    restart[[10, 20]] = True
+    history = SampleHistory(1, ('v',), window_ms * MS)
+    history.append(stamps, {'v': np.zeros((30, 1))}, restart)
+    ends = np.arange(30)
+    assert (ends - history.windows(ends) + 1).tolist() == counts * 3
+    assert [history.count_in_window(end) for end in ends] == counts * 3     # one at a time
+    assert history.restarts == 2
+
+
+def test_every_held_sample_keeps_its_window_across_appends():
+    history = SampleHistory(1, ('v',), window_ns=1000 * MS, capacity=4)
+    history.append(np.arange(6, dtype=np.int64) * 10 * MS, {'v': np.zeros((6, 1))},
+                   np.zeros(6, dtype=bool))
+    history.append(np.arange(6, 8, dtype=np.int64) * 10 * MS, {'v': np.zeros((2, 1))},
+                   np.zeros(2, dtype=bool))
+    # 3 kept (all a later window can use) + 2 new; a window of at most 4 ends at each.
+    assert len(history) == 5 and history.first_new == 3
+    assert [history.count_in_window(i) for i in range(5)] == [1, 2, 3, 4, 4]
+
+
+@pytest.mark.parametrize('window_ns, polyorder, derivative_order', [
+    (0, 2, 1), (-1, 2, 1), (100, 1, 2), (100, 0, 0)])
+def test_a_local_polynomial_that_cannot_give_the_derivative_is_refused(
+        window_ns, polyorder, derivative_order):
+    with pytest.raises(ValueError, match='^need window_ns > 0 and polyorder >= '
+                                         'max\\(1, derivative_order\\)$'):
+        LocalPolynomial(window_ns, polyorder, derivative_order)
+    LocalPolynomial(1, 2, 2)                            # the boundary is accepted
 
 
 def test_repeated_stamp_is_ignored_and_a_gap_restarts():
@@ -106,6 +203,7 @@ def test_block_stamp_rule_is_the_one_at_a_time_rule(steps, previous):
     accepted, restart, newest = accept_stamps(stamps, prior, 10)
     expected = _stamp_rule_reference(stamps.tolist(), prior, 10)
     assert (accepted.tolist(), restart.tolist(), newest) == expected
+    assert accepted.dtype == bool and restart.dtype == bool      # masks, also when empty
 
 
 @settings(max_examples=100, deadline=None)
@@ -198,6 +296,8 @@ def test_sliding_fit_defaults_are_the_documented_ones():
     # 2), a 0.4 s gap is bridged, a 0.6 s gap restarts.
     fit = SlidingPolynomialFit(1, window=0.1)
     assert (fit.window_ns, fit.max_gap_ns, fit.polyorder) == (100 * MS, 500 * MS, 2)
+    assert fit.history.capacity == 256 and SampleHistory(1, ('v',), MS).capacity == 256
+    assert len(fit.history) == 0 and fit.history.first_new == 0
     stamps = T0 + np.arange(20) * 5 * MS
     t = (stamps - T0) * 1e-9
     _push_all(fit, stamps, (4.0 * t ** 2)[:, None])
@@ -207,13 +307,25 @@ def test_sliding_fit_defaults_are_the_documented_ones():
     assert np.isnan(fit.estimate(1)).all()           # nothing across the gap: one sample
 
 
+def test_sliding_fit_window_and_gap_are_exact_nanoseconds():
+    # Seconds become integer ns exactly: a 2 s window holds a sample exactly 2 s old, not one
+    # a nanosecond older; a gap of exactly max_gap is bridged, one ns more restarts.
+    fit = SlidingPolynomialFit(1, window=2.0, polyorder=1, max_gap=3.0)
+    assert (fit.window_ns, fit.max_gap_ns) == (2 * 10 ** 9, 3 * 10 ** 9)
+    for stamp in (T0 - 1, T0, T0 + 10 ** 9, T0 + 2 * 10 ** 9):
+        fit.push(stamp, [float(stamp - T0)])
+    assert fit.history.count_in_window(len(fit.history) - 1) == 3
+    assert fit.push(T0 + 5 * 10 ** 9, [0.0]) and fit.restarts == 0
+    assert fit.push(T0 + 8 * 10 ** 9 + 1, [0.0]) and fit.restarts == 1
+
+
 @pytest.mark.parametrize('kwargs', [{'window': 0.0}, {'window': -1.0}, {'max_gap': 0.0},
                                     {'polyorder': 0}, {'capacity': 3, 'polyorder': 2}])
 def test_sliding_fit_refuses_what_cannot_fit(kwargs):
     arguments = {'window': 0.1, 'polyorder': 2, 'max_gap': 0.5, 'capacity': 256}
     arguments.update(kwargs)
-    with pytest.raises(ValueError, match='need window > 0, max_gap > 0, polyorder >= 1, '
-                                         'capacity >= polyorder \\+ 2'):
+    with pytest.raises(ValueError, match='^need window > 0, max_gap > 0, polyorder >= 1, '
+                                         'capacity >= polyorder \\+ 2$'):
         SlidingPolynomialFit(2, **arguments)
     # The boundary cases are accepted.
     SlidingPolynomialFit(2, window=1e-9, polyorder=1, max_gap=1e-9, capacity=3)
@@ -223,5 +335,6 @@ def test_sliding_fit_keeps_at_most_its_capacity():
     fit = SlidingPolynomialFit(1, window=10.0, polyorder=1, capacity=8)
     for k in range(20):
         fit.push(T0 + k * 10 * MS, [float(k)])
+        assert len(fit.history) == min(k + 1, 8)            # memory bounded by capacity
     assert fit.history.count_in_window(len(fit.history) - 1) == 8
     assert fit.estimate(1)[0] == pytest.approx(100.0)

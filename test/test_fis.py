@@ -192,3 +192,18 @@ def test_fis_file_parameter_replaces_the_fuzzy_parameters(tmp_path):
     assert classifier.rules == parse_fis(MATLAB_STYLE).rules
     assert StabilityClassifier.from_params(dict(DEFAULTS, **{'fuzzy.fis_file': ''})).rules \
         == StabilityClassifier.default().rules
+
+
+def test_a_sugeno_fis_file_is_graded_by_the_output_terms_of_the_parameters(tmp_path):
+    path = tmp_path / 'sugeno.fis'
+    write_fis(StabilityClassifier.default('sugeno'), path)
+    # Output terms of the parameters (a Sugeno file has only constants): "high" from 0.6 on.
+    terms = {'fuzzy.stability.low': [0.0, 0.0, 0.3], 'fuzzy.stability.medium': [0.1, 0.4, 0.9],
+             'fuzzy.stability.high': [0.6, 0.6, 1.0, 1.0]}
+    graded = StabilityClassifier.from_params(dict(DEFAULTS, **terms,
+                                                  **{'fuzzy.fis_file': str(path)}))
+    assert graded.method == 'sugeno'
+    assert list(graded.grade_of([0.2, 0.62])) == ['medium', 'high']
+    # Without them, the packaged design's terms: thresholds 0.25 and 0.75.
+    packaged = StabilityClassifier.from_params(dict(DEFAULTS, **{'fuzzy.fis_file': str(path)}))
+    assert list(packaged.grade_of([0.2, 0.62])) == ['low', 'medium']

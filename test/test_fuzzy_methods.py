@@ -1,6 +1,7 @@
 """Takagi-Sugeno and product-and against independent references, Table 6 and the paper's claims."""
 
-from crb_stability.fuzzy import AND_METHODS, INPUTS, METHODS, StabilityClassifier, TERMS
+from crb_stability.fuzzy import (AND_METHODS, FuzzyVariable, INPUTS, METHODS,
+                                 StabilityClassifier, TERMS)
 from crb_stability.params import ParameterError, read_params_file
 from crb_stability.table6 import TERM_VALUES
 from crb_stability.validation import compare, reversals, table6_matches
@@ -67,6 +68,224 @@ def test_sugeno_constants_are_parameters():
     del values['fuzzy.sugeno.high']
     with pytest.raises(ParameterError, match='fuzzy.sugeno.high'):
         StabilityClassifier.from_params(values)
+
+
+def test_sugeno_where_no_rule_fires_is_the_least_stable_end():
+    values = dict(DEFAULTS, **{'fuzzy.method': 'sugeno',
+                               'fuzzy.rules': ['high high high -> high']})
+    classifier = StabilityClassifier.from_params(values)
+    # Half way up acceleration's "high" (686 -> 1472 m/s^2), the rest fully high: the one
+    # rule fires at 0.5 and the weighted average is its constant; nowhere else it fires.
+    result = classifier.evaluate([1079.0, 0.0], [57.5, 0.0], [0.0492, 0.0])
+    np.testing.assert_allclose(result.score, [5 / 6, 0.0], rtol=0, atol=1e-15)
+    assert list(result.grade) == ['high', 'low']
+
+
+def test_design_values_are_the_parameters_of_the_design():
+    # The packaged design as the parameters file spells it (the Takagi-Sugeno constants
+    # unset there: the centroids of the output terms).
+    expected = {name: value for name, value in DEFAULTS.items() if name.startswith('fuzzy.')
+                and not name.endswith('.joint_scale') and name != 'fuzzy.fis_file'}
+    expected.update({'fuzzy.sugeno.low': 1 / 6, 'fuzzy.sugeno.medium': 0.5,
+                     'fuzzy.sugeno.high': 5 / 6})
+    values = StabilityClassifier.default().design_values()
+    assert sorted(values) == sorted(expected)
+    for name, value in expected.items():
+        if name in ('fuzzy.method', 'fuzzy.and_method', 'fuzzy.rules'):
+            assert values[name] == value, name
+        else:
+            assert values[name] == pytest.approx(value, rel=1e-15), name
+    # Another design survives the round trip through its values.
+    custom = dict(DEFAULTS, **{'fuzzy.method': 'sugeno', 'fuzzy.and_method': 'product',
+                               'fuzzy.sugeno.low': 0.1, 'fuzzy.sugeno.medium': 0.4,
+                               'fuzzy.sugeno.high': 0.7,
+                               'fuzzy.rules': DEFAULTS['fuzzy.rules'][:5]})
+    values = StabilityClassifier.from_params(custom).design_values()
+    assert (values['fuzzy.method'], values['fuzzy.and_method']) == ('sugeno', 'product')
+    assert [values[f'fuzzy.sugeno.{t}'] for t in TERMS] == [0.1, 0.4, 0.7]
+    assert values['fuzzy.rules'] == DEFAULTS['fuzzy.rules'][:5]
+    assert StabilityClassifier.from_params(values).design_values() == values
+
+
+# Terms with vertical edges inside their universe: membership 0 before such an edge, 1 after.
+INTERIOR_EDGES = {'fuzzy.acceleration.medium': [300.0, 300.0, 900.0, 1100.0],
+                  'fuzzy.deflection.high': [0.03, 0.03, 0.05, 0.05],
+                  'fuzzy.stability.low': [0.0, 0.0, 0.3],
+                  'fuzzy.stability.medium': [0.1, 0.4, 0.9],
+                  'fuzzy.stability.high': [0.6, 0.6, 1.0, 1.0]}
+
+
+@pytest.mark.parametrize('and_method', AND_METHODS)
+def test_vertical_edges_inside_a_universe_cut_the_membership(and_method):
+    values = dict(DEFAULTS, **INTERIOR_EDGES, **{'fuzzy.method': 'sugeno',
+                                                 'fuzzy.and_method': and_method})
+    classifier = StabilityClassifier.from_params(values)
+    # The default constants are the output terms' centroids: a triangle's is its vertices' mean,
+    # the trapezoid [0.6, 0.6, 1, 1] is a rectangle.
+    assert classifier.sugeno_constants == pytest.approx((0.1, 1.4 / 3, 0.8), rel=1e-12)
+    acc, mi, deflection = _random_inputs(np.random.default_rng(9), 3000)
+    acc[:300] = np.linspace(0.0, 600.0, 300)            # both sides of the edge at 300 m/s^2
+    expected = _sugeno_reference(values, and_method, (0.1, 1.4 / 3, 0.8), acc, mi, deflection)
+    result = classifier.evaluate(acc, mi, deflection)
+    np.testing.assert_allclose(result.score, expected, rtol=0, atol=1e-12)
+    # The grade is the output term strongest at the score, ties to the lower one.
+    strongest = np.argmax([_membership(values[f'fuzzy.stability.{t}'], result.score)
+                           for t in TERMS], axis=0)
+    assert list(result.grade) == [TERMS[k] for k in strongest]
+    assert set(result.grade) == set(TERMS)
+
+
+@pytest.mark.parametrize('output', [
+    {t: INTERIOR_EDGES[f'fuzzy.stability.{t}'] for t in TERMS},
+    # Rising edges of two terms that cross (at level 1/3): a bend of the aggregated set.
+    {'low': [0.0, 0.5, 0.6], 'medium': [0.1, 0.3, 0.9], 'high': [0.6, 0.6, 1.0, 1.0]},
+    # Edges across the whole universe (run 1).
+    {'low': [0.0, 0.0, 1.0], 'medium': [0.0, 0.5, 1.0], 'high': [0.0, 1.0, 1.0]},
+])
+def test_the_exact_centroid_of_any_output_design_is_the_integral(output):
+    values = dict(DEFAULTS, **{f'fuzzy.stability.{t}': v for t, v in output.items()})
+    classifier = StabilityClassifier.from_params(values)
+    strengths = np.random.default_rng(10).uniform(0.0, 1.0, (3, 200))
+    strengths[:, :3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+    # Dense sampling of max_k min(w_k, mu_k(x)): first moment over area.
+    x = np.linspace(0.0, 1.0, 400_001)
+    terms = [_membership(values[f'fuzzy.stability.{t}'], x) for t in TERMS]
+    expected = []
+    for w in strengths.T:
+        aggregated = np.max([np.minimum(wk, mu) for wk, mu in zip(w, terms)], axis=0)
+        expected.append(np.sum(aggregated * x) / np.sum(aggregated))
+    np.testing.assert_allclose(classifier.defuzzify(strengths), expected, rtol=0, atol=1e-5)
+    # One term fully fired alone: its own centroid (a triangle's: its vertices' mean).
+    np.testing.assert_allclose(classifier.defuzzify(strengths[:, :3]),
+                               [np.mean(output[t]) if len(output[t]) == 3 else 0.8
+                                for t in TERMS], rtol=1e-12)
+
+
+RULE_FORM = ('expected "<acceleration> <moment_of_inertia> <deflection> -> <stability>", e.g. '
+             '"low low high -> low"')
+POINTS = 'expected 3 (triangle) or 4 (trapezoid) finite, non-decreasing values, not all equal'
+UNIVERSE = 'expected [lower, upper] with finite lower < upper'
+
+
+@pytest.mark.parametrize('name, value, message', [
+    ('fuzzy.acceleration.universe', [0.0, 0.0], f'got [0.0, 0.0]; {UNIVERSE}'),
+    ('fuzzy.acceleration.universe', [1.0, 0.0], f'got [1.0, 0.0]; {UNIVERSE}'),
+    ('fuzzy.acceleration.universe', [0.0, float('inf')], f'got [0.0, inf]; {UNIVERSE}'),
+    ('fuzzy.acceleration.universe', 'wide', "got 'wide'; expected a list of numbers"),
+    ('fuzzy.acceleration.universe', [[0.0, 1.0]], 'got [[0.0, 1.0]]; expected a list of numbers'),
+    ('fuzzy.acceleration.low', ['a', 'b', 'c'], "got ['a', 'b', 'c']; expected a list of numbers"),
+    ('fuzzy.acceleration.low', [0.0, 1.0], f'got [0.0, 1.0]; {POINTS}'),
+    ('fuzzy.acceleration.low', [3.0, 2.0, 1.0], f'got [3.0, 2.0, 1.0]; {POINTS}'),
+    ('fuzzy.acceleration.low', [1.0, 1.0, 1.0], f'got [1.0, 1.0, 1.0]; {POINTS}'),
+    ('fuzzy.rules', ['low low -> low'],
+     'rule \'low low -> low\': expected 3 terms before "->" and 1 after'),
+    ('fuzzy.rules', ['low low low low'], f"rule 'low low low low': {RULE_FORM}"),
+    ('fuzzy.rules', ['low low low -> low -> high'],
+     f"rule 'low low low -> low -> high': {RULE_FORM}"),
+    ('fuzzy.rules', ['low low huge -> low'], "rule 'low low huge -> low': unknown term(s) "
+     "['huge']; terms are low, medium, high"),
+    ('fuzzy.rules', [], 'empty; expected at least one rule'),
+])
+def test_a_bad_design_is_one_error_naming_the_parameter(name, value, message):
+    values = dict(DEFAULTS, **{name: value})
+    with pytest.raises(ParameterError) as caught:
+        StabilityClassifier.from_params(values)
+    assert str(caught.value) == f"invalid parameter '{name}': {message}"
+
+
+def test_a_variable_needs_exactly_the_three_terms():
+    terms = {'low': [0.0, 0.0, 1.0], 'high': [0.0, 1.0, 1.0]}
+    with pytest.raises(ParameterError) as caught:
+        FuzzyVariable('deflection', (0.0, 1.0), terms)
+    assert str(caught.value) == ("invalid parameter 'fuzzy.deflection': terms ['high', 'low']; "
+                                 'expected exactly low, medium, high')
+    # The narrowest universe and membership functions are accepted.
+    FuzzyVariable('deflection', (0.0, 1e-12), dict(terms, medium=[0.0, 0.0, 1e-12]))
+
+
+@pytest.mark.parametrize('output', [
+    {t: DEFAULTS[f'fuzzy.stability.{t}'] for t in TERMS},
+    {t: INTERIOR_EDGES[f'fuzzy.stability.{t}'] for t in TERMS},
+    {'low': [0.0, 0.5, 0.6], 'medium': [0.1, 0.3, 0.9], 'high': [0.6, 0.6, 1.0, 1.0]},
+])
+def test_the_grade_is_the_strongest_output_term_everywhere(output):
+    values = dict(DEFAULTS, **{f'fuzzy.stability.{t}': v for t, v in output.items()})
+    classifier = StabilityClassifier.from_params(values)
+    # A dense grid beyond both ends: outside the universe the grade is that of its nearest end.
+    scores = np.linspace(-0.2, 1.2, 2801)
+    memberships = [_membership(output[t], np.clip(scores, 0.0, 1.0)) for t in TERMS]
+    expected = [TERMS[k] for k in np.argmax(memberships, axis=0)]      # ties: the lower term
+    assert list(classifier.grade_of(scores)) == expected
+
+
+def test_the_classifier_defaults_and_its_argument_errors():
+    default = StabilityClassifier.default()
+    parts = (default.inputs, default.output, default.rules)
+    plain = StabilityClassifier(*parts)
+    assert (plain.method, plain.and_method) == ('mamdani', 'min')
+    assert plain.sugeno_constants == pytest.approx((1 / 6, 1 / 2, 5 / 6), rel=1e-15)
+    cases = [
+        ({'method': 'tsk'}, "invalid parameter 'fuzzy.method': got 'tsk'; expected one of "
+                            'mamdani, sugeno'),
+        ({'and_method': 'max'}, "invalid parameter 'fuzzy.and_method': got 'max'; expected "
+                                'one of min, product'),
+        ({'sugeno_constants': [0.1, float('nan'), 0.9]},
+         "invalid parameter 'fuzzy.sugeno.medium': got nan; expected a finite number"),
+        ({'sugeno_constants': [0.1, 0.9]}, "invalid parameter 'fuzzy.sugeno': got [0.1, 0.9]; "
+                                           'expected one constant per stability term (low, '
+                                           'medium, high)'),
+    ]
+    for keywords, message in cases:
+        with pytest.raises(ParameterError) as caught:
+            StabilityClassifier(*parts, **keywords)
+        assert str(caught.value) == message
+    with pytest.raises(ValueError, match="^inputs must be \\('acceleration', "
+                                         "'moment_of_inertia', 'deflection'\\)$"):
+        StabilityClassifier(default.inputs[::-1], default.output, default.rules)
+    twice = [default.rules[0], default.rules[0].replace('-> medium', '-> high')]
+    with pytest.raises(ParameterError) as caught:
+        StabilityClassifier(default.inputs, default.output, twice)
+    assert str(caught.value) == ("invalid parameter 'fuzzy.rules': rules "
+                                 "'low low low -> medium' and 'low low low -> high' have the "
+                                 'same antecedent')
+
+
+def test_mamdani_with_terms_no_rule_concludes():
+    # One rule, "high" only: half fired, the aggregated set is "high" [0.5, 1, 1] cut at 0.5,
+    # whose centroid is (1/24 + 7/64) / (3/16) = 29/36; where it does not fire, the lower end.
+    values = dict(DEFAULTS, **{'fuzzy.rules': ['high high high -> high']})
+    one = StabilityClassifier.from_params(values)
+    result = one.evaluate([1079.0, 0.0], [57.5, 0.0], [0.0492, 0.0])
+    np.testing.assert_allclose(result.score, [29 / 36, 0.0], rtol=1e-12, atol=1e-15)
+    # Rules concluding low and high only, against scikit-fuzzy, where a rule fires.
+    values['fuzzy.rules'] = ['low low low -> low', 'high high high -> high',
+                             'medium medium medium -> high']
+    two = StabilityClassifier.from_params(values)
+    acc, mi, deflection = _random_inputs(np.random.default_rng(12), 300)
+    expected = _reference_scores(_skfuzzy_system(values, 2001), acc, mi, deflection)
+    fired = np.isfinite(expected)
+    assert fired.sum() > 100
+    np.testing.assert_allclose(two.evaluate(acc, mi, deflection).score[fired], expected[fired],
+                               rtol=0, atol=SKFUZZY_BOUND[2001])
+
+
+@pytest.mark.parametrize('method', METHODS)
+def test_moving_a_universe_moves_nothing_but_the_values(method):
+    # Acceleration's design 2000 m/s^2 lower and the output's 1 lower (both now negative): the
+    # same inputs, moved as well, give the same grades and the score moved by -1.
+    values = dict(DEFAULTS, **INTERIOR_EDGES, **{'fuzzy.method': method})
+    moved = dict(values)
+    for term in ('universe',) + TERMS:
+        moved[f'fuzzy.acceleration.{term}'] = [v - 2000.0 for v in
+                                               values[f'fuzzy.acceleration.{term}']]
+        moved[f'fuzzy.stability.{term}'] = [v - 1.0 for v in values[f'fuzzy.stability.{term}']]
+    if method == 'sugeno':
+        moved.update({f'fuzzy.sugeno.{t}': c - 1.0 for t, c in zip(TERMS, (0.1, 1.4 / 3, 0.8))})
+    acc, mi, deflection = _random_inputs(np.random.default_rng(13), 2000)
+    before = StabilityClassifier.from_params(values).evaluate(acc, mi, deflection)
+    after = StabilityClassifier.from_params(moved).evaluate(acc - 2000.0, mi, deflection)
+    np.testing.assert_allclose(after.score, before.score - 1.0, rtol=0, atol=1e-9)
+    assert list(after.grade) == list(before.grade)
 
 
 def test_mamdani_with_product_agrees_with_scikit_fuzzy():

@@ -1,10 +1,12 @@
 """Parameters: the shipped file against the paper's tables, and validation of bad values."""
 
 import math
+from pathlib import Path
 
-from crb_stability.params import (load_robot_params, ParameterError, read_params_file,
-                                  ROBOT_SPECS, RobotParams, select_joints, SIM_SPECS,
-                                  validate)
+from crb_stability.params import (ARM_SPECS, defaults_for, load_robot_params, MONITOR_SPECS,
+                                  ParameterError, ParamSpec, read_params_file,
+                                  read_params_files, resolve, ROBOT_SPECS, RobotParams,
+                                  select_joints, SIM_SPECS, validate)
 import numpy as np
 import pytest
 import yaml
@@ -105,6 +107,170 @@ def test_invalid_sim_values_name_the_parameter(name, value):
     values[name] = value
     with pytest.raises(ParameterError, match=name):
         validate(values, ROBOT_SPECS + SIM_SPECS)
+
+
+@pytest.mark.parametrize('spec, expected', [
+    (ParamSpec('p', 'string', '', '', choices=('sine', 'chirp')), 'one of sine, chirp'),
+    (ParamSpec('p', 'string', '', ''), 'a string'),
+    (ParamSpec('p', 'string_array', '', ''), 'a non-empty list of distinct, non-empty strings'),
+    (ParamSpec('p', 'bool', '', ''), 'true or false'),
+    (ParamSpec('p', 'float', 's', ''), 'a finite number [s]'),
+    (ParamSpec('p', 'float', '', '', low=-1.5), 'a finite number, >= -1.5'),
+    (ParamSpec('p', 'float', 'Hz', '', low=0.0, low_open=True, high=1e4),
+     'a finite number [Hz], > 0 and <= 10000'),
+    (ParamSpec('p', 'int', '', '', high=10), 'an integer, <= 10'),
+    (ParamSpec('p', 'joint_array', 'm', '', low=0.0, low_open=True),
+     'a list of finite numbers, one per joint (as joint_names) [m], each > 0'),
+    (ParamSpec('p', 'joint_array', '', ''), 'a list of finite numbers, one per joint (as '
+     'joint_names)'),
+    (ParamSpec('p', 'float_array', '', '', high=2.0), 'a non-empty list of finite numbers, '
+     'each <= 2'),
+])
+def test_every_kind_of_parameter_says_what_it_expects(spec, expected):
+    assert spec.expected() == expected
+
+
+@pytest.mark.parametrize('name, unit', [
+    ('link_length', 'm'), ('joint_stiffness', 'N m/rad'), ('inertia_without_payload', 'kg m^2'),
+    ('inertia_at_capacity', 'kg m^2'), ('motor_side_inertia', 'kg m^2'), ('gear_ratio', ''),
+    ('link_mass', 'kg'), ('link_inner_diameter', 'm'), ('link_outer_diameter', 'm'),
+    ('velocity_limit', 'rad/s')])
+def test_positive_joint_arrays_refuse_zero_and_name_their_unit(name, unit):
+    spec = next(s for s in ROBOT_SPECS if s.name == name)
+    assert spec.expected() == ('a list of finite numbers, one per joint (as joint_names)'
+                               + (f' [{unit}]' if unit else '') + ', each > 0')
+    values = default_values()
+    values[name] = [0.0] + list(values[name][1:])
+    with pytest.raises(ParameterError) as caught:
+        RobotParams.from_values(values)
+    assert caught.value.name == name
+
+
+LENGTH = ('a list of finite numbers, one per joint (as joint_names) [m], each > 0')
+
+
+@pytest.mark.parametrize('name, value, message', [
+    ('payload_attached', 'yes', "got 'yes'; expected true or false"),
+    ('voltage_profile', 'square', "got 'square'; expected one of constant, step, sine, chirp"),
+    ('robot_model', 5, 'got 5; expected a string'),
+    ('joint_names', [1, 2, 3, 4, 5, 6], 'got [1, 2, 3, 4, 5, 6]; expected a non-empty list of '
+     'distinct, non-empty strings'),
+    ('rate_hz', True, 'got True; expected a finite number [Hz], > 0 and <= 10000'),
+    ('noise_seed', 1.5, 'got 1.5; expected an integer, >= -1 and <= 2.14748e+09'),
+    ('noise_seed', '7', "got '7'; expected an integer, >= -1 and <= 2.14748e+09"),
+    ('link_length', 'abc', f"got 'abc'; expected {LENGTH}"),
+    ('link_length', 0.5, f'got 0.5; expected {LENGTH}'),
+    ('link_length', [], f'got []; expected {LENGTH}'),
+    ('link_length', [[0.1] * 6], f'got [[0.1, 0.1, 0.1, 0.1, 0.1, 0.1]]; expected {LENGTH}'),
+    ('link_length', [True] * 6, f'got [True, True, True, True, True, True]; expected {LENGTH}'),
+    ('link_length', ['a'] * 6, f"got ['a', 'a', 'a', 'a', 'a', 'a']; expected {LENGTH}"),
+    ('link_length', [0.1] * 3, f'got 3 values for 6 joints; expected {LENGTH}'),
+    ('link_length', [0.1] * 5 + [float('nan')],
+     f'got non-finite value [0.1, 0.1, 0.1, 0.1, 0.1, nan]; expected {LENGTH}'),
+    ('link_length', [0.1] * 5 + [0.0], f'got [0.1, 0.1, 0.1, 0.1, 0.1, 0.0]; expected {LENGTH}'),
+])
+def test_each_kind_of_bad_value_is_named_with_what_was_got(name, value, message):
+    values = default_values()
+    values[name] = value
+    with pytest.raises(ParameterError) as caught:
+        validate(values, ROBOT_SPECS + SIM_SPECS)
+    assert str(caught.value) == f"invalid parameter '{name}': {message}"
+
+
+def test_a_two_joint_array_out_of_range_is_shown_whole():
+    spec = next(s for s in ROBOT_SPECS if s.name == 'link_length')
+    with pytest.raises(ParameterError) as caught:
+        validate({'joint_names': ['a', 'b'], 'link_length': [0.0, 1.0]}, [spec])
+    assert str(caught.value) == ("invalid parameter 'link_length': got [0.0, 1.0]; "
+                                 f'expected {LENGTH}')
+    with pytest.raises(ParameterError) as caught:
+        validate({'joint_names': ['a'], 'link_length': [0.0]}, [spec])
+    assert str(caught.value) == f"invalid parameter 'link_length': got 0.0; expected {LENGTH}"
+
+
+def test_validated_values_have_their_types_and_arrays_are_read_only():
+    checked = validate(dict(default_values(), noise_seed=7, rate_hz=100), ROBOT_SPECS + SIM_SPECS)
+    assert type(checked['noise_seed']) is int and type(checked['rate_hz']) is float
+    assert checked['joint_names'] == tuple(default_values()['joint_names'])
+    with pytest.raises(ValueError, match='read-only'):
+        checked['link_length'][0] = 1.0
+
+
+def test_the_packaged_file_is_found_in_the_ament_index_first(tmp_path, monkeypatch):
+    import ament_index_python.packages as packages
+    from crb_stability.params import default_params_path
+    (tmp_path / 'config').mkdir()
+    (tmp_path / 'config' / 'crb15000.yaml').write_text('/**: {ros__parameters: {}}\n')
+    monkeypatch.setattr(packages, 'get_package_share_directory', lambda name: str(tmp_path))
+    assert default_params_path() == tmp_path / 'config' / 'crb15000.yaml'
+
+    def not_installed(name):
+        raise packages.PackageNotFoundError(name)
+    monkeypatch.setattr(packages, 'get_package_share_directory', not_installed)
+    source = Path(__file__).resolve().parent.parent / 'config' / 'crb15000.yaml'
+    assert default_params_path() == source
+    monkeypatch.setattr('crb_stability.params.DEFAULT_PARAMS_FILE', 'missing.yaml')
+    with pytest.raises(FileNotFoundError, match='^missing.yaml not found in the ament index nor '
+                                                'at .*config/missing.yaml$'):
+        default_params_path()
+
+
+def test_an_invalid_value_error_says_what_was_got_and_what_is_expected():
+    values = default_values()
+    values['rate_hz'] = 0.0
+    with pytest.raises(ParameterError) as caught:
+        validate(values, ROBOT_SPECS + SIM_SPECS)
+    assert str(caught.value) == ("invalid parameter 'rate_hz': got 0.0; expected a finite "
+                                 'number [Hz], > 0 and <= 10000')
+
+
+def test_overrides_are_name_value_pairs_read_as_yaml(tmp_path):
+    path = tmp_path / 'base.yaml'
+    path.write_text('/**:\n  ros__parameters:\n    rate_hz: 100.0\n    robot_model: x\n')
+    flat = read_params_files([path], overrides=['rate_hz:=250', 'robot_model:=a:=b',
+                                                'joint_names:=[a, b]', 'voltage_profile:='])
+    assert flat == {'rate_hz': 250, 'robot_model': 'a:=b', 'joint_names': ['a', 'b'],
+                    'voltage_profile': ''}
+    for bad in ('rate_hz', ':=250', 'rate_hz=250'):
+        with pytest.raises(ParameterError) as caught:
+            read_params_files([path], overrides=[bad])
+        assert str(caught.value) == (f"invalid parameter '{bad}': expected NAME:=VALUE, as "
+                                     'ros2 run -p takes it')
+    with pytest.raises(ParameterError, match="invalid parameter 'rate_hz': value '\\[1' is "
+                                             'not YAML'):
+        read_params_files([path], overrides=['rate_hz:=[1'])
+
+
+@pytest.mark.parametrize('name, other, message', [
+    ('link_inner_diameter', 'link_outer_diameter',
+     'must be smaller than link_outer_diameter for every joint'),
+    ('position_lower_limit', 'position_upper_limit',
+     'must be below position_upper_limit for every joint'),
+])
+def test_a_relation_between_two_arrays_is_checked_with_equality_refused(name, other, message):
+    values = default_values()
+    values[name] = [v - 1e-3 for v in values[other]]     # below on every joint: accepted
+    RobotParams.from_values(values)
+    values[name][3] = values[other][3]                  # equal on one joint: refused
+    with pytest.raises(ParameterError) as caught:
+        RobotParams.from_values(values)
+    assert str(caught.value) == f"invalid parameter '{name}': {message}"
+
+
+def test_defaults_follow_the_joint_names():
+    packaged = default_values()
+    same = defaults_for(ARM_SPECS + MONITOR_SPECS, packaged['joint_names'])
+    assert same['joint_names'] == packaged['joint_names']
+    assert same['link_length'] == packaged['link_length']
+    other = defaults_for(ARM_SPECS + MONITOR_SPECS, ['a', 'b'])
+    assert other['joint_names'] == ['a', 'b']
+    assert other['link_length'] is None                 # the user's file must give it
+    assert other['fuzzy.deflection.joint_scale'] == [1.0, 1.0]      # per_joint_default
+    assert other['stale_timeout'] == packaged['stale_timeout']
+    with pytest.raises(ParameterError) as caught:
+        resolve({'joint_names': 'a b'}, ARM_SPECS + MONITOR_SPECS)
+    assert str(caught.value) == ("invalid parameter 'joint_names': got 'a b'; expected a "
+                                 'non-empty list of distinct, non-empty strings')
 
 
 def test_efficiency_of_exactly_one_and_integer_rates_are_accepted():
