@@ -371,9 +371,8 @@ class StabilityClassifier:
                         fixed.append(starts[i] + level * runs[i])
         self._fixed_points = np.clip(np.unique(fixed), lower, upper)[:, None]      # (F, 1)
         sloped = runs != 0.0
-        ends = starts + runs
-        self._edges_leave_universe = bool(np.any(np.minimum(starts, ends) < lower)
-                                          or np.any(np.maximum(starts, ends) > upper))
+        # a <= b <= c <= d: the edges leave the universe exactly when a or d does.
+        self._edges_leave_universe = bool(np.any(starts < lower) or np.any(starts > upper))
         self._edge_starts = starts[sloped][:, None, None]                          # (E, 1, 1)
         self._edge_runs = runs[sloped][:, None, None]
 

@@ -207,3 +207,5 @@ def test_a_sugeno_fis_file_is_graded_by_the_output_terms_of_the_parameters(tmp_p
     # Without them, the packaged design's terms: thresholds 0.25 and 0.75.
     packaged = StabilityClassifier.from_params(dict(DEFAULTS, **{'fuzzy.fis_file': str(path)}))
     assert list(packaged.grade_of([0.2, 0.62])) == ['low', 'medium']
+    alone = StabilityClassifier.from_params({'fuzzy.fis_file': str(path)})
+    assert list(alone.grade_of([0.2, 0.62])) == ['low', 'medium']

@@ -141,6 +141,8 @@ def test_vertical_edges_inside_a_universe_cut_the_membership(and_method):
     {'low': [0.0, 0.5, 0.6], 'medium': [0.1, 0.3, 0.9], 'high': [0.6, 0.6, 1.0, 1.0]},
     # Edges across the whole universe (run 1).
     {'low': [0.0, 0.0, 1.0], 'medium': [0.0, 0.5, 1.0], 'high': [0.0, 1.0, 1.0]},
+    # Terms that reach beyond the universe: only the part inside counts.
+    {'low': [-0.5, 0.0, 0.5], 'medium': [0.0, 0.5, 1.0], 'high': [0.5, 1.0, 1.5]},
 ])
 def test_the_exact_centroid_of_any_output_design_is_the_integral(output):
     values = dict(DEFAULTS, **{f'fuzzy.stability.{t}': v for t, v in output.items()})
@@ -155,10 +157,10 @@ def test_the_exact_centroid_of_any_output_design_is_the_integral(output):
         aggregated = np.max([np.minimum(wk, mu) for wk, mu in zip(w, terms)], axis=0)
         expected.append(np.sum(aggregated * x) / np.sum(aggregated))
     np.testing.assert_allclose(classifier.defuzzify(strengths), expected, rtol=0, atol=1e-5)
-    # One term fully fired alone: its own centroid (a triangle's: its vertices' mean).
+    # One term fully fired alone: its own centroid (within the universe).
     np.testing.assert_allclose(classifier.defuzzify(strengths[:, :3]),
-                               [np.mean(output[t]) if len(output[t]) == 3 else 0.8
-                                for t in TERMS], rtol=1e-12)
+                               [np.sum(x * mu) / np.sum(mu) for mu in terms], rtol=0,
+                               atol=1e-5)
 
 
 RULE_FORM = ('expected "<acceleration> <moment_of_inertia> <deflection> -> <stability>", e.g. '
@@ -185,12 +187,25 @@ UNIVERSE = 'expected [lower, upper] with finite lower < upper'
     ('fuzzy.rules', ['low low huge -> low'], "rule 'low low huge -> low': unknown term(s) "
      "['huge']; terms are low, medium, high"),
     ('fuzzy.rules', [], 'empty; expected at least one rule'),
+    ('fuzzy.rules', 'low low low -> low', "got 'low low low -> low'; expected a list of "
+     'strings'),
+    ('fuzzy.rules', 5, 'got 5; expected a list of strings'),
+    ('fuzzy.acceleration.medium', None, 'got None; expected a list of numbers'),
 ])
 def test_a_bad_design_is_one_error_naming_the_parameter(name, value, message):
     values = dict(DEFAULTS, **{name: value})
     with pytest.raises(ParameterError) as caught:
         StabilityClassifier.from_params(values)
     assert str(caught.value) == f"invalid parameter '{name}': {message}"
+
+
+def test_a_missing_design_value_is_named():
+    values = dict(DEFAULTS)
+    del values['fuzzy.acceleration.medium']
+    with pytest.raises(ParameterError) as caught:
+        StabilityClassifier.from_params(values)
+    assert str(caught.value) == ("invalid parameter 'fuzzy.acceleration.medium': missing; "
+                                 'expected a non-empty list of finite numbers')
 
 
 def test_a_variable_needs_exactly_the_three_terms():
@@ -207,6 +222,9 @@ def test_a_variable_needs_exactly_the_three_terms():
     {t: DEFAULTS[f'fuzzy.stability.{t}'] for t in TERMS},
     {t: INTERIOR_EDGES[f'fuzzy.stability.{t}'] for t in TERMS},
     {'low': [0.0, 0.5, 0.6], 'medium': [0.1, 0.3, 0.9], 'high': [0.6, 0.6, 1.0, 1.0]},
+    {'low': [-0.5, 0.0, 0.5], 'medium': [0.0, 0.5, 1.0], 'high': [0.5, 1.0, 1.5]},
+    # "medium" strongest at the lower end, "low" from just above it.
+    {'low': [0.0, 0.05, 0.7], 'medium': [0.0, 0.0, 0.4], 'high': [0.6, 1.0, 1.0]},
 ])
 def test_the_grade_is_the_strongest_output_term_everywhere(output):
     values = dict(DEFAULTS, **{f'fuzzy.stability.{t}': v for t, v in output.items()})
