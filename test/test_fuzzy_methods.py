@@ -66,8 +66,14 @@ def test_sugeno_constants_are_parameters():
     row_13 = [TERM_VALUES[name][1] for name in INPUTS]          # medium medium medium
     assert classifier.evaluate(*row_13).score == pytest.approx(0.4, abs=1e-15)
     del values['fuzzy.sugeno.high']
-    with pytest.raises(ParameterError, match='fuzzy.sugeno.high'):
+    with pytest.raises(ParameterError) as caught:
         StabilityClassifier.from_params(values)
+    assert str(caught.value) == ("invalid parameter 'fuzzy.sugeno.high': missing; set all three "
+                                 'fuzzy.sugeno.<term> constants or none')
+    # Unset method and and_method: the paper's, mamdani with min.
+    unset = {k: v for k, v in DEFAULTS.items() if k not in ('fuzzy.method', 'fuzzy.and_method')}
+    classifier = StabilityClassifier.from_params(unset)
+    assert (classifier.method, classifier.and_method) == ('mamdani', 'min')
 
 
 def test_sugeno_where_no_rule_fires_is_the_least_stable_end():
@@ -141,8 +147,10 @@ def test_vertical_edges_inside_a_universe_cut_the_membership(and_method):
     {'low': [0.0, 0.5, 0.6], 'medium': [0.1, 0.3, 0.9], 'high': [0.6, 0.6, 1.0, 1.0]},
     # Edges across the whole universe (run 1).
     {'low': [0.0, 0.0, 1.0], 'medium': [0.0, 0.5, 1.0], 'high': [0.0, 1.0, 1.0]},
-    # Terms that reach beyond the universe: only the part inside counts.
+    # Terms that reach beyond the universe (both ends, one end): only the part inside counts.
     {'low': [-0.5, 0.0, 0.5], 'medium': [0.0, 0.5, 1.0], 'high': [0.5, 1.0, 1.5]},
+    {'low': [-0.5, 0.0, 0.5], 'medium': [0.0, 0.5, 1.0], 'high': [0.5, 1.0, 1.0]},
+    {'low': [0.0, 0.0, 0.5], 'medium': [0.0, 0.5, 1.0], 'high': [0.5, 1.0, 1.5]},
 ])
 def test_the_exact_centroid_of_any_output_design_is_the_integral(output):
     values = dict(DEFAULTS, **{f'fuzzy.stability.{t}': v for t, v in output.items()})
