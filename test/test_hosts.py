@@ -255,19 +255,29 @@ def test_a_monitor_on_another_host_grades_as_the_core_does(lan):
     # stays exact, so the result depends on the stream alone.
     net.node('b', 'monitor_node', '-p', 'stability_rate_hz:=0.0',
              '-p', 'motor_state_max_age:=0.5')
-    _wait(lambda: sum(map(_graded, probe_b.of('stability'))) >= 300, STARTUP_TIMEOUT_S,
-          '300 graded arrays on host b')
+    # Each probe matches the simulator at its own time: compare from 0.6 s (the fit window
+    # and the pairing age) after the first joint state probe a heard, when the monitor's
+    # windows hold only samples the reference has too.
+    _wait(lambda: len(_heard_since(probe_a, probe_b, 0.6)) >= 300, STARTUP_TIMEOUT_S,
+          '300 graded arrays on host b of the stream host a heard')
     reference = _core_reference(probe_a.of('joint_states'), probe_a.of('motor_states'),
                                 {'motor_state_max_age': 0.5})
     compared = 0
-    # From the 20th graded array on: by then the monitor's fit window (0.1 s) holds only
-    # samples it shares with the reference, which began with the stream.
-    for record in [r for r in probe_b.of('stability') if _graded(r)][20:]:
+    for record in _heard_since(probe_a, probe_b, 0.6):
         if record['stamp'] in reference:
             for live, core in zip(_live(record), reference[record['stamp']]):
                 np.testing.assert_allclose(live, core, rtol=1e-9, atol=1e-12)
             compared += 1
     assert compared >= 250
+
+
+def _heard_since(probe_a, probe_b, seconds):
+    """Graded arrays on b stamped ``seconds`` or more after the first joint state a heard."""
+    stamps = [r['stamp'] for r in probe_a.of('joint_states')]
+    if not stamps:
+        return []
+    start = min(stamps) + round(seconds * 1e9)
+    return [r for r in probe_b.of('stability') if _graded(r) and r['stamp'] >= start]
 
 
 def _relative_rms(live, reference):
@@ -285,8 +295,8 @@ def test_random_loss_costs_samples_not_grades(lan, percent):
     probe_b = net.probe('b', 'stability:stability')
     net.node('a', 'sim_node')
     net.node('b', 'monitor_node', '-p', 'stability_rate_hz:=0.0')
-    _wait(lambda: sum(map(_graded, probe_b.of('stability'))) >= 500, STARTUP_TIMEOUT_S,
-          '500 graded arrays on host b')
+    _wait(lambda: len(_heard_since(probe_a, probe_b, 0.6)) >= 500, STARTUP_TIMEOUT_S,
+          '500 graded arrays on host b of the stream host a heard')
     arrays = probe_b.of('stability')
     first = next(i for i, r in enumerate(arrays) if _graded(r))
     # Random loss at 100 Hz never leaves a joint a whole stale_timeout without data.
@@ -295,7 +305,7 @@ def test_random_loss_costs_samples_not_grades(lan, percent):
     assert max(r['t'] - r['stamp'] * 1e-9 for r in arrays[first:]) < DEFAULTS['stale_timeout']
     # The acceleration against the monitor fed everything (host a heard the whole stream).
     reference = _core_reference(probe_a.of('joint_states'), probe_a.of('motor_states'))
-    pairs = [(_live(r)[1], reference[r['stamp']][1]) for r in arrays[first + 20:]
+    pairs = [(_live(r)[1], reference[r['stamp']][1]) for r in _heard_since(probe_a, probe_b, 0.6)
              if r['stamp'] in reference]
     assert len(pairs) >= 400
     error = _relative_rms(*zip(*pairs))

@@ -46,8 +46,12 @@ def test_stability_reports_every_joint_with_all_keys(start_node, listener):
     assert most_common_step_ns(arrays) == 100_000_000
     robot = load_robot_params()
     joint_stamps = {(m.header.stamp.sec, m.header.stamp.nanosec) for _, m in joints}
-    graded = [m for _, m in arrays if _graded(m)]
-    assert graded
+    # Stamped from the first joint state this listener heard on (it may match the simulator
+    # after the monitor does).
+    first = min(joint_stamps)
+    graded = [m for _, m in arrays if _graded(m)
+              and (m.header.stamp.sec, m.header.stamp.nanosec) >= first]
+    assert len(graded) >= 10
     for array in graded:
         assert [s.name for s in array.status] == list(robot.joint_names)
         assert (array.header.stamp.sec, array.header.stamp.nanosec) in joint_stamps
@@ -121,7 +125,9 @@ def test_rate_zero_gives_one_array_per_joint_state(start_node, listener, tmp_pat
     # by one joint-state period (a watchdog array repeats the newest stamp: step 0).
     joint_stamps = {stamp_ns(m) for _, m in joints}
     graded = [(t, a) for t, a in arrays if _graded(a)]
-    assert all(stamp_ns(a) in joint_stamps for _, a in graded[:-5])
+    # From the first joint state heard after the clear on (arrays before answer earlier ones).
+    heard = [a for _, a in graded[:-5] if stamp_ns(a) >= min(joint_stamps)]
+    assert len(heard) >= 100 and all(stamp_ns(a) in joint_stamps for a in heard)
     assert most_common_step_ns(graded) == 10_000_000
 
 
