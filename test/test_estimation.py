@@ -59,7 +59,9 @@ def test_a_signal_with_exactly_polyorder_plus_two_valid_samples_is_fitted():
     np.testing.assert_allclose(fit.estimate(1), [3.0, 7.0, nan], rtol=1e-9)
 
 
-def test_weights_are_solved_once_per_pattern_and_the_cache_is_bounded(monkeypatch):
+@pytest.fixture
+def systems_solved(monkeypatch):
+    """Return f(fit, stamps, ends): the linear systems solved evaluating 4-sample windows."""
     solved = []
     solve = np.linalg.solve
 
@@ -67,43 +69,37 @@ def test_weights_are_solved_once_per_pattern_and_the_cache_is_bounded(monkeypatc
         solved.append(a.shape[0])                   # the systems solved in one call
         return solve(a, b)
     monkeypatch.setattr(np.linalg, 'solve', counting_solve)
+
+    def count(fit, stamps, ends):
+        solved.clear()
+        ends = np.asarray(ends)
+        estimates = fit.evaluate(stamps, np.ones((stamps.size, 1)), ends - 3, ends)
+        assert estimates == pytest.approx(0.0, abs=1e-9)       # a constant: slope 0
+        return sum(solved)
+    return count
+
+
+def test_weights_are_solved_once_per_pattern_and_the_cache_is_bounded(systems_solved):
     # Steps growing by 1 ms: every window of 4 samples is a pattern of relative stamps of its
     # own.
     stamps = T0 + np.cumsum(np.arange(9, 19, dtype=np.int64)) * MS
-    values = np.ones((stamps.size, 1))
     fit = LocalPolynomial(1000 * MS, 1, 1, cache_size=4)
-
-    def systems_solved(ends):
-        solved.clear()
-        ends = np.asarray(ends)
-        assert fit.evaluate(stamps, values, ends - 3, ends) == pytest.approx(0.0, abs=1e-9)
-        return sum(solved)
-    assert systems_solved([3, 4, 5, 6]) == 4        # four new patterns, solved at once ...
-    assert systems_solved([6, 3, 5, 4]) == 0        # ... and kept: the cache holds 4
-    assert systems_solved([7]) == 1                 # a fifth empties the full cache
-    assert systems_solved([3]) == 1                 # so an old one is solved again
-    assert systems_solved([7, 3]) == 0
-    assert systems_solved([4, 5]) == 2              # 2 + 2: full, not over: nothing dropped
-    assert systems_solved([7, 3, 4, 5]) == 0
+    assert systems_solved(fit, stamps, [3, 4, 5, 6]) == 4   # four new patterns at once ...
+    assert systems_solved(fit, stamps, [6, 3, 5, 4]) == 0   # ... and kept: the cache holds 4
+    assert systems_solved(fit, stamps, [7]) == 1            # a fifth empties the full cache
+    assert systems_solved(fit, stamps, [3]) == 1            # so an old one is solved again
+    assert systems_solved(fit, stamps, [7, 3]) == 0
+    assert systems_solved(fit, stamps, [4, 5]) == 2         # 2 + 2: full, not over: kept
+    assert systems_solved(fit, stamps, [7, 3, 4, 5]) == 0
 
 
-def test_the_default_cache_holds_64_patterns(monkeypatch):
-    solved = []
-    solve = np.linalg.solve
-
-    def counting_solve(a, b):
-        solved.append(a.shape[0])
-        return solve(a, b)
-    monkeypatch.setattr(np.linalg, 'solve', counting_solve)
+def test_the_default_cache_holds_64_patterns(systems_solved):
     stamps = T0 + np.cumsum(np.arange(9, 78, dtype=np.int64)) * MS     # 69 samples
-    values = np.ones((stamps.size, 1))
     for patterns, again in ((64, 0), (65, 65)):        # more than fit at once: none is kept
         fit = LocalPolynomial(1000 * MS, 1, 1)
         ends = np.arange(3, 3 + patterns)
-        for expected in (patterns, again):
-            solved.clear()
-            fit.evaluate(stamps, values, ends - 3, ends)
-            assert sum(solved) == expected
+        assert systems_solved(fit, stamps, ends) == patterns
+        assert systems_solved(fit, stamps, ends) == again
 
 
 def test_too_few_samples_give_nan_not_an_exception():
