@@ -390,19 +390,27 @@ def test_reliable_stability_loses_nothing_across_a_lossy_link(lan):
     far = net.probe('a', 'stability:stability')
     net.node('a', 'sim_node')
     monitor = net.node('b', 'monitor_node', '-p', 'stability_rate_hz:=50.0')
-    _wait(lambda: len(far.of('stability')) >= 300, STARTUP_TIMEOUT_S, '300 arrays on host a')
+
+    def since_both_heard():
+        # Both probes are reliable subscribers, matched to the monitor at their own times
+        # (discovery over the lossy link takes a while, on either host): compare from the first
+        # array both heard.
+        near_arrays = [(r['stamp'], tuple(r['level'])) for r in near.of('stability')]
+        far_arrays = [(r['stamp'], tuple(r['level'])) for r in far.of('stability')]
+        if not near_arrays or not far_arrays:
+            return [], []
+        first = max(near_arrays[0][0], far_arrays[0][0])
+        return ([a for a in near_arrays if a[0] >= first],
+                [a for a in far_arrays if a[0] >= first])
+
+    _wait(lambda: len(since_both_heard()[1]) >= 300, STARTUP_TIMEOUT_S,
+          '300 arrays on host a since both probes heard the monitor')
     assert monitor.stop() == 0
     time.sleep(2.0)                                     # retransmissions land
-    near_arrays = [(r['stamp'], tuple(r['level'])) for r in near.of('stability')]
-    far_arrays = [(r['stamp'], tuple(r['level'])) for r in far.of('stability')]
-    # Both probes are reliable subscribers, matched to the monitor at their own times (discovery
-    # over the lossy link takes a while): from the first array both heard, every array the
-    # monitor published (its own host hears them over loopback) arrived across the link, in
-    # order.
-    first = max(near_arrays[0][0], far_arrays[0][0])
-    near_arrays = [a for a in near_arrays if a[0] >= first]
-    far_arrays = [a for a in far_arrays if a[0] >= first]
-    assert len(far_arrays) >= 200
+    near_arrays, far_arrays = since_both_heard()
+    # Every array the monitor published (its own host hears them over loopback) arrived across
+    # the link, in order.
+    assert len(far_arrays) >= 300
     assert far_arrays == near_arrays
     print(f'\nreliable /stability across 5 % loss: {len(far_arrays)} of '
           f'{len(near_arrays)} arrays arrived')
