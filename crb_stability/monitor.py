@@ -222,8 +222,7 @@ class _BlockState(NamedTuple):
         """
         before = counts - 1                     # -1: none of the block's rows yet
         rows = self.rows
-        graded = self.newest_graded[before] if before.min() >= 0 else np.where(
-            before[:, None] >= 0, self.newest_graded[np.maximum(before, 0)], -1)
+        graded = np.where(before[:, None] >= 0, self.newest_graded[np.maximum(before, 0)], -1)
         present = np.where(before[:, None] >= 0, self.newest_present[np.maximum(before, 0)], -1)
         normal = np.where(before >= 0, self.newest_normal[np.maximum(before, 0)], -1)
         joints = np.arange(graded.shape[1])
@@ -373,7 +372,7 @@ class StabilityMonitor:
         self._layouts[names] = layout
         return layout
 
-    def _count(self, reason, count=1):
+    def _count(self, reason, count):
         self.rejected[reason] += int(count)
 
     def _scatter(self, messages, use_velocity, need_effort):
@@ -813,7 +812,7 @@ class StabilityMonitor:
         estimate = np.full((K, n), np.nan)
         have = newest >= 0
         if have.any():
-            ends = newest if have.all() else newest[have]
+            ends = newest[have]
             history = self._history
             starts = history.windows(ends)
             fits = self._velocity_fit.evaluate(history.stamps_ns, history.values['velocity'],

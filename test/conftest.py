@@ -19,6 +19,15 @@ os.environ['PYTHONPATH'] = os.pathsep.join(
     [str(PACKAGE_ROOT)] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p])
 os.environ['PYTHONUNBUFFERED'] = '1'
 
+# Under mutation testing (make mutation: mutmut forks its workers, so it is imported) a failing
+# example is enough: Hypothesis need not shrink it, and the fastest tests run first, so a killed
+# mutant costs the least (mutmut stops at the first failure). What a test checks is unchanged.
+UNDER_MUTMUT = 'mutmut' in sys.modules
+if UNDER_MUTMUT:
+    from hypothesis import Phase, settings
+    settings.register_profile('mutation', phases=[Phase.explicit, Phase.reuse, Phase.generate])
+    settings.load_profile('mutation')
+
 
 def stamp_ns(msg):
     """Return ``msg.header.stamp`` as integer nanoseconds."""
@@ -174,3 +183,12 @@ class Listener:
         request.parameters = [Parameter(name, value=value).to_parameter_msg()
                               for name, value in values.items()]
         return self.call(SetParameters, f'{node_name}/set_parameters', request).results
+
+
+def pytest_collection_modifyitems(items):
+    """Under mutmut, run the tests fastest first (durations from mutmut's statistics run)."""
+    stats = Path('mutmut-stats.json')
+    if UNDER_MUTMUT and stats.exists():
+        import json
+        duration = json.loads(stats.read_text()).get('duration_by_test', {})
+        items.sort(key=lambda item: duration.get(item.nodeid, 0.0))

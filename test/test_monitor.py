@@ -5,8 +5,8 @@ from pathlib import Path
 
 from crb_stability.cdr import JointStateDecoder
 from crb_stability.fuzzy import StabilityClassifier
-from crb_stability.monitor import (batch_of, Messages, MONITOR_PARAMETERS, MonitorSettings,
-                                   REJECTION_REASONS, StabilityMonitor)
+from crb_stability.monitor import (_round_up, batch_of, Messages, MONITOR_PARAMETERS,
+                                   MonitorSettings, REJECTION_REASONS, StabilityMonitor)
 from crb_stability.params import (ArmParams, ParameterError, read_params_file, resolve,
                                   RobotParams)
 from crb_stability.recording import serializer, Stream
@@ -55,7 +55,8 @@ def feed(monitor, steps, start=T0, beta=0.01, accel=2.0, names=NAMES, per_state=
 
 def test_valid_stream_is_graded_from_estimates(classifier):
     monitor = make_monitor(classifier)
-    end, _ = feed(monitor, 50)
+    end, results = feed(monitor, 50)
+    assert not any(len(r) for r in results)          # graded only when asked
     a = monitor.assess(end)
     assert a.valid.all()
     np.testing.assert_allclose(a.acceleration[0], 2.0 * LENGTH, rtol=1e-6)
@@ -65,7 +66,8 @@ def test_valid_stream_is_graded_from_estimates(classifier):
     # the rules "low low low" and "low low medium" both conclude medium.
     assert a.grade[0].tolist() == ['medium'] * 6
     assert a.stamp_ns[0] == end - DT
-    assert monitor.accepted == {'joint_states': 50, 'motor_states': 50}
+    assert a.requested.dtype == bool and a.requested.tolist() == [True]
+    assert monitor.received == monitor.accepted == {'joint_states': 50, 'motor_states': 50}
     assert sum(monitor.rejected.values()) == 0
     assert monitor.pairings == {'paired_exact': 50, 'paired_approximate': 0}
 
@@ -162,6 +164,9 @@ def test_non_finite_joint_is_skipped_others_used(classifier):
     a = monitor.assess(end + 149 * DT)
     assert monitor.rejected['non_finite'] == 150
     assert a.valid[0].tolist() == [True, True, False, True, True, True]
+    # Its last valid sample is the one before the NaNs: arrived 1 ms after its stamp, 1.5 s
+    # before the stamp (and arrival) of the assessed one.
+    assert a.age[0, 2] == pytest.approx(1.499) and a.age[0, [0, 1, 3, 4, 5]].max() < 1e-9
 
 
 def test_unknown_joints_are_ignored_missing_ones_go_stale(classifier):
@@ -292,6 +297,14 @@ def test_window_advice_for_a_slow_velocity_stream(classifier):
     assert 'set estimation_window to at least 0.7 s' in advice.message(0.1)
 
 
+@pytest.mark.parametrize('value, rounded', [
+    (0.7, 0.7), (0.4305, 0.44), (0.0123, 0.013), (12.3, 13.0), (0.099, 0.099),
+    (0.07 * (1 + 1e-12), 0.07),     # float noise is not rounded up to the next digit
+])
+def test_the_suggested_window_is_rounded_up_to_two_significant_digits(value, rounded):
+    assert _round_up(value) == rounded
+
+
 # ---- dual encoders: pairing by stamp -------------------------------------------------------
 
 def _pair_monitor(classifier):
@@ -384,48 +397,136 @@ def test_nothing_near_in_stamp_means_no_motor_state(classifier):
     assert monitor.rejected['no_motor_state'] == 1
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.lists(st.tuples(st.integers(0, 40), st.integers(0, 45)), min_size=20, max_size=60))
-def test_any_arrival_order_gives_the_deflection_of_the_same_stamp(delays):
-    """
-    Interleaved topics, motor states reordered: each message arrives up to 45 ms late.
+def _late_partner(classifier, motor_stamp, motor_arrival):
+    """Settle a joint state (link 0.5) 100 ms after the primed ones with one motor state (0.2)."""
+    monitor = _pair_monitor(classifier)
+    stamp = _prime(monitor) + 90 * MS            # the primed motor states are 100 ms older
+    arrival = stamp + MS
+    if motor_arrival < arrival:
+        monitor.process(motor_states=one(_motor(stamp + motor_stamp, 0.2),
+                                         arrival + motor_arrival), now_ns=arrival + motor_arrival)
+    monitor.process(joint_states=one(_joint(stamp, 0.5), arrival), now_ns=arrival)
+    if motor_arrival >= arrival:
+        monitor.process(motor_states=one(_motor(stamp + motor_stamp, 0.2), motor_arrival),
+                        now_ns=motor_arrival)
+    a = monitor.process(now_ns=arrival + 50 * MS, assess_each=True)
+    assert len(a) == 1 and monitor.pending == 0
+    return monitor, a
 
-    Joint states keep their order (as DDS delivers one writer's samples; a reordered joint
-    state is dropped, tested above); motor states may come in any order.
-    """
-    classifier = StabilityClassifier.default()
-    monitor = make_monitor(classifier)
-    rng = np.random.default_rng(len(delays))
-    link = rng.normal(size=(len(delays), 6))
-    motor = rng.normal(size=(len(delays), 6))
-    events = []
-    joint_arrival = 0
-    for k, (joint_delay, motor_delay) in enumerate(delays):
-        stamp = T0 + k * DT
-        joint_arrival = max(stamp + joint_delay * MS, joint_arrival + 1)
-        events.append((joint_arrival, 1, k))
-        events.append((stamp + motor_delay * MS, 0, k))
-    events.sort()
-    results = []
-    for arrival, is_joint, k in events:
-        stamp = T0 + k * DT
-        if is_joint:
-            block = {'joint_states': one((stamp, NAMES, link[k], np.zeros(6), []), arrival)}
-        else:
-            block = {'motor_states': one((stamp, NAMES, motor[k], [], []), arrival)}
-        results.append(monitor.process(now_ns=arrival, assess_each=True, **block))
-    a = [r for r in results if len(r)]
-    deflection = np.concatenate([r.deflection for r in a])
-    stamps = np.concatenate([r.stamp_ns for r in a])
-    order = (stamps - T0) // DT
-    np.testing.assert_allclose(deflection, np.abs(link[order] - motor[order]) * LENGTH,
+
+@pytest.mark.parametrize('motor_stamp', [-50 * MS, 50 * MS])
+def test_the_nearest_motor_state_may_be_exactly_the_maximum_age_away_in_stamp(
+        classifier, motor_stamp):
+    monitor, a = _late_partner(classifier, motor_stamp, motor_arrival=0)
+    assert monitor.pairings['paired_approximate'] == 1
+    np.testing.assert_allclose(a.deflection[0], 0.3 * LENGTH, rtol=1e-12)
+
+
+@pytest.mark.parametrize('motor_stamp', [-50 * MS - 1, 50 * MS + 1])
+def test_a_motor_state_farther_than_the_maximum_age_in_stamp_does_not_pair(
+        classifier, motor_stamp):
+    monitor, _ = _late_partner(classifier, motor_stamp, motor_arrival=0)
+    assert monitor.rejected['no_motor_state'] == 1
+    assert monitor.pairings['paired_approximate'] == 0
+
+
+@pytest.mark.parametrize('arrived, pairs', [
+    (-500 * MS, True), (-500 * MS - 1, False),     # max_sample_gap before the joint state
+])
+def test_candidates_arrived_at_most_max_sample_gap_before_the_joint_state(
+        classifier, arrived, pairs):
+    monitor, _ = _late_partner(classifier, 3 * MS, motor_arrival=arrived)
+    assert monitor.pairings['paired_approximate'] == int(pairs)
+    assert monitor.rejected['no_motor_state'] == int(not pairs)
+
+
+def test_a_candidate_arriving_exactly_at_the_deadline_pairs(classifier):
+    monitor = _pair_monitor(classifier)
+    stamp = _prime(monitor) + 90 * MS
+    arrival = stamp + MS
+    monitor.process(joint_states=one(_joint(stamp, 0.5), arrival), now_ns=arrival)
+    deadline = arrival + 50 * MS
+    a = monitor.process(motor_states=one(_motor(stamp + 3 * MS, 0.2), deadline),
+                        now_ns=deadline, assess_each=True)
+    assert monitor.pairings['paired_approximate'] == 1 and len(a) == 1
+    np.testing.assert_allclose(a.deflection[0], 0.3 * LENGTH, rtol=1e-12)
+
+
+def test_assess_settles_joint_states_that_waited_the_maximum_age(classifier):
+    monitor = _pair_monitor(classifier)
+    stamp = _prime(monitor)
+    arrival = stamp + MS
+    monitor.process(joint_states=one(_joint(stamp, 0.5), arrival), now_ns=arrival)
+    assert monitor.pending == 1
+    a = monitor.assess(arrival + 50 * MS)
+    assert monitor.pending == 0 and monitor.pairings['paired_approximate'] == 1
+    assert a.stamp_ns[0] == stamp
+
+
+GAP = 500 * MS          # max_sample_gap
+
+
+@pytest.mark.parametrize('blocks, dropped', [
+    # (stamps after T0 in ms, arrival after T0 in ns) per block of motor states
+    ([([0], 0), ([0], MS)], 1),                              # the newest stamp again
+    ([([0, 0], 0)], 1),                                      # twice in one block
+    ([([0], 0), ([10, 20, 20], MS)], 1),                     # twice in a newer block
+    ([([0, 10, 20], 0), ([10], MS)], 1),                     # an older stamp again, reordered
+    ([([0, 10, 20], 0), ([20, 15], MS)], 1),                 # the newest again, with an older
+    ([([0, 10], 0), ([5, 10], GAP)], 1),                     # exactly max_sample_gap later
+    ([([0, 10], 0), ([5, 10], GAP + 1)], 0),                 # later: a restarted publisher
+    ([([0, 10], 0), ([10], GAP + 1), ([10], GAP + 2)], 1),   # came twice, then again
+])
+def test_a_motor_state_repeating_a_recent_stamp_is_dropped(classifier, blocks, dropped):
+    monitor = _pair_monitor(classifier)
+    count = 0
+    for stamps, arrival in blocks:
+        block = batch_of([_motor(T0 + stamp * MS, 0.0) for stamp in stamps])
+        monitor.process(motor_states=Messages(block, np.full(len(stamps), T0 + arrival)),
+                        now_ns=T0 + arrival)
+        count += len(stamps)
+    assert monitor.rejected['stamp_not_increasing'] == dropped
+    assert monitor.accepted['motor_states'] == count - dropped
+    assert monitor.received['motor_states'] == count
+
+
+def test_motor_states_with_bad_values_are_counted_per_message(classifier):
+    monitor = _pair_monitor(classifier)
+    stamp = _prime(monitor)
+    nan_two, nan_one, good = np.zeros(6), np.zeros(6), np.full(6, 0.1)
+    nan_two[[2, 3]] = np.nan, np.inf
+    nan_one[0] = np.nan
+    extra = NAMES + ('gripper',)
+    block = batch_of([(stamp, NAMES, nan_two, [], []), (stamp + DT, NAMES, nan_one, [], []),
+                      (stamp + 2 * DT, NAMES[:5], good[:5], [], []),     # joint_6 absent
+                      (stamp + 3 * DT, extra, np.zeros(7), [], []),
+                      (stamp + 4 * DT, extra, np.zeros(7), [], [])])
+    monitor.process(motor_states=Messages(block, np.full(5, stamp)), now_ns=stamp)
+    assert monitor.rejected['non_finite'] == 2          # messages, not values; absent is fine
+    assert monitor.rejected['unknown_joint'] == 2
+    assert monitor.accepted['motor_states'] == 15
+    # The NaN joints of a motor state do not update their deflection (0 from the primed
+    # states); its other joints do.
+    a = monitor.process(joint_states=one(_joint(stamp, 0.5), stamp), now_ns=stamp,
+                        assess_each=True)
+    np.testing.assert_allclose(a.deflection[0], np.where(np.isfinite(nan_two), 0.5, 0.0) * LENGTH,
                                rtol=1e-12)
-    assert monitor.pairings['paired_exact'] == len(delays)
-    # Joint states are used in order, each at most motor_state_max_age after it arrived.
-    arrivals = {k: arrival for arrival, is_joint, k in events if is_joint}
-    used_at = np.concatenate([r.now_ns for r in a])
-    assert list(order) == sorted(order)
-    assert all(0 <= used_at[i] - arrivals[k] <= 50 * MS for i, k in enumerate(order))
+
+
+def test_from_values_applies_the_joint_scales(classifier):
+    scales = {'acceleration': 0.1, 'moment_of_inertia': 0.02, 'deflection': 0.2}
+    values = resolve(dict(DEFAULTS, **{f'fuzzy.{name}.joint_scale': [scale] * 6
+                                       for name, scale in scales.items()}), MONITOR_PARAMETERS)
+    monitor = StabilityMonitor.from_values(values)
+    end, _ = feed(monitor, 40, beta=0.02, accel=4.0)
+    a = monitor.assess(end)
+    # The fuzzy system saw each input divided by its scale; the reported values are unscaled.
+    expected = classifier.evaluate(a.acceleration / 0.1, a.moment_of_inertia / 0.02,
+                                   a.deflection / 0.2)
+    np.testing.assert_allclose(a.score, expected.score, rtol=1e-12)
+    np.testing.assert_allclose(a.acceleration[0], 4.0 * LENGTH, rtol=1e-6)
+    unscaled = classifier.evaluate(a.acceleration, a.moment_of_inertia, a.deflection)
+    assert np.abs(unscaled.score - a.score).max() > 0.1
 
 
 # ---- the same result however the stream is cut into blocks ------------------------------
@@ -462,10 +563,13 @@ def _faulty_stream(rng, steps=400):
 
 
 def _run_blocks(classifier, joint_messages, motor_messages, cuts, **settings):
+    """Feed the stream cut at ``cuts``: an assessment per joint state used and every 25 ms."""
     monitor = make_monitor(classifier, frozen_timeout=0.2, **settings)
     events = sorted([(a, 0, m) for m, a in motor_messages]
                     + [(a, 1, m) for m, a in joint_messages], key=lambda e: (e[0], e[1]))
     bounds = [0] + sorted(set(cuts)) + [len(events)]
+    ticks = np.arange(events[0][0] - 30 * MS, events[-1][0] + 100 * MS, 25 * MS)
+    previous = -np.inf
     results = []
     for start, stop in zip(bounds, bounds[1:]):
         part = events[start:stop]
@@ -479,7 +583,10 @@ def _run_blocks(classifier, joint_messages, motor_messages, cuts, **settings):
                                         np.array([a for _, a in chosen], dtype=np.int64))
         # Up to just before the last arrival: the next block may hold one of the same time.
         now = part[-1][0] - 1 if stop < len(events) else part[-1][0] + 100 * MS
-        results.append(monitor.process(now_ns=now, assess_each=True, **blocks))
+        assess_at = ticks[(ticks > previous) & (ticks <= now)]
+        previous = now
+        results.append(monitor.process(now_ns=now, assess_each=True, assess_at=assess_at,
+                                       **blocks))
     return monitor, results
 
 
@@ -497,13 +604,17 @@ def test_any_cut_into_blocks_gives_the_same_result(seed, cuts):
     assert one_by_one.rejected == blocks.rejected and one_by_one.pairings == blocks.pairings
     assert one_by_one.accepted == blocks.accepted
     assert one_by_one.rejected['frozen'] > 0 and one_by_one.rejected['no_motor_state'] > 0
-    a = [np.concatenate([getattr(r, f) for r in single if len(r)]) for f in
-         ('valid', 'grade', 'acceleration', 'deflection', 'score', 'stamp_ns', 'now_ns')]
-    b = [np.concatenate([getattr(r, f) for r in cut if len(r)]) for f in
-         ('valid', 'grade', 'acceleration', 'deflection', 'score', 'stamp_ns', 'now_ns')]
-    for x, y in zip(a[:4] + a[5:], b[:4] + b[5:]):
-        np.testing.assert_array_equal(x, y)
-    np.testing.assert_allclose(a[4], b[4], rtol=0, atol=1e-12)       # fuzzy: summation order
+    fields = ('valid', 'grade', 'acceleration', 'deflection', 'moment_of_inertia', 'index',
+              'age', 'frozen_for', 'stamp_ns', 'now_ns', 'requested')
+    a, b = ({f: np.concatenate([getattr(r, f) for r in run if len(r)])
+             for f in fields + ('score',)} for run in (single, cut))
+    for f in fields:
+        np.testing.assert_array_equal(a[f], b[f], err_msg=f)
+    np.testing.assert_allclose(a['score'], b['score'], rtol=0, atol=1e-12)   # summation order
+    # One assessment at each requested instant (every 25 ms), before, between and after the
+    # states used.
+    ticks = a['now_ns'][a['requested']]
+    assert ticks.size > 200 and np.all(np.diff(ticks) == 25 * MS)
 
 
 # ---- frozen sources -------------------------------------------------------------------------
