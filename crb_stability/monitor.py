@@ -294,7 +294,7 @@ class StabilityMonitor:
         self._last_ready = NEVER
         # Frozen detection: the previous admitted message's values and when they last changed.
         self._previous = None                    # (present, position, velocity, effort)
-        self._unchanged_since = None
+        self._unchanged_since = 0                # (the first message sets it: it changed)
         # Per joint, as of the newest used joint state.
         self._deflection_angle = np.full(n, np.nan)     # beta [rad] of the last valid sample
         self._last_valid_arrival = np.full(n, NEVER)
@@ -573,13 +573,10 @@ class StabilityMonitor:
         """Return, per admitted message, NaN or for how long [s] its values have been frozen."""
         k = stamps.size
         if self._frozen_ns <= 0:
-            self._previous = None
             return np.full(k, np.nan)
-        if self._previous is None:
-            previous = (np.zeros((1,) + present.shape[1:], dtype=bool),
-                        *(np.zeros((1,) + present.shape[1:]),) * 3)
-        else:
-            previous = self._previous
+        # The very first message has nothing before it (its own values stand in; it is not
+        # unchanged, below).
+        previous = self._previous or tuple(v[:1] for v in (present, position, velocity, effort))
         # Each message against the one before it (the first against the previous block's last).
         earlier = (previous if k == 1 else
                    tuple(np.concatenate([p, v[:-1]]) for p, v in zip(
@@ -587,15 +584,13 @@ class StabilityMonitor:
         equal = ((position.view(np.int64) == earlier[1].view(np.int64))        # bit patterns
                  & (velocity.view(np.int64) == earlier[2].view(np.int64))
                  & (effort.view(np.int64) == earlier[3].view(np.int64)))
-        unchanged = ((equal | ~present).all(axis=1) & (present <= earlier[0]).all(axis=1)
-                     & present.any(axis=1))
+        unchanged = (equal | ~present).all(axis=1) & (present <= earlier[0]).all(axis=1)
         if self._previous is None:
             unchanged[0] = False
         # When the values last changed: the stamp of the newest message at or before each that
         # changed (by position in the stream: stamps may jump back at a restart).
         changed = np.maximum.accumulate(np.where(~unchanged, np.arange(k), -1))
-        since = np.where(changed >= 0, stamps[np.maximum(changed, 0)],
-                         self._unchanged_since if self._unchanged_since is not None else 0)
+        since = np.where(changed >= 0, stamps[np.maximum(changed, 0)], self._unchanged_since)
         self._previous = (present[-1:], position[-1:], velocity[-1:], effort[-1:])
         self._unchanged_since = int(since[-1])
         frozen = unchanged & (stamps - since >= self._frozen_ns)

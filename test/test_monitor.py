@@ -112,6 +112,25 @@ def test_bytes_that_are_no_joint_state_count_as_malformed(classifier):
     assert monitor.accepted['joint_states'] == 1
 
 
+def test_batch_of_builds_what_the_decoder_gives_for_the_same_messages():
+    _, serialize = serializer('mcap')
+    messages = [(T0, NAMES, np.arange(6.0), np.ones(6), []),
+                (T0 + DT, NAMES[:3], [0, 1, 2], [], [3, 4, 5]),     # integers in
+                (T0 + 2 * DT, NAMES, np.arange(6.0) + 1, np.zeros(6), [])]
+    built = batch_of(messages)
+    decoded = JointStateDecoder().decode([bytes(serialize(*m)) for m in messages])
+    for field in ('stamp_ns', 'malformed'):
+        x, y = getattr(built, field), getattr(decoded, field)
+        assert x.dtype == y.dtype and x.tolist() == y.tolist()
+    assert built.errors == decoded.errors == {}
+    assert len(built.groups) == len(decoded.groups) == 2
+    for x, y in zip(built.groups, decoded.groups):
+        assert x.names == y.names
+        for a, b in zip(x[1:], y[1:]):
+            assert a.dtype == b.dtype and a.shape == b.shape
+            np.testing.assert_array_equal(a, b)
+
+
 def test_positions_only_messages_are_accepted(classifier):
     monitor = make_monitor(classifier, deflection_source='model')
     monitor.process(joint_states=one((T0, NAMES, np.zeros(6), [], []), T0), now_ns=T0)
@@ -297,6 +316,28 @@ def test_window_advice_for_a_slow_velocity_stream(classifier):
     assert 'set estimation_window to at least 0.7 s' in advice.message(0.1)
 
 
+@pytest.mark.parametrize('samples, advised', [(3, False), (4, True)])
+def test_window_advice_needs_four_samples_to_tell_the_rate(classifier, samples, advised):
+    monitor = make_monitor(classifier, deflection_source='model')
+    for k in range(samples):
+        stamp = T0 + k * 200 * MS
+        monitor.process(joint_states=one((stamp, NAMES, np.zeros(6), np.zeros(6), []), stamp),
+                        now_ns=stamp)
+    assert (monitor.window_advice is not None) == advised
+
+
+def test_window_advice_takes_the_median_of_the_last_15_intervals(classifier):
+    monitor = make_monitor(classifier, deflection_source='model')
+    intervals = [300] * 8 + [100] * 8 + [300] * 7            # ms; the last 15: 8 x 100 ms
+    stamp = T0
+    for k, interval in enumerate([0] + intervals):
+        stamp += interval * MS
+        monitor.process(joint_states=one((stamp, NAMES, np.zeros(6), np.full(6, 0.1 * k), []),
+                                         stamp), now_ns=stamp)
+    assert monitor.window_advice.observed_rate_hz == pytest.approx(10.0)
+    assert monitor.window_advice.suggested_window_s == 0.35   # 3.5 intervals of 0.1 s
+
+
 @pytest.mark.parametrize('value, rounded', [
     (0.7, 0.7), (0.4305, 0.44), (0.0123, 0.013), (12.3, 13.0), (0.099, 0.099),
     (0.07 * (1 + 1e-12), 0.07),     # float noise is not rounded up to the next digit
@@ -370,6 +411,42 @@ def test_without_its_own_motor_state_the_nearest_one_after_the_maximum_age(class
     assert len(a) == 1 and a.now_ns[0] == arrival + 50 * MS
     np.testing.assert_allclose(a.deflection[0], 0.4 * LENGTH, rtol=1e-12)   # |0.5 - 0.1|
     assert monitor.pairings == {'paired_exact': 10, 'paired_approximate': 1}
+
+
+@pytest.mark.parametrize('arrived', [-500 * MS, 50 * MS])    # max_sample_gap before, max age after
+def test_its_own_motor_state_pairs_exactly_at_the_ends_of_the_arrival_window(classifier, arrived):
+    monitor = _pair_monitor(classifier)
+    stamp = _prime(monitor) + 590 * MS                        # the primed ones are 600 ms older
+    arrival = stamp + MS
+    events = [(arrival + arrived, 'motor_states', _motor(stamp, 0.2)),
+              (arrival, 'joint_states', _joint(stamp, 0.5))]
+    for at, topic, message in sorted(events, key=lambda e: e[0]):
+        a = monitor.process(now_ns=at, assess_each=True, **{topic: one(message, at)})
+    assert monitor.pairings['paired_exact'] == 11 and len(a) == 1
+    np.testing.assert_allclose(a.deflection[0], 0.3 * LENGTH, rtol=1e-12)
+
+
+def test_a_stamp_that_came_twice_pairs_with_the_copy_that_arrived_in_its_window(classifier):
+    monitor = _pair_monitor(classifier)
+    stamp = _prime(monitor)
+    monitor.process(motor_states=one(_motor(stamp, 9.0), stamp), now_ns=stamp)
+    again = stamp + 500 * MS + 1                              # after max_sample_gap: kept
+    monitor.process(motor_states=one(_motor(stamp, 0.2), again), now_ns=again)
+    arrival = again + 500 * MS                                # the first copy is too old now
+    a = monitor.process(joint_states=one(_joint(stamp, 0.5), arrival), now_ns=arrival,
+                        assess_each=True)
+    assert monitor.rejected['stamp_not_increasing'] == 0 and len(a) == 1
+    assert monitor.pairings['paired_exact'] == 11
+    np.testing.assert_allclose(a.deflection[0], 0.3 * LENGTH, rtol=1e-12)
+
+
+def test_without_any_motor_state_joint_states_are_used_without_deflection(classifier):
+    monitor = _pair_monitor(classifier)
+    monitor.process(joint_states=one(_joint(T0, 0.5), T0), now_ns=T0)
+    a = monitor.process(now_ns=T0 + 50 * MS, assess_each=True)
+    assert len(a) == 1 and monitor.pending == 0 and not a.valid.any()
+    assert monitor.rejected['no_motor_state'] == 1
+    assert monitor.pairings == {'paired_exact': 0, 'paired_approximate': 0}
 
 
 def test_its_own_motor_state_after_the_maximum_age_is_too_late(classifier):
@@ -644,6 +721,61 @@ def test_republished_values_with_fresh_stamps_go_stale_as_frozen(classifier):
     send(91, 0.5)
     assert monitor.assess(T0 + 91 * 33 * MS).valid.all()
     assert monitor.window_advice is None
+
+
+def test_joints_a_moving_message_does_not_name_stay_frozen(classifier):
+    monitor = make_monitor(classifier, deflection_source='model', frozen_timeout=0.2)
+    for k in range(40):                                        # frozen after 0.2 s
+        stamp = T0 + k * DT
+        monitor.process(joint_states=one((stamp, NAMES, np.ones(6), np.ones(6), []), stamp),
+                        now_ns=stamp)
+    stamp += DT                                                # joint_1 alone moves
+    a = monitor.process(joint_states=one((stamp, NAMES[:1], [2.0], [2.0], []), stamp),
+                        now_ns=stamp, assess_each=True)
+    assert np.isnan(a.frozen_for[0, 0]) and np.all(a.frozen_for[0, 1:] >= 0.2)
+
+
+def test_any_positive_frozen_timeout_detects(classifier):
+    monitor = make_monitor(classifier, deflection_source='model', frozen_timeout=1e-9)
+    for k in range(3):
+        stamp = T0 + k * DT
+        monitor.process(joint_states=one((stamp, NAMES, np.ones(6), np.ones(6), []), stamp),
+                        now_ns=stamp)
+    assert monitor.rejected['frozen'] == 2
+
+
+def _frozen_stream(count, start=T0):
+    """Identical joint states every 10 ms (model source)."""
+    return [((start + k * DT, NAMES, np.ones(6), np.ones(6), []), start + k * DT)
+            for k in range(count)]
+
+
+def test_values_frozen_for_exactly_frozen_timeout_are_frozen(classifier):
+    monitor = make_monitor(classifier, deflection_source='model', frozen_timeout=0.2)
+    for message, arrival in _frozen_stream(21):               # the last 0.2 s after the first
+        monitor.process(joint_states=one(message, arrival), now_ns=arrival)
+    assert monitor.rejected['frozen'] == 1
+    assert monitor.assess(arrival).frozen_for[0].tolist() == [0.2] * 6
+
+
+def test_frozen_values_fed_in_blocks_of_two_are_found_as_one_by_one(classifier):
+    moving = [((T0 + k * DT, NAMES, np.full(6, k), np.ones(6), []), T0 + k * DT)
+              for k in range(6)]
+    stream = moving + _frozen_stream(40, T0 + 6 * DT)       # a block starts where it freezes
+    frozen_for = {}
+    for size in (1, 2):
+        monitor = make_monitor(classifier, deflection_source='model', frozen_timeout=0.2)
+        for i in range(0, len(stream), size):
+            part = stream[i:i + size]
+            monitor.process(joint_states=Messages(batch_of([m for m, _ in part]),
+                                                  np.array([a for _, a in part])),
+                            now_ns=part[-1][1])
+            frozen_for[size, i + size - 1] = monitor.assess(part[-1][1]).frozen_for[0, 0]
+        assert monitor.rejected['frozen'] == 20                 # from 0.2 s after the change
+    assert frozen_for[2, 45] == pytest.approx(0.39)
+    for i in range(1, len(stream), 2):
+        assert frozen_for[1, i] == frozen_for[2, i] or np.isnan([frozen_for[1, i],
+                                                                 frozen_for[2, i]]).all()
 
 
 def test_frozen_timeout_zero_disables_the_detection(classifier):
