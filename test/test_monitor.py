@@ -440,6 +440,48 @@ def test_a_stamp_that_came_twice_pairs_with_the_copy_that_arrived_in_its_window(
     np.testing.assert_allclose(a.deflection[0], 0.3 * LENGTH, rtol=1e-12)
 
 
+@pytest.mark.parametrize('first, joint, second, exact, motor', [
+    # arrivals [ms] of two copies of the joint state's stamp (0.1, then 0.2) and of the joint
+    # state, all taken in one block: the copy that arrived in the joint state's window
+    (0, 400, 501, True, 0.1),        # the second arrived after the window
+    (0, 500, 551, True, 0.1),        # the first exactly max_sample_gap before
+    (0, 510, 560, True, 0.2),        # the second exactly motor_state_max_age after
+])
+def test_copies_of_a_stamp_taken_in_one_block_pair_in_the_arrival_window(
+        classifier, first, joint, second, exact, motor):
+    monitor = _pair_monitor(classifier)
+    stamp = _prime(monitor, count=3)
+    t = stamp + 100 * MS
+    copies = batch_of([_motor(stamp, 0.1), _motor(stamp, 0.2)])
+    a = monitor.process(motor_states=Messages(copies, np.array([t + first * MS, t + second * MS])),
+                        joint_states=one(_joint(stamp, 0.5), t + joint * MS),
+                        now_ns=t + second * MS, assess_each=True)
+    assert monitor.rejected['stamp_not_increasing'] == 0 and len(a) == 1
+    assert monitor.pairings['paired_exact'] == 3 + exact
+    np.testing.assert_allclose(a.deflection[0], (0.5 - motor) * LENGTH, rtol=1e-12)
+
+
+def test_joint_states_ready_are_used_before_one_still_waiting(classifier):
+    monitor = _pair_monitor(classifier)
+    stamp = _prime(monitor)
+    joints = batch_of([_joint(stamp, 0.5), _joint(stamp + DT, 0.5), _joint(stamp + 2 * DT, 0.5)])
+    arrival = stamp + 2 * DT
+    a = monitor.process(motor_states=one(_motor(stamp, 0.2), arrival),
+                        joint_states=Messages(joints, np.full(3, arrival)), now_ns=arrival,
+                        assess_each=True)
+    assert len(a) == 1 and a.stamp_ns[0] == stamp and monitor.pending == 2
+
+
+def test_a_flood_of_layouts_keeps_at_most_64(classifier):
+    monitor = make_monitor(classifier)
+    for i in range(130):
+        names = NAMES[:5] + (f'garbage_{i}',)
+        monitor.process(joint_states=one((T0 + i * DT, names, np.zeros(6), np.zeros(6), []),
+                                         T0 + i * DT), now_ns=T0 + i * DT)
+        assert len(monitor._layouts) <= 64
+    assert len(monitor._layouts) == 130 - 128             # cleared when 64 were held, twice
+
+
 def test_without_any_motor_state_joint_states_are_used_without_deflection(classifier):
     monitor = _pair_monitor(classifier)
     monitor.process(joint_states=one(_joint(T0, 0.5), T0), now_ns=T0)
