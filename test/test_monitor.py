@@ -6,7 +6,8 @@ from pathlib import Path
 from crb_stability.cdr import JointStateDecoder
 from crb_stability.fuzzy import StabilityClassifier
 from crb_stability.monitor import (_round_up, batch_of, Messages, MONITOR_PARAMETERS,
-                                   MonitorSettings, REJECTION_REASONS, StabilityMonitor)
+                                   MonitorSettings, MOTOR_HISTORY, REJECTION_REASONS,
+                                   StabilityMonitor)
 from crb_stability.params import (ArmParams, ParameterError, read_params_file, resolve,
                                   RobotParams)
 from crb_stability.recording import serializer, Stream
@@ -89,6 +90,7 @@ def test_before_data_and_after_the_timeout_joints_are_not_valid(classifier):
     ((NAMES, [0.0] * 5, [0.0] * 6, []), 'length_mismatch', 2),
     ((NAMES, [0.0] * 6, [0.0] * 7, []), 'length_mismatch', 1),
     ((NAMES[:5] + ('joint_1',), [0.0] * 6, [0.0] * 6, []), 'duplicate_names', 2),
+    ((NAMES[:5] + ('joint_1',), [0.0] * 5, [0.0] * 6, []), 'length_mismatch', 2),   # first
     ((NAMES[:5] + ('',), [0.0] * 6, [0.0] * 6, []), 'empty_name', 2),
     (((), [], [], []), 'empty_name', 2),
     ((('gripper',), [0.0], [0.0], []), 'no_known_joints', 2),
@@ -133,8 +135,82 @@ def test_batch_of_builds_what_the_decoder_gives_for_the_same_messages():
 
 def test_positions_only_messages_are_accepted(classifier):
     monitor = make_monitor(classifier, deflection_source='model')
-    monitor.process(joint_states=one((T0, NAMES, np.zeros(6), [], []), T0), now_ns=T0)
+    assert not len(monitor.process(joint_states=one((T0, NAMES, np.zeros(6), [], []), T0),
+                                   now_ns=T0))                 # graded only when asked
     assert sum(monitor.rejected.values()) == 0 and monitor.accepted['joint_states'] == 1
+
+
+REVERSED = NAMES[::-1]
+
+
+def test_joints_in_another_order_are_taken_by_name(classifier):
+    stiffness = np.array(DEFAULTS['joint_stiffness'])
+    beta = np.linspace(0.001, 0.006, 6)
+    slopes = np.linspace(1.0, 6.0, 6)                          # link accelerations [rad/s^2]
+    torque = make_monitor(classifier, deflection_source='torque_sensor')
+    positions_only = make_monitor(classifier, deflection_source='model')
+    for k in range(30):
+        stamp = T0 + k * DT
+        t = k * 0.01
+        torque.process(joint_states=one((stamp, REVERSED, np.zeros(6), (slopes * t)[::-1],
+                                         (stiffness * beta)[::-1]), stamp), now_ns=stamp)
+        positions_only.process(joint_states=one((stamp, REVERSED, (0.5 * slopes * t ** 2)[::-1],
+                                                 [], []), stamp), now_ns=stamp)
+    a, b = torque.assess(T0 + 29 * DT), positions_only.assess(T0 + 29 * DT)
+    assert a.valid.all() and b.valid.all()
+    np.testing.assert_allclose(a.deflection[0], beta * LENGTH, rtol=1e-12)
+    np.testing.assert_allclose(a.acceleration[0], slopes * LENGTH, rtol=1e-9)
+    np.testing.assert_allclose(b.acceleration[0], slopes * LENGTH, rtol=1e-6)
+    assert sum(torque.rejected.values()) == sum(positions_only.rejected.values()) == 0
+
+
+def test_a_motor_state_in_another_order_needs_its_positions_only(classifier):
+    monitor = _pair_monitor(classifier)
+    stamp = _prime(monitor)
+    monitor.process(motor_states=one((stamp, REVERSED, np.full(6, 0.2), [0.0] * 5, []), stamp),
+                    now_ns=stamp)
+    a = monitor.process(joint_states=one(_joint(stamp, 0.5), stamp), now_ns=stamp,
+                        assess_each=True)
+    assert sum(monitor.rejected.values()) == 0 and monitor.pairings['paired_exact'] == 11
+    np.testing.assert_allclose(a.deflection[0], 0.3 * LENGTH, rtol=1e-12)
+
+
+@pytest.mark.parametrize('names', [('j',), ('tool', 'j')])   # the fast and the general path
+def test_a_single_joint_arm_is_estimated_from_its_velocity(classifier, names):
+    values = resolve({'joint_names': ['j'], 'link_length': [0.5], 'joint_stiffness': [1000.0],
+                      'inertia_without_payload': [0.1], 'inertia_at_capacity': [0.2],
+                      'deflection_source': 'model'}, MONITOR_PARAMETERS)
+    monitor = StabilityMonitor.from_values(values)
+    for k in range(30):
+        stamp = T0 + k * DT
+        # Velocity rising at 2 rad/s^2; positions constant (their fit would say 0).
+        monitor.process(joint_states=one((stamp, names, np.zeros(len(names)),
+                                          np.full(len(names), 0.02 * k), []), stamp),
+                        now_ns=stamp)
+    a = monitor.assess(T0 + 29 * DT)
+    assert a.valid.all() and a.grade.shape == (1, 1)
+    np.testing.assert_allclose(a.acceleration[0], [2.0 * 0.5], rtol=1e-9)
+
+
+@pytest.mark.parametrize('bad', ['velocity', 'effort'])
+def test_with_the_torque_sensor_a_non_finite_velocity_or_effort_skips_the_joint(classifier, bad):
+    monitor = make_monitor(classifier, deflection_source='torque_sensor')
+    stiffness = np.array(DEFAULTS['joint_stiffness'])
+    for k in range(30):
+        stamp = T0 + k * DT
+        velocity, effort = np.full(6, 0.01 * k), stiffness * 0.01
+        (velocity if bad == 'velocity' else effort)[3] = np.nan
+        monitor.process(joint_states=one((stamp, NAMES, np.zeros(6), velocity, effort), stamp),
+                        now_ns=stamp)
+    assert monitor.rejected['non_finite'] == 30
+    assert monitor.assess(T0 + 29 * DT).valid[0].tolist() == [True] * 3 + [False] + [True] * 2
+
+
+def test_motor_states_are_counted_but_not_used_without_dual_encoders(classifier):
+    monitor = make_monitor(classifier, deflection_source='torque_sensor')
+    monitor.process(motor_states=one(_motor(T0, 0.1), T0), now_ns=T0)
+    monitor.process(motor_states=one(_motor(T0 + DT, 0.1), T0 + DT), now_ns=T0 + DT)
+    assert monitor.received['motor_states'] == 2 and monitor.accepted['motor_states'] == 0
 
 
 def test_repeated_and_backward_stamps_are_rejected(classifier):
@@ -482,6 +558,31 @@ def test_a_flood_of_layouts_keeps_at_most_64(classifier):
     assert len(monitor._layouts) == 130 - 128             # cleared when 64 were held, twice
 
 
+def test_trimming_keeps_the_motor_states_a_joint_state_can_still_pair_with(classifier):
+    monitor = _pair_monitor(classifier)
+    for k in range(64):                    # the 64th triggers a trim at T0 + 630 ms
+        monitor.process(motor_states=one(_motor(T0 + k * DT, 0.01 * k), T0 + k * DT),
+                        now_ns=T0 + k * DT)
+    now = T0 + 63 * DT
+    # The motor state of T0 + 130 ms arrived exactly max_sample_gap before: still a partner.
+    a = monitor.process(joint_states=one(_joint(T0 + 13 * DT, 0.5), now), now_ns=now,
+                        assess_each=True)
+    assert monitor.pairings['paired_exact'] == 1 and len(a) == 1
+    np.testing.assert_allclose(a.deflection[0], (0.5 - 0.13) * LENGTH, rtol=1e-12)
+
+
+def test_more_recent_motor_states_than_the_history_holds_drop_the_oldest(classifier):
+    monitor = _pair_monitor(classifier)
+    count = MOTOR_HISTORY + 616
+    stamps = T0 + 20_000 * np.arange(count)                   # 20 us apart, in one block
+    block = batch_of([_motor(int(stamp), 0.0) for stamp in stamps])
+    monitor.process(motor_states=Messages(block, np.full(count, T0)), now_ns=T0)
+    # The oldest 616 are gone; the newest MOTOR_HISTORY remain.
+    joints = batch_of([_joint(int(stamps[i]), 0.5) for i in (615, 616, count - 1)])
+    monitor.process(joint_states=Messages(joints, np.full(3, T0)), now_ns=T0 + 50 * MS)
+    assert monitor.pairings == {'paired_exact': 2, 'paired_approximate': 1}
+
+
 def test_without_any_motor_state_joint_states_are_used_without_deflection(classifier):
     monitor = _pair_monitor(classifier)
     monitor.process(joint_states=one(_joint(T0, 0.5), T0), now_ns=T0)
@@ -796,7 +897,7 @@ def test_values_frozen_for_exactly_frozen_timeout_are_frozen(classifier):
     monitor = make_monitor(classifier, deflection_source='model', frozen_timeout=0.2)
     for message, arrival in _frozen_stream(21):               # the last 0.2 s after the first
         monitor.process(joint_states=one(message, arrival), now_ns=arrival)
-    assert monitor.rejected['frozen'] == 1
+    assert monitor.rejected['frozen'] == 1 and monitor.accepted['joint_states'] == 20
     assert monitor.assess(arrival).frozen_for[0].tolist() == [0.2] * 6
 
 
