@@ -268,8 +268,7 @@ class StabilityMonitor:
         if settings.deflection_source not in DEFLECTION_SOURCES:
             raise ValueError(f'deflection_source must be one of {DEFLECTION_SOURCES}')
         n = arm.n_joints
-        self.arm = arm
-        self.classifier = classifier
+        self.arm = arm                           # reconfigure compares the joint names
         self.settings = settings
         self.reconfigure(arm, classifier, joint_scale)
         self._index_of = {name: i for i, name in enumerate(arm.joint_names)}

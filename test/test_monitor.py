@@ -77,6 +77,8 @@ def test_before_data_and_after_the_timeout_joints_are_not_valid(classifier):
     monitor = make_monitor(classifier)
     first = monitor.assess(T0)
     assert not first.valid.any() and np.all(first.age == np.inf)
+    assert first.stamp_ns.tolist() == [-1] and monitor.newest_stamp_ns == -1
+    assert monitor.window_advice is None
     end, _ = feed(monitor, 30)
     last_arrival = end - DT + MS
     assert monitor.assess(last_arrival + 1000 * MS).valid.all()    # exactly stale_timeout
@@ -131,6 +133,24 @@ def test_batch_of_builds_what_the_decoder_gives_for_the_same_messages():
         for a, b in zip(x[1:], y[1:]):
             assert a.dtype == b.dtype and a.shape == b.shape
             np.testing.assert_array_equal(a, b)
+
+
+def test_no_assessment_has_the_fields_of_an_assessment_with_none_of_its_instants(classifier):
+    monitor = make_monitor(classifier)
+    empty, one_instant = monitor.process(now_ns=T0), monitor.assess(T0)
+    assert len(empty) == 0 and len(one_instant) == 1
+    for field in one_instant._fields:
+        x, y = getattr(empty, field), getattr(one_instant, field)
+        assert (x.shape, x.dtype) == ((0,) + y.shape[1:], y.dtype), field
+
+
+def test_a_bad_deflection_source_or_new_joint_names_are_refused_by_name(classifier):
+    arm = ArmParams.from_values(DEFAULTS)
+    with pytest.raises(ValueError, match=r"^deflection_source must be one of \('dual_encoder', "):
+        StabilityMonitor(arm, classifier, MonitorSettings(deflection_source='strain_gauge'))
+    other = dataclasses.replace(arm, joint_names=tuple(f'j{i}' for i in range(6)))
+    with pytest.raises(ValueError, match='^joint_names cannot change at runtime$'):
+        make_monitor(classifier).reconfigure(other, classifier)
 
 
 def test_positions_only_messages_are_accepted(classifier):
@@ -696,14 +716,18 @@ GAP = 500 * MS          # max_sample_gap
     ([([0, 10], 0), ([5, 10], GAP)], 1),                     # exactly max_sample_gap later
     ([([0, 10], 0), ([5, 10], GAP + 1)], 0),                 # later: a restarted publisher
     ([([0, 10], 0), ([10], GAP + 1), ([10], GAP + 2)], 1),   # came twice, then again
+    ([([0], 0), ([0, 0], MS)], 2),                           # again, twice in one block
+    ([([0, 0], [0, GAP])], 1),                               # in one block, max_sample_gap apart
+    ([([0, 0], [0, GAP + 1])], 0),                           # ... and later: came twice
+    ([([0, 10, 0], [0, 2 * GAP, 2 * GAP])], 0),              # the one before it is not its copy
 ])
 def test_a_motor_state_repeating_a_recent_stamp_is_dropped(classifier, blocks, dropped):
     monitor = _pair_monitor(classifier)
     count = 0
     for stamps, arrival in blocks:
         block = batch_of([_motor(T0 + stamp * MS, 0.0) for stamp in stamps])
-        monitor.process(motor_states=Messages(block, np.full(len(stamps), T0 + arrival)),
-                        now_ns=T0 + arrival)
+        arrivals = T0 + np.broadcast_to(np.asarray(arrival, dtype=np.int64), (len(stamps),))
+        monitor.process(motor_states=Messages(block, arrivals), now_ns=int(arrivals[-1]))
         count += len(stamps)
     assert monitor.rejected['stamp_not_increasing'] == dropped
     assert monitor.accepted['motor_states'] == count - dropped
@@ -731,6 +755,10 @@ def test_motor_states_with_bad_values_are_counted_per_message(classifier):
                         assess_each=True)
     np.testing.assert_allclose(a.deflection[0], np.where(np.isfinite(nan_two), 0.5, 0.0) * LENGTH,
                                rtol=1e-12)
+    # A reordered one (older than the newest) is checked the same way.
+    monitor.process(motor_states=one((stamp + DT // 2, NAMES, nan_one, [], []), stamp),
+                    now_ns=stamp)
+    assert monitor.rejected['non_finite'] == 3
 
 
 def test_from_values_applies_the_joint_scales(classifier):
@@ -833,6 +861,7 @@ def test_any_cut_into_blocks_gives_the_same_result(seed, cuts):
     np.testing.assert_allclose(a['score'], b['score'], rtol=0, atol=1e-12)   # summation order
     # One assessment at each requested instant (every 25 ms), before, between and after the
     # states used.
+    assert a['requested'].dtype == b['requested'].dtype == bool
     ticks = a['now_ns'][a['requested']]
     assert ticks.size > 200 and np.all(np.diff(ticks) == 25 * MS)
 
@@ -962,9 +991,12 @@ def test_stiffness_is_required_by_the_sources_that_use_it(classifier):
     del values['joint_stiffness']
     for source in ('torque_sensor', 'model'):
         values['deflection_source'] = source
-        with pytest.raises(ParameterError, match='joint_stiffness') as caught:
+        with pytest.raises(ParameterError) as caught:
             StabilityMonitor.from_values(resolve(values, MONITOR_PARAMETERS))
         assert caught.value.name == 'joint_stiffness'
+        assert str(caught.value) == (
+            f"invalid parameter 'joint_stiffness': missing; deflection_source {source} needs "
+            'it (one positive value per joint [N m/rad])')
     values['deflection_source'] = 'dual_encoder'
     assert StabilityMonitor.from_values(resolve(values, MONITOR_PARAMETERS)).arm.n_joints == 7
 
