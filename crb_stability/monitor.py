@@ -212,6 +212,7 @@ class _BlockState(NamedTuple):
     newest_present: np.ndarray  # (u, n) newest row so far naming the joint
     newest_normal: np.ndarray   # (u,) newest unfrozen row so far
     sample_of_row: np.ndarray   # (u,) history index of the newest sample as of each row
+    first_new: int              # history index of the block's first sample (if it adds any)
 
     def at(self, counts, monitor):
         """
@@ -241,10 +242,10 @@ class _BlockState(NamedTuple):
                                   monitor._newest_arrival)
         return arrival, angle, frozen_for, stamp, sample_arrival
 
-    def newest_sample(self, counts, first_new):
+    def newest_sample(self, counts):
         """Return the history index of the newest sample after the first ``counts`` rows."""
         return np.where(counts > 0, self.sample_of_row[np.maximum(counts - 1, 0)],
-                        first_new - 1)
+                        self.first_new - 1)
 
 
 class StabilityMonitor:
@@ -774,7 +775,7 @@ class StabilityMonitor:
         newest_present = np.maximum.accumulate(np.where(rows.present, index, -1), axis=0)
         newest_normal = np.maximum.accumulate(np.where(normal, np.arange(u), -1))
         state = _BlockState(rows, beta, newest_graded, newest_present, newest_normal,
-                            np.cumsum(normal) - 1 + first_new)
+                            np.cumsum(normal) - 1 + first_new, first_new)
         result = (self._grade(state, counts.size, nows, counts, requested)
                   if counts is not None and counts.size else self._nothing)
         self._take_state(state, np.array([u]))
@@ -801,7 +802,7 @@ class StabilityMonitor:
             requested = np.ones(K, dtype=bool)
         else:
             last_arrival, angle, frozen_for, stamp_rows, sample_arrival = state.at(counts, self)
-            newest = state.newest_sample(counts, self._history.first_new)
+            newest = state.newest_sample(counts)
         # The fits at the newest sample as of each assessment.
         estimate = np.full((K, n), np.nan)
         have = newest >= 0

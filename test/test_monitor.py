@@ -11,7 +11,7 @@ from crb_stability.monitor import (_round_up, batch_of, Messages, MONITOR_PARAME
 from crb_stability.params import (ArmParams, ParameterError, read_params_file, resolve,
                                   RobotParams)
 from crb_stability.recording import serializer, Stream
-from hypothesis import given, HealthCheck, settings, strategies as st
+from hypothesis import example, given, HealthCheck, settings, strategies as st
 import numpy as np
 import pytest
 
@@ -840,6 +840,10 @@ def _run_blocks(classifier, joint_messages, motor_messages, cuts, **settings):
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.integers(0, 10_000), st.lists(st.integers(1, 799), max_size=30))
+# Found by this test: a requested instant before the first row of a block that adds no sample
+# (frozen values) was graded from an older fit window.
+@example(seed=2174, cuts=[721, 30, 63, 427, 451, 174, 228, 232, 182, 76, 522, 798, 77, 366,
+                          370, 353, 84, 135])
 def test_any_cut_into_blocks_gives_the_same_result(seed, cuts):
     classifier = StabilityClassifier.default()
     rng = np.random.default_rng(seed)
