@@ -495,7 +495,8 @@ class StabilityMonitor:
         all_arrivals = np.concatenate([self._motor_arrival, arrivals])
         all_positions = np.concatenate([self._motor_position, position])
         if not in_order:                  # motor states may arrive reordered
-            order = np.argsort(all_stamps, kind='stable')
+            # (Copies of a stamp may land in any order: pairing looks at their arrivals.)
+            order = np.argsort(all_stamps)
             all_stamps, all_arrivals, all_positions = (all_stamps[order], all_arrivals[order],
                                                        all_positions[order])
         self._motor_stamp, self._motor_arrival, self._motor_position = (
@@ -649,7 +650,8 @@ class StabilityMonitor:
         Return, per joint state, the index of its nearest motor state in stamp, or -1.
 
         Candidates lie within motor_state_max_age of the joint state's stamp and arrived in
-        ``[earliest, deadline]``; ties go to the earlier stamp.
+        ``[earliest, deadline]``; ties go to the earlier stamp, and between copies of a stamp
+        that came twice to the one that arrived last (as for an exact partner).
         """
         stamps, arrivals = self._motor_stamp, self._motor_arrival
         low = np.searchsorted(stamps, stamps_ns - self._max_age_ns, side='left')
@@ -667,7 +669,7 @@ class StabilityMonitor:
         if not row.size:
             return out
         distance = np.abs(stamps[index] - stamps_ns[row])
-        order = np.lexsort((index, distance, row))
+        order = np.lexsort((-arrivals[index], stamps[index], distance, row))
         rows, first = np.unique(row[order], return_index=True)
         out[rows] = index[order][first]
         return out

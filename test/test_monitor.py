@@ -284,6 +284,34 @@ def test_non_finite_joint_is_skipped_others_used(classifier):
     assert a.age[0, 2] == pytest.approx(1.499) and a.age[0, [0, 1, 3, 4, 5]].max() < 1e-9
 
 
+def test_a_non_finite_velocity_is_no_valid_sample_for_the_model_source(classifier):
+    monitor = make_monitor(classifier, deflection_source='model')
+    for k in range(60):
+        stamp = T0 + k * DT
+        velocity = np.full(6, 0.02 * k)
+        if k >= 30:
+            velocity[2] = np.nan
+        monitor.process(joint_states=one((stamp, NAMES, np.zeros(6), velocity, []), stamp),
+                        now_ns=stamp)
+    a = monitor.assess(T0 + 59 * DT)
+    assert a.age[0, 2] == pytest.approx(0.3) and a.age[0, [0, 1, 3, 4, 5]].max() == 0.0
+
+
+def test_frozen_samples_are_no_valid_samples(classifier):
+    monitor = make_monitor(classifier, frozen_timeout=0.2)
+    for k in range(70):
+        stamp = T0 + k * DT
+        value = 0.01 * min(k, 20)                 # frozen from the 21st message (0.2 s)
+        monitor.process(motor_states=one(_motor(stamp, value), stamp), now_ns=stamp)
+        monitor.process(joint_states=one(_joint(stamp, value + 0.01, value), stamp),
+                        now_ns=stamp)
+    a = monitor.assess(T0 + 69 * DT)
+    # Valid samples up to 0.2 s after the values stopped changing (the 20th message), then
+    # frozen ones: the age counts from the last valid one.
+    assert not a.valid.any() and np.all(a.frozen_for[0] > 0.2)
+    np.testing.assert_allclose(a.age[0], 0.3, rtol=1e-9)
+
+
 def test_unknown_joints_are_ignored_missing_ones_go_stale(classifier):
     monitor = make_monitor(classifier)
     names = NAMES[:5] + ('gripper',)          # joint_6 missing, gripper unknown
@@ -601,6 +629,37 @@ def test_more_recent_motor_states_than_the_history_holds_drop_the_oldest(classif
     joints = batch_of([_joint(int(stamps[i]), 0.5) for i in (615, 616, count - 1)])
     monitor.process(joint_states=Messages(joints, np.full(3, T0)), now_ns=T0 + 50 * MS)
     assert monitor.pairings == {'paired_exact': 2, 'paired_approximate': 1}
+
+
+def test_the_nearest_of_two_copies_of_a_stamp_is_the_one_that_arrived_last(classifier):
+    monitor = _pair_monitor(classifier)
+    stamp = _prime(monitor, count=3) + 100 * MS
+    # The stamp came twice (more than max_sample_gap apart), reordered behind a newer one.
+    monitor.process(motor_states=one(_motor(stamp + 20 * MS, 9.0), stamp), now_ns=stamp)
+    monitor.process(motor_states=one(_motor(stamp, 0.1), stamp + MS), now_ns=stamp + MS)
+    arrival = stamp + 501 * MS                    # the first copy max_sample_gap before
+    monitor.process(joint_states=one(_joint(stamp + 3 * MS, 0.5), arrival), now_ns=arrival)
+    monitor.process(motor_states=one(_motor(stamp, 0.2), arrival + MS), now_ns=arrival + MS)
+    a = monitor.process(now_ns=arrival + 50 * MS, assess_each=True)
+    assert monitor.pairings['paired_approximate'] == 1 and len(a) == 1
+    np.testing.assert_allclose(a.deflection[0], 0.3 * LENGTH, rtol=1e-12)
+
+
+def test_the_nearest_of_many_copies_does_not_depend_on_the_history_size(classifier):
+    monitor = _pair_monitor(classifier)
+    base = T0 + 20 * 10 ** 9
+    # 3000 motor states 0.1 ms apart, arrived at once; then two copies of one stamp between
+    # them, max_sample_gap apart, both in the window of a joint state near it.
+    stamps = base + 100_000 * np.arange(3000)
+    block = batch_of([_motor(int(t), 0.0) for t in stamps])
+    monitor.process(motor_states=Messages(block, np.full(3000, base)), now_ns=base)
+    copy = int(stamps[1500]) + 50_000
+    monitor.process(motor_states=one(_motor(copy, 0.1), base + MS), now_ns=base + MS)
+    arrival = base + 501 * MS
+    monitor.process(joint_states=one(_joint(copy + 10_000, 0.5), arrival), now_ns=arrival)
+    monitor.process(motor_states=one(_motor(copy, 0.2), arrival + MS), now_ns=arrival + MS)
+    a = monitor.process(now_ns=arrival + 50 * MS, assess_each=True)
+    np.testing.assert_allclose(a.deflection[0], 0.3 * LENGTH, rtol=1e-12)
 
 
 def test_without_any_motor_state_joint_states_are_used_without_deflection(classifier):
