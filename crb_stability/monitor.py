@@ -520,7 +520,8 @@ class StabilityMonitor:
             oldest = min(now_ns, int(self._pending.arrival[0]))
         keep = self._motor_arrival >= oldest - self._max_gap_ns
         if keep.sum() > MOTOR_HISTORY:
-            newest = np.argsort(self._motor_arrival, kind='stable')[-MOTOR_HISTORY:]
+            # The newest by arrival (equal arrivals: the newer stamp) stay.
+            newest = np.lexsort((self._motor_stamp, self._motor_arrival))[-MOTOR_HISTORY:]
             keep = np.zeros(keep.size, dtype=bool)
             keep[newest] = True
         if not keep.all():

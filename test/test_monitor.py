@@ -210,6 +210,11 @@ def test_a_single_joint_arm_is_estimated_from_its_velocity(classifier, names):
     a = monitor.assess(T0 + 29 * DT)
     assert a.valid.all() and a.grade.shape == (1, 1)
     np.testing.assert_allclose(a.acceleration[0], [2.0 * 0.5], rtol=1e-9)
+    # Its velocity is checked like any other.
+    stamp = T0 + 30 * DT
+    monitor.process(joint_states=one((stamp, names, np.zeros(len(names)),
+                                      np.full(len(names), np.nan), []), stamp), now_ns=stamp)
+    assert monitor.rejected['non_finite'] == 1
 
 
 @pytest.mark.parametrize('bad', ['velocity', 'effort'])
@@ -556,6 +561,9 @@ def test_a_stamp_that_came_twice_pairs_with_the_copy_that_arrived_in_its_window(
     monitor.process(motor_states=one(_motor(stamp, 9.0), stamp), now_ns=stamp)
     again = stamp + 500 * MS + 1                              # after max_sample_gap: kept
     monitor.process(motor_states=one(_motor(stamp, 0.2), again), now_ns=again)
+    # An older stamp, reordered, arrives after it: not a copy.
+    monitor.process(motor_states=one(_motor(stamp - 5 * MS, 7.0), again + MS),
+                    now_ns=again + MS)
     arrival = again + 500 * MS                                # the first copy is too old now
     a = monitor.process(joint_states=one(_joint(stamp, 0.5), arrival), now_ns=arrival,
                         assess_each=True)
@@ -570,6 +578,7 @@ def test_a_stamp_that_came_twice_pairs_with_the_copy_that_arrived_in_its_window(
     (0, 400, 501, True, 0.1),        # the second arrived after the window
     (0, 500, 551, True, 0.1),        # the first exactly max_sample_gap before
     (0, 510, 560, True, 0.2),        # the second exactly motor_state_max_age after
+    (0, 500, 540, True, 0.2),        # both in the window: the one that arrived last
 ])
 def test_copies_of_a_stamp_taken_in_one_block_pair_in_the_arrival_window(
         classifier, first, joint, second, exact, motor):
