@@ -217,6 +217,12 @@ def test_a_single_joint_arm_is_estimated_from_its_velocity(classifier, names):
     assert monitor.rejected['non_finite'] == 1
 
 
+def test_a_message_naming_one_joint_has_its_velocity_checked(classifier):
+    monitor = make_monitor(classifier, deflection_source='model')
+    monitor.process(joint_states=one((T0, ('joint_3',), [0.0], [np.nan], []), T0), now_ns=T0)
+    assert monitor.rejected['non_finite'] == 1 and monitor.accepted['joint_states'] == 1
+
+
 @pytest.mark.parametrize('bad', ['velocity', 'effort'])
 def test_with_the_torque_sensor_a_non_finite_velocity_or_effort_skips_the_joint(classifier, bad):
     monitor = make_monitor(classifier, deflection_source='torque_sensor')
@@ -302,14 +308,16 @@ def test_a_non_finite_velocity_is_no_valid_sample_for_the_model_source(classifie
     assert a.age[0, 2] == pytest.approx(0.3) and a.age[0, [0, 1, 3, 4, 5]].max() == 0.0
 
 
-def test_frozen_samples_are_no_valid_samples(classifier):
-    monitor = make_monitor(classifier, frozen_timeout=0.2)
+@pytest.mark.parametrize('source', ['dual_encoder', 'torque_sensor'])
+def test_frozen_samples_are_no_valid_samples(classifier, source):
+    monitor = make_monitor(classifier, frozen_timeout=0.2, deflection_source=source)
+    effort = np.array(DEFAULTS['joint_stiffness']) * 0.01
     for k in range(70):
         stamp = T0 + k * DT
         value = 0.01 * min(k, 20)                 # frozen from the 21st message (0.2 s)
         monitor.process(motor_states=one(_motor(stamp, value), stamp), now_ns=stamp)
-        monitor.process(joint_states=one(_joint(stamp, value + 0.01, value), stamp),
-                        now_ns=stamp)
+        monitor.process(joint_states=one((stamp, NAMES, np.full(6, value + 0.01),
+                                          np.full(6, value), effort), stamp), now_ns=stamp)
     a = monitor.assess(T0 + 69 * DT)
     # Valid samples up to 0.2 s after the values stopped changing (the 20th message), then
     # frozen ones: the age counts from the last valid one.
