@@ -195,12 +195,8 @@ class _Rows(NamedTuple):
         return _Rows(*(np.concatenate(fields) for fields in zip(*parts)))
 
 
-def _empty_rows(n):
-    nothing = np.zeros(0, dtype=np.int64)
-    joint = np.zeros((0, n))
-    flag = np.zeros((0, n), dtype=bool)
-    return _Rows(nothing, nothing, joint, joint, joint, flag, flag, np.zeros(0, dtype=bool),
-                 np.zeros(0))
+#: No joint state pending: only its size is ever read (the first block replaces it whole).
+NO_ROWS = _Rows(*(np.zeros(0),) * len(_Rows._fields))
 
 
 class _BlockState(NamedTuple):
@@ -290,7 +286,7 @@ class StabilityMonitor:
         self._motor_position = np.zeros((0, n))
         self._motor_kept = 0
         self._last_joint_stamp = None
-        self._pending = _empty_rows(n)           # admitted joint states not used yet
+        self._pending = NO_ROWS                  # admitted joint states not used yet
         self._last_ready = NEVER
         # Frozen detection: the previous admitted message's values and when they last changed.
         self._previous = None                    # (present, position, velocity, effort)
@@ -605,13 +601,13 @@ class StabilityMonitor:
         Decide which pending joint states can be used by ``now_ns``, and with which motor state.
 
         Returns (count of pending rows used, their ready times, partner index into the motor
-        history or -1, exact flag).
+        history or -1, exact flag); without dual encoders the last two are None.
         """
         rows = self._pending
         k = rows.stamp.size
         frozen = ~np.isnan(rows.frozen_for)
         if self.settings.deflection_source != 'dual_encoder':
-            return k, rows.arrival.copy(), np.full(k, -1), np.zeros(k, dtype=bool)
+            return k, rows.arrival.copy(), None, None      # no partners to find
         stamps, arrivals = self._motor_stamp, self._motor_arrival
         earliest = rows.arrival - self._max_gap_ns         # candidates arrived from here ...
         deadline = rows.arrival + self._max_age_ns         # ... to here
