@@ -679,6 +679,19 @@ def test_the_nearest_of_many_copies_does_not_depend_on_the_history_size(classifi
     np.testing.assert_allclose(a.deflection[0], 0.3 * LENGTH, rtol=1e-12)
 
 
+def test_a_repeat_is_found_whatever_the_order_of_the_copies_in_a_large_history(classifier):
+    monitor = _pair_monitor(classifier)
+    base = T0 + 20 * 10 ** 9
+    stamps = base + 100_000 * np.arange(3000)
+    block = batch_of([_motor(int(t), 0.0) for t in stamps])
+    monitor.process(motor_states=Messages(block, np.full(3000, base)), now_ns=base)
+    # A stamp between them comes twice (max_sample_gap apart), then a third time at once.
+    copy = int(stamps[1500]) + 50_000
+    for arrival in (base + MS, base + 502 * MS, base + 503 * MS):
+        monitor.process(motor_states=one(_motor(copy, 0.1), arrival), now_ns=arrival)
+    assert monitor.rejected['stamp_not_increasing'] == 1
+
+
 def test_without_any_motor_state_joint_states_are_used_without_deflection(classifier):
     monitor = _pair_monitor(classifier)
     monitor.process(joint_states=one(_joint(T0, 0.5), T0), now_ns=T0)
