@@ -866,6 +866,50 @@ def test_from_values_applies_the_joint_scales(classifier):
     assert np.abs(unscaled.score - a.score).max() > 0.1
 
 
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.tuples(st.integers(0, 40), st.integers(0, 45)), min_size=20, max_size=60))
+def test_any_arrival_order_gives_the_deflection_of_the_same_stamp(delays):
+    """
+    Interleaved topics, motor states reordered: each message arrives up to 45 ms late.
+
+    Joint states keep their order (as DDS delivers one writer's samples; a reordered joint
+    state is dropped, tested above); motor states may come in any order.
+    """
+    classifier = StabilityClassifier.default()
+    monitor = make_monitor(classifier)
+    rng = np.random.default_rng(len(delays))
+    link = rng.normal(size=(len(delays), 6))
+    motor = rng.normal(size=(len(delays), 6))
+    events = []
+    joint_arrival = 0
+    for k, (joint_delay, motor_delay) in enumerate(delays):
+        stamp = T0 + k * DT
+        joint_arrival = max(stamp + joint_delay * MS, joint_arrival + 1)
+        events.append((joint_arrival, 1, k))
+        events.append((stamp + motor_delay * MS, 0, k))
+    events.sort()
+    results = []
+    for arrival, is_joint, k in events:
+        stamp = T0 + k * DT
+        if is_joint:
+            block = {'joint_states': one((stamp, NAMES, link[k], np.zeros(6), []), arrival)}
+        else:
+            block = {'motor_states': one((stamp, NAMES, motor[k], [], []), arrival)}
+        results.append(monitor.process(now_ns=arrival, assess_each=True, **block))
+    a = [r for r in results if len(r)]
+    deflection = np.concatenate([r.deflection for r in a])
+    stamps = np.concatenate([r.stamp_ns for r in a])
+    order = (stamps - T0) // DT
+    np.testing.assert_allclose(deflection, np.abs(link[order] - motor[order]) * LENGTH,
+                               rtol=1e-12)
+    assert monitor.pairings['paired_exact'] == len(delays)
+    # Joint states are used in order, each at most motor_state_max_age after it arrived.
+    arrivals = {k: arrival for arrival, is_joint, k in events if is_joint}
+    used_at = np.concatenate([r.now_ns for r in a])
+    assert list(order) == sorted(order)
+    assert all(0 <= used_at[i] - arrivals[k] <= 50 * MS for i, k in enumerate(order))
+
+
 # ---- the same result however the stream is cut into blocks ------------------------------
 
 def _faulty_stream(rng, steps=400):
