@@ -393,13 +393,14 @@ def test_reliable_stability_loses_nothing_across_a_lossy_link(lan):
 
     def since_both_heard():
         # Both probes are reliable subscribers, matched to the monitor at their own times
-        # (discovery over the lossy link takes a while, on either host): compare from the first
-        # array both heard.
+        # (discovery over the lossy link takes a while, on either host), and a reader may miss
+        # a sample written while it was being matched: compare from 1 s after the first array
+        # both heard.
         near_arrays = [(r['stamp'], tuple(r['level'])) for r in near.of('stability')]
         far_arrays = [(r['stamp'], tuple(r['level'])) for r in far.of('stability')]
         if not near_arrays or not far_arrays:
             return [], []
-        first = max(near_arrays[0][0], far_arrays[0][0])
+        first = max(near_arrays[0][0], far_arrays[0][0]) + 10 ** 9
         return ([a for a in near_arrays if a[0] >= first],
                 [a for a in far_arrays if a[0] >= first])
 
