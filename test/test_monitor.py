@@ -662,15 +662,19 @@ def test_the_nearest_of_two_copies_of_a_stamp_is_the_one_that_arrived_last(class
     np.testing.assert_allclose(a.deflection[0], 0.3 * LENGTH, rtol=1e-12)
 
 
-def test_the_nearest_of_many_copies_does_not_depend_on_the_history_size(classifier):
+def _large_history(classifier):
+    """Return a monitor with 3000 motor states 0.1 ms apart, a stamp among them, their arrival."""
     monitor = _pair_monitor(classifier)
     base = T0 + 20 * 10 ** 9
-    # 3000 motor states 0.1 ms apart, arrived at once; then two copies of one stamp between
-    # them, max_sample_gap apart, both in the window of a joint state near it.
     stamps = base + 100_000 * np.arange(3000)
     block = batch_of([_motor(int(t), 0.0) for t in stamps])
     monitor.process(motor_states=Messages(block, np.full(3000, base)), now_ns=base)
-    copy = int(stamps[1500]) + 50_000
+    return monitor, int(stamps[1500]) + 50_000, base
+
+
+def test_the_nearest_of_many_copies_does_not_depend_on_the_history_size(classifier):
+    # Two copies of one stamp, max_sample_gap apart, both in the window of a joint state near it.
+    monitor, copy, base = _large_history(classifier)
     monitor.process(motor_states=one(_motor(copy, 0.1), base + MS), now_ns=base + MS)
     arrival = base + 501 * MS
     monitor.process(joint_states=one(_joint(copy + 10_000, 0.5), arrival), now_ns=arrival)
@@ -680,13 +684,8 @@ def test_the_nearest_of_many_copies_does_not_depend_on_the_history_size(classifi
 
 
 def test_a_repeat_is_found_whatever_the_order_of_the_copies_in_a_large_history(classifier):
-    monitor = _pair_monitor(classifier)
-    base = T0 + 20 * 10 ** 9
-    stamps = base + 100_000 * np.arange(3000)
-    block = batch_of([_motor(int(t), 0.0) for t in stamps])
-    monitor.process(motor_states=Messages(block, np.full(3000, base)), now_ns=base)
-    # A stamp between them comes twice (max_sample_gap apart), then a third time at once.
-    copy = int(stamps[1500]) + 50_000
+    # The stamp comes twice (max_sample_gap apart), then a third time at once.
+    monitor, copy, base = _large_history(classifier)
     for arrival in (base + MS, base + 502 * MS, base + 503 * MS):
         monitor.process(motor_states=one(_motor(copy, 0.1), arrival), now_ns=arrival)
     assert monitor.rejected['stamp_not_increasing'] == 1
