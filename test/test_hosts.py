@@ -406,9 +406,14 @@ def test_reliable_stability_loses_nothing_across_a_lossy_link(lan):
 
     _wait(lambda: len(since_both_heard()[1]) >= 300, STARTUP_TIMEOUT_S,
           '300 arrays on host a since both probes heard the monitor')
+    last = since_both_heard()[0][-1][0]
+    # A lost sample is sent again only while its writer lives: keep the monitor running 3.5 s
+    # more (beyond Fast DDS's 3 s heartbeat period), and compare up to `last`.
+    _wait(lambda: since_both_heard()[0][-1][0] >= last + 3.5e9, STARTUP_TIMEOUT_S,
+          'the monitor publishing 3.5 s more')
     assert monitor.stop() == 0
-    time.sleep(2.0)                                     # retransmissions land
-    near_arrays, far_arrays = since_both_heard()
+    near_arrays, far_arrays = (
+        [a for a in arrays if a[0] <= last] for arrays in since_both_heard())
     # Every array the monitor published (its own host hears them over loopback) arrived across
     # the link, in order.
     assert len(far_arrays) >= 300
