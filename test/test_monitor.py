@@ -730,13 +730,10 @@ def _late_partner(classifier, motor_stamp, motor_arrival):
     monitor = _pair_monitor(classifier)
     stamp = _prime(monitor) + 90 * MS            # the primed motor states are 100 ms older
     arrival = stamp + MS
-    if motor_arrival < arrival:
-        monitor.process(motor_states=one(_motor(stamp + motor_stamp, 0.2),
-                                         arrival + motor_arrival), now_ns=arrival + motor_arrival)
-    monitor.process(joint_states=one(_joint(stamp, 0.5), arrival), now_ns=arrival)
-    if motor_arrival >= arrival:
-        monitor.process(motor_states=one(_motor(stamp + motor_stamp, 0.2), motor_arrival),
-                        now_ns=motor_arrival)
+    events = [(arrival + motor_arrival, 'motor_states', _motor(stamp + motor_stamp, 0.2)),
+              (arrival, 'joint_states', _joint(stamp, 0.5))]
+    for at, topic, message in sorted(events, key=lambda e: e[0]):
+        monitor.process(now_ns=at, **{topic: one(message, at)})
     a = monitor.process(now_ns=arrival + 50 * MS, assess_each=True)
     assert len(a) == 1 and monitor.pending == 0
     return monitor, a
