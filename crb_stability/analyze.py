@@ -468,8 +468,9 @@ def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_stat
                 # Up to just before the chunk's last receive time: a message of the next chunk
                 # may share it. The last chunk settles every joint state still waiting.
                 now = last_time + max_age if finished else last_time - 1
-            if now <= previous_now:
-                continue
+            # A chunk whose messages all came when the last one ended does not advance time,
+            # but its messages count all the same.
+            now = max(now, previous_now)
             blocks = {}
             for motor in (False, True):
                 data, times = chunk[motor]
@@ -553,17 +554,22 @@ def write_summary(summary, out_dir):
     return json_path, md_path
 
 
-def write_timeline(report, out_dir):
-    """Write timeline.png: per joint the score on the grade bands, kinematics beneath."""
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+def timeline_figure(report):
+    """
+    Return the timeline (a matplotlib Figure, no pyplot state): per joint two rows.
+
+    Per time bin of the report: above, the lowest score (line) to the highest (band) on the
+    grade bands, grey where a joint was STALE; beneath, the highest acceleration (red, left axis)
+    and deflection (green, right axis). Axes: the 2 n rows in joint order, then the n twins.
+    """
+    from matplotlib.figure import Figure
 
     n = len(report.names)
     bins = report.bins
     t = (np.arange(TIMELINE_BINS) + 0.5) * (report.end - report.start) / TIMELINE_BINS * 1e-9
-    figure, axes = plt.subplots(2 * n, 1, figsize=(10, 2.3 * n + 0.6), sharex=True,
-                                gridspec_kw={'height_ratios': [2, 1] * n})
+    figure = Figure(figsize=(10, 2.3 * n + 0.6))
+    axes = figure.subplots(2 * n, 1, sharex=True, gridspec_kw={'height_ratios': [2, 1] * n},
+                           squeeze=False)[:, 0]
     for j, name in enumerate(report.names):
         score_axes, kin_axes = axes[2 * j], axes[2 * j + 1]
         # Bins that hold an assessment; NaN where only stale ones: lines break there.
@@ -595,9 +601,13 @@ def write_timeline(report, out_dir):
                     'highest) on the grade bands, grey = stale;\nacceleration (red) and '
                     'deflection (green) beneath, highest per bin', fontsize=9)
     figure.tight_layout()
+    return figure
+
+
+def write_timeline(report, out_dir):
+    """Write timeline.png (:func:`timeline_figure`); return its path."""
     path = out_dir / 'timeline.png'
-    figure.savefig(path, dpi=90)
-    plt.close(figure)
+    timeline_figure(report).savefig(path, dpi=90)
     return path
 
 
@@ -622,8 +632,10 @@ def write_calibration(path, design, paths, before, after):
         + ', '.join(f'{t} {before[t]:.2f}' for t in TERMS + ('stale',)),
         '# after ' + ', '.join(f'{t} {after[t]:.2f}' for t in TERMS + ('stale',)),
         '# Use: --params-file <robot>.yaml --params-file <this file> (later files override).']
+    # Lists in flow style and never wrapped: one line per parameter, so that a diff of two
+    # calibrations shows the parameters that changed.
     body = yaml.safe_dump({'/**': {'ros__parameters': nested}}, default_flow_style=None,
-                          sort_keys=False, width=100)
+                          sort_keys=False, width=math.inf)
     Path(path).write_text('\n'.join(header) + '\n' + body, encoding='utf-8')
 
 

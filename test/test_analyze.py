@@ -22,6 +22,7 @@ from rosbags.highlevel import AnyReader
 NAMES = tuple(f'joint_{i}' for i in range(1, 7))
 DEFAULTS = read_params_file(None)
 MS = 1_000_000
+JOINT_STATE_TYPE = 'sensor_msgs/msg/JointState'
 STORAGES = ('sqlite3', 'mcap', 'bare_mcap', 'ros1')
 
 
@@ -247,9 +248,14 @@ def test_bad_input_is_a_clear_error_and_leaves_nothing(recordings, tmp_path, cap
 
 def test_missing_topic_lists_those_there_are(recordings, tmp_path, capsys):
     out = tmp_path / 'out'
-    _fails(capsys, [str(recordings['sqlite3']), '--out', str(out), '--joint-states', '/arm/js'],
-           'no topic /arm/js', '/joint_states (sensor_msgs/msg/JointState)',
-           '/motor_states (sensor_msgs/msg/JointState)')
+    err = _fails(capsys, [str(recordings['sqlite3']), '--out', str(out), '--joint-states',
+                          '/arm/js'])
+    assert err == ('stability_analyze: no topic /arm/js in the recording; it has: /joint_states '
+                   '(sensor_msgs/msg/JointState), /motor_states (sensor_msgs/msg/JointState)\n')
+    writer, _ = open_writer(tmp_path / 'empty', 'mcap')
+    writer.close()
+    _fails(capsys, [str(tmp_path / 'empty'), '--out', str(out)],
+           'no topic /joint_states in the recording; it has: no topics')
     _fails(capsys, [str(recordings['sqlite3']), '--out', str(out), '--motor-states', '/x'],
            'no topic /x')
     # Without dual encoders the motor-state topic is not needed.
@@ -361,6 +367,162 @@ def test_write_bag_holds_the_inputs_and_stability_as_published(recordings, stora
         assert (array.header.stamp.sec, array.header.stamp.nanosec) == (int(sec), int(nsec))
 
 
+@pytest.mark.parametrize('chunk', [1, 7, 100, 800])
+def test_any_chunk_size_gives_the_same_report(recordings, tmp_path, monkeypatch, chunk):
+    """Chunks end anywhere, also exactly at the end (1 600 messages): the report is the same."""
+    import crb_stability.analyze as analyze_module
+    expected = tmp_path / 'one_chunk'
+    expected.mkdir()
+    values = _values()
+    _, _, summary = analyze([recordings['mcap']], values, out_dir=expected, progress=False)
+    monkeypatch.setattr(analyze_module, 'CHUNK', chunk)
+    chunked = tmp_path / 'chunked'
+    chunked.mkdir()
+    _, _, chunked_summary = analyze([recordings['mcap']], values, out_dir=chunked,
+                                    progress=False)
+    assert chunked_summary == summary and summary['assessments'] == 79
+    assert (chunked / 'stability.csv').read_text() == (expected / 'stability.csv').read_text()
+
+
+def test_messages_received_at_one_instant_are_all_used(tmp_path, monkeypatch):
+    """A recording whose receive times are all equal (a converted bag) loses no chunk."""
+    import crb_stability.analyze as analyze_module
+    stream = Stream(DEFAULTS, 100.0, 3.0, seed=7)
+    position, velocity, effort = stream.joint_states()
+    motor = stream.motor_states()[0]
+    _, serialize = serializer('mcap')
+    when = int(stream.stamps_ns[-1])
+    messages = []
+    for k, stamp in enumerate(stream.stamps_ns.tolist()):
+        messages.append(('/motor_states', when, serialize(stamp, NAMES, motor[k], [], [])))
+        messages.append(('/joint_states', when, serialize(stamp, NAMES, position[k],
+                                                          velocity[k], effort[k])))
+    write_messages(tmp_path / 'flat', 'mcap', messages)
+    for chunk in (100, 600, analyze_module.CHUNK):
+        monkeypatch.setattr(analyze_module, 'CHUNK', chunk)
+        _, monitor, summary = analyze([tmp_path / 'flat'], _values(), progress=False)
+        assert monitor.accepted == {'joint_states': 300, 'motor_states': 300}, chunk
+        assert summary['messages']['paired_exact'] == 300
+
+
+def test_the_same_topic_for_joint_and_motor_states_is_refused(recordings, tmp_path, capsys):
+    err = _fails(capsys, [str(recordings['mcap']), '--out', str(tmp_path / 'o'),
+                          '--motor-states', '/joint_states'])
+    assert err == ('stability_analyze: --joint-states and --motor-states name the same topic\n')
+
+
+def _mcap_log_times(path):
+    """Return the log times of an uncompressed MCAP file's messages, in file order."""
+    import struct
+    data = path.read_bytes()
+
+    def records(buffer, offset, end):
+        while offset + 9 <= end:
+            opcode, length = buffer[offset], struct.unpack_from('<Q', buffer, offset + 1)[0]
+            yield opcode, offset + 9, length
+            offset += 9 + length
+
+    times = []
+    for opcode, start, _ in records(data, 8, len(data) - 8):
+        if opcode == 0x06:                                     # a chunk: its records inside
+            name_length = struct.unpack_from('<I', data, start + 28)[0]
+            assert data[start + 32:start + 32 + name_length] == b'', 'compressed chunk'
+            size_at = start + 32 + name_length
+            size = struct.unpack_from('<Q', data, size_at)[0]
+            for inner, at, _ in records(data, size_at + 8, size_at + 8 + size):
+                if inner == 0x05:                              # a message: log time at 6
+                    times.append(struct.unpack_from('<Q', data, at + 6)[0])
+    return times
+
+
+def test_the_written_bag_is_in_time_order_in_the_file(recordings, tmp_path):
+    """A player reading the file front to back (no index) sees the messages in time order."""
+    bag = tmp_path / 'result'
+    assert main([str(recordings['mcap']), '--out', str(tmp_path / 'out'), '--write-bag',
+                 str(bag)]) == 0
+    times = _mcap_log_times(next(bag.glob('*.mcap')))
+    assert len(times) == 800 + 800 + 79 + 79
+    assert times == sorted(times)
+
+
+def test_write_bag_replaces_an_earlier_result_and_a_leftover_partial(recordings, tmp_path):
+    bag = tmp_path / 'result'
+    bag.mkdir()
+    (bag / 'old.txt').write_text('an earlier result')
+    partial = tmp_path / 'result.partial'            # left by an interrupted run
+    partial.mkdir()
+    (partial / 'metadata.yaml').write_text('not a bag')
+    assert main([str(recordings['sqlite3']), '--out', str(tmp_path / 'out'), '--write-bag',
+                 str(bag)]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['out', 'result']
+    assert not (bag / 'old.txt').exists()
+    assert [p.suffix for p in bag.glob('*.*') if p.name != 'metadata.yaml'] == ['.mcap']
+    with AnyReader([bag]) as reader:
+        assert reader.topics['/stability'].msgcount == 79
+
+
+def test_a_failed_analysis_leaves_no_bag_and_no_partial(tmp_path, capsys):
+    _, serialize = serializer('mcap')
+    messages = [('/joint_states', 1000 + k, serialize(1000 + k, ['a'], [0.0], [], []))
+                for k in range(5)]
+    write_messages(tmp_path / 'other', 'mcap', messages)
+    _fails(capsys, [str(tmp_path / 'other'), '--out', str(tmp_path / 'out'), '--write-bag',
+                    str(tmp_path / 'result'), '-p', 'deflection_source:=model'],
+           'no usable joint state on /joint_states')
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['other', 'out']
+
+
+def test_a_malformed_ros1_message_is_written_to_the_bag_as_read(tmp_path):
+    _, serialize = serializer('ros1')
+    stream = Stream(DEFAULTS, 100.0, 1.0, seed=4)
+    position, velocity, effort = stream.joint_states()
+    messages = [('/joint_states', stamp + MS, serialize(stamp, NAMES, position[k], velocity[k],
+                                                        effort[k]))
+                for k, stamp in enumerate(stream.stamps_ns.tolist())]
+    cut = bytes(messages[40][2])[:-9]
+    messages[40] = (messages[40][0], messages[40][1], cut)
+    source, bag = tmp_path / 'run.bag', tmp_path / 'result'
+    write_messages(source, 'ros1', messages)
+    report, monitor, summary = analyze([source], _values(deflection_source='torque_sensor'),
+                                       write_bag=bag, progress=False)
+    assert summary['messages']['rejected_malformed'] == 1
+    with AnyReader([bag]) as reader:
+        written = [bytes(raw) for c, _, raw in reader.messages(
+            [c for c in reader.connections if c.topic == '/joint_states'])]
+    assert len(written) == 100 and written[40] == cut
+    from rosbags.typesys import get_typestore, Stores
+    store = get_typestore(Stores.ROS2_JAZZY)
+    decoded = store.deserialize_cdr(written[41], JOINT_STATE_TYPE)  # the others: CDR
+    np.testing.assert_array_equal(decoded.position, position[41])
+
+
+def test_outputs_are_utf8_whatever_the_locale(tmp_path):
+    """Non-ASCII names and units survive a C locale (ASCII), outside Python's UTF-8 mode."""
+    names = tuple(f'gelenk_{i}_ä' for i in range(1, 7))
+    bag = tmp_path / 'run'          # ASCII: rosbags reads metadata.yaml in the locale's encoding
+    write_stream(bag, 'mcap', Stream(DEFAULTS, 100.0, 5.0, seed=6), names)
+    params = tmp_path / 'arm.yaml'
+    import yaml
+    params.write_text(yaml.safe_dump({'/**': {'ros__parameters': dict(
+        DEFAULTS, joint_names=list(names))}}, allow_unicode=True), encoding='utf-8')
+    out, calibration = tmp_path / 'out', tmp_path / 'fitted.yaml'
+    env = dict(os.environ, LC_ALL='C', PYTHONPATH=str(Path(__file__).resolve().parent.parent))
+    process = subprocess.run(
+        [sys.executable, '-X', 'utf8=0', '-m', 'crb_stability.analyze', str(bag),
+         '--out', str(out), '--params-file', str(params), '--calibrate', str(calibration),
+         '-p', 'deflection_source:=torque_sensor'],
+        capture_output=True, env=env, timeout=120)
+    assert process.returncode == 0, process.stderr.decode('utf-8', 'replace')
+    assert _read_csv(out / 'stability.csv')[5]['joint'] == 'gelenk_6_ä'
+    assert list(json.loads((out / 'summary.json').read_text(encoding='utf-8'))['joints']) == \
+        list(names)
+    text = (out / 'summary.md').read_text(encoding='utf-8')
+    assert '| gelenk_1_ä |' in text and 'max acceleration [m/s²]' in text
+    assert f'Recording: {bag} (5.0 s)' in text
+    assert calibration.read_text(encoding='utf-8').splitlines()[1] == f'# from {bag}.'
+    assert process.stdout.decode('utf-8').splitlines()[-1] == str(calibration)
+
+
 def test_progress_is_shown_on_a_terminal_only(recordings, tmp_path):
     controller, terminal = pty.openpty()
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parent.parent))
@@ -424,6 +586,278 @@ def test_usage_errors_exit_2(capsys):
     assert caught.value.code == 2
 
 
+# ---- the report's pieces on hand-made assessments ------------------------------------------
+
+START = 1_700_000_000 * 10 ** 9
+
+
+def _assessments(valid, score, grade, acceleration, deflection, stamp_ns, now_ns,
+                 requested=None):
+    from crb_stability.monitor import Assessments
+    valid = np.array(valid, dtype=bool)
+    score = np.array(score, dtype=float)
+    return Assessments(
+        valid=valid, acceleration=np.array(acceleration, dtype=float),
+        deflection=np.array(deflection, dtype=float),
+        moment_of_inertia=np.full(valid.shape, 0.75), score=score, grade=np.array(grade),
+        index=score * 2.0, age=np.zeros(valid.shape), frozen_for=np.full(valid.shape, np.nan),
+        stamp_ns=np.array(stamp_ns, dtype=np.int64), now_ns=np.array(now_ns, dtype=np.int64),
+        requested=np.zeros(len(now_ns), bool) if requested is None else np.array(requested))
+
+
+def _hand_made_report(out_dir, keep_values=False):
+    """Joints 'a', 'b,c' (a name the CSV must quote) and 'never' (never valid), over 1 s."""
+    from crb_stability.analyze import Report
+    report = Report(out_dir, ('a', 'b,c', 'never'), START, START + 10 ** 9, keep_values)
+    report.add(_assessments(                       # two rows in bin 300 (0.25 s of 1 s)
+        valid=[[True, False, False], [True, True, False]],
+        score=[[0.5, np.nan, np.nan], [0.2, 0.9, np.nan]],
+        grade=[['medium', 'low', 'low'], ['low', 'high', 'low']],
+        acceleration=[[1.0, 99.0, 99.0], [3.0, 2.0, 99.0]],
+        deflection=[[0.1, 99.0, 99.0], [0.05, 0.3, 99.0]],
+        stamp_ns=[START + 100 * MS, START + 200 * MS], now_ns=[START + 250 * MS,
+                                                              START + 250 * MS + 500_000]))
+    report.add(_assessments(                       # at the end: the last bin
+        valid=[[False, True, False]], score=[[np.nan, 0.1, np.nan]],
+        grade=[['low', 'low', 'low']], acceleration=[[50.0, 4.0, 99.0]],
+        deflection=[[50.0, 0.01, 99.0]], stamp_ns=[START + 600 * MS],
+        now_ns=[START + 10 ** 9]))
+    report.add(_assessments(valid=np.zeros((0, 3)), score=np.zeros((0, 3)),
+                            grade=np.zeros((0, 3), str), acceleration=np.zeros((0, 3)),
+                            deflection=np.zeros((0, 3)), stamp_ns=[], now_ns=[]))
+    return report
+
+
+def test_report_counts_grades_and_extremes_of_valid_joints_only(tmp_path):
+    report = _hand_made_report(tmp_path)
+    assert report.count == 3
+    joints = report.joints()
+    assert joints == {
+        'a': {'low': 1 / 3, 'medium': 1 / 3, 'high': 0.0, 'stale': 1 / 3, 'min_score': 0.2,
+              'min_score_stamp': 1_700_000_000.2, 'max_acceleration': 3.0,
+              'max_deflection': 0.1},
+        'b,c': {'low': 1 / 3, 'medium': 0.0, 'high': 1 / 3, 'stale': 1 / 3, 'min_score': 0.1,
+                'min_score_stamp': 1_700_000_000.6, 'max_acceleration': 4.0,
+                'max_deflection': 0.3},
+        'never': {'low': 0.0, 'medium': 0.0, 'high': 0.0, 'stale': 1.0, 'min_score': None,
+                  'min_score_stamp': None, 'max_acceleration': None, 'max_deflection': None}}
+    assert all(type(v) in (float, type(None)) for joint in joints.values()
+               for v in joint.values())
+    report.close(keep=True)
+
+
+def test_report_csv_rows_are_exact(tmp_path):
+    report = _hand_made_report(tmp_path)
+    assert (tmp_path / 'stability.csv.partial').exists()
+    report.close(keep=True)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['stability.csv']
+    with open(tmp_path / 'stability.csv', newline='', encoding='utf-8') as stream:
+        text = stream.read()
+    assert text == (
+        'stamp,joint,grade,score,index,acceleration,deflection,moment_of_inertia\r\n'
+        '1700000000.100000000,a,medium,0.5,1.0,1.0,0.1,0.75\r\n'
+        '1700000000.100000000,"b,c",stale,,,,,\r\n'
+        '1700000000.100000000,never,stale,,,,,\r\n'
+        '1700000000.200000000,a,low,0.2,0.4,3.0,0.05,0.75\r\n'
+        '1700000000.200000000,"b,c",high,0.9,1.8,2.0,0.3,0.75\r\n'
+        '1700000000.200000000,never,stale,,,,,\r\n'
+        '1700000000.600000000,a,stale,,,,,\r\n'
+        '1700000000.600000000,"b,c",low,0.1,0.2,4.0,0.01,0.75\r\n'
+        '1700000000.600000000,never,stale,,,,,\r\n')
+
+
+def test_a_report_not_kept_leaves_no_csv(tmp_path):
+    _hand_made_report(tmp_path).close(keep=False)
+    assert list(tmp_path.iterdir()) == []
+    _hand_made_report(None).close(keep=True)           # no folder: nothing written
+
+
+def test_report_keeps_valid_values_for_calibration_as_float32(tmp_path):
+    report = _hand_made_report(None, keep_values=True)
+    assert len(report.values) == 2
+    acceleration, deflection = report.values[0]
+    assert acceleration.dtype == deflection.dtype == np.float32
+    np.testing.assert_array_equal(acceleration, np.float32([[1.0, np.nan, np.nan],
+                                                            [3.0, 2.0, np.nan]]))
+    np.testing.assert_array_equal(report.values[1][1], np.float32([[np.nan, 0.01, np.nan]]))
+    assert _hand_made_report(None).values == []
+
+
+def test_report_bins_hold_per_time_bin_extremes_and_stale():
+    report = _hand_made_report(None)
+    bins = report.bins
+    nan = np.nan
+    np.testing.assert_array_equal(bins['score_min'][300], [0.2, 0.9, nan])
+    np.testing.assert_array_equal(bins['score_max'][300], [0.5, 0.9, nan])
+    np.testing.assert_array_equal(bins['acceleration'][300], [3.0, 2.0, nan])
+    np.testing.assert_array_equal(bins['deflection'][300], [0.1, 0.3, nan])
+    np.testing.assert_array_equal(bins['stale'][300], [False, True, True])
+    np.testing.assert_array_equal(bins['score_min'][1199], [nan, 0.1, nan])
+    np.testing.assert_array_equal(bins['stale'][1199], [True, False, True])
+    for key in ('score_min', 'score_max', 'acceleration', 'deflection'):
+        assert np.count_nonzero(~np.isnan(bins[key])) == 3
+    assert np.count_nonzero(bins['stale']) == 4
+    # A recording of one instant: its assessments go to the first bin, a later one to the last.
+    from crb_stability.analyze import Report
+    short = Report(None, ('a',), START, START)
+    short.add(_assessments([[True]], [[0.5]], [['medium']], [[1.0]], [[0.1]], [START], [START]))
+    short.add(_assessments([[True]], [[0.6]], [['medium']], [[1.0]], [[0.1]], [START],
+                           [START + 1]))
+    assert np.flatnonzero(~np.isnan(short.bins['score_min'][:, 0])).tolist() == [0, 1199]
+
+
+def test_schedule_ticks_of_the_rate_and_the_watchdog():
+    from crb_stability.analyze import Schedule
+    schedule = Schedule(START, 10.0, 250 * MS)
+    times, watchdog = schedule.ticks(START, START + 10 ** 9)
+    # Rate ticks every 0.1 s from 0.1 s; watchdog ticks every 0.25 s except on a rate tick.
+    assert ((times - START) // MS).tolist() == [100, 200, 250, 300, 400, 500, 600, 700, 750,
+                                                800, 900, 1000]
+    assert np.flatnonzero(watchdog).tolist() == [2, 8]
+    assert times.dtype == np.int64 and watchdog.dtype == bool
+    # (after, upto]: a timer's first tick is a period after the start, never at it.
+    times, _ = schedule.ticks(START - 5, START + 150 * MS)
+    assert ((times - START) // MS).tolist() == [100]
+    times, _ = schedule.ticks(START + 100 * MS, START + 200 * MS)
+    assert ((times - START) // MS).tolist() == [200]
+    times, watchdog = schedule.ticks(START + 10 * MS, START + 20 * MS)
+    assert times.size == watchdog.size == 0 and times.dtype == np.int64
+    assert watchdog.dtype == bool
+    # Rate 0: the watchdog only.
+    times, watchdog = Schedule(START, 0.0, 250 * MS).ticks(START, START + 600 * MS)
+    assert ((times - START) // MS).tolist() == [250, 500] and watchdog.all()
+    assert Schedule(START, 3.0, 250 * MS).period == 333_333_333
+
+
+def test_schedule_keeps_a_watchdog_array_only_after_a_quiet_watch_period():
+    from crb_stability.analyze import Schedule
+    schedule = Schedule(START, 10.0, 250 * MS)
+
+    def keep(now_ms, requested, watchdog_ms):
+        rows = _assessments(np.ones((len(now_ms), 1)), np.ones((len(now_ms), 1)),
+                            np.full((len(now_ms), 1), 'high'), np.ones((len(now_ms), 1)),
+                            np.ones((len(now_ms), 1)), [0] * len(now_ms),
+                            [START + t * MS for t in now_ms], requested)
+        return schedule.keep(rows, np.array([START + t * MS for t in watchdog_ms],
+                                            dtype=np.int64)).tolist()
+
+    # A joint state, a rate tick, a watchdog tick 0.15 s after the rate tick: not published.
+    assert keep([50, 100, 250], [False, True, True], [250]) == [True, True, False]
+    # Later blocks remember the last publication that always happens (0.1 s).
+    assert keep([340, 350], [True, True], [340, 350]) == [False, True]
+    # A joint state at a watchdog instant is always published; it then counts as the last.
+    assert keep([500, 600], [False, True], [500, 600]) == [True, False]
+    assert keep([], [], []) == []
+    assert schedule.last_always == START + 500 * MS
+
+
+def test_summary_files_are_the_summary_as_json_and_tables(tmp_path):
+    from crb_stability.analyze import write_summary
+    joint = {'low': 0.25, 'medium': 0.5, 'high': 0.0, 'stale': 0.25, 'min_score': 0.12345,
+             'min_score_stamp': 1_700_000_000.25, 'max_acceleration': 1.23456,
+             'max_deflection': 0.000123456}
+    never = {'low': 0.0, 'medium': 0.0, 'high': 0.0, 'stale': 1.0, 'min_score': None,
+             'min_score_stamp': None, 'max_acceleration': None, 'max_deflection': None}
+    summary = {'bags': ['a.mcap', 'b'], 'duration_s': 12.34, 'assessments': 3,
+               'stability_rate_hz': 10.0, 'deflection_source': 'model',
+               'messages': {'received_joint_states': 5, 'rejected_malformed': 1},
+               'window_advice': 'estimation_window 0.1 s is short',
+               'joints': {'j1': joint, 'j_2': never}}
+    json_path, md_path = write_summary(summary, tmp_path)
+    assert (json_path, md_path) == (tmp_path / 'summary.json', tmp_path / 'summary.md')
+    text = json_path.read_text(encoding='utf-8')
+    assert text.startswith('{\n  "bags": [\n    "a.mcap",\n') and text.endswith('}\n')
+    assert json.loads(text) == summary
+    table = ('| joint | low | medium | high | stale | min score | at stamp [s] | max acceleration '
+             '[m/s²] | max deflection [m] |\n'
+             '|---|---|---|---|---|---|---|---|---|\n'
+             '| j1 | 25.0 % | 50.0 % | 0.0 % | 25.0 % | 0.123 | 1700000000.250 | 1.235 | '
+             '0.0001235 |\n'
+             '| j_2 | 0.0 % | 0.0 % | 0.0 % | 100.0 % | – | – | – | – |\n'
+             '\n## Messages\n\n| count | value |\n|---|---|\n'
+             '| received_joint_states | 5 |\n| rejected_malformed | 1 |\n')
+    head = ('# Stability analysis\n\nRecording: a.mcap, b (12.3 s), 3 assessments at 10 Hz '
+            '(0 = per joint state), deflection from model.\n\n')
+    assert md_path.read_text(encoding='utf-8') == (
+        head + '**Warning:** estimation_window 0.1 s is short.\n\n' + table)
+    write_summary(dict(summary, window_advice=None), tmp_path)
+    assert md_path.read_text(encoding='utf-8') == head + table
+
+
+def test_the_timeline_shows_each_joints_bins_on_the_grade_bands():
+    from crb_stability.analyze import timeline_figure, TIMELINE_BINS
+    from matplotlib.colors import to_hex
+    report = _hand_made_report(None)
+    figure = timeline_figure(report)
+    axes = figure.axes
+    assert len(axes) == 9                                 # 2 rows per joint, then the twins
+    t = (np.arange(TIMELINE_BINS) + 0.5) / TIMELINE_BINS  # bin centres of the 1 s recording
+    for j, name in enumerate(('a', 'b,c', 'never')):
+        score_axes, kin_axes, twin = axes[2 * j], axes[2 * j + 1], axes[6 + j]
+        held = report.bins['stale'][:, j] | ~np.isnan(report.bins['score_min'][:, j])
+        assert score_axes.get_ylabel() == f'{name}\nscore' and score_axes.get_ylim() == (0, 1)
+        assert [(band.get_y(), band.get_y() + band.get_height(), to_hex(band.get_facecolor()))
+                for band in score_axes.patches] == [(0.0, 0.25, '#f4c7c3'),
+                                                    (0.25, 0.75, '#fce8b2'),
+                                                    (0.75, 1.0, '#b7e1cd')]
+        line, = score_axes.lines
+        np.testing.assert_allclose(line.get_xdata(), t[held], rtol=1e-12)
+        np.testing.assert_array_equal(line.get_ydata(), report.bins['score_min'][held, j])
+        assert to_hex(line.get_color()) == '#1a73e8'
+        # The score band, and the grey stale shading where the joint was STALE.
+        fills = score_axes.collections
+        assert len(fills) == 2
+        band, stale = fills
+        assert to_hex(band.get_facecolor()[0]) == '#1a73e8'
+        assert to_hex(stale.get_facecolor()[0]) == '#595959'
+        assert [text.get_text() for text in score_axes.texts] == ['low', 'high']
+        acceleration, = kin_axes.lines
+        np.testing.assert_array_equal(acceleration.get_ydata(),
+                                      report.bins['acceleration'][held, j])
+        assert to_hex(acceleration.get_color()) == '#d93025'
+        assert kin_axes.get_ylabel() == 'acc.\n[m/s²]'
+        deflection, = twin.lines
+        np.testing.assert_array_equal(deflection.get_ydata(),
+                                      report.bins['deflection'][held, j])
+        assert to_hex(deflection.get_color()) == '#188038' and twin.get_ylabel() == 'defl.\n[m]'
+    assert axes[5].get_xlabel() == 'time since the start of the recording [s]'
+    assert figure.get_suptitle().startswith('Stability per joint: score (line: lowest per time')
+    # A report where no joint was ever STALE has no grey shading.
+    from crb_stability.analyze import Report
+    clean = Report(None, ('a',), START, START + 10 ** 9)
+    clean.add(_assessments([[True]], [[0.5]], [['medium']], [[1.0]], [[0.1]], [START],
+                           [START + 1]))
+    assert len(timeline_figure(clean).axes[0].collections) == 1
+
+
+def test_the_timeline_style(tmp_path):
+    """The look as designed: sizes, line widths, transparency, fonts (a change is deliberate)."""
+    from crb_stability.analyze import timeline_figure, write_timeline
+    import matplotlib.image
+    report = _hand_made_report(None)
+    figure = timeline_figure(report)
+    axes = figure.axes
+    assert tuple(figure.get_size_inches()) == (10.0, 2.3 * 3 + 0.6)
+    score, kinematics = axes[0].get_position(), axes[1].get_position()
+    assert score.height == pytest.approx(2 * kinematics.height)      # height ratios 2 : 1
+    assert score.x0 < 0.1                     # tight layout (matplotlib's default: 0.125)
+    assert axes[0].get_shared_x_axes().joined(axes[0], axes[5])
+    assert [line.get_linewidth() for line in axes[0].lines + axes[1].lines + axes[6].lines] == \
+        [0.9, 0.8, 0.8]
+    assert [(c.get_alpha(), c.get_linewidth()[0]) for c in axes[0].collections] == \
+        [(0.35, 0), (0.4, 0)]
+    assert [band.get_linewidth() for band in axes[0].patches] == [0.0, 0.0, 0.0]
+    assert [(text.get_position(), text.get_fontsize()) for text in axes[0].texts] == \
+        [((0.005, 0.04), 6.0), ((0.005, 0.80), 6.0)]
+    assert all(text.get_transform() == axes[0].transAxes for text in axes[0].texts)
+    assert [axes[k].yaxis.label.get_fontsize() for k in (0, 1, 6)] == [8.0, 7.0, 7.0]
+    assert [axes[k].yaxis.label.get_color() for k in (1, 6)] == ['#d93025', '#188038']
+    assert {label.get_fontsize() for k in (0, 1, 6)
+            for label in axes[k].yaxis.get_majorticklabels()} == {7.0}
+    assert figure.get_suptitle().count('\n') == 1 and figure._suptitle.get_fontsize() == 9.0
+    assert matplotlib.image.imread(write_timeline(report, tmp_path)).shape == (675, 900, 4)
+
+
 # ---- calibration ---------------------------------------------------------------------------
 
 @pytest.fixture(scope='module')
@@ -485,6 +919,54 @@ def test_a_calibrated_design_discriminates_and_trouble_lowers_it(normal_run, tmp
     assert main([str(deflected), '--out', str(tmp_path / 'defl'), '--params-file',
                  str(calibration)]) == 0
     assert _mean_score(tmp_path / 'defl' / 'stability.csv') < normal_score - 0.02
+
+
+def _grade_fractions(csv_path):
+    rows = _read_csv(csv_path)
+    return {g: sum(r['grade'] == g for r in rows) / len(rows)
+            for g in ('low', 'medium', 'high', 'stale')}
+
+
+def test_the_calibration_file_says_where_it_came_from_one_line_per_parameter(normal_run,
+                                                                             tmp_path):
+    import yaml
+    path, _ = normal_run
+    calibration = tmp_path / 'fitted.yaml'
+    assert main([str(path), '--out', str(tmp_path / 'before'), '--calibrate',
+                 str(calibration)]) == 0
+    assert main([str(path), '--out', str(tmp_path / 'after'), '--params-file',
+                 str(calibration)]) == 0
+    before = _grade_fractions(tmp_path / 'before' / 'stability.csv')
+    after = _grade_fractions(tmp_path / 'after' / 'stability.csv')
+    lines = calibration.read_text().splitlines()
+
+    def fractions(f):
+        return (f'low {f["low"]:.2f}, medium {f["medium"]:.2f}, high {f["high"]:.2f}, '
+                f'stale {f["stale"]:.2f}')
+
+    assert lines[:9] == [
+        '# crb_stability: a fuzzy design calibrated by stability_analyze --calibrate',
+        f'# from {path}.',
+        '# Table 6 rule base and output terms kept; input terms from the recording: per joint,',
+        '# acceleration and deflection scaled by their median, terms peaking at the 10th / 50th',
+        '# / 90th percentile of the scaled values; moment of inertia scaled by',
+        '# inertia_at_capacity (see crb_stability.calibration).',
+        '# Grades on that recording (fractions of assessments, all joints): before '
+        + fractions(before),
+        '# after ' + fractions(after),
+        '# Use: --params-file <robot>.yaml --params-file <this file> (later files override).']
+    assert lines[9:12] == ['/**:', '  ros__parameters:', '    fuzzy:']
+    keys = ('joint_scale', 'universe', 'low', 'medium', 'high')
+    expected = []
+    for name in ('acceleration', 'deflection', 'moment_of_inertia'):
+        expected.append(f'      {name}:')
+        expected += [f'        {key}: [' for key in keys]
+    assert [line[:line.index('[') + 1] if '[' in line else line for line in lines[12:]] == \
+        expected
+    assert all(line.endswith(']') for line in lines[12:] if '[' in line)
+    nested = yaml.safe_load('\n'.join(lines))['/**']['ros__parameters']['fuzzy']
+    assert len(nested['acceleration']['joint_scale']) == 6
+    assert nested['moment_of_inertia']['universe'] == [0.0, 1.2]
 
 
 def test_calibration_refuses_a_recording_without_motion(tmp_path, capsys):
