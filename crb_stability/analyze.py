@@ -658,8 +658,11 @@ def main(argv=None):
                         'files override earlier ones)')
     parser.add_argument('-p', action='append', default=[], metavar='NAME:=VALUE', dest='set',
                         help='override one parameter, as ros2 run ... -p does')
-    parser.add_argument('--joint-states', default='/joint_states', metavar='TOPIC')
-    parser.add_argument('--motor-states', default='/motor_states', metavar='TOPIC')
+    parser.add_argument('--joint-states', default='/joint_states', metavar='TOPIC',
+                        help='JointState topic of the link side (default: %(default)s)')
+    parser.add_argument('--motor-states', default='/motor_states', metavar='TOPIC',
+                        help='JointState topic of the motor side, read with dual_encoder '
+                        '(default: %(default)s)')
     parser.add_argument('--write-bag', type=Path, metavar='OUT',
                         help='also write a rosbag2 (MCAP) with the inputs and /stability')
     parser.add_argument('--calibrate', type=Path, metavar='OUT.yaml',

@@ -114,6 +114,40 @@ def test_every_storage_gives_the_live_cores_result(recordings, stream, storage, 
     assert summary['messages']['rejected_no_motor_state'] == 0
 
 
+def test_several_bags_are_read_as_one_recording(recordings, stream, tmp_path, capsys):
+    """Topics split over two bags (two recorders), or time over two files: the same report."""
+    position, velocity, effort = stream.joint_states()
+    motor = stream.motor_states()
+    messages = {}
+    for storage in ('mcap', 'sqlite3', 'ros1'):
+        _, serialize = serializer(storage)
+        messages[storage] = [
+            (topic, stamp + ARRIVAL_DELAY_NS[topic == '/joint_states'], serialize(
+                stamp, NAMES, *(columns[k] for columns in (
+                    (position, velocity, effort) if topic == '/joint_states' else motor))))
+            for k, stamp in enumerate(stream.stamps_ns.tolist())
+            for topic in ('/motor_states', '/joint_states')]
+    write_messages(tmp_path / 'motor', 'mcap',
+                   [m for m in messages['mcap'] if m[0] == '/motor_states'])
+    write_messages(tmp_path / 'joint', 'sqlite3',
+                   [m for m in messages['sqlite3'] if m[0] == '/joint_states'])
+    write_messages(tmp_path / 'first.bag', 'ros1', messages['ros1'][:700])
+    write_messages(tmp_path / 'second.bag', 'ros1', messages['ros1'][700:])
+    expected = tmp_path / 'expected'
+    assert main([str(recordings['mcap']), '--out', str(expected)]) == 0
+    for k, bags in enumerate((['joint', 'motor'], ['second.bag', 'first.bag'])):
+        out = tmp_path / f'out_{k}'
+        assert main([str(tmp_path / bag) for bag in bags] + ['--out', str(out)]) == 0
+        assert (out / 'stability.csv').read_text() == (expected / 'stability.csv').read_text()
+        assert json.loads((out / 'summary.json').read_text())['bags'] == [
+            str(tmp_path / bag) for bag in bags]
+    capsys.readouterr()
+    err = _fails(capsys, [str(tmp_path / 'first.bag'), str(tmp_path / 'joint'), '--out',
+                          str(tmp_path / 'o')])
+    assert err == ('stability_analyze: ROS 1 .bag files and rosbag2 recordings cannot be '
+                   'mixed\n')
+
+
 def test_all_storages_write_the_same_report(recordings, tmp_path):
     texts = []
     for storage in STORAGES:
@@ -221,19 +255,28 @@ def _fails(capsys, args, *fragments):
 
 def test_bad_input_is_a_clear_error_and_leaves_nothing(recordings, tmp_path, capsys):
     out = tmp_path / 'out'
-    _fails(capsys, [str(tmp_path / 'nothing'), '--out', str(out)], 'no such file')
+    err = _fails(capsys, [str(tmp_path / 'nothing'), '--out', str(out)])
+    assert err == f'stability_analyze: {tmp_path / "nothing"}: no such file or directory\n'
     plain = tmp_path / 'plain'
     plain.mkdir()
-    _fails(capsys, [str(plain), '--out', str(out)], 'without metadata.yaml')
+    err = _fails(capsys, [str(plain), '--out', str(out)])
+    assert err == (f'stability_analyze: {plain}: not a rosbag2 recording (a directory without '
+                   'metadata.yaml)\n')
     text = tmp_path / 'notes.txt'
     text.write_text('hello')
-    _fails(capsys, [str(text), '--out', str(out)], 'not a recording')
+    err = _fails(capsys, [str(recordings['mcap']), str(text), '--out', str(out)])
+    assert err == (f'stability_analyze: {text}: not a recording (expected a rosbag2 directory, '
+                   'an .mcap or .db3 file, or a ROS 1 .bag)\n')
     garbage = tmp_path / 'garbage.mcap'
     garbage.write_bytes(os.urandom(4096))
-    _fails(capsys, [str(garbage), '--out', str(out)], 'garbage.mcap')
+    _fails(capsys, [str(garbage), '--out', str(out)],
+           f'stability_analyze: {garbage}: cannot read the recording (')
     broken = tmp_path / 'broken.db3'
     broken.write_bytes(b'SQLite format 3\x00' + os.urandom(2000))
-    _fails(capsys, [str(broken), '--out', str(out)], 'broken.db3')
+    _fails(capsys, [str(broken), '--out', str(out)],
+           f'stability_analyze: {broken}: cannot read the recording (')
+    _fails(capsys, [str(recordings['mcap']), str(garbage), '--out', str(out)],
+           f'stability_analyze: {recordings["mcap"]}, {garbage}: cannot read the recording (')
     # A recording cut in the middle (a recorder killed, a copy interrupted).
     truncated = tmp_path / 'truncated.mcap'
     data = next(recordings['mcap'].glob('*.mcap')).read_bytes()
@@ -243,7 +286,13 @@ def test_bad_input_is_a_clear_error_and_leaves_nothing(recordings, tmp_path, cap
     cut_bag = tmp_path / 'cut.bag'
     cut_bag.write_bytes(ros1[:len(ros1) // 2])
     _fails(capsys, [str(cut_bag), '--out', str(out)], 'cut.bag')
+    # Damaged in the middle: found while reading, after the outputs were opened.
+    damaged = tmp_path / 'damaged.bag'
+    damaged.write_bytes(ros1[:len(ros1) // 2] + b'\x07' * 4096 + ros1[len(ros1) // 2 + 4096:])
+    _fails(capsys, [str(damaged), '--out', str(out), '--write-bag', str(tmp_path / 'result')],
+           f'stability_analyze: {damaged}: corrupt or truncated recording (ReaderError: ')
     assert not out.exists() or not any(out.iterdir())
+    assert not list(tmp_path.glob('result*'))
 
 
 def test_missing_topic_lists_those_there_are(recordings, tmp_path, capsys):
@@ -544,6 +593,38 @@ def test_progress_is_shown_on_a_terminal_only(recordings, tmp_path):
     assert b'1600/1600 messages (100 %)' in shown and b'messages/s' in shown
 
 
+def test_progress_is_redrawn_at_most_every_0_2_s_and_ends_with_a_line(monkeypatch):
+    import io
+    import crb_stability.analyze as analyze_module
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    clock = iter([100.0, 100.1, 100.2, 100.35, 100.36])
+    monkeypatch.setattr(analyze_module.time, 'monotonic', lambda: next(clock))
+    terminal = Terminal()
+    progress = analyze_module.Progress(100_000, terminal)
+    progress.update(1_500)                   # 0.1 s: shown (the first)
+    progress.update(2_000)                   # 0.1 s later: not
+    progress.update(5_000)                   # 0.25 s after the last shown
+    progress.update(100_000, final=True)     # the last is always shown, with a new line
+    assert terminal.getvalue() == (
+        '\r1500/100000 messages (2 %), 15,000 messages/s'
+        '\r5000/100000 messages (5 %), 14,286 messages/s'
+        '\r100000/100000 messages (100 %), 277,778 messages/s\n')
+    silent = io.StringIO()
+    monkeypatch.setattr(analyze_module.time, 'monotonic', lambda: 1.0)
+    quiet = analyze_module.Progress(0, silent)
+    quiet.update(5, final=True)
+    assert silent.getvalue() == ''
+    clock = iter([5.0, 5.0])                 # no time passed, nothing to do: no division by 0
+    monkeypatch.setattr(analyze_module.time, 'monotonic', lambda: next(clock))
+    empty = Terminal()
+    analyze_module.Progress(0, empty).update(0, final=True)
+    assert empty.getvalue() == '\r0/0 messages (0 %), 0 messages/s\n'
+
+
 def test_progress_goes_to_the_stderr_of_the_moment(recordings, tmp_path, monkeypatch):
     """A caller that replaces sys.stderr (pytest, a GUI) gets progress there, not on the old."""
     import io
@@ -578,6 +659,53 @@ def test_a_slow_position_only_stream_says_which_window_to_use(tmp_path, capsys):
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['window_advice'] is None
     assert all(joint['stale'] < 0.05 for joint in summary['joints'].values())
+
+
+def test_help_describes_every_option(capsys, monkeypatch):
+    monkeypatch.setenv('COLUMNS', '100')
+    with pytest.raises(SystemExit) as caught:
+        main(['--help'])
+    assert caught.value.code == 0
+    assert capsys.readouterr().out == (
+        'usage: stability_analyze [-h] --out DIR [--params-file F] [-p NAME:=VALUE] '
+        '[--joint-states TOPIC]\n'
+        '                         [--motor-states TOPIC] [--write-bag OUT] '
+        '[--calibrate OUT.yaml]\n'
+        '                         BAG [BAG ...]\n\n'
+        'Grade the stability of every joint in a recording (rosbag2 or ROS 1 bag) as '
+        'monitor_node would,\nand write a report.\n\n'
+        'positional arguments:\n'
+        '  BAG                   rosbag2 directory, .mcap or .db3 file, or ROS 1 .bag files\n\n'
+        'options:\n'
+        '  -h, --help            show this help message and exit\n'
+        '  --out DIR             folder for stability.csv, summary.json/.md, timeline.png\n'
+        '  --params-file F       ROS 2 parameters file, as monitor_node takes it (repeatable; '
+        'later files\n'
+        '                        override earlier ones)\n'
+        '  -p NAME:=VALUE        override one parameter, as ros2 run ... -p does\n'
+        '  --joint-states TOPIC  JointState topic of the link side (default: /joint_states)\n'
+        '  --motor-states TOPIC  JointState topic of the motor side, read with dual_encoder '
+        '(default:\n'
+        '                        /motor_states)\n'
+        '  --write-bag OUT       also write a rosbag2 (MCAP) with the inputs and /stability\n'
+        '  --calibrate OUT.yaml  write a fuzzy design fitted to this recording of normal '
+        'operation\n')
+
+
+def test_a_parameter_set_the_monitor_refuses_fails_before_any_output(recordings, tmp_path,
+                                                                     capsys):
+    import yaml
+    without = {k: v for k, v in DEFAULTS.items() if k != 'joint_stiffness'}
+    without['joint_names'] = [f'axis_{i}' for i in range(6)]   # not the packaged arm's
+    params = tmp_path / 'arm.yaml'
+    params.write_text(yaml.safe_dump({'/**': {'ros__parameters': without}}))
+    out = tmp_path / 'out'
+    err = _fails(capsys, [str(recordings['mcap']), '--out', str(out), '--params-file',
+                          str(params), '-p', 'deflection_source:=model'])
+    assert err == ("stability_analyze: invalid parameter 'joint_stiffness': missing; "
+                   'deflection_source model needs it (one positive value per joint '
+                   '[N m/rad])\n')
+    assert not out.exists()
 
 
 def test_usage_errors_exit_2(capsys):
