@@ -138,6 +138,11 @@ def test_several_bags_are_read_as_one_recording(recordings, stream, tmp_path, ca
     for k, bags in enumerate((['joint', 'motor'], ['second.bag', 'first.bag'])):
         out = tmp_path / f'out_{k}'
         assert main([str(tmp_path / bag) for bag in bags] + ['--out', str(out)]) == 0
+        if k == 0:
+            assert main([str(tmp_path / bag) for bag in bags] + [
+                '--out', str(out), '--calibrate', str(tmp_path / 'fitted.yaml')]) == 0
+            assert (tmp_path / 'fitted.yaml').read_text().splitlines()[1] == \
+                f'# from {tmp_path / "joint"}, {tmp_path / "motor"}.'
         assert (out / 'stability.csv').read_text() == (expected / 'stability.csv').read_text()
         assert json.loads((out / 'summary.json').read_text())['bags'] == [
             str(tmp_path / bag) for bag in bags]
@@ -449,9 +454,15 @@ def test_messages_received_at_one_instant_are_all_used(tmp_path, monkeypatch):
     write_messages(tmp_path / 'flat', 'mcap', messages)
     for chunk in (100, 600, analyze_module.CHUNK):
         monkeypatch.setattr(analyze_module, 'CHUNK', chunk)
-        _, monitor, summary = analyze([tmp_path / 'flat'], _values(), progress=False)
+        _, monitor, summary = analyze([tmp_path / 'flat'], _values(), progress=False,
+                                      write_bag=tmp_path / 'result')
         assert monitor.accepted == {'joint_states': 300, 'motor_states': 300}, chunk
         assert summary['messages']['paired_exact'] == 300
+        # --write-bag keeps messages of one instant in the order they were recorded.
+        with AnyReader([tmp_path / 'result']) as reader:
+            topic = {c.id: c.topic for c in reader.connections}
+        written = _mcap_messages(next((tmp_path / 'result').glob('*.mcap')))
+        assert [topic[channel] for _, channel in written] == [m[0] for m in messages]
 
 
 def test_the_same_topic_for_joint_and_motor_states_is_refused(recordings, tmp_path, capsys):
@@ -460,8 +471,8 @@ def test_the_same_topic_for_joint_and_motor_states_is_refused(recordings, tmp_pa
     assert err == ('stability_analyze: --joint-states and --motor-states name the same topic\n')
 
 
-def _mcap_log_times(path):
-    """Return the log times of an uncompressed MCAP file's messages, in file order."""
+def _mcap_messages(path):
+    """Return (log time, channel id) of an uncompressed MCAP file's messages, in file order."""
     import struct
     data = path.read_bytes()
 
@@ -479,8 +490,9 @@ def _mcap_log_times(path):
             size_at = start + 32 + name_length
             size = struct.unpack_from('<Q', data, size_at)[0]
             for inner, at, _ in records(data, size_at + 8, size_at + 8 + size):
-                if inner == 0x05:                              # a message: log time at 6
-                    times.append(struct.unpack_from('<Q', data, at + 6)[0])
+                if inner == 0x05:                              # a message
+                    channel, _, log_time = struct.unpack_from('<HIQ', data, at)
+                    times.append((log_time, channel))
     return times
 
 
@@ -489,7 +501,7 @@ def test_the_written_bag_is_in_time_order_in_the_file(recordings, tmp_path):
     bag = tmp_path / 'result'
     assert main([str(recordings['mcap']), '--out', str(tmp_path / 'out'), '--write-bag',
                  str(bag)]) == 0
-    times = _mcap_log_times(next(bag.glob('*.mcap')))
+    times = [time for time, _ in _mcap_messages(next(bag.glob('*.mcap')))]
     assert len(times) == 800 + 800 + 79 + 79
     assert times == sorted(times)
 
