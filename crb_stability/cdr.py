@@ -362,10 +362,6 @@ class CdrWriter:
         self.parts.append(data)
         self.size += len(data)
 
-    def u8(self, value):
-        """Append an octet."""
-        self.raw(bytes((value,)))
-
     def u32(self, value):
         """Append an aligned uint32."""
         self._pad(4)
@@ -466,18 +462,18 @@ def encode_diagnostic_array(stamp_ns, statuses, frame_id=''):
     return b''.join(parts)
 
 
-def encode_float64_multi_array(data, label='', stride=None):
+def encode_float64_multi_array(data, label=''):
     """
     Serialize a std_msgs/Float64MultiArray with one dimension ``label`` (size len(data)).
 
-    ``stride`` defaults to the size, as the MultiArrayLayout convention has it for 1-D data.
+    The stride is the size, as the MultiArrayLayout convention has it for 1-D data.
     """
     data = np.asarray(data, dtype=float)
     out = CdrWriter()
     out.u32(1)                                   # layout.dim: one MultiArrayDimension
     out.string(label)
     out.u32(data.size)
-    out.u32(data.size if stride is None else stride)
+    out.u32(data.size)                           # stride
     out.u32(0)                                   # layout.data_offset
     out.float64s(data)
     return out.getvalue()

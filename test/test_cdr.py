@@ -2,7 +2,7 @@
 
 from crb_stability.cdr import (encode_diagnostic_array, encode_float64_multi_array,
                                JointStateDecoder, MalformedMessage, MAX_LAYOUTS, MAX_SLACK,
-                               parse_joint_state)
+                               parse_joint_state, ros1_joint_state_to_cdr)
 from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
@@ -200,3 +200,100 @@ def test_float64_multi_array_encodes_what_rclpy_decodes(rclpy_context):
     assert (dim.label, dim.size, dim.stride, decoded.layout.data_offset) == ('joints', 4, 4, 0)
     empty = deserialize_message(encode_float64_multi_array([], 'joints'), Float64MultiArray)
     assert list(empty.data) == [] and empty.layout.dim[0].size == 0
+
+
+def test_ros1_joint_states_convert_to_the_cdr_rosbags_writes():
+    """header.seq dropped; zeroed padding, so the bytes equal rosbags' CDR exactly."""
+    rng = np.random.default_rng(11)
+    for _ in range(50):
+        stamp, names, position, velocity, effort, frame = _random_fields(rng)
+        ros1 = ROS1.serialize_ros1(_rosbags_message(ROS1, stamp, names, position, velocity,
+                                                    effort, frame, ros1=True), JOINT_STATE)
+        expected = ROS2.serialize_cdr(_rosbags_message(ROS2, stamp, names, position, velocity,
+                                                       effort, frame), JOINT_STATE)
+        assert ros1_joint_state_to_cdr(ros1) == bytes(expected)
+    with pytest.raises(MalformedMessage):
+        ros1_joint_state_to_cdr(bytes(ros1)[:-1])
+
+
+def test_malformed_messages_say_why_and_where():
+    def why(data, ros1=False):
+        with pytest.raises(MalformedMessage) as caught:
+            parse_joint_state(data, ros1=ros1)
+        return str(caught.value)
+
+    blob = _valid_blob()
+    assert why(b'') == 'not little-endian CDR (encapsulation header missing)'
+    assert why(b'\x00\x00\x00\x00' + blob[4:]) == \
+        'not little-endian CDR (encapsulation header 00000000)'
+    assert why(blob[:11]) == 'truncated at byte 4 of 11'        # the stamp
+    assert why(blob[:14]) == 'truncated at byte 12 of 14'       # frame_id's length
+    # frame_id 'base': length 5 at byte 12; cut inside it, or without its NUL.
+    assert why(blob[:19]) == 'bad string of length 5 at byte 12'
+    no_nul = bytearray(blob)
+    no_nul[20] = ord('x')
+    assert why(bytes(no_nul)) == 'bad string of length 5 at byte 12'
+    empty = bytearray(blob)
+    empty[12:16] = (0).to_bytes(4, 'little')
+    assert why(bytes(empty)) == 'bad string of length 0 at byte 12'
+    latin = bytearray(blob)
+    latin[16] = 0xE9                                             # 'é' in Latin-1
+    assert why(bytes(latin)) == 'string at byte 16 is not UTF-8'
+    many = bytearray(blob)
+    many[24:28] = (len(blob) + 1).to_bytes(4, 'little')         # the name count
+    assert why(bytes(many)) == f'{len(blob) + 1} names in {len(blob)} bytes'
+    assert why(blob + b'\x00' * (MAX_SLACK + 1)) == f'{MAX_SLACK + 1} bytes after the message'
+    # The position count (at 44; its values aligned to 8 from 52): more than there are bytes.
+    overrun = bytearray(blob)
+    overrun[44:48] = (9).to_bytes(4, 'little')
+    assert why(bytes(overrun)) == f'9 values at byte 52 overrun {len(blob)} bytes'
+    ros1 = bytes(ROS1.serialize_ros1(_rosbags_message(ROS1, 1, ['a'], [1.0], [], [],
+                                                      ros1=True), JOINT_STATE))
+    assert why(ros1 + b'\x00', ros1=True) == '1 bytes after the message'
+    assert why(ros1[:6], ros1=True) == 'truncated at byte 4 of 6'
+
+
+def test_a_few_messages_of_a_known_layout_decode_without_joining():
+    """The live path (1 to 16 messages of one known layout) gives the general path's result."""
+    blobs = [bytes(ROS2.serialize_cdr(_rosbags_message(
+        ROS2, 10 ** 9 * k + 5, ['a', 'b'], [k, -k], [2.0 * k, 1.0], [0.5, 0.25 * k]),
+        JOINT_STATE)) for k in range(40)]
+    decoder = JointStateDecoder()
+    general = decoder.decode(blobs[:17])                         # learns the layout
+    for k in (1, 2, 16, 17):
+        few = decoder.decode(blobs[20:20 + k])
+        group, = few.groups
+        assert few.stamp_ns.tolist() == [10 ** 9 * i + 5 for i in range(20, 20 + k)]
+        assert few.stamp_ns.dtype == np.int64 and few.malformed.tolist() == [False] * k
+        assert few.errors == {} and group.names == ('a', 'b')
+        np.testing.assert_array_equal(group.index, np.arange(k))
+        np.testing.assert_array_equal(group.position, [[i, -i] for i in range(20, 20 + k)])
+        np.testing.assert_array_equal(group.velocity, [[2.0 * i, 1.0] for i in range(20, 20 + k)])
+        np.testing.assert_array_equal(group.effort, [[0.5, 0.25 * i] for i in range(20, 20 + k)])
+    assert len(general.groups) == 1
+    # A known length but other bytes (another name), or a message of another length among
+    # them: the general path sorts them out.
+    other = ROS2.serialize_cdr(_rosbags_message(ROS2, 7, ['a', 'c'], [1.0, 2.0],
+                                                [3.0, 4.0], [5.0, 6.0]), JOINT_STATE)
+    mixed = decoder.decode([blobs[1], other, blobs[2] + b'\x00' * 8])
+    assert [(g.names, g.index.tolist()) for g in mixed.groups] == [
+        (('a', 'b'), [0]), (('a', 'c'), [1]), (('a', 'b'), [2])]   # slack: a layout of its own
+    assert mixed.stamp_ns.tolist() == [10 ** 9 + 5, 7, 2 * 10 ** 9 + 5]
+    assert JointStateDecoder().decode([]).groups == []
+
+
+def test_messages_of_a_length_not_a_multiple_of_4_match_byte_by_byte():
+    """A layout's bytes compare as words only when the length allows; else byte by byte."""
+    def ros1(stamp, name):
+        return bytes(ROS1.serialize_ros1(_rosbags_message(ROS1, stamp, [name], [], [], [],
+                                                          ros1=True), JOINT_STATE))
+
+    odd = [ros1(k, 'j') for k in range(20)]                   # ROS 1: no alignment
+    assert len(odd[0]) % 4 != 0
+    renamed = ros1(99, 'k')
+    decoder = JointStateDecoder(ros1=True)
+    decoded = decoder.decode(odd + [renamed])
+    assert [g.names for g in decoded.groups] == [('j',), ('k',)]
+    assert decoded.stamp_ns.tolist() == list(range(20)) + [99]
+    layout, = [entry[0] for entry in decoder._layouts[len(odd[0])] if entry[0].names == ('j',)]
+    assert layout.words is None
