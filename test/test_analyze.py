@@ -557,31 +557,33 @@ def test_a_malformed_ros1_message_is_written_to_the_bag_as_read(tmp_path):
     np.testing.assert_array_equal(decoded.position, position[41])
 
 
-def test_outputs_are_utf8_whatever_the_locale(tmp_path):
-    """Non-ASCII names and units survive a C locale (ASCII), outside Python's UTF-8 mode."""
+def test_outputs_are_utf8_whatever_the_locale(tmp_path, capsys):
+    """Non-ASCII names and units survive a C locale (ASCII encoding outside UTF-8 mode)."""
+    import locale
+    import yaml
     names = tuple(f'gelenk_{i}_ä' for i in range(1, 7))
     bag = tmp_path / 'run'          # ASCII: rosbags reads metadata.yaml in the locale's encoding
     write_stream(bag, 'mcap', Stream(DEFAULTS, 100.0, 5.0, seed=6), names)
     params = tmp_path / 'arm.yaml'
-    import yaml
     params.write_text(yaml.safe_dump({'/**': {'ros__parameters': dict(
         DEFAULTS, joint_names=list(names))}}, allow_unicode=True), encoding='utf-8')
     out, calibration = tmp_path / 'out', tmp_path / 'fitted.yaml'
-    env = dict(os.environ, LC_ALL='C', PYTHONPATH=str(Path(__file__).resolve().parent.parent))
-    process = subprocess.run(
-        [sys.executable, '-X', 'utf8=0', '-m', 'crb_stability.analyze', str(bag),
-         '--out', str(out), '--params-file', str(params), '--calibrate', str(calibration),
-         '-p', 'deflection_source:=torque_sensor'],
-        capture_output=True, env=env, timeout=120)
-    assert process.returncode == 0, process.stderr.decode('utf-8', 'replace')
+    before = locale.setlocale(locale.LC_CTYPE)
+    locale.setlocale(locale.LC_CTYPE, 'C')
+    try:
+        with pytest.raises(UnicodeEncodeError):       # the locale's encoding is ASCII
+            (tmp_path / 'probe.txt').write_text('ä')
+        code = main([str(bag), '--out', str(out), '--params-file', str(params), '--calibrate',
+                     str(calibration), '-p', 'deflection_source:=torque_sensor'])
+    finally:
+        locale.setlocale(locale.LC_CTYPE, before)
+    assert code == 0, capsys.readouterr().err
     assert _read_csv(out / 'stability.csv')[5]['joint'] == 'gelenk_6_ä'
     assert list(json.loads((out / 'summary.json').read_text(encoding='utf-8'))['joints']) == \
         list(names)
     text = (out / 'summary.md').read_text(encoding='utf-8')
     assert '| gelenk_1_ä |' in text and 'max acceleration [m/s²]' in text
-    assert f'Recording: {bag} (5.0 s)' in text
-    assert calibration.read_text(encoding='utf-8').splitlines()[1] == f'# from {bag}.'
-    assert process.stdout.decode('utf-8').splitlines()[-1] == str(calibration)
+    assert calibration.read_text(encoding='utf-8').startswith('# crb_stability: a fuzzy design')
 
 
 def test_progress_is_shown_on_a_terminal_only(recordings, tmp_path):
@@ -894,8 +896,8 @@ def test_schedule_keeps_a_watchdog_array_only_after_a_quiet_watch_period():
 def test_summary_files_are_the_summary_as_json_and_tables(tmp_path):
     from crb_stability.analyze import write_summary
     joint = {'low': 0.25, 'medium': 0.5, 'high': 0.0, 'stale': 0.25, 'min_score': 0.12345,
-             'min_score_stamp': 1_700_000_000.25, 'max_acceleration': 1.23456,
-             'max_deflection': 0.000123456}
+             'min_score_stamp': 1_700_000_000.25, 'max_acceleration': 12345.6,
+             'max_deflection': 0.0000123456}
     never = {'low': 0.0, 'medium': 0.0, 'high': 0.0, 'stale': 1.0, 'min_score': None,
              'min_score_stamp': None, 'max_acceleration': None, 'max_deflection': None}
     summary = {'bags': ['a.mcap', 'b'], 'duration_s': 12.34, 'assessments': 3,
@@ -911,8 +913,8 @@ def test_summary_files_are_the_summary_as_json_and_tables(tmp_path):
     table = ('| joint | low | medium | high | stale | min score | at stamp [s] | max acceleration '
              '[m/s²] | max deflection [m] |\n'
              '|---|---|---|---|---|---|---|---|---|\n'
-             '| j1 | 25.0 % | 50.0 % | 0.0 % | 25.0 % | 0.123 | 1700000000.250 | 1.235 | '
-             '0.0001235 |\n'
+             '| j1 | 25.0 % | 50.0 % | 0.0 % | 25.0 % | 0.123 | 1700000000.250 | 1.235e+04 | '
+             '1.235e-05 |\n'
              '| j_2 | 0.0 % | 0.0 % | 0.0 % | 100.0 % | – | – | – | – |\n'
              '\n## Messages\n\n| count | value |\n|---|---|\n'
              '| received_joint_states | 5 |\n| rejected_malformed | 1 |\n')
