@@ -438,7 +438,7 @@ def test_any_chunk_size_gives_the_same_report(recordings, tmp_path, monkeypatch,
     assert (chunked / 'stability.csv').read_text() == (expected / 'stability.csv').read_text()
 
 
-def test_messages_received_at_one_instant_are_all_used(tmp_path, monkeypatch):
+def test_messages_received_at_one_instant_are_all_used(tmp_path, monkeypatch, capsys):
     """A recording whose receive times are all equal (a converted bag) loses no chunk."""
     import crb_stability.analyze as analyze_module
     stream = Stream(DEFAULTS, 100.0, 3.0, seed=7)
@@ -463,6 +463,13 @@ def test_messages_received_at_one_instant_are_all_used(tmp_path, monkeypatch):
             topic = {c.id: c.topic for c in reader.connections}
         written = _mcap_messages(next((tmp_path / 'result').glob('*.mcap')))
         assert [topic[channel] for _, channel in written] == [m[0] for m in messages]
+    # No time passes, so no assessment: nothing to calibrate from.
+    _fails(capsys, [str(tmp_path / 'flat'), '--out', str(tmp_path / 'out'), '--calibrate',
+                    str(tmp_path / 'fitted.yaml')],
+           "invalid parameter 'fuzzy.acceleration': no valid acceleration for joint(s) "
+           "['joint_1', 'joint_2', 'joint_3', 'joint_4', 'joint_5', 'joint_6'] in the "
+           'recording: cannot calibrate them')
+    assert not (tmp_path / 'fitted.yaml').exists()
 
 
 def test_the_same_topic_for_joint_and_motor_states_is_refused(recordings, tmp_path, capsys):
