@@ -138,18 +138,19 @@ def _keys(entries, source, section):
 
 
 def _string(keys, key, source, section, default=None):
-    if key not in keys:
+    """Return the value of ``key`` (spelled as in a .fis file, matched case-insensitively)."""
+    if key.lower() not in keys:
         if default is not None:
             return default
         raise ParameterError(PARAMETER, f'{source}: [{section}] has no {key}')
-    return keys[key][1].strip("'").strip()
+    return keys[key.lower()][1].strip("'").strip()
 
 
 def _vector_of(text, source, number, what):
     try:
         values = [float(v) for v in text.strip().strip('[]').replace(',', ' ').split()]
     except ValueError:
-        raise ParameterError(PARAMETER, f'{source}:{number}: {what} {text!r} is not a list of '
+        raise ParameterError(PARAMETER, f'{source}:{number}: {what} {text!r}: not a list of '
                              'numbers') from None
     return values
 
@@ -161,7 +162,7 @@ def _variable(keys, source, section, expected_names, sugeno_output):
     Its name, universe, {term: parameters} and, for each MF index of the file (1-based), the
     index of its term in TERMS.
     """
-    name = _string(keys, 'name', source, section)
+    name = _string(keys, 'Name', source, section)
     canonical = name.lower()
     if canonical not in expected_names:
         raise ParameterError(PARAMETER, f"{source}: [{section}] Name='{name}' is not one of "
@@ -170,7 +171,7 @@ def _variable(keys, source, section, expected_names, sugeno_output):
     if value is None:
         raise ParameterError(PARAMETER, f'{source}: [{section}] has no Range')
     universe = _vector_of(value, source, number, 'Range')
-    mf_count = int(float(_string(keys, 'nummfs', source, section)))
+    mf_count = int(float(_string(keys, 'NumMFs', source, section)))
     if mf_count != len(TERMS):
         raise ParameterError(PARAMETER, f'{source}: [{section}] {name} has {mf_count} '
                              f'membership functions; supported: exactly {len(TERMS)} '
@@ -217,24 +218,24 @@ def parse_fis(text, source='<fis>', output_terms=None):
         raise ParameterError(PARAMETER, f'{source}: sections {extra} are not supported (this '
                              f'package takes {len(INPUTS)} inputs and 1 output)')
     system = _keys(sections['System'], source, 'System')
-    kind = _string(system, 'type', source, 'System').lower()
+    kind = _string(system, 'Type', source, 'System').lower()
     if kind not in ('mamdani', 'sugeno'):
         raise ParameterError(PARAMETER, f"{source}: Type='{kind}' is not supported (mamdani or "
                              'sugeno)')
     counts = {key: int(float(_string(system, key, source, 'System', '-1')))
-              for key in ('numinputs', 'numoutputs')}
-    if counts['numinputs'] not in (-1, len(INPUTS)) or counts['numoutputs'] not in (-1, 1):
-        raise ParameterError(PARAMETER, f'{source}: {counts["numinputs"]} inputs and '
-                             f'{counts["numoutputs"]} outputs; supported: {len(INPUTS)} and 1')
+              for key in ('NumInputs', 'NumOutputs')}
+    if counts['NumInputs'] not in (-1, len(INPUTS)) or counts['NumOutputs'] not in (-1, 1):
+        raise ParameterError(PARAMETER, f'{source}: {counts["NumInputs"]} inputs and '
+                             f'{counts["NumOutputs"]} outputs; supported: {len(INPUTS)} and 1')
+    mamdani = kind == 'mamdani'
     methods = {key: _string(system, key, source, 'System', default).lower() for key, default in (
-        ('andmethod', 'min'), ('ormethod', 'max'), ('impmethod', 'min' if kind == 'mamdani'
-                                                    else 'prod'),
-        ('aggmethod', 'max' if kind == 'mamdani' else 'sum'),
-        ('defuzzmethod', 'centroid' if kind == 'mamdani' else 'wtaver'))}
-    supported = {'andmethod': ('min', 'prod'),
-                 'impmethod': ('min',) if kind == 'mamdani' else ('prod', 'min'),
-                 'aggmethod': ('max',) if kind == 'mamdani' else ('sum', 'max'),
-                 'defuzzmethod': ('centroid',) if kind == 'mamdani' else ('wtaver',)}
+        ('AndMethod', 'min'), ('ImpMethod', 'min' if mamdani else 'prod'),
+        ('AggMethod', 'max' if mamdani else 'sum'),
+        ('DefuzzMethod', 'centroid' if mamdani else 'wtaver'))}
+    supported = {'AndMethod': ('min', 'prod'),
+                 'ImpMethod': ('min',) if mamdani else ('prod', 'min'),
+                 'AggMethod': ('max',) if mamdani else ('sum', 'max'),
+                 'DefuzzMethod': ('centroid',) if mamdani else ('wtaver',)}
     for key, allowed in supported.items():
         if methods[key] not in allowed:
             raise ParameterError(PARAMETER, f"{source}: {key}='{methods[key]}' is not supported "
@@ -262,7 +263,7 @@ def parse_fis(text, source='<fis>', output_terms=None):
     output = FuzzyVariable(OUTPUT, tuple(universe), breakpoints)
     rules = _rules(sections['Rules'], source, order, term_maps, output_map)
     return StabilityClassifier([variables[n] for n in INPUTS], output, rules, method=kind,
-                               and_method='min' if methods['andmethod'] == 'min' else 'product',
+                               and_method='min' if methods['AndMethod'] == 'min' else 'product',
                                sugeno_constants=constants)
 
 

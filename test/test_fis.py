@@ -84,11 +84,42 @@ def test_the_exported_file_run_by_scikit_fuzzy_gives_our_scores(and_method, and_
                                atol=SKFUZZY_BOUND[201])
 
 
+def test_the_exported_file_is_laid_out_as_matlab_writes_it(tmp_path):
+    """Sections, keys, numbers as the shortest exact text, rules as MATLAB's index lists."""
+    text = fis_text(StabilityClassifier.default(), name='gofa')
+    sections = text.split('\n\n')
+    assert sections[0] == (
+        "[System]\nName='gofa'\nType='mamdani'\nVersion=2.0\nNumInputs=3\nNumOutputs=1\n"
+        "NumRules=27\nAndMethod='min'\nOrMethod='max'\nImpMethod='min'\nAggMethod='max'\n"
+        "DefuzzMethod='centroid'")
+    assert sections[1] == (
+        "[Input1]\nName='acceleration'\nRange=[0 1500]\nNumMFs=3\n"
+        "MF1='low':'trapmf',[0 0 0.16424 686]\nMF2='medium':'trimf',[0.16424 686 1472]\n"
+        "MF3='high':'trapmf',[686 1472 1500 1500]")
+    assert [section.split('\n')[:2] for section in sections[2:4]] == [
+        ['[Input2]', "Name='moment_of_inertia'"], ['[Input3]', "Name='deflection'"]]
+    assert sections[4] == (
+        "[Output1]\nName='stability'\nRange=[0 1]\nNumMFs=3\nMF1='low':'trimf',[0 0 0.5]\n"
+        "MF2='medium':'trimf',[0 0.5 1]\nMF3='high':'trimf',[0.5 1 1]")
+    rules = sections[5].split('\n')
+    assert rules[:4] == ['[Rules]', '1 1 1, 2 (1) : 1', '1 1 2, 2 (1) : 1', '1 1 3, 1 (1) : 1']
+    assert rules[-2:] == ['3 3 3, 1 (1) : 1', ''] and len(rules) == 1 + 27 + 1   # Table 6 row 27
+    assert write_fis(StabilityClassifier.default(), tmp_path / 'a.fis', name='gofa') == \
+        tmp_path / 'a.fis'
+    assert (tmp_path / 'a.fis').read_text(encoding='utf-8') == text
+    assert fis_text(StabilityClassifier.default()).split('\n')[1] == "Name='crb_stability'"
+
+
 def test_a_sugeno_file_has_constant_outputs():
     text = fis_text(StabilityClassifier.default('sugeno', 'product'))
-    for line in ("Type='sugeno'", "AndMethod='prod'", "DefuzzMethod='wtaver'",
-                 "MF1='low':'constant',[0.16666666666666666]", "MF2='medium':'constant',[0.5]"):
-        assert line in text
+    sections = text.split('\n\n')
+    assert sections[0].split('\n')[2:] == [
+        "Type='sugeno'", 'Version=2.0', 'NumInputs=3', 'NumOutputs=1', 'NumRules=27',
+        "AndMethod='prod'", "OrMethod='max'", "ImpMethod='prod'", "AggMethod='sum'",
+        "DefuzzMethod='wtaver'"]
+    assert sections[4].split('\n')[4:] == [
+        "MF1='low':'constant',[0.16666666666666666]", "MF2='medium':'constant',[0.5]",
+        "MF3='high':'constant',[0.8333333333333334]"]
 
 
 MATLAB_STYLE = """% written by hand, as MATLAB's writefis lays it out
@@ -154,30 +185,109 @@ def test_names_and_order_are_matched_case_insensitively():
 
 
 @pytest.mark.parametrize('change, message', [
-    (("'trimf',[0.16424 686 1472]", "'gaussmf',[100 686]"), "'gaussmf'; supported here: trimf"),
-    (('1 2 3, 3 (1) : 1', '1 2 3, 3 (1) : 2'), 'only and-rules'),
-    (('1 2 3, 3 (1) : 1', '1 2 3, 3 (0.5) : 1'), 'weight 0.5 is not supported'),
-    (('1 2 3, 3 (1) : 1', '0 2 3, 3 (1) : 1'), "no 0 = don't care"),
-    (('1 2 3, 3 (1) : 1', '-1 2 3, 3 (1) : 1'), 'no negative = not'),
+    (("'trimf',[0.16424 686 1472]", "'gaussmf',[100 686]"),
+     ":28: Acceleration medium is 'gaussmf'; supported here: trimf, trapmf"),
+    (('1 2 3, 3 (1) : 1', '1 2 3, 3 (1) : 2'),
+     ":48: rule '1 2 3, 3 (1) : 2': only and-rules (connection 1) are supported, not or (2)"),
+    (('1 2 3, 3 (1) : 1', '1 2 3, 3 (0.5) : 1'),
+     ":48: rule '1 2 3, 3 (0.5) : 1': weight 0.5 is not supported (only 1)"),
+    (('1 2 3, 3 (1) : 1', '0 2 3, 3 (1) : 1'),
+     ":48: rule '0 2 3, 3 (1) : 1': every input and the output need a term 1..3 (no 0 = "
+     "don't care, no negative = not)"),
+    (('1 2 3, 3 (1) : 1', '-1 2 3, 3 (1) : 1'),
+     ":48: rule '-1 2 3, 3 (1) : 1': every input and the output need a term 1..3 (no 0 = "
+     "don't care, no negative = not)"),
     (("Name='Deflection'\nRange=[0 0.05]\nNumMFs=3",
       "Name='Deflection'\nRange=[0 0.05]\nNumMFs=4"),
-     'Deflection has 4 membership functions; supported: exactly 3'),
-    (("Name='Acceleration'", "Name='Jerk'"), "Name='Jerk' is not one of"),
-    (("Type='mamdani'", "Type='tsukamoto'"), "Type='tsukamoto' is not supported"),
-    (("ImpMethod='min'", "ImpMethod='prod'"), "impmethod='prod' is not supported for mamdani"),
-    (("DefuzzMethod='centroid'", "DefuzzMethod='bisector'"), "'bisector' is not supported"),
-    (('NumOutputs=1', 'NumOutputs=2'), 'supported: 3 and 1'),
-    (("MF1='LOW'", "MF1='tiny'"), "term 'tiny' is not one of low, medium, high"),
-    (('[Rules]\n1 2 3, 3 (1) : 1\n3 1 1, 1 (1) : 1\n', '[Rules]\n'), '[Rules] is empty'),
-    (('[Output1]', '[Output2]'), 'no [Output1] section'),
+     ': [Input1] Deflection has 4 membership functions; supported: exactly 3 (low, medium, high)'),
+    (("Name='Acceleration'", "Name='Jerk'"),
+     ": [Input2] Name='Jerk' is not one of acceleration, moment_of_inertia (case-insensitive)"),
+    (("Type='mamdani'", "Type='tsukamoto'"),
+     ": Type='tsukamoto' is not supported (mamdani or sugeno)"),
+    (("ImpMethod='min'", "ImpMethod='prod'"),
+     ": ImpMethod='prod' is not supported for mamdani (supported: min)"),
+    (("DefuzzMethod='centroid'", "DefuzzMethod='bisector'"),
+     ": DefuzzMethod='bisector' is not supported for mamdani (supported: centroid)"),
+    (('NumOutputs=1', 'NumOutputs=2'),
+     ': 3 inputs and 2 outputs; supported: 3 and 1'),
+    (("MF1='LOW'", "MF1='tiny'"),
+     ":19: Deflection term 'tiny' is not one of low, medium, high"),
+    (('[Rules]\n1 2 3, 3 (1) : 1\n3 1 1, 1 (1) : 1\n', '[Rules]\n'),
+     ': [Rules] is empty'),
+    (('[Output1]', '[Output2]'),
+     ': no [Output1] section'),
+    (('[Rules]\n', '[Rules]\n[Rules]\n'),
+     ':48: section [Rules] appears twice'),
+    (("% written by hand, as MATLAB's writefis lays it out\n", 'Name=x\n'),
+     ":1: 'Name=x' before any [section]"),
+    (('NumInputs=3\n', 'NumInputs 3\n'),
+     ":6: [System] line 'NumInputs 3' is not key=value"),
+    (("Name='gofa'\nType='mamdani'\n", "Name='gofa'\n"),
+     ': [System] has no Type'),
+    (("Name='Deflection'\n", ''),
+     ': [Input1] has no Name'),
+    (('Range=[0 0.05]\n', ''),
+     ': [Input1] has no Range'),
+    (('Range=[0 0.05]', 'Range=[0 a]'),
+     ":17: Range '[0 a]': not a list of numbers"),
+    (("MF3='High':'trapmf',[0.025 0.0492 0.05 0.05]\n", ''),
+     ': [Input1] has no MF3'),
+    (("MF3='High':'trapmf',[0.025 0.0492 0.05 0.05]", "MF3='High' 'trapmf' [0.025]"),
+     ':21: MF3 "\'High\' \'trapmf\' [0.025]" is not \'name\':\'type\',[params]'),
+    (("MF3='High':'trapmf',[0.025 0.0492 0.05 0.05]",
+      "MF3='low':'trapmf',[0.025 0.0492 0.05 0.05]"),
+     ":21: Deflection term 'low' appears twice"),
+    (("MF3='High':'trapmf',[0.025 0.0492 0.05 0.05]", "MF3='High':'trapmf',[0.025 0.0492 0.05]"),
+     ':21: trapmf Deflection high has 3 parameters, expected 4'),
+    (("MF3='High':'trapmf',[0.025 0.0492 0.05 0.05]", "MF3='High':'trapmf',[0.025 0.0492 0.05 x]"),
+     ":21: MF3 parameters '0.025 0.0492 0.05 x': not a list of numbers"),
+    (('[Rules]\n', '[Input4]\nName=x\n\n[Rules]\n'),
+     ": sections ['Input4'] are not supported (this package takes 3 inputs and 1 output)"),
+    (('NumInputs=3', 'NumInputs=2'),
+     ': 2 inputs and 1 outputs; supported: 3 and 1'),
+    (("AndMethod='min'", "AndMethod='max'"),
+     ": AndMethod='max' is not supported for mamdani (supported: min, prod)"),
+    (('1 2 3, 3 (1) : 1', '1 2 3 3 (1) : 1'),
+     ':48: rule \'1 2 3 3 (1) : 1\' is not "i1 i2 i3, o (weight) : connection"'),
+    (('1 2 3, 3 (1) : 1', '1 2, 3 (1) : 1'),
+     ":48: rule '1 2, 3 (1) : 1' needs 3 input terms and 1 output term"),
+    (('1 2 3, 3 (1) : 1', '1 2 3, 3 (x) : 1'),
+     ":48: rule '1 2 3, 3 (x) : 1': weight x is not supported (only 1)"),
+    (('1 2 3, 3 (1) : 1', '1 2 3, 4 (1) : 1'),
+     ":48: rule '1 2 3, 4 (1) : 1': every input and the output need a term 1..3 (no 0 = "
+     "don't care, no negative = not)"),
+    (("MF1='Low':'trimf',[0 0 0.5]", "MF1='Low':'constant',[0]"),
+     ":43: Stability low is 'constant'; supported here: trimf, trapmf"),
+    (("AggMethod='max'", "AggMethod='sum'"),
+     ": AggMethod='sum' is not supported for mamdani (supported: max)"),
+    (("Name='Stability'", "Name='Safety'"),
+     ": [Output1] Name='Safety' is not one of stability (case-insensitive)"),
+    (("Name='Acceleration'", "Name='Deflection'"),
+     ": [Input2] Name='Deflection' is not one of acceleration, moment_of_inertia "
+     '(case-insensitive)'),
+    (("Type='mamdani'", "Type='sugeno'"),       # Sugeno: its own methods and constant outputs
+     ": DefuzzMethod='centroid' is not supported for sugeno (supported: wtaver)"),
+    (("Type='mamdani'", "Type='sugeno'", "DefuzzMethod='centroid'", "DefuzzMethod='wtaver'"),
+     ":43: Stability low is 'trimf'; supported here: constant"),
+    (("Type='mamdani'", "Type='sugeno'", "ImpMethod='min'", "ImpMethod='max'"),
+     ": ImpMethod='max' is not supported for sugeno (supported: prod, min)"),
 ])
 def test_what_is_not_supported_is_named(change, message):
-    old, new = change
-    assert old in MATLAB_STYLE
+    text = MATLAB_STYLE
+    for old, new in zip(change[::2], change[1::2]):
+        assert old in text
+        text = text.replace(old, new, 1)
     with pytest.raises(ParameterError) as raised:
-        parse_fis(MATLAB_STYLE.replace(old, new), 'gofa.fis')
+        parse_fis(text, 'gofa.fis')
     assert raised.value.name == 'fuzzy.fis_file'
-    assert message in str(raised.value) and 'gofa.fis' in str(raised.value)
+    assert str(raised.value) == "invalid parameter 'fuzzy.fis_file': gofa.fis" + message
+
+
+def test_comments_and_blank_lines_are_skipped_and_keys_match_in_any_case():
+    text = MATLAB_STYLE.replace('[System]\n', '[System]\n# a comment\n\n   \n% another\n')
+    text = text.replace('NumInputs=3', 'numinputs = 3').replace("Type='mamdani'",
+                                                                  "TYPE = 'Mamdani'")
+    assert parse_fis(text).rules == parse_fis(MATLAB_STYLE).rules
 
 
 def test_an_unreadable_file_is_named(tmp_path):
