@@ -764,8 +764,8 @@ def _hand_made_report(out_dir, keep_values=False):
         grade=[['medium', 'low', 'low'], ['low', 'high', 'low']],
         acceleration=[[1.0, 99.0, 99.0], [3.0, 2.0, 99.0]],
         deflection=[[0.1, 99.0, 99.0], [0.05, 0.3, 99.0]],
-        stamp_ns=[START + 100 * MS, START + 200 * MS], now_ns=[START + 250 * MS,
-                                                              START + 250 * MS + 500_000]))
+        stamp_ns=[START + 100 * MS, START + 200 * MS],
+        now_ns=[START + 250 * MS, START + 250 * MS + 500_000]))
     report.add(_assessments(                       # at the end: the last bin
         valid=[[False, True, False]], score=[[np.nan, 0.1, np.nan]],
         grade=[['low', 'low', 'low']], acceleration=[[50.0, 4.0, 99.0]],

@@ -285,8 +285,8 @@ def test_what_is_not_supported_is_named(change, message):
 
 def test_comments_and_blank_lines_are_skipped_and_keys_match_in_any_case():
     text = MATLAB_STYLE.replace('[System]\n', '[System]\n# a comment\n\n   \n% another\n')
-    text = text.replace('NumInputs=3', 'numinputs = 3').replace("Type='mamdani'",
-                                                                  "TYPE = 'Mamdani'")
+    text = text.replace('NumInputs=3', 'numinputs = 3')
+    text = text.replace("Type='mamdani'", "TYPE = 'Mamdani'")
     assert parse_fis(text).rules == parse_fis(MATLAB_STYLE).rules
 
 
