@@ -513,6 +513,9 @@ def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_stat
             'deflection_source': values['deflection_source'],
             'messages': dict(input_counts(monitor)),
             'window_advice': advice.message(window_s) if advice is not None else None,
+            # rosbags skips a damaged MCAP chunk without an error: the index says what is lost.
+            'messages_listed': total,
+            'messages_unread': max(total - done, 0),
             'joints': report.joints(),
         }
         keep = True
@@ -525,6 +528,17 @@ def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_stat
         reader.close()
 
 
+def warnings(summary):
+    """Return what the user should be told about the analysis (said on stderr and in the md)."""
+    out = []
+    if summary['window_advice']:
+        out.append(summary['window_advice'])
+    if summary['messages_unread']:
+        out.append(f'{summary["messages_unread"]} of the {summary["messages_listed"]} messages '
+                   'the recording lists on the topics read could not be read (a damaged file?)')
+    return out
+
+
 def write_summary(summary, out_dir):
     """Write summary.json and summary.md; return their paths."""
     json_path, md_path = out_dir / 'summary.json', out_dir / 'summary.md'
@@ -534,8 +548,8 @@ def write_summary(summary, out_dir):
              f'{summary["assessments"]} assessments at '
              f'{summary["stability_rate_hz"]:g} Hz (0 = per joint state), deflection from '
              f'{summary["deflection_source"]}.', '']
-    if summary['window_advice']:
-        lines += [f'**Warning:** {summary["window_advice"]}.', '']
+    for warning in warnings(summary):
+        lines += [f'**Warning:** {warning}.', '']
     lines += ['| joint | low | medium | high | stale | min score | at stamp [s] | '
               'max acceleration [m/s²] | max deflection [m] |', '|---' * 9 + '|']
 
@@ -677,8 +691,8 @@ def main(argv=None):
                                      args.out, args.write_bag, keep_values=bool(args.calibrate))
         written = [args.out / 'stability.csv', *write_summary(summary, args.out),
                    write_timeline(report, args.out)]
-        if summary['window_advice']:
-            print(f'stability_analyze: warning: {summary["window_advice"]}', file=sys.stderr)
+        for warning in warnings(summary):
+            print(f'stability_analyze: warning: {warning}', file=sys.stderr)
         if args.calibrate:
             acceleration = np.concatenate([v[0] for v in report.values]) if report.values \
                 else np.zeros((0, len(values['joint_names'])))

@@ -300,6 +300,29 @@ def test_bad_input_is_a_clear_error_and_leaves_nothing(recordings, tmp_path, cap
     assert not list(tmp_path.glob('result*'))
 
 
+def test_messages_a_damaged_mcap_file_loses_are_counted_and_said(recordings, tmp_path,
+                                                                  capsys):
+    """rosbags skips a damaged chunk silently; the index's counts show what was lost."""
+    data = next(recordings['mcap'].glob('*.mcap')).read_bytes()
+    damaged = tmp_path / 'damaged.mcap'
+    middle = len(data) // 2
+    damaged.write_bytes(data[:middle] + b'\x07' * 4096 + data[middle + 4096:])
+    out = tmp_path / 'out'
+    assert main([str(damaged), '--out', str(out)]) == 0
+    summary = json.loads((out / 'summary.json').read_text())
+    messages = summary['messages']
+    read = messages['received_joint_states'] + messages['received_motor_states']
+    assert summary['messages_listed'] == 1600 and 0 < read < 1600
+    assert summary['messages_unread'] == 1600 - read
+    warning = (f'{1600 - read} of the 1600 messages the recording lists on the topics read '
+               'could not be read (a damaged file?)')
+    assert capsys.readouterr().err == f'stability_analyze: warning: {warning}\n'
+    assert f'**Warning:** {warning}.' in (out / 'summary.md').read_text(encoding='utf-8')
+    assert main([str(recordings['mcap']), '--out', str(out)]) == 0
+    assert json.loads((out / 'summary.json').read_text())['messages_unread'] == 0
+    assert capsys.readouterr().err == ''
+
+
 def test_missing_topic_lists_those_there_are(recordings, tmp_path, capsys):
     out = tmp_path / 'out'
     err = _fails(capsys, [str(recordings['sqlite3']), '--out', str(out), '--joint-states',
@@ -911,6 +934,7 @@ def test_summary_files_are_the_summary_as_json_and_tables(tmp_path):
                'stability_rate_hz': 10.0, 'deflection_source': 'model',
                'messages': {'received_joint_states': 5, 'rejected_malformed': 1},
                'window_advice': 'estimation_window 0.1 s is short',
+               'messages_listed': 8, 'messages_unread': 0,
                'joints': {'j1': joint, 'j_2': never}}
     json_path, md_path = write_summary(summary, tmp_path)
     assert (json_path, md_path) == (tmp_path / 'summary.json', tmp_path / 'summary.md')
@@ -931,6 +955,11 @@ def test_summary_files_are_the_summary_as_json_and_tables(tmp_path):
         head + '**Warning:** estimation_window 0.1 s is short.\n\n' + table)
     write_summary(dict(summary, window_advice=None), tmp_path)
     assert md_path.read_text(encoding='utf-8') == head + table
+    write_summary(dict(summary, messages_unread=3), tmp_path)
+    assert md_path.read_text(encoding='utf-8') == (
+        head + '**Warning:** estimation_window 0.1 s is short.\n\n**Warning:** 3 of the 8 '
+        'messages the recording lists on the topics read could not be read (a damaged '
+        'file?).\n\n' + table)
 
 
 def test_the_timeline_shows_each_joints_bins_on_the_grade_bands():
