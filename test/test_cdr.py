@@ -175,6 +175,21 @@ def test_diagnostic_array_encodes_what_rclpy_and_rosbags_decode(rclpy_context):
                  [('grade', 'low'), ('score', repr(0.1 * level)), ('', 'x' * level)])
                 for level in range(4)] + [(0, '', '', '', [])]
     encoded = encode_diagnostic_array(1_797_000_000_123_456_789, statuses, frame_id='f')
+    # Byte for byte rosbags' serialization (zeroed padding), before rclpy reads it.
+    types = ROS2.types
+    reference = types['diagnostic_msgs/msg/DiagnosticArray'](
+        header=types['std_msgs/msg/Header'](stamp=types['builtin_interfaces/msg/Time'](
+            sec=1_797_000_000, nanosec=123_456_789), frame_id='f'),
+        status=[types['diagnostic_msgs/msg/DiagnosticStatus'](
+            level=lv, name=n, message=m, hardware_id=h,
+            values=[types['diagnostic_msgs/msg/KeyValue'](key=k, value=v) for k, v in kv])
+            for lv, n, m, h, kv in statuses])
+    assert encoded == bytes(ROS2.serialize_cdr(reference, 'diagnostic_msgs/msg/DiagnosticArray'))
+    assert encode_diagnostic_array(5, []) == bytes(ROS2.serialize_cdr(
+        types['diagnostic_msgs/msg/DiagnosticArray'](
+            header=types['std_msgs/msg/Header'](stamp=types['builtin_interfaces/msg/Time'](
+                sec=0, nanosec=5), frame_id=''), status=[]),
+        'diagnostic_msgs/msg/DiagnosticArray'))
     expected = DiagnosticArray()
     expected.header.stamp.sec, expected.header.stamp.nanosec = 1_797_000_000, 123_456_789
     expected.header.frame_id = 'f'
@@ -194,6 +209,17 @@ def test_float64_multi_array_encodes_what_rclpy_decodes(rclpy_context):
     from rclpy.serialization import deserialize_message
     from std_msgs.msg import Float64MultiArray
     data = [0.5, float('nan'), -1e300, 2.0]
+    # Byte for byte rosbags' serialization (zeroed padding), before rclpy reads it: rclpy's
+    # deserializer may hang on bytes that are not a message.
+    types = ROS2.types
+    for values in (data, []):
+        expected = types['std_msgs/msg/Float64MultiArray'](
+            layout=types['std_msgs/msg/MultiArrayLayout'](dim=[
+                types['std_msgs/msg/MultiArrayDimension'](label='joints', size=len(values),
+                                                          stride=len(values))],
+                data_offset=0), data=np.array(values, dtype=float))
+        assert encode_float64_multi_array(values, 'joints') == bytes(
+            ROS2.serialize_cdr(expected, 'std_msgs/msg/Float64MultiArray'))
     decoded = deserialize_message(encode_float64_multi_array(data, 'joints'), Float64MultiArray)
     np.testing.assert_array_equal(decoded.data, data)
     dim, = decoded.layout.dim
