@@ -151,7 +151,7 @@ class Progress:
         self.stream = sys.stderr if stream is None else stream
         self.enabled = self.stream.isatty()
         self.start = time.monotonic()
-        self.shown = 0.0
+        self.shown = -math.inf          # the first update is always shown
 
     def update(self, done, final=False):
         if not self.enabled:

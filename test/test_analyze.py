@@ -662,6 +662,16 @@ def test_progress_is_redrawn_at_most_every_0_2_s_and_ends_with_a_line(monkeypatc
     quiet = analyze_module.Progress(0, silent)
     quiet.update(5, final=True)
     assert silent.getvalue() == ''
+    # Right after the clock's origin the first update shows; 0.2 s later exactly, the next.
+    clock = iter([0.0, 0.0, 0.2, 0.3])
+    monkeypatch.setattr(analyze_module.time, 'monotonic', lambda: next(clock))
+    early = Terminal()
+    one = analyze_module.Progress(1, early)
+    one.update(0)
+    one.update(1)
+    one.update(1)
+    assert early.getvalue() == ('\r0/1 messages (0 %), 0 messages/s'
+                                '\r1/1 messages (100 %), 5 messages/s')
     clock = iter([5.0, 5.0])                 # no time passed, nothing to do: no division by 0
     monkeypatch.setattr(analyze_module.time, 'monotonic', lambda: next(clock))
     empty = Terminal()
