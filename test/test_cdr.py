@@ -1,4 +1,4 @@
-"""The CDR codec against serializers that are not ours: rclpy's and rosbags'."""
+"""The CDR codec against serializers that are not ours: rclpy's (no rclpy.init needed) and rosbags'."""
 
 from crb_stability.cdr import (encode_diagnostic_array, encode_float64_multi_array,
                                JointStateDecoder, MalformedMessage, MAX_LAYOUTS, MAX_SLACK,
@@ -52,7 +52,7 @@ def _check_batch(decoded, fields):
 
 
 @pytest.mark.parametrize('serializer', ['rclpy', 'rosbags_cdr', 'rosbags_ros1'])
-def test_joint_states_of_any_shape_decode_as_serialized(rclpy_context, serializer):
+def test_joint_states_of_any_shape_decode_as_serialized(serializer):
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
     rng = np.random.default_rng(3)
@@ -168,7 +168,7 @@ def test_a_flood_of_layouts_keeps_the_cache_bounded():
     assert [g.names for g in decoded.groups] == [(f'j{k}',) for k in range(3 * MAX_LAYOUTS)]
 
 
-def test_diagnostic_array_encodes_what_rclpy_and_rosbags_decode(rclpy_context):
+def test_diagnostic_array_encodes_what_rclpy_and_rosbags_decode():
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     from rclpy.serialization import deserialize_message, serialize_message
     statuses = [(level, f'joint_{level}é', 'm' * level, 'ABB CRB 15000',
@@ -205,7 +205,7 @@ def test_diagnostic_array_encodes_what_rclpy_and_rosbags_decode(rclpy_context):
     assert [s.level for s in decoded.status] == [0, 1, 2, 3, 0]
 
 
-def test_float64_multi_array_encodes_what_rclpy_decodes(rclpy_context):
+def test_float64_multi_array_encodes_what_rclpy_decodes():
     from rclpy.serialization import deserialize_message
     from std_msgs.msg import Float64MultiArray
     data = [0.5, float('nan'), -1e300, 2.0]
