@@ -1,4 +1,4 @@
-"""The CDR codec against serializers that are not ours: rclpy's (no rclpy.init needed) and rosbags'."""
+"""The CDR codec against serializers not ours: rclpy's (needs no rclpy.init) and rosbags'."""
 
 from crb_stability.cdr import (encode_diagnostic_array, encode_float64_multi_array,
                                JointStateDecoder, MalformedMessage, MAX_LAYOUTS, MAX_SLACK,
