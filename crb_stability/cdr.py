@@ -462,7 +462,7 @@ def encode_diagnostic_array(stamp_ns, statuses, frame_id=''):
     return b''.join(parts)
 
 
-def encode_float64_multi_array(data, label=''):
+def encode_float64_multi_array(data, label):
     """
     Serialize a std_msgs/Float64MultiArray with one dimension ``label`` (size len(data)).
 

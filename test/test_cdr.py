@@ -163,16 +163,42 @@ def test_a_flood_of_layouts_keeps_the_cache_bounded():
     blobs = [ROS2.serialize_cdr(_rosbags_message(ROS2, k, [f'j{k}'], [float(k)], [], []),
                                 JOINT_STATE) for k in range(3 * MAX_LAYOUTS)]
     decoded = decoder.decode(blobs)
-    assert not decoded.malformed.any()
+    assert not decoded.malformed.any() and decoded.malformed.dtype == bool
     assert sum(len(v) for v in decoder._layouts.values()) <= MAX_LAYOUTS
     assert [g.names for g in decoded.groups] == [(f'j{k}',) for k in range(3 * MAX_LAYOUTS)]
+    # The cache is emptied when it holds MAX_LAYOUTS and one more is learned.
+    counted = JointStateDecoder()
+    counted.decode(blobs[:MAX_LAYOUTS])
+    assert sum(len(v) for v in counted._layouts.values()) == MAX_LAYOUTS
+    counted.decode(blobs[MAX_LAYOUTS:MAX_LAYOUTS + 1])
+    assert sum(len(v) for v in counted._layouts.values()) == 1
+
+
+def test_a_known_layout_is_learned_once():
+    blob = _valid_blob()
+    decoder = JointStateDecoder()
+    for size in (20, 20, 1, 3):
+        decoded = decoder.decode([blob] * size)
+        assert decoded.malformed.dtype == bool and not decoded.malformed.any()
+        assert sum(len(v) for v in decoder._layouts.values()) == 1
+
+
+def test_the_string_cache_of_the_encoder_is_bounded():
+    from crb_stability import cdr
+    from uuid import uuid4
+    for k in range(5000):          # scores are new strings every time: more than the bound
+        cdr.encode_diagnostic_array(k, [(0, 'j', '', '', [('score', f'{uuid4().hex}')])])
+    assert len(cdr._STRINGS) == 4096
 
 
 def test_diagnostic_array_encodes_what_rclpy_and_rosbags_decode():
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     from rclpy.serialization import deserialize_message, serialize_message
-    statuses = [(level, f'joint_{level}é', 'm' * level, 'ABB CRB 15000',
-                 [('grade', 'low'), ('score', repr(0.1 * level)), ('', 'x' * level)])
+    from uuid import uuid4
+    # Strings never encoded before (the encoder caches them) and of every length modulo 4.
+    fresh = uuid4().hex
+    statuses = [(level, f'joint_{level}é{fresh[:level]}', 'm' * level, 'ABB CRB 15000',
+                 [('grade', 'low'), ('score', repr(0.1 * level)), ('', 'x' * level + fresh)])
                 for level in range(4)] + [(0, '', '', '', [])]
     encoded = encode_diagnostic_array(1_797_000_000_123_456_789, statuses, frame_id='f')
     # Byte for byte rosbags' serialization (zeroed padding), before rclpy reads it.
@@ -185,11 +211,15 @@ def test_diagnostic_array_encodes_what_rclpy_and_rosbags_decode():
             values=[types['diagnostic_msgs/msg/KeyValue'](key=k, value=v) for k, v in kv])
             for lv, n, m, h, kv in statuses])
     assert encoded == bytes(ROS2.serialize_cdr(reference, 'diagnostic_msgs/msg/DiagnosticArray'))
-    assert encode_diagnostic_array(5, []) == bytes(ROS2.serialize_cdr(
-        types['diagnostic_msgs/msg/DiagnosticArray'](
-            header=types['std_msgs/msg/Header'](stamp=types['builtin_interfaces/msg/Time'](
-                sec=0, nanosec=5), frame_id=''), status=[]),
-        'diagnostic_msgs/msg/DiagnosticArray'))
+    for frame in ('', 'a', 'ab', 'abc'):         # every alignment of what follows the header
+        for some in ([], statuses[1:3]):
+            assert encode_diagnostic_array(5, some, frame) == bytes(ROS2.serialize_cdr(
+                types['diagnostic_msgs/msg/DiagnosticArray'](
+                    header=types['std_msgs/msg/Header'](
+                        stamp=types['builtin_interfaces/msg/Time'](sec=0, nanosec=5),
+                        frame_id=frame),
+                    status=reference.status[1:3] if some else []),
+                'diagnostic_msgs/msg/DiagnosticArray'))
     expected = DiagnosticArray()
     expected.header.stamp.sec, expected.header.stamp.nanosec = 1_797_000_000, 123_456_789
     expected.header.frame_id = 'f'
@@ -290,7 +320,8 @@ def test_a_few_messages_of_a_known_layout_decode_without_joining():
         few = decoder.decode(blobs[20:20 + k])
         group, = few.groups
         assert few.stamp_ns.tolist() == [10 ** 9 * i + 5 for i in range(20, 20 + k)]
-        assert few.stamp_ns.dtype == np.int64 and few.malformed.tolist() == [False] * k
+        assert few.stamp_ns.dtype == np.int64 and few.malformed.dtype == bool
+        assert few.malformed.tolist() == [False] * k
         assert few.errors == {} and group.names == ('a', 'b')
         np.testing.assert_array_equal(group.index, np.arange(k))
         np.testing.assert_array_equal(group.position, [[i, -i] for i in range(20, 20 + k)])
