@@ -135,8 +135,8 @@ def _parse(data, ros1):
             runs[-1][1] = end
         elif end > start:
             runs.append([start, end])
-    fixed_offsets = (np.concatenate([np.arange(a, b) for a, b in runs]) if runs
-                     else np.zeros(0, dtype=np.intp))
+    # Never empty: frame_id's length, at least, is part of every layout.
+    fixed_offsets = np.concatenate([np.arange(a, b) for a, b in runs])
     raw = np.frombuffer(bytes(data), np.uint8)
     words = None
     if size % 4 == 0:             # compare whole words: four times fewer comparisons

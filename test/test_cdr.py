@@ -175,12 +175,35 @@ def test_a_flood_of_layouts_keeps_the_cache_bounded():
 
 
 def test_a_known_layout_is_learned_once():
+    """Stamps, numbers, the CDR options and ROS 1's seq vary within one layout."""
     blob = _valid_blob()
     decoder = JointStateDecoder()
-    for size in (20, 20, 1, 3):
-        decoded = decoder.decode([blob] * size)
+    options = bytearray(blob)
+    options[2] = 1                     # encapsulation options: not part of the layout
+    for batch in ([blob] * 20, [blob] * 20, [blob], [blob] * 3, [bytes(options)] * 2):
+        decoded = decoder.decode(batch)
         assert decoded.malformed.dtype == bool and not decoded.malformed.any()
         assert sum(len(v) for v in decoder._layouts.values()) == 1
+    # The encapsulation kind is: big-endian CDR (01 00 → 00 00 here) never matches the layout.
+    kind = bytearray(blob)
+    kind[1] = 0
+    assert decoder.decode([blob, bytes(kind)]).malformed.tolist() == [False, True]
+    assert decoder.decode([bytes(kind)] * 2).malformed.tolist() == [True, True]
+    ros1 = JointStateDecoder(ros1=True)
+    types = ROS1.types
+    for batch in range(3):
+        messages = []
+        for seq in range(10 * batch, 10 * batch + 10):
+            header = types['std_msgs/msg/Header'](
+                seq=seq, stamp=types['builtin_interfaces/msg/Time'](sec=seq, nanosec=0),
+                frame_id='')
+            messages.append(bytes(ROS1.serialize_ros1(types[JOINT_STATE](
+                header=header, name=['a'], position=np.array([float(seq)]),
+                velocity=np.zeros(0), effort=np.zeros(0)), JOINT_STATE)))
+        decoded = ros1.decode(messages)
+        assert decoded.stamp_ns.tolist() == [10 ** 9 * s for s in range(10 * batch,
+                                                                        10 * batch + 10)]
+        assert sum(len(v) for v in ros1._layouts.values()) == 1
 
 
 def test_the_string_cache_of_the_encoder_is_bounded():
@@ -280,6 +303,12 @@ def test_malformed_messages_say_why_and_where():
 
     blob = _valid_blob()
     assert why(b'') == 'not little-endian CDR (encapsulation header missing)'
+    assert why(blob[:4]) == 'truncated at byte 4 of 4'           # the header alone
+    assert why(blob[:12]) == 'truncated at byte 12 of 12'        # the stamp alone
+    assert why(blob[:21]) == 'truncated at byte 24 of 21'        # cut right after frame_id
+    names = bytearray(blob)
+    names[24:28] = len(blob).to_bytes(4, 'little')               # as many names as bytes
+    assert why(bytes(names)) == 'bad string of length 0 at byte 52'   # read on, not refused
     assert why(b'\x00\x00\x00\x00' + blob[4:]) == \
         'not little-endian CDR (encapsulation header 00000000)'
     assert why(blob[:11]) == 'truncated at byte 4 of 11'        # the stamp
