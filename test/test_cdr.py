@@ -234,14 +234,19 @@ def test_diagnostic_array_encodes_what_rclpy_and_rosbags_decode():
             values=[types['diagnostic_msgs/msg/KeyValue'](key=k, value=v) for k, v in kv])
             for lv, n, m, h, kv in statuses])
     assert encoded == bytes(ROS2.serialize_cdr(reference, 'diagnostic_msgs/msg/DiagnosticArray'))
-    for frame in ('', 'a', 'ab', 'abc'):         # every alignment of what follows the header
-        for some in ([], statuses[1:3]):
+    # Every alignment of what follows the header, and of the values after a hardware_id.
+    varied = [(1, 'n', 'm', 'h' * k, [('key', 'v' * k)]) for k in range(4)]
+    for frame in ('', 'a', 'ab', 'abc'):
+        for some in ([], statuses[1:3], varied):
             assert encode_diagnostic_array(5, some, frame) == bytes(ROS2.serialize_cdr(
                 types['diagnostic_msgs/msg/DiagnosticArray'](
                     header=types['std_msgs/msg/Header'](
                         stamp=types['builtin_interfaces/msg/Time'](sec=0, nanosec=5),
                         frame_id=frame),
-                    status=reference.status[1:3] if some else []),
+                    status=[types['diagnostic_msgs/msg/DiagnosticStatus'](
+                        level=lv, name=n, message=m, hardware_id=h, values=[
+                            types['diagnostic_msgs/msg/KeyValue'](key=k, value=v)
+                            for k, v in kv]) for lv, n, m, h, kv in some]),
                 'diagnostic_msgs/msg/DiagnosticArray'))
     expected = DiagnosticArray()
     expected.header.stamp.sec, expected.header.stamp.nanosec = 1_797_000_000, 123_456_789
