@@ -762,10 +762,22 @@ def test_a_parameter_set_the_monitor_refuses_fails_before_any_output(recordings,
     assert not out.exists()
 
 
-def test_usage_errors_exit_2(capsys):
+def test_usage_errors_exit_2(capsys, monkeypatch):
     with pytest.raises(SystemExit) as caught:
         main(['some.bag'])                                      # no --out
     assert caught.value.code == 2
+    # Without arguments given, main reads the command line.
+    monkeypatch.setattr(sys, 'argv', ['stability_analyze', '--help'])
+    with pytest.raises(SystemExit) as caught:
+        main()
+    assert caught.value.code == 0 and capsys.readouterr().out.startswith('usage: ')
+
+
+def test_the_output_folder_is_made_with_its_parents(recordings, tmp_path):
+    out = tmp_path / 'reports' / 'today' / 'arm1'
+    assert main([str(recordings['sqlite3']), '--out', str(out)]) == 0
+    assert (out / 'stability.csv').is_file()
+    assert main([str(recordings['sqlite3']), '--out', str(out)]) == 0   # and again: it exists
 
 
 # ---- the report's pieces on hand-made assessments ------------------------------------------
