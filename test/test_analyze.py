@@ -165,7 +165,10 @@ def test_all_storages_write_the_same_report(recordings, tmp_path):
 def test_report_files(recordings, tmp_path, capsys):
     out = tmp_path / 'report'
     assert main([str(recordings['mcap']), '--out', str(out)]) == 0
-    assert capsys.readouterr().err == ''                      # silent: not a terminal
+    printed = capsys.readouterr()
+    assert printed.err == ''                                  # silent: not a terminal
+    assert printed.out.splitlines() == [str(out / name) for name in (   # what it wrote
+        'stability.csv', 'summary.json', 'summary.md', 'timeline.png')]
     rows = _read_csv(out / 'stability.csv')
     assert list(rows[0]) == ['stamp', 'joint', 'grade', 'score', 'index', 'acceleration',
                              'deflection', 'moment_of_inertia']
@@ -536,7 +539,8 @@ def test_the_written_bag_is_in_time_order_in_the_file(recordings, tmp_path):
     assert times == sorted(times)
 
 
-def test_write_bag_replaces_an_earlier_result_and_a_leftover_partial(recordings, tmp_path):
+def test_write_bag_replaces_an_earlier_result_and_a_leftover_partial(recordings, tmp_path,
+                                                                     capsys):
     bag = tmp_path / 'result'
     bag.mkdir()
     (bag / 'old.txt').write_text('an earlier result')
@@ -545,6 +549,7 @@ def test_write_bag_replaces_an_earlier_result_and_a_leftover_partial(recordings,
     (partial / 'metadata.yaml').write_text('not a bag')
     assert main([str(recordings['sqlite3']), '--out', str(tmp_path / 'out'), '--write-bag',
                  str(bag)]) == 0
+    assert capsys.readouterr().out.splitlines()[-1] == str(bag)
     assert sorted(p.name for p in tmp_path.iterdir()) == ['out', 'result']
     assert not (bag / 'old.txt').exists()
     assert [p.suffix for p in bag.glob('*.*') if p.name != 'metadata.yaml'] == ['.mcap']
