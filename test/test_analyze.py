@@ -700,6 +700,28 @@ def test_progress_goes_to_the_stderr_of_the_moment(recordings, tmp_path, monkeyp
     assert '1600/1600 messages (100 %)' in terminal.getvalue()
 
 
+def test_a_calibration_on_other_topics_reads_them_twice_and_shows_progress_once(
+        tmp_path, monkeypatch):
+    """--calibrate grades the recording again with the fitted design: same topics, silently."""
+    import io
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    bag = tmp_path / 'arm'
+    write_stream(bag, 'mcap', Stream(DEFAULTS, 100.0, 5.0, seed=9), NAMES,
+                 topics=('/arm/joint_states', '/arm/motor_states'))
+    terminal = Terminal()
+    monkeypatch.setattr(sys, 'stderr', terminal)
+    assert main([str(bag), '--out', str(tmp_path / 'o'), '--joint-states', '/arm/joint_states',
+                 '--motor-states', '/arm/motor_states', '--calibrate',
+                 str(tmp_path / 'fitted.yaml')]) == 0
+    assert terminal.getvalue().count('\n') == 1          # the first analysis's progress only
+    assert '1000/1000 messages (100 %)' in terminal.getvalue()
+    assert (tmp_path / 'fitted.yaml').read_text().startswith('# crb_stability')
+
+
 def test_a_slow_position_only_stream_says_which_window_to_use(tmp_path, capsys):
     stream = Stream(DEFAULTS, 5.0, 30.0, seed=3)
     path = tmp_path / 'rws'
