@@ -1036,6 +1036,12 @@ def test_the_timeline_shows_each_joints_bins_on_the_grade_bands():
         assert len(fills) == 2
         band, stale = fills
         assert to_hex(band.get_facecolor()[0]) == '#1a73e8'
+        # The band spans each bin's lowest to highest score, at the bin's time.
+        corners = np.concatenate([path.vertices for path in band.get_paths()] or [
+            np.zeros((0, 2))])
+        scores = report.bins['score_min'][held, j], report.bins['score_max'][held, j]
+        assert set(corners[:, 1]) <= set(np.concatenate(scores).tolist())
+        assert set(np.round(corners[:, 0], 9)) <= set(np.round(t[held], 9))
         assert to_hex(stale.get_facecolor()[0]) == '#595959'
         assert [text.get_text() for text in score_axes.texts] == ['low', 'high']
         acceleration, = kin_axes.lines
