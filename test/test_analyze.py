@@ -1161,12 +1161,13 @@ def _grade_fractions(csv_path):
 
 
 def test_the_calibration_file_says_where_it_came_from_one_line_per_parameter(normal_run,
-                                                                             tmp_path):
+                                                                             tmp_path, capsys):
     import yaml
     path, _ = normal_run
     calibration = tmp_path / 'fitted.yaml'
     assert main([str(path), '--out', str(tmp_path / 'before'), '--calibrate',
                  str(calibration)]) == 0
+    assert capsys.readouterr().out.splitlines()[-1] == str(calibration)
     assert main([str(path), '--out', str(tmp_path / 'after'), '--params-file',
                  str(calibration)]) == 0
     before = _grade_fractions(tmp_path / 'before' / 'stability.csv')
