@@ -304,8 +304,8 @@ def test_bad_input_is_a_clear_error_and_leaves_nothing(recordings, tmp_path, cap
 
 
 def test_messages_a_damaged_mcap_file_loses_are_counted_and_said(recordings, tmp_path,
-                                                                  capsys):
-    """rosbags skips a damaged chunk silently; the index's counts show what was lost."""
+                                                                 capsys):
+    """A damaged chunk is skipped by rosbags silently; the index's counts show the loss."""
     data = next(recordings['mcap'].glob('*.mcap')).read_bytes()
     damaged = tmp_path / 'damaged.mcap'
     middle = len(data) // 2
