@@ -115,11 +115,15 @@ def test_fuzzed_callbacks_never_raise_and_leave_no_trace(rclpy_context):
         for reason in REJECTION_REASONS:
             if reason != 'frozen':
                 assert counts[reason] > 0, reason
+        graded = []
         for node in (fuzzed, fresh):
             for motor, joint in _valid_stream(JointState, LAST_FUZZ_SEC + 100):
                 node._on_motor_state(serialize_message(motor))
                 node._on_joint_state(serialize_message(joint))
-        after, clean = (node._monitor.assess(node._now_ns()) for node in (fuzzed, fresh))
+            # Graded right after its own stream: on a slow machine, feeding the other node
+            # could take longer than stale_timeout.
+            graded.append(node._monitor.assess(node._now_ns()))
+        after, clean = graded
         assert clean.valid.all() and after.valid.all()
         np.testing.assert_array_equal(after.grade, clean.grade)
         np.testing.assert_array_equal(after.score, clean.score)

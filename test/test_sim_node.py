@@ -288,12 +288,13 @@ def test_status_counts_steps_limits_and_stalls(start_node, listener, tmp_path):
         return {kv.key: int(kv.value) for kv in found[-1].values} if found else None
 
     assert listener.spin_until(lambda: status() and status()['limit_violations'] > 500, 30.0)
-    assert status()['skipped_steps'] == 0
+    # Steps skipped before the stall depend on the machine keeping 1 kHz: counted, not assumed 0.
+    skipped_before = status()['skipped_steps']
     # A stall longer than 1000 steps (1.5 s at 1 kHz, the process stopped): skipped, counted.
     os.kill(node.process.pid, signal.SIGSTOP)
     time.sleep(1.5)
     os.kill(node.process.pid, signal.SIGCONT)
-    assert listener.spin_until(lambda: status()['skipped_steps'] >= 500, 10.0)
+    assert listener.spin_until(lambda: status()['skipped_steps'] >= skipped_before + 500, 10.0)
     counts = status()
     # Every model step is either published or skipped, never lost.
     assert counts['model_steps'] == counts['published_states'] + counts['skipped_steps']
