@@ -123,16 +123,19 @@ def test_monitor_parameters_change_at_runtime_or_are_rejected(start_node, listen
                                                    DEFAULTS['fuzzy.acceleration.universe']]
     # The torque sensor as deflection source: graded from joint_states alone, the deflection
     # now |effort| / S * L of the array's own joint state (the noisy encoders gave another).
+    # (Waits for graded arrays whose joint state was heard: a slow machine may need longer.)
     robot = load_robot_params()
-    before = _deflection_from_effort_holds(arrays, joints, robot)
-    assert before and not any(before)
+    assert listener.spin_until(lambda: _deflection_from_effort_holds(arrays, joints, robot),
+                               STARTUP_TIMEOUT_S)
+    assert not any(_deflection_from_effort_holds(arrays, joints, robot))
     result, = listener.set_parameters('/monitor_node', deflection_source='torque_sensor')
     assert result.successful
     listener.spin_for(0.5)
     joints.clear()
     assert listener.collect(arrays, 10)
-    after = _deflection_from_effort_holds(arrays, joints, robot)
-    assert after and all(after)
+    assert listener.spin_until(lambda: _deflection_from_effort_holds(arrays, joints, robot),
+                               STARTUP_TIMEOUT_S)
+    assert all(_deflection_from_effort_holds(arrays, joints, robot))
 
 
 def test_simulator_profile_changes_at_runtime_or_is_rejected(start_node, listener):
