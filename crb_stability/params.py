@@ -20,6 +20,7 @@ from dataclasses import dataclass, replace
 import math
 from pathlib import Path
 import re
+import sys
 
 import numpy as np
 import yaml
@@ -345,7 +346,10 @@ def _check(spec, value, n_joints):
     if spec.kind in ('float', 'int'):
         if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
             fail(f'got {value!r}')
-        if spec.kind == 'int' and int(value) != value:
+        if isinstance(value, int) and abs(value) > sys.float_info.max:
+            fail('got an integer beyond the range of a float')
+        # int() of inf or nan raises, not fails: test finiteness first.
+        if spec.kind == 'int' and not (math.isfinite(value) and int(value) == value):
             fail(f'got {value!r}')
         _check_bounds(spec, np.asarray([value], dtype=float), fail)
         return int(value) if spec.kind == 'int' else float(value)
@@ -354,7 +358,7 @@ def _check(spec, value, n_joints):
         fail(f'got {value!r}')
     try:
         array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):     # OverflowError: an integer beyond float
         fail(f'got {value!r}')
     if array.ndim != 1 or array.size == 0 or any(isinstance(v, (bool, np.bool_)) for v in value):
         fail(f'got {value!r}')

@@ -41,9 +41,12 @@ def test_stability_reports_every_joint_with_all_keys(start_node, listener):
     assert listener.spin_until(lambda: joints and arrays and _graded(arrays[-1][1]),
                                STARTUP_TIMEOUT_S)
     # 10 Hz out of 100 Hz in: the arrays' stamps (of the newest joint state used) step by
-    # ten joint states, whatever the load (a late tick shifts one step, not the most common).
-    assert listener.collect(arrays, 20)
-    assert most_common_step_ns(arrays) == 100_000_000
+    # ten joint states on average. Each stamp trails its tick by how late the newest joint state
+    # is, so single steps vary by a joint state or two on a loaded machine; over 40 steps the
+    # mean is 100 ms to within half a joint state unless those lags differ by 200 ms.
+    assert listener.collect(arrays, 41)
+    stamps = [stamp_ns(m) for _, m in arrays[:41]]
+    assert round((stamps[-1] - stamps[0]) / 40 / 10_000_000) * 10_000_000 == 100_000_000
     robot = load_robot_params()
     joint_stamps = {(m.header.stamp.sec, m.header.stamp.nanosec) for _, m in joints}
     # Stamped from the first joint state this listener heard on (it may match the simulator

@@ -158,6 +158,11 @@ LENGTH = ('a list of finite numbers, one per joint (as joint_names) [m], each > 
     ('rate_hz', True, 'got True; expected a finite number [Hz], > 0 and <= 10000'),
     ('noise_seed', 1.5, 'got 1.5; expected an integer, >= -1 and <= 2.14748e+09'),
     ('noise_seed', '7', "got '7'; expected an integer, >= -1 and <= 2.14748e+09"),
+    ('noise_seed', float('inf'), 'got inf; expected an integer, >= -1 and <= 2.14748e+09'),
+    ('noise_seed', float('nan'), 'got nan; expected an integer, >= -1 and <= 2.14748e+09'),
+    ('rate_hz', 10 ** 400, 'got an integer beyond the range of a float; expected a finite '
+     'number [Hz], > 0 and <= 10000'),
+    ('link_length', [10 ** 400] * 6, f'got {[10 ** 400] * 6!r}; expected {LENGTH}'),
     ('link_length', 'abc', f"got 'abc'; expected {LENGTH}"),
     ('link_length', 0.5, f'got 0.5; expected {LENGTH}'),
     ('link_length', [], f'got []; expected {LENGTH}'),

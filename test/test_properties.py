@@ -70,8 +70,9 @@ def test_simulator_never_produces_nan(robot, dt, voltages):
 
 
 def _mutations():
-    numbers = st.one_of(ANY_FLOAT, st.integers(-10, 10), st.text(max_size=3), st.booleans(),
-                        st.none())
+    # Integers beyond float's range too: YAML reads any length of digits as an int.
+    numbers = st.one_of(ANY_FLOAT, st.integers(-10, 10), st.sampled_from([10 ** 400, -10 ** 400]),
+                        st.text(max_size=3), st.booleans(), st.none())
     return st.one_of(numbers, st.lists(numbers, max_size=8))
 
 

@@ -241,10 +241,15 @@ def test_noise_is_on_positions_and_velocities_not_on_efforts(start_node, listene
     velocity = np.array([m.velocity for _, m in joints])
     effort = np.array([m.effort for _, m in joints])
     # Noise of 0.5 rad moves positions and velocities by about that from step to step; the
-    # effort S beta (a torque sensor's reading) moves by the physics only, < 1e-3 N m per step.
+    # effort S beta (a torque sensor's reading) moves by the physics only: noise-free, the
+    # default sine moves it by at most 1.14e-3 N m per 10 ms step (joint 4 near t = 10.5 s, in
+    # the first 300 s), so < 2e-3 N m per step; effort noise of 0.5 would move it ~0.5.
+    # A stalled simulator skips steps: divide by the steps between stamps (100 Hz).
+    steps = np.array(stamp_steps_ns(joints)) / 10_000_000
+    assert np.all(steps >= 1)
     assert np.median(np.abs(np.diff(position, axis=0))) > 0.1
     assert np.median(np.abs(np.diff(velocity, axis=0))) > 0.1
-    assert np.max(np.abs(np.diff(effort, axis=0))) < 1e-3
+    assert np.max(np.abs(np.diff(effort, axis=0)) / steps[:, None]) < 2e-3
 
 
 @pytest.mark.parametrize('seed_b, same', [(7, True), (8, False)])
