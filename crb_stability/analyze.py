@@ -199,7 +199,7 @@ class Schedule:
             keep = ~np.isin(parts[1], parts[0])
             parts[1], flags[1] = parts[1][keep], flags[1][keep]
         times, flags = np.concatenate(parts), np.concatenate(flags)
-        order = np.argsort(times, kind='stable')
+        order = np.argsort(times)            # no ties: each timer's ticks are distinct
         return times[order], flags[order]
 
     def keep(self, assessments, watchdog_at):

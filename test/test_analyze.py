@@ -400,6 +400,29 @@ def test_malformed_messages_in_a_bag_are_counted_as_the_node_counts_them(tmp_pat
     assert counts['accepted_joint_states'] == 300 - 3 - 2 - 2 - 5 - 1
 
 
+def test_other_topics_in_the_recording_are_not_read(tmp_path):
+    from rosbags.typesys import get_typestore, Stores
+    store = get_typestore(Stores.ROS2_JAZZY)
+    _, serialize = serializer('mcap')
+    stream = Stream(DEFAULTS, 100.0, 2.0, seed=3)
+    position, velocity, effort = stream.joint_states()
+    writer, add = open_writer(tmp_path / 'mixed', 'mcap')
+    joints, chatter = add('/joint_states'), add('/chatter', 'std_msgs/msg/String')
+    text = store.serialize_cdr(store.types['std_msgs/msg/String'](data='hi'),
+                               'std_msgs/msg/String')
+    for k, stamp in enumerate(stream.stamps_ns.tolist()):
+        writer.write(chatter, stamp, text)
+        writer.write(joints, stamp + MS, serialize(stamp, NAMES, position[k], velocity[k],
+                                                   effort[k]))
+    writer.close()
+    _, _, summary = analyze([tmp_path / 'mixed'], _values(deflection_source='model'),
+                            progress=False)
+    counts = summary['messages']
+    assert counts['received_joint_states'] == counts['accepted_joint_states'] == 200
+    assert counts['rejected_malformed'] == 0
+    assert summary['messages_listed'] == 200 and summary['messages_unread'] == 0
+
+
 def test_a_bag_without_a_usable_joint_state_is_an_error(tmp_path, capsys):
     _, serialize = serializer('mcap')
     messages = [('/joint_states', 1000 + k, serialize(1000 + k, ['a', 'b'], [0.0, 0.0],
@@ -867,6 +890,37 @@ def test_report_counts_grades_and_extremes_of_valid_joints_only(tmp_path):
     report.close(keep=True)
 
 
+def test_report_of_one_or_no_assessment_has_fractions_of_that_count():
+    from crb_stability.analyze import Report
+    one = Report(None, ('a', 'b'), START, START + 10 ** 9)
+    one.add(_assessments([[True, False]], [[0.5, np.nan]], [['high', 'low']], [[1.0, 9.0]],
+                         [[0.1, 9.0]], [START], [START]))
+    assert [one.joints()[j][g] for j, g in (('a', 'high'), ('b', 'stale'))] == [1.0, 1.0]
+    # None: every fraction 0 (not a division by zero), no extremes.
+    empty = Report(None, ('a',), START, START + 10 ** 9).joints()['a']
+    assert empty == {'low': 0.0, 'medium': 0.0, 'high': 0.0, 'stale': 0.0, 'min_score': None,
+                     'min_score_stamp': None, 'max_acceleration': None,
+                     'max_deflection': None}
+
+
+def test_report_csv_names_are_fields_as_the_csv_module_writes_them(tmp_path):
+    import csv
+    from crb_stability.analyze import Report
+    # Quoted only where csv quotes; kept whole otherwise (a trailing space, a trailing X).
+    names = ('tail ', 'X', 'b,c', 'say "hi"', 'line\nbreak')
+    report = Report(tmp_path, names, START, START + 10 ** 9)
+    report.add(_assessments([[False] * 5], [[np.nan] * 5], [['low'] * 5], [[0.0] * 5],
+                            [[0.0] * 5], [START], [START]))
+    report.close(keep=True)
+    with open(tmp_path / 'stability.csv', newline='', encoding='utf-8') as stream:
+        text = stream.read()
+    assert text.split('\r\n', 1)[1] == ''.join(
+        f'1700000000.000000000,{field},stale,,,,,\r\n' for field in (
+            'tail ', 'X', '"b,c"', '"say ""hi"""', '"line\nbreak"'))
+    with open(tmp_path / 'stability.csv', newline='', encoding='utf-8') as stream:
+        assert [row[1] for row in csv.reader(stream)][1:] == list(names)
+
+
 def test_report_csv_rows_are_exact(tmp_path):
     report = _hand_made_report(tmp_path)
     assert (tmp_path / 'stability.csv.partial').exists()
@@ -889,6 +943,10 @@ def test_report_csv_rows_are_exact(tmp_path):
 
 def test_a_report_not_kept_leaves_no_csv(tmp_path):
     _hand_made_report(tmp_path).close(keep=False)
+    assert list(tmp_path.iterdir()) == []
+    report = _hand_made_report(tmp_path)                 # its partial file already gone: fine
+    (tmp_path / 'stability.csv.partial').unlink()
+    report.close(keep=False)
     assert list(tmp_path.iterdir()) == []
     _hand_made_report(None).close(keep=True)           # no folder: nothing written
 
@@ -924,7 +982,11 @@ def test_report_bins_hold_per_time_bin_extremes_and_stale():
     short.add(_assessments([[True]], [[0.5]], [['medium']], [[1.0]], [[0.1]], [START], [START]))
     short.add(_assessments([[True]], [[0.6]], [['medium']], [[1.0]], [[0.1]], [START],
                            [START + 1]))
+    # One just before the start (a chunk cut inside the first receive instant): the first bin.
+    short.add(_assessments([[True]], [[0.7]], [['high']], [[1.0]], [[0.1]], [START],
+                           [START - 1]))
     assert np.flatnonzero(~np.isnan(short.bins['score_min'][:, 0])).tolist() == [0, 1199]
+    assert short.bins['score_max'][0, 0] == 0.7
 
 
 def test_schedule_ticks_of_the_rate_and_the_watchdog():
@@ -948,6 +1010,7 @@ def test_schedule_ticks_of_the_rate_and_the_watchdog():
     times, watchdog = Schedule(START, 0.0, 250 * MS).ticks(START, START + 600 * MS)
     assert ((times - START) // MS).tolist() == [250, 500] and watchdog.all()
     assert Schedule(START, 3.0, 250 * MS).period == 333_333_333
+    assert Schedule(START, 0.5, 250 * MS).period == 2 * 10 ** 9     # below 1 Hz: a rate too
 
 
 def test_schedule_keeps_a_watchdog_array_only_after_a_quiet_watch_period():
