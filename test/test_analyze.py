@@ -283,6 +283,12 @@ def test_bad_input_is_a_clear_error_and_leaves_nothing(recordings, tmp_path, cap
     broken.write_bytes(b'SQLite format 3\x00' + os.urandom(2000))
     _fails(capsys, [str(broken), '--out', str(out)],
            f'stability_analyze: {broken}: cannot read the recording (')
+    # The reader's error is named: its type, then its text.
+    zeros = tmp_path / 'zeros.db3'
+    zeros.write_bytes(b'SQLite format 3\x00' + bytes(2000))
+    _fails(capsys, [str(zeros), '--out', str(out)],
+           f'stability_analyze: {zeros}: cannot read the recording (ReaderError: Cannot open '
+           f'database {zeros}: file is not a database)')
     _fails(capsys, [str(recordings['mcap']), str(garbage), '--out', str(out)],
            f'stability_analyze: {recordings["mcap"]}, {garbage}: cannot read the recording (')
     # A recording cut in the middle (a recorder killed, a copy interrupted).
@@ -356,6 +362,21 @@ def test_a_topic_of_another_type_is_refused(tmp_path, capsys):
     _fails(capsys, [str(tmp_path / 'typed'), '--out', str(tmp_path / 'out')],
            'topic /joint_states has type std_msgs/msg/Float64MultiArray',
            'expected sensor_msgs/msg/JointState')
+
+
+def test_a_topic_of_two_other_types_names_both(tmp_path, capsys):
+    from rosbags.typesys import get_typestore, Stores
+    store = get_typestore(Stores.ROS2_JAZZY)
+    for name, msgtype, message in (
+            ('text', 'std_msgs/msg/String', store.types['std_msgs/msg/String'](data='a')),
+            ('number', 'std_msgs/msg/Float64', store.types['std_msgs/msg/Float64'](data=1.0))):
+        writer, add = open_writer(tmp_path / name, 'mcap')
+        writer.write(add('/joint_states', msgtype), 1, store.serialize_cdr(message, msgtype))
+        writer.close()
+    _fails(capsys, [str(tmp_path / 'text'), str(tmp_path / 'number'), '--out',
+                    str(tmp_path / 'out')],
+           'topic /joint_states has type std_msgs/msg/Float64, std_msgs/msg/String; expected '
+           'sensor_msgs/msg/JointState')
 
 
 def test_malformed_messages_in_a_bag_are_counted_as_the_node_counts_them(tmp_path):
@@ -982,11 +1003,13 @@ def test_report_bins_hold_per_time_bin_extremes_and_stale():
     short.add(_assessments([[True]], [[0.5]], [['medium']], [[1.0]], [[0.1]], [START], [START]))
     short.add(_assessments([[True]], [[0.6]], [['medium']], [[1.0]], [[0.1]], [START],
                            [START + 1]))
-    # One just before the start (a chunk cut inside the first receive instant): the first bin.
-    short.add(_assessments([[True]], [[0.7]], [['high']], [[1.0]], [[0.1]], [START],
-                           [START - 1]))
     assert np.flatnonzero(~np.isnan(short.bins['score_min'][:, 0])).tolist() == [0, 1199]
-    assert short.bins['score_max'][0, 0] == 0.7
+    assert short.values == []                   # by default no values are kept (memory)
+    # One just before the start (a chunk cut inside the first receive instant): the first bin.
+    second = Report(None, ('a',), START, START + 10 ** 9)
+    second.add(_assessments([[True]], [[0.7]], [['high']], [[1.0]], [[0.1]], [START],
+                            [START - 1]))
+    assert np.flatnonzero(~np.isnan(second.bins['score_min'][:, 0])).tolist() == [0]
 
 
 def test_schedule_ticks_of_the_rate_and_the_watchdog():
