@@ -40,7 +40,7 @@ import numpy as np
 
 from .calibration import calibrate
 from .cdr import JointStateDecoder, MalformedMessage, ros1_joint_state_to_cdr
-from .monitor import Messages, MONITOR_PARAMETERS, StabilityMonitor
+from .monitor import Messages, MONITOR_PARAMETERS, StabilityMonitor, watchdog_period_ns
 from .params import ArmParams, ParameterError, read_params_files, resolve
 from .statuses import array_stamp, input_counts, stability_array, stability_scores
 
@@ -430,7 +430,7 @@ def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_stat
         if write_bag is not None:
             bag = BagOutput(write_bag, connections, ros1)
         schedule = Schedule(start, values['stability_rate_hz'],
-                            round(min(0.5, values['stale_timeout'] / 2) * 1e9))
+                            watchdog_period_ns(values['stale_timeout']))
         max_age = round(values['motor_state_max_age'] * 1e9) if dual else 0
         meter = Progress(total) if progress else None
         names, robot = values['joint_names'], values['robot_model']

@@ -80,6 +80,17 @@ def seconds_to_ns(seconds):
     return int(round(seconds * 1e9))
 
 
+def watchdog_period_ns(stale_timeout):
+    """
+    Return the period [ns] of the watchdog that publishes when nothing else did.
+
+    ``min(0.5, stale_timeout / 2)`` s for ``stale_timeout`` [s]: half the timeout, so a joint
+    shows STALE at most half a timeout late; at most 0.5 s, so /stability comes at 2 Hz or more
+    when no joint state drives it. monitor_node and stability_analyze both use it.
+    """
+    return seconds_to_ns(min(0.5, stale_timeout / 2))
+
+
 @dataclass(frozen=True)
 class MonitorSettings:
     """Settings of :class:`StabilityMonitor`; times in seconds (see MONITOR_SPECS)."""

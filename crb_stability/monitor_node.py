@@ -28,7 +28,8 @@ from std_msgs.msg import Float64MultiArray
 from .cdr import encode_diagnostic_array, JointStateDecoder
 from .lean_executor import batched, unbatched
 from .lyapunov import analyze_values
-from .monitor import joint_scale, Messages, MONITOR_PARAMETERS, StabilityMonitor
+from .monitor import (joint_scale, Messages, MONITOR_PARAMETERS, StabilityMonitor,
+                      watchdog_period_ns)
 from .node_support import declare_parameters, main_for, ValidatedParameters
 from .statuses import (input_status, joint_statuses, stability_array, stability_scores,
                        with_modal_analysis)
@@ -111,7 +112,7 @@ class MonitorNode(Node):
         rate = values['stability_rate_hz']
         self._rate_timer = self.create_timer(1.0 / rate, self._publish_now) if rate > 0 else None
         # Keeps /stability coming (and STALE visible) when no joint states drive it.
-        self._watch_period_ns = round(min(0.5, values['stale_timeout'] / 2) * 1e9)
+        self._watch_period_ns = watchdog_period_ns(values['stale_timeout'])
         self._watchdog = self.create_timer(self._watch_period_ns * 1e-9, self._watch)
         self._diagnostics_timer = self.create_timer(values['diagnostics_period'],
                                                     self._publish_diagnostics)

@@ -191,7 +191,10 @@ def test_report_files(recordings, tmp_path, capsys):
     assert not list(out.glob('*.partial'))
 
 
-def test_rate_zero_gives_one_row_per_joint_state_and_the_watchdog_in_a_gap(tmp_path):
+@pytest.mark.parametrize('stale_timeout, watch_ms, watchdog_ticks', [
+    (1.0, 500, 5), (0.4, 200, 14), (2.0, 500, 5)])
+def test_rate_zero_gives_one_row_per_joint_state_and_the_watchdog_in_a_gap(
+        tmp_path, stale_timeout, watch_ms, watchdog_ticks):
     stream = Stream(DEFAULTS, 100.0, 6.0, seed=1)
     position, velocity, effort = stream.joint_states()
     _, serialize = serializer('mcap')
@@ -203,21 +206,24 @@ def test_rate_zero_gives_one_row_per_joint_state_and_the_watchdog_in_a_gap(tmp_p
                              serialize(stamp, NAMES, position[k], velocity[k], effort[k])))
     path = tmp_path / 'gap'
     write_messages(path, 'mcap', messages)
-    values = _values(stability_rate_hz=0.0, deflection_source='torque_sensor')
+    values = _values(stability_rate_hz=0.0, deflection_source='torque_sensor',
+                     stale_timeout=stale_timeout)
     report, monitor, summary = analyze([path], values, out_dir=tmp_path, progress=False)
     rows = _read_csv(tmp_path / 'stability.csv')
     stamps = [r['stamp'] for r in rows[::6]]
     used = monitor.accepted['joint_states']
     assert used == 300
-    # The watchdog (every min(0.5, stale_timeout / 2) = 0.5 s from the start of the
-    # recording) publishes when nothing was for 0.5 s: ticks 0.5 s after the last message.
+    # The watchdog (every min(0.5, stale_timeout / 2) s from the start of the recording)
+    # publishes when nothing was for that long: ticks a period after the last message on.
     first = stream.stamps_ns[0] + MS
     last_before = stream.stamps_ns[199] + MS
     resumed = stream.stamps_ns[500] + MS
-    ticks = [t for t in range(first + 500 * MS, resumed, 500 * MS) if t - last_before >= 500 * MS]
-    assert len(ticks) == 5
+    watch = watch_ms * MS
+    ticks = [t for t in range(first + watch, resumed, watch) if t - last_before >= watch]
+    assert len(ticks) == watchdog_ticks
     assert summary['assessments'] == used + len(ticks)
-    # Watchdog rows carry the stamp of the newest joint state used, and go STALE after 1 s.
+    # Watchdog rows carry the stamp of the newest joint state used, and go STALE after
+    # stale_timeout (the gap is 3 s).
     last_stamp = f'{stream.stamps_ns[199] // 10 ** 9}.{stream.stamps_ns[199] % 10 ** 9:09d}'
     assert stamps.count(last_stamp) == 1 + len(ticks)
     watchdog_rows = [r for r in rows if r['stamp'] == last_stamp][6:]
@@ -436,12 +442,35 @@ def test_other_topics_in_the_recording_are_not_read(tmp_path):
         writer.write(joints, stamp + MS, serialize(stamp, NAMES, position[k], velocity[k],
                                                    effort[k]))
     writer.close()
-    _, _, summary = analyze([tmp_path / 'mixed'], _values(deflection_source='model'),
-                            progress=False)
+    report, _, summary = analyze([tmp_path / 'mixed'], _values(deflection_source='model'),
+                                 progress=False)
+    assert report.values == []             # kept only when asked (for calibration)
     counts = summary['messages']
     assert counts['received_joint_states'] == counts['accepted_joint_states'] == 200
     assert counts['rejected_malformed'] == 0
     assert summary['messages_listed'] == 200 and summary['messages_unread'] == 0
+
+
+def test_joint_states_waiting_for_a_motor_state_at_the_end_are_settled(tmp_path):
+    # Dual encoders, rate 0: the last 3 joint states have no motor state of their stamp.
+    # After the recording they wait motor_state_max_age no more, and pair with the nearest.
+    stream = Stream(DEFAULTS, 100.0, 2.0, seed=4)
+    position, velocity, effort = stream.joint_states()
+    motor = stream.motor_states()
+    _, serialize = serializer('mcap')
+    messages = []
+    for k, stamp in enumerate(stream.stamps_ns.tolist()):
+        if k < 197:
+            messages.append(('/motor_states', stamp + MS, serialize(
+                stamp, NAMES, motor[0][k], motor[1][k], motor[2][k])))
+        messages.append(('/joint_states', stamp + 2 * MS, serialize(
+            stamp, NAMES, position[k], velocity[k], effort[k])))
+    write_messages(tmp_path / 'late', 'mcap', messages)
+    _, _, summary = analyze([tmp_path / 'late'], _values(stability_rate_hz=0.0),
+                            progress=False)
+    counts = summary['messages']
+    assert (counts['paired_exact'], counts['paired_approximate']) == (197, 3)
+    assert summary['assessments'] == counts['accepted_joint_states'] == 200
 
 
 def test_a_bag_without_a_usable_joint_state_is_an_error(tmp_path, capsys):

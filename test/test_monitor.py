@@ -7,7 +7,7 @@ from crb_stability.cdr import JointStateDecoder
 from crb_stability.fuzzy import StabilityClassifier
 from crb_stability.monitor import (_round_up, batch_of, Messages, MONITOR_PARAMETERS,
                                    MonitorSettings, MOTOR_HISTORY, REJECTION_REASONS,
-                                   StabilityMonitor)
+                                   StabilityMonitor, watchdog_period_ns)
 from crb_stability.params import (ArmParams, ParameterError, read_params_file, resolve,
                                   RobotParams)
 from crb_stability.recording import serializer, Stream
@@ -1166,3 +1166,12 @@ def test_an_estimate_held_through_a_restart_ages_like_data(classifier):
         # STALE although samples keep arriving.
         assert a.valid.all() == (stamp - last_estimate <= 10 ** 9)
     assert monitor.estimator_restarts == 1 and monitor.window_advice is not None
+
+
+@pytest.mark.parametrize('stale_timeout, period_ns', [
+    (1.0, 500_000_000), (0.4, 200_000_000), (3.0, 500_000_000), (0.001, 500_000),
+    (0.3333333333, 166_666_667)])
+def test_the_watchdog_runs_every_half_stale_timeout_and_at_least_at_2_hz(stale_timeout,
+                                                                         period_ns):
+    assert watchdog_period_ns(stale_timeout) == period_ns
+    assert type(watchdog_period_ns(stale_timeout)) is int
