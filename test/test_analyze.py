@@ -313,6 +313,10 @@ def test_bad_input_is_a_clear_error_and_leaves_nothing(recordings, tmp_path, cap
            f'stability_analyze: {damaged}: corrupt or truncated recording (ReaderError: ')
     assert not out.exists() or not any(out.iterdir())
     assert not list(tmp_path.glob('result*'))
+    # With others: every bag read is named.
+    _fails(capsys, [str(recordings['ros1']), str(damaged), '--out', str(out)],
+           f'stability_analyze: {recordings["ros1"]}, {damaged}: corrupt or truncated recording '
+           '(ReaderError: ')
 
 
 def test_messages_a_damaged_mcap_file_loses_are_counted_and_said(recordings, tmp_path,
