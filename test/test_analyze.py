@@ -455,9 +455,15 @@ def test_other_topics_in_the_recording_are_not_read(tmp_path):
     assert summary['messages_listed'] == 200 and summary['messages_unread'] == 0
 
 
-def test_joint_states_waiting_for_a_motor_state_at_the_end_are_settled(tmp_path):
+@pytest.mark.parametrize('chunk', [None, 397])
+def test_joint_states_waiting_for_a_motor_state_at_the_end_are_settled(tmp_path, monkeypatch,
+                                                                       chunk):
     # Dual encoders, rate 0: the last 3 joint states have no motor state of their stamp.
-    # After the recording they wait motor_state_max_age no more, and pair with the nearest.
+    # After the recording they wait motor_state_max_age no more, and pair with the nearest;
+    # also when the last chunk read is full and the next one empty (397 messages).
+    import crb_stability.analyze as analyze_module
+    if chunk is not None:
+        monkeypatch.setattr(analyze_module, 'CHUNK', chunk)
     stream = Stream(DEFAULTS, 100.0, 2.0, seed=4)
     position, velocity, effort = stream.joint_states()
     motor = stream.motor_states()
