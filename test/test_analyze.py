@@ -547,6 +547,33 @@ def test_any_chunk_size_gives_the_same_report(recordings, tmp_path, monkeypatch,
     assert (chunked / 'stability.csv').read_text() == (expected / 'stability.csv').read_text()
 
 
+def test_a_tick_at_an_instant_split_between_chunks_sees_all_its_messages(tmp_path,
+                                                                         monkeypatch):
+    """Joint states 10 and 11 arrive at a rate tick; a chunk ends between them."""
+    import crb_stability.analyze as analyze_module
+    stream = Stream(DEFAULTS, 100.0, 1.0, seed=8)
+    position, velocity, effort = stream.joint_states()
+    _, serialize = serializer('mcap')
+    start = int(stream.stamps_ns[0]) + MS
+    arrival = [start + (k * 10 * MS if k not in (10, 11) else 100 * MS) for k in range(100)]
+    arrival[9] = start + 95 * MS
+    write_messages(tmp_path / 'tick', 'mcap', [
+        ('/joint_states', arrival[k], serialize(stamp, NAMES, position[k], velocity[k],
+                                                effort[k]))
+        for k, stamp in enumerate(stream.stamps_ns.tolist())])
+    rows = {}
+    for chunk in (11, analyze_module.CHUNK):
+        monkeypatch.setattr(analyze_module, 'CHUNK', chunk)
+        (tmp_path / str(chunk)).mkdir()
+        analyze([tmp_path / 'tick'], _values(deflection_source='torque_sensor'),
+                out_dir=tmp_path / str(chunk), progress=False)
+        rows[chunk] = _read_csv(tmp_path / str(chunk) / 'stability.csv')
+    # The tick at 100 ms used joint state 11 (the newest of that instant) either way.
+    stamp_11 = int(stream.stamps_ns[11])
+    assert rows[11][0]['stamp'] == f'{stamp_11 // 10 ** 9}.{stamp_11 % 10 ** 9:09d}'
+    assert rows[11] == rows[analyze_module.CHUNK]
+
+
 def test_messages_received_at_one_instant_are_all_used(tmp_path, monkeypatch, capsys):
     """A recording whose receive times are all equal (a converted bag) loses no chunk."""
     import crb_stability.analyze as analyze_module
