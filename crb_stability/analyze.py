@@ -40,7 +40,8 @@ import numpy as np
 
 from .calibration import calibrate
 from .cdr import JointStateDecoder, MalformedMessage, ros1_joint_state_to_cdr
-from .monitor import Messages, MONITOR_PARAMETERS, StabilityMonitor, watchdog_period_ns
+from .monitor import (Messages, MONITOR_PARAMETERS, seconds_to_ns, StabilityMonitor,
+                      watchdog_period_ns)
 from .params import ArmParams, ParameterError, read_params_files, resolve
 from .statuses import array_stamp, input_counts, stability_array, stability_scores
 
@@ -431,7 +432,7 @@ def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_stat
             bag = BagOutput(write_bag, connections, ros1)
         schedule = Schedule(start, values['stability_rate_hz'],
                             watchdog_period_ns(values['stale_timeout']))
-        max_age = round(values['motor_state_max_age'] * 1e9) if dual else 0
+        max_age = seconds_to_ns(values['motor_state_max_age']) if dual else 0
         meter = Progress(total) if progress else None
         names, robot = values['joint_names'], values['robot_model']
         window_s = values['estimation_window']

@@ -1,6 +1,7 @@
 """stability_analyze on recordings written by rosbags: every storage, bad input, outputs."""
 
 import csv
+import io
 import json
 import math
 import os
@@ -28,6 +29,19 @@ STORAGES = ('sqlite3', 'mcap', 'bare_mcap', 'ros1')
 
 def _path(directory, storage):
     return directory / ('run.bag' if storage == 'ros1' else f'run_{storage}')
+
+
+def _stamp_text(stamp_ns):
+    """Return a stamp [ns] as the CSV writes it: exact decimal seconds."""
+    stamp_ns = int(stamp_ns)
+    return f'{stamp_ns // 10 ** 9}.{stamp_ns % 10 ** 9:09d}'
+
+
+class _Terminal(io.StringIO):
+    """A stream that says it is a terminal (progress is shown only on one)."""
+
+    def isatty(self):
+        return True
 
 
 @pytest.fixture(scope='module')
@@ -224,7 +238,7 @@ def test_rate_zero_gives_one_row_per_joint_state_and_the_watchdog_in_a_gap(
     assert summary['assessments'] == used + len(ticks)
     # Watchdog rows carry the stamp of the newest joint state used, and go STALE after
     # stale_timeout (the gap is 3 s).
-    last_stamp = f'{stream.stamps_ns[199] // 10 ** 9}.{stream.stamps_ns[199] % 10 ** 9:09d}'
+    last_stamp = _stamp_text(stream.stamps_ns[199])
     assert stamps.count(last_stamp) == 1 + len(ticks)
     watchdog_rows = [r for r in rows if r['stamp'] == last_stamp][6:]
     grades = [r['grade'] for r in watchdog_rows]
@@ -569,8 +583,7 @@ def test_a_tick_at_an_instant_split_between_chunks_sees_all_its_messages(tmp_pat
                 out_dir=tmp_path / str(chunk), progress=False)
         rows[chunk] = _read_csv(tmp_path / str(chunk) / 'stability.csv')
     # The tick at 100 ms used joint state 11 (the newest of that instant) either way.
-    stamp_11 = int(stream.stamps_ns[11])
-    assert rows[11][0]['stamp'] == f'{stamp_11 // 10 ** 9}.{stamp_11 % 10 ** 9:09d}'
+    assert rows[11][0]['stamp'] == _stamp_text(stream.stamps_ns[11])
     assert rows[11] == rows[analyze_module.CHUNK]
 
 
@@ -753,16 +766,11 @@ def test_progress_is_shown_on_a_terminal_only(recordings, tmp_path):
 
 
 def test_progress_is_redrawn_at_most_every_0_2_s_and_ends_with_a_line(monkeypatch):
-    import io
     import crb_stability.analyze as analyze_module
-
-    class Terminal(io.StringIO):
-        def isatty(self):
-            return True
 
     clock = iter([100.0, 100.1, 100.2, 100.35, 100.36])
     monkeypatch.setattr(analyze_module.time, 'monotonic', lambda: next(clock))
-    terminal = Terminal()
+    terminal = _Terminal()
     progress = analyze_module.Progress(100_000, terminal)
     progress.update(1_500)                   # 0.1 s: shown (the first)
     progress.update(2_000)                   # 0.1 s later: not
@@ -780,7 +788,7 @@ def test_progress_is_redrawn_at_most_every_0_2_s_and_ends_with_a_line(monkeypatc
     # Right after the clock's origin the first update shows; 0.2 s later exactly, the next.
     clock = iter([0.0, 0.0, 0.2, 0.3])
     monkeypatch.setattr(analyze_module.time, 'monotonic', lambda: next(clock))
-    early = Terminal()
+    early = _Terminal()
     one = analyze_module.Progress(1, early)
     one.update(0)
     one.update(1)
@@ -789,21 +797,16 @@ def test_progress_is_redrawn_at_most_every_0_2_s_and_ends_with_a_line(monkeypatc
                                 '\r1/1 messages (100 %), 5 messages/s')
     clock = iter([5.0, 5.0])                 # no time passed, nothing to do: no division by 0
     monkeypatch.setattr(analyze_module.time, 'monotonic', lambda: next(clock))
-    empty = Terminal()
+    empty = _Terminal()
     analyze_module.Progress(0, empty).update(0, final=True)
     assert empty.getvalue() == '\r0/0 messages (0 %), 0 messages/s\n'
 
 
 def test_progress_goes_to_the_stderr_of_the_moment(recordings, tmp_path, monkeypatch):
     """A caller that replaces sys.stderr (pytest, a GUI) gets progress there, not on the old."""
-    import io
     import crb_stability.analyze as analyze_module
 
-    class Terminal(io.StringIO):
-        def isatty(self):
-            return True
-
-    terminal = Terminal()
+    terminal = _Terminal()
     monkeypatch.setattr(sys, 'stderr', terminal)
     assert analyze_module.Progress(4).stream is terminal
     assert main([str(recordings['sqlite3']), '--out', str(tmp_path / 'o')]) == 0
@@ -813,16 +816,10 @@ def test_progress_goes_to_the_stderr_of_the_moment(recordings, tmp_path, monkeyp
 def test_a_calibration_on_other_topics_reads_them_twice_and_shows_progress_once(
         tmp_path, monkeypatch):
     """--calibrate grades the recording again with the fitted design: same topics, silently."""
-    import io
-
-    class Terminal(io.StringIO):
-        def isatty(self):
-            return True
-
     bag = tmp_path / 'arm'
     write_stream(bag, 'mcap', Stream(DEFAULTS, 100.0, 5.0, seed=9), NAMES,
                  topics=('/arm/joint_states', '/arm/motor_states'))
-    terminal = Terminal()
+    terminal = _Terminal()
     monkeypatch.setattr(sys, 'stderr', terminal)
     assert main([str(bag), '--out', str(tmp_path / 'o'), '--joint-states', '/arm/joint_states',
                  '--motor-states', '/arm/motor_states', '--calibrate',
