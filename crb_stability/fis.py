@@ -24,8 +24,9 @@ from .params import ParameterError, read_params_file
 PARAMETER = 'fuzzy.fis_file'
 _AND = {'min': 'min', 'product': 'prod'}
 _MF = re.compile(r"^'(?P<name>[^']*)'\s*:\s*'(?P<type>[^']*)'\s*,\s*\[(?P<params>[^\]]*)\]$")
-_RULE = re.compile(r'^(?P<inputs>[-\d\s]+),(?P<outputs>[-\d\s]+)\((?P<weight>[^)]*)\)\s*:'
-                   r'\s*(?P<connection>\d+)$')
+_INDICES = r'-?\d+(?:\s+-?\d+)*'            # whole numbers separated by blanks
+_RULE = re.compile(rf'^\s*(?P<inputs>{_INDICES})\s*,\s*(?P<outputs>{_INDICES})\s*'
+                   r'\((?P<weight>[^)]*)\)\s*:\s*(?P<connection>\d+)$')
 
 
 def _number(value):
@@ -137,13 +138,33 @@ def _keys(entries, source, section):
     return out
 
 
-def _string(keys, key, source, section, default=None):
+def _value(keys, key, default=None):
     """Return the value of ``key`` (spelled as in a .fis file, matched case-insensitively)."""
-    if key.lower() not in keys:
-        if default is not None:
-            return default
+    number, text = keys.get(key.lower(), (None, None))
+    return default if text is None else text.strip("'").strip()
+
+
+def _string(keys, key, source, section):
+    """Return the value of ``key``, which the section must have."""
+    text = _value(keys, key)
+    if text is None:
         raise ParameterError(PARAMETER, f'{source}: [{section}] has no {key}')
-    return keys[key.lower()][1].strip("'").strip()
+    return text
+
+
+def _count(keys, key, source, section, default=None):
+    """Return the whole number ``key`` holds (3 or 3.0); ``default`` if absent, if given."""
+    if default is not None and key.lower() not in keys:
+        return default
+    text = _string(keys, key, source, section)
+    try:
+        count = float(text)
+    except ValueError:
+        count = float('nan')
+    if not count.is_integer():
+        raise ParameterError(PARAMETER, f'{source}:{keys[key.lower()][0]}: {key}={text} is not '
+                             'a whole number')
+    return int(count)
 
 
 def _vector_of(text, source, number, what):
@@ -171,7 +192,7 @@ def _variable(keys, source, section, expected_names, sugeno_output):
     if value is None:
         raise ParameterError(PARAMETER, f'{source}: [{section}] has no Range')
     universe = _vector_of(value, source, number, 'Range')
-    mf_count = int(float(_string(keys, 'NumMFs', source, section)))
+    mf_count = _count(keys, 'NumMFs', source, section)
     if mf_count != len(TERMS):
         raise ParameterError(PARAMETER, f'{source}: [{section}] {name} has {mf_count} '
                              f'membership functions; supported: exactly {len(TERMS)} '
@@ -222,13 +243,13 @@ def parse_fis(text, source='<fis>', output_terms=None):
     if kind not in ('mamdani', 'sugeno'):
         raise ParameterError(PARAMETER, f"{source}: Type='{kind}' is not supported (mamdani or "
                              'sugeno)')
-    counts = {key: int(float(_string(system, key, source, 'System', '-1')))
-              for key in ('NumInputs', 'NumOutputs')}
+    counts = {key: _count(system, key, source, 'System', -1)     # -1: not given
+              for key in ('NumInputs', 'NumOutputs', 'NumRules')}
     if counts['NumInputs'] not in (-1, len(INPUTS)) or counts['NumOutputs'] not in (-1, 1):
         raise ParameterError(PARAMETER, f'{source}: {counts["NumInputs"]} inputs and '
                              f'{counts["NumOutputs"]} outputs; supported: {len(INPUTS)} and 1')
     mamdani = kind == 'mamdani'
-    methods = {key: _string(system, key, source, 'System', default).lower() for key, default in (
+    methods = {key: _value(system, key, default).lower() for key, default in (
         ('AndMethod', 'min'), ('ImpMethod', 'min' if mamdani else 'prod'),
         ('AggMethod', 'max' if mamdani else 'sum'),
         ('DefuzzMethod', 'centroid' if mamdani else 'wtaver'))}
@@ -245,8 +266,7 @@ def parse_fis(text, source='<fis>', output_terms=None):
         name, universe, terms, term_map = _variable(
             _keys(sections[section], source, section), source, section,
             [n for n in INPUTS if n not in variables], False)
-        variables[name] = FuzzyVariable(name, tuple(universe),
-                                        {t: tuple(terms[t]) for t in TERMS})
+        variables[name] = _fuzzy_variable(name, universe, terms, source, section)
         term_maps[name] = term_map
         order.append(name)
     name, universe, terms, output_map = _variable(
@@ -257,14 +277,29 @@ def parse_fis(text, source='<fis>', output_terms=None):
         if output_terms is None:
             packaged = read_params_file(None)
             output_terms = {t: packaged[f'fuzzy.{OUTPUT}.{t}'] for t in TERMS}
-        breakpoints = {t: tuple(output_terms[t]) for t in TERMS}
+        breakpoints = output_terms
     else:
-        constants, breakpoints = None, {t: tuple(terms[t]) for t in TERMS}
-    output = FuzzyVariable(OUTPUT, tuple(universe), breakpoints)
+        constants, breakpoints = None, terms
+    output = _fuzzy_variable(OUTPUT, universe, breakpoints, source, 'Output1')
     rules = _rules(sections['Rules'], source, order, term_maps, output_map)
-    return StabilityClassifier([variables[n] for n in INPUTS], output, rules, method=kind,
-                               and_method='min' if methods['AndMethod'] == 'min' else 'product',
-                               sugeno_constants=constants)
+    if counts['NumRules'] not in (-1, len(rules)):
+        raise ParameterError(PARAMETER, f"{source}: NumRules={counts['NumRules']} but [Rules] "
+                             f'has {len(rules)} rules')
+    try:
+        return StabilityClassifier([variables[n] for n in INPUTS], output, rules, method=kind,
+                                   and_method='min' if methods['AndMethod'] == 'min'
+                                   else 'product', sugeno_constants=constants)
+    except ParameterError as err:          # e.g. a Sugeno constant that is not a number
+        raise ParameterError(PARAMETER, f'{source}: {err.name}: {err.reason}') from None
+
+
+def _fuzzy_variable(name, universe, breakpoints, source, section):
+    """Return the FuzzyVariable; an invalid range or term is an error naming the file."""
+    try:
+        return FuzzyVariable(name, tuple(universe), {t: tuple(breakpoints[t]) for t in TERMS})
+    except ParameterError as err:
+        raise ParameterError(PARAMETER, f'{source}: [{section}] {err.name}: {err.reason}') \
+            from None
 
 
 def _rules(entries, source, order, term_maps, output_map):

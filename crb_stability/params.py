@@ -30,11 +30,11 @@ DEFAULT_PARAMS_FILE = 'crb15000.yaml'
 
 
 class ParameterError(ValueError):
-    """A parameter value is invalid; ``name`` names it, the message says what is expected."""
+    """A parameter value is invalid; ``name`` names it, ``reason`` says what is expected."""
 
     def __init__(self, name, message):
         super().__init__(f"invalid parameter '{name}': {message}")
-        self.name = name
+        self.name, self.reason = name, message
 
 
 @dataclass(frozen=True)

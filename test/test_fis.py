@@ -27,6 +27,7 @@ def test_export_then_import_gives_identical_scores(method, and_method, tmp_path)
     first, second = original.evaluate(*x), loaded.evaluate(*x)
     np.testing.assert_array_equal(first.score, second.score)
     np.testing.assert_array_equal(first.grade, second.grade)
+    assert fis_text(loaded) == fis_text(original)     # names, ranges, terms, rules, methods
 
 
 def test_a_changed_design_survives_the_round_trip_exactly():
@@ -108,6 +109,8 @@ def test_the_exported_file_is_laid_out_as_matlab_writes_it(tmp_path):
         tmp_path / 'a.fis'
     assert (tmp_path / 'a.fis').read_text(encoding='utf-8') == text
     assert fis_text(StabilityClassifier.default()).split('\n')[1] == "Name='crb_stability'"
+    assert write_fis(StabilityClassifier.default(), tmp_path / 'b.fis').read_text(
+        encoding='utf-8').split('\n')[1] == "Name='crb_stability'"
 
 
 def test_a_sugeno_file_has_constant_outputs():
@@ -271,6 +274,45 @@ def test_names_and_order_are_matched_case_insensitively():
      ":43: Stability low is 'trimf'; supported here: constant"),
     (("Type='mamdani'", "Type='sugeno'", "ImpMethod='min'", "ImpMethod='max'"),
      ": ImpMethod='max' is not supported for sugeno (supported: prod, min)"),
+    (('NumInputs=3', 'NumInputs=three'),
+     ':6: NumInputs=three is not a whole number'),
+    (('NumOutputs=1', 'NumOutputs=nan'),
+     ':7: NumOutputs=nan is not a whole number'),
+    (('Range=[0 0.05]\nNumMFs=3', 'Range=[0 0.05]\nNumMFs=3.5'),
+     ':18: NumMFs=3.5 is not a whole number'),
+    (('Range=[0 0.05]\nNumMFs=3\n', 'Range=[0 0.05]\n'),
+     ': [Input1] has no NumMFs'),
+    (('NumRules=2', 'NumRules=3'),           # a file cut short loses rules: said, not guessed
+     ': NumRules=3 but [Rules] has 2 rules'),
+    (('1 2 3, 3 (1) : 1', '1-1 2 3, 3 (1) : 1'),
+     ':48: rule \'1-1 2 3, 3 (1) : 1\' is not "i1 i2 i3, o (weight) : connection"'),
+    (('NumInputs=3\n', 'NumInputs=3\nXbad\n'),    # only % and # start a comment
+     ":7: [System] line 'Xbad' is not key=value"),
+    (('Range=[0 0.05]\n', 'Range=[0 0.05]\nbad line\n'),
+     ":18: [Input1] line 'bad line' is not key=value"),
+    (('[Output1]\n', '[Output1]\nbad line\n'),
+     ":40: [Output1] line 'bad line' is not key=value"),
+    (("Name='Acceleration'", "Name='a=b'"),     # split at the first =
+     ": [Input2] Name='a=b' is not one of acceleration, moment_of_inertia (case-insensitive)"),
+    (("Name='Acceleration'", "Name='AccelerationX'"),  # only quotes are stripped
+     ": [Input2] Name='AccelerationX' is not one of acceleration, moment_of_inertia "
+     '(case-insensitive)'),
+    (('Range=[0 0.05]', 'Range=[0 0.05X]'),
+     ":17: Range '[0 0.05X]': not a list of numbers"),
+    (('Range=[0 0.05]', 'Range=[0]'),
+     ': [Input1] fuzzy.deflection.universe: got [0.0]; expected [lower, upper] with finite '
+     'lower < upper'),
+    (('[0 0 0.00139 0.025]', '[0 0 0.03 0.025]'),
+     ': [Input1] fuzzy.deflection.low: got [0.0, 0.0, 0.03, 0.025]; expected 3 (triangle) or 4 '
+     '(trapezoid) finite, non-decreasing values, not all equal'),
+    (("MF3='High':'trimf',[0.5 1 1]", "MF3='High':'trimf',[0.5 1 0.9]"),
+     ': [Output1] fuzzy.stability.high: got [0.5, 1.0, 0.9]; expected 3 (triangle) or 4 '
+     '(trapezoid) finite, non-decreasing values, not all equal'),
+    (("Type='mamdani'", "Type='sugeno'", "DefuzzMethod='centroid'", "DefuzzMethod='wtaver'",
+      "MF1='Low':'trimf',[0 0 0.5]", "MF1='Low':'constant',[nan]",
+      "MF2='Medium':'trimf',[0 0.5 1]", "MF2='Medium':'constant',[0.5]",
+      "MF3='High':'trimf',[0.5 1 1]", "MF3='High':'constant',[1]"),
+     ': fuzzy.sugeno.low: got nan; expected a finite number'),
 ])
 def test_what_is_not_supported_is_named(change, message):
     text = MATLAB_STYLE
@@ -288,6 +330,77 @@ def test_comments_and_blank_lines_are_skipped_and_keys_match_in_any_case():
     text = text.replace('NumInputs=3', 'numinputs = 3')
     text = text.replace("Type='mamdani'", "TYPE = 'Mamdani'")
     assert parse_fis(text).rules == parse_fis(MATLAB_STYLE).rules
+
+
+def test_what_a_file_may_leave_out_takes_the_defaults_of_its_type():
+    """The counts, AndMethod (min) and the methods of a Mamdani or Sugeno file may be absent."""
+    optional = ('NumInputs', 'NumOutputs', 'NumRules', 'AndMethod', 'ImpMethod', 'AggMethod',
+                'DefuzzMethod')
+    x = _inputs(15, 500)
+    for method in METHODS:
+        original = StabilityClassifier.default(method)
+        text = fis_text(original)
+        bare = '\n'.join(line for line in text.split('\n') if line.split('=')[0] not in optional)
+        assert bare.count('\n') == text.count('\n') - len(optional)
+        loaded = parse_fis(bare)
+        assert (loaded.method, loaded.and_method) == (method, 'min')
+        np.testing.assert_array_equal(loaded.evaluate(*x).score, original.evaluate(*x).score)
+
+
+def test_numbers_may_be_separated_by_commas():
+    text = MATLAB_STYLE.replace('Range=[0 0.05]', 'Range=[0,0.05]')
+    text = text.replace('[0 0 0.00139 0.025]', '[0, 0, 0.00139, 0.025]')
+    assert text.count(',') == MATLAB_STYLE.count(',') + 4
+    x = _inputs(16, 500)
+    np.testing.assert_array_equal(parse_fis(text).evaluate(*x).score,
+                                  parse_fis(MATLAB_STYLE).evaluate(*x).score)
+
+
+def test_a_sugeno_file_is_graded_with_its_own_constants():
+    text = fis_text(StabilityClassifier.default('sugeno'))
+    for old, new in (('0.16666666666666666', '0.1'), ('0.5', '0.4'),
+                     ('0.8333333333333334', '0.9')):
+        assert f"'constant',[{old}]" in text
+        text = text.replace(f"'constant',[{old}]", f"'constant',[{new}]")
+    loaded = parse_fis(text)
+    assert loaded.sugeno_constants == (0.1, 0.4, 0.9)
+    ours = StabilityClassifier.from_params(dict(DEFAULTS, **{
+        'fuzzy.method': 'sugeno', 'fuzzy.sugeno.low': 0.1, 'fuzzy.sugeno.medium': 0.4,
+        'fuzzy.sugeno.high': 0.9}))
+    x = _inputs(17, 500)
+    scores = loaded.evaluate(*x).score
+    np.testing.assert_array_equal(scores, ours.evaluate(*x).score)
+    assert not np.array_equal(scores, StabilityClassifier.default('sugeno').evaluate(*x).score)
+
+
+def test_errors_name_the_file_or_fis_when_there_is_none(tmp_path):
+    bad = MATLAB_STYLE.replace("Type='mamdani'\n", '')
+    with pytest.raises(ParameterError) as raised:
+        parse_fis(bad)
+    assert str(raised.value) == "invalid parameter 'fuzzy.fis_file': <fis>: [System] has no Type"
+    path = tmp_path / 'gofa.fis'
+    path.write_text(bad, encoding='utf-8')
+    with pytest.raises(ParameterError) as raised:
+        read_fis(path)
+    assert str(raised.value) == f"invalid parameter 'fuzzy.fis_file': {path}: [System] has no Type"
+
+
+def test_files_are_utf8_whatever_the_locale(tmp_path):
+    """A non-ASCII comment or name survives a C locale (ASCII encoding outside UTF-8 mode)."""
+    import locale
+    path = tmp_path / 'gofa.fis'
+    path.write_text('% Gelenkstabilität der GoFa\n' + MATLAB_STYLE, encoding='utf-8')
+    before = locale.setlocale(locale.LC_CTYPE)
+    locale.setlocale(locale.LC_CTYPE, 'C')
+    try:
+        with pytest.raises(UnicodeEncodeError):       # the locale's encoding is ASCII
+            (tmp_path / 'probe.txt').write_text('ä')
+        loaded = read_fis(path)
+        written = write_fis(loaded, tmp_path / 'out.fis', name='Stabilität')
+    finally:
+        locale.setlocale(locale.LC_CTYPE, before)
+    assert loaded.rules == parse_fis(MATLAB_STYLE).rules
+    assert written.read_text(encoding='utf-8').split('\n')[1] == "Name='Stabilität'"
 
 
 def test_an_unreadable_file_is_named(tmp_path):
