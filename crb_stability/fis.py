@@ -162,8 +162,8 @@ def _count(keys, key, source, section, default=None):
     except ValueError:
         count = float('nan')
     if not count.is_integer():
-        raise ParameterError(PARAMETER, f'{source}:{keys[key.lower()][0]}: {key}={text} is not '
-                             'a whole number')
+        raise ParameterError(PARAMETER, f'{source}:{keys[key.lower()][0]}: [{section}] {key}='
+                             f'{text} is not a whole number')
     return int(count)
 
 
