@@ -11,8 +11,11 @@ moment_of_inertia, deflection, in any order) and output (stability), three terms
 medium, high), names matched case-insensitively; trimf/trapmf terms (constant output terms for
 a zero-order Sugeno design); and-rules of weight 1 naming one term of every input; AndMethod
 min or prod; Mamdani with ImpMethod min, AggMethod max, DefuzzMethod centroid, or Sugeno with
-DefuzzMethod wtaver. Anything else is a :class:`~crb_stability.params.ParameterError` naming
-the file and what is not supported. Export then import gives the same scores exactly.
+DefuzzMethod wtaver. The counts (NumInputs, NumOutputs, NumRules), AndMethod (min) and the
+other methods (those of the Type) may be left out; NumRules, when given, must match [Rules].
+Numbers may be separated by blanks or commas. Anything else is a
+:class:`~crb_stability.params.ParameterError` naming the file and what is not supported.
+Export then import gives the same scores exactly.
 """
 
 from pathlib import Path
