@@ -581,7 +581,8 @@ def timeline_figure(report):
 
     n = len(report.names)
     bins = report.bins
-    t = (np.arange(TIMELINE_BINS) + 0.5) * (report.end - report.start) / TIMELINE_BINS * 1e-9
+    width = (report.end - report.start) / TIMELINE_BINS * 1e-9         # of a bin [s]
+    t = (np.arange(TIMELINE_BINS) + 0.5) * width
     figure = Figure(figsize=(10, 2.3 * n + 0.6))
     axes = figure.subplots(2 * n, 1, sharex=True, gridspec_kw={'height_ratios': [2, 1] * n},
                            squeeze=False)[:, 0]
@@ -598,8 +599,11 @@ def timeline_figure(report):
         score_axes.fill_between(x, low_score, high_score, color='#1a73e8', alpha=0.35, lw=0)
         score_axes.plot(x, low_score, color='#1a73e8', lw=0.9)
         if stale.any():
-            score_axes.fill_between(t, 0, 1, where=stale, color='0.35', alpha=0.4, lw=0,
-                                    step='mid')
+            # One grey bar per run of STALE bins, whole bins wide: a lone stale bin shows too.
+            edges = np.flatnonzero(np.diff(np.concatenate([[0], stale.astype(np.int8), [0]])))
+            first, after = edges[::2], edges[1::2]               # bins [first, after)
+            score_axes.broken_barh(np.column_stack([first, after - first]) * width, (0, 1),
+                                   color='0.35', alpha=0.4, lw=0)
         score_axes.set_ylim(0, 1)
         score_axes.set_ylabel(f'{name}\nscore', fontsize=8)
         score_axes.text(0.005, 0.04, 'low', transform=score_axes.transAxes, fontsize=6)

@@ -829,6 +829,25 @@ def test_a_calibration_on_other_topics_reads_them_twice_and_shows_progress_once(
     assert (tmp_path / 'fitted.yaml').read_text().startswith('# crb_stability')
 
 
+def test_the_summary_keeps_the_first_window_advice_of_the_recording(tmp_path, monkeypatch):
+    # 10 s at 5 Hz, then 10 s at 10 Hz, read in chunks of 16 messages: each part needs its own
+    # advice; the summary gives the first, as the warning does.
+    import crb_stability.analyze as analyze_module
+    monkeypatch.setattr(analyze_module, 'CHUNK', 16)
+    paths = [tmp_path / 'slow', tmp_path / 'faster']
+    for path, rate, start in zip(paths, (5.0, 10.0), (START, START + 10 ** 10)):
+        write_stream(path, 'mcap', Stream(DEFAULTS, rate, 10.0, start_ns=start, seed=3), NAMES,
+                     velocity=False, motor_states=False)
+    values = _values(deflection_source='model')
+    faster = analyze(paths[1:], values, progress=False)[2]['window_advice']
+    summary = analyze(paths, values, progress=False)[2]
+    assert faster == ('estimation_window 0.1 s holds 2 sample(s) at the observed 10 Hz, the fit '
+                      'needs 5: set estimation_window to at least 0.45 s')
+    assert summary['window_advice'] == ('estimation_window 0.1 s holds 1 sample(s) at the '
+                                        'observed 5 Hz, the fit needs 5: set estimation_window '
+                                        'to at least 0.9 s')
+
+
 def test_a_slow_position_only_stream_says_which_window_to_use(tmp_path, capsys):
     stream = Stream(DEFAULTS, 5.0, 30.0, seed=3)
     path = tmp_path / 'rws'
@@ -1192,18 +1211,32 @@ def test_the_timeline_shows_each_joints_bins_on_the_grade_bands():
         assert set(corners[:, 1]) <= set(np.concatenate(scores).tolist())
         assert set(np.round(corners[:, 0], 9)) <= set(np.round(t[held], 9))
         assert to_hex(stale.get_facecolor()[0]) == '#595959'
+        # Grey over exactly the STALE bins, a whole bin wide (a lone one too), from 0 to 1.
+        runs = {'a': [(1199, 1200)], 'b,c': [(300, 301)], 'never': [(300, 301), (1199, 1200)]}
+        assert [(p.vertices[:, 0].min(), p.vertices[:, 0].max(), p.vertices[:, 1].min(),
+                 p.vertices[:, 1].max()) for p in stale.get_paths()] == [
+            (pytest.approx(first / TIMELINE_BINS), pytest.approx(after / TIMELINE_BINS), 0, 1)
+            for first, after in runs[name]]
+        np.testing.assert_array_equal(
+            np.flatnonzero(report.bins['stale'][:, j]),
+            [k for first, after in runs[name] for k in range(first, after)])
         assert [text.get_text() for text in score_axes.texts] == ['low', 'high']
         acceleration, = kin_axes.lines
+        np.testing.assert_allclose(acceleration.get_xdata(), t[held], rtol=1e-12)
         np.testing.assert_array_equal(acceleration.get_ydata(),
                                       report.bins['acceleration'][held, j])
         assert to_hex(acceleration.get_color()) == '#d93025'
         assert kin_axes.get_ylabel() == 'acc.\n[m/s²]'
         deflection, = twin.lines
+        np.testing.assert_allclose(deflection.get_xdata(), t[held], rtol=1e-12)
         np.testing.assert_array_equal(deflection.get_ydata(),
                                       report.bins['deflection'][held, j])
         assert to_hex(deflection.get_color()) == '#188038' and twin.get_ylabel() == 'defl.\n[m]'
     assert axes[5].get_xlabel() == 'time since the start of the recording [s]'
-    assert figure.get_suptitle().startswith('Stability per joint: score (line: lowest per time')
+    assert figure.get_suptitle() == (
+        'Stability per joint: score (line: lowest per time bin; band: to the highest) on the '
+        'grade bands, grey = stale;\nacceleration (red) and deflection (green) beneath, highest '
+        'per bin')
     # A report where no joint was ever STALE has no grey shading.
     from crb_stability.analyze import Report
     clean = Report(None, ('a',), START, START + 10 ** 9)
