@@ -502,10 +502,20 @@ def test_a_bag_without_a_usable_joint_state_is_an_error(tmp_path, capsys):
     messages = [('/joint_states', 1000 + k, serialize(1000 + k, ['a', 'b'], [0.0, 0.0],
                                                       [0.0, 0.0], [])) for k in range(20)]
     write_messages(tmp_path / 'other', 'mcap', messages)
-    _fails(capsys, [str(tmp_path / 'other'), '--out', str(tmp_path / 'out'), '-p',
-                    'deflection_source:=model'],
-           'no usable joint state on /joint_states', 'rejected_no_known_joints 20')
+    err = _fails(capsys, [str(tmp_path / 'other'), '--out', str(tmp_path / 'out'), '-p',
+                          'deflection_source:=model'])
+    assert err == ('stability_analyze: no usable joint state on /joint_states '
+                   '(received_joint_states 20, rejected_no_known_joints 20)\n')
     assert not (tmp_path / 'out' / 'stability.csv').exists()
+    # A topic with no message at all: said so.
+    from rosbags.rosbag2 import Writer
+    from rosbags.typesys import get_typestore, Stores
+    with Writer(tmp_path / 'empty', version=9) as writer:
+        writer.add_connection('/joint_states', 'sensor_msgs/msg/JointState',
+                              typestore=get_typestore(Stores.ROS2_JAZZY))
+    err = _fails(capsys, [str(tmp_path / 'empty'), '--out', str(tmp_path / 'out'), '-p',
+                          'deflection_source:=model'])
+    assert err == 'stability_analyze: no usable joint state on /joint_states (empty)\n'
     assert not (tmp_path / 'out' / 'stability.csv.partial').exists()
 
 
@@ -866,6 +876,25 @@ def test_a_slow_position_only_stream_says_which_window_to_use(tmp_path, capsys):
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['window_advice'] is None
     assert all(joint['stale'] < 0.05 for joint in summary['joints'].values())
+
+
+
+def test_a_written_bag_says_the_window_advice_in_its_stale_statuses(tmp_path):
+    """As monitor_node's /stability does: the STALE message says which window to use."""
+    from rosbags.typesys import get_typestore, Stores
+    path, bag = tmp_path / 'rws', tmp_path / 'result'
+    write_stream(path, 'mcap', Stream(DEFAULTS, 5.0, 30.0, seed=3), NAMES, velocity=False,
+                 motor_states=False)
+    assert main([str(path), '--out', str(tmp_path / 'out'), '--write-bag', str(bag), '-p',
+                 'deflection_source:=model']) == 0
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with AnyReader([bag]) as reader:
+        messages = {status.message for c, _, raw in reader.messages(
+            [c for c in reader.connections if c.topic == '/stability'])
+            for status in store.deserialize_cdr(raw, c.msgtype).status}
+    assert messages == {
+        'no acceleration estimate: estimation_window 0.1 s holds 1 sample(s) at the observed '
+        '5 Hz, the fit needs 5: set estimation_window to at least 0.9 s'}
 
 
 def test_help_describes_every_option(capsys, monkeypatch):
