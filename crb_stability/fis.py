@@ -143,7 +143,7 @@ def _keys(entries, source, section):
 
 def _value(keys, key, default=None):
     """Return the value of ``key`` (spelled as in a .fis file, matched case-insensitively)."""
-    number, text = keys.get(key.lower(), (None, None))
+    _, text = keys.get(key.lower(), (None, None))
     return default if text is None else text.strip("'").strip()
 
 
