@@ -878,7 +878,6 @@ def test_a_slow_position_only_stream_says_which_window_to_use(tmp_path, capsys):
     assert all(joint['stale'] < 0.05 for joint in summary['joints'].values())
 
 
-
 def test_a_written_bag_says_the_window_advice_in_its_stale_statuses(tmp_path):
     """As monitor_node's /stability does: the STALE message says which window to use."""
     from rosbags.typesys import get_typestore, Stores

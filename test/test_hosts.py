@@ -368,13 +368,22 @@ def test_a_fleet_of_three_arms_each_monitored_from_one_host(lan):
                 and min(stamps) <= r['stamp'] <= max(stamps)]
     _wait(lambda: all(len(heard(i)) >= 20 for i in (1, 2, 3)), STARTUP_TIMEOUT_S,
           'every arm graded')
-    stamps = {i: {r['stamp'] for r in probe.of(f'/arm{i}/joint_states')} for i in (1, 2, 3)}
+    # The probe keeps hearing while the test reads, so a later array can carry a joint state
+    # newer than a set read before. Each simulator stamps start + k * 10 ms (100 Hz): a stamp
+    # is one of arm i's joint states when it lies on arm i's lattice; a stamp of another arm
+    # (another start) or of no joint state still fails.
+    first = {i: min(r['stamp'] for r in probe.of(f'/arm{i}/joint_states')) for i in (1, 2, 3)}
+
+    def of_arm(j, stamp):
+        return (stamp - first[j]) % 10_000_000 == 0
+
+    assert len({stamp % 10_000_000 for stamp in first.values()}) == 3      # three lattices
     medians = {}
     for i in (1, 2, 3):
         graded = [r for r in probe.of(f'/arm{i}/stability') if _graded(r)]
         # ... stamped with its own joint states, never another arm's.
-        assert all(r['stamp'] in stamps[i] for r in heard(i))
-        assert not any(r['stamp'] in stamps[j] for r in graded for j in (1, 2, 3) if j != i)
+        assert len(graded) >= 20 and all(of_arm(i, r['stamp']) for r in graded)
+        assert not any(of_arm(j, r['stamp']) for r in graded for j in (1, 2, 3) if j != i)
         medians[i] = np.median([_live(r)[1] for r in graded])
     # ... and its grades reflect its own motion: the larger the voltage, the larger the
     # acceleration.
