@@ -1,5 +1,7 @@
 """Shared fixtures: an isolated DDS domain per test run, node subprocesses, a listening node."""
 
+import contextlib
+import locale
 import os
 from pathlib import Path
 import subprocess
@@ -92,6 +94,22 @@ def start_node():
     yield start
     for node in started:
         node.stop()
+
+
+@pytest.fixture
+def c_locale(tmp_path):
+    """Give a context manager that runs its block under the C locale (ASCII outside UTF-8 mode)."""
+    @contextlib.contextmanager
+    def switched():
+        before = locale.setlocale(locale.LC_CTYPE)
+        locale.setlocale(locale.LC_CTYPE, 'C')
+        try:
+            with pytest.raises(UnicodeEncodeError):       # the locale's encoding is ASCII
+                (tmp_path / 'locale_probe.txt').write_text('ä')
+            yield
+        finally:
+            locale.setlocale(locale.LC_CTYPE, before)
+    return switched
 
 
 @pytest.fixture(scope='session')

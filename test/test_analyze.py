@@ -725,9 +725,8 @@ def test_a_malformed_ros1_message_is_written_to_the_bag_as_read(tmp_path):
     np.testing.assert_array_equal(decoded.position, position[41])
 
 
-def test_outputs_are_utf8_whatever_the_locale(tmp_path, capsys):
+def test_outputs_are_utf8_whatever_the_locale(tmp_path, capsys, c_locale):
     """Non-ASCII names and units survive a C locale (ASCII encoding outside UTF-8 mode)."""
-    import locale
     import yaml
     names = tuple(f'gelenk_{i}_ä' for i in range(1, 7))
     bag = tmp_path / 'run'          # ASCII: rosbags reads metadata.yaml in the locale's encoding
@@ -736,15 +735,9 @@ def test_outputs_are_utf8_whatever_the_locale(tmp_path, capsys):
     params.write_text(yaml.safe_dump({'/**': {'ros__parameters': dict(
         DEFAULTS, joint_names=list(names))}}, allow_unicode=True), encoding='utf-8')
     out, calibration = tmp_path / 'out', tmp_path / 'fitted.yaml'
-    before = locale.setlocale(locale.LC_CTYPE)
-    locale.setlocale(locale.LC_CTYPE, 'C')
-    try:
-        with pytest.raises(UnicodeEncodeError):       # the locale's encoding is ASCII
-            (tmp_path / 'probe.txt').write_text('ä')
+    with c_locale():
         code = main([str(bag), '--out', str(out), '--params-file', str(params), '--calibrate',
                      str(calibration), '-p', 'deflection_source:=torque_sensor'])
-    finally:
-        locale.setlocale(locale.LC_CTYPE, before)
     assert code == 0, capsys.readouterr().err
     assert _read_csv(out / 'stability.csv')[5]['joint'] == 'gelenk_6_ä'
     assert list(json.loads((out / 'summary.json').read_text(encoding='utf-8'))['joints']) == \

@@ -385,20 +385,13 @@ def test_errors_name_the_file_or_fis_when_there_is_none(tmp_path):
     assert str(raised.value) == f"invalid parameter 'fuzzy.fis_file': {path}: [System] has no Type"
 
 
-def test_files_are_utf8_whatever_the_locale(tmp_path):
+def test_files_are_utf8_whatever_the_locale(tmp_path, c_locale):
     """A non-ASCII comment or name survives a C locale (ASCII encoding outside UTF-8 mode)."""
-    import locale
     path = tmp_path / 'gofa.fis'
     path.write_text('% Gelenkstabilität der GoFa\n' + MATLAB_STYLE, encoding='utf-8')
-    before = locale.setlocale(locale.LC_CTYPE)
-    locale.setlocale(locale.LC_CTYPE, 'C')
-    try:
-        with pytest.raises(UnicodeEncodeError):       # the locale's encoding is ASCII
-            (tmp_path / 'probe.txt').write_text('ä')
+    with c_locale():
         loaded = read_fis(path)
         written = write_fis(loaded, tmp_path / 'out.fis', name='Stabilität')
-    finally:
-        locale.setlocale(locale.LC_CTYPE, before)
     assert loaded.rules == parse_fis(MATLAB_STYLE).rules
     assert written.read_text(encoding='utf-8').split('\n')[1] == "Name='Stabilität'"
 
