@@ -151,6 +151,8 @@ def test_vertical_edges_inside_a_universe_cut_the_membership(and_method):
     {'low': [-0.5, 0.0, 0.5], 'medium': [0.0, 0.5, 1.0], 'high': [0.5, 1.0, 1.5]},
     {'low': [-0.5, 0.0, 0.5], 'medium': [0.0, 0.5, 1.0], 'high': [0.5, 1.0, 1.0]},
     {'low': [0.0, 0.0, 0.5], 'medium': [0.0, 0.5, 1.0], 'high': [0.5, 1.0, 1.5]},
+    # Gaps between the terms: there, outside every support, the set is 0 (not negative).
+    {'low': [0.0, 0.1, 0.3], 'medium': [0.4, 0.5, 0.6], 'high': [0.7, 0.9, 1.0, 1.0]},
 ])
 def test_the_exact_centroid_of_any_output_design_is_the_integral(output):
     values = dict(DEFAULTS, **{f'fuzzy.stability.{t}': v for t, v in output.items()})
