@@ -297,22 +297,24 @@ def test_mamdani_with_terms_no_rule_concludes():
                                rtol=0, atol=SKFUZZY_BOUND[2001])
 
 
+@pytest.mark.parametrize('shift', [-1.0, 1.0])
 @pytest.mark.parametrize('method', METHODS)
-def test_moving_a_universe_moves_nothing_but_the_values(method):
-    # Acceleration's design 2000 m/s^2 lower and the output's 1 lower (both now negative): the
-    # same inputs, moved as well, give the same grades and the score moved by -1.
+def test_moving_a_universe_moves_nothing_but_the_values(method, shift):
+    # Acceleration's design 2000 m/s^2 lower and the output's 1 lower (both now negative), or
+    # both higher (the output's universe then starts at 1): the same inputs, moved as well,
+    # give the same grades and the score moved by the output's shift.
     values = dict(DEFAULTS, **INTERIOR_EDGES, **{'fuzzy.method': method})
     moved = dict(values)
     for term in ('universe',) + TERMS:
-        moved[f'fuzzy.acceleration.{term}'] = [v - 2000.0 for v in
+        moved[f'fuzzy.acceleration.{term}'] = [v + 2000.0 * shift for v in
                                                values[f'fuzzy.acceleration.{term}']]
-        moved[f'fuzzy.stability.{term}'] = [v - 1.0 for v in values[f'fuzzy.stability.{term}']]
+        moved[f'fuzzy.stability.{term}'] = [v + shift for v in values[f'fuzzy.stability.{term}']]
     if method == 'sugeno':
-        moved.update({f'fuzzy.sugeno.{t}': c - 1.0 for t, c in zip(TERMS, (0.1, 1.4 / 3, 0.8))})
+        moved.update({f'fuzzy.sugeno.{t}': c + shift for t, c in zip(TERMS, (0.1, 1.4 / 3, 0.8))})
     acc, mi, deflection = _random_inputs(np.random.default_rng(13), 2000)
     before = StabilityClassifier.from_params(values).evaluate(acc, mi, deflection)
-    after = StabilityClassifier.from_params(moved).evaluate(acc - 2000.0, mi, deflection)
-    np.testing.assert_allclose(after.score, before.score - 1.0, rtol=0, atol=1e-9)
+    after = StabilityClassifier.from_params(moved).evaluate(acc + 2000.0 * shift, mi, deflection)
+    np.testing.assert_allclose(after.score, before.score + shift, rtol=0, atol=1e-9)
     assert list(after.grade) == list(before.grade)
 
 
