@@ -4,13 +4,16 @@ Fuzzy inference: the package's engine vs scikit-fuzzy ControlSystemSimulation, s
 Prints time per inference, throughput at batch sizes 1, 6, 600 and 60 000, and agreement
 (max |score difference|) with scikit-fuzzy on the inputs it was timed on; then every inference
 method (Mamdani / Takagi-Sugeno, and = min / product) at batches 6 and 600, each against the
-same scikit-fuzzy time (scikit-fuzzy has no Takagi-Sugeno: the reference is its Mamdani-min).
+same scikit-fuzzy time (scikit-fuzzy has no Takagi-Sugeno: the reference is its Mamdani-min);
+then the default engine with fresh arrays every call instead of its reused workspace (what the
+workspace saves: doc/mutation.md lists the mutants that drop a buffer as equivalent).
 """
 
 import sys
 import time
 
-from crb_stability.fuzzy import AND_METHODS, INPUTS, METHODS, OUTPUT, StabilityClassifier, TERMS
+from crb_stability.fuzzy import (_Workspace, AND_METHODS, INPUTS, METHODS, OUTPUT,
+                                 StabilityClassifier, TERMS)
 from crb_stability.params import read_params_file
 import numpy as np
 
@@ -94,13 +97,25 @@ def main():
                 rows.append((f'{method}, and = {and_method}', batch, per_inference * 1e6,
                              1.0 / per_inference, reference_s / per_inference,
                              agreement if (method, and_method) == ('mamdani', 'min') else ''))
+    # The same engine without its workspace: a fresh set of arrays for every call.
+    fresh = StabilityClassifier.from_params(values)
+    fresh._workspace = lambda n: _Workspace(fresh, n)
+    workspace_saves = {}
+    for batch in (6, 600, 60000):
+        a, m, d = random_inputs(rng, batch)
+        kept_s = best_time(lambda: classifier.evaluate(a, m, d))
+        fresh_s = best_time(lambda: fresh.evaluate(a, m, d))
+        rows.append(('default, fresh arrays every call (no workspace)', batch,
+                     fresh_s / batch * 1e6, batch / fresh_s, reference_s * batch / fresh_s, ''))
+        workspace_saves[batch] = round(fresh_s / kept_s, 2)
     six = next(r for r in rows[1:] if r[1] == 6)
     report('fuzzy', 'Fuzzy inference: time per inference and throughput',
            ('engine', 'batch', 'us/inference', 'inferences/s', 'speed-up vs skfuzzy',
             'max |d score| vs skfuzzy'), rows,
            {'one 6-joint evaluation [us]': round(six[2] * 6, 2),
             'agreement inputs': f'{acc.size} random (log-uniform over and beyond the universes)',
-            'agreement bound': '1e-4 (exact centroid vs 201-sample skfuzzy, see README)'})
+            'agreement bound': '1e-4 (exact centroid vs 201-sample skfuzzy, see README)',
+            'fresh arrays / workspace, time per call, by batch': workspace_saves})
     return 0
 
 
