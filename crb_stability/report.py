@@ -95,7 +95,10 @@ def write_surfaces(classifier, out_dir, points=60):
         score = classifier.evaluate(*(grid[name] for name in INPUTS)).score
         figure = plt.figure(figsize=(6.4, 4.8))
         axes = figure.add_subplot(projection='3d')
-        axes.plot_surface(x, y, score, cmap='viridis', linewidth=0)
+        # One patch per grid cell: the default sampling makes patches of unequal size, whose
+        # padding matplotlib 3.11 projects uninitialised ("overflow encountered in dot",
+        # matplotlib/matplotlib#32272).
+        axes.plot_surface(x, y, score, cmap='viridis', linewidth=0, rstride=1, cstride=1)
         axes.set_xlabel(LABELS[x_name])
         axes.set_ylabel(LABELS[y_name])
         axes.set_zlabel('stability score')

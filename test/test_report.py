@@ -10,6 +10,7 @@ from crb_stability.params import load_robot_params
 from crb_stability.report import main
 from crb_stability.table6 import TABLE6
 import numpy as np
+import pytest
 
 CONFIG = Path(__file__).resolve().parent.parent / 'config'
 
@@ -47,6 +48,7 @@ def test_report_with_invalid_design_fails_cleanly(tmp_path, capsys):
     assert not (tmp_path / 'out').exists()
 
 
+@pytest.mark.filterwarnings('error::RuntimeWarning')     # e.g. an overflow drawing a surface
 def test_report_has_the_design_the_methods_and_the_modes(tmp_path, capsys):
     out = tmp_path / 'out'
     assert main([str(out)]) == 0
