@@ -508,11 +508,9 @@ def test_a_bag_without_a_usable_joint_state_is_an_error(tmp_path, capsys):
                    '(received_joint_states 20, rejected_no_known_joints 20)\n')
     assert not (tmp_path / 'out' / 'stability.csv').exists()
     # A topic with no message at all: said so.
-    from rosbags.rosbag2 import Writer
-    from rosbags.typesys import get_typestore, Stores
-    with Writer(tmp_path / 'empty', version=9) as writer:
-        writer.add_connection('/joint_states', 'sensor_msgs/msg/JointState',
-                              typestore=get_typestore(Stores.ROS2_JAZZY))
+    writer, add = open_writer(tmp_path / 'empty', 'sqlite3')
+    add('/joint_states')
+    writer.close()
     err = _fails(capsys, [str(tmp_path / 'empty'), '--out', str(tmp_path / 'out'), '-p',
                           'deflection_source:=model'])
     assert err == 'stability_analyze: no usable joint state on /joint_states (empty)\n'
