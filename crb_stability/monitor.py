@@ -26,12 +26,14 @@ Input rules (each rejection is counted under its reason, see :data:`REJECTION_RE
   arrived first (``paired_exact``); if none arrives within ``motor_state_max_age`` of the joint
   state's arrival, the motor state nearest in stamp within ``motor_state_max_age`` among those
   arrived by then (``paired_approximate``); without one, its joints' deflection is not updated
-  (``no_motor_state``). Only motor states that arrived at most ``max_sample_gap`` before the
-  joint state are candidates (so a restarted publisher's old states never pair). Joint states
-  are used in arrival order, so one waiting delays those behind it: a joint state is used at
-  most ``motor_state_max_age`` after it arrived. Motor states may arrive in any order; one
-  repeating the stamp of a motor state that arrived at most ``max_sample_gap`` before is
-  dropped (``stamp_not_increasing``).
+  (``no_motor_state``, or ``unpaired_before_motor_states``, not a rejection, for one that
+  arrived no later than the first motor state: DDS matches each topic on its own, so at start
+  motor_states may be heard after joint_states). Only motor states that arrived at most
+  ``max_sample_gap`` before the joint state are candidates (so a restarted publisher's old
+  states never pair). Joint states are used in arrival order, so one waiting delays those
+  behind it: a joint state is used at most ``motor_state_max_age`` after it arrived. Motor
+  states may arrive in any order; one repeating the stamp of a motor state that arrived at
+  most ``max_sample_gap`` before is dropped (``stamp_not_increasing``).
 
 A joint is valid once it has an acceleration estimate and a deflection, and stays so while its
 last valid sample arrived less than ``stale_timeout`` ago; invalid data never updates it.
@@ -60,8 +62,9 @@ REJECTION_REASONS = (
     'no_motor_state',        # dual encoder: no motor state paired with the joint state
     'frozen',                # values bit-identical on every joint for frozen_timeout
 )
-#: How dual-encoder joint states found their motor state (counted, not rejections).
-PAIRINGS = ('paired_exact', 'paired_approximate')
+#: How dual-encoder joint states found their motor state, or that they came before the first
+#: motor state did and found none (counted, not rejections).
+PAIRINGS = ('paired_exact', 'paired_approximate', 'unpaired_before_motor_states')
 #: Every parameter of the monitor (monitor_node declares them; stability_analyze takes them).
 #: The model's own parameters are optional: without them there is no modal analysis.
 MONITOR_PARAMETERS = (ARM_SPECS + tuple(replace(spec, required=False)
@@ -296,6 +299,7 @@ class StabilityMonitor:
         self._motor_arrival = np.zeros(0, dtype=np.int64)
         self._motor_position = np.zeros((0, n))
         self._motor_kept = 0
+        self._first_motor_arrival = None         # of the first motor state accepted [ns]
         self._last_joint_stamp = None
         self._pending = NO_ROWS                  # admitted joint states not used yet
         self._last_ready = NEVER
@@ -334,6 +338,12 @@ class StabilityMonitor:
     def estimator_restarts(self):
         """Return the number of estimator restarts (gaps, stamps jumping back)."""
         return self._history.restarts
+
+    @property
+    def awaiting_motor_states(self):
+        """Return whether dual-encoder joint states were accepted and no motor state yet."""
+        return (self.settings.deflection_source == 'dual_encoder'
+                and self._first_motor_arrival is None and self.accepted['joint_states'] > 0)
 
     @property
     def pending(self):
@@ -498,6 +508,8 @@ class StabilityMonitor:
         if unknown.any():
             self._count('unknown_joint', unknown[rows].sum())
         self.accepted['motor_states'] += rows.size
+        if self._first_motor_arrival is None:
+            self._first_motor_arrival = int(arrivals.min())
         all_stamps = np.concatenate([self._motor_stamp, stamps])
         all_arrivals = np.concatenate([self._motor_arrival, arrivals])
         all_positions = np.concatenate([self._motor_position, position])
@@ -742,9 +754,13 @@ class StabilityMonitor:
             beta = np.full((u, n), np.nan)
             paired = partner >= 0
             beta[paired] = rows.position[paired] - self._motor_position[partner[paired]]
-            self._count('no_motor_state', (normal & ~paired).sum())
+            unpaired = normal & ~paired
+            first = self._first_motor_arrival
+            early = unpaired if first is None else unpaired & (rows.arrival <= first)
+            self._count('no_motor_state', (unpaired & ~early).sum())
             self.pairings['paired_exact'] += int((exact & normal).sum())
             self.pairings['paired_approximate'] += int((paired & ~exact & normal).sum())
+            self.pairings['unpaired_before_motor_states'] += int(early.sum())
         elif source == 'torque_sensor':
             beta = rows.effort / self.arm.joint_stiffness
         else:

@@ -131,15 +131,23 @@ def input_status(monitor, name, hardware_id, window_s, rate_hz=None):
     Return the monitor's input status as DiagnosticStatus fields.
 
     ``(level, name, message, hardware_id, values)``: OK, or WARN once any message was rejected
-    (ignored unknown names do not count) or while the estimation window is too short for the
-    input rate; values are the counts of :func:`input_counts`, the joint states waiting for a
-    motor state, the input rate (when given), the newest stamp used and any window advice.
+    (ignored unknown names do not count), while dual-encoder joint states come and no motor
+    state has yet, or while the estimation window is too short for the input rate; values are
+    the counts of :func:`input_counts`, the joint states waiting for a motor state, the input
+    rate (when given), the newest stamp used and any window advice.
     """
     rejected = sum(monitor.rejected[r] for r in COUNTED_REJECTIONS)
     advice = monitor.window_advice
-    level = WARN if rejected or advice is not None else OK
-    message = (advice.message(window_s) if advice is not None
-               else f'{rejected} messages rejected' if rejected else 'all input valid')
+    awaiting = monitor.awaiting_motor_states
+    level = WARN if rejected or awaiting or advice is not None else OK
+    if advice is not None:
+        message = advice.message(window_s)
+    elif awaiting:
+        message = 'no motor state yet: deflection not updated'
+    elif rejected:
+        message = f'{rejected} message{"s" if rejected > 1 else ""} rejected'
+    else:
+        message = 'all input valid'
     values = [(key, str(count)) for key, count in input_counts(monitor)]
     values.append(('pending_joint_states', str(monitor.pending)))
     if rate_hz is not None:

@@ -70,7 +70,8 @@ def test_valid_stream_is_graded_from_estimates(classifier):
     assert a.requested.dtype == bool and a.requested.tolist() == [True]
     assert monitor.received == monitor.accepted == {'joint_states': 50, 'motor_states': 50}
     assert sum(monitor.rejected.values()) == 0
-    assert monitor.pairings == {'paired_exact': 50, 'paired_approximate': 0}
+    assert monitor.pairings == {'paired_exact': 50, 'paired_approximate': 0,
+                                'unpaired_before_motor_states': 0}
 
 
 def test_before_data_and_after_the_timeout_joints_are_not_valid(classifier):
@@ -530,7 +531,8 @@ def test_joint_state_first_waits_for_its_own_motor_state(classifier):
                         assess_each=True)
     assert len(a) == 1 and a.now_ns[0] == arrived and monitor.pending == 0
     np.testing.assert_allclose(a.deflection[0], 0.3 * LENGTH, rtol=1e-12)
-    assert monitor.pairings == {'paired_exact': 11, 'paired_approximate': 0}
+    assert monitor.pairings == {'paired_exact': 11, 'paired_approximate': 0,
+                                'unpaired_before_motor_states': 0}
 
 
 def test_without_its_own_motor_state_the_nearest_one_after_the_maximum_age(classifier):
@@ -547,7 +549,8 @@ def test_without_its_own_motor_state_the_nearest_one_after_the_maximum_age(class
     a = monitor.process(now_ns=arrival + 50 * MS + 7, assess_each=True)
     assert len(a) == 1 and a.now_ns[0] == arrival + 50 * MS
     np.testing.assert_allclose(a.deflection[0], 0.4 * LENGTH, rtol=1e-12)   # |0.5 - 0.1|
-    assert monitor.pairings == {'paired_exact': 10, 'paired_approximate': 1}
+    assert monitor.pairings == {'paired_exact': 10, 'paired_approximate': 1,
+                                'unpaired_before_motor_states': 0}
 
 
 @pytest.mark.parametrize('arrived', [-500 * MS, 50 * MS])    # max_sample_gap before, max age after
@@ -645,7 +648,8 @@ def test_more_recent_motor_states_than_the_history_holds_drop_the_oldest(classif
     # The oldest 616 are gone; the newest MOTOR_HISTORY remain.
     joints = batch_of([_joint(int(stamps[i]), 0.5) for i in (615, 616, count - 1)])
     monitor.process(joint_states=Messages(joints, np.full(3, T0)), now_ns=T0 + 50 * MS)
-    assert monitor.pairings == {'paired_exact': 2, 'paired_approximate': 1}
+    assert monitor.pairings == {'paired_exact': 2, 'paired_approximate': 1,
+                                'unpaired_before_motor_states': 0}
 
 
 def test_the_nearest_of_two_copies_of_a_stamp_is_the_one_that_arrived_last(classifier):
@@ -696,8 +700,38 @@ def test_without_any_motor_state_joint_states_are_used_without_deflection(classi
     monitor.process(joint_states=one(_joint(T0, 0.5), T0), now_ns=T0)
     a = monitor.process(now_ns=T0 + 50 * MS, assess_each=True)
     assert len(a) == 1 and monitor.pending == 0 and not a.valid.any()
-    assert monitor.rejected['no_motor_state'] == 1
-    assert monitor.pairings == {'paired_exact': 0, 'paired_approximate': 0}
+    # No motor state has come at all (at start DDS may match motor_states after joint_states):
+    # counted, not a rejection, and the monitor says it is waiting for them.
+    assert monitor.rejected['no_motor_state'] == 0
+    assert monitor.pairings == {'paired_exact': 0, 'paired_approximate': 0,
+                                'unpaired_before_motor_states': 1}
+    assert monitor.awaiting_motor_states
+    monitor.process(motor_states=one(_motor(T0 + 60 * MS, 0.2), T0 + 60 * MS),
+                    now_ns=T0 + 60 * MS)
+    assert not monitor.awaiting_motor_states
+
+
+@pytest.mark.parametrize('joint_after_motor, rejected', [(-1, 0), (0, 0), (1, 1)])
+def test_an_unpaired_joint_state_is_rejected_only_if_it_came_after_the_first_motor_state(
+        classifier, joint_after_motor, rejected):
+    monitor = _pair_monitor(classifier)
+    first = T0 + 10 * MS                       # the first motor state's arrival
+    arrival = first + joint_after_motor
+    # Its stamp is 60 ms after the joint state's (more than motor_state_max_age): no pair.
+    motor, joint = _motor(T0 + 60 * MS, 0.2), _joint(T0, 0.5)
+    if joint_after_motor == 0:                 # one block, as the node takes a wake-up's
+        monitor.process(motor_states=one(motor, first), joint_states=one(joint, arrival),
+                        now_ns=first)
+    else:
+        for at, kind, message in sorted([(first, 'motor_states', motor),
+                                         (arrival, 'joint_states', joint)]):
+            monitor.process(now_ns=at, **{kind: one(message, at)})
+    a = monitor.process(now_ns=arrival + 50 * MS, assess_each=True)
+    assert len(a) == 1 and monitor.pending == 0
+    assert monitor.rejected['no_motor_state'] == rejected
+    assert monitor.pairings == {'paired_exact': 0, 'paired_approximate': 0,
+                                'unpaired_before_motor_states': 1 - rejected}
+    assert not monitor.awaiting_motor_states
 
 
 def test_its_own_motor_state_after_the_maximum_age_is_too_late(classifier):
@@ -711,7 +745,8 @@ def test_its_own_motor_state_after_the_maximum_age_is_too_late(classifier):
                         assess_each=True)
     # It took the nearest arrived in time: the primed one 10 ms before it (motor 0.0), not
     # its own (motor 0.2), which came too late.
-    assert monitor.pairings == {'paired_exact': 10, 'paired_approximate': 1}
+    assert monitor.pairings == {'paired_exact': 10, 'paired_approximate': 1,
+                                'unpaired_before_motor_states': 0}
     assert len(a) == 1 and a.now_ns[0] == arrival + 50 * MS
     np.testing.assert_allclose(a.deflection[0], 0.5 * LENGTH, rtol=1e-12)
 

@@ -77,7 +77,7 @@ def test_stability_reports_every_joint_with_all_keys(start_node, listener):
     assert names == [f'monitor_node: {j}' for j in robot.joint_names] + ['monitor_node: input']
     # Clean input from the simulator: the input status is OK.
     status = monitor_arrays()[-1].status[-1]
-    assert status.level == b'\x00' and status.message == 'all input valid'
+    assert (status.level, status.message) == (b'\x00', 'all input valid'), status.values
     counts = {kv.key: kv.value for kv in status.values}
     assert all(counts[f'rejected_{r}'] == '0'
                for r in ('length_mismatch', 'non_finite', 'malformed', 'stamp_not_increasing'))
@@ -308,6 +308,59 @@ def test_best_effort_publishers_are_heard(start_node, listener):
         if _graded(arrays[-1][1]):
             break
     assert _graded(arrays[-1][1])
+
+
+def test_joint_states_before_the_first_motor_state_are_no_rejection(start_node, listener):
+    """At start DDS may match joint_states before motor_states: WARN while waiting, then OK."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+    diagnostics = listener.subscribe(DiagnosticArray, '/diagnostics')
+    joints = listener.node.create_publisher(JointState, 'joint_states', 100)
+    start_node('monitor_node')
+    assert listener.wait_for_subscribers(joints)
+    names = list(load_robot_params().joint_names)
+    start = listener.node.get_clock().now().nanoseconds
+
+    def publish(publisher, k):
+        msg = JointState(name=names, position=[0.001 * k] * 6, velocity=[0.1] * 6)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(start + k * 10_000_000, 10 ** 9)
+        publisher.publish(msg)
+        listener.spin_for(0.01)
+
+    def input_status_once(accepted):
+        """Return the first input status counting ``accepted`` joint states, none waiting."""
+        for _, array in diagnostics:
+            for status in array.status:
+                values = {kv.key: kv.value for kv in status.values}
+                if (status.name == 'monitor_node: input'
+                        and values['accepted_joint_states'] == str(accepted)
+                        and values['pending_joint_states'] == '0'):
+                    return status, values
+        return None
+
+    for k in range(20):
+        publish(joints, k)
+    assert listener.spin_until(lambda: input_status_once(20), 10.0)
+    status, values = input_status_once(20)
+    assert status.level == b'\x01'
+    assert status.message == 'no motor state yet: deflection not updated'
+    assert values['rejected_no_motor_state'] == '0'
+    assert values['unpaired_before_motor_states'] == '20'
+    # Now motor states come too (each just before its joint state): no rejection, OK.
+    motors = listener.node.create_publisher(JointState, 'motor_states', 100)
+    assert listener.wait_for_subscribers(motors)
+    for k in range(20, 50):
+        publish(motors, k)
+        publish(joints, k)
+    assert listener.spin_until(lambda: input_status_once(50), 10.0)
+    status, values = input_status_once(50)
+    assert (status.level, status.message) == (b'\x00', 'all input valid')
+    assert values['received_motor_states'] == values['accepted_motor_states'] == '30'
+    assert values['rejected_no_motor_state'] == '0'
+    # The first pair may cross on the way (then its joint state came before any motor state).
+    pairs = [int(values[key]) for key in ('paired_exact', 'paired_approximate',
+                                          'unpaired_before_motor_states')]
+    assert sum(pairs) == 50 and pairs[2] in (20, 21)
 
 
 # ---- real robots (issue 8): other arms, what drivers publish, offline = live ----------------

@@ -1,9 +1,9 @@
-"""The README documents every parameter, executable and rejection reason that exists."""
+"""The README documents every parameter, executable, rejection reason and pairing count."""
 
 from pathlib import Path
 
 from crb_stability.fuzzy import FUZZY_METHOD_SPECS, FUZZY_SPECS
-from crb_stability.monitor import REJECTION_REASONS
+from crb_stability.monitor import PAIRINGS, REJECTION_REASONS
 from crb_stability.params import MONITOR_SPECS, NODE_SPECS, ROBOT_SPECS, SIM_SPECS
 import pytest
 
@@ -25,6 +25,12 @@ def test_fuzzy_parameters_are_documented():
 @pytest.mark.parametrize('reason', REJECTION_REASONS)
 def test_rejection_reason_is_documented(reason):
     assert f'| `{reason}` |' in README
+
+
+@pytest.mark.parametrize('pairing', PAIRINGS)
+def test_pairing_count_is_documented(pairing):
+    # Both places: the input status values and the pairing rules.
+    assert README.count(f'`{pairing}`') >= 2
 
 
 def test_every_console_script_is_documented():

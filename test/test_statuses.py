@@ -122,9 +122,34 @@ def test_input_status_is_ok_for_clean_input_and_warns_with_rejections(classifier
     assert input_status(monitor, 'm: input', 'arm', 0.1)[0] == OK
     monitor.process(joint_states=one((end + 1, NAMES, [0.0] * 5, [], []), end), now_ns=end)
     level, _, message, _, values = input_status(monitor, 'm: input', 'arm', 0.1)
-    assert (level, message) == (WARN, '1 messages rejected')
+    assert (level, message) == (WARN, '1 message rejected')
     assert dict(values)['rejected_length_mismatch'] == '1'
     assert 'input_rate_hz' not in dict(values)
+    monitor.process(joint_states=one((end + 2, NAMES, [0.0] * 5, [], []), end), now_ns=end)
+    assert input_status(monitor, 'm: input', 'arm', 0.1)[1:3] == ('m: input',
+                                                                  '2 messages rejected')
+
+
+@pytest.mark.parametrize('source', ['dual_encoder', 'model'])
+def test_input_status_warns_while_no_motor_state_has_come(classifier, source):
+    monitor = make_monitor(classifier, deflection_source=source)
+    # Joint states only, as at start when DDS has matched joint_states and not motor_states yet.
+    for k in range(3):
+        stamp = T0 + k * 10_000_000
+        monitor.process(joint_states=one((stamp, NAMES, [0.0] * 6, [0.0] * 6, []), stamp),
+                        now_ns=stamp + 60_000_000)
+    level, _, message, _, values = input_status(monitor, 'm: input', 'arm', 0.1)
+    if source == 'model':                      # no motor states needed: nothing to wait for
+        assert (level, message) == (OK, 'all input valid')
+        return
+    assert (level, message) == (WARN, 'no motor state yet: deflection not updated')
+    assert dict(values)['unpaired_before_motor_states'] == '3'
+    # Once motor states come, the joint states before them were no rejections: OK again.
+    feed(monitor, 20, start=T0 + 30_000_000)
+    level, _, message, _, values = input_status(monitor, 'm: input', 'arm', 0.1)
+    assert (level, message) == (OK, 'all input valid')
+    assert dict(values)['rejected_no_motor_state'] == '0'
+    assert dict(values)['unpaired_before_motor_states'] == '3'
 
 
 def test_input_status_without_data_and_with_a_too_short_window(classifier):
