@@ -10,6 +10,9 @@
 #               (joint limits of the 5 kg / 0.95 m variant).
 #   [ASSUMED]   not in the paper; the reasoning is written next to the value and in README.md.
 # Per-joint arrays are ordered like joint_names and must all have its length.
+# Magnitudes (lengths, masses, stiffness, inertias, gear ratios, Ra, Kt) must lie in
+# [1e-12, 1e12] SI units and |joint_damping| <= 1e12 [ASSUMED]: beyond that a value is a typo,
+# not an arm, and the model's matrices overflow (joint_stiffness 1e200 simulated to NaN).
 /**:
   ros__parameters:
     robot_model: "ABB CRB 15000"

@@ -7,7 +7,8 @@
 # Only what monitoring uses is here; the simulator's arrays (masses, motor constants, gear
 # ratios, limits) are not needed. Every parameter not given keeps the default of
 # config/crb15000.yaml, except per-joint arrays: for joint names other than the CRB 15000's they
-# must all be given (a missing one is an error naming it). Units are SI.
+# must all be given (a missing one is an error naming it). Units are SI; lengths, stiffness and
+# inertias must lie in [1e-12, 1e12] (beyond that a value is a typo, and the model overflows).
 /**:
   ros__parameters:
     # Reported as hardware_id of every status.

@@ -82,8 +82,15 @@ class ParamSpec:
                                   f', {bound}' if bound else '')
 
 
+#: The range [SI units] of every physical magnitude the model divides or multiplies by. A value
+#: outside it is a typo, not an arm: within it every quantity the model derives (products and
+#: quotients of a few parameters) stays finite, and the simulator's matrices with it.
+MAGNITUDE_LOW, MAGNITUDE_HIGH = 1e-12, 1e12
+
+
 def _positive_joint_array(name, unit, description):
-    return ParamSpec(name, 'joint_array', unit, description, low=0.0, low_open=True)
+    return ParamSpec(name, 'joint_array', unit, description, low=MAGNITUDE_LOW,
+                     high=MAGNITUDE_HIGH)
 
 
 #: What the monitor needs of an arm (and the simulator too).
@@ -109,7 +116,8 @@ ARM_SPECS = (
 MODEL_ONLY_SPECS = (
     ParamSpec('joint_damping', 'joint_array', 'N m s/rad',
               'Viscous damping Ct on the motor-side speed (Table 2 D); negative values inject '
-              'energy (Ct + k_e <= 0: the model is not asymptotically stable).'),
+              'energy (Ct + k_e <= 0: the model is not asymptotically stable).',
+              low=-MAGNITUDE_HIGH, high=MAGNITUDE_HIGH),
     _positive_joint_array('motor_side_inertia', 'kg m^2', 'Motor-side inertia I1 (assumed, see '
                           'README).'),
     ParamSpec('gearbox_efficiency', 'float', '', 'Gearbox efficiency eta_g (Table 3).',
@@ -117,9 +125,9 @@ MODEL_ONLY_SPECS = (
     ParamSpec('motor_efficiency', 'float', '', 'Motor efficiency eta_m (Table 3, 98.80 %).',
               low=0.0, low_open=True, high=1.0),
     ParamSpec('armature_resistance', 'float', 'ohm', 'Armature resistance Ra (Table 4).',
-              low=0.0, low_open=True, high=1e6),
+              low=MAGNITUDE_LOW, high=1e6),
     ParamSpec('torque_constant', 'float', 'N m/A', 'Motor torque constant Kt (Table 4).',
-              low=0.0, low_open=True, high=1e3),
+              low=MAGNITUDE_LOW, high=1e3),
     ParamSpec('back_emf_constant', 'float', 'V s/rad', 'Back-EMF constant Km (Table 4).',
               low=0.0, high=1e3),
     _positive_joint_array('gear_ratio', '', 'Gear ratio ig (assumed, see README).'),

@@ -2,6 +2,7 @@
 
 import math
 from pathlib import Path
+import sys
 
 from crb_stability.params import (ARM_SPECS, defaults_for, load_robot_params, MONITOR_SPECS,
                                   ParameterError, ParamSpec, read_params_file,
@@ -138,7 +139,7 @@ def test_every_kind_of_parameter_says_what_it_expects(spec, expected):
 def test_positive_joint_arrays_refuse_zero_and_name_their_unit(name, unit):
     spec = next(s for s in ROBOT_SPECS if s.name == name)
     assert spec.expected() == ('a list of finite numbers, one per joint (as joint_names)'
-                               + (f' [{unit}]' if unit else '') + ', each > 0')
+                               + (f' [{unit}]' if unit else '') + ', each >= 1e-12 and <= 1e+12')
     values = default_values()
     values[name] = [0.0] + list(values[name][1:])
     with pytest.raises(ParameterError) as caught:
@@ -146,7 +147,54 @@ def test_positive_joint_arrays_refuse_zero_and_name_their_unit(name, unit):
     assert caught.value.name == name
 
 
-LENGTH = ('a list of finite numbers, one per joint (as joint_names) [m], each > 0')
+#: Every magnitude the model divides or multiplies by, with its bounds [SI] (README).
+MAGNITUDES = [(name, 1e-12, 1e12, {}) for name in (
+    'link_length', 'joint_stiffness', 'inertia_without_payload', 'inertia_at_capacity',
+    'motor_side_inertia', 'gear_ratio', 'link_mass', 'velocity_limit')] + [
+    # The inner diameter must stay below the outer one: each is tested at one end only.
+    ('link_outer_diameter', None, 1e12, {}), ('link_inner_diameter', 1e-12, None, {}),
+    ('joint_damping', -1e12, 1e12, {}), ('armature_resistance', 1e-12, 1e6, {}),
+    ('torque_constant', 1e-12, 1e3, {})]
+
+
+@pytest.mark.parametrize('name, low, high, others', MAGNITUDES)
+def test_magnitudes_the_model_cannot_hold_are_refused_at_the_bounds(name, low, high, others):
+    # Outside them the model's matrices overflowed (joint_stiffness 1e200 simulated to NaN);
+    # at them it simulates to finite states at full voltage, at 100 Hz and 1 kHz.
+    from crb_stability.dynamics import FlexibleJointArm
+    values = dict(default_values(), **others)
+    joint = name not in ('armature_resistance', 'torque_constant')
+    bounds = [bound for bound in (low, high) if bound is not None]
+    outside = ([low - abs(low) * 0.5] if low is not None else []) + (
+        [high * 1.5] if high is not None else [])
+    for value in bounds + outside:
+        values[name] = [value] * 6 if joint else value
+        if value in outside:
+            with pytest.raises(ParameterError) as caught:
+                RobotParams.from_values(values)
+            assert caught.value.name == name
+            continue
+        robot = RobotParams.from_values(values)
+        arm = FlexibleJointArm(robot)
+        if value >= 0:                       # negative damping injects energy: states grow
+            for dt in (0.01, 0.001):
+                states = arm.simulate(np.full((3, 6), robot.armature_voltage_max), dt)
+                assert np.all(np.isfinite(states)), (name, value, dt)
+        assert np.all(np.isfinite(arm.A)) and np.all(np.isfinite(arm.B)), (name, value)
+
+
+def test_the_largest_integer_a_float_holds_is_a_number_and_a_larger_one_is_not():
+    # YAML reads any length of digits as an int; an unbounded float parameter takes any that
+    # converts to a finite float.
+    spec = ParamSpec('p', 'float', '', '')
+    largest = int(sys.float_info.max)
+    assert validate({'p': largest}, (spec,)) == {'p': sys.float_info.max}
+    with pytest.raises(ParameterError, match='got an integer beyond the range of a float'):
+        validate({'p': largest * 2}, (spec,))
+
+
+LENGTH = ('a list of finite numbers, one per joint (as joint_names) [m], '
+          'each >= 1e-12 and <= 1e+12')
 
 
 @pytest.mark.parametrize('name, value, message', [

@@ -97,10 +97,16 @@ def test_parameter_loading_gives_valid_values_or_one_clear_error(name, value):
         assert str(err).startswith(f"invalid parameter '{err.name}': ")
         assert 'expected' in str(err) or 'must' in str(err)
         return
-    # Accepted: then it is usable, and every array has one value per joint.
+    # Accepted: then it is usable (the model simulates to finite states at full voltage, as
+    # sim_node's 100 Hz and 1 kHz steps), and every array has one value per joint.
     assert all(np.all(np.isfinite(getattr(robot, s.name))) for s in ROBOT_SPECS
                if s.kind == 'joint_array')
-    FlexibleJointArm(robot).simulate(np.zeros((2, robot.n_joints)), 0.01)
+    arm = FlexibleJointArm(robot)
+    assert np.all(np.isfinite(arm.A)) and np.all(np.isfinite(arm.B)), (name, value)
+    if np.all(robot.joint_damping >= 0):     # with energy injected (Ct < 0) states may grow
+        for dt in (0.01, 0.001):
+            voltages = np.full((3, robot.n_joints), robot.armature_voltage_max)
+            assert np.all(np.isfinite(arm.simulate(voltages, dt))), (name, value, dt)
 
 
 def test_default_parameters_load():
