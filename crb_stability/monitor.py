@@ -755,12 +755,14 @@ class StabilityMonitor:
             paired = partner >= 0
             beta[paired] = rows.position[paired] - self._motor_position[partner[paired]]
             unpaired = normal & ~paired
-            first = self._first_motor_arrival
-            early = unpaired if first is None else unpaired & (rows.arrival <= first)
-            self._count('no_motor_state', (unpaired & ~early).sum())
+            if unpaired.any():                 # (rare: the usual path stays as cheap)
+                first = self._first_motor_arrival
+                early = unpaired if first is None else unpaired & (rows.arrival <= first)
+                before = int(early.sum())
+                self._count('no_motor_state', int(unpaired.sum()) - before)
+                self.pairings['unpaired_before_motor_states'] += before
             self.pairings['paired_exact'] += int((exact & normal).sum())
             self.pairings['paired_approximate'] += int((paired & ~exact & normal).sum())
-            self.pairings['unpaired_before_motor_states'] += int(early.sum())
         elif source == 'torque_sensor':
             beta = rows.effort / self.arm.joint_stiffness
         else:
