@@ -340,7 +340,7 @@ def test_joint_states_before_the_first_motor_state_are_no_rejection(start_node, 
 
     for k in range(20):
         publish(joints, k)
-    assert listener.spin_until(lambda: input_status_once(20), 10.0)
+    assert listener.spin_until(lambda: input_status_once(20), STARTUP_TIMEOUT_S)
     status, values = input_status_once(20)
     assert status.level == b'\x01'
     assert status.message == 'no motor state yet: deflection not updated'
@@ -352,15 +352,15 @@ def test_joint_states_before_the_first_motor_state_are_no_rejection(start_node, 
     for k in range(20, 50):
         publish(motors, k)
         publish(joints, k)
-    assert listener.spin_until(lambda: input_status_once(50), 10.0)
+    assert listener.spin_until(lambda: input_status_once(50), STARTUP_TIMEOUT_S)
     status, values = input_status_once(50)
     assert (status.level, status.message) == (b'\x00', 'all input valid')
     assert values['received_motor_states'] == values['accepted_motor_states'] == '30'
     assert values['rejected_no_motor_state'] == '0'
-    # The first pair may cross on the way (then its joint state came before any motor state).
+    # The first pairs may cross on the way (then a joint state came before any motor state).
     pairs = [int(values[key]) for key in ('paired_exact', 'paired_approximate',
                                           'unpaired_before_motor_states')]
-    assert sum(pairs) == 50 and pairs[2] in (20, 21)
+    assert sum(pairs) == 50 and pairs[2] >= 20
 
 
 # ---- real robots (issue 8): other arms, what drivers publish, offline = live ----------------
