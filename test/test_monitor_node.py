@@ -317,6 +317,7 @@ def test_joint_states_before_the_first_motor_state_are_no_rejection(start_node, 
     diagnostics = listener.subscribe(DiagnosticArray, '/diagnostics')
     joints = listener.node.create_publisher(JointState, 'joint_states', 100)
     start_node('monitor_node')
+    assert listener.spin_until(lambda: _input_statuses(diagnostics), STARTUP_TIMEOUT_S)
     assert listener.wait_for_subscribers(joints)
     names = list(load_robot_params().joint_names)
     start = listener.node.get_clock().now().nanoseconds
@@ -327,40 +328,48 @@ def test_joint_states_before_the_first_motor_state_are_no_rejection(start_node, 
         publisher.publish(msg)
         listener.spin_for(0.01)
 
-    def input_status_once(accepted):
-        """Return the first input status counting ``accepted`` joint states, none waiting."""
-        for _, array in diagnostics:
-            for status in array.status:
-                values = {kv.key: kv.value for kv in status.values}
-                if (status.name == 'monitor_node: input'
-                        and values['accepted_joint_states'] == str(accepted)
-                        and values['pending_joint_states'] == '0'):
-                    return status, values
+    def settled(k):
+        """Return the values of an input status that has used joint state ``k``, none waiting."""
+        stamp_s = (start + k * 10_000_000) * 1e-9
+        for status, values in _input_statuses(diagnostics):
+            if (values['pending_joint_states'] == '0' and values['last_valid_stamp'] != 'none'
+                    and abs(float(values['last_valid_stamp']) - stamp_s) < 1e-3):
+                return status, values
         return None
 
+    # Counted from the input status: the monitor may match this publisher a little after this
+    # listener matched it, and miss the first messages.
     for k in range(20):
         publish(joints, k)
-    assert listener.spin_until(lambda: input_status_once(20), STARTUP_TIMEOUT_S)
-    status, values = input_status_once(20)
+    assert listener.spin_until(lambda: settled(19), STARTUP_TIMEOUT_S)
+    status, values = settled(19)
     assert status.level == b'\x01'
     assert status.message == 'no motor state yet: deflection not updated'
-    assert values['rejected_no_motor_state'] == '0'
-    assert values['unpaired_before_motor_states'] == '20'
+    waited = int(values['accepted_joint_states'])
+    assert waited > 0 and values['rejected_no_motor_state'] == '0'
+    assert values['unpaired_before_motor_states'] == str(waited)
     # Now motor states come too (each just before its joint state): no rejection, OK.
     motors = listener.node.create_publisher(JointState, 'motor_states', 100)
     assert listener.wait_for_subscribers(motors)
     for k in range(20, 50):
         publish(motors, k)
         publish(joints, k)
-    assert listener.spin_until(lambda: input_status_once(50), STARTUP_TIMEOUT_S)
-    status, values = input_status_once(50)
+    assert listener.spin_until(lambda: settled(49), STARTUP_TIMEOUT_S)
+    status, values = settled(49)
     assert (status.level, status.message) == (b'\x00', 'all input valid')
-    assert values['received_motor_states'] == values['accepted_motor_states'] == '30'
     assert values['rejected_no_motor_state'] == '0'
+    assert int(values['accepted_motor_states']) > 0
     # The first pairs may cross on the way (then a joint state came before any motor state).
     pairs = [int(values[key]) for key in ('paired_exact', 'paired_approximate',
                                           'unpaired_before_motor_states')]
-    assert sum(pairs) == 50 and pairs[2] >= 20
+    assert sum(pairs) == int(values['accepted_joint_states']) and pairs[2] >= waited
+
+
+def _input_statuses(diagnostics):
+    """Return the monitor's input statuses heard so far, with their values, oldest first."""
+    return [(status, {kv.key: kv.value for kv in status.values})
+            for _, array in diagnostics for status in array.status
+            if status.name == 'monitor_node: input']
 
 
 # ---- real robots (issue 8): other arms, what drivers publish, offline = live ----------------
@@ -386,8 +395,7 @@ def _publish_stream(listener, publisher, names, positions, velocities, efforts, 
 
 
 def _input_status(diagnostics):
-    return [s for _, array in diagnostics for s in array.status
-            if s.name == 'monitor_node: input'][-1]
+    return _input_statuses(diagnostics)[-1][0]
 
 
 def test_a_seven_joint_arm_with_only_monitoring_parameters(start_node, listener):
