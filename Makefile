@@ -22,7 +22,7 @@ $(STAMP): requirements.txt constraints.txt
 ## Run sim_node + monitor_node with the default CRB 15000 parameters and show /stability live
 ## (Ctrl-C stops). Extra ROS arguments: make demo ARGS="--ros-args -p voltage_profile:=chirp"
 demo: $(STAMP)
-	$(PY) -m crb_stability.bringup --view $(ARGS)
+	$(PY) -m crb_stability.ros.bringup --view $(ARGS)
 
 ## Run the whole test suite.
 test: $(STAMP) host-tools

@@ -23,12 +23,12 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'sim_node = crb_stability.sim_node:main',
-            'monitor_node = crb_stability.monitor_node:main',
-            'bringup = crb_stability.bringup:main',
-            'stability_view = crb_stability.view:main',
-            'stability_report = crb_stability.report:main',
-            'stability_analyze = crb_stability.analyze:main',
+            'sim_node = crb_stability.ros.sim_node:main',
+            'monitor_node = crb_stability.ros.monitor_node:main',
+            'bringup = crb_stability.ros.bringup:main',
+            'stability_view = crb_stability.ros.view:main',
+            'stability_report = crb_stability.design_report.cli:main',
+            'stability_analyze = crb_stability.analyze.cli:main',
         ],
     },
 )

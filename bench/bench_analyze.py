@@ -22,11 +22,12 @@ import sys
 import tempfile
 import time
 
-from crb_stability.analyze import analyze, open_recording, write_summary, write_timeline
-from crb_stability.cdr import JointStateDecoder
+from crb_stability.analyze import analyze, write_summary, write_timeline
+from crb_stability.model import Stream
 from crb_stability.monitor import Messages, MONITOR_PARAMETERS, StabilityMonitor
 from crb_stability.params import read_params_file, resolve
-from crb_stability.recording import Stream, write_stream
+from crb_stability.recording import open_recording, write_stream
+from crb_stability.serde import JointStateDecoder
 import numpy as np
 
 from .common import report
@@ -87,7 +88,7 @@ def _message_by_message(path, values, seconds):
 def _node_cpu_per_message(path, count):
     """CPU per message of monitor_node's own handler on the recording's first messages."""
     import rclpy
-    from crb_stability.monitor_node import MonitorNode
+    from crb_stability.ros import MonitorNode
     recording = open_recording([path])
     messages = [(c.topic, bytes(raw)) for c, _, raw in itertools.islice(
         recording.messages(recording.connections), count)]

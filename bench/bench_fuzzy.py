@@ -12,8 +12,8 @@ workspace saves: doc/mutation.md lists the mutants that drop a buffer as equival
 import sys
 import time
 
-from crb_stability.fuzzy import (_Workspace, AND_METHODS, INPUTS, METHODS, OUTPUT,
-                                 StabilityClassifier, TERMS)
+from crb_stability.fuzzy import AND_METHODS, INPUTS, METHODS, OUTPUT, StabilityClassifier, TERMS
+from crb_stability.fuzzy.classifier import Workspace
 from crb_stability.params import read_params_file
 import numpy as np
 
@@ -99,7 +99,7 @@ def main():
                              agreement if (method, and_method) == ('mamdani', 'min') else ''))
     # The same engine without its workspace: a fresh set of arrays for every call.
     fresh = StabilityClassifier.from_params(values)
-    fresh._workspace = lambda n: _Workspace(fresh, n)
+    fresh._workspace = lambda n: Workspace(fresh, n)
     workspace_saves = {}
     for batch in (6, 600, 60000):
         a, m, d = random_inputs(rng, batch)

@@ -36,7 +36,7 @@ def sim_timing(rclpy, node, rate_hz, seconds):
     subscription = node.create_subscription(JointState, 'joint_states',
                                             lambda _: arrivals.append(time.monotonic()),
                                             qos_profile_sensor_data)
-    sim = start('crb_stability.sim_node', '--ros-args', '-p', f'rate_hz:={rate_hz}')
+    sim = start('crb_stability.ros.sim_node', '--ros-args', '-p', f'rate_hz:={rate_hz}')
     try:
         _spin(rclpy, node, WARM_UP_S)
         cpu = CpuMeter(sim=sim)
@@ -65,8 +65,8 @@ def end_to_end(rclpy, node, rate_hz, seconds, consumer, n_joints=6, source='dual
     values = _tiled_values(n_joints) if n_joints != 6 else {}
     values.update(rate_hz=float(rate_hz), stability_rate_hz=0.0, deflection_source=source)
     path = params_file(values)
-    sim = start('crb_stability.sim_node', '--ros-args', '--params-file', path)
-    module = 'crb_stability.monitor_node' if consumer == 'monitor_node' else 'bench.relay'
+    sim = start('crb_stability.ros.sim_node', '--ros-args', '--params-file', path)
+    module = 'crb_stability.ros.monitor_node' if consumer == 'monitor_node' else 'bench.relay'
     other = start(module, '--ros-args', '--params-file', path)
     try:
         _spin(rclpy, node, WARM_UP_S)
@@ -90,8 +90,8 @@ def end_to_end(rclpy, node, rate_hz, seconds, consumer, n_joints=6, source='dual
 def monitor_cpu(rclpy, node, rate_hz, seconds, stability_rate_hz):
     """Return (monitor CPU share, sim CPU share) with sim_node at rate_hz, /stability at a rate."""
     path = params_file({'rate_hz': float(rate_hz), 'stability_rate_hz': stability_rate_hz})
-    sim = start('crb_stability.sim_node', '--ros-args', '--params-file', path)
-    monitor = start('crb_stability.monitor_node', '--ros-args', '--params-file', path)
+    sim = start('crb_stability.ros.sim_node', '--ros-args', '--params-file', path)
+    monitor = start('crb_stability.ros.monitor_node', '--ros-args', '--params-file', path)
     try:
         _spin(rclpy, node, WARM_UP_S)
         cpu = CpuMeter(sim=sim, monitor=monitor)

@@ -9,7 +9,7 @@ time, as a zero-order-hold input requires; its result is checked against simulat
 import sys
 import time
 
-from crb_stability.dynamics import FlexibleJointArm
+from crb_stability.model import FlexibleJointArm
 from crb_stability.params import read_params_file, RobotParams, select_joints
 import numpy as np
 from scipy.integrate import solve_ivp

@@ -7,7 +7,7 @@ stamp), computing nothing, spun by the same executor loop as the package's nodes
 ``python -m bench.relay``.
 """
 
-from crb_stability.node_support import main_for
+from crb_stability.ros import main_for
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node

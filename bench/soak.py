@@ -38,8 +38,8 @@ def main(argv=None):
 
     node.create_subscription(DiagnosticArray, 'stability', on_array, 100)
     path = params_file({'rate_hz': args.rate_hz, 'stability_rate_hz': 0.0})
-    sim = start('crb_stability.sim_node', '--ros-args', '--params-file', path)
-    monitor = start('crb_stability.monitor_node', '--ros-args', '--params-file', path)
+    sim = start('crb_stability.ros.sim_node', '--ros-args', '--params-file', path)
+    monitor = start('crb_stability.ros.monitor_node', '--ros-args', '--params-file', path)
     rows = []
     begin = time.monotonic()
     try:

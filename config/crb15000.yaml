@@ -8,7 +8,7 @@
 #   [T1]..[T6]  Mustary et al., Computers 2023, 12, 190, Tables 1-6.
 #   [DS]        ABB CRB 15000 datasheet as carried by ROS-Industrial abb_crb15000_support
 #               (joint limits of the 5 kg / 0.95 m variant).
-#   [ASSUMED]   not in the paper; the reasoning is written next to the value and in README.md.
+#   [ASSUMED]   not in the paper; the reasoning is written next to the value and in doc/model.md.
 # Per-joint arrays are ordered like joint_names and must all have its length.
 # Magnitudes (lengths, masses, stiffness, inertias, gear ratios, Ra, Kt) must lie in
 # [1e-12, 1e12] SI units and |joint_damping| <= 1e12 [ASSUMED]: beyond that a value is a typo,
@@ -32,7 +32,7 @@
     # D1..D6, used as the viscous damping Ct on the motor-side speed (eq. 9) [N m s/rad].
     # With the motor's back-EMF k_e it damps only the motor side: the flexible mode of every
     # joint is nearly undamped (zeta 0.0006-0.0053, omega_n 1.6-2.7 rad/s without payload;
-    # README "Modes and Lyapunov certificate"). Ct + k_e <= 0 (a negative Ct) makes the model
+    # doc/model.md, "Modes and Lyapunov certificate"). Ct + k_e <= 0 (a negative Ct) makes the model
     # unstable: monitor_node then reports the joint as ERROR on /diagnostics.
     joint_damping: [0.043, 0.019, 0.220, 0.0176, 0.7696, 0.6499]
 
@@ -148,7 +148,7 @@
       # consequent a constant, score = sum(w z) / sum(w); the same grade thresholds.
       method: mamdani
       # A rule's strength from its three memberships: min (the paper's MATLAB design) or
-      # product. sugeno + product is the design that is exactly monotone (README, "Fuzzy
+      # product. sugeno + product is the design that is exactly monotone (doc/fuzzy.md, "Fuzzy
       # methods"): the terms of each input sum to 1, so it interpolates the rule table.
       and_method: min
       # Takagi-Sugeno constants per stability term. [ASSUMED] The paper gives none; unset, they

@@ -49,10 +49,10 @@ def most_common_step_ns(received):
 
 
 class NodeProcess:
-    """A package node run as a real process: ``python -m crb_stability.<module> [args]``."""
+    """A package node run as a real process: ``python -m crb_stability.ros.<module> [args]``."""
 
     def __init__(self, module, *args, cwd=None):
-        self.command = [sys.executable, '-m', f'crb_stability.{module}', *args]
+        self.command = [sys.executable, '-m', f'crb_stability.ros.{module}', *args]
         self.process = subprocess.Popen(self.command, stdout=subprocess.PIPE,
                                         stderr=subprocess.PIPE, text=True, cwd=cwd)
 

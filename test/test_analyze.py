@@ -11,11 +11,13 @@ import shutil
 import subprocess
 import sys
 
-from crb_stability.analyze import analyze, main
-from crb_stability.monitor import (batch_of, Messages, MONITOR_PARAMETERS, StabilityMonitor)
+from crb_stability.analyze import analyze
+from crb_stability.analyze.cli import main
+from crb_stability.model import Stream
+from crb_stability.monitor import batch_of, Messages, MONITOR_PARAMETERS, StabilityMonitor
 from crb_stability.params import ParameterError, read_params_file, resolve
-from crb_stability.recording import (ARRIVAL_DELAY_NS, open_writer, serializer, Stream,
-                                     write_messages, write_stream)
+from crb_stability.recording import (ARRIVAL_DELAY_NS, open_writer, serializer, write_messages,
+                                     write_stream)
 import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
@@ -475,7 +477,7 @@ def test_joint_states_waiting_for_a_motor_state_at_the_end_are_settled(tmp_path,
     # Dual encoders, rate 0: the last 3 joint states have no motor state of their stamp.
     # After the recording they wait motor_state_max_age no more, and pair with the nearest;
     # also when the last chunk read is full and the next one empty (397 messages).
-    import crb_stability.analyze as analyze_module
+    import crb_stability.analyze.run as analyze_module
     if chunk is not None:
         monkeypatch.setattr(analyze_module, 'CHUNK', chunk)
     stream = Stream(DEFAULTS, 100.0, 2.0, seed=4)
@@ -555,7 +557,7 @@ def test_write_bag_holds_the_inputs_and_stability_as_published(recordings, stora
 @pytest.mark.parametrize('chunk', [1, 7, 100, 800])
 def test_any_chunk_size_gives_the_same_report(recordings, tmp_path, monkeypatch, chunk):
     """Chunks end anywhere, also exactly at the end (1 600 messages): the report is the same."""
-    import crb_stability.analyze as analyze_module
+    import crb_stability.analyze.run as analyze_module
     expected = tmp_path / 'one_chunk'
     expected.mkdir()
     values = _values()
@@ -572,7 +574,7 @@ def test_any_chunk_size_gives_the_same_report(recordings, tmp_path, monkeypatch,
 def test_a_tick_at_an_instant_split_between_chunks_sees_all_its_messages(tmp_path,
                                                                          monkeypatch):
     """Joint states 10 and 11 arrive at a rate tick; a chunk ends between them."""
-    import crb_stability.analyze as analyze_module
+    import crb_stability.analyze.run as analyze_module
     stream = Stream(DEFAULTS, 100.0, 1.0, seed=8)
     position, velocity, effort = stream.joint_states()
     _, serialize = serializer('mcap')
@@ -597,7 +599,7 @@ def test_a_tick_at_an_instant_split_between_chunks_sees_all_its_messages(tmp_pat
 
 def test_messages_received_at_one_instant_are_all_used(tmp_path, monkeypatch, capsys):
     """A recording whose receive times are all equal (a converted bag) loses no chunk."""
-    import crb_stability.analyze as analyze_module
+    import crb_stability.analyze.run as analyze_module
     stream = Stream(DEFAULTS, 100.0, 3.0, seed=7)
     position, velocity, effort = stream.joint_states()
     motor = stream.motor_states()[0]
@@ -767,7 +769,7 @@ def test_progress_is_shown_on_a_terminal_only(recordings, tmp_path):
 
 
 def test_progress_is_redrawn_at_most_every_0_2_s_and_ends_with_a_line(monkeypatch):
-    import crb_stability.analyze as analyze_module
+    import crb_stability.analyze.progress as analyze_module
 
     clock = iter([100.0, 100.1, 100.2, 100.35, 100.36])
     monkeypatch.setattr(analyze_module.time, 'monotonic', lambda: next(clock))
@@ -805,7 +807,7 @@ def test_progress_is_redrawn_at_most_every_0_2_s_and_ends_with_a_line(monkeypatc
 
 def test_progress_goes_to_the_stderr_of_the_moment(recordings, tmp_path, monkeypatch):
     """A caller that replaces sys.stderr (pytest, a GUI) gets progress there, not on the old."""
-    import crb_stability.analyze as analyze_module
+    import crb_stability.analyze.progress as analyze_module
 
     terminal = _Terminal()
     monkeypatch.setattr(sys, 'stderr', terminal)
@@ -833,7 +835,7 @@ def test_a_calibration_on_other_topics_reads_them_twice_and_shows_progress_once(
 def test_the_summary_keeps_the_first_window_advice_of_the_recording(tmp_path, monkeypatch):
     # 10 s at 5 Hz, then 10 s at 10 Hz, read in chunks of 16 messages: each part needs its own
     # advice; the summary gives the first, as the warning does.
-    import crb_stability.analyze as analyze_module
+    import crb_stability.analyze.run as analyze_module
     monkeypatch.setattr(analyze_module, 'CHUNK', 16)
     paths = [tmp_path / 'slow', tmp_path / 'faster']
     for path, rate, start in zip(paths, (5.0, 10.0), (START, START + 10 ** 10)):
@@ -1199,7 +1201,7 @@ def test_summary_files_are_the_summary_as_json_and_tables(tmp_path):
 
 
 def test_the_timeline_shows_each_joints_bins_on_the_grade_bands():
-    from crb_stability.analyze import timeline_figure, TIMELINE_BINS
+    from crb_stability.analyze import TIMELINE_BINS, timeline_figure
     from matplotlib.colors import to_hex
     report = _hand_made_report(None)
     figure = timeline_figure(report)

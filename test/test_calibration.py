@@ -2,7 +2,7 @@
 
 import re
 
-from crb_stability.calibration import calibrate
+from crb_stability.fuzzy import calibrate
 from crb_stability.params import ArmParams, ParameterError
 import numpy as np
 import pytest

@@ -1,8 +1,8 @@
 """The CDR codec against serializers not ours: rclpy's (needs no rclpy.init) and rosbags'."""
 
-from crb_stability.cdr import (encode_diagnostic_array, encode_float64_multi_array,
-                               JointStateDecoder, MalformedMessage, MAX_LAYOUTS, MAX_SLACK,
-                               parse_joint_state, ros1_joint_state_to_cdr)
+from crb_stability.serde import (encode_diagnostic_array, encode_float64_multi_array,
+                                 JointStateDecoder, MalformedMessage, MAX_LAYOUTS, MAX_SLACK,
+                                 parse_joint_state, ros1_joint_state_to_cdr)
 from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
@@ -207,7 +207,7 @@ def test_a_known_layout_is_learned_once():
 
 
 def test_the_string_cache_of_the_encoder_is_bounded():
-    from crb_stability import cdr
+    from crb_stability.serde import encode as cdr
     from uuid import uuid4
     for k in range(5000):          # scores are new strings every time: more than the bound
         cdr.encode_diagnostic_array(k, [(0, 'j', '', '', [('score', f'{uuid4().hex}')])])

@@ -1,8 +1,7 @@
 """Flexible-joint model against hand derivation and analytic results."""
 
-from crb_stability.dynamics import FlexibleJointArm
-from crb_stability.params import load_robot_params, read_params_file, RobotParams, \
-    select_joints
+from crb_stability.model import FlexibleJointArm
+from crb_stability.params import load_robot_params, read_params_file, RobotParams, select_joints
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp

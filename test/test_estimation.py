@@ -1,10 +1,9 @@
 """Derivative estimation against exact derivatives and the simulator's exact states."""
 
-from crb_stability.dynamics import FlexibleJointArm
-from crb_stability.estimation import (accept_stamps, LocalPolynomial, SampleHistory,
-                                      SlidingPolynomialFit)
+from crb_stability.model import FlexibleJointArm, voltage_profile
+from crb_stability.monitor import (accept_stamps, LocalPolynomial, SampleHistory,
+                                   SlidingPolynomialFit)
 from crb_stability.params import load_robot_params, read_params_file
-from crb_stability.profiles import voltage_profile
 from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest

@@ -2,8 +2,8 @@
 
 import re
 
-from crb_stability.fis import fis_text, parse_fis, read_fis, write_fis
-from crb_stability.fuzzy import AND_METHODS, INPUTS, METHODS, StabilityClassifier, TERMS
+from crb_stability.fuzzy import (AND_METHODS, fis_text, INPUTS, METHODS, parse_fis, read_fis,
+                                 StabilityClassifier, TERMS, write_fis)
 from crb_stability.params import ParameterError, read_params_file
 import numpy as np
 import pytest
@@ -21,7 +21,8 @@ def _inputs(seed=11, count=3000):
 @pytest.mark.parametrize('and_method', AND_METHODS)
 def test_export_then_import_gives_identical_scores(method, and_method, tmp_path):
     original = StabilityClassifier.default(method, and_method)
-    loaded = read_fis(write_fis(original, tmp_path / 'design.fis'))
+    design = read_fis(write_fis(original, tmp_path / 'design.fis'))
+    loaded = StabilityClassifier.from_design(design)
     assert (loaded.method, loaded.and_method) == (method, and_method)
     x = _inputs()
     first, second = original.evaluate(*x), loaded.evaluate(*x)
@@ -37,7 +38,7 @@ def test_a_changed_design_survives_the_round_trip_exactly():
     values['fuzzy.rules'] = ['low low low -> high', 'medium medium medium -> low',
                              'high high high -> medium']
     original = StabilityClassifier.from_params(values)
-    loaded = parse_fis(fis_text(original))
+    loaded = StabilityClassifier.from_design(parse_fis(fis_text(original)))
     x = _inputs(12)
     np.testing.assert_array_equal(original.evaluate(*x).score, loaded.evaluate(*x).score)
 
@@ -179,7 +180,7 @@ MF3='High':'trimf',[0.5 1 1]
 
 def test_names_and_order_are_matched_case_insensitively():
     # Inputs in another order, terms listed in another order: mapped by name.
-    loaded = parse_fis(MATLAB_STYLE)
+    loaded = StabilityClassifier.from_design(parse_fis(MATLAB_STYLE))
     assert loaded.rules == ('medium low low -> high', 'low high high -> low')
     values = dict(DEFAULTS, **{'fuzzy.rules': list(loaded.rules)})
     ours = StabilityClassifier.from_params(values)
@@ -342,7 +343,7 @@ def test_what_a_file_may_leave_out_takes_the_defaults_of_its_type():
         text = fis_text(original)
         bare = '\n'.join(line for line in text.split('\n') if line.split('=')[0] not in optional)
         assert bare.count('\n') == text.count('\n') - len(optional)
-        loaded = parse_fis(bare)
+        loaded = StabilityClassifier.from_design(parse_fis(bare))
         assert (loaded.method, loaded.and_method) == (method, 'min')
         np.testing.assert_array_equal(loaded.evaluate(*x).score, original.evaluate(*x).score)
 
@@ -352,8 +353,10 @@ def test_numbers_may_be_separated_by_commas():
     text = text.replace('[0 0 0.00139 0.025]', '[0, 0, 0.00139, 0.025]')
     assert text.count(',') == MATLAB_STYLE.count(',') + 4
     x = _inputs(16, 500)
-    np.testing.assert_array_equal(parse_fis(text).evaluate(*x).score,
-                                  parse_fis(MATLAB_STYLE).evaluate(*x).score)
+    with_commas, with_blanks = (StabilityClassifier.from_design(parse_fis(t))
+                                for t in (text, MATLAB_STYLE))
+    np.testing.assert_array_equal(with_commas.evaluate(*x).score,
+                                  with_blanks.evaluate(*x).score)
 
 
 def test_a_sugeno_file_is_graded_with_its_own_constants():
@@ -362,7 +365,7 @@ def test_a_sugeno_file_is_graded_with_its_own_constants():
                      ('0.8333333333333334', '0.9')):
         assert f"'constant',[{old}]" in text
         text = text.replace(f"'constant',[{old}]", f"'constant',[{new}]")
-    loaded = parse_fis(text)
+    loaded = StabilityClassifier.from_design(parse_fis(text))
     assert loaded.sugeno_constants == (0.1, 0.4, 0.9)
     ours = StabilityClassifier.from_params(dict(DEFAULTS, **{
         'fuzzy.method': 'sugeno', 'fuzzy.sugeno.low': 0.1, 'fuzzy.sugeno.medium': 0.4,

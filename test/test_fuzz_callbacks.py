@@ -5,7 +5,7 @@ The node takes messages serialized (as DDS delivers them), so the fuzzed message
 by rclpy and some of them then corrupted byte by byte.
 """
 
-from crb_stability.dynamics import FlexibleJointArm
+from crb_stability.model import FlexibleJointArm
 from crb_stability.params import load_robot_params
 import numpy as np
 import pytest
@@ -94,7 +94,7 @@ def _serialized(rng, msg):
 
 def test_fuzzed_callbacks_never_raise_and_leave_no_trace(rclpy_context):
     from crb_stability.monitor import REJECTION_REASONS
-    from crb_stability.monitor_node import MonitorNode
+    from crb_stability.ros import MonitorNode
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
     fuzzed = MonitorNode(cli_args=['--ros-args', '-r', '__node:=fuzzed_monitor',

@@ -1,9 +1,8 @@
 """Fuzzy inference against Table 6 of the paper and against scikit-fuzzy."""
 
-from crb_stability.fuzzy import (FUZZY_SPECS, INPUTS, OUTPUT, stability_index,
-                                 StabilityClassifier, TERMS)
+from crb_stability.fuzzy import (FUZZY_SPECS, INPUTS, OUTPUT, stability_index, StabilityClassifier,
+                                 TABLE6, TERM_VALUES, TERMS)
 from crb_stability.params import ParameterError, read_params_file
-from crb_stability.table6 import TABLE6, TERM_VALUES
 import numpy as np
 import pytest
 

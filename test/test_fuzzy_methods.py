@@ -1,10 +1,8 @@
 """Takagi-Sugeno and product-and against independent references, Table 6 and the paper's claims."""
 
-from crb_stability.fuzzy import (AND_METHODS, FuzzyVariable, INPUTS, METHODS,
-                                 StabilityClassifier, TERMS)
+from crb_stability.fuzzy import (AND_METHODS, compare, FuzzyVariable, INPUTS, METHODS, reversals,
+                                 StabilityClassifier, table6_matches, TERM_VALUES, TERMS)
 from crb_stability.params import ParameterError, read_params_file
-from crb_stability.table6 import TERM_VALUES
-from crb_stability.validation import compare, reversals, table6_matches
 import numpy as np
 import pytest
 

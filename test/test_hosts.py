@@ -147,7 +147,7 @@ class Lan:
 
     def node(self, host, module, *ros_args):
         """Run ``crb_stability.<module>`` on ``host``."""
-        return self.start(host, '-m', f'crb_stability.{module}', '--ros-args', *ros_args)
+        return self.start(host, '-m', f'crb_stability.ros.{module}', '--ros-args', *ros_args)
 
     def probe(self, host, *topics):
         """Run a listener on ``host`` for ``topics`` (``name:kind``); wait until it runs."""

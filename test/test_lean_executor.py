@@ -3,14 +3,15 @@
 import threading
 import time
 
-from crb_stability.lean_executor import batched, LeanExecutor, PRIVATE_API
+from crb_stability.ros import batched, LeanExecutor
+from crb_stability.ros.lean_executor import PRIVATE_API
 import pytest
 
 pytestmark = pytest.mark.ros
 
 
 def test_the_rclpy_internals_it_uses_are_there(rclpy_context):
-    """Fails loudly when rclpy changes what crb_stability.lean_executor relies on."""
+    """Fails loudly when rclpy changes what crb_stability.ros.lean_executor relies on."""
     from rclpy.event_handler import EventHandler
     from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
     from rclpy.node import Node
@@ -47,7 +48,7 @@ def test_the_rclpy_internals_it_uses_are_there(rclpy_context):
                           'clients'):
             if not hasattr(node, attribute):
                 missing.append(f'Node.{attribute}')
-        assert not missing, f'rclpy changed what crb_stability.lean_executor uses: {missing}'
+        assert not missing, f'rclpy changed what crb_stability.ros.lean_executor uses: {missing}'
         # The calls work as used: an empty wait with a timeout returns, a raw take of nothing
         # gives None.
         wait_set.clear_entities()

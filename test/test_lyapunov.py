@@ -2,12 +2,10 @@
 
 import dataclasses
 
-from crb_stability.dynamics import FlexibleJointArm
-from crb_stability.lyapunov import (analyze, analyze_values, energy_rate, reduced_matrix,
-                                    stored_energy)
+from crb_stability.model import (analyze, analyze_values, energy_rate, FlexibleJointArm,
+                                 reduced_matrix, stored_energy, voltage_profile)
 from crb_stability.monitor import MONITOR_PARAMETERS
 from crb_stability.params import load_robot_params, read_params_file, resolve
-from crb_stability.profiles import voltage_profile
 import numpy as np
 import pytest
 
@@ -99,7 +97,7 @@ def test_p_is_positive_definite_exactly_when_the_reduced_system_is_hurwitz(seed)
                                [np.linalg.eigvalsh(p).min() for p in modes.P], rtol=1e-12)
     assert np.all(modes.residual[hurwitz] < 1e-8)
     # P solves the Lyapunov equation for Q = E (what the residual measures).
-    from crb_stability.lyapunov import energy_matrix
+    from crb_stability.model import energy_matrix
     a_r, q = reduced_matrix(robot), energy_matrix(robot)
     for j in np.flatnonzero(hurwitz):
         np.testing.assert_allclose(a_r[j].T @ modes.P[j] + modes.P[j] @ a_r[j], -q[j],
@@ -195,7 +193,7 @@ def test_stored_energy_rate_is_the_input_power_minus_dissipation():
     # The energy function is the quadratic form of x_r it is said to be.
     k = 1234
     x_r = states[k][:, 1:]
-    from crb_stability.lyapunov import energy_matrix
+    from crb_stability.model import energy_matrix
     np.testing.assert_allclose(0.5 * np.einsum('ni,nij,nj->n', x_r, energy_matrix(ROBOT), x_r),
                                energy[k], rtol=1e-12)
 

@@ -3,14 +3,15 @@
 import dataclasses
 from pathlib import Path
 
-from crb_stability.cdr import JointStateDecoder
 from crb_stability.fuzzy import StabilityClassifier
-from crb_stability.monitor import (_round_up, batch_of, Messages, MONITOR_PARAMETERS,
-                                   MonitorSettings, MOTOR_HISTORY, REJECTION_REASONS,
-                                   StabilityMonitor, watchdog_period_ns)
-from crb_stability.params import (ArmParams, ParameterError, read_params_file, resolve,
-                                  RobotParams)
-from crb_stability.recording import serializer, Stream
+from crb_stability.model import Stream
+from crb_stability.monitor import (batch_of, Messages, MONITOR_PARAMETERS, MonitorSettings,
+                                   REJECTION_REASONS, StabilityMonitor, watchdog_period_ns)
+from crb_stability.monitor.assessments import round_up
+from crb_stability.monitor.settings import MOTOR_HISTORY
+from crb_stability.params import ArmParams, ParameterError, read_params_file, resolve, RobotParams
+from crb_stability.recording import serializer
+from crb_stability.serde import JointStateDecoder
 from hypothesis import example, given, HealthCheck, settings, strategies as st
 import numpy as np
 import pytest
@@ -481,7 +482,7 @@ def test_window_advice_takes_the_median_of_the_last_15_intervals(classifier):
     (0.07 * (1 + 1e-12), 0.07),     # float noise is not rounded up to the next digit
 ])
 def test_the_suggested_window_is_rounded_up_to_two_significant_digits(value, rounded):
-    assert _round_up(value) == rounded
+    assert round_up(value) == rounded
 
 
 # ---- dual encoders: pairing by stamp -------------------------------------------------------
@@ -622,8 +623,8 @@ def test_a_flood_of_layouts_keeps_at_most_64(classifier):
         names = NAMES[:5] + (f'garbage_{i}',)
         monitor.process(joint_states=one((T0 + i * DT, names, np.zeros(6), np.zeros(6), []),
                                          T0 + i * DT), now_ns=T0 + i * DT)
-        assert len(monitor._layouts) <= 64
-    assert len(monitor._layouts) == 130 - 128             # cleared when 64 were held, twice
+        assert len(monitor.layouts) <= 64
+    assert len(monitor.layouts) == 130 - 128             # cleared when 64 were held, twice
 
 
 def test_trimming_keeps_the_motor_states_a_joint_state_can_still_pair_with(classifier):

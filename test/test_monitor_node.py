@@ -224,7 +224,7 @@ def _joint_diagnostics(diagnostics, robot):
 
 def test_diagnostics_carry_the_modes_of_the_inertia_case_in_force(
         start_node, listener, tmp_path):
-    from crb_stability.lyapunov import analyze
+    from crb_stability.model import analyze
     from diagnostic_msgs.msg import DiagnosticArray
     diagnostics = listener.subscribe(DiagnosticArray, '/diagnostics')
     arrays = listener.subscribe(DiagnosticArray, 'stability')
@@ -281,7 +281,7 @@ def test_invalid_fuzzy_design_in_file_exits_naming_it(start_node, tmp_path):
 
 
 def test_best_effort_publishers_are_heard(start_node, listener):
-    from crb_stability.dynamics import FlexibleJointArm
+    from crb_stability.model import FlexibleJointArm
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import JointState
@@ -520,7 +520,8 @@ def test_a_recording_replayed_over_dds_grades_as_stability_analyze(
     from crb_stability.analyze import analyze
     from crb_stability.monitor import MONITOR_PARAMETERS
     from crb_stability.params import resolve
-    from crb_stability.recording import Stream, write_stream
+    from crb_stability.model import Stream
+    from crb_stability.recording import write_stream
     from diagnostic_msgs.msg import DiagnosticArray
     from rosbags.highlevel import AnyReader
     from sensor_msgs.msg import JointState

@@ -5,9 +5,9 @@ from pathlib import Path
 import sys
 
 from crb_stability.params import (ARM_SPECS, defaults_for, load_robot_params, MONITOR_SPECS,
-                                  ParameterError, ParamSpec, read_params_file,
-                                  read_params_files, resolve, ROBOT_SPECS, RobotParams,
-                                  select_joints, SIM_SPECS, validate)
+                                  ParameterError, ParamSpec, read_params_file, read_params_files,
+                                  resolve, ROBOT_SPECS, RobotParams, select_joints, SIM_SPECS,
+                                  validate)
 import numpy as np
 import pytest
 import yaml
@@ -161,7 +161,7 @@ MAGNITUDES = [(name, 1e-12, 1e12, {}) for name in (
 def test_magnitudes_the_model_cannot_hold_are_refused_at_the_bounds(name, low, high, others):
     # Outside them the model's matrices overflowed (joint_stiffness 1e200 simulated to NaN);
     # at them it simulates to finite states at full voltage, at 100 Hz and 1 kHz.
-    from crb_stability.dynamics import FlexibleJointArm
+    from crb_stability.model import FlexibleJointArm
     values = dict(default_values(), **others)
     joint = name not in ('armature_resistance', 'torque_constant')
     bounds = [bound for bound in (low, high) if bound is not None]
@@ -262,7 +262,7 @@ def test_the_packaged_file_is_found_in_the_ament_index_first(tmp_path, monkeypat
     monkeypatch.setattr(packages, 'get_package_share_directory', not_installed)
     source = Path(__file__).resolve().parent.parent / 'config' / 'crb15000.yaml'
     assert default_params_path() == source
-    monkeypatch.setattr('crb_stability.params.DEFAULT_PARAMS_FILE', 'missing.yaml')
+    monkeypatch.setattr('crb_stability.params.files.DEFAULT_PARAMS_FILE', 'missing.yaml')
     with pytest.raises(FileNotFoundError, match='^missing.yaml not found in the ament index nor '
                                                 'at .*config/missing.yaml$'):
         default_params_path()

@@ -1,6 +1,6 @@
 """Built-in voltage profiles."""
 
-from crb_stability.profiles import voltage_profile
+from crb_stability.model import voltage_profile
 import numpy as np
 import pytest
 

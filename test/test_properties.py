@@ -1,9 +1,9 @@
 """Property tests of the core: any input gives a sane answer or one clear error."""
 
-from crb_stability.dynamics import FlexibleJointArm
 from crb_stability.fuzzy import stability_index, StabilityClassifier, TERMS
-from crb_stability.params import (load_robot_params, ParameterError, read_params_file,
-                                  ROBOT_SPECS, RobotParams, SIM_SPECS, validate)
+from crb_stability.model import FlexibleJointArm
+from crb_stability.params import (load_robot_params, ParameterError, read_params_file, ROBOT_SPECS,
+                                  RobotParams, SIM_SPECS, validate)
 from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
 import pytest

@@ -3,12 +3,10 @@
 import csv
 from pathlib import Path
 
-from crb_stability.fis import read_fis
-from crb_stability.fuzzy import StabilityClassifier
-from crb_stability.lyapunov import analyze
+from crb_stability.design_report.cli import main
+from crb_stability.fuzzy import read_fis, StabilityClassifier, TABLE6
+from crb_stability.model import analyze
 from crb_stability.params import load_robot_params
-from crb_stability.report import main
-from crb_stability.table6 import TABLE6
 import numpy as np
 import pytest
 
@@ -54,7 +52,8 @@ def test_report_has_the_design_the_methods_and_the_modes(tmp_path, capsys):
     assert main([str(out)]) == 0
     # design.fis is the design in force.
     x = np.random.default_rng(4).uniform([0, 0, 0], [1500, 60, 0.05], (500, 3)).T
-    np.testing.assert_array_equal(read_fis(out / 'design.fis').evaluate(*x).score,
+    exported = StabilityClassifier.from_design(read_fis(out / 'design.fis'))
+    np.testing.assert_array_equal(exported.evaluate(*x).score,
                                   StabilityClassifier.default().evaluate(*x).score)
     methods = {(r['method'], r['and_method']): r for r in _rows(out / 'methods.csv')}
     assert set(methods) == {(m, a) for m in ('mamdani', 'sugeno') for a in ('min', 'product')}

@@ -2,12 +2,12 @@
 
 import math
 
-from crb_stability.lyapunov import analyze
-from crb_stability.monitor import Assessments, WindowAdvice
+from crb_stability.model import analyze
+from crb_stability.monitor import (array_stamp, Assessments, ERROR, input_status, joint_statuses,
+                                   OK, stability_array, stability_scores, STALE, WARN,
+                                   WindowAdvice, with_modal_analysis)
+from crb_stability.monitor.statuses import stale_reason
 from crb_stability.params import load_robot_params
-from crb_stability.statuses import (array_stamp, ERROR, input_status, joint_statuses, OK,
-                                    stability_array, stability_scores, STALE, stale_reason,
-                                    WARN, with_modal_analysis)
 import numpy as np
 import pytest
 

@@ -1,0 +1,78 @@
+"""
+``stability_analyze BAG [BAG ...] --out DIR``: a recording in, a stability report out.
+
+The command line of :func:`~crb_stability.analyze.run.analyze`; usage and outputs:
+``doc/analyze.md``. Exit status 0, 1 on bad input or parameters (nothing partial is left
+behind), 2 on a usage error.
+"""
+
+import argparse
+from pathlib import Path
+import sys
+
+import numpy as np
+
+from .outputs import overall_grades, warnings, write_calibration, write_summary
+from .run import analyze
+from .timeline import write_timeline
+from ..errors import AnalysisError, ParameterError
+from ..fuzzy import calibrate
+from ..monitor import MONITOR_PARAMETERS, StabilityMonitor
+from ..params import ArmParams, read_params_files, resolve
+
+
+def main(argv=None):
+    """Command line entry point; returns the exit code."""
+    parser = argparse.ArgumentParser(
+        prog='stability_analyze', description='Grade the stability of every joint in a '
+        'recording (rosbag2 or ROS 1 bag) as monitor_node would, and write a report.')
+    parser.add_argument('bags', nargs='+', metavar='BAG',
+                        help='rosbag2 directory, .mcap or .db3 file, or ROS 1 .bag files')
+    parser.add_argument('--out', required=True, type=Path, metavar='DIR',
+                        help='folder for stability.csv, summary.json/.md, timeline.png')
+    parser.add_argument('--params-file', action='append', default=[], metavar='F',
+                        help='ROS 2 parameters file, as monitor_node takes it (repeatable; later '
+                        'files override earlier ones)')
+    parser.add_argument('-p', action='append', default=[], metavar='NAME:=VALUE', dest='set',
+                        help='override one parameter, as ros2 run ... -p does')
+    parser.add_argument('--joint-states', default='/joint_states', metavar='TOPIC',
+                        help='JointState topic of the link side (default: %(default)s)')
+    parser.add_argument('--motor-states', default='/motor_states', metavar='TOPIC',
+                        help='JointState topic of the motor side, read with dual_encoder '
+                        '(default: %(default)s)')
+    parser.add_argument('--write-bag', type=Path, metavar='OUT',
+                        help='also write a rosbag2 (MCAP) with the inputs and /stability')
+    parser.add_argument('--calibrate', type=Path, metavar='OUT.yaml',
+                        help='write a fuzzy design fitted to this recording of normal operation')
+    args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    try:
+        values = resolve(read_params_files(args.params_file, 'monitor_node', args.set),
+                         MONITOR_PARAMETERS)
+        StabilityMonitor.from_values(values)          # cross-checks, as the node makes them
+        args.out.mkdir(parents=True, exist_ok=True)
+        report, _, summary = analyze(args.bags, values, args.joint_states, args.motor_states,
+                                     args.out, args.write_bag, keep_values=bool(args.calibrate))
+        written = [args.out / 'stability.csv', *write_summary(summary, args.out),
+                   write_timeline(report, args.out)]
+        for warning in warnings(summary):
+            print(f'stability_analyze: warning: {warning}', file=sys.stderr)
+        if args.calibrate:
+            acceleration = np.concatenate([v[0] for v in report.values]) if report.values \
+                else np.zeros((0, len(values['joint_names'])))
+            deflection = np.concatenate([v[1] for v in report.values]) if report.values \
+                else acceleration
+            design = calibrate(ArmParams.from_values(values), acceleration, deflection)
+            calibrated = resolve(dict(values) | design, MONITOR_PARAMETERS)
+            _, _, after = analyze(args.bags, calibrated, args.joint_states, args.motor_states,
+                                  progress=False)
+            write_calibration(args.calibrate, design, args.bags, overall_grades(summary),
+                              overall_grades(after))
+            written.append(args.calibrate)
+        if args.write_bag:
+            written.append(args.write_bag)
+    except (AnalysisError, ParameterError, OSError) as err:
+        print(f'stability_analyze: {err}', file=sys.stderr)
+        return 1
+    for path in written:
+        print(path)
+    return 0

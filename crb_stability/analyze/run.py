@@ -1,0 +1,177 @@
+"""
+The analysis: a recording streamed through the monitor's core in chunks, as monitor_node runs it.
+
+:func:`analyze` reads the recording chunk by chunk (:data:`CHUNK` messages, memory bounded by
+the report) and processes each chunk as one block: the result is the same as message by message
+(the monitor's rules depend on messages, order and arrival times only, ``doc/input-rules.md``).
+Header stamps drive estimation, the bag's receive times are the arrival times, and assessments
+fall when monitor_node would publish (:class:`~crb_stability.analyze.schedule.Schedule`).
+"""
+
+import itertools
+
+import numpy as np
+
+from .progress import Progress
+from .report import Report
+from .schedule import Schedule
+from ..errors import AnalysisError
+from ..monitor import (input_counts, Messages, seconds_to_ns, stability_array, stability_scores,
+                       StabilityMonitor, watchdog_period_ns)
+from ..recording import BagOutput, open_recording, select_connections
+from ..serde import JointStateDecoder
+
+#: Messages read and processed as one block.
+CHUNK = 16384
+
+
+def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_states',
+            out_dir=None, write_bag=None, keep_values=False, progress=True):
+    """
+    Run the monitor over a recording.
+
+    Parameters
+    ----------
+    paths : sequence of path-like
+        Bags, read as one recording.
+    values : mapping
+        Validated monitor parameters (:func:`~crb_stability.params.resolve`).
+    joint_topic, motor_topic : str
+        Topics of the link-side and (dual encoders) motor-side joint states.
+    out_dir : Path, optional
+        Where to write ``stability.csv`` (nothing written when None).
+    write_bag : path-like, optional
+        Where to write the result as a rosbag2 (MCAP).
+    keep_values : bool
+        Keep every valid acceleration and deflection (for calibration).
+    progress : bool
+        Show progress on a terminal (stderr).
+
+    Returns
+    -------
+    (Report, StabilityMonitor, dict)
+        The report, the monitor after the recording, and the summary.
+
+    Raises
+    ------
+    AnalysisError
+        A path that is no recording, a corrupt one, a missing topic or one of another type, no
+        usable joint state.
+
+    """
+    monitor = StabilityMonitor.from_values(values)
+    dual = values['deflection_source'] == 'dual_encoder'
+    reader = open_recording(paths)
+    report = bag = None
+    keep = False
+    try:
+        joint_connections = select_connections(reader, joint_topic)
+        motor_connections = select_connections(reader, motor_topic) if dual else []
+        if dual and motor_topic == joint_topic:
+            raise AnalysisError('--joint-states and --motor-states name the same topic')
+        connections = joint_connections + motor_connections
+        is_motor = {id(c): c in motor_connections for c in connections}
+        total = sum(c.msgcount for c in connections)
+        ros1 = reader.ros1
+        decoders = {False: JointStateDecoder(ros1), True: JointStateDecoder(ros1)}
+        start, end = reader.start_time, reader.end_time
+        report = Report(out_dir, values['joint_names'], start, end, keep_values)
+        if write_bag is not None:
+            bag = BagOutput(write_bag, connections, ros1)
+        schedule = Schedule(start, values['stability_rate_hz'],
+                            watchdog_period_ns(values['stale_timeout']))
+        max_age = seconds_to_ns(values['motor_state_max_age']) if dual else 0
+        meter = Progress(total) if progress else None
+        names, robot = values['joint_names'], values['robot_model']
+        window_s = values['estimation_window']
+        done = 0
+        previous_now = start - 1
+        advice = None
+        messages = reader.messages(connections)
+        finished = False
+        while not finished:
+            try:
+                read = list(itertools.islice(messages, CHUNK))
+            except Exception as err:      # rosbags / storage errors mid-file: corrupt input
+                raise AnalysisError(f'{", ".join(map(str, paths))}: corrupt or truncated '
+                                    f'recording ({type(err).__name__}: {err})') from None
+            finished = len(read) < CHUNK
+            count = len(read)
+            last_time = read[-1][1] if read else None
+            raw_inputs = []
+            if bag is not None:
+                raw_inputs = [(t, bag.inputs[c.topic], bag.input_bytes(raw))
+                              for c, t, raw in read]
+            if motor_connections:
+                motor = [is_motor[id(c)] for c, _, _ in read]
+                chunk = {kind: ([m[2] for m, k in zip(read, motor) if k is kind],
+                                [m[1] for m, k in zip(read, motor) if k is kind])
+                         for kind in (False, True)}
+            else:
+                chunk = {False: ([m[2] for m in read], [m[1] for m in read]), True: ([], [])}
+            del read
+            done += count
+            if last_time is None:
+                now = previous_now + max_age + 1
+            else:
+                # Up to just before the chunk's last receive time: a message of the next chunk
+                # may share it. The last chunk settles every joint state still waiting.
+                now = last_time + max_age if finished else last_time - 1
+            # A chunk whose messages all came when the last one ended does not advance time,
+            # but its messages count all the same.
+            now = max(now, previous_now)
+            blocks = {}
+            for motor in (False, True):
+                data, times = chunk[motor]
+                if data:
+                    blocks[motor] = Messages(decoders[motor].decode(data),
+                                             np.array(times, dtype=np.int64))
+            # Ticks while the recording lasts; the last chunk's joint states still waiting for
+            # a motor state are settled after it (and assessed with rate 0).
+            ticks, watchdog = schedule.ticks(previous_now, min(now, end))
+            result = monitor.process(joint_states=blocks.get(False),
+                                     motor_states=blocks.get(True), now_ns=now,
+                                     assess_each=values['stability_rate_hz'] == 0,
+                                     assess_at=ticks)
+            previous_now = now
+            kept = schedule.keep(result, ticks[watchdog])
+            if not kept.all():
+                result = type(result)(*(field[kept] for field in result))
+            report.add(result)
+            if advice is None and monitor.window_advice is not None:
+                advice = monitor.window_advice
+            if bag is not None:
+                entries = raw_inputs
+                for k in range(len(result)):
+                    when = int(result.now_ns[k])
+                    entries.append((when, bag.stability, stability_array(
+                        result, k, names, robot, monitor.window_advice, window_s)))
+                    entries.append((when, bag.scores, stability_scores(result, k)))
+                bag.write(entries)
+            if meter is not None:
+                meter.update(done, final=finished)
+        if monitor.accepted['joint_states'] == 0:
+            counts = ', '.join(f'{key} {count}' for key, count in input_counts(monitor)
+                               if count)
+            raise AnalysisError(f'no usable joint state on {joint_topic} ({counts or "empty"})')
+        summary = {
+            'bags': [str(p) for p in paths],
+            'duration_s': (end - start) * 1e-9,
+            'assessments': report.count,
+            'stability_rate_hz': values['stability_rate_hz'],
+            'deflection_source': values['deflection_source'],
+            'messages': dict(input_counts(monitor)),
+            'window_advice': advice.message(window_s) if advice is not None else None,
+            # rosbags skips a damaged MCAP chunk without an error: the index says what is lost.
+            'messages_listed': total,
+            'messages_unread': max(total - done, 0),
+            'joints': report.joints(),
+        }
+        keep = True
+        return report, monitor, summary
+    finally:
+        if report is not None:
+            report.close(keep)
+        if bag is not None:
+            bag.close(keep)
+        reader.close()

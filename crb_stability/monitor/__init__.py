@@ -1,0 +1,35 @@
+"""
+The monitor's core: joint states in, per-joint stability grades out (no rclpy).
+
+- :mod:`.core`: :class:`StabilityMonitor`, what monitor_node and ``stability_analyze`` run;
+- its jobs: :mod:`.admission` (the input rules, with :mod:`.layouts` and :mod:`.frozen`),
+  :mod:`.pairing` (motor states by stamp), :mod:`.estimator` (link accelerations, on
+  :mod:`.estimation`'s local polynomial fits), :mod:`.state` (each joint's state),
+  :mod:`.grading` (the fuzzy grade, or STALE);
+- what it takes and gives: :mod:`.messages` (:class:`Messages`, :func:`batch_of`),
+  :mod:`.assessments` (:class:`Assessments`, :class:`WindowAdvice`), :mod:`.statuses` (as
+  ``diagnostic_msgs/DiagnosticStatus`` fields);
+- :mod:`.rules` and :mod:`.settings`: the rules' names and counts, settings and parameters.
+
+The input rules, once, in words: ``doc/input-rules.md``.
+"""
+
+from .assessments import Assessments, WindowAdvice
+from .core import StabilityMonitor
+from .estimation import accept_stamps, LocalPolynomial, SampleHistory, SlidingPolynomialFit
+from .layouts import Layouts
+from .messages import batch_of, Messages
+from .rules import InputCounts, PAIRINGS, REJECTION_REASONS
+from .settings import (joint_scale, MONITOR_PARAMETERS, MonitorSettings, seconds_to_ns,
+                       watchdog_period_ns)
+from .statuses import (array_stamp, ERROR, input_counts, input_status, joint_statuses, OK,
+                       stability_array, stability_scores, STALE, WARN, with_modal_analysis)
+
+__all__ = [
+    'Assessments', 'ERROR', 'InputCounts', 'Layouts', 'LocalPolynomial', 'MONITOR_PARAMETERS',
+    'Messages', 'MonitorSettings', 'OK', 'PAIRINGS', 'REJECTION_REASONS', 'STALE',
+    'SampleHistory', 'SlidingPolynomialFit', 'StabilityMonitor', 'WARN', 'WindowAdvice',
+    'accept_stamps', 'array_stamp', 'batch_of', 'input_counts', 'input_status', 'joint_scale',
+    'joint_statuses', 'seconds_to_ns', 'stability_array', 'stability_scores',
+    'watchdog_period_ns', 'with_modal_analysis',
+]

@@ -1,0 +1,272 @@
+"""
+Per-joint stability monitoring from joint-state messages: what monitor_node and the analyser run.
+
+:class:`StabilityMonitor` is what monitor_node runs and what ``stability_analyze`` runs on a
+recording, without ROS. It takes blocks of decoded JointState messages
+(:mod:`crb_stability.serde`) with their arrival times, one message at a time (the live node)
+or a whole chunk of a recording at once (the analyser): the result is the same however the
+stream is cut into blocks (tested), because every input rule is a function of the messages,
+their order and their arrival times only. Times are integer nanoseconds; arrival times are on
+the caller's clock (the node clock live, the bag's receive time offline).
+
+Each job has its own module: admission of joint states (:mod:`.admission`, with
+:mod:`.layouts` and :mod:`.frozen`), pairing with motor states (:mod:`.pairing`), estimation
+(:mod:`.estimator`), the per-joint state (:mod:`.state`) and grading (:mod:`.grading`). The
+input rules, once, in words: ``doc/input-rules.md``.
+"""
+
+import numpy as np
+
+from .admission import JointStateAdmission
+from .assessments import no_assessments
+from .estimator import AccelerationEstimator
+from .grading import Grader
+from .layouts import Layouts
+from .pairing import MotorStateHistory
+from .rows import JointStateRows, NO_ROWS
+from .rules import InputCounts
+from .settings import joint_scale, MonitorSettings, NEVER, seconds_to_ns
+from .state import assessment_instants, BlockState, PerJointState
+from ..errors import ParameterError
+from ..fuzzy import StabilityClassifier
+from ..params import ArmParams, DEFLECTION_SOURCES, STIFFNESS_SOURCES
+
+
+class StabilityMonitor:
+    """
+    Joint-by-joint stability from a stream of joint states (and motor states).
+
+    Parameters
+    ----------
+    arm : crb_stability.params.ArmParams
+        Joint names, link lengths, stiffness (torque_sensor, model), inertia columns and
+        ``payload_attached``.
+    classifier : crb_stability.fuzzy.StabilityClassifier
+    settings : MonitorSettings
+    joint_scale : tuple of 3 arrays (n,), optional
+        The fuzzy system sees acceleration, moment of inertia and deflection divided by these
+        (``fuzzy.<input>.joint_scale``); ones by default.
+
+    Attributes
+    ----------
+    counts : crb_stability.monitor.rules.InputCounts
+        Messages received, accepted, rejected per reason, and the pairings.
+    layouts : crb_stability.monitor.layouts.Layouts
+        The name lists seen.
+
+    """
+
+    def __init__(self, arm, classifier, settings=MonitorSettings(), joint_scale=None):
+        if settings.deflection_source not in DEFLECTION_SOURCES:
+            raise ValueError(f'deflection_source must be one of {DEFLECTION_SOURCES}')
+        n = arm.n_joints
+        self.arm = arm                           # reconfigure compares the joint names
+        self.settings = settings
+        self._stale_ns = seconds_to_ns(settings.stale_timeout)
+        self.reconfigure(arm, classifier, joint_scale)
+        self.counts = InputCounts()
+        self.layouts = Layouts(arm.joint_names, self.counts)
+        max_gap_ns = seconds_to_ns(settings.max_sample_gap)
+        self._dual_encoder = settings.deflection_source == 'dual_encoder'
+        self._admission = JointStateAdmission(
+            self.layouts, self.counts, max_gap_ns, seconds_to_ns(settings.frozen_timeout),
+            settings.deflection_source == 'torque_sensor')
+        self._motor_states = MotorStateHistory(n, self.layouts, self.counts, max_gap_ns,
+                                               seconds_to_ns(settings.motor_state_max_age))
+        self._estimator = AccelerationEstimator(n, seconds_to_ns(settings.estimation_window),
+                                                settings.estimation_polyorder)
+        self._state = PerJointState(n)
+        self._pending = NO_ROWS                  # admitted joint states not used yet
+        self._last_ready = NEVER
+        self._nothing = no_assessments(n)
+
+    @classmethod
+    def from_values(cls, values):
+        """Build a monitor from validated parameter values (raises ParameterError)."""
+        return cls(ArmParams.from_values(values), StabilityClassifier.from_params(values),
+                   MonitorSettings.from_values(values), joint_scale(values))
+
+    @property
+    def received(self):
+        """Return the messages received per topic, ``{'joint_states': k, 'motor_states': k}``."""
+        return self.counts.received
+
+    @property
+    def accepted(self):
+        """Return the messages accepted per topic."""
+        return self.counts.accepted
+
+    @property
+    def rejected(self):
+        """Return how many messages were dropped or skipped, per reason."""
+        return self.counts.rejected
+
+    @property
+    def pairings(self):
+        """Return how dual-encoder joint states found their motor state (PAIRINGS)."""
+        return self.counts.pairings
+
+    @property
+    def window_advice(self):
+        """Return a WindowAdvice while the window holds too few samples for the fit, or None."""
+        return self._estimator.advice
+
+    @property
+    def newest_stamp_ns(self):
+        """Return the stamp of the newest joint state used [ns], -1 before the first."""
+        return self._state.newest_stamp
+
+    @property
+    def estimator_restarts(self):
+        """Return how often the estimator restarted (gaps, stamps jumping back)."""
+        return self._estimator.restarts
+
+    @property
+    def awaiting_motor_states(self):
+        """Return whether dual-encoder joint states were accepted and no motor state yet."""
+        return (self._dual_encoder and self._motor_states.first_arrival is None
+                and self.accepted['joint_states'] > 0)
+
+    @property
+    def pending(self):
+        """Return the number of joint states waiting for their motor state."""
+        return self._pending.stamp.size
+
+    def reconfigure(self, arm, classifier, joint_scale=None):
+        """Swap parameters that need no new estimator state (payload, fuzzy design, ...)."""
+        if arm.joint_names != self.arm.joint_names:
+            raise ValueError('joint_names cannot change at runtime')
+        source = self.settings.deflection_source
+        if source in STIFFNESS_SOURCES and arm.joint_stiffness is None:
+            raise ParameterError('joint_stiffness', f'missing; deflection_source {source} '
+                                 'needs it (one positive value per joint [N m/rad])')
+        n = arm.n_joints
+        self.arm = arm
+        self.classifier = classifier
+        scale = joint_scale if joint_scale is not None else (np.ones(n),) * 3
+        self._grader = Grader(arm, classifier, scale, self._stale_ns, source == 'model')
+
+    def process(self, joint_states=None, motor_states=None, now_ns=None, assess_each=False,
+                assess_at=()):
+        """
+        Take blocks of messages and grade at the requested instants.
+
+        Parameters
+        ----------
+        joint_states, motor_states : Messages, optional
+            Blocks in arrival order (motor states only with dual encoders).
+        now_ns : int
+            The caller's clock [ns], at or after every arrival given so far: joint states that
+            have waited ``motor_state_max_age`` by then are used without an exact partner.
+        assess_each : bool
+            Grade after each joint state used (``stability_rate_hz`` 0).
+        assess_at : sequence of int
+            Also grade at these instants [ns] (increasing, at most ``now_ns``), each after the
+            joint states used by then.
+
+        Returns
+        -------
+        Assessments
+            In time order: one per joint state used (``assess_each``) and one per
+            ``assess_at``, an assessment at an instant coming after the joint states used by
+            then.
+
+        """
+        if motor_states is not None and self._dual_encoder:
+            self._motor_states.add(motor_states)
+        elif motor_states is not None:
+            self.received['motor_states'] += motor_states.arrival_ns.size
+        if joint_states is not None:
+            block = self._admission.admit(joint_states)
+            if block is not None:
+                self._pending = (block if not self._pending.stamp.size
+                                 else JointStateRows.concat([self._pending, block]))
+        assess_at = np.asarray(assess_at, dtype=np.int64)
+        used = 0
+        if self._pending.stamp.size:
+            if self._dual_encoder:
+                used, ready, partner, exact = self._motor_states.pair(self._pending, now_ns,
+                                                                      self._last_ready)
+            else:                                   # no partners to find
+                used, ready, partner, exact = (self._pending.stamp.size,
+                                               self._pending.arrival.copy(), None, None)
+        if used:
+            rows = self._pending.take(slice(0, used))
+            self._pending = self._pending.take(slice(used, None))
+            result = self._use(rows, ready, partner, exact, assess_each, assess_at)
+        elif assess_at.size:
+            result = self._grade(None, assess_at, None, None)
+        else:
+            result = self._nothing
+        self._motor_states.trim(now_ns, int(self._pending.arrival[0])
+                                if self._pending.stamp.size else None)
+        return result
+
+    def assess(self, now_ns):
+        """Grade every joint at ``now_ns`` from the data used so far; Assessments with K = 1."""
+        return self.process(now_ns=now_ns, assess_at=[now_ns])
+
+    def _deflection_angles(self, rows, partner, exact, normal):
+        """Return beta (u, n) [rad] of used rows (None: ``model``); count the pairings."""
+        source = self.settings.deflection_source
+        if source == 'torque_sensor':
+            return rows.effort / self.arm.joint_stiffness
+        if source == 'model':
+            return None                            # from the acceleration, per assessment
+        beta = np.full(rows.position.shape, np.nan)
+        paired = partner >= 0
+        beta[paired] = rows.position[paired] - self._motor_states.positions(partner[paired])
+        unpaired = normal & ~paired
+        pairings = self.pairings
+        if unpaired.any():                 # (rare: the usual path stays as cheap)
+            first = self._motor_states.first_arrival
+            early = unpaired if first is None else unpaired & (rows.arrival <= first)
+            before = int(early.sum())
+            self.counts.reject('no_motor_state', int(unpaired.sum()) - before)
+            pairings['unpaired_before_motor_states'] += before
+        pairings['paired_exact'] += int((exact & normal).sum())
+        pairings['paired_approximate'] += int((paired & ~exact & normal).sum())
+        return beta
+
+    def _use(self, rows, ready, partner, exact, assess_each, assess_at):
+        normal = np.isnan(rows.frozen_for)
+        beta = self._deflection_angles(rows, partner, exact, normal)
+        graded = rows.kinematic & normal[:, None]
+        if beta is not None:
+            graded &= np.isfinite(beta)
+        # Estimation: the used, unfrozen joint states, in order.
+        first_new = len(self._estimator)
+        if normal.any():
+            samples = normal if not normal.all() else slice(None)
+            first_new = self._estimator.append(rows.stamp[samples], rows.velocity[samples],
+                                               rows.position[samples], rows.restart[samples])
+        self._last_ready = int(ready[-1])
+        block = BlockState.of(rows, beta, graded, first_new)
+        instants = assessment_instants(ready, normal, assess_each, assess_at)
+        result = self._nothing
+        if instants is not None and instants[0].size:
+            counts, nows, requested = instants
+            result = self._grade(block, nows, counts, requested)
+        self._state.take(block, rows.stamp.size)
+        if normal.any():
+            self._estimator.update_advice(self._admission.newest_has_velocity)
+        return result
+
+    def _grade(self, block, nows, counts, requested):
+        """Grade at ``nows``, after the first ``counts`` rows of ``block`` (None: no rows)."""
+        K, n = nows.size, self.arm.n_joints
+        state = self._state
+        if block is None:
+            last_arrival = np.broadcast_to(state.last_valid_arrival, (K, n))
+            angle = np.broadcast_to(state.deflection_angle, (K, n))
+            frozen_for = np.broadcast_to(state.frozen_for, (K, n))
+            stamp_rows = np.full(K, state.newest_stamp)
+            sample_arrival = np.full(K, state.newest_arrival)
+            newest = np.full(K, len(self._estimator) - 1)
+            requested = np.ones(K, dtype=bool)
+        else:
+            last_arrival, angle, frozen_for, stamp_rows, sample_arrival = block.at(counts, state)
+            newest = block.newest_sample(counts)
+        alpha, estimated_at = self._estimator.at(newest, sample_arrival)
+        return self._grader.grade(nows, last_arrival, angle, frozen_for, stamp_rows, alpha,
+                                  estimated_at, requested)

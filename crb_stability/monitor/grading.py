@@ -1,0 +1,88 @@
+"""
+Grading: per joint, the fuzzy stability of its acceleration, inertia and deflection, or STALE.
+
+The tip acceleration is |alpha| L [m/s^2] and the tip deflection |beta| L [m] (Table 2:
+delta = beta x L), with beta from the deflection source, or, for the ``model`` source, from
+eq. (10): I_arm (gamma'' + beta'') + S beta = 0, so beta = -I_arm alpha / S. A joint is valid
+while its last valid sample, and the samples its acceleration rests on, arrived less than
+``stale_timeout`` ago and its values are not frozen (``doc/input-rules.md``).
+"""
+
+import numpy as np
+
+from .assessments import Assessments
+from .settings import NEVER
+from ..fuzzy import stability_index
+
+
+class Grader:
+    """
+    The assessments of n joints at K instants.
+
+    Parameters
+    ----------
+    arm : crb_stability.params.ArmParams
+        Link lengths, the inertia in force and (``model``) the stiffness.
+    classifier : crb_stability.fuzzy.StabilityClassifier
+    joint_scale : tuple of 3 arrays (n,)
+        The fuzzy system sees acceleration, moment of inertia and deflection divided by these.
+    stale_ns : int
+        ``stale_timeout`` [ns].
+    model_deflection : bool
+        The deflection comes from the acceleration (``deflection_source: model``).
+
+    """
+
+    def __init__(self, arm, classifier, joint_scale, stale_ns, model_deflection):
+        self.arm, self.classifier = arm, classifier
+        self._scale = tuple(np.asarray(s, dtype=float) for s in joint_scale)
+        self._stale_ns = stale_ns
+        self._model_deflection = model_deflection
+
+    def grade(self, nows, last_arrival, angle, frozen_for, stamp_ns, alpha, estimated_at,
+              requested):
+        """
+        Grade at K instants.
+
+        Parameters
+        ----------
+        nows : ndarray, shape (K,)
+            When each assessment holds [ns].
+        last_arrival, angle, frozen_for : ndarray, shape (K, n)
+            Per joint as of each instant: arrival of its last valid sample [ns] (NEVER: none),
+            its deflection angle [rad], how long its values are frozen [s] (NaN: not).
+        stamp_ns : ndarray, shape (K,)
+            Stamp of the newest joint state used [ns].
+        alpha, estimated_at : ndarray, shape (K, n)
+            The link acceleration [rad/s^2] and the arrival of its newest sample [ns].
+        requested : ndarray, shape (K,)
+            At an ``assess_at`` instant (else: after a joint state).
+
+        Returns
+        -------
+        Assessments
+
+        """
+        K, n = alpha.shape
+        arm = self.arm
+        acceleration = np.abs(alpha) * arm.link_length
+        if self._model_deflection:
+            # Eq. (10): I_arm (gamma'' + beta'') + S beta = 0, so beta = -I_arm alpha / S.
+            deflection = arm.arm_inertia * acceleration / arm.joint_stiffness
+        else:
+            deflection = np.abs(angle) * arm.link_length
+        inertia = np.broadcast_to(arm.arm_inertia, (K, n))
+        scale_acc, scale_mi, scale_def = self._scale
+        result = self.classifier.evaluate(acceleration / scale_acc, inertia / scale_mi,
+                                          deflection / scale_def)
+        never = last_arrival == NEVER
+        age_ns = nows[:, None] - last_arrival
+        valid = ((age_ns <= self._stale_ns) & np.isfinite(acceleration)
+                 & np.isfinite(deflection) & np.isnan(frozen_for) & ~never
+                 & (nows[:, None] - estimated_at <= self._stale_ns))
+        return Assessments(valid=valid, acceleration=acceleration, deflection=deflection,
+                           moment_of_inertia=np.array(inertia), score=result.score,
+                           grade=result.grade,
+                           index=stability_index(acceleration, inertia, deflection),
+                           age=np.where(never, np.inf, age_ns * 1e-9), frozen_for=frozen_for,
+                           stamp_ns=stamp_ns, now_ns=nows, requested=requested)

@@ -1,0 +1,70 @@
+"""
+The monitor's settings and parameters, and the time conventions shared by node and analyser.
+
+Times are integer nanoseconds inside the monitor (:func:`seconds_to_ns`); parameters are in
+seconds. :data:`MONITOR_PARAMETERS` is every parameter monitor_node declares and
+``stability_analyze`` takes: one table for both (``doc/parameters.md``).
+"""
+
+from dataclasses import dataclass, replace
+
+from ..fuzzy import FUZZY_METHOD_SPECS, FUZZY_SPECS
+from ..params import ARM_SPECS, MODEL_ONLY_SPECS, MONITOR_SPECS, NODE_SPECS
+
+#: Every parameter of the monitor (monitor_node declares them; stability_analyze takes them).
+#: The model's own parameters are optional: without them there is no modal analysis.
+MONITOR_PARAMETERS = (ARM_SPECS + tuple(replace(spec, required=False)
+                                        for spec in MODEL_ONLY_SPECS)
+                      + MONITOR_SPECS + NODE_SPECS + FUZZY_SPECS + FUZZY_METHOD_SPECS)
+
+
+#: Most motor states kept for pairing (at 1 kHz with the defaults about 550 are needed).
+MOTOR_HISTORY = 16384
+
+
+#: Samples a fit window holds at most.
+WINDOW_CAPACITY = 256
+
+
+#: "Never" on an int64 nanosecond clock, far enough from the limits that differences stay exact.
+NEVER = -(2 ** 62)
+
+
+def seconds_to_ns(seconds):
+    """Return ``seconds`` as integer nanoseconds."""
+    return int(round(seconds * 1e9))
+
+
+def watchdog_period_ns(stale_timeout):
+    """
+    Return the period [ns] of the watchdog that publishes when nothing else did.
+
+    ``min(0.5, stale_timeout / 2)`` s for ``stale_timeout`` [s]: half the timeout, so a joint
+    shows STALE at most half a timeout late; at most 0.5 s, so /stability comes at 2 Hz or more
+    when no joint state drives it. monitor_node and stability_analyze both use it.
+    """
+    return seconds_to_ns(min(0.5, stale_timeout / 2))
+
+
+@dataclass(frozen=True)
+class MonitorSettings:
+    """Settings of :class:`StabilityMonitor`; times in seconds (see MONITOR_SPECS)."""
+
+    stale_timeout: float = 1.0
+    deflection_source: str = 'dual_encoder'
+    estimation_window: float = 0.1
+    estimation_polyorder: int = 2
+    max_sample_gap: float = 0.5
+    motor_state_max_age: float = 0.05
+    frozen_timeout: float = 2.0
+
+    @classmethod
+    def from_values(cls, values):
+        """Take the settings from validated parameter values."""
+        return cls(**{name: values[name] for name in cls.__dataclass_fields__})
+
+
+def joint_scale(values):
+    """Return the three ``fuzzy.<input>.joint_scale`` arrays of validated values."""
+    return tuple(values[f'fuzzy.{name}.joint_scale']
+                 for name in ('acceleration', 'moment_of_inertia', 'deflection'))

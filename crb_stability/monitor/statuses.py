@@ -1,0 +1,160 @@
+"""
+The monitor's assessments as diagnostic statuses, the form ``/stability`` carries them.
+
+One function turns an assessment into ``diagnostic_msgs/DiagnosticStatus`` fields, so that the
+live node's ``/stability`` and the ``/stability`` the offline analyser writes into a bag are the
+same bytes for the same assessment. A status: level OK / WARN / ERROR for high / medium / low
+stability, STALE without valid data; ``values`` grade, score, index, acceleration [m/s^2],
+deflection [m], moment_of_inertia [kg m^2] as Python ``repr`` strings; a STALE status carries
+only ``grade`` = ``stale`` and says why in its message. No rclpy import here.
+"""
+
+import math
+
+from .rules import PAIRINGS, REJECTION_REASONS
+from ..serde import encode_diagnostic_array, encode_float64_multi_array
+
+OK, WARN, ERROR, STALE = 0, 1, 2, 3
+LEVEL_OF_GRADE = {'high': OK, 'medium': WARN, 'low': ERROR}
+VALUE_KEYS = ('grade', 'score', 'index', 'acceleration', 'deflection', 'moment_of_inertia')
+#: Reasons whose count makes the input status WARN (ignored unknown names do not).
+COUNTED_REJECTIONS = tuple(r for r in REJECTION_REASONS if r != 'unknown_joint')
+
+
+def stale_reason(age, frozen_for, advice=None, window_s=None):
+    """
+    Return why a joint is STALE, in words.
+
+    ``age`` [s] since its last valid sample (inf: never), ``frozen_for`` [s] (NaN: not
+    frozen), ``advice`` a :class:`~crb_stability.monitor.WindowAdvice` or None.
+    """
+    if not math.isnan(frozen_for):
+        return f'values frozen for {frozen_for:.1f} s while stamps advance'
+    if advice is not None:
+        return 'no acceleration estimate: ' + advice.message(window_s)
+    if age == math.inf:
+        return 'no valid data yet'
+    return f'no valid data for {age:.2f} s'
+
+
+def joint_statuses(assessments, k, joint_names, hardware_id, prefix='', advice=None,
+                   window_s=None):
+    """
+    Return the statuses of assessment ``k``.
+
+    One ``(level, name, message, hardware_id, values)`` per joint, ``values`` a list of
+    (key, value) strings; names are ``prefix`` + joint name.
+    """
+    rows = zip(joint_names, assessments.valid[k].tolist(), assessments.grade[k].tolist(),
+               assessments.score[k].tolist(), assessments.index[k].tolist(),
+               assessments.acceleration[k].tolist(), assessments.deflection[k].tolist(),
+               assessments.moment_of_inertia[k].tolist(), assessments.age[k].tolist(),
+               assessments.frozen_for[k].tolist())
+    out = []
+    for name, valid, grade, score, index, acceleration, deflection, inertia, age, frozen in rows:
+        if valid:
+            out.append((LEVEL_OF_GRADE[grade], prefix + name,
+                        f'{grade} stability (score {score:.3f})', hardware_id,
+                        [('grade', grade), ('score', repr(score)), ('index', repr(index)),
+                         ('acceleration', repr(acceleration)),
+                         ('deflection', repr(deflection)), ('moment_of_inertia', repr(inertia))]))
+        else:
+            out.append((STALE, prefix + name, stale_reason(age, frozen, advice, window_s),
+                        hardware_id, [('grade', 'stale')]))
+    return out
+
+
+def with_modal_analysis(statuses, analysis):
+    """
+    Add each joint's modes to its status (``/diagnostics`` only: ``/stability`` keeps its keys).
+
+    ``statuses`` from :func:`joint_statuses`, ``analysis`` a
+    :class:`~crb_stability.model.lyapunov.ModalAnalysis` of the inertia case in force. Adds
+    ``natural_frequency`` [rad/s], ``damping_ratio``, ``decay_rate`` and
+    ``certified_decay_rate`` [1/s]; a joint whose model is not certified asymptotically stable is
+    ERROR (whatever its data), its message led by the reason.
+    """
+    out = []
+    for j, (level, name, message, hardware_id, values) in enumerate(statuses):
+        values = values + [('natural_frequency', repr(float(analysis.natural_frequency[j]))),
+                           ('damping_ratio', repr(float(analysis.damping_ratio[j]))),
+                           ('decay_rate', repr(float(analysis.decay_rate[j]))),
+                           ('certified_decay_rate',
+                            repr(float(analysis.certified_decay_rate[j])))]
+        if not analysis.certified[j]:
+            level, message = ERROR, f'model {analysis.reason[j]}; {message}'
+        out.append((level, name, message, hardware_id, values))
+    return out
+
+
+def array_stamp(assessments, k):
+    """
+    Return the stamp [ns] of assessment ``k``'s array.
+
+    The stamp of the newest joint state used (so latency can be traced), or, before the first,
+    the time the assessment holds.
+    """
+    stamp = int(assessments.stamp_ns[k])
+    return stamp if stamp >= 0 else int(assessments.now_ns[k])
+
+
+def stability_array(assessments, k, joint_names, hardware_id, advice=None, window_s=None):
+    """Return ``/stability`` for assessment ``k`` as CDR bytes (stamped: :func:`array_stamp`)."""
+    return encode_diagnostic_array(array_stamp(assessments, k), joint_statuses(
+        assessments, k, joint_names, hardware_id, '', advice, window_s))
+
+
+def stability_scores(assessments, k):
+    """
+    Return ``stability_scores`` for assessment ``k`` as CDR bytes.
+
+    A std_msgs/Float64MultiArray: one score per joint in ``joint_names`` order (``layout.dim[0]``
+    labelled ``joints``, size n), NaN for a STALE joint.
+    """
+    scores = assessments.score[k].copy()
+    scores[~assessments.valid[k]] = math.nan
+    return encode_float64_multi_array(scores, 'joints')
+
+
+def input_counts(monitor):
+    """Return the monitor's input counts as (key, count) pairs, as the input status has them."""
+    counts = [(f'received_{topic}', count) for topic, count in monitor.received.items()]
+    counts += [(f'accepted_{topic}', count) for topic, count in monitor.accepted.items()]
+    counts += [(f'rejected_{reason}', count) for reason, count in monitor.rejected.items()]
+    counts += [(pairing, monitor.pairings[pairing]) for pairing in PAIRINGS]
+    counts.append(('estimator_restarts', monitor.estimator_restarts))
+    return counts
+
+
+def input_status(monitor, name, hardware_id, window_s, rate_hz=None):
+    """
+    Return the monitor's input status as DiagnosticStatus fields.
+
+    ``(level, name, message, hardware_id, values)``: OK, or WARN once any message was rejected
+    (ignored unknown names do not count), while dual-encoder joint states come and no motor
+    state has yet, or while the estimation window is too short for the input rate; values are
+    the counts of :func:`input_counts`, the joint states waiting for a motor state, the input
+    rate (when given), the newest stamp used and any window advice.
+    """
+    rejected = sum(monitor.rejected[r] for r in COUNTED_REJECTIONS)
+    advice = monitor.window_advice
+    awaiting = monitor.awaiting_motor_states
+    level = WARN if rejected or awaiting or advice is not None else OK
+    if advice is not None:
+        message = advice.message(window_s)
+    elif awaiting:
+        message = 'no motor state yet: deflection not updated'
+    elif rejected:
+        message = f'{rejected} message{"s" if rejected > 1 else ""} rejected'
+    else:
+        message = 'all input valid'
+    values = [(key, str(count)) for key, count in input_counts(monitor)]
+    values.append(('pending_joint_states', str(monitor.pending)))
+    if rate_hz is not None:
+        values.append(('input_rate_hz', repr(rate_hz)))
+    newest = monitor.newest_stamp_ns
+    values.append(('last_valid_stamp', repr(newest * 1e-9) if newest >= 0 else 'none'))
+    if advice is not None:
+        values.append(('observed_rate_hz', repr(advice.observed_rate_hz)))
+        values.append(('suggested_estimation_window', repr(advice.suggested_window_s)))
+    return level, name, message, hardware_id, values

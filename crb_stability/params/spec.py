@@ -1,0 +1,208 @@
+"""
+The one parameter table: every parameter's type, unit, range and meaning.
+
+The nodes declare their ROS parameters from these specs (``crb_stability.ros.parameters``) and
+:func:`~crb_stability.params.values.validate` checks values from any source (a ROS params file,
+``set_parameters``, Python) against them, so a bad value is rejected with the same message
+wherever it comes from. Every parameter is documented in ``doc/parameters.md``.
+
+The monitor needs only what it uses (:data:`ARM_SPECS`): joint names, link lengths, the two
+inertia columns, the payload switch and, for the ``torque_sensor`` and ``model`` deflection
+sources, the joint stiffness; with the model's parameters too (:data:`MODEL_ONLY_SPECS`,
+optional there) it reports the modal analysis of :mod:`crb_stability.model.lyapunov`. The
+simulator needs the whole arm (:data:`ROBOT_SPECS`). The fuzzy design's specs are in
+:mod:`crb_stability.fuzzy.parameters`.
+"""
+
+from dataclasses import dataclass, replace
+import math
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """
+    Specification of one parameter.
+
+    ``kind`` is one of ``'float'``, ``'int'``, ``'bool'``, ``'string'``, ``'string_array'``,
+    ``'joint_array'`` (floats, one per joint) or ``'float_array'``. Scalars and joint arrays must
+    lie in ``[low, high]``; ``low_open`` makes the lower bound exclusive (``> low``).
+    ``choices`` restricts strings. ``read_only`` parameters cannot change at runtime.
+    A parameter that is not ``required`` may be left unset (``None``). For a robot other than
+    the packaged one (other ``joint_names``) a joint array has no default unless
+    ``per_joint_default`` gives one value for every joint.
+    """
+
+    name: str
+    kind: str
+    unit: str
+    description: str
+    low: float = -math.inf
+    high: float = math.inf
+    low_open: bool = False
+    choices: tuple = ()
+    read_only: bool = False
+    required: bool = True
+    per_joint_default: float = None
+
+    def expected(self):
+        """Return the expected form in words, for error messages and descriptors."""
+        if self.kind == 'string':
+            return 'one of ' + ', '.join(self.choices) if self.choices else 'a string'
+        if self.kind == 'string_array':
+            return 'a non-empty list of distinct, non-empty strings'
+        if self.kind == 'bool':
+            return 'true or false'
+        bound = f"{'>' if self.low_open else '>='} {self.low:g}" if self.low > -math.inf else ''
+        if self.high < math.inf:
+            bound = f'{bound} and <= {self.high:g}' if bound else f'<= {self.high:g}'
+        what = {'float': 'a finite number', 'int': 'an integer',
+                'joint_array': 'a list of finite numbers, one per joint (as joint_names)',
+                'float_array': 'a non-empty list of finite numbers'}[self.kind]
+        unit = f' [{self.unit}]' if self.unit else ''
+        return f'{what}{unit}' + (f', each {bound}' if 'array' in self.kind and bound else
+                                  f', {bound}' if bound else '')
+
+
+#: The range [SI units] of every physical magnitude the model divides or multiplies by. A value
+#: outside it is a typo, not an arm: within it every quantity the model derives (products and
+#: quotients of a few parameters) stays finite, and the simulator's matrices with it.
+MAGNITUDE_LOW, MAGNITUDE_HIGH = 1e-12, 1e12
+
+
+def _positive_joint_array(name, unit, description):
+    return ParamSpec(name, 'joint_array', unit, description, low=MAGNITUDE_LOW,
+                     high=MAGNITUDE_HIGH)
+
+
+#: What the monitor needs of an arm (and the simulator too).
+ARM_SPECS = (
+    ParamSpec('robot_model', 'string', '', 'Robot model, reported as hardware_id.',
+              read_only=True),
+    ParamSpec('joint_names', 'string_array', '', 'Joint names, in the order of every per-joint '
+              'array.', read_only=True),
+    _positive_joint_array('link_length', 'm', 'Link length L: joint axis to the next joint '
+                          '(or the tool point) (Table 1).'),
+    replace(_positive_joint_array('joint_stiffness', 'N m/rad', 'Joint torsional stiffness S '
+                                  '(Table 2); the monitor needs it for the torque_sensor and '
+                                  'model deflection sources.'), required=False),
+    _positive_joint_array('inertia_without_payload', 'kg m^2',
+                          'Link moment of inertia without payload (Table 5).'),
+    _positive_joint_array('inertia_at_capacity', 'kg m^2',
+                          'Link moment of inertia at rated payload (Table 5).'),
+    ParamSpec('payload_attached', 'bool', '', 'True: the at-capacity inertia is the arm '
+              'inertia; false: the without-payload inertia.'),
+)
+
+
+#: What the dynamic model needs beyond ARM_SPECS (the monitor's modal analysis, optional there).
+MODEL_ONLY_SPECS = (
+    ParamSpec('joint_damping', 'joint_array', 'N m s/rad',
+              'Viscous damping Ct on the motor-side speed (Table 2 D); negative values inject '
+              'energy (Ct + k_e <= 0: the model is not asymptotically stable).',
+              low=-MAGNITUDE_HIGH, high=MAGNITUDE_HIGH),
+    _positive_joint_array('motor_side_inertia', 'kg m^2', 'Motor-side inertia I1 (assumed, see '
+                          'doc/model.md).'),
+    ParamSpec('gearbox_efficiency', 'float', '', 'Gearbox efficiency eta_g (Table 3).',
+              low=0.0, low_open=True, high=1.0),
+    ParamSpec('motor_efficiency', 'float', '', 'Motor efficiency eta_m (Table 3, 98.80 %).',
+              low=0.0, low_open=True, high=1.0),
+    ParamSpec('armature_resistance', 'float', 'ohm', 'Armature resistance Ra (Table 4).',
+              low=MAGNITUDE_LOW, high=1e6),
+    ParamSpec('torque_constant', 'float', 'N m/A', 'Motor torque constant Kt (Table 4).',
+              low=MAGNITUDE_LOW, high=1e3),
+    ParamSpec('back_emf_constant', 'float', 'V s/rad', 'Back-EMF constant Km (Table 4).',
+              low=0.0, high=1e3),
+    _positive_joint_array('gear_ratio', '', 'Gear ratio ig (assumed, see doc/model.md).'),
+)
+
+
+#: The dynamic model of every joint: every value required.
+MODEL_SPECS = tuple(replace(spec, required=True) for spec in ARM_SPECS) + MODEL_ONLY_SPECS
+
+
+#: The whole arm, as the simulator needs it: every value required.
+ROBOT_SPECS = MODEL_SPECS + (
+    _positive_joint_array('link_mass', 'kg', 'Link mass m (Table 1).'),
+    _positive_joint_array('link_inner_diameter', 'm', 'Link tube inner diameter d (Table 1).'),
+    _positive_joint_array('link_outer_diameter', 'm', 'Link tube outer diameter D (Table 1).'),
+    ParamSpec('armature_voltage_max', 'float', 'V', 'Armature voltage Va; voltages are clamped '
+              'to +/-Va (Table 3).', low=0.0, low_open=True, high=1e4),
+    ParamSpec('position_lower_limit', 'joint_array', 'rad', 'Lower joint position limit.'),
+    ParamSpec('position_upper_limit', 'joint_array', 'rad', 'Upper joint position limit.'),
+    _positive_joint_array('velocity_limit', 'rad/s', 'Joint velocity limit.'),
+)
+
+
+VOLTAGE_PROFILES = ('constant', 'step', 'sine', 'chirp')
+
+
+SIM_SPECS = (
+    ParamSpec('rate_hz', 'float', 'Hz', 'Integration and publish rate.', low=0.0,
+              low_open=True, high=10000.0),
+    ParamSpec('sensor_noise_std', 'float', 'rad', 'Std of Gaussian noise on published '
+              'positions [rad] and velocities [rad/s]; 0 disables.', low=0.0, high=1.0),
+    ParamSpec('noise_seed', 'int', '', 'Seed of the noise generator; -1 = fresh entropy.',
+              low=-1, high=2**31 - 1, read_only=True),
+    ParamSpec('voltage_profile', 'string', '', 'Built-in armature voltage profile.',
+              choices=VOLTAGE_PROFILES),
+    ParamSpec('voltage_amplitude', 'joint_array', 'V', 'Profile amplitude per joint, clamped '
+              'to +/-armature_voltage_max.', low=-1e4, high=1e4),
+    ParamSpec('voltage_frequency', 'float', 'Hz', 'Sine frequency; chirp start frequency.',
+              low=0.0, high=1e3),
+    ParamSpec('chirp_end_frequency', 'float', 'Hz', 'Chirp frequency at chirp_duration.',
+              low=0.0, high=1e3),
+    ParamSpec('chirp_duration', 'float', 's', 'Length of one chirp sweep (it repeats).',
+              low=0.0, low_open=True, high=1e6),
+    ParamSpec('step_time', 'float', 's', 'Step profile: time of the step.', low=0.0, high=1e6),
+    ParamSpec('command_timeout', 'float', 's', 'A /motor_voltages command older than this '
+              'hands control back to the profile.', low=0.0, low_open=True, high=1e6),
+)
+
+
+DEFLECTION_SOURCES = ('dual_encoder', 'torque_sensor', 'model')
+
+
+#: Deflection sources that need the joint stiffness S.
+STIFFNESS_SOURCES = ('torque_sensor', 'model')
+
+
+MONITOR_SPECS = (
+    ParamSpec('stability_rate_hz', 'float', 'Hz', 'Rate of /stability arrays; 0 = one array per '
+              'received joint state.', low=0.0, high=10000.0),
+    ParamSpec('stale_timeout', 'float', 's', 'A joint without valid data for this long is '
+              'STALE.', low=0.0, low_open=True, high=3600.0),
+    ParamSpec('deflection_source', 'string', '', 'dual_encoder: link minus motor position '
+              '(joint_states and motor_states paired by stamp); torque_sensor: joint_states '
+              'effort / stiffness; model: -I_arm alpha / stiffness from the estimated link '
+              'acceleration (eq. 10).', choices=DEFLECTION_SOURCES),
+    ParamSpec('estimation_window', 'float', 's', 'Window of the local polynomial fit that '
+              'differentiates the link velocity.', low=0.0, low_open=True, high=10.0),
+    ParamSpec('estimation_polyorder', 'int', '', 'Degree of that polynomial.', low=1, high=4),
+    ParamSpec('max_sample_gap', 'float', 's', 'A stamp gap (or jump back) longer than this '
+              'restarts the estimator.', low=0.0, low_open=True, high=3600.0),
+    ParamSpec('motor_state_max_age', 'float', 's', 'A joint state waits this long for the '
+              'motor state of its own stamp, then takes the nearest one within this stamp '
+              'difference.', low=0.0, low_open=True, high=10.0),
+    ParamSpec('frozen_timeout', 'float', 's', 'Values bit-identical on every joint this long '
+              'while stamps advance: the joints are STALE (a source republishing old data); '
+              '0 disables.', low=0.0, high=3600.0),
+) + tuple(
+    ParamSpec(f'fuzzy.{name}.joint_scale', 'joint_array', unit, f'Per joint, the fuzzy system '
+              f'sees {name} / joint_scale (1: the physical value; a calibrated design sets '
+              'it).', low=0.0, low_open=True, per_joint_default=1.0)
+    for name, unit in (('acceleration', 'm/s^2'), ('moment_of_inertia', 'kg m^2'),
+                       ('deflection', 'm')))
+
+
+#: Declared by both nodes.
+NODE_SPECS = (
+    ParamSpec('diagnostics_period', 'float', 's', "Period of the node's statuses on "
+              '/diagnostics.', low=0.0, low_open=True, high=3600.0),
+)
+
+
+def spec_by_name(name):
+    for spec in ARM_SPECS + ROBOT_SPECS + SIM_SPECS + MONITOR_SPECS + NODE_SPECS:
+        if spec.name == name:
+            return spec
+    raise KeyError(name)

@@ -1,0 +1,56 @@
+"""The analyser's ``--write-bag`` output: the input topics as read, ``/stability`` as published."""
+
+import os
+from pathlib import Path
+import shutil
+
+from .reader import JOINT_STATE
+from ..errors import MalformedMessage
+from ..serde import ros1_joint_state_to_cdr
+
+
+class BagOutput:
+    """The ``--write-bag`` recording: input topics as read, ``/stability`` as published."""
+
+    def __init__(self, path, connections, ros1):
+        from rosbags.rosbag2 import StoragePlugin, Writer
+        from rosbags.typesys import get_typestore, Stores
+        self.path = Path(path)
+        self.partial = self.path.with_name(self.path.name + '.partial')
+        shutil.rmtree(self.partial, ignore_errors=True)
+        self.typestore = get_typestore(Stores.ROS2_JAZZY)
+        self.ros1 = ros1
+        self.writer = Writer(self.partial, version=9, storage_plugin=StoragePlugin.MCAP)
+        self.writer.open()
+        self.inputs = {}
+        for connection in connections:
+            if connection.topic not in self.inputs:
+                self.inputs[connection.topic] = self.writer.add_connection(
+                    connection.topic, JOINT_STATE, typestore=self.typestore)
+        self.stability = self.writer.add_connection(
+            '/stability', 'diagnostic_msgs/msg/DiagnosticArray', typestore=self.typestore)
+        self.scores = self.writer.add_connection(
+            '/stability_scores', 'std_msgs/msg/Float64MultiArray', typestore=self.typestore)
+
+    def write(self, entries):
+        """Write ``(time_ns, connection, bytes)`` entries in time order."""
+        entries.sort(key=lambda entry: entry[0])
+        for stamp, connection, data in entries:
+            self.writer.write(connection, int(stamp), data)
+
+    def input_bytes(self, raw):
+        """Return the CDR bytes of an input message (ROS 1 messages are converted)."""
+        if self.ros1:
+            try:
+                return ros1_joint_state_to_cdr(raw)
+            except MalformedMessage:
+                return bytes(raw)           # written as read; counted as malformed anyway
+        return bytes(raw)
+
+    def close(self, keep):
+        self.writer.close()
+        if keep:
+            shutil.rmtree(self.path, ignore_errors=True)
+            os.replace(self.partial, self.path)
+        else:
+            shutil.rmtree(self.partial, ignore_errors=True)

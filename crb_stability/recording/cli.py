@@ -1,0 +1,41 @@
+"""
+``python -m crb_stability.recording OUT``: a simulated recording, to try the analyser.
+
+``python -m crb_stability.recording OUT [--seconds S] [--rate-hz R] [--storage mcap|sqlite3|ros1]
+[--params-file F] [-p NAME:=VALUE] [--no-velocity] [--no-motor-states]`` simulates the arm of
+the parameters file (the packaged CRB 15000 by default) under sim_node's voltage profile and
+writes ``/joint_states`` and ``/motor_states`` (sensor_msgs/JointState, the content sim_node
+publishes) as ``ros2 bag record`` would (:mod:`.simulated`).
+"""
+
+import argparse
+from pathlib import Path
+import sys
+
+from .simulated import write_stream
+from .writer import STORAGES
+from ..model import Stream
+from ..params import read_params_files
+
+
+def main(argv=None):
+    """Command line entry point; returns the exit code."""
+    parser = argparse.ArgumentParser(prog='crb_stability.recording',
+                                     description=__doc__.split('\n')[1])
+    parser.add_argument('out', type=Path, help='bag to write (a directory for rosbag2, a .bag '
+                        'file for ros1)')
+    parser.add_argument('--seconds', type=float, default=60.0)
+    parser.add_argument('--rate-hz', type=float, default=100.0)
+    parser.add_argument('--storage', choices=STORAGES, default='mcap')
+    parser.add_argument('--params-file', action='append', default=[], metavar='F')
+    parser.add_argument('-p', action='append', default=[], metavar='NAME:=VALUE', dest='set')
+    parser.add_argument('--no-velocity', action='store_true',
+                        help='empty velocity arrays, as a position-only driver sends')
+    parser.add_argument('--no-motor-states', action='store_true')
+    args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    values = read_params_files([None] + args.params_file, 'sim_node', args.set)
+    stream = Stream(values, args.rate_hz, args.seconds)
+    write_stream(args.out, args.storage, stream, stream.robot.joint_names,
+                 velocity=not args.no_velocity, motor_states=not args.no_motor_states)
+    print(args.out)
+    return 0

@@ -1,0 +1,75 @@
+"""Recordings opened with rosbags: rosbag2 (sqlite3, MCAP) and ROS 1 bags, read as one."""
+
+from pathlib import Path
+
+from ..errors import AnalysisError
+
+JOINT_STATE = 'sensor_msgs/msg/JointState'
+
+
+class Recording:
+    """
+    Bags opened with rosbags, read as one recording.
+
+    One rosbag2 recording is read with ``rosbags.rosbag2.Reader``; several, or ROS 1 bags,
+    with ``rosbags.highlevel.AnyReader``, which merges them in time order.
+    """
+
+    def __init__(self, reader, ros1):
+        self.reader = reader
+        self.ros1 = ros1
+        self.connections = reader.connections
+        self.topics = reader.topics
+        self.start_time = reader.start_time
+        self.end_time = reader.end_time
+
+    def messages(self, connections):
+        """Yield ``(connection, receive time [ns], raw bytes)`` in time order."""
+        return self.reader.messages(connections=connections)
+
+    def close(self):
+        """Close the bags."""
+        self.reader.close()
+
+
+def open_recording(paths):
+    """Open bags (:class:`Recording`); raise AnalysisError with what is wrong."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.rosbag2 import Reader
+    paths = [Path(p) for p in paths]
+    for path in paths:
+        if not path.exists():
+            raise AnalysisError(f'{path}: no such file or directory')
+        if path.is_dir() and not (path / 'metadata.yaml').is_file():
+            raise AnalysisError(f'{path}: not a rosbag2 recording (a directory without '
+                                'metadata.yaml)')
+        if path.is_file() and path.suffix not in ('.bag', '.mcap', '.db3'):
+            raise AnalysisError(f'{path}: not a recording (expected a rosbag2 directory, an '
+                                '.mcap or .db3 file, or a ROS 1 .bag)')
+    if len({p.suffix == '.bag' for p in paths}) > 1:
+        raise AnalysisError('ROS 1 .bag files and rosbag2 recordings cannot be mixed')
+    ros1 = paths[0].suffix == '.bag'
+    try:
+        reader = Reader(paths[0]) if len(paths) == 1 and not ros1 else AnyReader(paths)
+        reader.open()
+        return Recording(reader, ros1)
+    except Exception as err:          # rosbags, sqlite, mcap and yaml errors: all bad input
+        raise AnalysisError(f'{", ".join(map(str, paths))}: cannot read the recording '
+                            f'({type(err).__name__}: {err})') from None
+
+
+def _topics_text(reader):
+    return ', '.join(f'{name} ({info.msgtype})' for name, info in sorted(reader.topics.items()))
+
+
+def select_connections(reader, topic):
+    """Return the connections of ``topic`` (a JointState topic), or raise AnalysisError."""
+    connections = [c for c in reader.connections if c.topic == topic]
+    if not connections:
+        raise AnalysisError(f'no topic {topic} in the recording; it has: '
+                            f'{_topics_text(reader) or "no topics"}')
+    wrong = {c.msgtype for c in connections} - {JOINT_STATE}
+    if wrong:
+        raise AnalysisError(f'topic {topic} has type {", ".join(sorted(wrong))}; expected '
+                            f'{JOINT_STATE}')
+    return connections

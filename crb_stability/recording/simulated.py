@@ -1,0 +1,34 @@
+"""
+A simulated recording: what sim_node publishes, written to a bag as ``ros2 bag record`` would.
+
+The joint and motor states of a :class:`~crb_stability.model.Stream` get receive times a
+little after their stamps, motor state first, as the topics arrive from sim_node; messages are
+serialized and the bag written by the ``rosbags`` library (:mod:`.writer`).
+"""
+
+import numpy as np
+
+from .writer import serializer, write_messages
+
+#: Receive time after the stamp [ns] of the motor and the joint state (sim_node to recorder).
+ARRIVAL_DELAY_NS = (300_000, 350_000)
+
+
+def write_stream(path, storage, stream, names, velocity=True, motor_states=True, topics=(
+        '/joint_states', '/motor_states')):
+    """Write a :class:`Stream` as sim_node's topics would be recorded."""
+    _, serialize = serializer(storage)
+    joint = stream.joint_states()
+    motor = stream.motor_states()
+    empty = np.zeros(0)
+
+    def messages():
+        for k, stamp in enumerate(stream.stamps_ns.tolist()):
+            if motor_states:
+                yield (topics[1], stamp + ARRIVAL_DELAY_NS[0],
+                       serialize(stamp, names, motor[0][k], motor[1][k], motor[2][k]))
+            yield (topics[0], stamp + ARRIVAL_DELAY_NS[1],
+                   serialize(stamp, names, joint[0][k], joint[1][k] if velocity else empty,
+                             joint[2][k]))
+
+    write_messages(path, storage, messages())

@@ -1,0 +1,223 @@
+"""
+monitor_node: grades the stability of every joint and publishes it as diagnostics.
+
+Subscribes (relative names, best-effort QoS so that reliable and best-effort publishers both
+match): ``joint_states`` and, for dual-encoder deflection, ``motor_states``
+(sensor_msgs/JointState), taken serialized and decoded in bulk (:mod:`crb_stability.serde`).
+
+Publishes ``stability`` (diagnostic_msgs/DiagnosticArray), one DiagnosticStatus per joint
+(:mod:`crb_stability.monitor.statuses`), and with each array ``stability_scores``
+(std_msgs/Float64MultiArray, one score per joint in ``joint_names`` order, NaN when STALE);
+``header.stamp`` of ``stability`` is the stamp of the newest joint state used. Every
+``diagnostics_period`` the same statuses (names prefixed with the node's name, as
+diagnostic_updater does), with each joint's modes (:mod:`crb_stability.model.lyapunov`: natural
+frequency, damping ratio, decay rates; ERROR where the model is not asymptotically stable) when
+the model's parameters are set, and a status of the node's own input go to ``/diagnostics``.
+
+The node only translates: messages, parameters and timers in, :class:`StabilityMonitor` (the
+same core the offline analyser runs) does the rest.
+"""
+
+from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from .lean_executor import batched, unbatched
+from .node_support import declare_parameters, main_for, ValidatedParameters
+from ..model import analyze_values
+from ..monitor import (input_status, joint_scale, joint_statuses, Messages, MONITOR_PARAMETERS,
+                       stability_array, stability_scores, StabilityMonitor, watchdog_period_ns,
+                       with_modal_analysis)
+from ..serde import encode_diagnostic_array, JointStateDecoder
+
+WARN_THROTTLE_S = 5.0
+#: Queue depth of the input subscriptions: a batch taken every HOLD_S holds at most this many.
+QUEUE_DEPTH = 100
+#: With stability_rate_hz > 0, messages coalesce this long before being taken as one batch.
+HOLD_S = 0.02
+#: With stability_rate_hz 0 and joint states faster than FAST_INPUT_HZ, they coalesce this long
+#: (one wake-up and one block for a few: what makes 1 kHz affordable; latency + at most this).
+FAST_INPUT_HOLD_S = 0.005
+FAST_INPUT_HZ = 250.0
+
+
+class MonitorNode(Node):
+    """Stability monitor; see the module docstring for its interface."""
+
+    NODE_NAME = 'monitor_node'
+
+    def __init__(self, **node_options):
+        super().__init__(self.NODE_NAME, **node_options)
+        values = declare_parameters(self, MONITOR_PARAMETERS)
+        self._params = ValidatedParameters(self, MONITOR_PARAMETERS, values, self._apply,
+                                           check=StabilityMonitor.from_values)
+        self._names = tuple(values['joint_names'])
+        self._prefix = self.get_fully_qualified_name().lstrip('/') + ': '
+        self._monitor = None
+        self._decoders = {'joint_states': JointStateDecoder(), 'motor_states': JointStateDecoder()}
+        self._rate_window = None
+        self._last_publish = None
+        self._advised = False
+        self._sensor_qos = QoSProfile(depth=QUEUE_DEPTH, history=HistoryPolicy.KEEP_LAST,
+                                      reliability=ReliabilityPolicy.BEST_EFFORT)
+        self._joint_subscription = self.create_subscription(
+            JointState, 'joint_states', self._on_joint_state, self._sensor_qos, raw=True)
+        self._motor_subscription = None
+        self._stability_pub = self.create_publisher(DiagnosticArray, 'stability', QUEUE_DEPTH)
+        self._scores_pub = self.create_publisher(Float64MultiArray, 'stability_scores',
+                                                 QUEUE_DEPTH)
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._rate_timer = None
+        self._watchdog = None
+        self._diagnostics_timer = None
+        self._modes, self._modes_missing = None, None
+        self._apply(values)
+        self.get_logger().info(
+            f'monitoring {len(self._names)} joints of {values["robot_model"]}, '
+            f'/stability at {values["stability_rate_hz"]:g} Hz (0 = per joint state), '
+            f'deflection from {values["deflection_source"]}')
+
+    def _now_ns(self):
+        return self.get_clock().now().nanoseconds
+
+    def _apply(self, values):
+        """Take validated parameter values into effect (at start and after set_parameters)."""
+        self._report_modes(values)
+        monitor = StabilityMonitor.from_values(values)
+        if self._monitor is None or monitor.settings != self._monitor.settings:
+            self._monitor = monitor                   # new estimator windows: start afresh
+        else:
+            self._monitor.reconfigure(monitor.arm, monitor.classifier, joint_scale(values))
+        # motor_states only when the deflection comes from them: each message costs a wake-up.
+        dual_encoder = values['deflection_source'] == 'dual_encoder'
+        if dual_encoder and self._motor_subscription is None:
+            self._motor_subscription = self.create_subscription(
+                JointState, 'motor_states', self._on_motor_state, self._sensor_qos, raw=True)
+        elif not dual_encoder and self._motor_subscription is not None:
+            unbatched(self, [self._motor_subscription])
+            self.destroy_subscription(self._motor_subscription)
+            self._motor_subscription = None
+        # With the lean executor, every waiting message is taken at each wake-up; with a rate,
+        # messages coalesce for HOLD_S first (one wake-up for many), at 0 each is answered.
+        inputs = [self._joint_subscription] + ([self._motor_subscription] if dual_encoder
+                                               else [])
+        self._batches = batched(self, inputs, self._on_batch, self._hold_s())
+        for timer in (self._rate_timer, self._watchdog, self._diagnostics_timer):
+            if timer is not None:
+                self.destroy_timer(timer)
+        rate = values['stability_rate_hz']
+        self._rate_timer = self.create_timer(1.0 / rate, self._publish_now) if rate > 0 else None
+        # Keeps /stability coming (and STALE visible) when no joint states drive it.
+        self._watch_period_ns = watchdog_period_ns(values['stale_timeout'])
+        self._watchdog = self.create_timer(self._watch_period_ns * 1e-9, self._watch)
+        self._diagnostics_timer = self.create_timer(values['diagnostics_period'],
+                                                    self._publish_diagnostics)
+
+    def _report_modes(self, values):
+        """(Re)compute the modal analysis for the inertia case in force; log what changes."""
+        self._modes, missing = analyze_values(values)
+        if missing and missing != self._modes_missing:
+            self.get_logger().info('no modal analysis on /diagnostics: needs '
+                                   + ', '.join(missing))
+        self._modes_missing = missing
+        for name, reason in zip(values['joint_names'], self._modes.reason if self._modes
+                                else ()):
+            if reason:
+                self.get_logger().error(f'{name}: model {reason}')
+
+    def _hold_s(self, input_rate_hz=0.0):
+        """Return how long input messages coalesce before they are taken (see HOLD_S)."""
+        if self._params.values['stability_rate_hz'] > 0:
+            return HOLD_S
+        return FAST_INPUT_HOLD_S if input_rate_hz > FAST_INPUT_HZ else 0.0
+
+    def _warn_rejected(self, before):
+        for reason, count in self._monitor.rejected.items():
+            if count > before[reason] and reason != 'no_motor_state':
+                self.get_logger().warn(
+                    f'dropped or skipped input: {reason} ({count} so far)',
+                    throttle_duration_sec=WARN_THROTTLE_S)
+
+    def _take(self, joint_states=(), motor_states=()):
+        """Feed serialized messages to the core as one block; publish what it assesses."""
+        now = self._now_ns()
+        blocks = {}
+        for topic, data in (('joint_states', joint_states), ('motor_states', motor_states)):
+            if data:
+                blocks[topic] = Messages(self._decoders[topic].decode(data),
+                                         np.full(len(data), now, dtype=np.int64))
+        before = dict(self._monitor.rejected)
+        result = self._monitor.process(now_ns=now, assess_each=self._params.values[
+            'stability_rate_hz'] == 0, **blocks)
+        if self._monitor.rejected != before:
+            self._warn_rejected(before)
+        self._advise()
+        for k in range(len(result)):
+            self._publish(result, k, now)
+
+    def _on_batch(self, batch):
+        """Take what the lean executor drained from the input subscriptions."""
+        self._take(batch.get(self._joint_subscription, ()),
+                   batch.get(self._motor_subscription, ()) if self._motor_subscription
+                   else ())
+
+    def _on_joint_state(self, data):
+        self._take(joint_states=[data])
+
+    def _on_motor_state(self, data):
+        self._take(motor_states=[data])
+
+    def _advise(self):
+        """Say once, as a warning, when the estimation window is too short for the input."""
+        advice = self._monitor.window_advice
+        if advice is not None and not self._advised:
+            self.get_logger().warn(advice.message(self._params.values['estimation_window']))
+        self._advised = advice is not None
+
+    def _publish(self, assessments, k, now):
+        values = self._params.values
+        self._stability_pub.publish(stability_array(
+            assessments, k, self._names, values['robot_model'], self._monitor.window_advice,
+            values['estimation_window']))
+        self._scores_pub.publish(stability_scores(assessments, k))
+        self._last_publish = now
+
+    def _publish_now(self):
+        now = self._now_ns()
+        self._publish(self._monitor.assess(now), 0, now)
+
+    def _watch(self):
+        if (self._last_publish is None
+                or self._now_ns() - self._last_publish >= self._watch_period_ns):
+            self._publish_now()
+
+    def _publish_diagnostics(self):
+        values = self._params.values
+        now = self._now_ns()
+        assessments = self._monitor.assess(now)
+        statuses = joint_statuses(assessments, 0, self._names, values['robot_model'],
+                                  self._prefix, self._monitor.window_advice,
+                                  values['estimation_window'])
+        if self._modes is not None:
+            statuses = with_modal_analysis(statuses, self._modes)
+        # Accepted joint states per second since the previous input status.
+        accepted = self._monitor.accepted['joint_states']
+        rate = None
+        if self._rate_window is not None:
+            then, count = self._rate_window
+            rate = (accepted - count) / ((now - then) * 1e-9) if now > then else 0.0
+        self._rate_window = (now, accepted)
+        if rate is not None:
+            self._batches.hold_ns = round(self._hold_s(rate) * 1e9)
+        statuses.append(input_status(self._monitor, self._prefix + 'input',
+                                     values['robot_model'], values['estimation_window'], rate))
+        self._diagnostics_pub.publish(encode_diagnostic_array(now, statuses))
+
+
+main = main_for(MonitorNode)
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,141 @@
+"""ROS 2 glue shared by the nodes: parameters from specs, runtime validation, the main loop."""
+
+import math
+import sys
+
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+import rclpy
+from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
+                              ParameterImmutableException)
+from rclpy.executors import ExternalShutdownException
+
+from .lean_executor import LeanExecutor
+from ..errors import ParameterError
+from ..params import defaults_for, read_params_file, validate
+
+
+def descriptor_for(spec):
+    """Build the ParameterDescriptor of a :class:`~crb_stability.params.ParamSpec`."""
+    unit = f' [{spec.unit}]' if spec.unit else ''
+    descriptor = ParameterDescriptor(
+        name=spec.name, description=spec.description + unit,
+        additional_constraints=spec.expected(), read_only=spec.read_only,
+        # Numbers are checked by validate(), so a YAML "1000" is as good as "1000.0".
+        dynamic_typing=True)
+    finite = math.isfinite(spec.low) and math.isfinite(spec.high)
+    if spec.kind == 'float' and finite:
+        descriptor.floating_point_range = [FloatingPointRange(
+            from_value=float(spec.low), to_value=float(spec.high), step=0.0)]
+    elif spec.kind == 'int' and finite:
+        descriptor.integer_range = [IntegerRange(
+            from_value=int(spec.low), to_value=int(spec.high), step=0)]
+    return descriptor
+
+
+def declare_parameters(node, specs):
+    """
+    Declare ``specs`` on ``node`` and return the validated values.
+
+    ``joint_names`` is declared first; the defaults of the others follow it
+    (:func:`~crb_stability.params.defaults_for`: the packaged CRB 15000 values, but no
+    per-joint arrays for another robot). Values given on the command line or in
+    ``--params-file`` override the defaults. Raises
+    :class:`~crb_stability.params.ParameterError` naming the first bad or missing parameter.
+    """
+    raw = {}
+    ordered = sorted(specs, key=lambda spec: spec.name != 'joint_names')
+    defaults = {'joint_names': read_params_file(None)['joint_names']}
+    for spec in ordered:
+        try:
+            raw[spec.name] = node.declare_parameter(
+                spec.name, defaults[spec.name], descriptor_for(spec)).value
+        except (InvalidParameterTypeException, InvalidParameterValueException) as err:
+            raise ParameterError(spec.name, f'{err}; expected {spec.expected()}') from None
+        if spec.name == 'joint_names':
+            if not isinstance(raw['joint_names'], (list, tuple)):
+                validate(raw, [spec])            # raises, naming joint_names
+            defaults = defaults_for(specs, raw['joint_names'])
+    return validate(raw, specs)
+
+
+class ValidatedParameters:
+    """
+    Keeps a node's parameter values valid at runtime.
+
+    Registers an on-set callback that validates the whole candidate set (so that cross-checks
+    such as array lengths hold) and rejects an invalid change with the validator's reason; after
+    a successful change ``apply(values)`` is called with the new validated values.
+    """
+
+    def __init__(self, node, specs, values, apply, check=None):
+        self._specs = tuple(specs)
+        self._names = {spec.name for spec in self._specs}
+        self.values = values
+        self._apply = apply
+        self._check = check
+        self._pending = None
+        node.add_on_set_parameters_callback(self._on_set)
+        node.add_post_set_parameters_callback(self._on_post_set)
+
+    def _on_set(self, parameters):
+        candidate = dict(self.values)
+        for parameter in parameters:
+            if parameter.name in self._names:
+                candidate[parameter.name] = parameter.value
+        try:
+            checked = validate(candidate, self._specs)
+            if self._check is not None:
+                self._check(checked)
+        except (ParameterError, ValueError) as err:
+            return SetParametersResult(successful=False, reason=str(err))
+        self._pending = checked
+        return SetParametersResult(successful=True)
+
+    def _on_post_set(self, parameters):
+        if self._pending is not None:
+            self.values, self._pending = self._pending, None
+            self._apply(self.values)
+
+
+def run_nodes(node_factories, args=None, executor_class=LeanExecutor):
+    """
+    Create the nodes and spin them in one executor until Ctrl-C or shutdown.
+
+    ``node_factories`` are callables returning nodes (node classes). On invalid parameters one
+    error line is logged and the exit code is 1. Returns the process exit code. The executor
+    is the :class:`~crb_stability.ros.lean_executor.LeanExecutor` unless another is given.
+    """
+    rclpy.init(args=args)
+    nodes = []
+    executor = executor_class()
+    try:
+        for factory in node_factories:
+            nodes.append(factory())
+            executor.add_node(nodes[-1])
+        executor.spin()
+    except (ParameterError, ParameterImmutableException) as err:
+        rclpy.logging.get_logger(getattr(factory, 'NODE_NAME', 'crb_stability')).error(str(err))
+        return 1
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:
+        # Ctrl-C shuts the context down under a running executor, and rclpy then does not always
+        # raise ExternalShutdownException: seen here, RCLError ("context is not valid") while it
+        # builds a wait set and RuntimeError while it takes a message. Once the context is down,
+        # such an exception is the shutdown itself; before that, it is a real error.
+        if rclpy.ok():
+            raise
+    finally:
+        executor.shutdown()
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def main_for(node_class, executor_class=LeanExecutor):
+    """Return a console-script ``main()`` running ``node_class``."""
+    def main(args=None):
+        sys.exit(run_nodes([node_class], args, executor_class))
+    return main

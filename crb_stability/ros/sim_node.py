@@ -1,0 +1,196 @@
+"""
+sim_node: integrates armature voltages through the flexible-joint model, publishes joint states.
+
+Publishes (relative names, so ``--ros-args -r __ns:=/arm3`` moves them):
+
+- ``joint_states`` (sensor_msgs/JointState): link angle gamma+beta [rad], link speed [rad/s],
+  spring torque S beta [N m].
+- ``motor_states`` (sensor_msgs/JointState): motor-side angle gamma [rad], speed [rad/s], motor
+  torque T [N m].
+
+Subscribes ``motor_voltages`` (std_msgs/Float64MultiArray, one voltage per joint [V]); a fresh
+command overrides the built-in profile, which takes over again after ``command_timeout``.
+Every ``diagnostics_period`` its own status goes to ``/diagnostics`` (``sim_node: input``):
+commands received, accepted and rejected per reason, joint-limit warnings, skipped steps.
+"""
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+import numpy as np
+from rclpy.duration import Duration
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from .node_support import declare_parameters, main_for, ValidatedParameters
+from ..model import FlexibleJointArm, voltage_profile
+from ..params import default_params_path, NODE_SPECS, ROBOT_SPECS, RobotParams, SIM_SPECS
+
+WARN_THROTTLE_S = 5.0
+#: Reasons a motor_voltages command is rejected (counted per reason on /diagnostics).
+COMMAND_REJECTIONS = ('length_mismatch', 'non_finite')
+#: Most model steps integrated in one timer callback; a longer stall skips ahead instead.
+MAX_CATCH_UP_STEPS = 1000
+
+
+class SimNode(Node):
+    """Flexible-joint arm simulator; see the module docstring for its interface."""
+
+    NODE_NAME = 'sim_node'
+
+    def __init__(self, **node_options):
+        super().__init__(self.NODE_NAME, **node_options)
+        specs = ROBOT_SPECS + SIM_SPECS + NODE_SPECS
+        defaults_path = default_params_path()
+        values = declare_parameters(self, specs)
+        self._params = ValidatedParameters(self, specs, values, self._apply,
+                                           check=RobotParams.from_values)
+        self._names = list(values['joint_names'])
+        n = len(self._names)
+        self._state = np.zeros((n, 4))
+        self._command = None            # (receive time, voltages)
+        self.commands = {'received': 0, 'accepted': 0}
+        self.rejected_commands = dict.fromkeys(COMMAND_REJECTIONS, 0)
+        self.limit_violations = 0
+        self.skipped_steps = 0
+        self.published_states = 0
+        self._rng = np.random.default_rng(None if values['noise_seed'] < 0
+                                          else values['noise_seed'])
+        self._joint_pub = self.create_publisher(JointState, 'joint_states', 10)
+        self._motor_pub = self.create_publisher(JointState, 'motor_states', 10)
+        self.create_subscription(Float64MultiArray, 'motor_voltages', self._on_voltages, 10)
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._diagnostics_timer = None
+        self._timer = None
+        self._dt = None
+        self._model_time_offset = 0.0
+        self._apply(values)
+        self.get_logger().info(
+            f"simulating {n} joints of {values['robot_model']} at {values['rate_hz']:g} Hz, "
+            f"profile '{values['voltage_profile']}'; defaults from {defaults_path}")
+
+    def _apply(self, values):
+        """Take validated parameter values into effect (at start and after set_parameters)."""
+        self._robot = RobotParams.from_values(values)
+        self._arm = FlexibleJointArm(self._robot)
+        dt = 1.0 / values['rate_hz']
+        self._arm.discretize(dt)
+        if dt != self._dt:
+            # Model time is locked to the node clock: step k holds at origin + k dt.
+            if self._dt is not None:
+                self._model_time_offset += self._steps * self._dt
+            self._dt = dt
+            self._origin = self.get_clock().now()
+            self._steps = 0
+            if self._timer is not None:
+                self.destroy_timer(self._timer)
+            self._timer = self.create_timer(dt, self._tick)
+        if self._diagnostics_timer is not None:
+            self.destroy_timer(self._diagnostics_timer)
+        self._diagnostics_timer = self.create_timer(values['diagnostics_period'],
+                                                    self._publish_diagnostics)
+
+    def _on_voltages(self, msg):
+        self.commands['received'] += 1
+        data = np.asarray(msg.data, dtype=float)
+        n = self._robot.n_joints
+        reason = ('length_mismatch' if data.shape != (n,) else
+                  'non_finite' if not np.all(np.isfinite(data)) else None)
+        if reason is not None:
+            self.rejected_commands[reason] += 1
+            self.get_logger().warn(
+                f'rejected motor_voltages command ({reason}, {self.rejected_commands[reason]} so '
+                f'far): expected {n} finite values [V], got {data.size} '
+                f'({data.tolist()[:n + 1]})', throttle_duration_sec=WARN_THROTTLE_S)
+            return
+        self.commands['accepted'] += 1
+        vmax = self._robot.armature_voltage_max
+        self._command = (self.get_clock().now(), np.clip(data, -vmax, vmax))
+
+    def _voltage(self, now, model_time):
+        values = self._params.values
+        if self._command is not None:
+            received, voltages = self._command
+            if now - received <= Duration(seconds=values['command_timeout']):
+                return voltages
+            self._command = None
+        return voltage_profile(
+            values['voltage_profile'], model_time, values['voltage_amplitude'],
+            self._robot.armature_voltage_max, values['voltage_frequency'],
+            values['chirp_end_frequency'], values['chirp_duration'], values['step_time'])
+
+    def _tick(self):
+        now = self.get_clock().now()
+        if now < self._origin:          # the clock went back (e.g. a sim-time restart)
+            self._origin, self._steps = now, 0
+        due = int((now - self._origin).nanoseconds // round(self._dt * 1e9))
+        behind = due - self._steps
+        if behind <= 0:
+            return
+        if behind > MAX_CATCH_UP_STEPS:
+            self.skipped_steps += behind - 1
+            self.get_logger().warn(f'stalled for {behind} steps; skipping ahead',
+                                   throttle_duration_sec=WARN_THROTTLE_S)
+            self._steps = due - 1
+            behind = 1
+        # Every step due is published, stamped when it holds: a late tick catches up with a
+        # burst of the states it owes, none is dropped.
+        for _ in range(behind):
+            voltage = self._voltage(now, self._model_time_offset + self._steps * self._dt)
+            self._state = self._arm.step(self._state, voltage, self._dt)
+            self._steps += 1
+            stamp = self._origin + Duration(nanoseconds=round(self._steps * self._dt * 1e9))
+            self._publish(stamp, voltage)
+            self.published_states += 1
+
+    def _publish(self, stamp, voltage):
+        out = self._arm.outputs(self._state, voltage)
+        robot = self._robot
+        outside = ((out.link_position < robot.position_lower_limit)
+                   | (out.link_position > robot.position_upper_limit))
+        if outside.any():
+            self.limit_violations += 1
+            self.get_logger().warn(
+                'link position outside the joint limits for '
+                + ', '.join(np.asarray(self._names)[outside])
+                + ' (the model has no end stops)', throttle_duration_sec=WARN_THROTTLE_S)
+        noise_std = self._params.values['sensor_noise_std']
+        n = robot.n_joints
+        if noise_std > 0.0:
+            noise = self._rng.normal(0.0, noise_std, size=(4, n))
+        else:
+            noise = np.zeros((4, n))
+        stamp_msg = stamp.to_msg()
+        self._motor_pub.publish(self._message(stamp_msg, out.motor_position + noise[2],
+                                              out.motor_velocity + noise[3], out.motor_torque))
+        self._joint_pub.publish(self._message(stamp_msg, out.link_position + noise[0],
+                                              out.link_velocity + noise[1], out.spring_torque))
+
+    def _message(self, stamp_msg, position, velocity, effort):
+        msg = JointState(name=self._names, position=position.tolist(),
+                         velocity=velocity.tolist(), effort=effort.tolist())
+        msg.header.stamp = stamp_msg
+        return msg
+
+    def _publish_diagnostics(self):
+        """Publish the node's own status: commands received, rejected by reason, stalls."""
+        rejected = sum(self.rejected_commands.values())
+        status = DiagnosticStatus(
+            name=self.get_fully_qualified_name().lstrip('/') + ': input',
+            hardware_id=self._robot.robot_model,
+            level=DiagnosticStatus.WARN if rejected else DiagnosticStatus.OK,
+            message=f'{rejected} motor_voltages commands rejected' if rejected
+            else 'all commands valid')
+        counts = {f'{k}_commands': v for k, v in self.commands.items()}
+        counts.update({f'rejected_{k}': v for k, v in self.rejected_commands.items()})
+        counts.update(limit_violations=self.limit_violations, skipped_steps=self.skipped_steps,
+                      model_steps=self._steps, published_states=self.published_states)
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in counts.items()]
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self._diagnostics_pub.publish(array)
+
+
+main = main_for(SimNode)
+
+if __name__ == '__main__':
+    main()
