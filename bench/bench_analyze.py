@@ -108,8 +108,8 @@ def _node_cpu_per_message(path, count):
 
 def _peak_rss_mb(path):
     """Peak RSS [MB] of a separate process analysing ``path``."""
-    code = ('import resource, sys, tempfile; from crb_stability.analyze import main; '
-            'main([sys.argv[1], "--out", tempfile.mkdtemp()]); '
+    code = ('import resource, sys, tempfile; from crb_stability.analyze.cli import main; '
+            'assert main([sys.argv[1], "--out", tempfile.mkdtemp()]) == 0; '
             'print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)')
     out = subprocess.run([sys.executable, '-c', code, str(path)], capture_output=True,
                          text=True, check=True).stdout.split()
@@ -135,20 +135,24 @@ def main(argv=None):
     short = directory / 'short_mcap'
     write_stream(short, 'mcap', Stream(defaults, RATE_HZ, 60.0), names)
     rows = []
-    for storage, path in paths.items():
-        for source in ('dual_encoder', 'torque_sensor'):
-            values = _values(deflection_source=source)
-            out = directory / f'out_{storage}_{source}'
-            out.mkdir()
-            analysis, timeline, assessments = _analysis(path, values, out)
-            read, count = _read_only(path)
-            messages = count if source == 'dual_encoder' else count // 2
-            rows.append((storage, source, messages, assessments, analysis, seconds / analysis,
-                         timeline, seconds / (analysis + timeline), read / count * 1e6,
-                         seconds / (read * messages / count)))
+    cases = [(storage, source, True) for storage in paths
+             for source in ('dual_encoder', 'torque_sensor')] + [('mcap', 'dual_encoder', False)]
+    for storage, source, vibration in cases:
+        path = paths[storage]
+        values = _values(deflection_source=source, **{'vibration.enabled': vibration})
+        out = directory / f'out_{storage}_{source}_{vibration}'
+        out.mkdir()
+        analysis, timeline, assessments = _analysis(path, values, out)
+        read, count = _read_only(path)
+        messages = count if source == 'dual_encoder' else count // 2
+        rows.append((storage, source, 'on' if vibration else 'off', messages, assessments,
+                     analysis, seconds / analysis,
+                     timeline, seconds / (analysis + timeline), read / count * 1e6,
+                     seconds / (read * messages / count)))
     report('analyze', f'stability_analyze on a {args.minutes:g}-minute {RATE_HZ:g} Hz 6-joint '
            'recording (x real time)',
-           ('storage', 'deflection source', 'messages', 'assessments', 'analysis [s]',
+           ('storage', 'deflection source', 'vibration', 'messages', 'assessments',
+            'analysis [s]',
             'analysis x real time', 'timeline.png [s]', 'with timeline x real time',
             'rosbags read [us/message]', 'rosbags read alone x real time'), rows)
     values = _values()

@@ -52,7 +52,8 @@ def sim_timing(rclpy, node, rate_hz, seconds):
     return rate, percentile(jitter, 50), percentile(jitter, 99), max(jitter), shares['sim']
 
 
-def end_to_end(rclpy, node, rate_hz, seconds, consumer, n_joints=6, source='dual_encoder'):
+def end_to_end(rclpy, node, rate_hz, seconds, consumer, n_joints=6, source='dual_encoder',
+               vibration=True):
     """Return (kept fraction, latency p50, p99 [ms], sim CPU, consumer CPU, CPU per message)."""
     from diagnostic_msgs.msg import DiagnosticArray
     received = []
@@ -63,7 +64,8 @@ def end_to_end(rclpy, node, rate_hz, seconds, consumer, n_joints=6, source='dual
     subscription = node.create_subscription(DiagnosticArray, 'stability', on_array, 100)
     # The scenario's settings go on top of the (tiled) defaults.
     values = _tiled_values(n_joints) if n_joints != 6 else {}
-    values.update(rate_hz=float(rate_hz), stability_rate_hz=0.0, deflection_source=source)
+    values.update(rate_hz=float(rate_hz), stability_rate_hz=0.0, deflection_source=source,
+                  vibration={'enabled': vibration})
     path = params_file(values)
     sim = start('crb_stability.ros.sim_node', '--ros-args', '--params-file', path)
     module = 'crb_stability.ros.monitor_node' if consumer == 'monitor_node' else 'bench.relay'
@@ -87,9 +89,10 @@ def end_to_end(rclpy, node, rate_hz, seconds, consumer, n_joints=6, source='dual
             shares['sim'], shares['consumer'], per_message_us)
 
 
-def monitor_cpu(rclpy, node, rate_hz, seconds, stability_rate_hz):
+def monitor_cpu(rclpy, node, rate_hz, seconds, stability_rate_hz, vibration=True):
     """Return (monitor CPU share, sim CPU share) with sim_node at rate_hz, /stability at a rate."""
-    path = params_file({'rate_hz': float(rate_hz), 'stability_rate_hz': stability_rate_hz})
+    path = params_file({'rate_hz': float(rate_hz), 'stability_rate_hz': stability_rate_hz,
+                        'vibration': {'enabled': vibration}})
     sim = start('crb_stability.ros.sim_node', '--ros-args', '--params-file', path)
     monitor = start('crb_stability.ros.monitor_node', '--ros-args', '--params-file', path)
     try:
@@ -124,19 +127,22 @@ def main(argv=None):
                ('rate_hz', 'achieved [Hz]', 'error [%]', 'jitter p50 [ms]', 'jitter p99 [ms]',
                 'jitter max [ms]', 'sim CPU [core]'), rows)
         rows = []
-        for rate, consumer, joints, source in (
-                (100, 'relay', 6, '-'), (100, 'monitor_node', 6, 'dual_encoder'),
-                (1000, 'relay', 6, '-'),
-                (1000, 'monitor_node', 6, 'torque_sensor'),
-                (1000, 'monitor_node', 6, 'dual_encoder'),
-                (100, 'monitor_node', 96, 'dual_encoder')):
+        for rate, consumer, joints, source, vibration in (
+                (100, 'relay', 6, '-', True), (100, 'monitor_node', 6, 'dual_encoder', True),
+                (1000, 'relay', 6, '-', True),
+                (1000, 'monitor_node', 6, 'torque_sensor', True),
+                (1000, 'monitor_node', 6, 'dual_encoder', True),
+                (1000, 'monitor_node', 6, 'dual_encoder', False),
+                (100, 'monitor_node', 96, 'dual_encoder', True)):
             measured = end_to_end(rclpy, node, rate, args.seconds, consumer, joints,
-                                  source if source != '-' else 'dual_encoder')
-            rows.append((rate, joints, consumer, source, *measured))
-        rows.append((1000, 6, 'monitor_node, 10 Hz out', 'dual_encoder', float('nan'),
-                     float('nan'), float('nan'),
-                     *reversed(monitor_cpu(rclpy, node, 1000, args.seconds, 10.0)),
-                     float('nan')))
+                                  source if source != '-' else 'dual_encoder', vibration)
+            label = consumer if consumer == 'relay' or vibration else f'{consumer}, vibration off'
+            rows.append((rate, joints, label, source, *measured))
+        for vibration in (True, False):
+            label = f'monitor_node, 10 Hz out, vibration {"on" if vibration else "off"}'
+            rows.append((1000, 6, label, 'dual_encoder', float('nan'), float('nan'), float('nan'),
+                         *reversed(monitor_cpu(rclpy, node, 1000, args.seconds, 10.0, vibration)),
+                         float('nan')))
         report('end_to_end', 'End to end: sim_node -> consumer -> /stability (rate 0)',
                ('rate_hz', 'joints', 'consumer', 'deflection source', 'kept fraction',
                 'latency p50 [ms]',

@@ -65,7 +65,12 @@ def report(name, title, headers, rows, extra=None):
     RESULTS.mkdir(exist_ok=True)
     document = {'title': title, 'machine': machine(), 'headers': list(headers),
                 'rows': [list(r) for r in rows], **(extra or {})}
-    (RESULTS / f'{name}.json').write_text(json.dumps(document, indent=2) + '\n')
+    (RESULTS / f'{name}.json').write_text(json.dumps(document, indent=2, default=_plain) + '\n')
+
+
+def _plain(value):
+    # numpy scalars (a count from np.sum, a float64) are written as the Python number.
+    return value.item()
 
 
 def _cell(value):

@@ -76,7 +76,7 @@
     sensor_noise_std: 1.0e-5       # Gaussian noise on published positions [rad] and velocities [rad/s]; 0 = off
     noise_seed: -1                 # seed of the noise generator; -1 = fresh entropy each start
     # Built-in armature voltage profile, used while no /motor_voltages command is fresh.
-    voltage_profile: "sine"        # constant | step | sine | chirp
+    voltage_profile: "sine"        # constant | step | sine | chirp | stop_and_go
     voltage_amplitude: [6.0, 6.0, 6.0, 6.0, 6.0, 6.0]   # [V] per joint, clamped to +/-Va
     voltage_frequency: 0.5         # sine frequency, chirp start frequency [Hz]
     chirp_end_frequency: 5.0       # chirp frequency reached at chirp_duration [Hz]
@@ -103,6 +103,23 @@
     # republishing its last values) [s]; 0 disables. A robot at rest with coarse encoders can
     # trip it: set 0 for such a driver.
     frozen_timeout: 2.0
+
+    # ---- monitor_node: vibration monitoring (doc/vibration.md) -----------------------------
+    # Each joint's dominant oscillation in the deflection beta (the link acceleration with the
+    # model source): frequency, damping ratio, tip amplitude |beta| L, cause, on vibration.
+    # The paper's joints are very soft: their flexible modes (0.26-0.43 Hz without payload)
+    # lie below min_frequency; the default 0.5 Hz sine drives them, and what is seen is that
+    # forced oscillation (cause: command). [A] the band and thresholds below.
+    command_topic: "applied_voltages"   # sim_node publishes the voltage it applies (effort) [A]
+    vibration:
+      enabled: true
+      rate_hz: 1.0                 # estimates per second, on the joint states' stamps [Hz]
+      window: 10.0                 # running estimate's window; 3 cycles of min_frequency [s]
+      min_frequency: 0.5           # lowest oscillation looked for [Hz]
+      max_frequency: 20.0          # highest; joint states must come at 4 x this [Hz]
+      amplitude_warn: 0.001        # a sustained tip oscillation above 1 mm is WARN [m] [A]
+      min_cycles: 5.0              # for this many cycles (and the recent fit's length) [-]
+      command_field: "effort"      # applied_voltages carries the voltage in effort [V]
 
     # ---- monitor_node: Mamdani fuzzy inference [T6] ------------------------------------------
     # Inputs per link: tip acceleration |alpha| L [m/s^2], moment of inertia [kg m^2] (Table 5

@@ -77,6 +77,22 @@
     # pair exactly: each joint state then waits this long; lower it for them. [s]
     motor_state_max_age: 0.05
 
+    # Vibration monitoring (doc/vibration.md): each joint's dominant oscillation, on the
+    # vibration topic. The cause ("command" or "mechanical") needs the command: a JointState
+    # topic of the desired positions (sensor_msgs/JointState; a controller that publishes
+    # another type, e.g. a control_msgs controller state, needs a small relay to JointState);
+    # empty: the cause is "unknown". [A] the band below: set it to your arm's modes.
+    command_topic: ""
+    vibration:
+      enabled: true
+      rate_hz: 1.0               # estimates per second [Hz]
+      window: 10.0               # [s]; holds 3 cycles of min_frequency
+      min_frequency: 0.5         # [Hz]
+      max_frequency: 20.0        # [Hz]; joint states must come at 4 x this
+      amplitude_warn: 0.001      # tip amplitude of a sustained oscillation that is WARN [m]
+      min_cycles: 5.0            # cycles it must last [-]
+      command_field: "position"  # the command topic's field that carries the command
+
     # The paper's fuzzy design (the default) fits the CRB 15000 of Table 6 (686 m/s^2 is a
     # "medium" acceleration); on most arms every joint reads "medium". Fit a design to your
     # robot from a recording of normal operation:

@@ -175,6 +175,18 @@ class Listener:
         return self.spin_until(
             lambda: all(p.get_subscription_count() > 0 for p in publishers), timeout)
 
+    def replay(self, publishers, recorded, period_s):
+        """Publish recorded ``(topic, raw bytes)`` in order, one every ``period_s``, spinning."""
+        begin = time.monotonic()
+        for k, (topic, raw) in enumerate(recorded):
+            publishers[topic].publish(bytes(raw))
+            self.spin_until(lambda: time.monotonic() - begin >= (k + 1) * period_s, 1.0)
+
+    @staticmethod
+    def by_stamp(arrays):
+        """Return received arrays keyed by their header stamp as exact decimal seconds."""
+        return {f'{a.header.stamp.sec}.{a.header.stamp.nanosec:09d}': a for _, a in arrays}
+
     def collect(self, received, count, timeout=30.0):
         """Clear ``received`` and spin until it holds ``count`` messages (hang guard only)."""
         received.clear()

@@ -184,7 +184,8 @@ def test_report_files(recordings, tmp_path, capsys):
     printed = capsys.readouterr()
     assert printed.err == ''                                  # silent: not a terminal
     assert printed.out.splitlines() == [str(out / name) for name in (   # what it wrote
-        'stability.csv', 'summary.json', 'summary.md', 'timeline.png')]
+        'stability.csv', 'vibration.csv', 'summary.json', 'summary.md', 'timeline.png',
+        'vibration.png')]
     rows = _read_csv(out / 'stability.csv')
     assert list(rows[0]) == ['stamp', 'joint', 'grade', 'score', 'index', 'acceleration',
                              'deflection', 'moment_of_inertia']
@@ -525,11 +526,21 @@ def test_write_bag_holds_the_inputs_and_stability_as_published(recordings, stora
     out, bag = tmp_path / 'out', tmp_path / 'result'
     assert main([str(recordings[storage]), '--out', str(out), '--write-bag', str(bag)]) == 0
     rows = _read_csv(out / 'stability.csv')
+    vibration_rows = _read_csv(out / 'vibration.csv')
+    estimates = len(vibration_rows) // 6
+    assert estimates == 8                     # 1 Hz; STALE until the window holds 6 s
+    times = [float(r['time']) for r in vibration_rows[::6]]
+    assert times == pytest.approx([t - 0.01 for t in range(1, 9)])   # from the first, 0.01 s
+    levels = [r['level'] for r in vibration_rows]
+    assert set(levels[:36]) == {'stale'} and 'stale' not in levels[36:]
     store = get_typestore(Stores.ROS2_JAZZY)
     with AnyReader([bag]) as reader:
         topics = {name: info.msgcount for name, info in reader.topics.items()}
         assert topics == {'/joint_states': 800, '/motor_states': 800, '/stability': 79,
-                          '/stability_scores': 79}
+                          '/stability_scores': 79, '/vibration': estimates,
+                          '/vibration_frequencies': estimates}
+        vibration = [store.deserialize_cdr(raw, c.msgtype) for c, _, raw in reader.messages(
+            [c for c in reader.connections if c.topic == '/vibration'])]
         arrays = [store.deserialize_cdr(raw, c.msgtype) for c, _, raw in reader.messages(
             [c for c in reader.connections if c.topic == '/stability'])]
         scores = [store.deserialize_cdr(raw, c.msgtype) for c, _, raw in reader.messages(
@@ -551,6 +562,16 @@ def test_write_bag_holds_the_inputs_and_stability_as_published(recordings, stora
                 assert values['score'] == row['score'] and float(row['score']) == score.data[j]
                 assert status.level == {'high': 0, 'medium': 1, 'low': 2}[row['grade']]
         sec, nsec = rows[6 * k]['stamp'].split('.')
+        assert (array.header.stamp.sec, array.header.stamp.nanosec) == (int(sec), int(nsec))
+    for k, array in enumerate(vibration):             # /vibration: vibration.csv's estimates
+        for j, status in enumerate(array.status):
+            row = vibration_rows[6 * k + j]
+            values = {kv.key: kv.value for kv in status.values}
+            assert status.name == row['joint'] and values['cause'] == row['cause']
+            assert status.level == {'ok': 0, 'warn': 1, 'error': 2, 'stale': 3}[row['level']]
+            if row['frequency']:
+                assert values['frequency'] == row['frequency']
+        sec, nsec = vibration_rows[6 * k]['stamp'].split('.')
         assert (array.header.stamp.sec, array.header.stamp.nanosec) == (int(sec), int(nsec))
 
 
@@ -615,13 +636,16 @@ def test_messages_received_at_one_instant_are_all_used(tmp_path, monkeypatch, ca
         monkeypatch.setattr(analyze_module, 'CHUNK', chunk)
         _, monitor, summary = analyze([tmp_path / 'flat'], _values(), progress=False,
                                       write_bag=tmp_path / 'result')
-        assert monitor.accepted == {'joint_states': 300, 'motor_states': 300}, chunk
+        assert monitor.accepted == {'joint_states': 300, 'motor_states': 300,
+                                    'command_states': 0}, chunk
         assert summary['messages']['paired_exact'] == 300
         # --write-bag keeps messages of one instant in the order they were recorded.
         with AnyReader([tmp_path / 'result']) as reader:
             topic = {c.id: c.topic for c in reader.connections}
         written = _mcap_messages(next((tmp_path / 'result').glob('*.mcap')))
-        assert [topic[channel] for _, channel in written] == [m[0] for m in messages]
+        inputs = [topic[channel] for _, channel in written
+                  if topic[channel] in ('/motor_states', '/joint_states')]
+        assert inputs == [m[0] for m in messages]
     # No time passes, so no assessment: nothing to calibrate from.
     _fails(capsys, [str(tmp_path / 'flat'), '--out', str(tmp_path / 'out'), '--calibrate',
                     str(tmp_path / 'fitted.yaml')],
@@ -668,7 +692,7 @@ def test_the_written_bag_is_in_time_order_in_the_file(recordings, tmp_path):
     assert main([str(recordings['mcap']), '--out', str(tmp_path / 'out'), '--write-bag',
                  str(bag)]) == 0
     times = [time for time, _ in _mcap_messages(next(bag.glob('*.mcap')))]
-    assert len(times) == 800 + 800 + 79 + 79
+    assert len(times) == 800 + 800 + 79 + 79 + 8 + 8        # and 8 vibration estimates
     assert times == sorted(times)
 
 
@@ -897,27 +921,40 @@ def test_help_describes_every_option(capsys, monkeypatch):
     assert capsys.readouterr().out == (
         'usage: stability_analyze [-h] --out DIR [--params-file F] [-p NAME:=VALUE] '
         '[--joint-states TOPIC]\n'
-        '                         [--motor-states TOPIC] [--write-bag OUT] '
-        '[--calibrate OUT.yaml]\n'
-        '                         BAG [BAG ...]\n\n'
+        '                         [--motor-states TOPIC] [--write-bag OUT] [--calibrate '
+        'OUT.yaml]\n'
+        '                         [--identify OUT.yaml]\n'
+        '                         BAG [BAG ...]\n'
+        '\n'
         'Grade the stability of every joint in a recording (rosbag2 or ROS 1 bag) as '
-        'monitor_node would,\nand write a report.\n\n'
+        'monitor_node would,\n'
+        'and write a report.\n'
+        '\n'
         'positional arguments:\n'
-        '  BAG                   rosbag2 directory, .mcap or .db3 file, or ROS 1 .bag files\n\n'
+        '  BAG                   rosbag2 directory, .mcap or .db3 file, or ROS 1 .bag '
+        'files\n'
+        '\n'
         'options:\n'
         '  -h, --help            show this help message and exit\n'
-        '  --out DIR             folder for stability.csv, summary.json/.md, timeline.png\n'
-        '  --params-file F       ROS 2 parameters file, as monitor_node takes it (repeatable; '
-        'later files\n'
+        '  --out DIR             folder for stability.csv, vibration.csv, '
+        'summary.json/.md, timeline.png,\n'
+        '                        vibration.png\n'
+        '  --params-file F       ROS 2 parameters file, as monitor_node takes it '
+        '(repeatable; later files\n'
         '                        override earlier ones)\n'
         '  -p NAME:=VALUE        override one parameter, as ros2 run ... -p does\n'
-        '  --joint-states TOPIC  JointState topic of the link side (default: /joint_states)\n'
-        '  --motor-states TOPIC  JointState topic of the motor side, read with dual_encoder '
-        '(default:\n'
+        '  --joint-states TOPIC  JointState topic of the link side (default: '
+        '/joint_states)\n'
+        '  --motor-states TOPIC  JointState topic of the motor side, read with '
+        'dual_encoder (default:\n'
         '                        /motor_states)\n'
-        '  --write-bag OUT       also write a rosbag2 (MCAP) with the inputs and /stability\n'
+        '  --write-bag OUT       also write a rosbag2 (MCAP) with the inputs, /stability '
+        'and /vibration\n'
         '  --calibrate OUT.yaml  write a fuzzy design fitted to this recording of normal '
-        'operation\n')
+        'operation\n'
+        "  --identify OUT.yaml   write the model's joint_stiffness and joint_damping "
+        'identified from the\n'
+        "                        recording's ringdowns\n")
 
 
 def test_a_parameter_set_the_monitor_refuses_fails_before_any_output(recordings, tmp_path,

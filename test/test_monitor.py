@@ -69,7 +69,8 @@ def test_valid_stream_is_graded_from_estimates(classifier):
     assert a.grade[0].tolist() == ['medium'] * 6
     assert a.stamp_ns[0] == end - DT
     assert a.requested.dtype == bool and a.requested.tolist() == [True]
-    assert monitor.received == monitor.accepted == {'joint_states': 50, 'motor_states': 50}
+    assert monitor.received == monitor.accepted == {'joint_states': 50, 'motor_states': 50,
+                                                    'command_states': 0}
     assert sum(monitor.rejected.values()) == 0
     assert monitor.pairings == {'paired_exact': 50, 'paired_approximate': 0,
                                 'unpaired_before_motor_states': 0}
@@ -105,7 +106,7 @@ def test_malformed_messages_are_rejected_and_counted(classifier, fields, reason,
     monitor.process(motor_states=one((T0, *fields), T0), now_ns=T0)
     assert monitor.rejected == dict(dict.fromkeys(REJECTION_REASONS, 0), **{reason: count})
     assert monitor.accepted['joint_states'] == 0
-    assert monitor.received == {'joint_states': 1, 'motor_states': 1}
+    assert monitor.received == {'joint_states': 1, 'motor_states': 1, 'command_states': 0}
 
 
 def test_bytes_that_are_no_joint_state_count_as_malformed(classifier):

@@ -74,7 +74,9 @@ def test_stability_reports_every_joint_with_all_keys(start_node, listener):
 
     assert listener.spin_until(monitor_arrays, 5.0)
     names = [s.name for s in monitor_arrays()[-1].status]
-    assert names == [f'monitor_node: {j}' for j in robot.joint_names] + ['monitor_node: input']
+    assert names == ([f'monitor_node: {j}' for j in robot.joint_names]
+                     + [f'monitor_node: {j} vibration' for j in robot.joint_names]
+                     + ['monitor_node: input'])
     # Clean input from the simulator: the input status is OK.
     status = monitor_arrays()[-1].status[-1]
     assert (status.level, status.message) == (b'\x00', 'all input valid'), status.values
@@ -548,16 +550,13 @@ def test_a_recording_replayed_over_dds_grades_as_stability_analyze(
     publisher = {'/joint_states': joints, '/motor_states': motors}
     with AnyReader([bag]) as reader:
         recorded = [(c.topic, raw) for c, _, raw in reader.messages()]
-    begin = time.monotonic()
-    for k, (topic, raw) in enumerate(recorded):
-        publisher[topic].publish(bytes(raw))
-        listener.spin_until(lambda: time.monotonic() - begin >= (k + 1) * 0.01, 1.0)
+    listener.replay(publisher, recorded, 0.01)
     listener.spin_until(lambda: len(arrays) >= 500, 5.0)
     listener.spin_for(1.5)
     counts = {kv.key: kv.value for kv in _input_status(diagnostics).values}
     assert counts['received_joint_states'] == counts['received_motor_states'] == '500'
     assert counts['paired_exact'] == '500'
-    live = {f'{a.header.stamp.sec}.{a.header.stamp.nanosec:09d}': a for _, a in arrays}
+    live = listener.by_stamp(arrays)
     common = sorted(set(live) & set(offline))
     assert len(common) == 500
     # Compared where both graded: a loaded machine may delay the replay by more than

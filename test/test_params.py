@@ -199,7 +199,8 @@ LENGTH = ('a list of finite numbers, one per joint (as joint_names) [m], '
 
 @pytest.mark.parametrize('name, value, message', [
     ('payload_attached', 'yes', "got 'yes'; expected true or false"),
-    ('voltage_profile', 'square', "got 'square'; expected one of constant, step, sine, chirp"),
+    ('voltage_profile', 'square', "got 'square'; expected one of constant, step, sine, chirp, "
+                                  'stop_and_go'),
     ('robot_model', 5, 'got 5; expected a string'),
     ('joint_names', [1, 2, 3, 4, 5, 6], 'got [1, 2, 3, 4, 5, 6]; expected a non-empty list of '
      'distinct, non-empty strings'),

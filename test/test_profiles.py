@@ -47,5 +47,19 @@ def test_chirp_instantaneous_frequency_sweeps_and_repeats():
 
 
 def test_unknown_profile_raises():
-    with pytest.raises(ValueError, match="'square'; expected constant, step, sine or chirp"):
+    with pytest.raises(ValueError, match="'square'; expected constant, step, sine, chirp or "
+                                         'stop_and_go'):
         _profile('square', 0.0)
+
+
+def test_stop_and_go_moves_stops_comes_back_and_stops():
+    # Per 1 / frequency: the amplitude for a quarter, 0, minus the amplitude, 0.
+    quarters = [_profile('stop_and_go', t, frequency=0.25) for t in (0.5, 1.5, 2.5, 3.5, 4.5)]
+    np.testing.assert_array_equal(quarters[0], [1.0, -2.0, 24.0])
+    np.testing.assert_array_equal(quarters[1], [0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(quarters[2], [-1.0, 2.0, -24.0])
+    np.testing.assert_array_equal(quarters[3], [0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(quarters[4], quarters[0])
+    # The quarters switch exactly on their boundaries.
+    assert _profile('stop_and_go', 0.999999, frequency=0.25)[0] == 1.0
+    assert _profile('stop_and_go', 1.0, frequency=0.25)[0] == 0.0

@@ -7,19 +7,20 @@ import re
 from crb_stability.fuzzy import FUZZY_METHOD_SPECS, FUZZY_SPECS
 from crb_stability.monitor import PAIRINGS, REJECTION_REASONS
 from crb_stability.params import MONITOR_SPECS, NODE_SPECS, ROBOT_SPECS, SIM_SPECS
+from crb_stability.vibration import VIBRATION_SPECS
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 README = (ROOT / 'README.md').read_text(encoding='utf-8')
 #: The reference pages the README links, one per subject.
 PAGES = ('parameters', 'topics', 'input-rules', 'deployment', 'own-robot', 'analyze', 'model',
-         'fuzzy', 'api', 'performance', 'claims', 'mutation')
+         'fuzzy', 'vibration', 'api', 'performance', 'claims', 'mutation')
 DOC = {name: (ROOT / 'doc' / f'{name}.md').read_text(encoding='utf-8') for name in PAGES}
 #: The subpackages whose API doc/api.md lists.
 API = ('crb_stability', 'crb_stability.errors', 'crb_stability.params', 'crb_stability.model',
-       'crb_stability.fuzzy', 'crb_stability.monitor', 'crb_stability.serde',
-       'crb_stability.recording', 'crb_stability.analyze', 'crb_stability.design_report',
-       'crb_stability.ros')
+       'crb_stability.fuzzy', 'crb_stability.serde', 'crb_stability.vibration',
+       'crb_stability.monitor', 'crb_stability.recording', 'crb_stability.analyze',
+       'crb_stability.design_report', 'crb_stability.ros')
 
 
 def test_the_readme_is_a_front_page_with_contents():
@@ -41,7 +42,8 @@ def test_every_reference_page_is_linked_from_the_readme_and_links_back(page):
 
 def _anchor(heading):
     """Return the anchor GitHub gives a heading."""
-    text = re.sub(r'[`*]', '', heading.strip().lower())
+    text = re.sub(r'\[([^\]]*)\]\([^)]*\)', r'\1', heading.strip().lower())   # a link: its text
+    text = re.sub(r'[`*]', '', text)
     text = re.sub(r'[^\w\- ]', '', text)
     return text.replace(' ', '-')
 
@@ -64,7 +66,7 @@ def test_every_relative_link_resolves(source):
 
 
 @pytest.mark.parametrize('name', [s.name for s in ROBOT_SPECS + SIM_SPECS + MONITOR_SPECS
-                                  + NODE_SPECS + FUZZY_METHOD_SPECS])
+                                  + NODE_SPECS + FUZZY_METHOD_SPECS + VIBRATION_SPECS])
 def test_parameter_is_documented(name):
     assert f'`{name}`' in DOC['parameters']
 

@@ -4,13 +4,11 @@ What an analysis accumulates as it runs: CSV rows, per-joint statistics, the tim
 Memory is bounded by the report (a fixed number of time bins), not by the recording.
 """
 
-import csv
-import io
 import math
-import os
 
 import numpy as np
 
+from .csv_output import csv_fields, ns_text, PartialCsv
 from ..fuzzy import TERMS
 from ..monitor import array_stamp
 
@@ -22,20 +20,17 @@ CSV_COLUMNS = ('stamp', 'joint', 'grade', 'score', 'index', 'acceleration', 'def
 TIMELINE_BINS = 1200
 
 
-def _csv_fields(texts):
-    """Return each text as the csv module writes it as one field."""
-    out = []
-    for text in texts:
-        line = io.StringIO()
-        csv.writer(line).writerow([text])
-        out.append(line.getvalue().rstrip('\r\n'))
-    return out
+def track_minimum(values, stamps_ns, minimum, minimum_stamp):
+    """
+    Lower ``minimum`` (n,) in place to the least of each column of ``values`` (K, n).
 
-
-def _ns_text(stamp_ns):
-    """Return an integer-nanosecond stamp as exact decimal seconds."""
-    sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
-    return f'{sec}.{nsec:09d}'
+    ``minimum_stamp`` (n,) takes the stamp (of ``stamps_ns``, (K,)) of each new minimum.
+    """
+    row = np.argmin(values, axis=0)
+    lowest = values[row, np.arange(values.shape[1])]
+    better = lowest < minimum
+    minimum[better] = lowest[better]
+    minimum_stamp[better] = stamps_ns[row[better]]
 
 
 class Report:
@@ -44,14 +39,8 @@ class Report:
     def __init__(self, out_dir, joint_names, start_ns, end_ns, keep_values=False):
         self.names = joint_names
         n = len(joint_names)
-        self.csv_path = out_dir / 'stability.csv.partial' if out_dir else None
-        self._csv = None
-        if self.csv_path is not None:
-            self._stream = open(self.csv_path, 'w', newline='', encoding='utf-8')
-            self._csv = csv.writer(self._stream)
-            self._csv.writerow(CSV_COLUMNS)
-            # Rows are written as text for speed: names quoted the way the csv module does.
-            self._csv_names = _csv_fields(joint_names)
+        self._csv = PartialCsv(out_dir, 'stability.csv', CSV_COLUMNS) if out_dir else None
+        self._csv_names = csv_fields(joint_names)
         self.count = 0
         self.grades = {term: np.zeros(n, dtype=np.int64) for term in TERMS + ('stale',)}
         self.min_score = np.full(n, np.inf)
@@ -64,6 +53,8 @@ class Report:
                      'acceleration': np.full(shape, np.nan),
                      'deflection': np.full(shape, np.nan), 'stale': np.zeros(shape, bool)}
         self.keep_values = keep_values
+        #: the VibrationReport (set by the analysis; None without vibration monitoring)
+        self.vibration = None
         self.values = []               # (acceleration, deflection) of valid joints, calibration
 
     def add(self, a):
@@ -75,12 +66,8 @@ class Report:
         for term in TERMS:
             self.grades[term] += ((a.grade == term) & valid).sum(axis=0)
         self.grades['stale'] += (~valid).sum(axis=0)
-        score = np.where(valid, a.score, np.inf)
-        row = np.argmin(score, axis=0)
-        lowest = score[row, np.arange(score.shape[1])]
-        better = lowest < self.min_score
-        self.min_score[better] = lowest[better]
-        self.min_score_stamp[better] = a.stamp_ns[row[better]]
+        track_minimum(np.where(valid, a.score, np.inf), a.stamp_ns, self.min_score,
+                      self.min_score_stamp)
         self.max_acceleration = np.maximum(self.max_acceleration,
                                            np.where(valid, a.acceleration, -np.inf).max(axis=0))
         self.max_deflection = np.maximum(self.max_deflection,
@@ -106,10 +93,10 @@ class Report:
 
     def _write_rows(self, a):
         n = len(self.names)
-        stamps = [_ns_text(array_stamp(a, k)) for k in range(len(a)) for _ in range(n)]
+        stamps = [ns_text(array_stamp(a, k)) for k in range(len(a)) for _ in range(n)]
         numbers = [map(repr, values.ravel().tolist()) for values in (
             a.score, a.index, a.acceleration, a.deflection, a.moment_of_inertia)]
-        self._stream.write(''.join([
+        self._csv.write(''.join([
             f'{stamp},{name},{grade},{score},{index},{acc},{defl},{mi}\r\n' if valid
             else f'{stamp},{name},stale,,,,,\r\n'
             for stamp, name, valid, grade, score, index, acc, defl, mi in zip(
@@ -117,12 +104,9 @@ class Report:
                 a.grade.ravel().tolist(), *numbers)]))
 
     def close(self, keep):
+        """Keep (rename) or remove stability.csv."""
         if self._csv is not None:
-            self._stream.close()
-            if keep:
-                os.replace(self.csv_path, self.csv_path.with_suffix(''))
-            else:
-                self.csv_path.unlink(missing_ok=True)
+            self._csv.close(keep)
 
     def joints(self):
         out = {}
@@ -132,7 +116,7 @@ class Report:
             finite = math.isfinite(self.min_score[j])
             entry.update(
                 min_score=float(self.min_score[j]) if finite else None,
-                min_score_stamp=float(_ns_text(self.min_score_stamp[j])) if finite else None,
+                min_score_stamp=float(ns_text(self.min_score_stamp[j])) if finite else None,
                 max_acceleration=(float(self.max_acceleration[j])
                                   if math.isfinite(self.max_acceleration[j]) else None),
                 max_deflection=(float(self.max_deflection[j])

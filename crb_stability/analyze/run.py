@@ -15,18 +15,31 @@ import numpy as np
 from .progress import Progress
 from .report import Report
 from .schedule import Schedule
+from .vibration_report import VibrationReport
 from ..errors import AnalysisError
+from ..model import analyze_values
 from ..monitor import (input_counts, Messages, seconds_to_ns, stability_array, stability_scores,
                        StabilityMonitor, watchdog_period_ns)
 from ..recording import BagOutput, open_recording, select_connections
 from ..serde import JointStateDecoder
+from ..vibration import vibration_array, vibration_frequencies
 
 #: Messages read and processed as one block.
 CHUNK = 16384
+#: The topics read: joint states, motor states (dual encoders), commands (command_topic).
+KINDS = JOINTS, MOTORS, COMMANDS = (0, 1, 2)
+
+
+def command_topic_of(vibration):
+    """Return the recording's topic of ``command_topic`` ('' for none), absolute as recorded."""
+    if vibration is None or not vibration.command_topic:
+        return ''
+    topic = vibration.command_topic
+    return topic if topic.startswith('/') else '/' + topic
 
 
 def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_states',
-            out_dir=None, write_bag=None, keep_values=False, progress=True):
+            out_dir=None, write_bag=None, keep_values=False, progress=True, figures=True):
     """
     Run the monitor over a recording.
 
@@ -46,11 +59,14 @@ def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_stat
         Keep every valid acceleration and deflection (for calibration).
     progress : bool
         Show progress on a terminal (stderr).
+    figures : bool
+        Keep what the vibration figure needs (its spectrogram).
 
     Returns
     -------
     (Report, StabilityMonitor, dict)
-        The report, the monitor after the recording, and the summary.
+        The report (its ``vibration`` the VibrationReport, None when vibration monitoring is
+        off), the monitor after the recording, and the summary.
 
     Raises
     ------
@@ -61,21 +77,34 @@ def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_stat
     """
     monitor = StabilityMonitor.from_values(values)
     dual = values['deflection_source'] == 'dual_encoder'
+    vibration = monitor.vibration_settings
     reader = open_recording(paths)
-    report = bag = None
+    report = bag = vibration_report = None
     keep = False
     try:
         joint_connections = select_connections(reader, joint_topic)
         motor_connections = select_connections(reader, motor_topic) if dual else []
         if dual and motor_topic == joint_topic:
             raise AnalysisError('--joint-states and --motor-states name the same topic')
-        connections = joint_connections + motor_connections
-        is_motor = {id(c): c in motor_connections for c in connections}
+        command_topic = command_topic_of(vibration)
+        command_connections = ([c for c in reader.connections if c.topic == command_topic]
+                               if command_topic else [])
+        if command_connections:
+            select_connections(reader, command_topic)          # a JointState, or an error
+        connections = joint_connections + motor_connections + command_connections
+        kind_of = {id(c): JOINTS for c in joint_connections}
+        kind_of.update({id(c): MOTORS for c in motor_connections})
+        kind_of.update({id(c): COMMANDS for c in command_connections})
         total = sum(c.msgcount for c in connections)
         ros1 = reader.ros1
-        decoders = {False: JointStateDecoder(ros1), True: JointStateDecoder(ros1)}
+        decoders = [JointStateDecoder(ros1) for _ in KINDS]
         start, end = reader.start_time, reader.end_time
         report = Report(out_dir, values['joint_names'], start, end, keep_values)
+        if vibration is not None:
+            vibration_report = report.vibration = VibrationReport(
+                out_dir, values['joint_names'], start, end, vibration)
+            if figures:
+                monitor.keep_vibration_signal()
         if write_bag is not None:
             bag = BagOutput(write_bag, connections, ros1)
         schedule = Schedule(start, values['stability_rate_hz'],
@@ -83,6 +112,7 @@ def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_stat
         max_age = seconds_to_ns(values['motor_state_max_age']) if dual else 0
         meter = Progress(total) if progress else None
         names, robot = values['joint_names'], values['robot_model']
+        modes, _ = analyze_values(values)
         window_s = values['estimation_window']
         done = 0
         previous_now = start - 1
@@ -102,13 +132,14 @@ def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_stat
             if bag is not None:
                 raw_inputs = [(t, bag.inputs[c.topic], bag.input_bytes(raw))
                               for c, t, raw in read]
-            if motor_connections:
-                motor = [is_motor[id(c)] for c, _, _ in read]
-                chunk = {kind: ([m[2] for m, k in zip(read, motor) if k is kind],
-                                [m[1] for m, k in zip(read, motor) if k is kind])
-                         for kind in (False, True)}
+            if motor_connections or command_connections:
+                kinds = [kind_of[id(c)] for c, _, _ in read]
+                chunk = {kind: ([m[2] for m, k in zip(read, kinds) if k == kind],
+                                [m[1] for m, k in zip(read, kinds) if k == kind])
+                         for kind in KINDS}
             else:
-                chunk = {False: ([m[2] for m in read], [m[1] for m in read]), True: ([], [])}
+                chunk = {JOINTS: ([m[2] for m in read], [m[1] for m in read]),
+                         MOTORS: ([], []), COMMANDS: ([], [])}
             del read
             done += count
             if last_time is None:
@@ -121,18 +152,24 @@ def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_stat
             # but its messages count all the same.
             now = max(now, previous_now)
             blocks = {}
-            for motor in (False, True):
-                data, times = chunk[motor]
+            for kind in KINDS:
+                data, times = chunk[kind]
                 if data:
-                    blocks[motor] = Messages(decoders[motor].decode(data),
-                                             np.array(times, dtype=np.int64))
+                    blocks[kind] = Messages(decoders[kind].decode(data),
+                                            np.array(times, dtype=np.int64))
             # Ticks while the recording lasts; the last chunk's joint states still waiting for
             # a motor state are settled after it (and assessed with rate 0).
             ticks, watchdog = schedule.ticks(previous_now, min(now, end))
-            result = monitor.process(joint_states=blocks.get(False),
-                                     motor_states=blocks.get(True), now_ns=now,
+            result = monitor.process(joint_states=blocks.get(JOINTS),
+                                     motor_states=blocks.get(MOTORS), now_ns=now,
                                      assess_each=values['stability_rate_hz'] == 0,
-                                     assess_at=ticks)
+                                     assess_at=ticks, command_states=blocks.get(COMMANDS))
+            estimates = None
+            if monitor.vibration is not None:
+                estimates = monitor.vibration.take()
+                vibration_report.add(estimates, monitor.first_stamp_ns)
+                if figures:
+                    vibration_report.add_signal(*monitor.vibration.drain_signal())
             previous_now = now
             kept = schedule.keep(result, ticks[watchdog])
             if not kept.all():
@@ -147,6 +184,11 @@ def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_stat
                     entries.append((when, bag.stability, stability_array(
                         result, k, names, robot, monitor.window_advice, window_s)))
                     entries.append((when, bag.scores, stability_scores(result, k)))
+                for k in range(0 if estimates is None else len(estimates)):
+                    when = int(estimates.now_ns[k])
+                    entries.append((when, bag.vibration, vibration_array(
+                        estimates, k, names, robot, modes)))
+                    entries.append((when, bag.frequencies, vibration_frequencies(estimates, k)))
                 bag.write(entries)
             if meter is not None:
                 meter.update(done, final=finished)
@@ -167,9 +209,19 @@ def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_stat
             'messages_unread': max(total - done, 0),
             'joints': report.joints(),
         }
+        if vibration_report is not None:
+            vibration_report.close(True)
+            summary['vibration'] = {
+                'rate_hz': vibration.rate_hz,
+                'command_topic': command_topic if command_connections else None,
+                'restarts': monitor.vibration.signal.restarts if monitor.vibration else 0}
+            for name, entry in vibration_report.joints().items():
+                summary['joints'][name]['vibration'] = entry
         keep = True
         return report, monitor, summary
     finally:
+        if vibration_report is not None:
+            vibration_report.close(keep)
         if report is not None:
             report.close(keep)
         if bag is not None:

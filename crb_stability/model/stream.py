@@ -28,6 +28,8 @@ class Stream:
             robot.armature_voltage_max, values['voltage_frequency'],
             values['chirp_end_frequency'], values['chirp_duration'], values['step_time'])
             for t in time])
+        #: the armature voltage applied over each step [V], (steps, n)
+        self.voltages = voltages
         self.states = arm.simulate(voltages, dt)[1:]            # state k holds at (k + 1) dt
         self.outputs = arm.outputs(self.states, voltages)
         self.link_acceleration = arm.link_acceleration(self.states)

@@ -25,11 +25,14 @@ from .layouts import Layouts
 from .pairing import MotorStateHistory
 from .rows import JointStateRows, NO_ROWS
 from .rules import InputCounts
-from .settings import joint_scale, MonitorSettings, NEVER, seconds_to_ns
+from .settings import joint_scale, MonitorSettings
 from .state import assessment_instants, BlockState, PerJointState
+from .vibration_feed import VibrationFeed
 from ..errors import ParameterError
 from ..fuzzy import StabilityClassifier
-from ..params import ArmParams, DEFLECTION_SOURCES, STIFFNESS_SOURCES
+from ..model import analyze_values
+from ..params import ArmParams, DEFLECTION_SOURCES, NEVER, seconds_to_ns, STIFFNESS_SOURCES
+from ..vibration import VibrationSettings
 
 
 class StabilityMonitor:
@@ -46,6 +49,10 @@ class StabilityMonitor:
     joint_scale : tuple of 3 arrays (n,), optional
         The fuzzy system sees acceleration, moment of inertia and deflection divided by these
         (``fuzzy.<input>.joint_scale``); ones by default.
+    vibration : crb_stability.vibration.VibrationSettings, optional
+        Monitor each joint's oscillation too (:attr:`vibration`); None: not.
+    model_frequency : ndarray, shape (n,), optional
+        The model's flexible mode per joint [Hz], for the vibration monitor.
 
     Attributes
     ----------
@@ -56,7 +63,8 @@ class StabilityMonitor:
 
     """
 
-    def __init__(self, arm, classifier, settings=MonitorSettings(), joint_scale=None):
+    def __init__(self, arm, classifier, settings=MonitorSettings(), joint_scale=None,
+                 vibration=None, model_frequency=None):
         if settings.deflection_source not in DEFLECTION_SOURCES:
             raise ValueError(f'deflection_source must be one of {DEFLECTION_SOURCES}')
         n = arm.n_joints
@@ -79,12 +87,35 @@ class StabilityMonitor:
         self._pending = NO_ROWS                  # admitted joint states not used yet
         self._last_ready = NEVER
         self._nothing = no_assessments(n)
+        #: stamp of the first joint state used [ns] (None before): where a recording's time
+        #: starts
+        self.first_stamp_ns = None
+        self._vibration = VibrationFeed(vibration, arm, settings.deflection_source,
+                                        self._stale_ns, model_frequency)
 
     @classmethod
     def from_values(cls, values):
         """Build a monitor from validated parameter values (raises ParameterError)."""
+        vibration = VibrationSettings.from_values(values)
+        modes, _ = analyze_values(values) if vibration.enabled else (None, ())
         return cls(ArmParams.from_values(values), StabilityClassifier.from_params(values),
-                   MonitorSettings.from_values(values), joint_scale(values))
+                   MonitorSettings.from_values(values), joint_scale(values),
+                   vibration if vibration.enabled else None,
+                   None if modes is None else modes.natural_frequency / (2 * np.pi))
+
+    def keep_vibration_signal(self):
+        """Keep the vibration signal for ``vibration.drain_signal()`` (the analyser's figure)."""
+        self._vibration.keep_signal()
+
+    @property
+    def vibration_settings(self):
+        """Return the VibrationSettings, None when vibration monitoring is off."""
+        return self._vibration.settings
+
+    @property
+    def vibration(self):
+        """Return the VibrationMonitor, or None (disabled; ``model``: before the first use)."""
+        return self._vibration.monitor
 
     @property
     def received(self):
@@ -132,7 +163,7 @@ class StabilityMonitor:
         """Return the number of joint states waiting for their motor state."""
         return self._pending.stamp.size
 
-    def reconfigure(self, arm, classifier, joint_scale=None):
+    def reconfigure(self, arm, classifier, joint_scale=None, model_frequency=None):
         """Swap parameters that need no new estimator state (payload, fuzzy design, ...)."""
         if arm.joint_names != self.arm.joint_names:
             raise ValueError('joint_names cannot change at runtime')
@@ -145,9 +176,11 @@ class StabilityMonitor:
         self.classifier = classifier
         scale = joint_scale if joint_scale is not None else (np.ones(n),) * 3
         self._grader = Grader(arm, classifier, scale, self._stale_ns, source == 'model')
+        if hasattr(self, '_vibration'):
+            self._vibration.reconfigure(arm, model_frequency)
 
     def process(self, joint_states=None, motor_states=None, now_ns=None, assess_each=False,
-                assess_at=()):
+                assess_at=(), command_states=None):
         """
         Take blocks of messages and grade at the requested instants.
 
@@ -163,6 +196,9 @@ class StabilityMonitor:
         assess_at : sequence of int
             Also grade at these instants [ns] (increasing, at most ``now_ns``), each after the
             joint states used by then.
+        command_states : Messages, optional
+            Commands (``command_topic``), for the cause of an oscillation: kept by the
+            vibration monitor, from the ``vibration.command_field`` of each message.
 
         Returns
         -------
@@ -176,6 +212,8 @@ class StabilityMonitor:
             self._motor_states.add(motor_states)
         elif motor_states is not None:
             self.received['motor_states'] += motor_states.arrival_ns.size
+        if command_states is not None:
+            self._vibration.add_commands(self.layouts, self.counts, command_states)
         if joint_states is not None:
             block = self._admission.admit(joint_states)
             if block is not None:
@@ -238,8 +276,11 @@ class StabilityMonitor:
         first_new = len(self._estimator)
         if normal.any():
             samples = normal if not normal.all() else slice(None)
+            if self.first_stamp_ns is None:
+                self.first_stamp_ns = int(rows.stamp[np.argmax(normal)])
             first_new = self._estimator.append(rows.stamp[samples], rows.velocity[samples],
                                                rows.position[samples], rows.restart[samples])
+            self._vibration.feed(rows, beta, samples, ready)
         self._last_ready = int(ready[-1])
         block = BlockState.of(rows, beta, graded, first_new)
         instants = assessment_instants(ready, normal, assess_each, assess_at)

@@ -13,7 +13,8 @@ import numpy as np
 
 from .assessments import round_up, WindowAdvice
 from .estimation import LocalPolynomial, SampleHistory
-from .settings import NEVER, WINDOW_CAPACITY
+from .settings import WINDOW_CAPACITY
+from ..params import NEVER
 
 
 class AccelerationEstimator:

@@ -11,8 +11,8 @@ while its last valid sample, and the samples its acceleration rests on, arrived 
 import numpy as np
 
 from .assessments import Assessments
-from .settings import NEVER
 from ..fuzzy import stability_index
+from ..params import NEVER
 
 
 class Grader:

@@ -124,3 +124,33 @@ class Layouts:
                 effort[target] = group.effort[:, columns]
             present[target] = True
         return ok, batch.stamp_ns, position, velocity, effort, present, unknown, has_velocity
+
+    def scatter_field(self, messages, field):
+        """
+        Lay out one field of a block (the command's) on the configured joints.
+
+        Returns (rows ok, stamps, values (k, n), present); a message whose ``field`` has not
+        one value per name is ``length_mismatch`` (the other fields may be empty), the name
+        rules are those of :meth:`scatter`; rows not ok are counted under their reason.
+        """
+        batch = messages.batch
+        k = batch.stamp_ns.size
+        n = len(self.joint_names)
+        if batch.errors:
+            self._counts.reject('malformed', len(batch.errors))
+        ok = np.zeros(k, dtype=bool)
+        values = np.full((k, n), np.nan)
+        present = np.zeros((k, n), dtype=bool)
+        for group in batch.groups:
+            layout = self.layout(group.names)
+            data = getattr(group, field)
+            if not isinstance(layout, str) and data.shape[1] != len(group.names):
+                layout = 'length_mismatch'
+            if isinstance(layout, str):
+                self._counts.reject(layout, group.index.size)
+                continue
+            ok[group.index] = True
+            target = (group.index[:, None], layout.joints)
+            values[target] = data[:, layout.columns]
+            present[target] = True
+        return ok, batch.stamp_ns, values, present

@@ -18,8 +18,8 @@ class InputCounts:
     """Messages received and accepted per topic, rejected per reason, and the pairings."""
 
     def __init__(self):
-        self.received = {'joint_states': 0, 'motor_states': 0}
-        self.accepted = {'joint_states': 0, 'motor_states': 0}
+        self.received = {'joint_states': 0, 'motor_states': 0, 'command_states': 0}
+        self.accepted = {'joint_states': 0, 'motor_states': 0, 'command_states': 0}
         self.rejected = dict.fromkeys(REJECTION_REASONS, 0)
         self.pairings = dict.fromkeys(PAIRINGS, 0)
 

@@ -9,13 +9,15 @@ seconds. :data:`MONITOR_PARAMETERS` is every parameter monitor_node declares and
 from dataclasses import dataclass, replace
 
 from ..fuzzy import FUZZY_METHOD_SPECS, FUZZY_SPECS
-from ..params import ARM_SPECS, MODEL_ONLY_SPECS, MONITOR_SPECS, NODE_SPECS
+from ..params import ARM_SPECS, MODEL_ONLY_SPECS, MONITOR_SPECS, NODE_SPECS, seconds_to_ns
+from ..vibration import VIBRATION_SPECS
 
 #: Every parameter of the monitor (monitor_node declares them; stability_analyze takes them).
 #: The model's own parameters are optional: without them there is no modal analysis.
 MONITOR_PARAMETERS = (ARM_SPECS + tuple(replace(spec, required=False)
                                         for spec in MODEL_ONLY_SPECS)
-                      + MONITOR_SPECS + NODE_SPECS + FUZZY_SPECS + FUZZY_METHOD_SPECS)
+                      + MONITOR_SPECS + NODE_SPECS + FUZZY_SPECS + FUZZY_METHOD_SPECS
+                      + VIBRATION_SPECS)
 
 
 #: Most motor states kept for pairing (at 1 kHz with the defaults about 550 are needed).
@@ -24,15 +26,6 @@ MOTOR_HISTORY = 16384
 
 #: Samples a fit window holds at most.
 WINDOW_CAPACITY = 256
-
-
-#: "Never" on an int64 nanosecond clock, far enough from the limits that differences stay exact.
-NEVER = -(2 ** 62)
-
-
-def seconds_to_ns(seconds):
-    """Return ``seconds`` as integer nanoseconds."""
-    return int(round(seconds * 1e9))
 
 
 def watchdog_period_ns(stale_timeout):

@@ -12,7 +12,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .rows import JointStateRows
-from .settings import NEVER
+from ..params import NEVER
 
 
 class PerJointState:

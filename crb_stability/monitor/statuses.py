@@ -12,9 +12,8 @@ only ``grade`` = ``stale`` and says why in its message. No rclpy import here.
 import math
 
 from .rules import PAIRINGS, REJECTION_REASONS
-from ..serde import encode_diagnostic_array, encode_float64_multi_array
+from ..serde import encode_diagnostic_array, encode_float64_multi_array, ERROR, OK, STALE, WARN
 
-OK, WARN, ERROR, STALE = 0, 1, 2, 3
 LEVEL_OF_GRADE = {'high': OK, 'medium': WARN, 'low': ERROR}
 VALUE_KEYS = ('grade', 'score', 'index', 'acceleration', 'deflection', 'moment_of_inertia')
 #: Reasons whose count makes the input status WARN (ignored unknown names do not).
@@ -132,14 +131,17 @@ def input_status(monitor, name, hardware_id, window_s, rate_hz=None):
 
     ``(level, name, message, hardware_id, values)``: OK, or WARN once any message was rejected
     (ignored unknown names do not count), while dual-encoder joint states come and no motor
-    state has yet, or while the estimation window is too short for the input rate; values are
-    the counts of :func:`input_counts`, the joint states waiting for a motor state, the input
-    rate (when given), the newest stamp used and any window advice.
+    state has yet, while the estimation window is too short for the input rate, or while the
+    rate is too low for the vibration band; values are the counts of :func:`input_counts`, the
+    joint states waiting for a motor state, the input rate (when given), the newest stamp used,
+    any window advice and the vibration monitor's restarts (gaps).
     """
     rejected = sum(monitor.rejected[r] for r in COUNTED_REJECTIONS)
     advice = monitor.window_advice
     awaiting = monitor.awaiting_motor_states
-    level = WARN if rejected or awaiting or advice is not None else OK
+    vibration = monitor.vibration
+    too_slow = vibration.rate_note() if vibration is not None else None
+    level = WARN if rejected or awaiting or advice is not None or too_slow else OK
     if advice is not None:
         message = advice.message(window_s)
     elif awaiting:
@@ -148,6 +150,9 @@ def input_status(monitor, name, hardware_id, window_s, rate_hz=None):
         message = f'{rejected} message{"s" if rejected > 1 else ""} rejected'
     else:
         message = 'all input valid'
+    if too_slow:
+        message = too_slow if level == WARN and message == 'all input valid' else \
+            f'{message}; {too_slow}'
     values = [(key, str(count)) for key, count in input_counts(monitor)]
     values.append(('pending_joint_states', str(monitor.pending)))
     if rate_hz is not None:
@@ -157,4 +162,6 @@ def input_status(monitor, name, hardware_id, window_s, rate_hz=None):
     if advice is not None:
         values.append(('observed_rate_hz', repr(advice.observed_rate_hz)))
         values.append(('suggested_estimation_window', repr(advice.suggested_window_s)))
+    if vibration is not None:
+        values.append(('vibration_restarts', str(vibration.signal.restarts)))
     return level, name, message, hardware_id, values

@@ -16,14 +16,15 @@ from .files import default_params_path, rcl_scalar, read_params_file, read_param
 from .spec import (ARM_SPECS, DEFLECTION_SOURCES, MAGNITUDE_HIGH, MAGNITUDE_LOW, MODEL_ONLY_SPECS,
                    MODEL_SPECS, MONITOR_SPECS, NODE_SPECS, ParamSpec, ROBOT_SPECS, SIM_SPECS,
                    STIFFNESS_SOURCES, VOLTAGE_PROFILES)
+from .units import NEVER, seconds_to_ns
 from .values import defaults_for, resolve, select_joints, validate
 from ..errors import ParameterError
 
 __all__ = [
     'ARM_SPECS', 'ArmParams', 'DEFLECTION_SOURCES', 'MAGNITUDE_HIGH', 'MAGNITUDE_LOW',
-    'MODEL_ONLY_SPECS', 'MODEL_SPECS', 'MONITOR_SPECS', 'ModelParams', 'NODE_SPECS',
+    'MODEL_ONLY_SPECS', 'MODEL_SPECS', 'MONITOR_SPECS', 'ModelParams', 'NEVER', 'NODE_SPECS',
     'ParamSpec', 'ParameterError', 'ROBOT_SPECS', 'RobotParams', 'SIM_SPECS',
     'STIFFNESS_SOURCES', 'VOLTAGE_PROFILES', 'default_params_path', 'defaults_for',
     'load_robot_params', 'rcl_scalar', 'read_params_file', 'read_params_files', 'resolve',
-    'select_joints', 'validate',
+    'seconds_to_ns', 'select_joints', 'validate',
 ]

@@ -133,7 +133,7 @@ ROBOT_SPECS = MODEL_SPECS + (
 )
 
 
-VOLTAGE_PROFILES = ('constant', 'step', 'sine', 'chirp')
+VOLTAGE_PROFILES = ('constant', 'step', 'sine', 'chirp', 'stop_and_go')
 
 
 SIM_SPECS = (
@@ -147,7 +147,8 @@ SIM_SPECS = (
               choices=VOLTAGE_PROFILES),
     ParamSpec('voltage_amplitude', 'joint_array', 'V', 'Profile amplitude per joint, clamped '
               'to +/-armature_voltage_max.', low=-1e4, high=1e4),
-    ParamSpec('voltage_frequency', 'float', 'Hz', 'Sine frequency; chirp start frequency.',
+    ParamSpec('voltage_frequency', 'float', 'Hz', 'Sine frequency; chirp start frequency; '
+              'stop_and_go: one move forward, stop, back, stop per 1 / frequency.',
               low=0.0, high=1e3),
     ParamSpec('chirp_end_frequency', 'float', 'Hz', 'Chirp frequency at chirp_duration.',
               low=0.0, high=1e3),

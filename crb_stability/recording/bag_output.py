@@ -31,6 +31,10 @@ class BagOutput:
             '/stability', 'diagnostic_msgs/msg/DiagnosticArray', typestore=self.typestore)
         self.scores = self.writer.add_connection(
             '/stability_scores', 'std_msgs/msg/Float64MultiArray', typestore=self.typestore)
+        self.vibration = self.writer.add_connection(
+            '/vibration', 'diagnostic_msgs/msg/DiagnosticArray', typestore=self.typestore)
+        self.frequencies = self.writer.add_connection(
+            '/vibration_frequencies', 'std_msgs/msg/Float64MultiArray', typestore=self.typestore)
 
     def write(self, entries):
         """Write ``(time_ns, connection, bytes)`` entries in time order."""

@@ -32,10 +32,14 @@ def main(argv=None):
     parser.add_argument('--no-velocity', action='store_true',
                         help='empty velocity arrays, as a position-only driver sends')
     parser.add_argument('--no-motor-states', action='store_true')
+    parser.add_argument('--applied-voltages', action='store_true',
+                        help="also sim_node's applied_voltages (the command, for the cause of "
+                        'an oscillation)')
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     values = read_params_files([None] + args.params_file, 'sim_node', args.set)
     stream = Stream(values, args.rate_hz, args.seconds)
     write_stream(args.out, args.storage, stream, stream.robot.joint_names,
-                 velocity=not args.no_velocity, motor_states=not args.no_motor_states)
+                 velocity=not args.no_velocity, motor_states=not args.no_motor_states,
+                 applied_voltages=args.applied_voltages)
     print(args.out)
     return 0

@@ -10,13 +10,19 @@ import numpy as np
 
 from .writer import serializer, write_messages
 
-#: Receive time after the stamp [ns] of the motor and the joint state (sim_node to recorder).
-ARRIVAL_DELAY_NS = (300_000, 350_000)
+#: Receive time after the stamp [ns] of the motor state, the joint state and the applied
+#: voltage (sim_node to recorder).
+ARRIVAL_DELAY_NS = (300_000, 350_000, 380_000)
 
 
 def write_stream(path, storage, stream, names, velocity=True, motor_states=True, topics=(
-        '/joint_states', '/motor_states')):
-    """Write a :class:`Stream` as sim_node's topics would be recorded."""
+        '/joint_states', '/motor_states', '/applied_voltages'), applied_voltages=False):
+    """
+    Write a :class:`Stream` as sim_node's topics would be recorded.
+
+    ``applied_voltages``: also the voltage of each step (sim_node's ``applied_voltages``,
+    the command), received after the joint state.
+    """
     _, serialize = serializer(storage)
     joint = stream.joint_states()
     motor = stream.motor_states()
@@ -30,5 +36,8 @@ def write_stream(path, storage, stream, names, velocity=True, motor_states=True,
             yield (topics[0], stamp + ARRIVAL_DELAY_NS[1],
                    serialize(stamp, names, joint[0][k], joint[1][k] if velocity else empty,
                              joint[2][k]))
+            if applied_voltages:
+                yield (topics[2], stamp + ARRIVAL_DELAY_NS[2],
+                       serialize(stamp, names, empty, empty, stream.voltages[k]))
 
     write_messages(path, storage, messages())

@@ -31,7 +31,9 @@ from ..model import analyze_values
 from ..monitor import (input_status, joint_scale, joint_statuses, Messages, MONITOR_PARAMETERS,
                        stability_array, stability_scores, StabilityMonitor, watchdog_period_ns,
                        with_modal_analysis)
-from ..serde import encode_diagnostic_array, JointStateDecoder
+from ..params import seconds_to_ns
+from ..serde import encode_diagnostic_array, JointStateDecoder, STALE
+from ..vibration import vibration_array, vibration_frequencies, vibration_statuses
 
 WARN_THROTTLE_S = 5.0
 #: Queue depth of the input subscriptions: a batch taken every HOLD_S holds at most this many.
@@ -57,7 +59,8 @@ class MonitorNode(Node):
         self._names = tuple(values['joint_names'])
         self._prefix = self.get_fully_qualified_name().lstrip('/') + ': '
         self._monitor = None
-        self._decoders = {'joint_states': JointStateDecoder(), 'motor_states': JointStateDecoder()}
+        self._decoders = {topic: JointStateDecoder()
+                          for topic in ('joint_states', 'motor_states', 'command_states')}
         self._rate_window = None
         self._last_publish = None
         self._advised = False
@@ -66,7 +69,13 @@ class MonitorNode(Node):
         self._joint_subscription = self.create_subscription(
             JointState, 'joint_states', self._on_joint_state, self._sensor_qos, raw=True)
         self._motor_subscription = None
+        # The command (command_topic, read-only): for the cause of an oscillation.
+        self._command_subscription = None
+        self._last_vibration = None
         self._stability_pub = self.create_publisher(DiagnosticArray, 'stability', QUEUE_DEPTH)
+        self._vibration_pub = self.create_publisher(DiagnosticArray, 'vibration', QUEUE_DEPTH)
+        self._frequencies_pub = self.create_publisher(Float64MultiArray, 'vibration_frequencies',
+                                                      QUEUE_DEPTH)
         self._scores_pub = self.create_publisher(Float64MultiArray, 'stability_scores',
                                                  QUEUE_DEPTH)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
@@ -87,10 +96,12 @@ class MonitorNode(Node):
         """Take validated parameter values into effect (at start and after set_parameters)."""
         self._report_modes(values)
         monitor = StabilityMonitor.from_values(values)
-        if self._monitor is None or monitor.settings != self._monitor.settings:
+        if (self._monitor is None or monitor.settings != self._monitor.settings
+                or monitor.vibration_settings != self._monitor.vibration_settings):
             self._monitor = monitor                   # new estimator windows: start afresh
         else:
-            self._monitor.reconfigure(monitor.arm, monitor.classifier, joint_scale(values))
+            self._monitor.reconfigure(monitor.arm, monitor.classifier, joint_scale(values),
+                                      self._model_frequency())
         # motor_states only when the deflection comes from them: each message costs a wake-up.
         dual_encoder = values['deflection_source'] == 'dual_encoder'
         if dual_encoder and self._motor_subscription is None:
@@ -100,10 +111,21 @@ class MonitorNode(Node):
             unbatched(self, [self._motor_subscription])
             self.destroy_subscription(self._motor_subscription)
             self._motor_subscription = None
+        # The command only while vibration is monitored (command_topic is read-only).
+        wants_command = bool(values['command_topic']) and values['vibration.enabled']
+        if wants_command and self._command_subscription is None:
+            self._command_subscription = self.create_subscription(
+                JointState, values['command_topic'], self._on_command_state, self._sensor_qos,
+                raw=True)
+        elif not wants_command and self._command_subscription is not None:
+            unbatched(self, [self._command_subscription])
+            self.destroy_subscription(self._command_subscription)
+            self._command_subscription = None
         # With the lean executor, every waiting message is taken at each wake-up; with a rate,
         # messages coalesce for HOLD_S first (one wake-up for many), at 0 each is answered.
-        inputs = [self._joint_subscription] + ([self._motor_subscription] if dual_encoder
-                                               else [])
+        inputs = ([self._joint_subscription] + ([self._motor_subscription] if dual_encoder
+                                                else [])
+                  + ([self._command_subscription] if self._command_subscription else []))
         self._batches = batched(self, inputs, self._on_batch, self._hold_s())
         for timer in (self._rate_timer, self._watchdog, self._diagnostics_timer):
             if timer is not None:
@@ -115,6 +137,10 @@ class MonitorNode(Node):
         self._watchdog = self.create_timer(self._watch_period_ns * 1e-9, self._watch)
         self._diagnostics_timer = self.create_timer(values['diagnostics_period'],
                                                     self._publish_diagnostics)
+
+    def _model_frequency(self):
+        """Return the model's flexible mode per joint [Hz], or None without the model."""
+        return None if self._modes is None else self._modes.natural_frequency / (2 * np.pi)
 
     def _report_modes(self, values):
         """(Re)compute the modal analysis for the inertia case in force; log what changes."""
@@ -141,11 +167,12 @@ class MonitorNode(Node):
                     f'dropped or skipped input: {reason} ({count} so far)',
                     throttle_duration_sec=WARN_THROTTLE_S)
 
-    def _take(self, joint_states=(), motor_states=()):
+    def _take(self, joint_states=(), motor_states=(), command_states=()):
         """Feed serialized messages to the core as one block; publish what it assesses."""
         now = self._now_ns()
         blocks = {}
-        for topic, data in (('joint_states', joint_states), ('motor_states', motor_states)):
+        for topic, data in (('joint_states', joint_states), ('motor_states', motor_states),
+                            ('command_states', command_states)):
             if data:
                 blocks[topic] = Messages(self._decoders[topic].decode(data),
                                          np.full(len(data), now, dtype=np.int64))
@@ -157,12 +184,22 @@ class MonitorNode(Node):
         self._advise()
         for k in range(len(result)):
             self._publish(result, k, now)
+        vibration = self._monitor.vibration
+        if vibration is not None:
+            estimates = vibration.take()
+            for k in range(len(estimates)):
+                self._publish_vibration(estimates, k, now)
 
     def _on_batch(self, batch):
         """Take what the lean executor drained from the input subscriptions."""
         self._take(batch.get(self._joint_subscription, ()),
                    batch.get(self._motor_subscription, ()) if self._motor_subscription
+                   else (),
+                   batch.get(self._command_subscription, ()) if self._command_subscription
                    else ())
+
+    def _on_command_state(self, data):
+        self._take(command_states=[data])
 
     def _on_joint_state(self, data):
         self._take(joint_states=[data])
@@ -185,14 +222,32 @@ class MonitorNode(Node):
         self._scores_pub.publish(stability_scores(assessments, k))
         self._last_publish = now
 
+    def _publish_vibration(self, estimates, k, now, stale=None):
+        hardware_id = self._params.values['robot_model']
+        self._vibration_pub.publish(vibration_array(estimates, k, self._names, hardware_id,
+                                                    self._modes, stale))
+        self._frequencies_pub.publish(vibration_frequencies(estimates, k, stale))
+        self._last_vibration = now
+
+    def _stale_reasons(self, now):
+        """Return per joint why its grade is STALE at ``now`` ('' where it is not)."""
+        statuses = joint_statuses(self._monitor.assess(now), 0, self._names, '')
+        return [message if level == STALE else '' for level, _, message, _, _ in statuses]
+
     def _publish_now(self):
         now = self._now_ns()
         self._publish(self._monitor.assess(now), 0, now)
 
     def _watch(self):
-        if (self._last_publish is None
-                or self._now_ns() - self._last_publish >= self._watch_period_ns):
+        now = self._now_ns()
+        if self._last_publish is None or now - self._last_publish >= self._watch_period_ns:
             self._publish_now()
+        vibration = self._monitor.vibration
+        if vibration is not None and vibration.latest is not None:
+            # No estimate for a while (no joint state came): the last one, STALE as the grades.
+            period = max(self._watch_period_ns, seconds_to_ns(1.0 / vibration.settings.rate_hz))
+            if self._last_vibration is None or now - self._last_vibration >= period:
+                self._publish_vibration(vibration.latest, 0, now, self._stale_reasons(now))
 
     def _publish_diagnostics(self):
         values = self._params.values
@@ -203,6 +258,11 @@ class MonitorNode(Node):
                                   values['estimation_window'])
         if self._modes is not None:
             statuses = with_modal_analysis(statuses, self._modes)
+        vibration = self._monitor.vibration
+        if vibration is not None and vibration.latest is not None:
+            statuses += vibration_statuses(vibration.latest, 0, self._names,
+                                           values['robot_model'], self._prefix, ' vibration',
+                                           self._modes, self._stale_reasons(now))
         # Accepted joint states per second since the previous input status.
         accepted = self._monitor.accepted['joint_states']
         rate = None

@@ -7,6 +7,9 @@ Publishes (relative names, so ``--ros-args -r __ns:=/arm3`` moves them):
   spring torque S beta [N m].
 - ``motor_states`` (sensor_msgs/JointState): motor-side angle gamma [rad], speed [rad/s], motor
   torque T [N m].
+- ``applied_voltages`` (sensor_msgs/JointState): the armature voltage applied over the step
+  [V] in ``effort`` (position and velocity empty): the command, for the cause of an
+  oscillation (monitor_node's ``command_topic``).
 
 Subscribes ``motor_voltages`` (std_msgs/Float64MultiArray, one voltage per joint [V]); a fresh
 command overrides the built-in profile, which takes over again after ``command_timeout``.
@@ -57,6 +60,7 @@ class SimNode(Node):
                                           else values['noise_seed'])
         self._joint_pub = self.create_publisher(JointState, 'joint_states', 10)
         self._motor_pub = self.create_publisher(JointState, 'motor_states', 10)
+        self._voltage_pub = self.create_publisher(JointState, 'applied_voltages', 10)
         self.create_subscription(Float64MultiArray, 'motor_voltages', self._on_voltages, 10)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._diagnostics_timer = None
@@ -164,6 +168,9 @@ class SimNode(Node):
                                               out.motor_velocity + noise[3], out.motor_torque))
         self._joint_pub.publish(self._message(stamp_msg, out.link_position + noise[0],
                                               out.link_velocity + noise[1], out.spring_torque))
+        applied = JointState(name=self._names, effort=np.asarray(voltage, dtype=float).tolist())
+        applied.header.stamp = stamp_msg
+        self._voltage_pub.publish(applied)
 
     def _message(self, stamp_msg, position, velocity, effort):
         msg = JointState(name=self._names, position=position.tolist(),

@@ -11,6 +11,9 @@ import numpy as np
 
 from .cdr import CDR_HEADER, CdrWriter, I32_U32, stamp_parts, U32
 
+#: diagnostic_msgs/DiagnosticStatus levels.
+OK, WARN, ERROR, STALE = 0, 1, 2, 3
+
 _STRINGS = {}          # text -> its CDR string without padding (length, bytes, NUL)
 
 

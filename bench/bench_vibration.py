@@ -1,0 +1,291 @@
+"""
+Vibration monitoring against known truth: accuracy, detection, cause, cost, identification.
+
+``python -m bench.bench_vibration [--trials N]``. Measured in one run:
+
+- **ringdown**: free decays of modes 5-30 Hz (uniform), damping ratio 0.01-0.05, 20 samples
+  per cycle, noise 20 dB and 40 dB below the initial RMS; the 90th percentile of the relative
+  errors of N trials, per method: the matrix pencil alone, the pencil refined by Gauss-Newton
+  (what the monitor uses), SSI-COV, the Welch peak;
+- **running**: a mode driven by white noise, 100 cycles; frequency error (90th percentile) and
+  how often the 90 % interval holds the truth, per method;
+- **detection**, through VibrationMonitor on a 10 Hz mode at ``vibration.rate_hz`` 10: cycles
+  from the start of a growth (damping ratio -0.02) to ERROR, from the start of a sustained
+  oscillation above ``amplitude_warn`` to WARN; false alarms (WARN or ERROR) per hour per joint
+  on an hour of sensor noise only;
+- **cause**, on the simulator with the command it applied: a chirp sweeping through the 10 Hz
+  mode (right: command), a sine off the mode (command), a free ringdown (mechanical);
+- **cost**: CPU per joint per estimate with 1 kHz joint states and a 10 s window, all joints
+  oscillating;
+- **identification**: stiffness and damping identified from a simulated recording's ringdowns,
+  against the configured values.
+"""
+
+import argparse
+import sys
+import time
+
+from crb_stability.model import analyze, Stream
+from crb_stability.params import ModelParams, read_params_file
+from crb_stability.serde import ERROR, WARN
+from crb_stability.vibration import (CAUSES, dominant_peaks, ESTIMATES, fit_damped_sine, identify,
+                                     matrix_pencil, ssi_cov, ssi_cov_interval, VibrationMonitor,
+                                     VibrationSettings)
+import numpy as np
+import scipy.signal
+
+from .common import percentile, report
+
+SETTINGS = VibrationSettings(rate_hz=10.0, window=10.0, min_frequency=0.5, max_frequency=20.0,
+                             amplitude_warn=0.001, min_cycles=5.0)
+
+
+def _free_decay(rng, f, zeta, cycles, snr_db):
+    fs = 20 * f
+    t = np.arange(int(round(cycles * 20)) + 1) / fs
+    w = 2 * np.pi * f
+    x = np.exp(-zeta * w * t) * np.cos(w * np.sqrt(1 - zeta ** 2) * t + rng.uniform(0, 6.3))
+    return x + rng.normal(0, 10 ** (-snr_db / 20) / np.sqrt(2), t.size), fs
+
+
+def _methods(x, fs, f):
+    """Return {method: (frequency, damping ratio)} of one record."""
+    out = {}
+    poles = matrix_pencil(x - x.mean(), 1 / fs)
+    pole = poles[np.argmin(np.abs(np.abs(poles.imag) - 2 * np.pi * f))]
+    out['matrix pencil'] = (abs(pole) / (2 * np.pi), -pole.real / abs(pole))
+    fit = fit_damped_sine(x, 1 / fs, f * 1.02)
+    out['pencil + Gauss-Newton'] = (fit.frequency[0], fit.damping_ratio[0])
+    frequency, ratio = ssi_cov(x[None, :], fs, np.array([f * 1.02]))
+    out['SSI-COV'] = (frequency[0], ratio[0])
+    peak, _ = dominant_peaks(x[None, :], fs, 0.2 * f, 4 * f)
+    out['Welch peak'] = (peak[0], np.nan)
+    return out
+
+
+def ringdown_accuracy(trials, rng):
+    rows = []
+    cases = [(0.01, 3), (0.01, 10), (0.03, 3), (0.03, 5), (0.05, 3), (0.05, 5)]
+    for snr in (20, 40):
+        for zeta, cycles in cases:
+            errors = {}
+            for _ in range(trials):
+                f = rng.uniform(5, 30)
+                x, fs = _free_decay(rng, f, zeta, cycles, snr)
+                for method, (fe, ze) in _methods(x, fs, f).items():
+                    errors.setdefault(method, ([], []))
+                    errors[method][0].append(abs(fe - f) / f)
+                    errors[method][1].append(abs(ze - zeta) / zeta)
+            for method, (ef, ez) in errors.items():
+                rows.append([snr, zeta, cycles, method, 100 * percentile(ef, 90),
+                             100 * percentile(ez, 90) if np.isfinite(ez).any() else 'n/a'])
+    report('vibration_ringdown', 'Ringdown: 90th percentile of the relative error '
+           f'({trials} trials, modes 5-30 Hz, 20 samples per cycle)',
+           ['SNR [dB]', 'zeta', 'cycles', 'method', 'frequency error [%]',
+            'damping error [%]'], rows)
+    return rows
+
+
+def running_accuracy(trials, rng):
+    rows = []
+    for zeta in (0.01, 0.03, 0.05):
+        errors, held, welch = [], 0, []
+        for _ in range(trials):
+            f = rng.uniform(5, 30)
+            fs = 20 * f
+            r = np.exp(-zeta * 2 * np.pi * f / fs)
+            theta = 2 * np.pi * f * np.sqrt(1 - zeta ** 2) / fs
+            y = scipy.signal.lfilter([1.0], [1.0, -2 * r * np.cos(theta), r * r],
+                                     rng.normal(size=2000 + 2000))[2000:]
+            y = y / y.std() + rng.normal(0, 0.1, y.size)
+            peak, _ = dominant_peaks(y[None, :], fs, 0.2 * f, 4 * f)
+            frequency, _, half, _ = ssi_cov_interval(y[None, :], fs, peak)
+            errors.append(abs(frequency[0] - f) / f)
+            held += abs(frequency[0] - f) <= half[0]
+            welch.append(abs(peak[0] - f) / f)
+        rows.append([zeta, 100 * percentile(errors, 90), 100 * held / trials,
+                     100 * percentile(welch, 90)])
+    report('vibration_running', f'Running data: a mode driven by white noise, 100 cycles '
+           f'({trials} trials, 5-30 Hz, 20 dB)', ['zeta', 'SSI-COV frequency error p90 [%]',
+                                                  'SSI-COV 90 % interval holds [%]',
+                                                  'Welch peak frequency error p90 [%]'], rows)
+    return rows
+
+
+def _monitor_run(signal, fs, settings=SETTINGS):
+    monitor = VibrationMonitor(settings, np.ones(signal.shape[1]), 'deflection', 10 ** 9)
+    stamps = (10 ** 18 + np.round(np.arange(signal.shape[0]) / fs * 1e9)).astype(np.int64)
+    step = max(1, int(fs / 50))
+    for a in range(0, signal.shape[0], step):
+        monitor.add(stamps[a:a + step], signal[a:a + step],
+                    np.zeros(min(step, signal.shape[0] - a), dtype=bool))
+    return monitor.take(), stamps
+
+
+def detection(rng, trials=20):
+    fs, f = 500.0, 10.0
+    w = 2 * np.pi * f
+    growth, sustain = [], []
+    for _ in range(trials):
+        t = np.arange(int(20 * fs)) / fs
+        start = rng.uniform(11, 13)
+        phase = rng.uniform(0, 6.3)
+        base = 0.0002 * np.sin(w * t + phase)                       # 0.2 mm steady
+        grow = np.where(t > start, np.exp(0.02 * w * (t - start)), 1.0)
+        x = (base * grow + 1e-5 * rng.normal(size=t.size))[:, None]
+        estimates, stamps = _monitor_run(x, fs)
+        times = (estimates.stamp_ns - stamps[0]) * 1e-9
+        flagged = times[(estimates.level[:, 0] == ERROR) & (times > start)]
+        growth.append((flagged[0] - start) * f if flagged.size else np.inf)
+        on = np.where(t > start, 0.003 * np.sin(w * t + phase), 0.0)   # 3 mm from start
+        x = (on + 1e-5 * rng.normal(size=t.size))[:, None]
+        estimates, stamps = _monitor_run(x, fs)
+        times = (estimates.stamp_ns - stamps[0]) * 1e-9
+        flagged = times[(estimates.level[:, 0] == WARN) & (times > start)]
+        sustain.append((flagged[0] - start) * f if flagged.size else np.inf)
+    # An hour of sensor noise (1e-5 rad) on 6 joints at 100 Hz, and a slow motion's
+    # deflection (a 0.3 Hz sine below the band).
+    hours = 1.0
+    fs_noise = 100.0
+    t = np.arange(int(hours * 3600 * fs_noise)) / fs_noise
+    noise = 1e-5 * rng.normal(size=(t.size, 6)) + 1e-4 * np.sin(2 * np.pi * 0.3 * t)[:, None]
+    started = time.perf_counter()
+    estimates, _ = _monitor_run(noise, fs_noise)
+    seconds = time.perf_counter() - started
+    alarms = int(np.isin(estimates.level, (WARN, ERROR)).sum())
+    rows = [['growing (zeta -0.02) to ERROR', f'{percentile(growth, 50):.1f}',
+             f'{percentile(growth, 90):.1f}', f'{max(growth):.1f}'],
+            ['sustained 3 mm to WARN (min_cycles 5)', f'{percentile(sustain, 50):.1f}',
+             f'{percentile(sustain, 90):.1f}', f'{max(sustain):.1f}']]
+    report('vibration_detection', f'Detection at vibration.rate_hz 10, a 10 Hz mode, {trials} '
+           'trials: cycles from the start to the flag', ['case', 'median', 'p90', 'worst'],
+           rows, {'false alarms per hour per joint (1 h of noise, 6 joints)':
+                  alarms / (6 * hours),
+                  'estimates in that hour': len(estimates),
+                  'analysed at [x real time]': hours * 3600 / seconds})
+    return growth, sustain, alarms
+
+
+def stiff_values(**overrides):
+    values = read_params_file(None)
+    inertia = np.array(values['inertia_without_payload'])
+    values.update({'joint_stiffness': list(inertia * (2 * np.pi * 10) ** 2),
+                   'voltage_profile': 'stop_and_go', 'voltage_frequency': 0.2,
+                   'sensor_noise_std': 1e-5, 'voltage_amplitude': [6.0] * 6})
+    values.update(overrides)
+    return values
+
+
+def _simulated(values, seconds, seed, rate=500.0):
+    stream = Stream(values, rate, seconds, seed=seed)
+    settings = VibrationSettings(rate_hz=2.0, window=10.0, min_frequency=0.5,
+                                 max_frequency=20.0, amplitude_warn=0.001, min_cycles=5.0,
+                                 command_field='effort', command_topic='applied_voltages')
+    modes = analyze(stream.robot)
+    monitor = VibrationMonitor(settings, stream.robot.link_length, 'deflection', 10 ** 9,
+                               modes.natural_frequency / (2 * np.pi))
+    beta = stream.joint_states()[0] - stream.motor_states()[0]
+    step = 50
+    for a in range(0, beta.shape[0], step):
+        b = min(a + step, beta.shape[0])
+        monitor.add_commands(stream.stamps_ns[a:b], stream.voltages[a:b])
+        monitor.add(stream.stamps_ns[a:b], beta[a:b], np.zeros(b - a, dtype=bool))
+    return stream, monitor.take(), modes
+
+
+def cause(trials, rng):
+    results = {'chirp through the mode': [], 'sine off the mode': [], 'free ringdown': []}
+    false_errors = stable_estimates = 0
+    for trial in range(trials):
+        seed = int(rng.integers(1 << 30))
+        chirp = stiff_values(voltage_profile='chirp', voltage_frequency=2.0,
+                             chirp_end_frequency=18.0, chirp_duration=20.0)
+        stream, estimates, _ = _simulated(chirp, 20.0, seed)
+        # While the sweep passes the mode (0.8 Hz/s, 10 Hz at 10 s): estimates made while it
+        # is within 5 % of the 10 Hz mode, 9.4 to 10.6 s.
+        times = (estimates.stamp_ns - stream.stamps_ns[0]) * 1e-9
+        rows = (times >= 9.4) & (times <= 10.6)
+        results['chirp through the mode'] += [CAUSES[c] == 'command'
+                                              for c in estimates.cause[rows].ravel()]
+        off = stiff_values(voltage_profile='sine', voltage_frequency=rng.uniform(2.0, 5.0))
+        stream, estimates, _ = _simulated(off, 16.0, seed)
+        times = (estimates.stamp_ns - stream.stamps_ns[0]) * 1e-9
+        rows = times >= 12.0
+        results['sine off the mode'] += [CAUSES[c] == 'command'
+                                         for c in estimates.cause[rows].ravel()]
+        stream, estimates, _ = _simulated(stiff_values(), 16.0, seed)
+        # A stable arm moving and stopping: each stop's new ringdown is no growth.
+        false_errors += int((estimates.level == ERROR).sum())
+        stable_estimates += estimates.level.size
+        ring = estimates.estimate == ESTIMATES.index('ringdown')
+        results['free ringdown'] += [CAUSES[c] == 'mechanical' for c in estimates.cause[ring]]
+    rows = [[case, len(right), 100 * np.mean(right)] for case, right in results.items()]
+    report('vibration_cause', f'Cause: command or mechanical, right ({trials} simulated runs '
+           'each, 6 joints)', ['case', 'estimates', 'right [%]'], rows,
+           {'ERROR on the stable stop-and-go arm (false alarms / estimates)':
+            f'{false_errors} / {stable_estimates}'})
+    return rows
+
+
+def cost():
+    fs = 1000.0
+    t = np.arange(int(12 * fs)) / fs
+    w = 2 * np.pi * 10.0
+    x = (0.003 * np.sin(w * t)[:, None] * np.ones(6)
+         + 1e-5 * np.random.default_rng(0).normal(size=(t.size, 6)))
+    settings = VibrationSettings(rate_hz=1000.0, window=10.0, min_frequency=0.5,
+                                 max_frequency=20.0, amplitude_warn=0.001, min_cycles=5.0)
+    monitor = VibrationMonitor(settings, np.ones(6), 'deflection', 10 ** 9)
+    stamps = (10 ** 18 + np.round(t * 1e9)).astype(np.int64)
+    monitor.add(stamps[:10_500], x[:10_500], np.zeros(10_500, dtype=bool))
+    monitor.take()
+    # One estimate per joint state: each add of one sample makes one.
+    started = time.process_time()
+    for k in range(10_500, 11_500):
+        monitor.add(stamps[k:k + 1], x[k:k + 1], np.zeros(1, dtype=bool))
+    cpu = (time.process_time() - started) / 1000
+    made = len(monitor.take())
+    rows = [['per estimate, 6 joints oscillating', 1e3 * cpu * 1000 / made],
+            ['per joint per estimate', 1e3 * cpu * 1000 / made / 6]]
+    report('vibration_cost', 'CPU of an estimate: 1 kHz joint states, a 10 s window '
+           '(the grid at 166.7 Hz), 6 joints at 10 Hz', ['what', 'ms'], rows)
+    return cpu * 1000 / made / 6
+
+
+def identification():
+    values = stiff_values()
+    # Joints with a larger share of damping in Ct: the damping is then measurable (below).
+    stream, estimates, modes = _simulated(values, 60.0, 11)
+    model = ModelParams.from_values(dict(values, **{'joint_stiffness': values['joint_stiffness']}))
+    identified = identify(model, estimates, 5.0)
+    rows = []
+    for j, name in enumerate(model.joint_names):
+        true_s, true_c = model.joint_stiffness[j], model.joint_damping[j]
+        rows.append([name, identified.ringdowns[j],
+                     100 * (identified.joint_stiffness[j] - true_s) / true_s,
+                     100 * (identified.joint_damping[j] - true_c) / true_c,
+                     100 * true_c / modes.damping[j], identified.reason[j] or 'identified'])
+    report('vibration_identification', 'Identification from a 60 s simulated recording (500 '
+           'Hz, stop_and_go at 0.2 Hz, 10 Hz modes)', ['joint', 'ringdowns',
+                                                       'stiffness error [%]',
+                                                       'damping error [%]',
+                                                       'Ct share of c [%]', 'result'], rows)
+    return rows
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[1])
+    parser.add_argument('--trials', type=int, default=200)
+    args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    rng = np.random.default_rng(2026)
+    ringdown_accuracy(args.trials, rng)
+    running_accuracy(args.trials, rng)
+    detection(rng)
+    cause(max(2, args.trials // 50), rng)
+    cost()
+    identification()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

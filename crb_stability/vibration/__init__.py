@@ -1,0 +1,37 @@
+"""
+Vibration monitoring: each joint's oscillation frequency, damping, amplitude, cause and level.
+
+- :mod:`.monitor`: :class:`VibrationMonitor`, estimates of every joint at a rate on the joint
+  states' stamps, from its signal kept on a uniform grid (:mod:`.grid`);
+- the estimate (:mod:`.estimate`): a spectral stage (:mod:`.spectrum`), ringdown and trend
+  fits (:mod:`.ringdown`), SSI-COV on running data (:mod:`.subspace`), the cause
+  (:mod:`.cause`);
+- :mod:`.identification`: the model's stiffness and damping from the ringdowns;
+- :mod:`.statuses`: the estimates as diagnostic statuses, in words;
+- :mod:`.settings`: ``vibration.*`` parameters and the fixed choices behind them.
+
+How it works and what was measured: ``doc/vibration.md``. No rclpy import here.
+"""
+
+from .assessments import VibrationAssessments
+from .cause import CAUSES, coherence_at
+from .estimate import estimate_windows, ESTIMATES, Estimates, NOTES
+from .grid import UniformSignal
+from .identification import (Identified, identify, RingdownEpisodes, ringdowns,
+                             stiffness_and_damping)
+from .monitor import VibrationMonitor
+from .ringdown import DampedSine, fit_damped_sine, fit_damped_sines, matrix_pencil
+from .settings import COMMAND_FIELDS, VIBRATION_SPECS, VibrationSettings
+from .spectrum import dominant_peaks, welch
+from .statuses import message_of, vibration_array, vibration_frequencies, vibration_statuses
+from .subspace import ssi_cov, ssi_cov_interval
+
+__all__ = [
+    'CAUSES', 'COMMAND_FIELDS', 'DampedSine', 'ESTIMATES', 'Estimates', 'Identified', 'NOTES',
+    'RingdownEpisodes',
+    'UniformSignal', 'VIBRATION_SPECS', 'VibrationAssessments', 'VibrationMonitor',
+    'VibrationSettings', 'coherence_at', 'dominant_peaks', 'estimate_windows',
+    'fit_damped_sine', 'fit_damped_sines', 'identify', 'matrix_pencil', 'message_of',
+    'ringdowns', 'ssi_cov', 'ssi_cov_interval', 'stiffness_and_damping', 'vibration_array',
+    'vibration_frequencies', 'vibration_statuses', 'welch',
+]
