@@ -21,6 +21,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
 from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -61,7 +62,9 @@ class SimNode(Node):
         self._joint_pub = self.create_publisher(JointState, 'joint_states', 10)
         self._motor_pub = self.create_publisher(JointState, 'motor_states', 10)
         self._voltage_pub = self.create_publisher(JointState, 'applied_voltages', 10)
-        self.create_subscription(Float64MultiArray, 'motor_voltages', self._on_voltages, 10)
+        # Raw, converted in the callback: a Ctrl-C during rclpy's own conversion is lost (view.py).
+        self.create_subscription(Float64MultiArray, 'motor_voltages', self._on_voltages, 10,
+                                 raw=True)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._diagnostics_timer = None
         self._timer = None
@@ -93,9 +96,9 @@ class SimNode(Node):
         self._diagnostics_timer = self.create_timer(values['diagnostics_period'],
                                                     self._publish_diagnostics)
 
-    def _on_voltages(self, msg):
+    def _on_voltages(self, raw):
         self.commands['received'] += 1
-        data = np.asarray(msg.data, dtype=float)
+        data = np.asarray(deserialize_message(raw, Float64MultiArray).data, dtype=float)
         n = self._robot.n_joints
         reason = ('length_mismatch' if data.shape != (n,) else
                   'non_finite' if not np.all(np.isfinite(data)) else None)

@@ -8,6 +8,7 @@ import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 
 from .node_support import main_for
 
@@ -46,17 +47,19 @@ class StabilityView(Node):
         self._period = self.declare_parameter('period', 0.5).value
         self._latest = None
         self._shown = None
-        self.create_subscription(DiagnosticArray, 'stability', self._on_array, 10)
+        # Raw: rclpy converts a taken message to Python inside take_message, and a Ctrl-C that
+        # lands there is lost in a pybind11 error (seen at shutdown); bytes are converted here.
+        self.create_subscription(DiagnosticArray, 'stability', self._on_array, 10, raw=True)
         self.create_timer(self._period, self._show)
         self._tty = sys.stdout.isatty()
 
-    def _on_array(self, msg):
-        self._latest = msg
+    def _on_array(self, raw):
+        self._latest = raw
 
     def _show(self):
         if self._latest is None or self._latest is self._shown:
             return
-        text = format_table(self._latest)
+        text = format_table(deserialize_message(self._latest, DiagnosticArray))
         # Redraw in place on a terminal: cursor home, clear screen.
         sys.stdout.write(('\x1b[H\x1b[2J' if self._tty else '\n') + text + '\n')
         sys.stdout.flush()
