@@ -20,11 +20,12 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <!-- scikit-fuzzy has no rosdep key: install it with pip (see README). -->
+  <!-- rosbags and mcap (stability_analyze) have no rosdep key: pip, see doc/deployment.md. -->
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
+  <!-- scikit-fuzzy, the inference's test reference: no rosdep key, pip (doc/deployment.md). -->
 
   <export>
     <build_type>ament_python</build_type>

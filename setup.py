@@ -29,6 +29,7 @@ setup(
             'stability_view = crb_stability.ros.view:main',
             'stability_report = crb_stability.design_report.cli:main',
             'stability_analyze = crb_stability.analyze.cli:main',
+            'stability_fleet = crb_stability.analyze.fleet_cli:main',
         ],
     },
 )

@@ -20,6 +20,9 @@ from .common import percentile, report
 from .harness import collector, CpuMeter, isolate, params_file, start, stop
 
 WARM_UP_S = 4.0
+#: The executor each consumer runs on: its own, or rclpy's EventsExecutor (bench/events.py).
+EXECUTORS = {('relay', 'own'): 'SingleThreaded', ('monitor_node', 'own'): 'Lean',
+             ('relay', 'events'): 'Events', ('monitor_node', 'events'): 'Events'}
 
 
 def _spin(rclpy, node, seconds):
@@ -52,8 +55,16 @@ def sim_timing(rclpy, node, rate_hz, seconds):
     return rate, percentile(jitter, 50), percentile(jitter, 99), max(jitter), shares['sim']
 
 
+def _consumer(consumer, executor, *args):
+    """Start monitor_node or the relay on its own executor, or on EventsExecutor."""
+    if executor == 'events':
+        return start('bench.events', consumer, *args)
+    return start('crb_stability.ros.monitor_node' if consumer == 'monitor_node' else 'bench.relay',
+                 *args)
+
+
 def end_to_end(rclpy, node, rate_hz, seconds, consumer, n_joints=6, source='dual_encoder',
-               vibration=True):
+               vibration=True, executor='own'):
     """Return (kept fraction, latency p50, p99 [ms], sim CPU, consumer CPU, CPU per message)."""
     from diagnostic_msgs.msg import DiagnosticArray
     received = []
@@ -68,8 +79,7 @@ def end_to_end(rclpy, node, rate_hz, seconds, consumer, n_joints=6, source='dual
                   vibration={'enabled': vibration})
     path = params_file(values)
     sim = start('crb_stability.ros.sim_node', '--ros-args', '--params-file', path)
-    module = 'crb_stability.ros.monitor_node' if consumer == 'monitor_node' else 'bench.relay'
-    other = start(module, '--ros-args', '--params-file', path)
+    other = _consumer(consumer, executor, '--ros-args', '--params-file', path)
     try:
         _spin(rclpy, node, WARM_UP_S)
         cpu = CpuMeter(sim=sim, consumer=other)
@@ -89,12 +99,13 @@ def end_to_end(rclpy, node, rate_hz, seconds, consumer, n_joints=6, source='dual
             shares['sim'], shares['consumer'], per_message_us)
 
 
-def monitor_cpu(rclpy, node, rate_hz, seconds, stability_rate_hz, vibration=True):
+def monitor_cpu(rclpy, node, rate_hz, seconds, stability_rate_hz, vibration=True,
+                executor='own'):
     """Return (monitor CPU share, sim CPU share) with sim_node at rate_hz, /stability at a rate."""
     path = params_file({'rate_hz': float(rate_hz), 'stability_rate_hz': stability_rate_hz,
                         'vibration': {'enabled': vibration}})
     sim = start('crb_stability.ros.sim_node', '--ros-args', '--params-file', path)
-    monitor = start('crb_stability.ros.monitor_node', '--ros-args', '--params-file', path)
+    monitor = _consumer('monitor_node', executor, '--ros-args', '--params-file', path)
     try:
         _spin(rclpy, node, WARM_UP_S)
         cpu = CpuMeter(sim=sim, monitor=monitor)
@@ -127,24 +138,32 @@ def main(argv=None):
                ('rate_hz', 'achieved [Hz]', 'error [%]', 'jitter p50 [ms]', 'jitter p99 [ms]',
                 'jitter max [ms]', 'sim CPU [core]'), rows)
         rows = []
-        for rate, consumer, joints, source, vibration in (
-                (100, 'relay', 6, '-', True), (100, 'monitor_node', 6, 'dual_encoder', True),
-                (1000, 'relay', 6, '-', True),
-                (1000, 'monitor_node', 6, 'torque_sensor', True),
-                (1000, 'monitor_node', 6, 'dual_encoder', True),
-                (1000, 'monitor_node', 6, 'dual_encoder', False),
-                (100, 'monitor_node', 96, 'dual_encoder', True)):
+        # Each consumer on its own executor (the relay: SingleThreadedExecutor; monitor_node:
+        # LeanExecutor) and, for issue 22, on rclpy's EventsExecutor (bench/events.py).
+        for rate, consumer, joints, source, vibration, executor in (
+                (100, 'relay', 6, '-', True, 'own'), (100, 'relay', 6, '-', True, 'events'),
+                (100, 'monitor_node', 6, 'dual_encoder', True, 'own'),
+                (100, 'monitor_node', 6, 'dual_encoder', True, 'events'),
+                (1000, 'relay', 6, '-', True, 'own'), (1000, 'relay', 6, '-', True, 'events'),
+                (1000, 'monitor_node', 6, 'torque_sensor', True, 'own'),
+                (1000, 'monitor_node', 6, 'torque_sensor', True, 'events'),
+                (1000, 'monitor_node', 6, 'dual_encoder', True, 'own'),
+                (1000, 'monitor_node', 6, 'dual_encoder', True, 'events'),
+                (1000, 'monitor_node', 6, 'dual_encoder', False, 'own'),
+                (100, 'monitor_node', 96, 'dual_encoder', True, 'own')):
             measured = end_to_end(rclpy, node, rate, args.seconds, consumer, joints,
-                                  source if source != '-' else 'dual_encoder', vibration)
+                                  source if source != '-' else 'dual_encoder', vibration,
+                                  executor)
             label = consumer if consumer == 'relay' or vibration else f'{consumer}, vibration off'
-            rows.append((rate, joints, label, source, *measured))
-        for vibration in (True, False):
+            rows.append((rate, joints, label, EXECUTORS[consumer, executor], source, *measured))
+        for vibration, executor in ((True, 'own'), (True, 'events'), (False, 'own')):
             label = f'monitor_node, 10 Hz out, vibration {"on" if vibration else "off"}'
-            rows.append((1000, 6, label, 'dual_encoder', float('nan'), float('nan'), float('nan'),
-                         *reversed(monitor_cpu(rclpy, node, 1000, args.seconds, 10.0, vibration)),
-                         float('nan')))
+            rows.append((1000, 6, label, EXECUTORS['monitor_node', executor], 'dual_encoder',
+                         float('nan'), float('nan'), float('nan'),
+                         *reversed(monitor_cpu(rclpy, node, 1000, args.seconds, 10.0, vibration,
+                                               executor)), float('nan')))
         report('end_to_end', 'End to end: sim_node -> consumer -> /stability (rate 0)',
-               ('rate_hz', 'joints', 'consumer', 'deflection source', 'kept fraction',
+               ('rate_hz', 'joints', 'consumer', 'executor', 'deflection source', 'kept fraction',
                 'latency p50 [ms]',
                 'latency p99 [ms]', 'sim CPU [core]', 'consumer CPU [core]',
                 'consumer CPU per message [us]'), rows)

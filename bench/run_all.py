@@ -8,7 +8,7 @@ last, 10 minutes by default; 0 skips it.
 import argparse
 import sys
 
-from . import bench_analyze, bench_fuzzy, bench_nodes, bench_simulation, soak
+from . import bench_analyze, bench_fleet, bench_fuzzy, bench_nodes, bench_simulation, soak
 
 
 def main(argv=None):
@@ -20,6 +20,7 @@ def main(argv=None):
     bench_simulation.main()
     bench_analyze.main([])
     bench_nodes.main([])
+    bench_fleet.main([])
     if args.soak_minutes > 0:
         soak.main(['--minutes', str(args.soak_minutes)])
     return 0

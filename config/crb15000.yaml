@@ -88,8 +88,10 @@
     stability_rate_hz: 10.0        # /stability arrays per second; 0 = one per joint state [Hz]
     stale_timeout: 1.0             # no valid data for this long -> STALE [s]
     # dual_encoder: link - motor position, joint_states paired with motor_states by stamp;
-    # torque_sensor: joint_states effort / S; model: -I_arm alpha / S (eq. 10), joint_states
-    # alone [ASSUMED for a real arm: no gravity, no coupling between links, as the model].
+    # torque_sensor: joint_states effort / S (on a real arm the measured torque holds the
+    # gravity load too, so this deflection includes the sag under gravity); model: -I_arm
+    # alpha / S (eq. 10), joint_states alone [ASSUMED for a real arm: no gravity, no coupling
+    # between links, as the model].
     deflection_source: "dual_encoder"
     # Local polynomial fit of the link velocity (degree estimation_polyorder), or of the link
     # position (one degree more, second derivative) for messages without velocities [s].
@@ -174,6 +176,9 @@
       # A MATLAB Fuzzy Logic Toolbox .fis file (stability_report writes design.fis): its design
       # replaces every fuzzy.* value here but the joint scales. Empty: none.
       fis_file: ""
+      # The recording(s) a calibrated design was fitted to: stability_analyze --calibrate
+      # writes it, and reports quote it as the design's source. Empty: not a calibrated design.
+      calibrated_from: ""
       # Table 6, row by row: "<acceleration> <moment_of_inertia> <deflection> -> <stability>".
       rules: [
         "low low low -> medium", "low low medium -> medium", "low low high -> low",

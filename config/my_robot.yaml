@@ -46,6 +46,8 @@
     #                 joint torque: KUKA LBR iiwa (measured joint torque) and Franka (tau_J) are;
     #                 UR's effort is motor current [A] (not a torque: use model); the KUKA FRI
     #                 broadcaster's external torque is not the total joint torque (use model).
+    #                 The measured torque holds the gravity load too: this deflection includes
+    #                 the joint's sag under gravity, which the grades then see at rest.
     #   model         beta = -I_arm alpha / S from the estimated link acceleration (eq. 10 of
     #                 the paper): any arm, positions alone. It assumes the paper's model: no
     #                 gravity, no coupling between links; on a real arm it is the inertial

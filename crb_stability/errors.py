@@ -3,12 +3,14 @@ The package's errors, in one place: what a user gets told, and by which exceptio
 
 - :class:`ParameterError`: a parameter (from a params file, ``ros2 param set``, the command
   line or Python) is missing or invalid; its ``name`` names it.
+- :class:`ParameterFileError`: a parameters file cannot be read as rcl reads it, or names a
+  parameter no node of the package declares; the message starts with the file (and line).
 - :class:`MalformedMessage`: bytes that are not a serialized message of the expected type.
 - :class:`AnalysisError`: a recording cannot be analysed (no such file, a missing topic, no
   usable joint state, ...); ``stability_analyze`` exits with status 1.
 """
 
-__all__ = ['AnalysisError', 'MalformedMessage', 'ParameterError']
+__all__ = ['AnalysisError', 'MalformedMessage', 'ParameterError', 'ParameterFileError']
 
 
 class ParameterError(ValueError):
@@ -17,6 +19,14 @@ class ParameterError(ValueError):
     def __init__(self, name, message):
         super().__init__(f"invalid parameter '{name}': {message}")
         self.name, self.reason = name, message
+
+
+class ParameterFileError(ParameterError):
+    """A parameters file is wrong: ``FILE[:LINE]: what``; ``name`` is the file."""
+
+    def __init__(self, path, message, line=None):
+        ValueError.__init__(self, f'{path}{"" if line is None else f":{line}"}: {message}')
+        self.name, self.reason, self.line = str(path), message, line
 
 
 class MalformedMessage(ValueError):

@@ -7,6 +7,7 @@ import math
 import os
 from pathlib import Path
 import pty
+import re
 import shutil
 import subprocess
 import sys
@@ -178,7 +179,7 @@ def test_all_storages_write_the_same_report(recordings, tmp_path):
     assert all(text == texts[0] for text in texts)
 
 
-def test_report_files(recordings, tmp_path, capsys):
+def test_report_files(recordings, stream, tmp_path, capsys):
     out = tmp_path / 'report'
     assert main([str(recordings['mcap']), '--out', str(out)]) == 0
     printed = capsys.readouterr()
@@ -187,22 +188,33 @@ def test_report_files(recordings, tmp_path, capsys):
         'stability.csv', 'vibration.csv', 'summary.json', 'summary.md', 'timeline.png',
         'vibration.png')]
     rows = _read_csv(out / 'stability.csv')
-    assert list(rows[0]) == ['stamp', 'joint', 'grade', 'score', 'index', 'acceleration',
-                             'deflection', 'moment_of_inertia']
+    assert list(rows[0]) == ['stamp', 'time', 'joint', 'grade', 'score', 'index',
+                             'acceleration', 'deflection', 'moment_of_inertia']
     # Stamps are exact decimal seconds of the joint state used.
     assert all(len(row['stamp'].split('.')[1]) == 9 for row in rows)
     summary = json.loads((out / 'summary.json').read_text())
+    # time: each assessment's own instant, s since the recording's first message (receive
+    # time); at 10 Hz from the recording's start, the monitor_node's timer.
+    times = [float(r['time']) for r in rows[::6]]
+    assert times == pytest.approx([0.1 * (k + 1) for k in range(len(times))], abs=1e-9)
+    first_receive = (int(stream.stamps_ns[0]) + ARRIVAL_DELAY_NS[0]) * 1e-9
+    assert summary['first_stamp'] == pytest.approx(first_receive, abs=1e-9)
+    assert summary['time_base'].startswith("s since the recording's first message")
     assert summary['duration_s'] == pytest.approx(8.0 - 0.01, abs=1e-3)
     for name, joint in summary['joints'].items():
         assert math.isclose(joint['low'] + joint['medium'] + joint['high'] + joint['stale'], 1.0)
         graded = [r for r in rows if r['joint'] == name and r['grade'] != 'stale']
         scores = [float(r['score']) for r in graded]
         assert joint['min_score'] == min(scores)
+        lowest = next(r for r in graded if float(r['score']) == min(scores))
+        assert joint['min_score_time'] == float(lowest['time'])
+        assert joint['min_score_stamp'] == float(lowest['stamp'])
         assert joint['max_acceleration'] == max(float(r['acceleration']) for r in graded)
         assert joint['max_deflection'] == max(float(r['deflection']) for r in graded)
         assert joint['high'] == sum(r['grade'] == 'high' for r in graded) / (len(rows) / 6)
     text = (out / 'summary.md').read_text()
-    assert '| joint_6 |' in text and 'rejected_length_mismatch' in text
+    assert '| joint_6 |' in text and '| paired_exact | 800 |' in text
+    assert 'rejected_length_mismatch' not in text          # zero counters: in summary.json only
     png = (out / 'timeline.png').read_bytes()
     assert png.startswith(b'\x89PNG') and len(png) > 20000
     assert not list(out.glob('*.partial'))
@@ -292,7 +304,7 @@ def test_bad_input_is_a_clear_error_and_leaves_nothing(recordings, tmp_path, cap
     plain.mkdir()
     err = _fails(capsys, [str(plain), '--out', str(out)])
     assert err == (f'stability_analyze: {plain}: not a rosbag2 recording (a directory without '
-                   'metadata.yaml)\n')
+                   'metadata.yaml or .mcap / .db3 files)\n')
     text = tmp_path / 'notes.txt'
     text.write_text('hello')
     err = _fails(capsys, [str(recordings['mcap']), str(text), '--out', str(out)])
@@ -300,8 +312,9 @@ def test_bad_input_is_a_clear_error_and_leaves_nothing(recordings, tmp_path, cap
                    'an .mcap or .db3 file, or a ROS 1 .bag)\n')
     garbage = tmp_path / 'garbage.mcap'
     garbage.write_bytes(os.urandom(4096))
+    # Not an MCAP file at all (it has no footer either: no salvage is tried).
     _fails(capsys, [str(garbage), '--out', str(out)],
-           f'stability_analyze: {garbage}: cannot read the recording (')
+           f'stability_analyze: {garbage}: cannot read the recording (not an MCAP file')
     broken = tmp_path / 'broken.db3'
     broken.write_bytes(b'SQLite format 3\x00' + os.urandom(2000))
     _fails(capsys, [str(broken), '--out', str(out)],
@@ -313,12 +326,9 @@ def test_bad_input_is_a_clear_error_and_leaves_nothing(recordings, tmp_path, cap
            f'stability_analyze: {zeros}: cannot read the recording (ReaderError: Cannot open '
            f'database {zeros}: file is not a database)')
     _fails(capsys, [str(recordings['mcap']), str(garbage), '--out', str(out)],
-           f'stability_analyze: {recordings["mcap"]}, {garbage}: cannot read the recording (')
-    # A recording cut in the middle (a recorder killed, a copy interrupted).
-    truncated = tmp_path / 'truncated.mcap'
-    data = next(recordings['mcap'].glob('*.mcap')).read_bytes()
-    truncated.write_bytes(data[:len(data) // 2])
-    _fails(capsys, [str(truncated), '--out', str(out)], 'truncated.mcap')
+           f'stability_analyze: {garbage}: cannot read the recording (not an MCAP file')
+    _fails(capsys, [str(recordings['mcap']), str(broken), '--out', str(out)],
+           f'stability_analyze: {recordings["mcap"]}, {broken}: cannot read the recording (')
     ros1 = recordings['ros1'].read_bytes()
     cut_bag = tmp_path / 'cut.bag'
     cut_bag.write_bytes(ros1[:len(ros1) // 2])
@@ -328,7 +338,7 @@ def test_bad_input_is_a_clear_error_and_leaves_nothing(recordings, tmp_path, cap
     damaged.write_bytes(ros1[:len(ros1) // 2] + b'\x07' * 4096 + ros1[len(ros1) // 2 + 4096:])
     _fails(capsys, [str(damaged), '--out', str(out), '--write-bag', str(tmp_path / 'result')],
            f'stability_analyze: {damaged}: corrupt or truncated recording (ReaderError: ')
-    assert not out.exists() or not any(out.iterdir())
+    assert not out.exists()                         # made by the run, removed with it
     assert not list(tmp_path.glob('result*'))
     # With others: every bag read is named.
     _fails(capsys, [str(recordings['ros1']), str(damaged), '--out', str(out)],
@@ -353,7 +363,9 @@ def test_messages_a_damaged_mcap_file_loses_are_counted_and_said(recordings, tmp
     warning = (f'{1600 - read} of the 1600 messages the recording lists on the topics read '
                'could not be read (a damaged file?)')
     assert capsys.readouterr().err == f'stability_analyze: warning: {warning}\n'
-    assert f'**Warning:** {warning}.' in (out / 'summary.md').read_text(encoding='utf-8')
+    assert f'- **messages_unread**: {warning}.' in (out / 'summary.md').read_text(
+        encoding='utf-8')
+    assert summary['warnings'] == [{'code': 'messages_unread', 'message': warning, 'joints': []}]
     assert main([str(recordings['mcap']), '--out', str(out)]) == 0
     assert json.loads((out / 'summary.json').read_text())['messages_unread'] == 0
     assert capsys.readouterr().err == ''
@@ -369,8 +381,11 @@ def test_missing_topic_lists_those_there_are(recordings, tmp_path, capsys):
     writer.close()
     _fails(capsys, [str(tmp_path / 'empty'), '--out', str(out)],
            'no topic /joint_states in the recording; it has: no topics')
-    _fails(capsys, [str(recordings['sqlite3']), '--out', str(out), '--motor-states', '/x'],
-           'no topic /x')
+    err = _fails(capsys, [str(recordings['sqlite3']), '--out', str(out), '--motor-states', '/x'],
+                 'no topic /x')
+    assert err.endswith('(deflection_source: dual_encoder reads the motor states; without them '
+                        'use -p deflection_source:=torque_sensor, where effort is the joint '
+                        'torque, or model; or --motor-states TOPIC)\n')
     # Without dual encoders the motor-state topic is not needed.
     assert main([str(recordings['sqlite3']), '--out', str(out), '--motor-states', '/x', '-p',
                  'deflection_source:=torque_sensor']) == 0
@@ -530,7 +545,10 @@ def test_write_bag_holds_the_inputs_and_stability_as_published(recordings, stora
     estimates = len(vibration_rows) // 6
     assert estimates == 8                     # 1 Hz; STALE until the window holds 6 s
     times = [float(r['time']) for r in vibration_rows[::6]]
-    assert times == pytest.approx([t - 0.01 for t in range(1, 9)])   # from the first, 0.01 s
+    # On the receive clock from the first message (a motor state): each estimate falls when
+    # its joint state arrives, 0.05 ms after the motor state of the same stamp.
+    after = (ARRIVAL_DELAY_NS[1] - ARRIVAL_DELAY_NS[0]) * 1e-9
+    assert times == pytest.approx([t - 0.01 + after for t in range(1, 9)], abs=1e-9)
     levels = [r['level'] for r in vibration_rows]
     assert set(levels[:36]) == {'stale'} and 'stale' not in levels[36:]
     store = get_typestore(Stores.ROS2_JAZZY)
@@ -709,7 +727,10 @@ def test_write_bag_replaces_an_earlier_result_and_a_leftover_partial(recordings,
     assert capsys.readouterr().out.splitlines()[-1] == str(bag)
     assert sorted(p.name for p in tmp_path.iterdir()) == ['out', 'result']
     assert not (bag / 'old.txt').exists()
-    assert [p.suffix for p in bag.glob('*.*') if p.name != 'metadata.yaml'] == ['.mcap']
+    # No 'partial' in any final name: the storage file is named after the bag, as recorded.
+    assert sorted(p.name for p in bag.iterdir()) == ['metadata.yaml', 'result.mcap']
+    assert 'result.mcap' in (bag / 'metadata.yaml').read_text()
+    assert 'partial' not in (bag / 'metadata.yaml').read_text()
     with AnyReader([bag]) as reader:
         assert reader.topics['/stability'].msgcount == 79
 
@@ -722,7 +743,15 @@ def test_a_failed_analysis_leaves_no_bag_and_no_partial(tmp_path, capsys):
     _fails(capsys, [str(tmp_path / 'other'), '--out', str(tmp_path / 'out'), '--write-bag',
                     str(tmp_path / 'result'), '-p', 'deflection_source:=model'],
            'no usable joint state on /joint_states')
-    assert sorted(p.name for p in tmp_path.iterdir()) == ['other', 'out']
+    # No bag, no partial, and no --out folder: it was made by this run and stayed empty.
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['other']
+    # A folder that was there before is kept, and so is one with something in it.
+    (tmp_path / 'kept').mkdir()
+    _fails(capsys, [str(tmp_path / 'other'), '--out', str(tmp_path / 'kept'), '-p',
+                    'deflection_source:=model'], 'no usable joint state on /joint_states')
+    _fails(capsys, [str(tmp_path / 'nothing_here'), '--out', str(tmp_path / 'a' / 'b')],
+           'nothing_here')
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['kept', 'other']
 
 
 def test_a_malformed_ros1_message_is_written_to_the_bag_as_read(tmp_path):
@@ -882,16 +911,17 @@ def test_a_slow_position_only_stream_says_which_window_to_use(tmp_path, capsys):
     out = tmp_path / 'out'
     assert main([str(path), '--out', str(out), '-p', 'deflection_source:=model']) == 0
     err = capsys.readouterr().err
-    assert err.count('warning') == 1
+    assert err.count('stability_analyze: warning:') == 2
     assert ('estimation_window 0.1 s holds 1 sample(s) at the observed 5 Hz, the fit needs 5: '
             'set estimation_window to at least 0.9 s') in err
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['window_advice'].startswith('estimation_window 0.1 s holds 1 sample(s)')
     assert all(joint['stale'] == 1.0 for joint in summary['joints'].values())
+    assert [w['code'] for w in summary['warnings']] == ['window_advice', 'never_graded']
     assert main([str(path), '--out', str(out), '-p', 'deflection_source:=model', '-p',
                  'estimation_window:=0.9']) == 0
     summary = json.loads((out / 'summary.json').read_text())
-    assert summary['window_advice'] is None
+    assert summary['window_advice'] is None and summary['warnings'] == []
     assert all(joint['stale'] < 0.05 for joint in summary['joints'].values())
 
 
@@ -923,7 +953,7 @@ def test_help_describes_every_option(capsys, monkeypatch):
         '[--joint-states TOPIC]\n'
         '                         [--motor-states TOPIC] [--write-bag OUT] [--calibrate '
         'OUT.yaml]\n'
-        '                         [--identify OUT.yaml]\n'
+        '                         [--identify OUT.yaml] [--strict] [--jobs N]\n'
         '                         BAG [BAG ...]\n'
         '\n'
         'Grade the stability of every joint in a recording (rosbag2 or ROS 1 bag) as '
@@ -943,18 +973,73 @@ def test_help_describes_every_option(capsys, monkeypatch):
         '(repeatable; later files\n'
         '                        override earlier ones)\n'
         '  -p NAME:=VALUE        override one parameter, as ros2 run ... -p does\n'
-        '  --joint-states TOPIC  JointState topic of the link side (default: '
-        '/joint_states)\n'
+        '  --joint-states TOPIC  JointState topic of the link side (default: /joint_states; '
+        'with --jobs:\n'
+        "                        joint_states in each recording's namespace)\n"
         '  --motor-states TOPIC  JointState topic of the motor side, read with '
         'dual_encoder (default:\n'
-        '                        /motor_states)\n'
+        '                        /motor_states; with --jobs: beside the joint states)\n'
         '  --write-bag OUT       also write a rosbag2 (MCAP) with the inputs, /stability '
         'and /vibration\n'
         '  --calibrate OUT.yaml  write a fuzzy design fitted to this recording of normal '
         'operation\n'
         "  --identify OUT.yaml   write the model's joint_stiffness and joint_damping "
         'identified from the\n'
-        "                        recording's ringdowns\n")
+        "                        recording's ringdowns\n"
+        '  --strict              exit 1 when the analysis has any warning (the outputs are '
+        'written all the\n'
+        '                        same)\n'
+        '  --jobs N              analyse each BAG as a recording of its own, N at a time on '
+        'local\n'
+        '                        processes: DIR/<recording>/ each, and the fleet report (as '
+        'stability_fleet\n'
+        '                        --workers N)\n')
+
+
+def test_a_name_no_node_declares_is_an_error_naming_the_nearest_one(recordings, tmp_path,
+                                                                    capsys):
+    """A typo is not silently the default: the file (or -p) and the nearest known name."""
+    typo = tmp_path / 'my.yaml'
+    typo.write_text('/**:\n  ros__parameters:\n    deflection_sorce: model\n')
+    out = tmp_path / 'out'
+    err = _fails(capsys, [str(recordings['mcap']), '--out', str(out), '--params-file',
+                          str(typo)])
+    assert err == (f"stability_analyze: {typo}: unknown parameter 'deflection_sorce' (did you "
+                   "mean 'deflection_source'?)\n")
+    err = _fails(capsys, [str(recordings['mcap']), '--out', str(out), '-p',
+                          'stabilty_rate_hz:=5'])
+    assert err == ("stability_analyze: -p: unknown parameter 'stabilty_rate_hz' (did you mean "
+                   "'stability_rate_hz'?)\n")
+    # A sim_node parameter in the shared section is known (sim_node reads the same file).
+    shared = tmp_path / 'shared.yaml'
+    shared.write_text('/**:\n  ros__parameters:\n    rate_hz: 100.0\n')
+    assert main([str(recordings['mcap']), '--out', str(out), '--params-file', str(shared)]) == 0
+    # A section without ros__parameters is one error with the file and line.
+    bare = tmp_path / 'bare.yaml'
+    bare.write_text('monitor_node:\n  deflection_source: model\n')
+    err = _fails(capsys, [str(recordings['mcap']), '--out', str(tmp_path / 'out2'),
+                          '--params-file', str(bare)])
+    assert err == (f"stability_analyze: {bare}:1: section 'monitor_node' has no ros__parameters "
+                   'mapping (expected monitor_node: {ros__parameters: {name: value, ...}})\n')
+    assert not (tmp_path / 'out2').exists()
+
+
+def test_the_recording_tools_help_describes_every_option_with_its_default(capsys):
+    """Its --help: the output is OUT_BAG, every option described, the defaults shown."""
+    from crb_stability.recording.cli import main as recording_main
+    with pytest.raises(SystemExit):
+        recording_main(['--help'])
+    text = capsys.readouterr().out
+    assert text.startswith('usage: crb_stability.recording [-h] [--seconds SECONDS]')
+    assert 'OUT_BAG' in text and '(default: 60)' in text and '(default: 100)' in text
+    assert '(default: mcap)' in text
+    lines = text.split('options:', 1)[1].splitlines()
+    entries = [k for k, line in enumerate(lines) if line.startswith('  -')]
+    assert len(entries) == 9
+    for k in entries:               # a description beside the option or on the next line
+        beside = re.search(r'\S {2,}\S', lines[k].strip())
+        below = k + 1 < len(lines) and lines[k + 1].startswith(' ' * 10)
+        assert beside or below, lines[k]
 
 
 def test_a_parameter_set_the_monitor_refuses_fails_before_any_output(recordings, tmp_path,
@@ -1039,13 +1124,14 @@ def test_report_counts_grades_and_extremes_of_valid_joints_only(tmp_path):
     joints = report.joints()
     assert joints == {
         'a': {'low': 1 / 3, 'medium': 1 / 3, 'high': 0.0, 'stale': 1 / 3, 'min_score': 0.2,
-              'min_score_stamp': 1_700_000_000.2, 'max_acceleration': 3.0,
-              'max_deflection': 0.1},
+              'min_score_stamp': 1_700_000_000.2, 'min_score_time': 0.2505,
+              'max_acceleration': 3.0, 'max_deflection': 0.1},
         'b,c': {'low': 1 / 3, 'medium': 0.0, 'high': 1 / 3, 'stale': 1 / 3, 'min_score': 0.1,
-                'min_score_stamp': 1_700_000_000.6, 'max_acceleration': 4.0,
-                'max_deflection': 0.3},
+                'min_score_stamp': 1_700_000_000.6, 'min_score_time': 1.0,
+                'max_acceleration': 4.0, 'max_deflection': 0.3},
         'never': {'low': 0.0, 'medium': 0.0, 'high': 0.0, 'stale': 1.0, 'min_score': None,
-                  'min_score_stamp': None, 'max_acceleration': None, 'max_deflection': None}}
+                  'min_score_stamp': None, 'min_score_time': None, 'max_acceleration': None,
+                  'max_deflection': None}}
     assert all(type(v) in (float, type(None)) for joint in joints.values()
                for v in joint.values())
     report.close(keep=True)
@@ -1060,7 +1146,7 @@ def test_report_of_one_or_no_assessment_has_fractions_of_that_count():
     # None: every fraction 0 (not a division by zero), no extremes.
     empty = Report(None, ('a',), START, START + 10 ** 9).joints()['a']
     assert empty == {'low': 0.0, 'medium': 0.0, 'high': 0.0, 'stale': 0.0, 'min_score': None,
-                     'min_score_stamp': None, 'max_acceleration': None,
+                     'min_score_stamp': None, 'min_score_time': None, 'max_acceleration': None,
                      'max_deflection': None}
 
 
@@ -1076,10 +1162,10 @@ def test_report_csv_names_are_fields_as_the_csv_module_writes_them(tmp_path):
     with open(tmp_path / 'stability.csv', newline='', encoding='utf-8') as stream:
         text = stream.read()
     assert text.split('\r\n', 1)[1] == ''.join(
-        f'1700000000.000000000,{field},stale,,,,,\r\n' for field in (
+        f'1700000000.000000000,0.0,{field},stale,,,,,\r\n' for field in (
             'tail ', 'X', '"b,c"', '"say ""hi"""', '"line\nbreak"'))
     with open(tmp_path / 'stability.csv', newline='', encoding='utf-8') as stream:
-        assert [row[1] for row in csv.reader(stream)][1:] == list(names)
+        assert [row[2] for row in csv.reader(stream)][1:] == list(names)
 
 
 def test_report_csv_rows_are_exact(tmp_path):
@@ -1090,16 +1176,16 @@ def test_report_csv_rows_are_exact(tmp_path):
     with open(tmp_path / 'stability.csv', newline='', encoding='utf-8') as stream:
         text = stream.read()
     assert text == (
-        'stamp,joint,grade,score,index,acceleration,deflection,moment_of_inertia\r\n'
-        '1700000000.100000000,a,medium,0.5,1.0,1.0,0.1,0.75\r\n'
-        '1700000000.100000000,"b,c",stale,,,,,\r\n'
-        '1700000000.100000000,never,stale,,,,,\r\n'
-        '1700000000.200000000,a,low,0.2,0.4,3.0,0.05,0.75\r\n'
-        '1700000000.200000000,"b,c",high,0.9,1.8,2.0,0.3,0.75\r\n'
-        '1700000000.200000000,never,stale,,,,,\r\n'
-        '1700000000.600000000,a,stale,,,,,\r\n'
-        '1700000000.600000000,"b,c",low,0.1,0.2,4.0,0.01,0.75\r\n'
-        '1700000000.600000000,never,stale,,,,,\r\n')
+        'stamp,time,joint,grade,score,index,acceleration,deflection,moment_of_inertia\r\n'
+        '1700000000.100000000,0.25,a,medium,0.5,1.0,1.0,0.1,0.75\r\n'
+        '1700000000.100000000,0.25,"b,c",stale,,,,,\r\n'
+        '1700000000.100000000,0.25,never,stale,,,,,\r\n'
+        '1700000000.200000000,0.2505,a,low,0.2,0.4,3.0,0.05,0.75\r\n'
+        '1700000000.200000000,0.2505,"b,c",high,0.9,1.8,2.0,0.3,0.75\r\n'
+        '1700000000.200000000,0.2505,never,stale,,,,,\r\n'
+        '1700000000.600000000,1.0,a,stale,,,,,\r\n'
+        '1700000000.600000000,1.0,"b,c",low,0.1,0.2,4.0,0.01,0.75\r\n'
+        '1700000000.600000000,1.0,never,stale,,,,,\r\n')
 
 
 def test_a_report_not_kept_leaves_no_csv(tmp_path):
@@ -1201,40 +1287,57 @@ def test_schedule_keeps_a_watchdog_array_only_after_a_quiet_watch_period():
 def test_summary_files_are_the_summary_as_json_and_tables(tmp_path):
     from crb_stability.analyze import write_summary
     joint = {'low': 0.25, 'medium': 0.5, 'high': 0.0, 'stale': 0.25, 'min_score': 0.12345,
-             'min_score_stamp': 1_700_000_000.25, 'max_acceleration': 12345.6,
-             'max_deflection': 0.0000123456}
+             'min_score_stamp': 1_700_000_000.25, 'min_score_time': 0.5,
+             'max_acceleration': 12345.6, 'max_deflection': 0.0000123456}
     never = {'low': 0.0, 'medium': 0.0, 'high': 0.0, 'stale': 1.0, 'min_score': None,
-             'min_score_stamp': None, 'max_acceleration': None, 'max_deflection': None}
-    summary = {'bags': ['a.mcap', 'b'], 'duration_s': 12.34, 'assessments': 3,
-               'stability_rate_hz': 10.0, 'deflection_source': 'model',
-               'messages': {'received_joint_states': 5, 'rejected_malformed': 1},
+             'min_score_stamp': None, 'min_score_time': None, 'max_acceleration': None,
+             'max_deflection': None}
+    advice = {'code': 'window_advice', 'message': 'estimation_window 0.1 s is short',
+              'joints': []}
+    summary = {'version': '9.9.9', 'bags': ['a.mcap', 'b'], 'robot_model': 'Arm X',
+               'params_files': ['arm.yaml', 'fit.yaml'], 'overrides': ['stale_timeout:=2.0'],
+               'design': {'method': 'sugeno', 'and_method': 'product', 'kind': 'calibrated',
+                          'source': 'calibrated from normal.mcap'},
+               'deflection_source': 'model', 'time_base': 's since the first message',
+               'first_stamp': 1_700_000_000.0, 'last_stamp': 1_700_000_012.34,
+               'duration_s': 12.34, 'assessments': 3, 'stability_rate_hz': 10.0,
+               'messages': {'received_joint_states': 5, 'rejected_frozen': 0,
+                            'rejected_malformed': 1},
                'window_advice': 'estimation_window 0.1 s is short',
                'messages_listed': 8, 'messages_unread': 0,
-               'joints': {'j1': joint, 'j_2': never}}
+               'joints': {'j1': joint, 'j_2': never}, 'warnings': [advice]}
     json_path, md_path = write_summary(summary, tmp_path)
     assert (json_path, md_path) == (tmp_path / 'summary.json', tmp_path / 'summary.md')
     text = json_path.read_text(encoding='utf-8')
-    assert text.startswith('{\n  "bags": [\n    "a.mcap",\n') and text.endswith('}\n')
-    assert json.loads(text) == summary
-    table = ('| joint | low | medium | high | stale | min score | at stamp [s] | max acceleration '
+    assert text.startswith('{\n  "version": "9.9.9",\n  "bags": [\n    "a.mcap",\n')
+    assert text.endswith('}\n') and json.loads(text) == summary
+    head = ('# Stability analysis\n\nRecording: a.mcap, b (12.3 s, stamps 1700000000.000 to '
+            '1700000012.340 s), 3 assessments at 10 Hz, deflection from model.\n\n'
+            'Computed by crb_stability 9.9.9 for robot_model Arm X; design: calibrated from '
+            'normal.mcap (sugeno, and: product); parameters files: arm.yaml, fit.yaml; '
+            'overrides: `stale_timeout:=2.0`.\n\n')
+    warnings = ('## Warnings\n\n- **window_advice**: estimation_window 0.1 s is short.\n\n')
+    table = ('## Joints\n\nTimes in s since the first message.\n\n'
+             '| joint | low | medium | high | stale | min score | at [s] | max acceleration '
              '[m/s²] | max deflection [m] |\n'
              '|---|---|---|---|---|---|---|---|---|\n'
-             '| j1 | 25.0 % | 50.0 % | 0.0 % | 25.0 % | 0.123 | 1700000000.250 | 1.235e+04 | '
+             '| j1 | 25.0 % | 50.0 % | 0.0 % | 25.0 % | 0.123 | 0.500 | 1.235e+04 | '
              '1.235e-05 |\n'
              '| j_2 | 0.0 % | 0.0 % | 0.0 % | 100.0 % | – | – | – | – |\n'
-             '\n## Messages\n\n| count | value |\n|---|---|\n'
+             '\n## Messages\n\n| counter | messages |\n|---|---|\n'
              '| received_joint_states | 5 |\n| rejected_malformed | 1 |\n')
-    head = ('# Stability analysis\n\nRecording: a.mcap, b (12.3 s), 3 assessments at 10 Hz '
-            '(0 = per joint state), deflection from model.\n\n')
-    assert md_path.read_text(encoding='utf-8') == (
-        head + '**Warning:** estimation_window 0.1 s is short.\n\n' + table)
-    write_summary(dict(summary, window_advice=None), tmp_path)
-    assert md_path.read_text(encoding='utf-8') == head + table
-    write_summary(dict(summary, messages_unread=3), tmp_path)
-    assert md_path.read_text(encoding='utf-8') == (
-        head + '**Warning:** estimation_window 0.1 s is short.\n\n**Warning:** 3 of the 8 '
-        'messages the recording lists on the topics read could not be read (a damaged '
-        'file?).\n\n' + table)
+    md = md_path.read_text(encoding='utf-8')
+    assert md.startswith(head + warnings + '## What the grades mean\n\nUnder a design '
+                         'calibrated from a recording, the grades are relative')
+    assert 'about half the time is *high* by construction' in md and md.endswith(table)
+    assert '\n\nA low grade: look at when it happened' in md
+    # No warning: no section; the paper's design: absolute grades.
+    write_summary(dict(summary, warnings=[], design=dict(
+        summary['design'], kind='paper', source="the paper's Table 6")), tmp_path)
+    md = md_path.read_text(encoding='utf-8')
+    assert '## Warnings' not in md and md.endswith(table)
+    assert "Under the paper's Table 6 design the grades are absolute" in md
+    assert 'high 1472 m/s²' in md and 'high 49.2 mm' in md
 
 
 def test_the_timeline_shows_each_joints_bins_on_the_grade_bands():
@@ -1278,7 +1381,9 @@ def test_the_timeline_shows_each_joints_bins_on_the_grade_bands():
         np.testing.assert_array_equal(
             np.flatnonzero(report.bins['stale'][:, j]),
             [k for first, after in runs[name] for k in range(first, after)])
-        assert [text.get_text() for text in score_axes.texts] == ['low', 'high']
+        # Each band named; in its own band (a fraction of the axes: the score is 0 to 1).
+        assert [(text.get_text(), text.get_position()[1]) for text in score_axes.texts] == [
+            ('low', 0.04), ('medium', 0.44), ('high', 0.80)]
         acceleration, = kin_axes.lines
         np.testing.assert_allclose(acceleration.get_xdata(), t[held], rtol=1e-12)
         np.testing.assert_array_equal(acceleration.get_ydata(),
@@ -1290,7 +1395,13 @@ def test_the_timeline_shows_each_joints_bins_on_the_grade_bands():
         np.testing.assert_array_equal(deflection.get_ydata(),
                                       report.bins['deflection'][held, j])
         assert to_hex(deflection.get_color()) == '#188038' and twin.get_ylabel() == 'defl.\n[m]'
-    assert axes[5].get_xlabel() == 'time since the start of the recording [s]'
+        # Every tick has its own exponent: no offset text above the axes to misread.
+        for ax in (kin_axes, twin):
+            formatter = ax.yaxis.get_major_formatter()
+            assert formatter(1.234e-5, 0) == '1.23e-05' and formatter(250.0, 0) == '250'
+    assert axes[5].get_xlabel() == (
+        "time [s since the recording's first message, by receive time (the bag's clock, as "
+        'rosbag players show it)]')
     assert figure.get_suptitle() == (
         'Stability per joint: score (line: lowest per time bin; band: to the highest) on the '
         'grade bands, grey = stale;\nacceleration (red) and deflection (green) beneath, highest '
@@ -1321,7 +1432,7 @@ def test_the_timeline_style(tmp_path):
         [(0.35, 0), (0.4, 0)]
     assert [band.get_linewidth() for band in axes[0].patches] == [0.0, 0.0, 0.0]
     assert [(text.get_position(), text.get_fontsize()) for text in axes[0].texts] == \
-        [((0.005, 0.04), 6.0), ((0.005, 0.80), 6.0)]
+        [((0.005, 0.04), 6.0), ((0.005, 0.44), 6.0), ((0.005, 0.80), 6.0)]
     assert all(text.get_transform() == axes[0].transAxes for text in axes[0].texts)
     assert [axes[k].yaxis.label.get_fontsize() for k in (0, 1, 6)] == [8.0, 7.0, 7.0]
     assert [axes[k].yaxis.label.get_color() for k in (1, 6)] == ['#d93025', '#188038']
@@ -1360,10 +1471,23 @@ def test_a_calibrated_design_discriminates_and_trouble_lowers_it(normal_run, tmp
     assert 'grades on that recording' in text.lower()
     fitted = read_params_file(calibration)
     assert {f'fuzzy.{i}.{k}' for i in ('acceleration', 'deflection', 'moment_of_inertia')
-            for k in ('joint_scale', 'universe', 'low', 'medium', 'high')} == set(fitted)
+            for k in ('joint_scale', 'universe', 'low', 'medium', 'high')} | {
+                'fuzzy.calibrated_from'} == set(fitted)
+    assert fitted['fuzzy.calibrated_from'] == str(path)
+    before = json.loads((tmp_path / 'before' / 'summary.json').read_text())
+    assert before['design'] == {'method': 'mamdani', 'and_method': 'min', 'kind': 'paper',
+                                'source': "the paper's Table 6 (Mustary et al. 2023), as "
+                                'packaged'}
     assert main([str(path), '--out', str(tmp_path / 'after'), '--params-file',
                  str(calibration)]) == 0
     after = json.loads((tmp_path / 'after' / 'summary.json').read_text())
+    # The report says which design graded it, and what its grades mean.
+    assert after['design'] == {'method': 'mamdani', 'and_method': 'min', 'kind': 'calibrated',
+                               'source': f'calibrated from {path}'}
+    assert after['params_files'] == [str(calibration)]
+    md = (tmp_path / 'after' / 'summary.md').read_text()
+    assert f'design: calibrated from {path} (mamdani, and: min)' in md
+    assert 'about half the time is *high* by construction' in md
     # Not degenerate on its own recording: no grade above 90 % of the time on any joint.
     for name, fractions in _fractions(after).items():
         assert max(fractions.values()) <= 0.9, (name, fractions)
@@ -1435,6 +1559,7 @@ def test_the_calibration_file_says_where_it_came_from_one_line_per_parameter(nor
     for name in ('acceleration', 'deflection', 'moment_of_inertia'):
         expected.append(f'      {name}:')
         expected += [f'        {key}: [' for key in keys]
+    expected.append(f'      calibrated_from: {path}')       # the design's source, for reports
     assert [line[:line.index('[') + 1] if '[' in line else line for line in lines[12:]] == \
         expected
     assert all(line.endswith(']') for line in lines[12:] if '[' in line)

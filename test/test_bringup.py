@@ -17,3 +17,52 @@ def test_bringup_with_view_publishes_and_prints(start_node, listener):
     listener.spin_for(1.0)
     assert node.stop() == 0, node.stderr      # Ctrl-C: a clean exit
     assert 'joint_1' in node.stdout and 'moment_of_inertia' in node.stdout
+    # The table says what the paper's design means for the simulated arm, and how to stop.
+    assert "Grades by the paper's Table 6 design" in node.stdout
+    assert 'Ctrl-C stops' in node.stdout and ' s since the first array' in node.stdout
+    assert "design: the paper's Table 6 (Mustary et al. 2023), as packaged" in node.stderr
+
+
+def _array(stamp_ns, statuses):
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    array = DiagnosticArray()
+    array.header.stamp.sec, array.header.stamp.nanosec = divmod(stamp_ns, 10 ** 9)
+    for name, level, message, values in statuses:
+        array.status.append(DiagnosticStatus(
+            level=bytes([level]), name=name, message=message,
+            values=[KeyValue(key=k, value=v) for k, v in values]))
+    return array
+
+
+def test_the_table_says_why_a_joint_is_stale_and_what_to_do():
+    from crb_stability.monitor import stale_reason
+    from crb_stability.ros.view import format_table
+    import math
+    start = 1_700_000_000 * 10 ** 9
+    never, lost = stale_reason(math.inf, math.nan), stale_reason(2.5, math.nan)
+    frozen = stale_reason(0.0, 3.0)
+    array = _array(start + 12_345_000_000, [
+        ('joint_1', 0, 'high stability (score 0.900)',
+         [('grade', 'high'), ('score', '0.9'), ('acceleration', '1.5')]),
+        ('joint_2', 3, never, [('grade', 'stale')]),
+        ('joint_3', 3, lost, [('grade', 'stale')]),
+        ('joint_4', 3, frozen, [('grade', 'stale')])])
+    text = format_table(array, start, banner=('About the design.',)).splitlines()
+    assert text[0] == 'About the design.' and text[1] == '' and text[2].startswith('joint')
+    assert text[4].split()[:4] == ['joint_1', 'OK', 'high', '0.9']
+    assert text[8:11] == [
+        'joint_2 STALE: no valid data yet -> no joint state has named this joint yet: check '
+        'joint_names against the names on the joint states topic, and that something '
+        'publishes there',
+        'joint_3 STALE: no valid data for 2.50 s -> its joint states stopped or are rejected: '
+        "the monitor's input status on /diagnostics (monitor_node: input) counts why",
+        'joint_4 STALE: values frozen for 3.0 s while stamps advance -> the driver repeats old '
+        'values while its stamps advance: check the driver and its link to the arm']
+    assert text[-2] == ('grades: low = ERROR, medium = WARN, high = OK; what they mean: README, '
+                        '"What the grades mean"')
+    assert text[-1] == 't 12.3 s since the first array; Ctrl-C stops'
+    # The stamp on request (show_stamp), and no banner: the table comes first.
+    text = format_table(array, start, show_stamp=True).splitlines()
+    assert text[0].startswith('joint')
+    assert text[-1] == ('t 12.3 s since the first array (stamp 1700000012.345000000); '
+                        'Ctrl-C stops')

@@ -13,7 +13,7 @@ ROOT = Path(__file__).resolve().parent.parent
 PACKAGE_ENTRIES = ('package.xml', 'setup.py', 'setup.cfg', 'resource', 'config', 'launch',
                    'crb_stability', 'README.md')
 EXECUTABLES = ('sim_node', 'monitor_node', 'bringup', 'stability_view', 'stability_report',
-               'stability_analyze')
+               'stability_analyze', 'stability_fleet')
 
 pytestmark = pytest.mark.ros
 

@@ -89,7 +89,9 @@ def test_design_values_are_the_parameters_of_the_design():
     # The packaged design as the parameters file spells it (the Takagi-Sugeno constants
     # unset there: the centroids of the output terms).
     expected = {name: value for name, value in DEFAULTS.items() if name.startswith('fuzzy.')
-                and not name.endswith('.joint_scale') and name != 'fuzzy.fis_file'}
+                and not name.endswith('.joint_scale')
+                # where a design comes from, not part of it
+                and name not in ('fuzzy.fis_file', 'fuzzy.calibrated_from')}
     expected.update({'fuzzy.sugeno.low': 1 / 6, 'fuzzy.sugeno.medium': 0.5,
                      'fuzzy.sugeno.high': 5 / 6})
     values = StabilityClassifier.default().design_values()

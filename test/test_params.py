@@ -231,6 +231,14 @@ def test_each_kind_of_bad_value_is_named_with_what_was_got(name, value, message)
     assert str(caught.value) == f"invalid parameter '{name}': {message}"
 
 
+def test_a_count_mismatch_is_said_in_good_english():
+    spec = next(s for s in ROBOT_SPECS if s.name == 'link_length')
+    with pytest.raises(ParameterError, match=r'got 7 values for 1 joint; expected'):
+        validate({'joint_names': ['a'], 'link_length': [0.5] * 7}, [spec])
+    with pytest.raises(ParameterError, match=r'got 1 value for 2 joints; expected'):
+        validate({'joint_names': ['a', 'b'], 'link_length': [0.5]}, [spec])
+
+
 def test_a_two_joint_array_out_of_range_is_shown_whole():
     spec = next(s for s in ROBOT_SPECS if s.name == 'link_length')
     with pytest.raises(ParameterError) as caught:
@@ -413,11 +421,47 @@ def test_params_files_are_read_as_rcl_reads_them(rclpy_context, tmp_path):
 def test_mixed_sequences_and_empty_values_are_errors(tmp_path):
     path = tmp_path / 'mixed.yaml'
     path.write_text('/**:\n  ros__parameters:\n    link_length: [1, 2.5]\n')
-    with pytest.raises(ParameterError, match='mixes types'):
+    with pytest.raises(ParameterError, match='mixes types') as caught:
         read_params_file(path)
+    # Named as the file and line it is, not as if the file were a parameter.
+    assert str(caught.value).startswith(f'{path}:3: a sequence mixes types')
+    assert 'invalid parameter' not in str(caught.value)
     path.write_text('/**:\n  ros__parameters:\n    link_length:\n')
     with pytest.raises(ParameterError, match='no value'):
         read_params_file(path)
     path.write_text('just text')
     with pytest.raises(ParameterError, match='parameters file'):
         read_params_file(path)
+
+
+@pytest.mark.parametrize('text, line, section', [
+    ('monitor_node:\n  deflection_source: model\n', 1, 'monitor_node'),
+    ('/**:\n  ros__parameters:\n    rate_hz: 5.0\nsim_node:\n  ros__parameters: 3\n', 4,
+     'sim_node'),
+    ('deflection_source: model\n', 1, 'deflection_source'),
+])
+def test_a_section_without_ros_parameters_names_the_file_and_line(tmp_path, text, line,
+                                                                  section):
+    from crb_stability.params import ParameterFileError
+    path = tmp_path / 'mine.yaml'
+    path.write_text(text)
+    with pytest.raises(ParameterFileError) as caught:
+        read_params_file(path, 'monitor_node')
+    assert str(caught.value) == (f"{path}:{line}: section '{section}' has no ros__parameters "
+                                 f'mapping (expected {section}: {{ros__parameters: {{name: '
+                                 'value, ...}})')
+    assert caught.value.line == line and caught.value.name == str(path)
+
+
+def test_names_no_node_declares_are_found_with_the_nearest_known_one():
+    from crb_stability.monitor import DECLARED_PARAMETERS
+    from crb_stability.params import unknown_parameter_text, unknown_parameters
+    found = unknown_parameters(['deflection_sorce', 'rate_hz', 'period', 'use_sim_time',
+                                'qos_overrides./stability.publisher.depth', 'zzz_qq',
+                                'vibration.rate_hz', 'fuzzy.acceleration.lo'],
+                               DECLARED_PARAMETERS)
+    assert found == [('deflection_sorce', 'deflection_source'), ('zzz_qq', None),
+                     ('fuzzy.acceleration.lo', 'fuzzy.acceleration.low')]
+    assert unknown_parameter_text(*found[0]) == ("unknown parameter 'deflection_sorce' (did you "
+                                                 "mean 'deflection_source'?)")
+    assert unknown_parameter_text('zzz_qq', None) == "unknown parameter 'zzz_qq'"

@@ -14,7 +14,7 @@ ROOT = Path(__file__).resolve().parent.parent
 README = (ROOT / 'README.md').read_text(encoding='utf-8')
 #: The reference pages the README links, one per subject.
 PAGES = ('parameters', 'topics', 'input-rules', 'deployment', 'own-robot', 'analyze', 'model',
-         'fuzzy', 'vibration', 'api', 'performance', 'claims', 'mutation')
+         'fuzzy', 'vibration', 'fleet', 'api', 'performance', 'claims', 'mutation')
 DOC = {name: (ROOT / 'doc' / f'{name}.md').read_text(encoding='utf-8') for name in PAGES}
 #: The subpackages whose API doc/api.md lists.
 API = ('crb_stability', 'crb_stability.errors', 'crb_stability.params', 'crb_stability.model',
@@ -92,7 +92,7 @@ def test_every_console_script_is_documented():
     setup = (ROOT / 'setup.py').read_text(encoding='utf-8')
     scripts = [line.split('=')[0].strip().strip("'") for line in setup.splitlines()
                if ' = crb_stability.' in line]
-    assert len(scripts) == 6
+    assert len(scripts) == 7
     for script in scripts:
         assert f'| `{script}' in DOC['deployment'], script
 

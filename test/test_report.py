@@ -34,6 +34,18 @@ def test_report_files(tmp_path, capsys):
     assert '27/27' in capsys.readouterr().out
 
 
+def test_figure5_says_the_units_of_every_axis_and_of_the_value_held():
+    from crb_stability.design_report import surface_figure
+    from crb_stability.fuzzy import StabilityClassifier
+    classifier = StabilityClassifier.default()
+    axes, = surface_figure(classifier, 'deflection', 'acceleration', points=8).axes
+    assert axes.get_title() == 'moment of inertia held at 27 kg m$^2$ (Table 6 medium)'
+    assert (axes.get_xlabel(), axes.get_ylabel(), axes.get_zlabel()) == (
+        'deflection [m]', 'acceleration [m/s$^2$]', 'stability score [0, 1]')
+    axes, = surface_figure(classifier, 'moment_of_inertia', 'acceleration', points=8).axes
+    assert axes.get_title() == 'deflection held at 0.025 m (Table 6 medium)'
+
+
 def test_report_with_invalid_design_fails_cleanly(tmp_path, capsys):
     # Only the rules are overridden: every other part of the design is the packaged one, so
     # the error is the bad rule's.
@@ -83,3 +95,21 @@ def test_report_without_the_model_says_so_and_writes_the_rest(tmp_path, capsys):
     assert main([str(out), '--params-file', str(CONFIG / 'my_robot.yaml')]) == 0
     assert 'no modal analysis' in capsys.readouterr().err
     assert not (out / 'modes.csv').exists() and (out / 'methods.csv').exists()
+
+
+def test_several_params_files_stack_as_the_node_stacks_them(tmp_path, capsys):
+    """A robot file, then a design file: both count (later over earlier), as --ros-args does."""
+    robot, design = tmp_path / 'robot.yaml', tmp_path / 'design.yaml'
+    robot.write_text('/**:\n  ros__parameters:\n    fuzzy:\n      and_method: product\n'
+                     '      method: sugeno\n')
+    design.write_text('monitor_node:\n  ros__parameters:\n    fuzzy:\n      method: mamdani\n')
+    out = tmp_path / 'out'
+    assert main([str(out), '--params-file', str(robot), '--params-file', str(design)]) == 0
+    fis = (out / 'design.fis').read_text()
+    assert "Type='mamdani'" in fis and "AndMethod='prod'" in fis
+    assert (out / 'figure5a.png').exists()
+    typo = tmp_path / 'typo.yaml'
+    typo.write_text('/**:\n  ros__parameters:\n    fuzy:\n      method: sugeno\n')
+    assert main([str(tmp_path / 'out2'), '--params-file', str(typo)]) == 1
+    assert "unknown parameter 'fuzy.method' (did you mean 'fuzzy.method'?)" in \
+        capsys.readouterr().err

@@ -91,6 +91,38 @@ def test_invalid_file_value_exits_nonzero_naming_the_parameter(start_node, tmp_p
     assert 'Traceback' not in stderr
 
 
+def test_a_section_without_ros_parameters_is_one_line_naming_file_and_line(
+        start_node, tmp_path):
+    """Not rcl's traceback: one error line, the file and line, and exit code 1."""
+    path = tmp_path / 'mine.yaml'
+    path.write_text('/**:\n  ros__parameters:\n    rate_hz: 50.0\nsim_node:\n  rate_hz: 20.0\n')
+    returncode, _, stderr = start_node('sim_node', '--ros-args', '--params-file',
+                                       str(path)).wait(timeout=30)
+    assert returncode == 1
+    lines = [line for line in stderr.splitlines() if line.startswith('[')]     # log lines
+    assert 'Traceback' not in stderr
+    assert len(lines) == 1 and lines[0].startswith('[ERROR]') and lines[0].endswith(
+        f"[sim_node]: {path}:4: section 'sim_node' has no ros__parameters mapping (expected "
+        'sim_node: {ros__parameters: {name: value, ...}})')
+
+
+def test_a_name_no_node_declares_is_a_warning_with_the_nearest_one(start_node, listener,
+                                                                   tmp_path):
+    from sensor_msgs.msg import JointState
+    path = tmp_path / 'typo.yaml'
+    path.write_text('/**:\n  ros__parameters:\n    rate_hz: 50.0\n    rate_hx: 20.0\n'
+                    '    deflection_sorce: model\n    use_sim_time: false\n')
+    received = listener.subscribe(JointState, 'joint_states')
+    node = start_node('sim_node', '--ros-args', '--params-file', str(path))
+    assert listener.spin_until(lambda: len(received) >= 5, 20.0)     # it runs, at 50 Hz
+    assert node.stop() == 0
+    stderr = node.stderr
+    assert f"{path}: unknown parameter 'rate_hx' (did you mean 'rate_hz'?): ignored" in stderr
+    assert (f"{path}: unknown parameter 'deflection_sorce' (did you mean "
+            "'deflection_source'?): ignored") in stderr
+    assert 'use_sim_time' not in stderr                          # rclpy's own: known
+
+
 def test_runtime_parameter_changes_are_validated(start_node, listener):
     from sensor_msgs.msg import JointState
     joints = listener.subscribe(JointState, 'joint_states')

@@ -91,7 +91,8 @@ def test_the_summary_gives_each_joints_frequency_lowest_damping_and_episodes(exa
     for j, name in enumerate(example['robot'].joint_names):
         entry = summary['joints'][name]['vibration']
         assert set(entry) == {'dominant_frequency', 'lowest_damping_ratio',
-                              'lowest_damping_time', 'warn_s', 'error_s', 'worst_episode'}
+                              'lowest_damping_time', 'episodes', 'warn_s', 'error_s',
+                              'worst_episode'}
         # A stable arm: never growing, so no ERROR (the new ringdown of each stop is a sudden
         # onset, not growth).
         assert entry['error_s'] == 0.0
@@ -104,6 +105,7 @@ def test_the_summary_gives_each_joints_frequency_lowest_damping_and_episodes(exa
             assert 0 <= entry['lowest_damping_time'] <= SECONDS
         assert entry['warn_s'] % 1.0 == 0                       # whole estimates
         worst = entry['worst_episode']
+        assert (entry['episodes'] > 0) == (entry['warn_s'] > 0)    # runs of WARN
         if entry['warn_s']:
             assert worst['level'] == 'warn' and worst['start_time'] < worst['end_time']
             assert worst['peak_amplitude'] > 0.001               # above amplitude_warn

@@ -4,24 +4,34 @@
 - :mod:`.run`: :func:`analyze`, the chunk loop;
 - :mod:`.schedule`: :class:`Schedule`, when monitor_node would publish;
 - :mod:`.report`: :class:`Report`, what the analysis accumulates (and ``stability.csv``);
-- :mod:`.outputs`: :func:`write_summary`, :func:`warnings`, :func:`write_calibration`;
+- :mod:`.findings`: :func:`find_warnings`, what the user is told (:data:`WARNING_CODES`);
+- :mod:`.outputs`: :func:`write_summary`, :func:`write_calibration`;
 - :mod:`.timeline`: :func:`timeline_figure`, :func:`write_timeline`;
 - :mod:`.progress`: :class:`Progress`; :mod:`.cli`: the command line (also
-  ``python -m crb_stability.analyze``).
+  ``python -m crb_stability.analyze``);
+- :mod:`.fleet`: many recordings on a Dask cluster (:func:`run_fleet`, one
+  :func:`analyze_recording` each), :mod:`.fleet_report`: ``fleet.csv`` / ``.md`` / ``.png``,
+  :mod:`.fleet_cli`: ``stability_fleet`` (usage: ``doc/fleet.md``).
 
 Usage and outputs: ``doc/analyze.md``. Recordings are read by :mod:`crb_stability.recording`.
 """
 
-from .outputs import overall_grades, warnings, write_calibration, write_summary
+from .findings import find_warnings, WARNING_CODES
+from .fleet import (analyze_recording, expand_recordings, output_names, recording_topics,
+                    run_fleet)
+from .fleet_report import FLEET_COLUMNS, write_fleet_report
+from .outputs import overall_grades, write_calibration, write_outputs, write_summary
 from .progress import Progress
-from .report import CSV_COLUMNS, Report, TIMELINE_BINS
+from .report import CSV_COLUMNS, Report, TIME_BASE, TIMELINE_BINS
 from .run import analyze, CHUNK
 from .schedule import Schedule
 from .timeline import timeline_figure, write_timeline
 from ..errors import AnalysisError
 
 __all__ = [
-    'AnalysisError', 'CHUNK', 'CSV_COLUMNS', 'Progress', 'Report', 'Schedule', 'TIMELINE_BINS',
-    'analyze', 'overall_grades', 'timeline_figure', 'warnings', 'write_calibration',
+    'AnalysisError', 'CHUNK', 'CSV_COLUMNS', 'FLEET_COLUMNS', 'Progress', 'Report', 'Schedule',
+    'TIMELINE_BINS', 'TIME_BASE', 'WARNING_CODES', 'analyze', 'analyze_recording',
+    'expand_recordings', 'find_warnings', 'output_names', 'overall_grades', 'recording_topics',
+    'run_fleet', 'timeline_figure', 'write_calibration', 'write_fleet_report', 'write_outputs',
     'write_summary', 'write_timeline',
 ]

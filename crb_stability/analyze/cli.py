@@ -3,7 +3,7 @@
 
 The command line of :func:`~crb_stability.analyze.run.analyze`; usage and outputs:
 ``doc/analyze.md``. Exit status 0, 1 on bad input or parameters (nothing partial is left
-behind), 2 on a usage error.
+behind) or, with ``--strict``, on any warning; 2 on a usage error.
 """
 
 import argparse
@@ -12,15 +12,13 @@ import sys
 
 import numpy as np
 
-from .outputs import (overall_grades, warnings, write_calibration, write_identification,
-                      write_summary)
+from .fleet_cli import analyze_fleet
+from .outputs import overall_grades, write_calibration, write_identification, write_outputs
 from .run import analyze
-from .timeline import write_timeline
-from .vibration_figure import write_vibration_figure
 from ..errors import AnalysisError, ParameterError
 from ..fuzzy import calibrate
 from ..model import analyze_values
-from ..monitor import MONITOR_PARAMETERS, StabilityMonitor
+from ..monitor import check_declared, MONITOR_PARAMETERS, StabilityMonitor
 from ..params import ArmParams, ModelParams, read_params_files, resolve
 from ..vibration import identify
 
@@ -40,11 +38,12 @@ def main(argv=None):
                         'files override earlier ones)')
     parser.add_argument('-p', action='append', default=[], metavar='NAME:=VALUE', dest='set',
                         help='override one parameter, as ros2 run ... -p does')
-    parser.add_argument('--joint-states', default='/joint_states', metavar='TOPIC',
-                        help='JointState topic of the link side (default: %(default)s)')
-    parser.add_argument('--motor-states', default='/motor_states', metavar='TOPIC',
+    parser.add_argument('--joint-states', metavar='TOPIC',
+                        help='JointState topic of the link side (default: /joint_states; with '
+                        "--jobs: joint_states in each recording's namespace)")
+    parser.add_argument('--motor-states', metavar='TOPIC',
                         help='JointState topic of the motor side, read with dual_encoder '
-                        '(default: %(default)s)')
+                        '(default: /motor_states; with --jobs: beside the joint states)')
     parser.add_argument('--write-bag', type=Path, metavar='OUT',
                         help='also write a rosbag2 (MCAP) with the inputs, /stability and '
                         '/vibration')
@@ -53,8 +52,32 @@ def main(argv=None):
     parser.add_argument('--identify', type=Path, metavar='OUT.yaml',
                         help="write the model's joint_stiffness and joint_damping identified from "
                         "the recording's ringdowns")
+    parser.add_argument('--strict', action='store_true',
+                        help='exit 1 when the analysis has any warning (the outputs are written '
+                        'all the same)')
+    parser.add_argument('--jobs', type=int, metavar='N',
+                        help='analyse each BAG as a recording of its own, N at a time on local '
+                        'processes: DIR/<recording>/ each, and the fleet report (as '
+                        'stability_fleet --workers N)')
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    if args.jobs is not None:
+        if args.jobs < 1:
+            parser.error('--jobs must be at least 1')
+        taken = [option for option, value in (('--write-bag', args.write_bag),
+                                              ('--calibrate', args.calibrate),
+                                              ('--identify', args.identify),
+                                              ('--strict', args.strict)) if value]
+        if taken:
+            parser.error(f'--jobs analyses each recording on its own: not with {taken[0]}')
+        return analyze_fleet(args.bags, args.out, args.params_file, args.set, None, args.jobs,
+                             args.joint_states or 'joint_states',
+                             args.motor_states or 'motor_states', prog='stability_analyze')
+    args.joint_states = args.joint_states or '/joint_states'
+    args.motor_states = args.motor_states or '/motor_states'
+    # The folders this run makes for --out: removed again when it fails (if still empty).
+    made = [p for p in (args.out, *args.out.parents) if not p.exists()]
     try:
+        check_declared(args.params_file, args.set)
         values = resolve(read_params_files(args.params_file, 'monitor_node', args.set),
                          MONITOR_PARAMETERS)
         StabilityMonitor.from_values(values)          # cross-checks, as the node makes them
@@ -63,25 +86,19 @@ def main(argv=None):
         if args.identify:
             model = identification_model(values)
         report, _, summary = analyze(args.bags, values, args.joint_states, args.motor_states,
-                                     args.out, args.write_bag, keep_values=bool(args.calibrate))
-        written = [args.out / 'stability.csv', *write_summary(summary, args.out),
-                   write_timeline(report, args.out)]
-        if report.vibration is not None:
-            modes, _ = analyze_values(values)
-            written[1:1] = [args.out / 'vibration.csv']
-            written.append(write_vibration_figure(
-                report.vibration, args.out,
-                None if modes is None else modes.natural_frequency / (2 * np.pi),
-                'acceleration (as deflection, eq. 10)'
-                if values['deflection_source'] == 'model' else 'deflection'))
-        for warning in warnings(summary):
-            print(f'stability_analyze: warning: {warning}', file=sys.stderr)
+                                     args.out, args.write_bag, keep_values=bool(args.calibrate),
+                                     origin={'params_files': args.params_file,
+                                             'overrides': args.set})
+        written = write_outputs(report, summary, values, args.out)
+        for warning in summary['warnings']:
+            print(f'stability_analyze: warning: {warning["message"]}', file=sys.stderr)
         if args.calibrate:
             acceleration = np.concatenate([v[0] for v in report.values]) if report.values \
                 else np.zeros((0, len(values['joint_names'])))
             deflection = np.concatenate([v[1] for v in report.values]) if report.values \
                 else acceleration
             design = calibrate(ArmParams.from_values(values), acceleration, deflection)
+            design['fuzzy.calibrated_from'] = ', '.join(map(str, args.bags))
             calibrated = resolve(dict(values) | design, MONITOR_PARAMETERS)
             _, _, after = analyze(args.bags, calibrated, args.joint_states, args.motor_states,
                                   progress=False)
@@ -100,9 +117,18 @@ def main(argv=None):
             written.append(args.write_bag)
     except (AnalysisError, ParameterError, OSError) as err:
         print(f'stability_analyze: {err}', file=sys.stderr)
+        for folder in made:                       # deepest first
+            try:
+                folder.rmdir()
+            except OSError:
+                break                             # not empty (or not ours): kept
         return 1
     for path in written:
         print(path)
+    if args.strict and summary['warnings']:
+        print(f'stability_analyze: --strict: {len(summary["warnings"])} warning(s)',
+              file=sys.stderr)
+        return 1
     return 0
 
 

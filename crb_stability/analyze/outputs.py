@@ -1,4 +1,4 @@
-"""The analysis written out: summary.json and summary.md, warnings, a calibrated design's file."""
+"""The analysis written out: every output file, summary.json and .md, a calibrated design."""
 
 import json
 import math
@@ -6,18 +6,31 @@ from pathlib import Path
 
 import numpy as np
 
-from ..fuzzy import TERMS
+from .timeline import write_timeline
+from .vibration_figure import write_vibration_figure
+from ..fuzzy import grade_meaning, TERMS
+from ..model import analyze_values
 
 
-def warnings(summary):
-    """Return what the user should be told about the analysis (said on stderr and in the md)."""
-    out = []
-    if summary['window_advice']:
-        out.append(summary['window_advice'])
-    if summary['messages_unread']:
-        out.append(f'{summary["messages_unread"]} of the {summary["messages_listed"]} messages '
-                   'the recording lists on the topics read could not be read (a damaged file?)')
-    return out
+def write_outputs(report, summary, values, out_dir):
+    """
+    Write everything an analysis gives into ``out_dir``; return the paths, as printed.
+
+    ``stability.csv`` and ``vibration.csv`` (already written by the report as it ran),
+    ``summary.json`` and ``summary.md``, ``timeline.png`` and, with vibration monitoring,
+    ``vibration.png``.
+    """
+    written = [out_dir / 'stability.csv', *write_summary(summary, out_dir),
+               write_timeline(report, out_dir)]
+    if report.vibration is not None:
+        modes, _ = analyze_values(values)
+        written[1:1] = [out_dir / 'vibration.csv']
+        written.append(write_vibration_figure(
+            report.vibration, out_dir,
+            None if modes is None else modes.natural_frequency / (2 * np.pi),
+            'acceleration (as deflection, eq. 10)'
+            if values['deflection_source'] == 'model' else 'deflection'))
+    return written
 
 
 def write_summary(summary, out_dir):
@@ -25,13 +38,20 @@ def write_summary(summary, out_dir):
     json_path, md_path = out_dir / 'summary.json', out_dir / 'summary.md'
     json_path.write_text(json.dumps(summary, indent=2) + '\n', encoding='utf-8')
     lines = ['# Stability analysis', '',
-             f'Recording: {", ".join(summary["bags"])} ({summary["duration_s"]:.1f} s), '
-             f'{summary["assessments"]} assessments at '
-             f'{summary["stability_rate_hz"]:g} Hz (0 = per joint state), deflection from '
-             f'{summary["deflection_source"]}.', '']
-    for warning in warnings(summary):
-        lines += [f'**Warning:** {warning}.', '']
-    lines += ['| joint | low | medium | high | stale | min score | at stamp [s] | '
+             f'Recording: {", ".join(summary["bags"])} ({summary["duration_s"]:.1f} s, stamps '
+             f'{summary["first_stamp"]:.3f} to {summary["last_stamp"]:.3f} s), '
+             f'{summary["assessments"]} assessments '
+             + (f'at {summary["stability_rate_hz"]:g} Hz' if summary['stability_rate_hz'] > 0
+                else 'after every joint state used')
+             + f', deflection from {summary["deflection_source"]}.', '',
+             *provenance_lines(summary), '']
+    if summary['warnings']:
+        lines += ['## Warnings', '']
+        lines += [f'- **{w["code"]}**: {w["message"]}.' for w in summary['warnings']]
+        lines.append('')
+    lines += ['## What the grades mean', '', *grade_meaning(summary['design']), '',
+              '## Joints', '', f'Times in {summary["time_base"]}.', '']
+    lines += ['| joint | low | medium | high | stale | min score | at [s] | '
               'max acceleration [m/s²] | max deflection [m] |', '|---' * 9 + '|']
 
     def cell(value, form):
@@ -40,15 +60,27 @@ def write_summary(summary, out_dir):
     for name, entry in summary['joints'].items():
         lines.append(
             f'| {name} | ' + ' | '.join(f'{100 * entry[t]:.1f} %' for t in TERMS + ('stale',))
-            + f' | {cell(entry["min_score"], ".3f")} | {cell(entry["min_score_stamp"], ".3f")}'
+            + f' | {cell(entry["min_score"], ".3f")} | {cell(entry["min_score_time"], ".3f")}'
             f' | {cell(entry["max_acceleration"], ".4g")} | '
             f'{cell(entry["max_deflection"], ".4g")} |')
     if 'vibration' in summary:
         lines += vibration_lines(summary, cell)
-    lines += ['', '## Messages', '', '| count | value |', '|---|---|']
-    lines += [f'| {key} | {value} |' for key, value in summary['messages'].items()]
+    # The counters that are not zero (summary.json has them all).
+    lines += ['', '## Messages', '', '| counter | messages |', '|---|---|']
+    lines += [f'| {key} | {value} |' for key, value in summary['messages'].items() if value]
     md_path.write_text('\n'.join(lines) + '\n', encoding='utf-8')
     return json_path, md_path
+
+
+def provenance_lines(summary):
+    """Return the Markdown lines that say what the analysis was computed with."""
+    design = summary['design']
+    files = ', '.join(summary['params_files']) or 'none (the packaged config/crb15000.yaml)'
+    overrides = ', '.join(f'`{o}`' for o in summary['overrides']) or 'none'
+    return [f'Computed by crb_stability {summary["version"]} for robot_model '
+            f'{summary["robot_model"]}; design: {design["source"]} ({design["method"]}, '
+            f'and: {design["and_method"]}); parameters files: {files}; overrides: '
+            f'{overrides}.']
 
 
 def vibration_lines(summary, cell):
@@ -57,8 +89,8 @@ def vibration_lines(summary, cell):
     command = vibration['command_topic'] or 'none (cause unknown)'
     lines = ['', '## Vibration', '',
              f'Estimated at {vibration["rate_hz"]:g} Hz; command: {command}; '
-             f'{vibration["restarts"]} window restarts (gaps). Times in s since the first '
-             'joint state.', '',
+             f'{vibration["restarts"]} window restarts (gaps). Times in '
+             f'{summary["time_base"]}.', '',
              '| joint | dominant frequency [Hz] | lowest damping ratio | at [s] | WARN [s] | '
              'ERROR [s] | worst episode |', '|---' * 7 + '|']
     for name, entry in summary['joints'].items():

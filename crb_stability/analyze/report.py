@@ -12,25 +12,30 @@ from .csv_output import csv_fields, ns_text, PartialCsv
 from ..fuzzy import TERMS
 from ..monitor import array_stamp
 
-CSV_COLUMNS = ('stamp', 'joint', 'grade', 'score', 'index', 'acceleration', 'deflection',
+CSV_COLUMNS = ('stamp', 'time', 'joint', 'grade', 'score', 'index', 'acceleration', 'deflection',
                'moment_of_inertia')
 
 
 #: Time bins of timeline.png.
 TIMELINE_BINS = 1200
+#: The time base of every output's ``time`` (CSV columns, summaries, figures' axes).
+TIME_BASE = ("s since the recording's first message, by receive time (the bag's clock, as "
+             'rosbag players show it)')
 
 
-def track_minimum(values, stamps_ns, minimum, minimum_stamp):
+def track_minimum(values, minimum, tracked):
     """
     Lower ``minimum`` (n,) in place to the least of each column of ``values`` (K, n).
 
-    ``minimum_stamp`` (n,) takes the stamp (of ``stamps_ns``, (K,)) of each new minimum.
+    ``tracked`` are ``(of_rows, at_minimum)`` pairs: ``at_minimum`` (n,) takes the entry of
+    ``of_rows`` (K,) (a stamp, a time) of the row of each new minimum.
     """
     row = np.argmin(values, axis=0)
     lowest = values[row, np.arange(values.shape[1])]
     better = lowest < minimum
     minimum[better] = lowest[better]
-    minimum_stamp[better] = stamps_ns[row[better]]
+    for of_rows, at_minimum in tracked:
+        at_minimum[better] = of_rows[row[better]]
 
 
 class Report:
@@ -45,6 +50,7 @@ class Report:
         self.grades = {term: np.zeros(n, dtype=np.int64) for term in TERMS + ('stale',)}
         self.min_score = np.full(n, np.inf)
         self.min_score_stamp = np.full(n, -1, dtype=np.int64)
+        self.min_score_now = np.full(n, -1, dtype=np.int64)     # its assessment instant
         self.max_acceleration = np.full(n, -np.inf)
         self.max_deflection = np.full(n, -np.inf)
         self.start, self.end = start_ns, max(end_ns, start_ns + 1)
@@ -66,8 +72,8 @@ class Report:
         for term in TERMS:
             self.grades[term] += ((a.grade == term) & valid).sum(axis=0)
         self.grades['stale'] += (~valid).sum(axis=0)
-        track_minimum(np.where(valid, a.score, np.inf), a.stamp_ns, self.min_score,
-                      self.min_score_stamp)
+        track_minimum(np.where(valid, a.score, np.inf), self.min_score,
+                      ((a.stamp_ns, self.min_score_stamp), (a.now_ns, self.min_score_now)))
         self.max_acceleration = np.maximum(self.max_acceleration,
                                            np.where(valid, a.acceleration, -np.inf).max(axis=0))
         self.max_deflection = np.maximum(self.max_deflection,
@@ -93,15 +99,22 @@ class Report:
 
     def _write_rows(self, a):
         n = len(self.names)
-        stamps = [ns_text(array_stamp(a, k)) for k in range(len(a)) for _ in range(n)]
+        # stamp: as /stability's header (the newest joint state used: latency can be traced);
+        # time: the assessment's own instant, on the time base of every output.
+        heads = [f'{ns_text(array_stamp(a, k))},{self.time(int(a.now_ns[k]))!r}'
+                 for k in range(len(a)) for _ in range(n)]
         numbers = [map(repr, values.ravel().tolist()) for values in (
             a.score, a.index, a.acceleration, a.deflection, a.moment_of_inertia)]
         self._csv.write(''.join([
-            f'{stamp},{name},{grade},{score},{index},{acc},{defl},{mi}\r\n' if valid
-            else f'{stamp},{name},stale,,,,,\r\n'
-            for stamp, name, valid, grade, score, index, acc, defl, mi in zip(
-                stamps, self._csv_names * len(a), a.valid.ravel().tolist(),
+            f'{head},{name},{grade},{score},{index},{acc},{defl},{mi}\r\n' if valid
+            else f'{head},{name},stale,,,,,\r\n'
+            for head, name, valid, grade, score, index, acc, defl, mi in zip(
+                heads, self._csv_names * len(a), a.valid.ravel().tolist(),
                 a.grade.ravel().tolist(), *numbers)]))
+
+    def time(self, now_ns):
+        """Return an instant of the receive clock [ns] on :data:`TIME_BASE` [s]."""
+        return (now_ns - self.start) * 1e-9
 
     def close(self, keep):
         """Keep (rename) or remove stability.csv."""
@@ -117,6 +130,7 @@ class Report:
             entry.update(
                 min_score=float(self.min_score[j]) if finite else None,
                 min_score_stamp=float(ns_text(self.min_score_stamp[j])) if finite else None,
+                min_score_time=self.time(int(self.min_score_now[j])) if finite else None,
                 max_acceleration=(float(self.max_acceleration[j])
                                   if math.isfinite(self.max_acceleration[j]) else None),
                 max_deflection=(float(self.max_deflection[j])

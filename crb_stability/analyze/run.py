@@ -12,11 +12,15 @@ import itertools
 
 import numpy as np
 
+from .csv_output import ns_text
+from .findings import find_warnings
 from .progress import Progress
-from .report import Report
+from .report import Report, TIME_BASE
 from .schedule import Schedule
 from .vibration_report import VibrationReport
+from .. import __version__
 from ..errors import AnalysisError
+from ..fuzzy import design_provenance
 from ..model import analyze_values
 from ..monitor import (input_counts, Messages, seconds_to_ns, stability_array, stability_scores,
                        StabilityMonitor, watchdog_period_ns)
@@ -39,7 +43,8 @@ def command_topic_of(vibration):
 
 
 def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_states',
-            out_dir=None, write_bag=None, keep_values=False, progress=True, figures=True):
+            out_dir=None, write_bag=None, keep_values=False, progress=True, figures=True,
+            origin=None):
     """
     Run the monitor over a recording.
 
@@ -61,6 +66,9 @@ def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_stat
         Show progress on a terminal (stderr).
     figures : bool
         Keep what the vibration figure needs (its spectrogram).
+    origin : mapping, optional
+        ``params_files`` and ``overrides`` (``NAME:=VALUE`` strings) the values came from, in
+        the order given: the summary records them.
 
     Returns
     -------
@@ -75,6 +83,7 @@ def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_stat
         usable joint state.
 
     """
+    origin = origin or {}
     monitor = StabilityMonitor.from_values(values)
     dual = values['deflection_source'] == 'dual_encoder'
     vibration = monitor.vibration_settings
@@ -83,7 +92,14 @@ def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_stat
     keep = False
     try:
         joint_connections = select_connections(reader, joint_topic)
-        motor_connections = select_connections(reader, motor_topic) if dual else []
+        try:
+            motor_connections = select_connections(reader, motor_topic) if dual else []
+        except AnalysisError as err:
+            # Motor states are needed only by dual encoders: say how to do without them.
+            raise AnalysisError(f'{err} (deflection_source: dual_encoder reads the motor '
+                                'states; without them use -p deflection_source:=torque_sensor, '
+                                'where effort is the joint torque, or model; or --motor-states '
+                                'TOPIC)') from None
         if dual and motor_topic == joint_topic:
             raise AnalysisError('--joint-states and --motor-states name the same topic')
         command_topic = command_topic_of(vibration)
@@ -167,9 +183,13 @@ def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_stat
             estimates = None
             if monitor.vibration is not None:
                 estimates = monitor.vibration.take()
-                vibration_report.add(estimates, monitor.first_stamp_ns)
+                vibration_report.add(estimates)
                 if figures:
-                    vibration_report.add_signal(*monitor.vibration.drain_signal())
+                    times, signal = monitor.vibration.drain_signal()
+                    if times.size:
+                        # The grid is on the stamps' clock; the figure on the receive clock.
+                        vibration_report.add_signal(
+                            times, signal, monitor.first_arrival_ns - monitor.first_stamp_ns)
             previous_now = now
             kept = schedule.keep(result, ticks[watchdog])
             if not kept.all():
@@ -195,13 +215,23 @@ def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_stat
         if monitor.accepted['joint_states'] == 0:
             counts = ', '.join(f'{key} {count}' for key, count in input_counts(monitor)
                                if count)
-            raise AnalysisError(f'no usable joint state on {joint_topic} ({counts or "empty"})')
+            cut = ''.join(f'; {note["message"]}' for note in reader.notes)
+            raise AnalysisError(f'no usable joint state on {joint_topic} ({counts or "empty"})'
+                                + cut)
         summary = {
+            'version': __version__,
             'bags': [str(p) for p in paths],
+            'robot_model': robot,
+            'params_files': [str(p) for p in origin.get('params_files', ())],
+            'overrides': list(origin.get('overrides', ())),
+            'design': design_provenance(values),
+            'deflection_source': values['deflection_source'],
+            'time_base': TIME_BASE,
+            'first_stamp': float(ns_text(start)),
+            'last_stamp': float(ns_text(end - 1)),           # readers' end: the last + 1
             'duration_s': (end - start) * 1e-9,
             'assessments': report.count,
             'stability_rate_hz': values['stability_rate_hz'],
-            'deflection_source': values['deflection_source'],
             'messages': dict(input_counts(monitor)),
             'window_advice': advice.message(window_s) if advice is not None else None,
             # rosbags skips a damaged MCAP chunk without an error: the index says what is lost.
@@ -217,6 +247,7 @@ def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_stat
                 'restarts': monitor.vibration.signal.restarts if monitor.vibration else 0}
             for name, entry in vibration_report.joints().items():
                 summary['joints'][name]['vibration'] = entry
+        summary['warnings'] = find_warnings(summary, monitor, reader.notes)
         keep = True
         return report, monitor, summary
     finally:

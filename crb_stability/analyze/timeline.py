@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from .report import TIMELINE_BINS
+from .report import TIME_BASE, TIMELINE_BINS
 
 
 def timeline_figure(report):
@@ -14,6 +14,10 @@ def timeline_figure(report):
     and deflection (green, right axis). Axes: the 2 n rows in joint order, then the n twins.
     """
     from matplotlib.figure import Figure
+    from matplotlib.ticker import FuncFormatter
+
+    # Every tick carries its own exponent: no offset text floating between the rows.
+    ticks = FuncFormatter(lambda value, _: f'{value:.3g}')
 
     n = len(report.names)
     bins = report.bins
@@ -42,8 +46,8 @@ def timeline_figure(report):
                                    color='0.35', alpha=0.4, lw=0)
         score_axes.set_ylim(0, 1)
         score_axes.set_ylabel(f'{name}\nscore', fontsize=8)
-        score_axes.text(0.005, 0.04, 'low', transform=score_axes.transAxes, fontsize=6)
-        score_axes.text(0.005, 0.80, 'high', transform=score_axes.transAxes, fontsize=6)
+        for y, term in ((0.04, 'low'), (0.44, 'medium'), (0.80, 'high')):
+            score_axes.text(0.005, y, term, transform=score_axes.transAxes, fontsize=6)
         kin_axes.plot(x, bins['acceleration'][held, j], color='#d93025', lw=0.8)
         kin_axes.set_ylabel('acc.\n[m/s²]', fontsize=7, color='#d93025')
         twin = kin_axes.twinx()
@@ -51,7 +55,9 @@ def timeline_figure(report):
         twin.set_ylabel('defl.\n[m]', fontsize=7, color='#188038')
         for ax in (score_axes, kin_axes, twin):
             ax.tick_params(labelsize=7)
-    axes[-1].set_xlabel('time since the start of the recording [s]')
+        for ax in (kin_axes, twin):
+            ax.yaxis.set_major_formatter(ticks)
+    axes[-1].set_xlabel(f'time [{TIME_BASE}]', fontsize=7)
     figure.suptitle('Stability per joint: score (line: lowest per time bin; band: to the '
                     'highest) on the grade bands, grey = stale;\nacceleration (red) and '
                     'deflection (green) beneath, highest per bin', fontsize=9)

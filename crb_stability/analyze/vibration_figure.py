@@ -2,6 +2,7 @@
 
 import numpy as np
 
+from .report import TIME_BASE
 from ..serde import ERROR
 
 #: Shades of the WARN and ERROR episodes.
@@ -28,19 +29,17 @@ def vibration_figure(vibration_report, model_frequency=None, signal='deflection'
         decibels = 10.0 * np.log10(power)
     finite = decibels[np.isfinite(decibels)]
     low, high = (np.percentile(finite, [5, 99.9]) if finite.size else (-100.0, 0.0))
-    first = (report.first_stamp if report.first_stamp is not None else report.start)
-    offset = (first - report.start) * 1e-9
     for j, (ax, name) in enumerate(zip(axes, names)):
-        image = ax.pcolormesh(times - offset, freqs, decibels[:, :, j].T, shading='flat',
+        image = ax.pcolormesh(times, freqs, decibels[:, :, j].T, shading='flat',
                               vmin=low, vmax=high, cmap='magma')
         if model_frequency is not None and np.isfinite(model_frequency[j]) and \
                 model_frequency[j] <= freqs[-1]:
             ax.axhline(model_frequency[j], color='#8ab4f8', lw=1.0, ls='--')
-            ax.text(times[-1] - offset, model_frequency[j], ' model', color='#8ab4f8',
+            ax.text(times[-1], model_frequency[j], ' model', color='#8ab4f8',
                     fontsize=6, va='center', ha='left', clip_on=False)
         top = freqs[-1]
         for start, end, level in report.episodes[j]:
-            ax.axvspan((start - first) * 1e-9, (end - first) * 1e-9, ymin=0.92, ymax=1.0,
+            ax.axvspan(report.time(start), report.time(end), ymin=0.92, ymax=1.0,
                        color=EPISODE_COLOURS[level], lw=0)
         ax.set_ylim(0.0, top)
         ax.set_ylabel(f'{name}\n[Hz]', fontsize=8)
@@ -48,7 +47,7 @@ def vibration_figure(vibration_report, model_frequency=None, signal='deflection'
         colourbar = figure.colorbar(image, ax=ax, pad=0.01, fraction=0.03)
         colourbar.ax.tick_params(labelsize=6)
         colourbar.set_label('dB', fontsize=6)
-    axes[-1].set_xlabel("time since the recording's first joint state [s]")
+    axes[-1].set_xlabel(f'time [{TIME_BASE}]', fontsize=7)
     figure.suptitle(f'Vibration per joint: spectrogram of the tip {signal} (power, dB re 1 '
                     "m²/Hz); dashed: the model's mode;\nshaded on top: WARN (amber) and "
                     'ERROR (red) episodes', fontsize=9)

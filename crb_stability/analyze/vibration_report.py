@@ -44,14 +44,13 @@ class VibrationReport:
         n = len(self.names)
         self.settings = settings
         self.period_s = 1.0 / settings.rate_hz
-        self.first_stamp = None                  # of the recording's first joint state [ns]
         self._csv = PartialCsv(out_dir, 'vibration.csv', VIBRATION_COLUMNS) if out_dir else None
         self._names = csv_fields(self.names)
         self.count = 0
         self.level_counts = {level: np.zeros(n, dtype=np.int64) for level in LEVEL_NAMES}
         self.frequencies = [[] for _ in range(n)]       # of every estimate with one [Hz]
         self.lowest_damping = np.full(n, np.inf)
-        self.lowest_damping_stamp = np.full(n, -1, dtype=np.int64)
+        self.lowest_damping_now = np.full(n, -1, dtype=np.int64)   # its estimate's instant
         self._episode = [None] * n                      # running (start, end, level, peak)
         self.worst = [None] * n                         # the worst episode so far
         self.episodes = [[] for _ in range(n)]          # (start, end, level) for the figure
@@ -62,21 +61,19 @@ class VibrationReport:
         self._spectrum_counts = np.zeros(SPECTROGRAM_COLUMNS)
         self._carry = None
 
-    def add(self, v, first_stamp_ns):
-        """Take VibrationAssessments; times count from ``first_stamp_ns`` (first joint state)."""
+    def add(self, v):
+        """Take VibrationAssessments (times: their ``now_ns``, on the analysis's time base)."""
         k = len(v)
         if not k:
             return
-        if self.first_stamp is None:
-            self.first_stamp = int(first_stamp_ns)
         self.count += k
         for level in LEVEL_NAMES:
             self.level_counts[level] += (v.level == level).sum(axis=0)
         oscillating = np.isfinite(v.frequency) & (v.level != STALE)
         for j in range(len(self.names)):
             self.frequencies[j].extend(v.frequency[oscillating[:, j], j].tolist())
-        track_minimum(np.where(oscillating, v.damping_ratio, np.inf), v.stamp_ns,
-                      self.lowest_damping, self.lowest_damping_stamp)
+        track_minimum(np.where(oscillating, v.damping_ratio, np.inf), self.lowest_damping,
+                      ((v.now_ns, self.lowest_damping_now),))
         self._track_episodes(v)
         self.ringdowns.add(v)
         if self._csv is not None:
@@ -86,7 +83,7 @@ class VibrationReport:
         """Follow runs of WARN / ERROR per joint: their extent, level and peak amplitude."""
         for j in range(len(self.names)):
             for k in range(len(v)):
-                level, stamp = int(v.level[k, j]), int(v.stamp_ns[k])
+                level, stamp = int(v.level[k, j]), int(v.now_ns[k])
                 episode = self._episode[j]
                 if level in (WARN, ERROR):
                     amplitude = float(v.amplitude[k, j]) if np.isfinite(v.amplitude[k, j]) \
@@ -111,10 +108,8 @@ class VibrationReport:
 
     def _write_rows(self, v):
         lines = []
-        first = self.first_stamp
         for k in range(len(v)):
-            stamp = int(v.stamp_ns[k])
-            head = f'{ns_text(stamp)},{(stamp - first) * 1e-9!r},'
+            head = f'{ns_text(int(v.stamp_ns[k]))},{self.time(int(v.now_ns[k]))!r},'
             for j, name in enumerate(self._names):
                 level = LEVEL_NAMES[int(v.level[k, j])]
                 cause = CAUSES[int(v.cause[k, j])]
@@ -126,8 +121,17 @@ class VibrationReport:
                 lines.append(f'{head}{name},{level},{numbers},{cause}\r\n')
         self._csv.write(''.join(lines))
 
-    def add_signal(self, times, values):
-        """Add grid samples (m,) [ns], (m, n) tip displacement [m] to the spectrogram."""
+    def time(self, now_ns):
+        """Return an instant of the receive clock [ns] on the analysis's time base [s]."""
+        return (now_ns - self.start) * 1e-9
+
+    def add_signal(self, times, values, offset_ns=0):
+        """
+        Add grid samples (m,) [ns], (m, n) tip displacement [m] to the spectrogram.
+
+        ``times`` are on the stamps' clock; ``offset_ns`` takes them to the receive clock.
+        """
+        times = times + offset_ns
         if self._carry is not None:
             times = np.concatenate([self._carry[0], times])
             values = np.concatenate([self._carry[1], values])
@@ -185,11 +189,7 @@ class VibrationReport:
     def joints(self):
         """Return the summary's ``vibration`` entry of every joint."""
         out = {}
-        first = self.first_stamp if self.first_stamp is not None else self.start
-
-        def seconds(stamp):
-            return (stamp - first) * 1e-9
-
+        seconds = self.time
         for j, name in enumerate(self.names):
             lowest = self.lowest_damping[j]
             worst = self.worst[j]
@@ -197,8 +197,9 @@ class VibrationReport:
                 'dominant_frequency': (float(np.median(self.frequencies[j]))
                                        if self.frequencies[j] else None),
                 'lowest_damping_ratio': float(lowest) if math.isfinite(lowest) else None,
-                'lowest_damping_time': (seconds(int(self.lowest_damping_stamp[j]))
+                'lowest_damping_time': (seconds(int(self.lowest_damping_now[j]))
                                         if math.isfinite(lowest) else None),
+                'episodes': len(self.episodes[j]),
                 'warn_s': float(self.level_counts[WARN][j] * self.period_s),
                 'error_s': float(self.level_counts[ERROR][j] * self.period_s),
                 'worst_episode': None if worst is None else {

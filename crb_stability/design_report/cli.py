@@ -1,7 +1,7 @@
 """
 stability_report: Table 6 reproduced and the fuzzy surfaces of Figure 5, written to a folder.
 
-``ros2 run crb_stability stability_report OUT_DIR [--params-file FILE]`` writes
+``ros2 run crb_stability stability_report OUT_DIR [--params-file FILE ...]`` writes
 
 - ``table6.md`` and ``table6.csv``: every Table 6 row with its inputs, the printed and the
   computed index, the fuzzy score and grade, the paper's state and whether they match;
@@ -17,8 +17,8 @@ stability_report: Table 6 reproduced and the fuzzy surfaces of Figure 5, written
   Lyapunov certificate (:mod:`.lyapunov`), and ``poles.png``, the poles of every joint; only
   when the parameters hold the model's values (the packaged ones do).
 
-The design is the packaged one with the parameters file's values on top (its ``/**`` and
-``monitor_node:`` sections), as monitor_node takes it.
+The design is the packaged one with the parameters files' values on top (their ``/**`` and
+``monitor_node:`` sections, later files over earlier ones), as monitor_node takes them.
 """
 
 import argparse
@@ -31,7 +31,7 @@ from .tables import (METHOD_COLUMNS, method_rows, MODE_COLUMNS, mode_rows, table
 from ..errors import ParameterError
 from ..fuzzy import StabilityClassifier, write_fis
 from ..model import analyze_values
-from ..monitor import MONITOR_PARAMETERS
+from ..monitor import check_declared, MONITOR_PARAMETERS
 from ..params import read_params_files, resolve
 
 
@@ -39,14 +39,14 @@ def main(argv=None):
     """Command line entry point; returns the exit code."""
     parser = argparse.ArgumentParser(prog='stability_report', description=__doc__.split('\n')[1])
     parser.add_argument('out_dir', type=Path, help='folder to write the report into')
-    parser.add_argument('--params-file', type=Path, default=None,
+    parser.add_argument('--params-file', type=Path, action='append', default=[], metavar='F',
                         help='ROS 2 parameters file over the packaged defaults, as the node '
-                        'takes it')
+                        'takes it (repeatable; later files override earlier ones)')
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     try:
         # As monitor_node takes them: the file's values over the defaults for its joints.
-        given = (read_params_files([args.params_file], 'monitor_node')
-                 if args.params_file is not None else {})
+        check_declared(args.params_file)
+        given = read_params_files(args.params_file, 'monitor_node')
         values = resolve(given, MONITOR_PARAMETERS)
         classifier = StabilityClassifier.from_params(values)
     except (ParameterError, OSError) as err:

@@ -41,6 +41,9 @@ FUZZY_METHOD_SPECS = (
     ParamSpec('fuzzy.fis_file', 'string', '', 'A MATLAB Fuzzy Logic Toolbox .fis file whose '
               'design replaces every other fuzzy.* parameter but the joint scales; empty: '
               'none.'),
+    ParamSpec('fuzzy.calibrated_from', 'string', '', 'The recording(s) a calibrated design was '
+              'fitted to (stability_analyze --calibrate writes it; reports quote it); empty: '
+              'not a calibrated design.'),
 )
 
 
@@ -75,7 +78,7 @@ def design_from_params(values):
     if fis_file:
         # A Sugeno file has only constants: the output terms here keep grading its score.
         terms = {t: values.get(f'fuzzy.{OUTPUT}.{t}') for t in TERMS}
-        return read_fis(fis_file, None if None in terms.values() else terms)
+        return read_fis(fis_file, None if any(v is None for v in terms.values()) else terms)
     for spec in FUZZY_SPECS:
         if spec.name not in values:
             raise ParameterError(spec.name, f'missing; expected {spec.expected()}')

@@ -20,16 +20,19 @@ from .estimation import accept_stamps, LocalPolynomial, SampleHistory, SlidingPo
 from .layouts import Layouts
 from .messages import batch_of, Messages
 from .rules import InputCounts, PAIRINGS, REJECTION_REASONS
-from .settings import (joint_scale, MONITOR_PARAMETERS, MonitorSettings, seconds_to_ns,
+from .settings import (check_declared, DECLARED_PARAMETERS, joint_scale, MONITOR_PARAMETERS,
+                       MonitorSettings, seconds_to_ns, VIEW_PERIOD, VIEW_SHOW_STAMP,
                        watchdog_period_ns)
 from .statuses import (array_stamp, ERROR, input_counts, input_status, joint_statuses, OK,
-                       stability_array, stability_scores, STALE, WARN, with_modal_analysis)
+                       stability_array, stability_scores, STALE, stale_action, STALE_ACTIONS,
+                       stale_reason, WARN, with_modal_analysis)
 
 __all__ = [
-    'Assessments', 'ERROR', 'InputCounts', 'Layouts', 'LocalPolynomial', 'MONITOR_PARAMETERS',
-    'Messages', 'MonitorSettings', 'OK', 'PAIRINGS', 'REJECTION_REASONS', 'STALE',
-    'SampleHistory', 'SlidingPolynomialFit', 'StabilityMonitor', 'WARN', 'WindowAdvice',
-    'accept_stamps', 'array_stamp', 'batch_of', 'input_counts', 'input_status', 'joint_scale',
-    'joint_statuses', 'seconds_to_ns', 'stability_array', 'stability_scores',
+    'Assessments', 'DECLARED_PARAMETERS', 'ERROR', 'InputCounts', 'Layouts', 'LocalPolynomial',
+    'MONITOR_PARAMETERS', 'Messages', 'MonitorSettings', 'OK', 'PAIRINGS', 'REJECTION_REASONS',
+    'STALE', 'STALE_ACTIONS', 'SampleHistory', 'SlidingPolynomialFit', 'StabilityMonitor',
+    'VIEW_PERIOD', 'VIEW_SHOW_STAMP', 'WARN', 'WindowAdvice', 'accept_stamps', 'array_stamp',
+    'batch_of', 'check_declared', 'input_counts', 'input_status', 'joint_scale', 'joint_statuses',
+    'seconds_to_ns', 'stability_array', 'stability_scores', 'stale_action', 'stale_reason',
     'watchdog_period_ns', 'with_modal_analysis',
 ]

@@ -87,9 +87,9 @@ class StabilityMonitor:
         self._pending = NO_ROWS                  # admitted joint states not used yet
         self._last_ready = NEVER
         self._nothing = no_assessments(n)
-        #: stamp of the first joint state used [ns] (None before): where a recording's time
-        #: starts
-        self.first_stamp_ns = None
+        #: stamp and arrival of the first joint state used [ns] (None before): they relate the
+        #: stamps' clock to the receive clock
+        self.first_stamp_ns = self.first_arrival_ns = None
         self._vibration = VibrationFeed(vibration, arm, settings.deflection_source,
                                         self._stale_ns, model_frequency)
 
@@ -277,7 +277,9 @@ class StabilityMonitor:
         if normal.any():
             samples = normal if not normal.all() else slice(None)
             if self.first_stamp_ns is None:
-                self.first_stamp_ns = int(rows.stamp[np.argmax(normal)])
+                first = np.argmax(normal)
+                self.first_stamp_ns = int(rows.stamp[first])
+                self.first_arrival_ns = int(rows.arrival[first])
             first_new = self._estimator.append(rows.stamp[samples], rows.velocity[samples],
                                                rows.position[samples], rows.restart[samples])
             self._vibration.feed(rows, beta, samples, ready)

@@ -13,6 +13,8 @@ from .rows import Layout
 
 #: Most name lists kept; more are a flood of garbage names (the cache is then cleared).
 MAX_LAYOUTS = 64
+#: Most names not configured that are remembered (reports list them beside missing joints).
+MAX_OTHER_NAMES = 32
 
 
 class Layouts:
@@ -33,6 +35,11 @@ class Layouts:
         self._index_of = {name: i for i, name in enumerate(self.joint_names)}
         self._layouts = {}
         self._counts = counts
+        #: (n,) whether each configured joint was named by any message so far
+        self.seen = np.zeros(len(self.joint_names), dtype=bool)
+        #: names of the messages that are not configured joints, in order of appearance
+        #: (at most MAX_OTHER_NAMES)
+        self.other_names = {}
 
     def __len__(self):
         """Return the number of name lists held."""
@@ -49,6 +56,7 @@ class Layouts:
             layout = 'duplicate_names'
         else:
             columns = [c for c, name in enumerate(names) if name in self._index_of]
+            self._remember(names, columns)
             if not columns:
                 layout = 'no_known_joints'
             else:
@@ -59,6 +67,12 @@ class Layouts:
             self._layouts.clear()
         self._layouts[names] = layout
         return layout
+
+    def _remember(self, names, columns):
+        self.seen[[self._index_of[names[c]] for c in columns]] = True
+        for name in names:
+            if name not in self._index_of and len(self.other_names) < MAX_OTHER_NAMES:
+                self.other_names.setdefault(name, None)
 
     def scatter(self, messages, use_velocity, need_effort):
         """

@@ -9,7 +9,9 @@ seconds. :data:`MONITOR_PARAMETERS` is every parameter monitor_node declares and
 from dataclasses import dataclass, replace
 
 from ..fuzzy import FUZZY_METHOD_SPECS, FUZZY_SPECS
-from ..params import ARM_SPECS, MODEL_ONLY_SPECS, MONITOR_SPECS, NODE_SPECS, seconds_to_ns
+from ..params import (ARM_SPECS, MODEL_ONLY_SPECS, MONITOR_SPECS, NODE_SPECS,
+                      ParameterFileError, read_params_file, ROBOT_SPECS, seconds_to_ns, SIM_SPECS,
+                      unknown_parameter_text, unknown_parameters)
 from ..vibration import VIBRATION_SPECS
 
 #: Every parameter of the monitor (monitor_node declares them; stability_analyze takes them).
@@ -18,6 +20,31 @@ MONITOR_PARAMETERS = (ARM_SPECS + tuple(replace(spec, required=False)
                                         for spec in MODEL_ONLY_SPECS)
                       + MONITOR_SPECS + NODE_SPECS + FUZZY_SPECS + FUZZY_METHOD_SPECS
                       + VIBRATION_SPECS)
+
+#: stability_view's own parameters: how often it redraws [s]; whether it shows each array's
+#: header stamp beside the time since its first.
+VIEW_PERIOD, VIEW_SHOW_STAMP = 'period', 'show_stamp'
+#: Every parameter a node of the package declares (sim_node, monitor_node, stability_view):
+#: a name in a parameters file that is none of them is a typo or another package's.
+DECLARED_PARAMETERS = frozenset(spec.name for spec in ROBOT_SPECS + SIM_SPECS
+                                + MONITOR_PARAMETERS) | {VIEW_PERIOD, VIEW_SHOW_STAMP}
+
+
+def check_declared(paths, overrides=()):
+    """
+    Raise ParameterFileError for the first name no node declares, in a file or a ``-p``.
+
+    What the command-line tools take as monitor_node would (the ``/**`` and ``monitor_node``
+    sections, then ``NAME:=VALUE`` overrides); the nodes warn instead (they ignore it).
+    """
+    for path in paths:
+        found = unknown_parameters(read_params_file(path, 'monitor_node'), DECLARED_PARAMETERS)
+        if found:
+            raise ParameterFileError(path, unknown_parameter_text(*found[0]))
+    found = unknown_parameters([text.partition(':=')[0] for text in overrides],
+                               DECLARED_PARAMETERS)
+    if found:
+        raise ParameterFileError('-p', unknown_parameter_text(*found[0]))
 
 
 #: Most motor states kept for pairing (at 1 kHz with the defaults about 550 are needed).

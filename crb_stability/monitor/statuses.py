@@ -20,20 +20,40 @@ VALUE_KEYS = ('grade', 'score', 'index', 'acceleration', 'deflection', 'moment_o
 COUNTED_REJECTIONS = tuple(r for r in REJECTION_REASONS if r != 'unknown_joint')
 
 
+#: Why a joint is STALE (how its status message starts), and what to do about it.
+FROZEN, NO_ESTIMATE, NEVER_VALID, NOT_VALID_FOR = (
+    'values frozen', 'no acceleration estimate', 'no valid data yet', 'no valid data for')
+STALE_ACTIONS = {
+    FROZEN: 'the driver repeats old values while its stamps advance: check the driver and its '
+            'link to the arm',
+    NO_ESTIMATE: 'set estimation_window as the message says',
+    NEVER_VALID: 'no joint state has named this joint yet: check joint_names against the names '
+                 'on the joint states topic, and that something publishes there',
+    NOT_VALID_FOR: "its joint states stopped or are rejected: the monitor's input status on "
+                   '/diagnostics (monitor_node: input) counts why',
+}
+
+
 def stale_reason(age, frozen_for, advice=None, window_s=None):
     """
-    Return why a joint is STALE, in words.
+    Return why a joint is STALE, in words (it starts with a key of :data:`STALE_ACTIONS`).
 
     ``age`` [s] since its last valid sample (inf: never), ``frozen_for`` [s] (NaN: not
     frozen), ``advice`` a :class:`~crb_stability.monitor.WindowAdvice` or None.
     """
     if not math.isnan(frozen_for):
-        return f'values frozen for {frozen_for:.1f} s while stamps advance'
+        return f'{FROZEN} for {frozen_for:.1f} s while stamps advance'
     if advice is not None:
-        return 'no acceleration estimate: ' + advice.message(window_s)
+        return f'{NO_ESTIMATE}: ' + advice.message(window_s)
     if age == math.inf:
-        return 'no valid data yet'
-    return f'no valid data for {age:.2f} s'
+        return NEVER_VALID
+    return f'{NOT_VALID_FOR} {age:.2f} s'
+
+
+def stale_action(message):
+    """Return what to do about a STALE status ``message`` (:func:`stale_reason`'s), or ''."""
+    return next((action for reason, action in STALE_ACTIONS.items()
+                 if message.startswith(reason)), '')
 
 
 def joint_statuses(assessments, k, joint_names, hardware_id, prefix='', advice=None,

@@ -8,15 +8,18 @@ The shipped defaults are ``config/crb15000.yaml`` (:func:`default_params_path`);
 give the provenance of every value.
 """
 
+import difflib
 import math
 from pathlib import Path
 import re
 
 import yaml
 
-from ..errors import ParameterError
+from ..errors import ParameterError, ParameterFileError
 
 PACKAGE_NAME = 'crb_stability'
+#: Parameters rclpy declares on every node (besides ``qos_overrides.*``).
+RCLPY_PARAMETERS = ('use_sim_time', 'start_type_description_service')
 
 
 DEFAULT_PARAMS_FILE = 'crb15000.yaml'
@@ -103,12 +106,12 @@ def _rcl_value(node, path):
         items = [_rcl_value(item, path) for item in node.value]
         kinds = {bool if isinstance(v, bool) else type(v) for v in items}
         if len(kinds) > 1:
-            raise ParameterError(str(path), f'line {node.start_mark.line + 1}: a sequence '
-                                 'mixes types (rcl needs one type per array, e.g. all '
-                                 f'doubles: write 1.0, not 1): {items}')
+            raise ParameterFileError(path, 'a sequence mixes types (rcl needs one type per '
+                                     f'array, e.g. all doubles: write 1.0, not 1): {items}',
+                                     node.start_mark.line + 1)
         return items
     if not node.style and node.value == '':
-        raise ParameterError(str(path), f'line {node.start_mark.line + 1}: no value')
+        raise ParameterFileError(path, 'no value', node.start_mark.line + 1)
     return rcl_scalar(node.value, quoted=node.style in ("'", '"'))
 
 
@@ -127,19 +130,48 @@ def read_params_file(path=None, node_name=None):
         try:
             root = yaml.compose(stream, Loader=yaml.SafeLoader)
         except yaml.YAMLError as err:
-            raise ParameterError(str(path), f'not a YAML file: {err}') from None
+            raise ParameterFileError(path, f'not a YAML file: {err}') from None
+    if root is not None and not isinstance(root, yaml.MappingNode):
+        raise ParameterFileError(path, 'expected a ROS 2 parameters file: a mapping of node '
+                                 'names ("/**", "monitor_node", ...) to ros__parameters')
+    # Every section holds a ros__parameters mapping (rcl refuses the file otherwise).
+    for key_node, value_node in (root.value if root is not None else ()):
+        inner = {k.value: v for k, v in value_node.value} \
+            if isinstance(value_node, yaml.MappingNode) else {}
+        if not isinstance(inner.get('ros__parameters'), yaml.MappingNode):
+            raise ParameterFileError(
+                path, f"section '{key_node.value}' has no ros__parameters mapping (expected "
+                f'{key_node.value}: {{ros__parameters: {{name: value, ...}}}})',
+                key_node.start_mark.line + 1)
     document = _rcl_value(root, path) if root is not None else {}
-    if not isinstance(document, dict):
-        raise ParameterError(str(path), 'expected a ROS 2 parameters file: a mapping of node '
-                             'names ("/**", "monitor_node", ...) to ros__parameters')
     sections = ['/**'] + ([node_name, '/' + node_name.lstrip('/')] if node_name else [])
     flat = {}
     for key in sections:
         body = document.get(key) or {}
-        if not isinstance(body, dict) or not isinstance(body.get('ros__parameters', {}), dict):
-            raise ParameterError(key, f'{path}: section must hold a ros__parameters mapping')
         _flatten(body.get('ros__parameters') or {}, '', flat)
     return flat
+
+
+def unknown_parameters(names, known):
+    """
+    Return ``(name, nearest known name or None)`` for each of ``names`` no node declares.
+
+    ``known`` holds every parameter the package's nodes declare; rclpy's own
+    (``use_sim_time``, ``qos_overrides.*``, ...) count as known.
+    """
+    out = []
+    for name in names:
+        if name in known or name in RCLPY_PARAMETERS or name.startswith('qos_overrides.'):
+            continue
+        near = difflib.get_close_matches(name, sorted(known), n=1, cutoff=0.6)
+        out.append((name, near[0] if near else None))
+    return out
+
+
+def unknown_parameter_text(name, nearest):
+    """Return the message for an unknown parameter, naming the nearest known name."""
+    hint = f" (did you mean '{nearest}'?)" if nearest else ''
+    return f"unknown parameter '{name}'{hint}"
 
 
 def read_params_files(paths, node_name=None, overrides=()):

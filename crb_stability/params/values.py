@@ -171,7 +171,8 @@ def _check(spec, value, n_joints):
     if array.ndim != 1 or array.size == 0 or any(isinstance(v, (bool, np.bool_)) for v in value):
         fail(f'got {value!r}')
     if spec.kind == 'joint_array' and n_joints is not None and array.size != n_joints:
-        fail(f'got {array.size} values for {n_joints} joints')
+        fail(f'got {array.size} value{"s" if array.size != 1 else ""} for {n_joints} '
+             f'joint{"s" if n_joints != 1 else ""}')
     _check_bounds(spec, array, fail)
     array.setflags(write=False)
     return array

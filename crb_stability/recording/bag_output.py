@@ -16,11 +16,15 @@ class BagOutput:
         from rosbags.rosbag2 import StoragePlugin, Writer
         from rosbags.typesys import get_typestore, Stores
         self.path = Path(path)
+        # Written as OUT inside OUT.partial/: rosbags names the storage file after the bag's
+        # folder (OUT.mcap, and metadata.yaml says so), so the folder must be called OUT.
         self.partial = self.path.with_name(self.path.name + '.partial')
         shutil.rmtree(self.partial, ignore_errors=True)
+        self.partial.mkdir(parents=True)
         self.typestore = get_typestore(Stores.ROS2_JAZZY)
         self.ros1 = ros1
-        self.writer = Writer(self.partial, version=9, storage_plugin=StoragePlugin.MCAP)
+        self.writer = Writer(self.partial / self.path.name, version=9,
+                             storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
         self.inputs = {}
         for connection in connections:
@@ -52,9 +56,9 @@ class BagOutput:
         return bytes(raw)
 
     def close(self, keep):
+        """Close; move the bag to its name if ``keep``, else remove it."""
         self.writer.close()
         if keep:
             shutil.rmtree(self.path, ignore_errors=True)
-            os.replace(self.partial, self.path)
-        else:
-            shutil.rmtree(self.partial, ignore_errors=True)
+            os.replace(self.partial / self.path.name, self.path)
+        shutil.rmtree(self.partial, ignore_errors=True)

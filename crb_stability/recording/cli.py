@@ -22,16 +22,25 @@ def main(argv=None):
     """Command line entry point; returns the exit code."""
     parser = argparse.ArgumentParser(prog='crb_stability.recording',
                                      description=__doc__.split('\n')[1])
-    parser.add_argument('out', type=Path, help='bag to write (a directory for rosbag2, a .bag '
-                        'file for ros1)')
-    parser.add_argument('--seconds', type=float, default=60.0)
-    parser.add_argument('--rate-hz', type=float, default=100.0)
-    parser.add_argument('--storage', choices=STORAGES, default='mcap')
-    parser.add_argument('--params-file', action='append', default=[], metavar='F')
-    parser.add_argument('-p', action='append', default=[], metavar='NAME:=VALUE', dest='set')
+    parser.add_argument('out', type=Path, metavar='OUT_BAG',
+                        help='the recording to write: a folder for rosbag2 (mcap, sqlite3), a '
+                        '.bag file for ros1')
+    parser.add_argument('--seconds', type=float, default=60.0,
+                        help='simulated time [s] (default: %(default)g)')
+    parser.add_argument('--rate-hz', type=float, default=100.0,
+                        help="sim_node's rate_hz: joint states per second [Hz] (default: "
+                        '%(default)g)')
+    parser.add_argument('--storage', choices=STORAGES, default='mcap',
+                        help='storage (default: %(default)s)')
+    parser.add_argument('--params-file', action='append', default=[], metavar='F',
+                        help='ROS 2 parameters file on top of the packaged CRB 15000 '
+                        '(repeatable; later files override earlier ones)')
+    parser.add_argument('-p', action='append', default=[], metavar='NAME:=VALUE', dest='set',
+                        help='override one parameter, as ros2 run ... -p does')
     parser.add_argument('--no-velocity', action='store_true',
                         help='empty velocity arrays, as a position-only driver sends')
-    parser.add_argument('--no-motor-states', action='store_true')
+    parser.add_argument('--no-motor-states', action='store_true',
+                        help='no /motor_states (an arm without motor-side encoders)')
     parser.add_argument('--applied-voltages', action='store_true',
                         help="also sim_node's applied_voltages (the command, for the cause of "
                         'an oscillation)')

@@ -1,7 +1,13 @@
-"""Recordings opened with rosbags: rosbag2 (sqlite3, MCAP) and ROS 1 bags, read as one."""
+"""
+Recordings opened with rosbags: rosbag2 (sqlite3, MCAP) and ROS 1 bags, read as one.
+
+A recording that was cut off (no metadata.yaml, an MCAP without its footer) is read by
+:mod:`.salvage` as far as it goes.
+"""
 
 from pathlib import Path
 
+from .salvage import needs_salvage, SalvagedRecording, storage_files
 from ..errors import AnalysisError
 
 JOINT_STATE = 'sensor_msgs/msg/JointState'
@@ -22,6 +28,8 @@ class Recording:
         self.topics = reader.topics
         self.start_time = reader.start_time
         self.end_time = reader.end_time
+        #: warnings found while opening (none: a whole recording)
+        self.notes = []
 
     def messages(self, connections):
         """Yield ``(connection, receive time [ns], raw bytes)`` in time order."""
@@ -40,15 +48,18 @@ def open_recording(paths):
     for path in paths:
         if not path.exists():
             raise AnalysisError(f'{path}: no such file or directory')
-        if path.is_dir() and not (path / 'metadata.yaml').is_file():
+        if path.is_dir() and not (path / 'metadata.yaml').is_file() \
+                and not storage_files(path):
             raise AnalysisError(f'{path}: not a rosbag2 recording (a directory without '
-                                'metadata.yaml)')
+                                'metadata.yaml or .mcap / .db3 files)')
         if path.is_file() and path.suffix not in ('.bag', '.mcap', '.db3'):
             raise AnalysisError(f'{path}: not a recording (expected a rosbag2 directory, an '
                                 '.mcap or .db3 file, or a ROS 1 .bag)')
     if len({p.suffix == '.bag' for p in paths}) > 1:
         raise AnalysisError('ROS 1 .bag files and rosbag2 recordings cannot be mixed')
     ros1 = paths[0].suffix == '.bag'
+    if not ros1 and any(needs_salvage(p) for p in paths):
+        return SalvagedRecording(paths)
     try:
         reader = Reader(paths[0]) if len(paths) == 1 and not ros1 else AnyReader(paths)
         reader.open()

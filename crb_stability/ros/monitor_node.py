@@ -27,6 +27,7 @@ from std_msgs.msg import Float64MultiArray
 
 from .lean_executor import batched, unbatched
 from .node_support import declare_parameters, main_for, ValidatedParameters
+from ..fuzzy import design_provenance
 from ..model import analyze_values
 from ..monitor import (input_status, joint_scale, joint_statuses, Messages, MONITOR_PARAMETERS,
                        stability_array, stability_scores, StabilityMonitor, watchdog_period_ns,
@@ -79,6 +80,9 @@ class MonitorNode(Node):
         self._scores_pub = self.create_publisher(Float64MultiArray, 'stability_scores',
                                                  QUEUE_DEPTH)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        # Messages from an executor other than the lean one (callbacks), waiting for _drain.
+        self._pending = {'joint_states': [], 'motor_states': [], 'command_states': []}
+        self._drain_timer, self._drain_ns = None, None
         self._rate_timer = None
         self._watchdog = None
         self._diagnostics_timer = None
@@ -86,14 +90,20 @@ class MonitorNode(Node):
         self._apply(values)
         self.get_logger().info(
             f'monitoring {len(self._names)} joints of {values["robot_model"]}, '
-            f'/stability at {values["stability_rate_hz"]:g} Hz (0 = per joint state), '
-            f'deflection from {values["deflection_source"]}')
+            '/stability ' + (f'at {values["stability_rate_hz"]:g} Hz'
+                             if values['stability_rate_hz'] > 0 else 'after every joint state')
+            + f', deflection from {values["deflection_source"]}, design: '
+            f'{self.design["source"]}')
 
     def _now_ns(self):
         return self.get_clock().now().nanoseconds
 
     def _apply(self, values):
         """Take validated parameter values into effect (at start and after set_parameters)."""
+        #: where the fuzzy design in use comes from (crb_stability.fuzzy.design_provenance)
+        self.design = design_provenance(values)
+        if self._monitor is not None:
+            self._drain()                             # what waits, under the settings it came in
         self._report_modes(values)
         monitor = StabilityMonitor.from_values(values)
         if (self._monitor is None or monitor.settings != self._monitor.settings
@@ -127,6 +137,7 @@ class MonitorNode(Node):
                                                 else [])
                   + ([self._command_subscription] if self._command_subscription else []))
         self._batches = batched(self, inputs, self._on_batch, self._hold_s())
+        self._set_drain(self._hold_s())
         for timer in (self._rate_timer, self._watchdog, self._diagnostics_timer):
             if timer is not None:
                 self.destroy_timer(timer)
@@ -199,13 +210,45 @@ class MonitorNode(Node):
                    else ())
 
     def _on_command_state(self, data):
-        self._take(command_states=[data])
+        self._queue('command_states', data)
 
     def _on_joint_state(self, data):
-        self._take(joint_states=[data])
+        self._queue('joint_states', data)
 
     def _on_motor_state(self, data):
-        self._take(motor_states=[data])
+        self._queue('motor_states', data)
+
+    def _queue(self, topic, data):
+        """
+        Take a message another executor delivered: at once, or at the next drain with a hold.
+
+        Any executor but the lean one calls a callback per message; with a hold (as the lean
+        executor's batches have) the messages wait in a list that a timer drains as one block.
+        The timer is made at the first such message, so the lean executor never wakes for it.
+        """
+        if self._batches.hold_ns == 0:
+            self._take(**{topic: [data]})
+            return
+        self._pending[topic].append(data)
+        if self._drain_timer is None:
+            self._drain_ns = self._batches.hold_ns
+            self._drain_timer = self.create_timer(self._drain_ns * 1e-9, self._drain)
+
+    def _drain(self):
+        """Take every message waiting in the lists as one block."""
+        if any(self._pending.values()):
+            pending = self._pending
+            self._pending = {topic: [] for topic in pending}
+            self._take(**pending)
+
+    def _set_drain(self, hold_s):
+        """Set the hold of the input messages (both executors' ways); drain what waits."""
+        hold_ns = round(hold_s * 1e9)
+        if self._drain_timer is not None and hold_ns != self._drain_ns:
+            self.destroy_timer(self._drain_timer)
+            self._drain_timer = None
+            self._drain()
+        self._batches.hold_ns = hold_ns
 
     def _advise(self):
         """Say once, as a warning, when the estimation window is too short for the input."""
@@ -271,7 +314,7 @@ class MonitorNode(Node):
             rate = (accepted - count) / ((now - then) * 1e-9) if now > then else 0.0
         self._rate_window = (now, accepted)
         if rate is not None:
-            self._batches.hold_ns = round(self._hold_s(rate) * 1e9)
+            self._set_drain(self._hold_s(rate))
         statuses.append(input_status(self._monitor, self._prefix + 'input',
                                      values['robot_model'], values['estimation_window'], rate))
         self._diagnostics_pub.publish(encode_diagnostic_array(now, statuses))

@@ -12,7 +12,9 @@ from rclpy.executors import ExternalShutdownException
 
 from .lean_executor import LeanExecutor
 from ..errors import ParameterError
-from ..params import defaults_for, read_params_file, validate
+from ..monitor import DECLARED_PARAMETERS
+from ..params import (defaults_for, read_params_file, unknown_parameter_text,
+                      unknown_parameters, validate)
 
 
 def descriptor_for(spec):
@@ -98,6 +100,44 @@ class ValidatedParameters:
             self._apply(self.values)
 
 
+def params_file_arguments(args):
+    """Return the ``--params-file`` paths of ``--ros-args`` sections in ``args``, in order."""
+    paths, in_ros, tokens = [], False, list(args)
+    for k, token in enumerate(tokens):
+        if token == '--ros-args':
+            in_ros = True
+        elif token == '--':
+            in_ros = False
+        elif in_ros and token == '--params-file' and k + 1 < len(tokens):
+            paths.append(tokens[k + 1])
+    return paths
+
+
+def check_params_files(node_names, args):
+    """
+    Read each ``--params-file`` as rcl will, before rcl does; return False after an error.
+
+    A file rcl cannot read (a section without ``ros__parameters``, not YAML) is one error line
+    naming the file and line, instead of rcl's traceback; a name no node of the package
+    declares is a warning naming the nearest known one (the node ignores it).
+    """
+    logger = rclpy.logging.get_logger(node_names[0])
+    for path in params_file_arguments(args):
+        said = set()
+        for name in node_names:
+            try:
+                found = unknown_parameters(read_params_file(path, name), DECLARED_PARAMETERS)
+            except (ParameterError, OSError) as err:
+                logger.error(str(err))
+                return False
+            for unknown, nearest in found:
+                if unknown not in said:
+                    said.add(unknown)
+                    logger.warning(f'{path}: {unknown_parameter_text(unknown, nearest)}: '
+                                   'ignored')
+    return True
+
+
 def run_nodes(node_factories, args=None, executor_class=LeanExecutor):
     """
     Create the nodes and spin them in one executor until Ctrl-C or shutdown.
@@ -106,6 +146,9 @@ def run_nodes(node_factories, args=None, executor_class=LeanExecutor):
     error line is logged and the exit code is 1. Returns the process exit code. The executor
     is the :class:`~crb_stability.ros.lean_executor.LeanExecutor` unless another is given.
     """
+    names = [getattr(f, 'NODE_NAME', 'crb_stability') for f in node_factories]
+    if not check_params_files(names, sys.argv if args is None else args):
+        return 1
     rclpy.init(args=args)
     nodes = []
     executor = executor_class()

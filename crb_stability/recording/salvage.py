@@ -1,0 +1,251 @@
+"""
+Recordings that were cut off: read up to where they end, and say how much that was.
+
+A recorder that is killed, or a machine that crashes, leaves a rosbag2 folder without
+``metadata.yaml`` (it is written on close), and an MCAP file without its footer and summary
+(its index), which ``rosbags`` cannot open. Such a recording is read here file by file, in the
+order of its split index:
+
+- an MCAP file ``rosbags`` can open, and every ``.db3`` file (SQLite commits as it goes; the
+  rows of the last, unfinished transaction are not in the file), with ``rosbags``;
+- an MCAP file without its footer, with the ``mcap`` library's ``StreamReader``, record by
+  record, up to the last whole chunk: the messages of the chunk being written when the
+  recorder stopped are lost.
+
+Each file is read twice: once to count the messages and find the time span (which the index
+would have said), once for the analysis. Messages come in the order they were written, which a
+recorder writes in receive order.
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+import re
+
+from ..errors import AnalysisError
+
+#: The storage files of a rosbag2 folder.
+STORAGE_SUFFIXES = ('.mcap', '.db3')
+#: The first and last bytes of an MCAP file (the specification's magic, version 0).
+MCAP_MAGIC = b'\x89MCAP0\r\n'
+
+
+@dataclass(eq=False)
+class SalvagedConnection:
+    """A topic of a salvaged recording, as the analysis reads a rosbags connection."""
+
+    topic: str
+    msgtype: str
+    msgcount: int = 0
+
+
+@dataclass
+class TopicInfo:
+    """A topic's type (as ``rosbags`` readers give ``topics``)."""
+
+    msgtype: str
+
+
+def storage_files(folder):
+    """Return a rosbag2 folder's storage files in split order (``name_0``, ``name_1``, ...)."""
+    def split_index(path):
+        match = re.search(r'_(\d+)$', path.stem)
+        return (int(match.group(1)) if match else -1, path.name)
+
+    return sorted((p for p in Path(folder).iterdir() if p.suffix in STORAGE_SUFFIXES),
+                  key=split_index)
+
+
+def needs_salvage(path):
+    """Return whether ``path`` is a recording that was cut off (see the module docstring)."""
+    path = Path(path)
+    if path.is_dir():
+        return not (path / 'metadata.yaml').is_file() and bool(storage_files(path))
+    return path.suffix == '.mcap' and not _has_footer(path)
+
+
+def _has_footer(path):
+    # A whole MCAP file ends with the magic it starts with, after its footer.
+    with open(path, 'rb') as f:
+        f.seek(0, 2)
+        if f.tell() < 2 * len(MCAP_MAGIC):
+            return False
+        f.seek(-len(MCAP_MAGIC), 2)
+        return f.read() == MCAP_MAGIC
+
+
+class _RosbagsFile:
+    """A storage file rosbags can open (a .db3, a whole .mcap)."""
+
+    def __init__(self, path):
+        from rosbags.rosbag2 import Reader
+        self.path = path
+        self.reader = Reader(path)
+        self.reader.open()
+        self.read_bytes = path.stat().st_size
+
+    def scan(self):
+        """Return {(topic, msgtype): [count, first time, last time]}."""
+        spans = {}
+        for c in self.reader.connections:
+            spans[(c.topic, c.msgtype)] = [c.msgcount, self.reader.start_time,
+                                           self.reader.end_time - 1]
+        return spans
+
+    def messages(self, wanted):
+        """Yield ``((topic, msgtype), receive time [ns], bytes)`` of the wanted topics."""
+        connections = [c for c in self.reader.connections if (c.topic, c.msgtype) in wanted]
+        for c, when, data in self.reader.messages(connections=connections):
+            yield (c.topic, c.msgtype), when, data
+
+    def close(self):
+        """Close the file."""
+        self.reader.close()
+
+
+class _StreamedMcap:
+    """An MCAP file without its footer, read record by record (``mcap.StreamReader``)."""
+
+    def __init__(self, path):
+        self.path = path
+        self.size = path.stat().st_size
+        self.read_bytes = 0
+        self.stopped = None                      # why the stream ended early, in words
+
+    def _records(self):
+        from mcap.exceptions import McapError
+        from mcap.records import Channel, Message, Schema
+        from mcap.stream_reader import StreamReader
+        schemas, channels = {}, {}
+        with open(self.path, 'rb') as f:
+            reader = StreamReader(f, skip_magic=False)
+            try:
+                for record in reader.records:
+                    if isinstance(record, Message):
+                        channel = channels.get(record.channel_id)
+                        if channel is not None:
+                            yield channel, record.log_time, record.data
+                    elif isinstance(record, Channel):
+                        schema = schemas.get(record.schema_id)
+                        channels[record.id] = (record.topic, schema.name if schema else '')
+                    elif isinstance(record, Schema):
+                        schemas[record.id] = record
+                    self.read_bytes = f.tell()
+            except (McapError, EOFError, ValueError) as err:
+                # The end of a cut-off file: a record or chunk that was never finished.
+                self.stopped = type(err).__name__
+            except Exception as err:     # zstd / lz4 on a half-written chunk: the same end
+                self.stopped = f'{type(err).__name__}: {err}'
+
+    def scan(self):
+        """Return {(topic, msgtype): [count, first time, last time]}."""
+        spans = {}
+        for key, when, _ in self._records():
+            span = spans.get(key)
+            if span is None:
+                spans[key] = [1, when, when]
+            else:
+                span[0] += 1
+                span[1] = min(span[1], when)
+                span[2] = max(span[2], when)
+        return spans
+
+    def messages(self, wanted):
+        """Yield ``((topic, msgtype), receive time [ns], bytes)`` of the wanted topics."""
+        for key, when, data in self._records():
+            if key in wanted:
+                yield key, when, data
+
+    def close(self):
+        """Nothing stays open between passes."""
+
+
+def _merge(spans, more):
+    """Add ``more`` {key: [count, first, last]} into ``spans``."""
+    for key, (count, first, last) in more.items():
+        span = spans.setdefault(key, [0, first, last])
+        span[0] += count
+        span[1] = min(span[1], first)
+        span[2] = max(span[2], last)
+
+
+class SalvagedRecording:
+    """
+    A cut-off recording read as far as it goes, with the interface of :class:`Recording`.
+
+    ``notes`` holds one ``cut_off`` warning per recording path (see
+    :mod:`crb_stability.analyze.findings`) that says how much was read.
+    """
+
+    ros1 = False
+
+    def __init__(self, paths):
+        self.files = []
+        self.notes = []
+        spans = {}
+        try:
+            for path in paths:
+                path = Path(path)
+                files = storage_files(path) if path.is_dir() else [path]
+                opened = []
+                for f in files:
+                    opened.append(self._open(f))
+                    self.files.append(opened[-1])
+                own = {}
+                for source in opened:
+                    _merge(own, source.scan())
+                _merge(spans, own)
+                self.notes.append(self._note(path, opened, own))
+        except Exception:
+            self.close()
+            raise
+        self.connections = [SalvagedConnection(topic, msgtype, count)
+                            for (topic, msgtype), (count, _, _) in spans.items()]
+        self.topics = {c.topic: TopicInfo(c.msgtype) for c in self.connections}
+        times = [span[1:] for span in spans.values()]
+        self.start_time = min((t[0] for t in times), default=0)
+        self.end_time = max((t[1] for t in times), default=0) + 1
+
+    @staticmethod
+    def _open(path):
+        if path.suffix == '.mcap' and not _has_footer(path):
+            with open(path, 'rb') as f:
+                if f.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+                    raise AnalysisError(f'{path}: cannot read the recording (not an MCAP file: '
+                                        'it does not start with the MCAP magic)')
+            return _StreamedMcap(path)
+        try:
+            return _RosbagsFile(path)
+        except Exception as err:          # rosbags, sqlite errors: a file past saving
+            raise AnalysisError(f'{path}: cannot read the recording ({type(err).__name__}: '
+                                f'{err})') from None
+
+    @staticmethod
+    def _note(path, opened, spans):
+        streamed = [f for f in opened if isinstance(f, _StreamedMcap)]
+        read = sum(f.read_bytes for f in opened)
+        total = sum(f.path.stat().st_size for f in opened)
+        messages = sum(span[0] for span in spans.values())
+        first = min((span[1] for span in spans.values()), default=0)
+        last = max((span[2] for span in spans.values()), default=0)
+        what = []
+        if path.is_dir():
+            what.append('no metadata.yaml: the recorder writes it when it closes')
+        if streamed:
+            what.append(f'{", ".join(f.path.name for f in streamed)} without its index '
+                        '(footer)')
+        return {'code': 'cut_off', 'joints': [], 'message': (
+            f'{path} was cut off ({"; ".join(what)}): read up to where it ends, {messages} '
+            f'messages over {max(last - first, 0) * 1e-9:.1f} s, {read:,} of {total:,} bytes; '
+            'the messages being written when it stopped are lost')}
+
+    def messages(self, connections):
+        """Yield ``(connection, receive time [ns], raw bytes)``, file by file."""
+        by_key = {(c.topic, c.msgtype): c for c in connections}
+        for source in self.files:
+            for key, when, data in source.messages(by_key):
+                yield by_key[key], when, data
+
+    def close(self):
+        """Close the files."""
+        for source in self.files:
+            source.close()
