@@ -49,10 +49,15 @@ def most_common_step_ns(received):
 
 
 class NodeProcess:
-    """A package node run as a real process: ``python -m crb_stability.ros.<module> [args]``."""
+    """
+    A node run as a real process: ``python -m crb_stability.ros.<module> [args]``.
+
+    A dotted ``module`` is taken as it is (``bench.events``: the nodes on EventsExecutor).
+    """
 
     def __init__(self, module, *args, cwd=None):
-        self.command = [sys.executable, '-m', f'crb_stability.ros.{module}', *args]
+        module = module if '.' in module else f'crb_stability.ros.{module}'
+        self.command = [sys.executable, '-m', module, *args]
         self.process = subprocess.Popen(self.command, stdout=subprocess.PIPE,
                                         stderr=subprocess.PIPE, text=True, cwd=cwd)
 

@@ -13,6 +13,8 @@ import yaml
 pytestmark = pytest.mark.ros
 
 STARTUP_TIMEOUT_S = 20.0
+#: How to start monitor_node on each executor: its own LeanExecutor, rclpy's EventsExecutor.
+EXECUTORS = {'lean': ('monitor_node',), 'events': ('bench.events', 'monitor_node')}
 KEYS = ['grade', 'score', 'index', 'acceleration', 'deflection', 'moment_of_inertia']
 LEVELS = {'high': b'\x00', 'medium': b'\x01', 'low': b'\x02'}
 STALE = b'\x03'
@@ -516,9 +518,14 @@ def test_positions_only_frozen_and_slow_streams(start_node, listener, tmp_path):
     assert 'no acceleration estimate' in arrays[-1][1].status[0].message
 
 
+@pytest.mark.parametrize('executor', ('lean', 'events'))
 def test_a_recording_replayed_over_dds_grades_as_stability_analyze(
-        start_node, listener, tmp_path):
-    """The same stream, live through DDS and offline from the bag: the same scores."""
+        start_node, listener, tmp_path, executor):
+    """
+    The same stream, live through DDS and offline from the bag: the same scores.
+
+    On the node's LeanExecutor, and on rclpy's EventsExecutor (one callback per message).
+    """
     from crb_stability.analyze import analyze
     from crb_stability.monitor import MONITOR_PARAMETERS
     from crb_stability.params import resolve
@@ -542,7 +549,7 @@ def test_a_recording_replayed_over_dds_grades_as_stability_analyze(
     diagnostics = listener.subscribe(DiagnosticArray, '/diagnostics')
     joints = listener.node.create_publisher(JointState, 'joint_states', 100)
     motors = listener.node.create_publisher(JointState, 'motor_states', 100)
-    start_node('monitor_node', '--ros-args', '-p', 'stability_rate_hz:=0.0')
+    start_node(*EXECUTORS[executor], '--ros-args', '-p', 'stability_rate_hz:=0.0')
     assert listener.spin_until(lambda: arrays, STARTUP_TIMEOUT_S)
     assert listener.wait_for_subscribers(joints, motors)
     arrays.clear()
@@ -573,6 +580,61 @@ def test_a_recording_replayed_over_dds_grades_as_stability_analyze(
                                                               abs=1e-12)
                 compared += 1
     assert compared >= 0.9 * 6 * 500
+
+
+def test_held_input_on_another_executor_is_queued_and_taken_whole(start_node, listener,
+                                                                  tmp_path):
+    """
+    On EventsExecutor with a rate, callbacks queue the messages and a timer takes them.
+
+    Nothing is lost in the queue: every joint state is received and paired, and the array
+    after the last one holds the analyser's estimate at that stamp.
+    """
+    from crb_stability.analyze import analyze
+    from crb_stability.monitor import MONITOR_PARAMETERS
+    from crb_stability.params import resolve
+    from crb_stability.model import Stream
+    from crb_stability.recording import write_stream
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rosbags.highlevel import AnyReader
+    from sensor_msgs.msg import JointState
+    import csv
+    bag = tmp_path / 'recording'
+    write_stream(bag, 'mcap', Stream(read_params_file(None), 100.0, 3.0, seed=4),
+                 list(load_robot_params().joint_names))
+    values = resolve(dict(read_params_file(None), stability_rate_hz=0.0), MONITOR_PARAMETERS)
+    analyze([bag], values, out_dir=tmp_path, progress=False)
+    with open(tmp_path / 'stability.csv', encoding='utf-8') as handle:
+        rows = list(csv.DictReader(handle))
+    last = {row['joint']: row for row in rows if row['stamp'] == rows[-1]['stamp']}
+    arrays = listener.subscribe(DiagnosticArray, 'stability', qos=100)
+    diagnostics = listener.subscribe(DiagnosticArray, '/diagnostics')
+    joints = listener.node.create_publisher(JointState, 'joint_states', 100)
+    motors = listener.node.create_publisher(JointState, 'motor_states', 100)
+    start_node(*EXECUTORS['events'], '--ros-args', '-p', 'stability_rate_hz:=20.0',
+               '-p', 'stale_timeout:=30.0')
+    assert listener.spin_until(lambda: arrays, STARTUP_TIMEOUT_S)
+    assert listener.wait_for_subscribers(joints, motors)
+    publisher = {'/joint_states': joints, '/motor_states': motors}
+    with AnyReader([bag]) as reader:
+        recorded = [(c.topic, raw) for c, _, raw in reader.messages()]
+    diagnostics.clear()
+    listener.replay(publisher, recorded, 0.005)
+    assert listener.spin_until(
+        lambda: f'{arrays[-1][1].header.stamp.sec}.{arrays[-1][1].header.stamp.nanosec:09d}'
+        == last['joint_1']['stamp'], 10.0)
+    # The input statuses count on until the queue's last messages are in (or one says less).
+    listener.spin_until(lambda: _input_statuses(diagnostics) and _input_statuses(
+        diagnostics)[-1][1]['received_joint_states'] == '300', 10.0)
+    counts = _input_statuses(diagnostics)[-1][1]
+    assert counts['received_joint_states'] == counts['received_motor_states'] == '300'
+    assert counts['paired_exact'] == '300'
+    for status in arrays[-1][1].status:
+        value = {kv.key: kv.value for kv in status.values}
+        row = last[status.name]
+        assert value['grade'] == row['grade'] != 'stale'
+        for key in ('score', 'acceleration', 'deflection'):
+            assert float(value[key]) == pytest.approx(float(row[key]), rel=1e-9, abs=1e-12)
 
 
 def test_live_deflection_is_that_of_the_joint_states_own_stamp(start_node, listener):
