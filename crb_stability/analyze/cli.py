@@ -19,7 +19,7 @@ from ..errors import AnalysisError, ParameterError
 from ..fuzzy import calibrate
 from ..model import analyze_values
 from ..monitor import check_declared, MONITOR_PARAMETERS, StabilityMonitor
-from ..params import ArmParams, ModelParams, read_params_files, resolve
+from ..params import add_parameter_options, ArmParams, ModelParams, read_params_files, resolve
 from ..vibration import identify
 
 
@@ -33,11 +33,8 @@ def main(argv=None):
     parser.add_argument('--out', required=True, type=Path, metavar='DIR',
                         help='folder for stability.csv, vibration.csv, summary.json/.md, '
                         'timeline.png, vibration.png')
-    parser.add_argument('--params-file', action='append', default=[], metavar='F',
-                        help='ROS 2 parameters file, as monitor_node takes it (repeatable; later '
-                        'files override earlier ones)')
-    parser.add_argument('-p', action='append', default=[], metavar='NAME:=VALUE', dest='set',
-                        help='override one parameter, as ros2 run ... -p does')
+    add_parameter_options(parser, 'ROS 2 parameters file, as monitor_node takes it '
+                          '(repeatable; later files override earlier ones)')
     parser.add_argument('--joint-states', metavar='TOPIC',
                         help='JointState topic of the link side (default: /joint_states; with '
                         "--jobs: joint_states in each recording's namespace)")

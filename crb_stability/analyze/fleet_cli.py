@@ -16,7 +16,7 @@ from .fleet import expand_recordings, output_names, run_fleet
 from .fleet_report import write_fleet_report
 from ..errors import AnalysisError, ParameterError
 from ..monitor import check_declared, MONITOR_PARAMETERS, StabilityMonitor
-from ..params import read_params_files, resolve
+from ..params import add_parameter_options, read_params_files, resolve
 
 
 def analyze_fleet(recordings, out_dir, params_files=(), overrides=(), scheduler=None,
@@ -80,11 +80,8 @@ def main(argv=None):
     parser.add_argument('--out', required=True, type=Path, metavar='DIR',
                         help='folder for fleet.csv, fleet.md, fleet.png and one folder per '
                         'recording')
-    parser.add_argument('--params-file', action='append', default=[], metavar='F',
-                        help='ROS 2 parameters file (repeatable; later files override earlier '
-                        'ones); the workers read it')
-    parser.add_argument('-p', action='append', default=[], metavar='NAME:=VALUE', dest='set',
-                        help='override one parameter, as ros2 run ... -p does')
+    add_parameter_options(parser, 'ROS 2 parameters file (repeatable; later files override '
+                          'earlier ones); the workers read it')
     parser.add_argument('--scheduler', metavar='ADDRESS',
                         help='a running Dask scheduler (tcp://host:8786); default: a local '
                         'cluster of --workers processes')

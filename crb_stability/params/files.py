@@ -204,3 +204,16 @@ def _flatten(mapping, prefix, out):
             _flatten(value, f'{prefix}{key}.', out)
         else:
             out[f'{prefix}{key}'] = value
+
+
+def add_parameter_options(parser, params_file_help):
+    """
+    Add ``--params-file F`` (repeatable) and ``-p NAME:=VALUE`` to an argparse parser.
+
+    As ``ros2 run ... --ros-args`` takes them: the files in order, later over earlier, then
+    the overrides (``args.params_file`` and ``args.set``, for :func:`read_params_files`).
+    """
+    parser.add_argument('--params-file', action='append', default=[], metavar='F',
+                        help=params_file_help)
+    parser.add_argument('-p', action='append', default=[], metavar='NAME:=VALUE', dest='set',
+                        help='override one parameter, as ros2 run ... -p does')

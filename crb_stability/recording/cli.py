@@ -15,7 +15,7 @@ import sys
 from .simulated import write_stream
 from .writer import STORAGES
 from ..model import Stream
-from ..params import read_params_files
+from ..params import add_parameter_options, read_params_files
 
 
 def main(argv=None):
@@ -32,11 +32,8 @@ def main(argv=None):
                         '%(default)g)')
     parser.add_argument('--storage', choices=STORAGES, default='mcap',
                         help='storage (default: %(default)s)')
-    parser.add_argument('--params-file', action='append', default=[], metavar='F',
-                        help='ROS 2 parameters file on top of the packaged CRB 15000 '
-                        '(repeatable; later files override earlier ones)')
-    parser.add_argument('-p', action='append', default=[], metavar='NAME:=VALUE', dest='set',
-                        help='override one parameter, as ros2 run ... -p does')
+    add_parameter_options(parser, 'ROS 2 parameters file on top of the packaged CRB 15000 '
+                          '(repeatable; later files override earlier ones)')
     parser.add_argument('--no-velocity', action='store_true',
                         help='empty velocity arrays, as a position-only driver sends')
     parser.add_argument('--no-motor-states', action='store_true',
