@@ -415,7 +415,8 @@ def test_reliable_stability_loses_nothing_across_a_lossy_link(lan):
 
     _wait(lambda: len(since_both_heard()[1]) >= 300, STARTUP_TIMEOUT_S,
           '300 arrays on host a since both probes heard the monitor')
-    last = since_both_heard()[0][-1][0]
+    # Compared up to the 300th array host a heard (host b's own probe may not have it yet).
+    last = since_both_heard()[1][299][0]
     # A lost sample is sent again only while its writer lives: keep the monitor running 3.5 s
     # more (beyond Fast DDS's 3 s heartbeat period), and compare up to `last`.
     _wait(lambda: since_both_heard()[0][-1][0] >= last + 3.5e9, STARTUP_TIMEOUT_S,
