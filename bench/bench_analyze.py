@@ -96,10 +96,11 @@ def _node_cpu_per_message(path, count):
     rclpy.init()
     node = MonitorNode()
     try:
-        handlers = {'/joint_states': node._on_joint_state, '/motor_states': node._on_motor_state}
+        # One message per take, as a node spun by an executor without a hold takes them.
+        keywords = {'/joint_states': 'joint_states', '/motor_states': 'motor_states'}
         start = time.process_time()
         for topic, raw in messages:
-            handlers[topic](raw)
+            node._take(**{keywords[topic]: [raw]})
         return (time.process_time() - start) / len(messages)
     finally:
         node.destroy_node()
