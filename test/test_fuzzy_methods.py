@@ -426,3 +426,17 @@ def test_comparison_of_mamdani_and_sugeno_on_the_grid():
     # The reported place is where the difference is.
     at = mamdani.evaluate(*result.where).score - sugeno.evaluate(*result.where).score
     assert abs(at) == pytest.approx(result.largest_difference, abs=1e-12)
+
+
+@pytest.mark.parametrize('name', INPUTS)
+def test_a_joint_scale_other_than_one_is_not_the_papers_design(name):
+    """The paper's design is the packaged terms with every joint scale 1 (or none given)."""
+    from crb_stability.fuzzy import design_provenance
+    packaged = read_params_file(None)
+    assert design_provenance(packaged)['kind'] == 'paper'
+    without = {k: v for k, v in packaged.items() if not k.endswith('.joint_scale')}
+    assert design_provenance(without)['kind'] == 'paper'
+    scaled = dict(packaged, **{f'fuzzy.{name}.joint_scale': [1.0, 1.0, 2.0, 1.0, 1.0, 1.0]})
+    assert design_provenance(scaled) == {
+        **design_provenance(packaged), 'kind': 'custom',
+        'source': "fuzzy.* parameters other than the paper's Table 6"}
