@@ -14,12 +14,12 @@ import numpy as np
 
 from .fleet_cli import analyze_fleet
 from .outputs import overall_grades, write_calibration, write_identification, write_outputs
-from .run import analyze
+from .run import analyze, monitor_values
 from ..errors import AnalysisError, ParameterError
 from ..fuzzy import calibrate
 from ..model import analyze_values
-from ..monitor import check_declared, MONITOR_PARAMETERS, StabilityMonitor
-from ..params import add_parameter_options, ArmParams, ModelParams, read_params_files, resolve
+from ..monitor import MONITOR_PARAMETERS
+from ..params import add_parameter_options, ArmParams, ModelParams, resolve
 from ..vibration import identify
 
 
@@ -74,10 +74,7 @@ def main(argv=None):
     # The folders this run makes for --out: removed again when it fails (if still empty).
     made = [p for p in (args.out, *args.out.parents) if not p.exists()]
     try:
-        check_declared(args.params_file, args.set)
-        values = resolve(read_params_files(args.params_file, 'monitor_node', args.set),
-                         MONITOR_PARAMETERS)
-        StabilityMonitor.from_values(values)          # cross-checks, as the node makes them
+        values = monitor_values(args.params_file, args.set)
         args.out.mkdir(parents=True, exist_ok=True)
         model = None
         if args.identify:

@@ -16,10 +16,8 @@ import sys
 import time
 
 from .outputs import write_outputs
-from .run import analyze
+from .run import analyze, monitor_values
 from ..errors import AnalysisError, ParameterError
-from ..monitor import check_declared, MONITOR_PARAMETERS, StabilityMonitor
-from ..params import read_params_files, resolve
 from ..recording import JOINT_STATE, open_recording
 
 
@@ -122,10 +120,7 @@ def analyze_recording(path, out_dir, params_files=(), overrides=(),
     try:
         joint_topic, motor_topic = recording_topics(path, joint_topic, motor_topic)
         result['namespace'] = topic_namespace(joint_topic)
-        check_declared(params_files, overrides)
-        values = resolve(read_params_files(params_files, 'monitor_node', overrides),
-                         MONITOR_PARAMETERS)
-        StabilityMonitor.from_values(values)
+        values = monitor_values(params_files, overrides)
         out_dir.mkdir(parents=True, exist_ok=True)
         report, _, summary = analyze([path], values, joint_topic, motor_topic, out_dir,
                                      progress=False, origin={'params_files': list(params_files),

@@ -14,9 +14,9 @@ import sys
 
 from .fleet import expand_recordings, output_names, run_fleet
 from .fleet_report import write_fleet_report
+from .run import monitor_values
 from ..errors import AnalysisError, ParameterError
-from ..monitor import check_declared, MONITOR_PARAMETERS, StabilityMonitor
-from ..params import add_parameter_options, read_params_files, resolve
+from ..params import add_parameter_options
 
 
 def analyze_fleet(recordings, out_dir, params_files=(), overrides=(), scheduler=None,
@@ -30,9 +30,7 @@ def analyze_fleet(recordings, out_dir, params_files=(), overrides=(), scheduler=
     working directory finds them. Returns the exit status; errors and failures on stderr.
     """
     try:
-        check_declared(params_files, overrides)
-        StabilityMonitor.from_values(resolve(read_params_files(
-            params_files, 'monitor_node', overrides), MONITOR_PARAMETERS))
+        monitor_values(params_files, overrides)     # bad parameters: before any worker
         paths = [p.absolute() for p in expand_recordings(recordings)]
         out_dir = Path(out_dir).absolute()
         out_dir.mkdir(parents=True, exist_ok=True)

@@ -22,8 +22,9 @@ from .. import __version__
 from ..errors import AnalysisError
 from ..fuzzy import design_provenance
 from ..model import analyze_values
-from ..monitor import (input_counts, Messages, seconds_to_ns, stability_array, stability_scores,
-                       StabilityMonitor, watchdog_period_ns)
+from ..monitor import (check_declared, input_counts, Messages, MONITOR_PARAMETERS, seconds_to_ns,
+                       stability_array, stability_scores, StabilityMonitor, watchdog_period_ns)
+from ..params import read_params_files, resolve
 from ..recording import BagOutput, open_recording, select_connections
 from ..serde import JointStateDecoder
 from ..vibration import vibration_array, vibration_frequencies
@@ -40,6 +41,20 @@ def command_topic_of(vibration):
         return ''
     topic = vibration.command_topic
     return topic if topic.startswith('/') else '/' + topic
+
+
+def monitor_values(params_files=(), overrides=()):
+    """
+    Return monitor_node's values from parameters files and ``NAME:=VALUE`` overrides, checked.
+
+    As the node takes them: names no node declares refused, the files in order, the overrides
+    on top, validated, and the monitor's cross-checks made. Raises ParameterError.
+    """
+    check_declared(params_files, overrides)
+    values = resolve(read_params_files(params_files, 'monitor_node', overrides),
+                     MONITOR_PARAMETERS)
+    StabilityMonitor.from_values(values)
+    return values
 
 
 def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_states',
