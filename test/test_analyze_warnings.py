@@ -217,6 +217,17 @@ def test_every_row_sits_at_its_own_instant_when_the_source_dies(stream, tmp_path
     assert times == pytest.approx([0.1 * (k + 1) for k in range(len(rows))], abs=1e-9)
 
 
+def _bytes_in(directory):
+    """Bytes in the files of ``directory`` now (sqlite's journal comes and goes while we look)."""
+    written = 0
+    for file in directory.glob('*'):
+        try:
+            written += file.stat().st_size
+        except FileNotFoundError:
+            pass
+    return written
+
+
 def _killed_recorder(path, storage):
     """Run the simulated recorder and kill it (SIGKILL) once it has written 2.5 MB."""
     process = subprocess.Popen(
@@ -225,8 +236,7 @@ def _killed_recorder(path, storage):
     try:
         deadline = time.monotonic() + 300
         while time.monotonic() < deadline and process.poll() is None:
-            written = sum(f.stat().st_size for f in path.glob('*')) if path.is_dir() else 0
-            if written > 2_500_000:
+            if _bytes_in(path) > 2_500_000:
                 break
             time.sleep(0.05)
         assert process.poll() is None, 'the recorder ended before it was killed'
