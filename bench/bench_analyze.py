@@ -5,7 +5,8 @@ Measured in one run, on recordings written by rosbags (MCAP and sqlite3):
 
 - the analysis (read, decode, grade, stability.csv, summary.json/.md) and timeline.png apart
   (a fixed cost of matplotlib, whatever the recording's length), as x real time;
-- what bounds it: rosbags' own reading of the messages (iterating them, nothing else);
+- what bounds it: rosbags' own reading of the messages (iterating them, nothing else), and
+  for MCAP the analysis' own chunk reader (the batches it takes, nothing else);
 - the straightforward way, message by message through rosbags and the live core (a 20 s
   stretch, scaled), and the live node's CPU per message on the same stream (MonitorNode's own
   message handler, in-process, a real rclpy node publishing);
@@ -22,7 +23,7 @@ import sys
 import tempfile
 import time
 
-from crb_stability.analyze import analyze, write_summary, write_timeline
+from crb_stability.analyze import analyze, CHUNK, write_summary, write_timeline
 from crb_stability.model import Stream
 from crb_stability.monitor import Messages, MONITOR_PARAMETERS, StabilityMonitor
 from crb_stability.params import read_params_file, resolve
@@ -46,6 +47,17 @@ def _read_only(path):
     recording = open_recording([path])
     start = time.perf_counter()
     count = sum(1 for _ in recording.messages(recording.connections))
+    seconds = time.perf_counter() - start
+    recording.close()
+    return seconds, count
+
+
+def _chunks_read(path, topics):
+    """Read the batches the analysis takes from a whole MCAP file; return seconds, count."""
+    recording = open_recording([path])
+    start = time.perf_counter()
+    by_kind = [[c for c in recording.connections if c.topic == topic] for topic in topics]
+    count = sum(batch.count for batch in recording.batches(by_kind, CHUNK))
     seconds = time.perf_counter() - start
     recording.close()
     return seconds, count
@@ -146,16 +158,22 @@ def main(argv=None):
         analysis, timeline, assessments = _analysis(path, values, out)
         read, count = _read_only(path)
         messages = count if source == 'dual_encoder' else count // 2
+        chunks = '-'
+        if storage == 'mcap':
+            topics = ('/joint_states', '/motor_states')[:2 if source == 'dual_encoder' else 1]
+            chunk_seconds, chunk_count = _chunks_read(path, topics)
+            chunks = chunk_seconds / chunk_count * 1e6
         rows.append((storage, source, 'on' if vibration else 'off', messages, assessments,
                      analysis, seconds / analysis,
                      timeline, seconds / (analysis + timeline), read / count * 1e6,
-                     seconds / (read * messages / count)))
+                     seconds / (read * messages / count), chunks))
     report('analyze', f'stability_analyze on a {args.minutes:g}-minute {RATE_HZ:g} Hz 6-joint '
            'recording (x real time)',
            ('storage', 'deflection source', 'vibration', 'messages', 'assessments',
             'analysis [s]',
             'analysis x real time', 'timeline.png [s]', 'with timeline x real time',
-            'rosbags read [us/message]', 'rosbags read alone x real time'), rows)
+            'rosbags read [us/message]', 'rosbags read alone x real time',
+            'chunk reader [us/message]'), rows)
     values = _values()
     loop = _message_by_message(paths['mcap'], values, BASELINE_S)
     node = _node_cpu_per_message(paths['mcap'], 8000)

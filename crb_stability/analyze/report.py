@@ -101,8 +101,8 @@ class Report:
         n = len(self.names)
         # stamp: as /stability's header (the newest joint state used: latency can be traced);
         # time: the assessment's own instant, on the time base of every output.
-        heads = [f'{ns_text(array_stamp(a, k))},{self.time(int(a.now_ns[k]))!r}'
-                 for k in range(len(a)) for _ in range(n)]
+        heads = [head for head in (f'{ns_text(array_stamp(a, k))},{self.time(int(a.now_ns[k]))!r}'
+                                   for k in range(len(a))) for _ in range(n)]
         numbers = [map(repr, values.ravel().tolist()) for values in (
             a.score, a.index, a.acceleration, a.deflection, a.moment_of_inertia)]
         self._csv.write(''.join([

@@ -1,14 +1,13 @@
 """
 The analysis: a recording streamed through the monitor's core in chunks, as monitor_node runs it.
 
-:func:`analyze` reads the recording chunk by chunk (:data:`CHUNK` messages, memory bounded by
-the report) and processes each chunk as one block: the result is the same as message by message
+:func:`analyze` reads the recording in batches (:data:`CHUNK` messages or more, memory bounded
+by the report; :meth:`~crb_stability.recording.Recording.batches`) and processes each batch as
+one block per topic: the result is the same as message by message
 (the monitor's rules depend on messages, order and arrival times only, ``doc/input-rules.md``).
 Header stamps drive estimation, the bag's receive times are the arrival times, and assessments
 fall when monitor_node would publish (:class:`~crb_stability.analyze.schedule.Schedule`).
 """
-
-import itertools
 
 import numpy as np
 
@@ -29,10 +28,26 @@ from ..recording import BagOutput, open_recording, select_connections
 from ..serde import JointStateDecoder
 from ..vibration import vibration_array, vibration_frequencies
 
-#: Messages read and processed as one block.
+#: Messages read and processed as one block (whole MCAP chunks: at least as many).
 CHUNK = 16384
 #: The topics read: joint states, motor states (dual encoders), commands (command_topic).
 KINDS = JOINTS, MOTORS, COMMANDS = (0, 1, 2)
+
+
+def _with_last(batches, paths):
+    """Yield ``(batch, is the last)``; a reading error is an AnalysisError naming ``paths``."""
+    def following():
+        try:
+            return next(batches, None)
+        except Exception as err:      # rosbags / storage errors mid-file: corrupt input
+            raise AnalysisError(f'{", ".join(map(str, paths))}: corrupt or truncated '
+                                f'recording ({type(err).__name__}: {err})') from None
+
+    batch = following()
+    while batch is not None:
+        upcoming = following()
+        yield batch, upcoming is None
+        batch = upcoming
 
 
 def command_topic_of(vibration):
@@ -123,9 +138,6 @@ def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_stat
         if command_connections:
             select_connections(reader, command_topic)          # a JointState, or an error
         connections = joint_connections + motor_connections + command_connections
-        kind_of = {id(c): JOINTS for c in joint_connections}
-        kind_of.update({id(c): MOTORS for c in motor_connections})
-        kind_of.update({id(c): COMMANDS for c in command_connections})
         total = sum(c.msgcount for c in connections)
         ros1 = reader.ros1
         decoders = [JointStateDecoder(ros1) for _ in KINDS]
@@ -148,47 +160,32 @@ def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_stat
         done = 0
         previous_now = start - 1
         advice = None
-        messages = reader.messages(connections)
-        finished = False
-        while not finished:
-            try:
-                read = list(itertools.islice(messages, CHUNK))
-            except Exception as err:      # rosbags / storage errors mid-file: corrupt input
-                raise AnalysisError(f'{", ".join(map(str, paths))}: corrupt or truncated '
-                                    f'recording ({type(err).__name__}: {err})') from None
-            finished = len(read) < CHUNK
-            count = len(read)
-            last_time = read[-1][1] if read else None
+        batches = _with_last(reader.batches(
+            [joint_connections, motor_connections, command_connections], CHUNK,
+            keep_order=bag is not None), paths)
+        for batch, finished in batches:
             raw_inputs = []
             if bag is not None:
                 raw_inputs = [(t, bag.inputs[c.topic], bag.input_bytes(raw))
-                              for c, t, raw in read]
-            if motor_connections or command_connections:
-                kinds = [kind_of[id(c)] for c, _, _ in read]
-                chunk = {kind: ([m[2] for m, k in zip(read, kinds) if k == kind],
-                                [m[1] for m, k in zip(read, kinds) if k == kind])
-                         for kind in KINDS}
-            else:
-                chunk = {JOINTS: ([m[2] for m in read], [m[1] for m in read]),
-                         MOTORS: ([], []), COMMANDS: ([], [])}
-            del read
-            done += count
-            if last_time is None:
+                              for c, t, raw in batch.ordered]
+            done += batch.count
+            if batch.last_time is None:
                 now = previous_now + max_age + 1
             else:
-                # Up to just before the chunk's last receive time: a message of the next chunk
-                # may share it. The last chunk settles every joint state still waiting.
-                now = last_time + max_age if finished else last_time - 1
-            # A chunk whose messages all came when the last one ended does not advance time,
+                # Up to just before the batch's last receive time: a message of the next batch
+                # may share it. The last batch settles every joint state still waiting.
+                now = batch.last_time + max_age if finished else batch.last_time - 1
+            # A batch whose messages all came when the last one ended does not advance time,
             # but its messages count all the same.
             now = max(now, previous_now)
             blocks = {}
             for kind in KINDS:
-                data, times = chunk[kind]
+                data, times = batch.raws[kind], batch.times[kind]
                 if data:
                     blocks[kind] = Messages(decoders[kind].decode(data),
                                             np.array(times, dtype=np.int64))
-            # Ticks while the recording lasts; the last chunk's joint states still waiting for
+            del batch
+            # Ticks while the recording lasts; the last batch's joint states still waiting for
             # a motor state are settled after it (and assessed with rate 0).
             ticks, watchdog = schedule.ticks(previous_now, min(now, end))
             result = monitor.process(joint_states=blocks.get(JOINTS),

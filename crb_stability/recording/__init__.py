@@ -3,6 +3,8 @@ Recordings: bags read and written with the ``rosbags`` library, and simulated re
 
 - :mod:`.reader`: :func:`open_recording` (rosbag2 directories, bare ``.mcap``/``.db3``,
   ROS 1 ``.bag``; several read as one), :func:`select_connections`;
+- :mod:`.batches`: :class:`Batch`, the analysis' blocks of messages by kind; :mod:`.mcap_chunks`
+  reads them straight from a whole MCAP file's chunks;
 - :mod:`.salvage`: :class:`SalvagedRecording`, a recording that was cut off, read as far as it
   goes (``rosbags`` and the ``mcap`` library's stream reader);
 - :mod:`.writer`: :func:`open_writer`, :func:`serializer`, :func:`write_messages`;
@@ -14,13 +16,14 @@ No rclpy import here (rosbags and mcap are pure Python).
 """
 
 from .bag_output import BagOutput
+from .batches import Batch
 from .reader import JOINT_STATE, open_recording, Recording, select_connections
 from .salvage import needs_salvage, SalvagedRecording
 from .simulated import ARRIVAL_DELAY_NS, write_stream
 from .writer import open_writer, serializer, STORAGES, write_messages
 
 __all__ = [
-    'ARRIVAL_DELAY_NS', 'BagOutput', 'JOINT_STATE', 'Recording', 'STORAGES', 'SalvagedRecording',
-    'needs_salvage', 'open_recording', 'open_writer', 'select_connections', 'serializer',
-    'write_messages', 'write_stream',
+    'ARRIVAL_DELAY_NS', 'BagOutput', 'Batch', 'JOINT_STATE', 'Recording', 'STORAGES',
+    'SalvagedRecording', 'needs_salvage', 'open_recording', 'open_writer', 'select_connections',
+    'serializer', 'write_messages', 'write_stream',
 ]

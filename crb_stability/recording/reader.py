@@ -2,11 +2,14 @@
 Recordings opened with rosbags: rosbag2 (sqlite3, MCAP) and ROS 1 bags, read as one.
 
 A recording that was cut off (no metadata.yaml, an MCAP without its footer) is read by
-:mod:`.salvage` as far as it goes.
+:mod:`.salvage` as far as it goes. The analysis reads batches (:meth:`Recording.batches`); one
+whole MCAP file is read for them by :mod:`.mcap_chunks`, chunk by chunk.
 """
 
 from pathlib import Path
 
+from .batches import batches_of
+from .mcap_chunks import McapChunks
 from .salvage import needs_salvage, SalvagedRecording, storage_files
 from ..errors import AnalysisError
 
@@ -21,8 +24,10 @@ class Recording:
     with ``rosbags.highlevel.AnyReader``, which merges them in time order.
     """
 
-    def __init__(self, reader, ros1):
+    def __init__(self, reader, ros1, chunks=None):
         self.reader = reader
+        #: the McapChunks of a recording in one whole MCAP file (None: rosbags reads batches)
+        self.chunks = chunks
         self.ros1 = ros1
         self.connections = reader.connections
         self.topics = reader.topics
@@ -34,6 +39,21 @@ class Recording:
     def messages(self, connections):
         """Yield ``(connection, receive time [ns], raw bytes)`` in time order."""
         return self.reader.messages(connections=connections)
+
+    def batches(self, connections_by_kind, size, keep_order=False):
+        """
+        Yield the messages of the connections as Batches of ``size`` (:func:`.batches_of`).
+
+        One whole MCAP file gives batches of whole chunks of at least ``size`` messages
+        (:mod:`.mcap_chunks`), except when ``keep_order`` asks for the messages as read.
+        """
+        if self.chunks is None or keep_order:
+            connections = [c for group in connections_by_kind for c in group]
+            return batches_of(self.messages(connections), connections_by_kind, size,
+                              keep_order)
+        kinds = {(c.topic, c.msgtype): kind for kind, group in enumerate(connections_by_kind)
+                 for c in group}
+        return self.chunks.batches(kinds, len(connections_by_kind), size)
 
     def close(self):
         """Close the bags."""
@@ -63,10 +83,21 @@ def open_recording(paths):
     try:
         reader = Reader(paths[0]) if len(paths) == 1 and not ros1 else AnyReader(paths)
         reader.open()
-        return Recording(reader, ros1)
+        return Recording(reader, ros1, _chunks(paths, reader))
     except Exception as err:          # rosbags, sqlite, mcap and yaml errors: all bad input
         raise AnalysisError(f'{", ".join(map(str, paths))}: cannot read the recording '
                             f'({type(err).__name__}: {err})') from None
+
+
+def _chunks(paths, reader):
+    """Return the McapChunks of a rosbag2 recording in one MCAP file, else None (rosbags)."""
+    if len(paths) != 1 or paths[0].suffix == '.bag':
+        return None
+    path = paths[0]
+    files = storage_files(path) if path.is_dir() else [path]
+    if len(files) != 1 or files[0].suffix != '.mcap' or reader.compression_mode:
+        return None        # split files, sqlite, per-file or per-message compression: rosbags
+    return McapChunks.scan(files[0])
 
 
 def _topics_text(reader):

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 import re
 
+from .batches import batches_of
 from ..errors import AnalysisError
 
 #: The storage files of a rosbag2 folder.
@@ -244,6 +245,11 @@ class SalvagedRecording:
         for source in self.files:
             for key, when, data in source.messages(by_key):
                 yield by_key[key], when, data
+
+    def batches(self, connections_by_kind, size, keep_order=False):
+        """Yield the messages of the connections as Batches (:func:`.batches_of`)."""
+        connections = [c for group in connections_by_kind for c in group]
+        return batches_of(self.messages(connections), connections_by_kind, size, keep_order)
 
     def close(self):
         """Close the files."""

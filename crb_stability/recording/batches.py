@@ -1,0 +1,58 @@
+"""
+A recording's messages in batches, laid out by kind (joint states, motor states, commands).
+
+The analysis takes each batch as one block per kind: the raw messages of each kind in receive
+order with their receive times. :func:`batches_of` makes batches of any message iterator (every
+reader); :mod:`.mcap_chunks` makes the same batches straight from an MCAP file's chunks.
+"""
+
+import itertools
+from typing import NamedTuple
+
+
+class Batch(NamedTuple):
+    """Messages read together, in receive order."""
+
+    #: per kind, the raw messages (bytes-like)
+    raws: tuple
+    #: per kind, their receive times [ns] (ints)
+    times: tuple
+    #: how many messages, of every kind
+    count: int
+    #: the batch's latest receive time [ns] (None: an empty batch)
+    last_time: object
+    #: ``(connection, receive time [ns], raw)`` in the order read (only when asked for)
+    ordered: object = None
+
+
+def batches_of(messages, connections_by_kind, size, keep_order=False):
+    """
+    Yield Batches of ``size`` messages (the last one shorter, maybe empty) from ``messages``.
+
+    Parameters
+    ----------
+    messages : iterator of (connection, int, bytes-like)
+        ``(connection, receive time [ns], raw)`` in receive order.
+    connections_by_kind : sequence of sequences of connections
+        The connections of each kind; every message's connection is one of them.
+    size : int
+        Messages per batch.
+    keep_order : bool
+        Also give each batch's messages as read (``Batch.ordered``).
+
+    """
+    kind_of = {id(c): kind for kind, connections in enumerate(connections_by_kind)
+               for c in connections}
+    kinds = len(connections_by_kind)
+    while True:
+        read = list(itertools.islice(messages, size))
+        raws = tuple([] for _ in range(kinds))
+        times = tuple([] for _ in range(kinds))
+        for connection, when, raw in read:
+            kind = kind_of[id(connection)]
+            raws[kind].append(raw)
+            times[kind].append(when)
+        yield Batch(raws, times, len(read), read[-1][1] if read else None,
+                    read if keep_order else None)
+        if len(read) < size:
+            return

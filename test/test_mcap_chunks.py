@@ -1,0 +1,184 @@
+"""The analysis' MCAP fast path: the same messages, in the same order, as rosbags reads them."""
+
+import json
+
+from crb_stability.analyze import AnalysisError, analyze
+from crb_stability.model import Stream
+from crb_stability.monitor import MONITOR_PARAMETERS
+from crb_stability.params import read_params_file, resolve
+from crb_stability.recording import open_recording, serializer, write_stream
+from mcap.writer import CompressionType, Writer as McapWriter
+import pytest
+from rosbags.rosbag2 import Reader
+
+DEFAULTS = read_params_file(None)
+NAMES = tuple(DEFAULTS['joint_names'])
+TOPICS = ('/joint_states', '/motor_states')
+JOINT_STATE_MSG = 'sensor_msgs/msg/JointState'
+
+
+def _values(**changes):
+    return resolve(dict(DEFAULTS, **changes), MONITOR_PARAMETERS)
+
+
+def _rosbags_messages(path):
+    """Per topic, [(receive time, bytes)] as rosbags' Reader gives them."""
+    out = {topic: [] for topic in TOPICS}
+    with Reader(path) as reader:
+        for connection, when, raw in reader.messages(reader.connections):
+            out[connection.topic].append((when, bytes(raw)))
+    return out
+
+
+def _batched_messages(path, size):
+    """Per topic, [(receive time, bytes)] as the analysis' batches give them, and the counts."""
+    recording = open_recording([path])
+    try:
+        by_kind = [[c for c in recording.connections if c.topic == topic] for topic in TOPICS]
+        out = {topic: [] for topic in TOPICS}
+        counts = []
+        for batch in recording.batches(by_kind, size):
+            counts.append(batch.count)
+            assert batch.count == sum(len(t) for t in batch.times)
+            if batch.count:
+                assert batch.last_time == max(t[-1] for t in batch.times if t)
+            for topic, raws, times in zip(TOPICS, batch.raws, batch.times):
+                out[topic].extend((when, bytes(raw)) for when, raw in zip(times, raws))
+        return recording.chunks, out, counts
+    finally:
+        recording.close()
+
+
+def _mcap_file(path, messages, compression, chunk_size=4096):
+    """Write ``(topic, receive time, bytes)`` with the mcap library's own Writer (bare .mcap)."""
+    store, _ = serializer('mcap')
+    definition = store.generate_msgdef(JOINT_STATE_MSG)[0]
+    with open(path, 'wb') as f:
+        writer = McapWriter(f, chunk_size=chunk_size, compression=compression)
+        writer.start(profile='ros2', library='test')
+        schema = writer.register_schema(JOINT_STATE_MSG, 'ros2msg', definition.encode())
+        channels = {topic: writer.register_channel(topic, 'cdr', schema) for topic in TOPICS}
+        for sequence, (topic, when, data) in enumerate(messages):
+            writer.add_message(channels[topic], log_time=when, data=data, publish_time=when,
+                               sequence=sequence)
+        writer.finish()
+    return path
+
+
+def _stream_messages(seconds=3.0, rate=200.0):
+    stream = Stream(DEFAULTS, rate, seconds, seed=3)
+    position, velocity, effort = stream.joint_states()
+    motor = stream.motor_states()
+    _, serialize = serializer('mcap')
+    messages = []
+    for k, stamp in enumerate(stream.stamps_ns.tolist()):
+        messages.append(('/motor_states', stamp + 1_000_000, serialize(
+            stamp, NAMES, motor[0][k], motor[1][k], motor[2][k])))
+        messages.append(('/joint_states', stamp + 2_000_000, serialize(
+            stamp, NAMES, position[k], velocity[k], effort[k])))
+    return messages
+
+
+def test_a_rosbags_recording_is_read_chunk_by_chunk_as_rosbags_reads_it(tmp_path):
+    # 20 s at 200 Hz: several of rosbags' 1 MiB chunks.
+    path = tmp_path / 'recorded'
+    write_stream(path, 'mcap', Stream(DEFAULTS, 200.0, 20.0, seed=2), NAMES)
+    chunks, batched, counts = _batched_messages(path, 3000)
+    assert chunks is not None                           # the fast path read it
+    assert batched == _rosbags_messages(path)
+    assert len(batched['/joint_states']) == 4000
+    # Whole chunks of at least 3 000 messages each, the last one shorter.
+    assert all(count >= 3000 for count in counts[:-1]) and sum(counts) == 8000
+    assert len(counts) > 1
+
+
+@pytest.mark.parametrize('compression', [CompressionType.NONE, CompressionType.ZSTD,
+                                         CompressionType.LZ4])
+def test_the_mcap_librarys_files_compressed_or_not_give_rosbags_messages(tmp_path, compression):
+    """Another writer (its own record layout), 4 KiB chunks, each compression."""
+    path = _mcap_file(tmp_path / 'other.mcap', _stream_messages(), compression)
+    chunks, batched, _ = _batched_messages(path, 100)
+    assert chunks is not None
+    assert batched == _rosbags_messages(path)
+    assert len(batched['/motor_states']) == 600
+
+
+def test_messages_out_of_order_in_a_chunk_come_in_time_order_as_rosbags_gives_them(tmp_path):
+    messages = _stream_messages(1.0)
+    # Swap neighbours (each joint state before the motor state received 1 ms before it) and
+    # give two messages one receive time: rosbags sorts a chunk by time, stably.
+    swapped = []
+    for k in range(0, len(messages), 2):
+        swapped += [messages[k + 1], messages[k]]
+    topic, when, data = swapped[10]
+    swapped[11] = (swapped[11][0], when, swapped[11][2])
+    path = _mcap_file(tmp_path / 'swapped.mcap', swapped, CompressionType.NONE, 1 << 20)
+    chunks, batched, _ = _batched_messages(path, 50)
+    assert chunks is not None
+    assert batched == _rosbags_messages(path)
+    times = [t for t, _ in batched['/joint_states']]
+    assert times == sorted(times)
+
+
+def test_chunks_that_overlap_in_time_are_left_to_rosbags(tmp_path):
+    messages = _stream_messages(2.0)
+    # The second half first: its chunks start before the first half's end.
+    half = len(messages) // 2
+    later = [(topic, when + 5_000_000_000, data) for topic, when, data in messages[:half]]
+    path = _mcap_file(tmp_path / 'overlap.mcap', later + messages[half:] + messages[:half],
+                      CompressionType.NONE)
+    chunks, batched, _ = _batched_messages(path, 100)
+    assert chunks is None
+    assert batched == _rosbags_messages(path)
+
+
+def test_a_file_with_records_outside_chunks_is_left_to_rosbags(tmp_path):
+    path = tmp_path / 'unchunked.mcap'
+    with open(path, 'wb') as f:
+        writer = McapWriter(f, use_chunking=False)
+        writer.start(profile='ros2', library='test')
+        store, _ = serializer('mcap')
+        schema = writer.register_schema(JOINT_STATE_MSG, 'ros2msg',
+                                        store.generate_msgdef(JOINT_STATE_MSG)[0].encode())
+        channels = {topic: writer.register_channel(topic, 'cdr', schema) for topic in TOPICS}
+        for topic, when, data in _stream_messages(1.0):
+            writer.add_message(channels[topic], log_time=when, data=data, publish_time=when)
+        writer.finish()
+    chunks, batched, _ = _batched_messages(path, 100)
+    assert chunks is None
+    assert batched == _rosbags_messages(path) and len(batched['/joint_states']) == 200
+
+
+def test_a_corrupt_chunk_is_a_corrupt_recording(tmp_path):
+    path = _mcap_file(tmp_path / 'corrupt.mcap', _stream_messages(), CompressionType.NONE)
+    data = bytearray(path.read_bytes())
+    # The last byte of the first chunk's records (the writer's CRC covers them): records are
+    # opcode (1 byte), length (uint64), content.
+    at = 8
+    while data[at] != 0x06:
+        at += 9 + int.from_bytes(data[at + 1:at + 9], 'little')
+    data[at + 9 + int.from_bytes(data[at + 1:at + 9], 'little') - 1] ^= 0xFF
+    path.write_bytes(bytes(data))
+    with pytest.raises(AnalysisError, match='corrupt or truncated recording .*McapError: '
+                                            'chunk at byte [0-9]+: checksum mismatch'):
+        analyze([path], _values(), progress=False)
+
+
+def test_the_analysis_of_an_mcap_recording_equals_that_of_its_sqlite3_twin(tmp_path):
+    """The fast path (MCAP) against rosbags' message iterator (sqlite3): every output equal."""
+    stream = Stream(DEFAULTS, 200.0, 30.0, seed=5)
+    outputs = {}
+    for storage in ('mcap', 'sqlite3'):
+        write_stream(tmp_path / storage, storage, stream, NAMES)
+        out = tmp_path / f'out_{storage}'
+        out.mkdir()
+        _, monitor, summary = analyze([tmp_path / storage], _values(), out_dir=out,
+                                      progress=False)
+        summary.pop('bags')
+        outputs[storage] = (json.dumps(summary, sort_keys=True, default=str),
+                            (out / 'stability.csv').read_text(),
+                            (out / 'vibration.csv').read_text())
+        assert monitor.accepted['joint_states'] == 6000
+    assert open_recording([tmp_path / 'mcap']).chunks is not None
+    assert open_recording([tmp_path / 'sqlite3']).chunks is None
+    assert outputs['mcap'] == outputs['sqlite3']
