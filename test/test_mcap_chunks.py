@@ -6,7 +6,8 @@ from crb_stability.analyze import AnalysisError, analyze
 from crb_stability.model import Stream
 from crb_stability.monitor import MONITOR_PARAMETERS
 from crb_stability.params import read_params_file, resolve
-from crb_stability.recording import open_recording, serializer, write_stream
+from crb_stability.recording import (open_recording, serializer, write_messages,
+                                     write_stream)
 from mcap.writer import CompressionType, Writer as McapWriter
 import pytest
 from rosbags.rosbag2 import Reader
@@ -149,15 +150,37 @@ def test_a_file_with_records_outside_chunks_is_left_to_rosbags(tmp_path):
     assert batched == _rosbags_messages(path) and len(batched['/joint_states']) == 200
 
 
-def test_a_corrupt_chunk_is_a_corrupt_recording(tmp_path):
-    path = _mcap_file(tmp_path / 'corrupt.mcap', _stream_messages(), CompressionType.NONE)
-    data = bytearray(path.read_bytes())
-    # The last byte of the first chunk's records (the writer's CRC covers them): records are
-    # opcode (1 byte), length (uint64), content.
+def _first_chunk(data):
+    """Return the offset of the first Chunk record's content (records: opcode, uint64, content)."""
     at = 8
     while data[at] != 0x06:
         at += 9 + int.from_bytes(data[at + 1:at + 9], 'little')
-    data[at + 9 + int.from_bytes(data[at + 1:at + 9], 'little') - 1] ^= 0xFF
+    return at + 9
+
+
+def test_a_message_record_shorter_than_its_header_is_a_corrupt_recording(tmp_path):
+    path = tmp_path / 'short'
+    write_messages(path, 'mcap', _stream_messages(1.0))
+    storage, = path.glob('*.mcap')
+    data = bytearray(storage.read_bytes())
+    # rosbags writes chunks uncompressed without a checksum: records right after the header.
+    chunk = _first_chunk(data)
+    at = chunk + 32 + int.from_bytes(data[chunk + 28:chunk + 32], 'little') + 8
+    while data[at] != 0x05:
+        at += 9 + int.from_bytes(data[at + 1:at + 9], 'little')
+    data[at + 1:at + 9] = (10).to_bytes(8, 'little')
+    storage.write_bytes(bytes(data))
+    with pytest.raises(AnalysisError, match='corrupt or truncated recording .*McapError: chunk '
+                                            'at byte [0-9]+: a message record of 10 bytes'):
+        analyze([path], _values(), progress=False)
+
+
+def test_a_corrupt_chunk_is_a_corrupt_recording(tmp_path):
+    path = _mcap_file(tmp_path / 'corrupt.mcap', _stream_messages(), CompressionType.NONE)
+    data = bytearray(path.read_bytes())
+    # The last byte of the first chunk's records (the writer's CRC covers them).
+    chunk = _first_chunk(data)
+    data[chunk + int.from_bytes(data[chunk - 8:chunk], 'little') - 1] ^= 0xFF
     path.write_bytes(bytes(data))
     with pytest.raises(AnalysisError, match='corrupt or truncated recording .*McapError: '
                                             'chunk at byte [0-9]+: checksum mismatch'):

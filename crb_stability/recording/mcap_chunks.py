@@ -6,8 +6,11 @@ wants each topic's raw messages of many chunks at once (:class:`~.batches.Batch`
 each chunk once and lays its messages out by kind, with the same messages in the same order as
 ``rosbags`` gives them, for the files recorders write (rosbags, ros2 bag, the ``mcap``
 library): every message, schema and channel in a chunk, and chunks that follow one another in
-time in file order. Any other file (messages or channels outside chunks, chunks that overlap in
-time) returns None from :meth:`McapChunks.scan`, and ``rosbags`` reads it.
+time in file order (by the times their headers state, which a writer takes from the messages).
+Any other file (messages or channels outside chunks, chunks that overlap in time) returns None
+from :meth:`McapChunks.scan`, and ``rosbags`` reads it. A damaged chunk ends where its records
+stop making sense, as with ``rosbags``; a chunk failing its checksum, or a message record
+shorter than a message's header, is an error (:class:`McapError`).
 
 Records as the MCAP specification defines them (https://mcap.dev/spec): an opcode (1 byte), a
 length (uint64) and the content; integers little-endian, strings uint32-length-prefixed.
@@ -129,7 +132,7 @@ class McapChunks:
                 content = f.read(length)
                 if len(content) != length:
                     raise McapError(f'chunk at byte {offset} cut short')
-                records, first, last = self._records(content, offset)
+                records = self._records(content, offset)
                 chunk_raws, chunk_times = empty()
                 at, end = 0, len(records)
                 while at < end:
@@ -141,6 +144,9 @@ class McapChunks:
                         # reads it; the index's counts say how many (``messages_unread``).
                         break
                     if opcode == MESSAGE:
+                        if record_length < _MESSAGE.size:
+                            raise McapError(f'chunk at byte {offset}: a message record of '
+                                            f'{record_length} bytes')
                         channel, _, log_time, _ = unpack_message(records, body)
                         kind = kind_of(channel)
                         if kind is not None:
@@ -151,10 +157,6 @@ class McapChunks:
                         kind_of_channel.clear()
                 for kind in range(count):
                     _sort_by_time(chunk_raws[kind], chunk_times[kind])
-                    if chunk_times[kind] and not (first <= chunk_times[kind][0]
-                                                  and chunk_times[kind][-1] <= last):
-                        raise McapError(f'chunk at byte {offset}: messages outside its time '
-                                        'range')
                     raws[kind].extend(chunk_raws[kind])
                     times[kind].extend(chunk_times[kind])
                     held += len(chunk_times[kind])
@@ -170,8 +172,8 @@ class McapChunks:
 
     @staticmethod
     def _records(content, offset):
-        """Return the chunk's records (uncompressed) and its first and last message times."""
-        first, last, size, crc = _CHUNK.unpack_from(content, 0)
+        """Return the chunk's records, uncompressed."""
+        _, _, size, crc = _CHUNK.unpack_from(content, 0)
         compression, at = _string(content, _CHUNK.size)
         (compressed_size,) = _U64.unpack_from(content, at)
         at += _U64.size
@@ -183,7 +185,7 @@ class McapChunks:
                             f'{size}')
         if crc and crc32(records) != crc:
             raise McapError(f'chunk at byte {offset}: checksum mismatch')
-        return records, first, last
+        return records
 
 
 def _parse_definition(opcode, buffer, body, channels, schemas):
