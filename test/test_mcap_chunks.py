@@ -45,6 +45,12 @@ def _batched_messages(path, size):
                 assert batch.last_time == max(t[-1] for t in batch.times if t)
             for topic, raws, times in zip(TOPICS, batch.raws, batch.times):
                 out[topic].extend((when, bytes(raw)) for when, raw in zip(times, raws))
+        # Whole chunks of at least ``size`` messages (MCAP), or exactly ``size`` and a last one
+        # shorter (rosbags).
+        if recording.chunks is not None:
+            assert all(count >= size for count in counts[:-1])
+        else:
+            assert all(count == size for count in counts[:-1]) and counts[-1] < size
         return recording.chunks, out, counts
     finally:
         recording.close()
@@ -106,19 +112,25 @@ def test_the_mcap_librarys_files_compressed_or_not_give_rosbags_messages(tmp_pat
 
 def test_messages_out_of_order_in_a_chunk_come_in_time_order_as_rosbags_gives_them(tmp_path):
     messages = _stream_messages(1.0)
-    # Swap neighbours (each joint state before the motor state received 1 ms before it) and
-    # give two messages one receive time: rosbags sorts a chunk by time, stably.
-    swapped = []
-    for k in range(0, len(messages), 2):
-        swapped += [messages[k + 1], messages[k]]
-    topic, when, data = swapped[10]
-    swapped[11] = (swapped[11][0], when, swapped[11][2])
-    path = _mcap_file(tmp_path / 'swapped.mcap', swapped, CompressionType.NONE, 1 << 20)
+    # Topics alternate: message i + 2 is of i's topic. Swap receive times of such pairs (a
+    # topic's messages written out of time order), and give three of one topic one receive
+    # time before that of the message written before them: rosbags sorts a chunk by time,
+    # stably.
+    for i in (20, 41, 100, 203):
+        (a, t_a, d_a), (b, t_b, d_b) = messages[i], messages[i + 2]
+        messages[i], messages[i + 2] = (a, t_b, d_a), (b, t_a, d_b)
+    for i in (302, 304, 306):
+        messages[i] = (messages[i][0], messages[298][1], messages[i][2])
+    path = _mcap_file(tmp_path / 'swapped.mcap', messages, CompressionType.NONE, 1 << 20)
     chunks, batched, _ = _batched_messages(path, 50)
     assert chunks is not None
-    assert batched == _rosbags_messages(path)
-    times = [t for t, _ in batched['/joint_states']]
-    assert times == sorted(times)
+    expected = _rosbags_messages(path)
+    assert batched == expected
+    for topic in TOPICS:
+        times = [t for t, _ in batched[topic]]
+        assert times == sorted(times)
+        assert [raw for _, raw in batched[topic]] != [
+            data for name, _, data in messages if name == topic]     # reordered
 
 
 def test_chunks_that_overlap_in_time_are_left_to_rosbags(tmp_path):
@@ -172,6 +184,69 @@ def test_a_message_record_shorter_than_its_header_is_a_corrupt_recording(tmp_pat
     storage.write_bytes(bytes(data))
     with pytest.raises(AnalysisError, match='corrupt or truncated recording .*McapError: chunk '
                                             'at byte [0-9]+: a message record of 10 bytes'):
+        analyze([path], _values(), progress=False)
+
+
+def _damage_100th_record(path, opcode):
+    """Make the first chunk's 100th record of a rosbags recording ``opcode``, past the end."""
+    storage, = path.glob('*.mcap')
+    data = bytearray(storage.read_bytes())
+    chunk = _first_chunk(data)
+    at = chunk + 32 + int.from_bytes(data[chunk + 28:chunk + 32], 'little') + 8
+    for _ in range(100):
+        at += 9 + int.from_bytes(data[at + 1:at + 9], 'little')
+    data[at] = opcode
+    data[at + 1:at + 9] = (1 << 40).to_bytes(8, 'little')
+    storage.write_bytes(bytes(data))
+
+
+def test_a_damaged_chunk_ends_there_and_the_next_ones_are_read_as_by_rosbags(tmp_path):
+    path = tmp_path / 'damaged'
+    write_stream(path, 'mcap', Stream(DEFAULTS, 200.0, 20.0, seed=2), NAMES)
+    _damage_100th_record(path, 0x07)            # a message index record
+    chunks, batched, _ = _batched_messages(path, 100)
+    assert chunks is not None
+    expected = _rosbags_messages(path)
+    assert batched == expected
+    read = len(expected['/joint_states']) + len(expected['/motor_states'])
+    assert 4000 < read < 8000                   # the later chunks are all there
+
+
+def test_a_message_record_past_its_chunks_end_is_a_corrupt_recording(tmp_path):
+    path = tmp_path / 'damaged'
+    write_stream(path, 'mcap', Stream(DEFAULTS, 200.0, 5.0, seed=2), NAMES)
+    _damage_100th_record(path, 0x05)
+    with pytest.raises(AnalysisError, match='corrupt or truncated recording .*McapError: chunk '
+                                            'at byte [0-9]+: a message record past its end'):
+        analyze([path], _values(), progress=False)
+    with pytest.raises(Exception, match='Truncated record'):    # rosbags: an error too
+        _rosbags_messages(path)
+
+
+@pytest.mark.parametrize('field, change, error', [
+    ('records length', 1 << 30, 'its records run past its end'),
+    ('uncompressed size', 1, '[0-9]+ bytes, its header says [0-9]+'),
+    ('compression', b'zstX', "unsupported chunk compression 'zstX'"),
+])
+def test_a_chunk_header_that_lies_is_a_corrupt_recording(tmp_path, field, change, error):
+    path = _mcap_file(tmp_path / 'lies.mcap', _stream_messages(), CompressionType.ZSTD)
+    data = bytearray(path.read_bytes())
+    # Chunk content: start, end time, uncompressed size (uint64 each), crc (uint32),
+    # compression (uint32 length + text), records length (uint64), records.
+    chunk = _first_chunk(data)
+    text = int.from_bytes(data[chunk + 28:chunk + 32], 'little')
+    if field == 'records length':
+        at = chunk + 32 + text
+        data[at:at + 8] = (int.from_bytes(data[at:at + 8], 'little') + change).to_bytes(
+            8, 'little')
+    elif field == 'uncompressed size':
+        size = int.from_bytes(data[chunk + 16:chunk + 24], 'little')
+        data[chunk + 16:chunk + 24] = (size + change).to_bytes(8, 'little')
+    else:
+        data[chunk + 32:chunk + 32 + text] = change
+    path.write_bytes(bytes(data))
+    with pytest.raises(AnalysisError, match=f'corrupt or truncated recording .*McapError: '
+                                            f'chunk at byte [0-9]+: {error}'):
         analyze([path], _values(), progress=False)
 
 

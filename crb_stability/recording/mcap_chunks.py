@@ -8,9 +8,10 @@ each chunk once and lays its messages out by kind, with the same messages in the
 library): every message, schema and channel in a chunk, and chunks that follow one another in
 time in file order (by the times their headers state, which a writer takes from the messages).
 Any other file (messages or channels outside chunks, chunks that overlap in time) returns None
-from :meth:`McapChunks.scan`, and ``rosbags`` reads it. A damaged chunk ends where its records
-stop making sense, as with ``rosbags``; a chunk failing its checksum, or a message record
-shorter than a message's header, is an error (:class:`McapError`).
+from :meth:`McapChunks.scan`, and ``rosbags`` reads it. Damage is met as ``rosbags`` meets it:
+a chunk ends at a record other than a message that runs past its end; a message record that
+runs past it or is shorter than a message's header, a chunk failing its checksum and a chunk
+header that does not add up are errors (:class:`McapError`).
 
 Records as the MCAP specification defines them (https://mcap.dev/spec): an opcode (1 byte), a
 length (uint64) and the content; integers little-endian, strings uint32-length-prefixed.
@@ -43,6 +44,10 @@ def _string(buffer, at):
     return bytes(buffer[at + 4:at + 4 + length]).decode(), at + 4 + length
 
 
+#: The chunk compressions read (as rosbags reads them).
+COMPRESSIONS = ('', 'zstd', 'lz4')
+
+
 def _decompress(data, compression):
     if compression == '':
         return data
@@ -52,10 +57,8 @@ def _decompress(data, compression):
         except ImportError:
             from backports import zstd                  # before it: as rosbags reads zstd
         return zstd.decompress(data)
-    if compression == 'lz4':
-        import lz4.frame
-        return lz4.frame.decompress(data)
-    raise McapError(f'unsupported chunk compression {compression!r}')
+    import lz4.frame
+    return lz4.frame.decompress(data)
 
 
 class McapChunks:
@@ -115,8 +118,10 @@ class McapChunks:
 
         def kind_of(channel):
             if channel not in kind_of_channel:
-                topic, schema = channels.get(channel, ('', 0))
-                kind_of_channel[channel] = kinds.get((topic, schemas.get(schema, '')))
+                # A channel comes before its messages (the specification): one not (yet)
+                # defined is of no topic read.
+                topic, schema = channels.get(channel, (None, None))
+                kind_of_channel[channel] = kinds.get((topic, schemas.get(schema)))
             return kind_of_channel[channel]
 
         def empty():
@@ -140,8 +145,11 @@ class McapChunks:
                     body = at + _RECORD.size
                     at = body + record_length
                     if at > end:
-                        # A damaged chunk: its messages from here on are lost, as rosbags
-                        # reads it; the index's counts say how many (``messages_unread``).
+                        if opcode == MESSAGE:
+                            raise McapError(f'chunk at byte {offset}: a message record past '
+                                            'its end')
+                        # Another record: the chunk ends there, as rosbags reads it; the
+                        # index's counts say how many messages were lost (messages_unread).
                         break
                     if opcode == MESSAGE:
                         if record_length < _MESSAGE.size:
@@ -175,6 +183,9 @@ class McapChunks:
         """Return the chunk's records, uncompressed."""
         _, _, size, crc = _CHUNK.unpack_from(content, 0)
         compression, at = _string(content, _CHUNK.size)
+        if compression not in COMPRESSIONS:
+            raise McapError(f'chunk at byte {offset}: unsupported chunk compression '
+                            f'{compression!r}')
         (compressed_size,) = _U64.unpack_from(content, at)
         at += _U64.size
         if at + compressed_size > len(content):
