@@ -133,6 +133,30 @@ def test_messages_out_of_order_in_a_chunk_come_in_time_order_as_rosbags_gives_th
             data for name, _, data in messages if name == topic]     # reordered
 
 
+def test_two_messages_of_a_chunk_out_of_order_and_an_empty_one_are_read_as_by_rosbags(tmp_path):
+    # One topic, chunks of two messages each, written later one first; and a message with no
+    # data at all (its record is only the message header).
+    _, serialize = serializer('mcap')
+    messages = []
+    for k in range(0, 20, 2):
+        stamp = 1_700_000_000_000_000_000 + k * 5_000_000
+        for j in (1, 0):
+            messages.append(('/joint_states', stamp + j * 5_000_000 + 1_000_000, serialize(
+                stamp + j * 5_000_000, NAMES, [0.1 * k] * 6, [], [])))
+    # The empty one first: the writer closes the first chunk (with the schema) after it, and
+    # every later one after two messages (a record is 31 bytes and the data).
+    messages.insert(0, ('/motor_states', messages[1][1] - 1_000_000, b''))
+    path = _mcap_file(tmp_path / 'pairs.mcap', messages, CompressionType.NONE,
+                      chunk_size=2 * len(messages[1][2]) + 40)
+    chunks, batched, counts = _batched_messages(path, 1)
+    assert chunks is not None and counts == [1] + [2] * 10 + [0]      # whole chunks, then none
+    expected = _rosbags_messages(path)
+    assert batched == expected
+    assert [t for t, _ in batched['/joint_states']] == sorted(m[1] for m in messages
+                                                              if m[0] == '/joint_states')
+    assert batched['/motor_states'] == [(messages[0][1], b'')]
+
+
 def test_chunks_that_overlap_in_time_are_left_to_rosbags(tmp_path):
     messages = _stream_messages(2.0)
     # The second half first: its chunks start before the first half's end.
