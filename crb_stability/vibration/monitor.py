@@ -247,9 +247,12 @@ class VibrationMonitor:
                     command[rows_i, size - values.shape[0]:] = joint_command.T
             model = None if self.model_frequency is None else np.tile(self.model_frequency,
                                                                       len(chosen))
-            estimates = estimate_windows(windows[index], lengths[index], dt, self.settings,
-                                         np.tile(self.scale, len(chosen)), model,
-                                         None if command is None else command[index])
+            # One sample spacing (the usual case): the windows as they are, not a copy.
+            every = len(chosen) == len(snapshots)
+            estimates = estimate_windows(
+                windows if every else windows[index], lengths[index], dt, self.settings,
+                np.tile(self.scale, len(chosen)), model,
+                command if command is None or every else command[index])
             parts.append((index, estimates))
         out = empty_estimates(rows, 'no oscillation')
         for index, estimates in parts:
