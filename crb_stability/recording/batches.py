@@ -45,14 +45,20 @@ def batches_of(messages, connections_by_kind, size, keep_order=False):
                for c in connections}
     kinds = len(connections_by_kind)
     while True:
-        read = list(itertools.islice(messages, size))
         raws = tuple([] for _ in range(kinds))
         times = tuple([] for _ in range(kinds))
-        for connection, when, raw in read:
+        ordered = [] if keep_order else None
+        count, when = 0, None
+        # Message by message, not a list of them first: each tuple is freed as it is taken
+        # (a batch of 16 384 live tuples made the garbage collector 10 % of an analysis).
+        for message in itertools.islice(messages, size):
+            connection, when, raw = message
             kind = kind_of[id(connection)]
             raws[kind].append(raw)
             times[kind].append(when)
-        yield Batch(raws, times, len(read), read[-1][1] if read else None,
-                    read if keep_order else None)
-        if len(read) < size:
+            if ordered is not None:
+                ordered.append(message)
+            count += 1
+        yield Batch(raws, times, count, when, ordered)
+        if count < size:
             return
