@@ -13,6 +13,7 @@ import os
 import subprocess
 import sys
 
+from crb_stability.analyze import local_cluster
 from crb_stability.analyze.cli import main as analyze_main
 from crb_stability.analyze.fleet import expand_recordings, output_names, recording_topics
 from crb_stability.analyze.fleet_cli import main
@@ -153,6 +154,31 @@ def test_recordings_are_paths_and_globs_each_with_its_own_folder(fleet, tmp_path
         '/arm2/joint_states', '/arm2/motor_states')
     assert recording_topics(fleet / 'plain', '/joint_states', 'motor_states') == (
         '/joint_states', '/motor_states')
+
+
+def test_the_local_cluster_runs_without_the_profiler_and_dasks_malloc_trim(monkeypatch):
+    """Both cost a task 10-20 % here (doc/performance.md); a value the user set is kept."""
+    from distributed import Client
+    # Dask's nanny writes its variables into the environment it spawns from (this process).
+    monkeypatch.delenv('MALLOC_TRIM_THRESHOLD_', raising=False)
+    cluster = local_cluster(1)
+    try:
+        with Client(cluster) as client:
+            seen = client.run(lambda: (os.environ.get('MALLOC_TRIM_THRESHOLD_'),
+                                       os.environ.get('OMP_NUM_THREADS'),
+                                       __import__('dask').config.get(
+                                           'distributed.worker.profile.enabled')))
+    finally:
+        cluster.close()
+    assert list(seen.values()) == [(None, '1', False)]
+    monkeypatch.setenv('MALLOC_TRIM_THRESHOLD_', '262144')
+    cluster = local_cluster(1)
+    try:
+        with Client(cluster) as client:
+            seen = client.run(lambda: os.environ.get('MALLOC_TRIM_THRESHOLD_'))
+    finally:
+        cluster.close()
+    assert list(seen.values()) == ['262144']
 
 
 def test_bad_parameters_fail_before_any_worker_starts(fleet, tmp_path, capsys):

@@ -10,15 +10,16 @@
 - :mod:`.progress`: :class:`Progress`; :mod:`.cli`: the command line (also
   ``python -m crb_stability.analyze``);
 - :mod:`.fleet`: many recordings on a Dask cluster (:func:`run_fleet`, one
-  :func:`analyze_recording` each), :mod:`.fleet_report`: ``fleet.csv`` / ``.md`` / ``.png``,
-  :mod:`.fleet_cli`: ``stability_fleet`` (usage: ``doc/fleet.md``).
+  :func:`analyze_recording` each; :func:`local_cluster`), :mod:`.fleet_report`:
+  ``fleet.csv`` / ``.md`` / ``.png``, :mod:`.fleet_cli`: ``stability_fleet`` (usage:
+  ``doc/fleet.md``).
 
 Usage and outputs: ``doc/analyze.md``. Recordings are read by :mod:`crb_stability.recording`.
 """
 
 from .findings import find_warnings, WARNING_CODES
-from .fleet import (analyze_recording, expand_recordings, output_names, recording_topics,
-                    run_fleet)
+from .fleet import (analyze_recording, expand_recordings, local_cluster, LOCAL_CLUSTER_CONFIG,
+                    output_names, recording_topics, run_fleet)
 from .fleet_report import FLEET_COLUMNS, write_fleet_report
 from .outputs import overall_grades, write_calibration, write_outputs, write_summary
 from .progress import Progress
@@ -29,9 +30,9 @@ from .timeline import timeline_figure, write_timeline
 from ..errors import AnalysisError
 
 __all__ = [
-    'AnalysisError', 'CHUNK', 'CSV_COLUMNS', 'FLEET_COLUMNS', 'Progress', 'Report', 'Schedule',
-    'TIMELINE_BINS', 'TIME_BASE', 'WARNING_CODES', 'analyze', 'analyze_recording',
-    'expand_recordings', 'find_warnings', 'output_names', 'overall_grades', 'recording_topics',
-    'run_fleet', 'timeline_figure', 'write_calibration', 'write_fleet_report', 'write_outputs',
-    'write_summary', 'write_timeline',
+    'AnalysisError', 'CHUNK', 'CSV_COLUMNS', 'FLEET_COLUMNS', 'LOCAL_CLUSTER_CONFIG', 'Progress',
+    'Report', 'Schedule', 'TIMELINE_BINS', 'TIME_BASE', 'WARNING_CODES', 'analyze',
+    'analyze_recording', 'expand_recordings', 'find_warnings', 'local_cluster', 'output_names',
+    'overall_grades', 'recording_topics', 'run_fleet', 'timeline_figure', 'write_calibration',
+    'write_fleet_report', 'write_outputs', 'write_summary', 'write_timeline',
 ]

@@ -11,6 +11,7 @@ client and reported the same way. No rclpy import here.
 """
 
 import glob
+import logging
 from pathlib import Path
 import sys
 import time
@@ -135,6 +136,27 @@ def analyze_recording(path, out_dir, params_files=(), overrides=(),
             except OSError:
                 pass                           # not empty: something else wrote there
     return result
+
+
+#: Dask settings of the local cluster :func:`local_cluster` starts, each measured here on the
+#: analysis (``doc/performance.md``, fleets): Dask's sampling profiler (every 10 ms, holding the
+#: GIL) cost 10-20 % of a task; Dask's ``MALLOC_TRIM_THRESHOLD_`` for its workers (set, it also
+#: stops glibc from raising its mmap threshold, so every numpy array over 128 KiB is mapped
+#: afresh and faults its pages in) cost 15-20 %. The analysis' memory is bounded (a few hundred
+#: MB), so returning it to the system at once buys nothing. A value the user set is kept.
+LOCAL_CLUSTER_CONFIG = {
+    'distributed.worker.profile.enabled': False,
+    'distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_': None,
+}
+
+
+def local_cluster(workers):
+    """Start a ``distributed.LocalCluster`` of ``workers`` processes of one thread each."""
+    import dask.config
+    from distributed import LocalCluster
+    with dask.config.set(LOCAL_CLUSTER_CONFIG):
+        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                            dashboard_address=':0', silence_logs=logging.ERROR)
 
 
 def run_fleet(client, paths, out_dir, names, progress=True, **options):

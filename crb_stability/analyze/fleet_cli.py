@@ -8,11 +8,10 @@ on bad parameters; 2 on a usage error.
 """
 
 import argparse
-import logging
 from pathlib import Path
 import sys
 
-from .fleet import expand_recordings, output_names, run_fleet
+from .fleet import expand_recordings, local_cluster, output_names, run_fleet
 from .fleet_report import write_fleet_report
 from .run import monitor_values
 from ..errors import AnalysisError, ParameterError
@@ -37,14 +36,8 @@ def analyze_fleet(recordings, out_dir, params_files=(), overrides=(), scheduler=
     except (AnalysisError, ParameterError, OSError) as err:
         print(f'{prog}: {err}', file=sys.stderr)
         return 1
-    import dask.config
-    from distributed import Client, LocalCluster
-    cluster = None
-    if scheduler is None:
-        # Dask's sampling profiler (every 10 ms, holding the GIL) cost 10-20 % of a task here.
-        with dask.config.set({'distributed.worker.profile.enabled': False}):
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=':0', silence_logs=logging.ERROR)
+    from distributed import Client
+    cluster = local_cluster(workers) if scheduler is None else None
     try:
         with Client(scheduler or cluster) as client:
             results = run_fleet(client, paths, out_dir, output_names(paths),
