@@ -10,10 +10,11 @@ import csv
 import json
 import logging
 import os
+from pathlib import Path
 import subprocess
 import sys
 
-from crb_stability.analyze import local_cluster
+from crb_stability.analyze import local_cluster, LOCAL_CLUSTER_CONFIG
 from crb_stability.analyze.cli import main as analyze_main
 from crb_stability.analyze.fleet import expand_recordings, output_names, recording_topics
 from crb_stability.analyze.fleet_cli import main
@@ -179,6 +180,23 @@ def test_the_local_cluster_runs_without_the_profiler_and_dasks_malloc_trim(monke
     finally:
         cluster.close()
     assert list(seen.values()) == ['262144']
+
+
+def test_the_worker_configuration_in_the_docs_is_the_local_clusters():
+    """doc/fleet.md's file for `dask worker` sets what local_cluster sets."""
+    import re
+    import yaml
+    text = (Path(__file__).parents[1] / 'doc' / 'fleet.md').read_text(encoding='utf-8')
+    block, = re.findall(r'```yaml\n(.*?)```', text, re.S)
+
+    def flat(tree, prefix=''):
+        for key, value in tree.items():
+            if isinstance(value, dict):
+                yield from flat(value, f'{prefix}{key}.')
+            else:
+                yield f'{prefix}{key}', value
+
+    assert dict(flat(yaml.safe_load(block))) == LOCAL_CLUSTER_CONFIG
 
 
 def test_bad_parameters_fail_before_any_worker_starts(fleet, tmp_path, capsys):
