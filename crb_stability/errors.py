@@ -6,11 +6,14 @@ The package's errors, in one place: what a user gets told, and by which exceptio
 - :class:`ParameterFileError`: a parameters file cannot be read as rcl reads it, or names a
   parameter no node of the package declares; the message starts with the file (and line).
 - :class:`MalformedMessage`: bytes that are not a serialized message of the expected type.
+- :class:`McapChunkError`: an MCAP file whose chunks' records do not add up (the analysis
+  reports it as a corrupt recording).
 - :class:`AnalysisError`: a recording cannot be analysed (no such file, a missing topic, no
   usable joint state, ...); ``stability_analyze`` exits with status 1.
 """
 
-__all__ = ['AnalysisError', 'MalformedMessage', 'ParameterError', 'ParameterFileError']
+__all__ = ['AnalysisError', 'MalformedMessage', 'McapChunkError', 'ParameterError',
+           'ParameterFileError']
 
 
 class ParameterError(ValueError):
@@ -31,6 +34,10 @@ class ParameterFileError(ParameterError):
 
 class MalformedMessage(ValueError):
     """Bytes that are not a serialized message of the expected type."""
+
+
+class McapChunkError(ValueError):
+    """An MCAP file that is not what its records say (a chunk's checksum, sizes, a record)."""
 
 
 class AnalysisError(Exception):

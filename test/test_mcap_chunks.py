@@ -206,8 +206,8 @@ def test_a_message_record_shorter_than_its_header_is_a_corrupt_recording(tmp_pat
         at += 9 + int.from_bytes(data[at + 1:at + 9], 'little')
     data[at + 1:at + 9] = (10).to_bytes(8, 'little')
     storage.write_bytes(bytes(data))
-    with pytest.raises(AnalysisError, match='corrupt or truncated recording .*McapError: chunk '
-                                            'at byte [0-9]+: a message record of 10 bytes'):
+    with pytest.raises(AnalysisError, match='corrupt or truncated recording .*McapChunkError: '
+                                            'chunk at byte [0-9]+: a message record of 10 bytes'):
         analyze([path], _values(), progress=False)
 
 
@@ -240,8 +240,9 @@ def test_a_message_record_past_its_chunks_end_is_a_corrupt_recording(tmp_path):
     path = tmp_path / 'damaged'
     write_stream(path, 'mcap', Stream(DEFAULTS, 200.0, 5.0, seed=2), NAMES)
     _damage_100th_record(path, 0x05)
-    with pytest.raises(AnalysisError, match='corrupt or truncated recording .*McapError: chunk '
-                                            'at byte [0-9]+: a message record past its end'):
+    with pytest.raises(AnalysisError, match='corrupt or truncated recording .*McapChunkError: '
+                                            'chunk at byte [0-9]+: a message record past its '
+                                            'end'):
         analyze([path], _values(), progress=False)
     with pytest.raises(Exception, match='Truncated record'):    # rosbags: an error too
         _rosbags_messages(path)
@@ -269,7 +270,7 @@ def test_a_chunk_header_that_lies_is_a_corrupt_recording(tmp_path, field, change
     else:
         data[chunk + 32:chunk + 32 + text] = change
     path.write_bytes(bytes(data))
-    with pytest.raises(AnalysisError, match=f'corrupt or truncated recording .*McapError: '
+    with pytest.raises(AnalysisError, match=f'corrupt or truncated recording .*McapChunkError: '
                                             f'chunk at byte [0-9]+: {error}'):
         analyze([path], _values(), progress=False)
 
@@ -281,7 +282,7 @@ def test_a_corrupt_chunk_is_a_corrupt_recording(tmp_path):
     chunk = _first_chunk(data)
     data[chunk + int.from_bytes(data[chunk - 8:chunk], 'little') - 1] ^= 0xFF
     path.write_bytes(bytes(data))
-    with pytest.raises(AnalysisError, match='corrupt or truncated recording .*McapError: '
+    with pytest.raises(AnalysisError, match='corrupt or truncated recording .*McapChunkError: '
                                             'chunk at byte [0-9]+: checksum mismatch'):
         analyze([path], _values(), progress=False)
 

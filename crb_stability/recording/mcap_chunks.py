@@ -11,7 +11,7 @@ Any other file (messages or channels outside chunks, chunks that overlap in time
 from :meth:`McapChunks.scan`, and ``rosbags`` reads it. Damage is met as ``rosbags`` meets it:
 a chunk ends at a record other than a message that runs past its end; a message record that
 runs past it or is shorter than a message's header, a chunk failing its checksum and a chunk
-header that does not add up are errors (:class:`McapError`).
+header that does not add up are errors (:class:`McapChunkError`).
 
 Records as the MCAP specification defines them (https://mcap.dev/spec): an opcode (1 byte), a
 length (uint64) and the content; integers little-endian, strings uint32-length-prefixed.
@@ -23,6 +23,7 @@ import struct
 import numpy as np
 
 from .batches import Batch
+from ..errors import McapChunkError
 
 MAGIC = b'\x89MCAP0\r\n'
 SCHEMA, CHANNEL, MESSAGE, CHUNK, DATA_END, FOOTER = 0x03, 0x04, 0x05, 0x06, 0x0F, 0x02
@@ -32,10 +33,6 @@ _MESSAGE = struct.Struct('<HIQQ')              # channel, sequence, log time, pu
 _U16 = struct.Struct('<H')
 _U32 = struct.Struct('<I')
 _U64 = struct.Struct('<Q')
-
-
-class McapError(ValueError):
-    """An MCAP file that is not what its records say (the analysis: a corrupt recording)."""
 
 
 def _string(buffer, at):
@@ -136,7 +133,7 @@ class McapChunks:
                 f.seek(offset)
                 content = f.read(length)
                 if len(content) != length:
-                    raise McapError(f'chunk at byte {offset} cut short')
+                    raise McapChunkError(f'chunk at byte {offset} cut short')
                 records = self._records(content, offset)
                 chunk_raws, chunk_times = empty()
                 at, end = 0, len(records)
@@ -146,15 +143,15 @@ class McapChunks:
                     at = body + record_length
                     if at > end:
                         if opcode == MESSAGE:
-                            raise McapError(f'chunk at byte {offset}: a message record past '
-                                            'its end')
+                            raise McapChunkError(f'chunk at byte {offset}: a message record '
+                                                 'past its end')
                         # Another record: the chunk ends there, as rosbags reads it; the
                         # index's counts say how many messages were lost (messages_unread).
                         break
                     if opcode == MESSAGE:
                         if record_length < _MESSAGE.size:
-                            raise McapError(f'chunk at byte {offset}: a message record of '
-                                            f'{record_length} bytes')
+                            raise McapChunkError(f'chunk at byte {offset}: a message record '
+                                                 f'of {record_length} bytes')
                         channel, _, log_time, _ = unpack_message(records, body)
                         kind = kind_of(channel)
                         if kind is not None:
@@ -184,18 +181,18 @@ class McapChunks:
         _, _, size, crc = _CHUNK.unpack_from(content, 0)
         compression, at = _string(content, _CHUNK.size)
         if compression not in COMPRESSIONS:
-            raise McapError(f'chunk at byte {offset}: unsupported chunk compression '
-                            f'{compression!r}')
+            raise McapChunkError(f'chunk at byte {offset}: unsupported chunk compression '
+                                 f'{compression!r}')
         (compressed_size,) = _U64.unpack_from(content, at)
         at += _U64.size
         if at + compressed_size > len(content):
-            raise McapError(f'chunk at byte {offset}: its records run past its end')
+            raise McapChunkError(f'chunk at byte {offset}: its records run past its end')
         records = _decompress(content[at:at + compressed_size], compression)
         if len(records) != size:
-            raise McapError(f'chunk at byte {offset}: {len(records)} bytes, its header says '
-                            f'{size}')
+            raise McapChunkError(f'chunk at byte {offset}: {len(records)} bytes, its header '
+                                 f'says {size}')
         if crc and crc32(records) != crc:
-            raise McapError(f'chunk at byte {offset}: checksum mismatch')
+            raise McapChunkError(f'chunk at byte {offset}: checksum mismatch')
         return records
 
 
