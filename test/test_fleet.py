@@ -158,7 +158,7 @@ def test_recordings_are_paths_and_globs_each_with_its_own_folder(fleet, tmp_path
 
 
 def test_the_local_cluster_runs_without_the_profiler_and_dasks_malloc_trim(monkeypatch):
-    """Both cost a task 10-20 % here (doc/performance.md); a value the user set is kept."""
+    """Both cost a task 10-20 % here, the clocks 5-15 % (doc/performance.md); a user's kept."""
     from distributed import Client
     # Dask's nanny writes its variables into the environment it spawns from (this process).
     monkeypatch.delenv('MALLOC_TRIM_THRESHOLD_', raising=False)
@@ -167,11 +167,12 @@ def test_the_local_cluster_runs_without_the_profiler_and_dasks_malloc_trim(monke
         with Client(cluster) as client:
             seen = client.run(lambda: (os.environ.get('MALLOC_TRIM_THRESHOLD_'),
                                        os.environ.get('OMP_NUM_THREADS'),
-                                       __import__('dask').config.get(
-                                           'distributed.worker.profile.enabled')))
+                                       *map(__import__('dask').config.get, (
+                                           'distributed.worker.profile.enabled',
+                                           'distributed.admin.tick.interval'))))
     finally:
         cluster.close()
-    assert list(seen.values()) == [(None, '1', False)]
+    assert list(seen.values()) == [(None, '1', False, '1s')]
     monkeypatch.setenv('MALLOC_TRIM_THRESHOLD_', '262144')
     cluster = local_cluster(1)
     try:

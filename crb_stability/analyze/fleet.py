@@ -143,10 +143,16 @@ def analyze_recording(path, out_dir, params_files=(), overrides=(),
 #: GIL) cost 10-20 % of a task; Dask's ``MALLOC_TRIM_THRESHOLD_`` for its workers (set, it also
 #: stops glibc from raising its mmap threshold, so every numpy array over 128 KiB is mapped
 #: afresh and faults its pages in) cost 15-20 %. The analysis' memory is bounded (a few hundred
-#: MB), so returning it to the system at once buys nothing. A value the user set is kept.
+#: MB), so returning it to the system at once buys nothing. A value the user set is kept. With
+#: two workers busy on two cores, the event loops' own clocks (a tick every 20 ms, the system
+#: monitor every 0.5 s, the memory monitor every 0.1 s) took 5-15 % of a fleet's time: they run
+#: at 1 s, 5 s and 1 s here (a task's memory does not change that fast).
 LOCAL_CLUSTER_CONFIG = {
     'distributed.worker.profile.enabled': False,
     'distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_': None,
+    'distributed.admin.tick.interval': '1s',
+    'distributed.admin.system-monitor.interval': '5s',
+    'distributed.worker.memory.monitor-interval': '1s',
 }
 
 
