@@ -184,7 +184,6 @@ def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_stat
                 if data:
                     blocks[kind] = Messages(decoders[kind].decode(data),
                                             np.array(times, dtype=np.int64))
-            del batch
             # Ticks while the recording lasts; the last batch's joint states still waiting for
             # a motor state are settled after it (and assessed with rate 0).
             ticks, watchdog = schedule.ticks(previous_now, min(now, end))

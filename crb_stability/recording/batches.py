@@ -2,8 +2,8 @@
 A recording's messages in batches, laid out by kind (joint states, motor states, commands).
 
 The analysis takes each batch as one block per kind: the raw messages of each kind in receive
-order with their receive times. :func:`batches_of` makes batches of any message iterator (every
-reader); :mod:`.mcap_chunks` makes the same batches straight from an MCAP file's chunks.
+order with their receive times. :func:`batches_of` makes batches of any reader's messages;
+:mod:`.mcap_chunks` makes the same batches straight from an MCAP file's chunks.
 """
 
 import itertools
@@ -25,16 +25,17 @@ class Batch(NamedTuple):
     ordered: object = None
 
 
-def batches_of(messages, connections_by_kind, size, keep_order=False):
+def batches_of(reader, connections_by_kind, size, keep_order=False):
     """
-    Yield Batches of ``size`` messages (the last one shorter, maybe empty) from ``messages``.
+    Yield Batches of ``size`` messages (the last one shorter, maybe empty) from ``reader``.
 
     Parameters
     ----------
-    messages : iterator of (connection, int, bytes-like)
-        ``(connection, receive time [ns], raw)`` in receive order.
+    reader : Recording or SalvagedRecording
+        Its ``messages(connections)`` yields ``(connection, receive time [ns], raw)`` in
+        receive order.
     connections_by_kind : sequence of sequences of connections
-        The connections of each kind; every message's connection is one of them.
+        The connections of each kind: the messages read.
     size : int
         Messages per batch.
     keep_order : bool
@@ -44,6 +45,7 @@ def batches_of(messages, connections_by_kind, size, keep_order=False):
     kind_of = {id(c): kind for kind, connections in enumerate(connections_by_kind)
                for c in connections}
     kinds = len(connections_by_kind)
+    messages = reader.messages([c for group in connections_by_kind for c in group])
     while True:
         raws = tuple([] for _ in range(kinds))
         times = tuple([] for _ in range(kinds))

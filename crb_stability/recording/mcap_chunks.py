@@ -23,9 +23,9 @@ import struct
 import numpy as np
 
 from .batches import Batch
+from .salvage import MCAP_MAGIC
 from ..errors import McapChunkError
 
-MAGIC = b'\x89MCAP0\r\n'
 SCHEMA, CHANNEL, MESSAGE, CHUNK, DATA_END, FOOTER = 0x03, 0x04, 0x05, 0x06, 0x0F, 0x02
 _RECORD = struct.Struct('<BQ')                 # opcode, content length
 _CHUNK = struct.Struct('<QQQI')                # start, end time [ns], size, uncompressed crc
@@ -75,7 +75,7 @@ class McapChunks:
         chunks = []
         previous_end = None
         with open(path, 'rb') as f:
-            if f.read(len(MAGIC)) != MAGIC:
+            if f.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
                 return None
             while True:
                 head = f.read(_RECORD.size)

@@ -48,9 +48,7 @@ class Recording:
         (:mod:`.mcap_chunks`), except when ``keep_order`` asks for the messages as read.
         """
         if self.chunks is None or keep_order:
-            connections = [c for group in connections_by_kind for c in group]
-            return batches_of(self.messages(connections), connections_by_kind, size,
-                              keep_order)
+            return batches_of(self, connections_by_kind, size, keep_order)
         kinds = {(c.topic, c.msgtype): kind for kind, group in enumerate(connections_by_kind)
                  for c in group}
         return self.chunks.batches(kinds, len(connections_by_kind), size)

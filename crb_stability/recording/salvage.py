@@ -248,8 +248,7 @@ class SalvagedRecording:
 
     def batches(self, connections_by_kind, size, keep_order=False):
         """Yield the messages of the connections as Batches (:func:`.batches_of`)."""
-        connections = [c for group in connections_by_kind for c in group]
-        return batches_of(self.messages(connections), connections_by_kind, size, keep_order)
+        return batches_of(self, connections_by_kind, size, keep_order)
 
     def close(self):
         """Close the files."""
