@@ -6,7 +6,8 @@ rosbags): the wall time of stability_analyze on each in turn in this process (th
 of stability_fleet with one worker process (the cluster's overhead) and with two (the
 speed-up on this machine's cores). Every run writes every output (CSV, summaries, figures).
 
-``python -m bench.bench_fleet [--recordings N] [--minutes M]``
+``python -m bench.bench_fleet [--recordings N] [--minutes M] [--rounds R]``: the three
+ways in turn, R rounds (default 3), and the median round's speed-ups.
 """
 
 import argparse
@@ -15,6 +16,7 @@ import io
 import os
 from pathlib import Path
 import shutil
+import statistics
 import sys
 import tempfile
 import time
@@ -43,6 +45,7 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description='fleet benchmark')
     parser.add_argument('--recordings', type=int, default=8)
     parser.add_argument('--minutes', type=float, default=10.0)
+    parser.add_argument('--rounds', type=int, default=3)
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     isolate()
     defaults = read_params_file(None)
@@ -61,23 +64,34 @@ def main(argv=None):
         out = directory / 'alone'
         for path in recordings:
             assert analyze_main([str(path), '--out', str(out / path.name)]) == 0
+        shutil.rmtree(out)
         return 0
 
-    sequential = _timed(one_at_a_time)
-    rows = [('one at a time, this process', 1, sequential, 1.0)]
-    for workers in (1, 2):
+    def fleet(workers):
         out = directory / f'fleet{workers}'
-        seconds = _timed(lambda: fleet_main(paths + ['--out', str(out), '--workers',
-                                                     str(workers)]))
-        rows.append((f'stability_fleet --workers {workers}', workers, seconds,
-                     sequential / seconds))
+        code = fleet_main(paths + ['--out', str(out), '--workers', str(workers)])
         shutil.rmtree(out)
+        return code
+
+    # The three ways in turn, round after round: this machine's speed drifts by 20-30 % within
+    # minutes, so each round's ratios compare neighbours, and the median round is reported.
+    rounds = []
+    for k in range(args.rounds):
+        seconds = (_timed(one_at_a_time), _timed(lambda: fleet(1)), _timed(lambda: fleet(2)))
+        rounds.append(seconds)
+        print(f'round {k + 1}: one at a time {seconds[0]:.2f} s, 1 worker {seconds[1]:.2f} s, '
+              f'2 workers {seconds[2]:.2f} s: {seconds[0] / seconds[2]:.2f}x', flush=True)
+    rows = [(k + 1, *seconds, seconds[0] / seconds[2], seconds[1] / seconds[2])
+            for k, seconds in enumerate(rounds)]
     recorded = args.recordings * args.minutes * 60.0
     report('fleet', f'{args.recordings} recordings of {args.minutes:g} min at {RATE_HZ:g} Hz, '
-           f'{os.cpu_count()} cores (wall time; speed-up against one at a time)',
-           ('how', 'workers', 'wall [s]', 'speed-up'), rows,
+           f'{os.cpu_count()} cores (wall time [s]; speed-up of 2 workers against one at a '
+           'time in this process, and against 1 worker)',
+           ('round', 'one at a time', 'stability_fleet --workers 1',
+            'stability_fleet --workers 2', '2 workers vs one at a time', 'vs 1 worker'), rows,
            {'recorded_hours': recorded / 3600.0,
-            'speed_up_2_over_1_worker': rows[1][2] / rows[2][2]})
+            'median_speed_up': statistics.median(row[4] for row in rows),
+            'median_speed_up_2_over_1_worker': statistics.median(row[5] for row in rows)})
     shutil.rmtree(directory)
     return 0
 

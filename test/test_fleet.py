@@ -183,6 +183,40 @@ def test_the_local_cluster_runs_without_the_profiler_and_dasks_malloc_trim(monke
     assert list(seen.values()) == ['262144']
 
 
+#: A task in a worker of local_cluster, run by a fresh client process (this test process has
+#: imported far more than stability_fleet does): the modules the analysis imported.
+FORKED_TASK = """
+import json, sys
+from crb_stability.analyze.fleet import analyze_recording, local_cluster
+from distributed import Client
+
+def task(path, out):
+    before = set(sys.modules)
+    result = analyze_recording(path, out)
+    return result['error'], sorted(set(sys.modules) - before)
+
+if __name__ == '__main__':
+    cluster = local_cluster(1)
+    try:
+        with Client(cluster) as client:
+            error, imported = client.submit(task, sys.argv[1], sys.argv[2]).result()
+    finally:
+        cluster.close()
+    print(json.dumps({'error': error, 'imported': imported}))
+"""
+
+
+def test_the_local_clusters_workers_are_forked_with_everything_a_task_imports(fleet, tmp_path):
+    """Spawned (or forked before those imports), each worker imported them again: 1.4-2 s."""
+    script = tmp_path / 'forked_task.py'
+    script.write_text(FORKED_TASK, encoding='utf-8')
+    done = subprocess.run([sys.executable, str(script), str(fleet / 'plain'),
+                           str(tmp_path / 'out')], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout.splitlines()[-1]) == {'error': None, 'imported': []}
+    assert (tmp_path / 'out' / 'timeline.png').stat().st_size > 0
+
+
 def test_the_worker_configuration_in_the_docs_is_the_local_clusters():
     """doc/fleet.md's file for `dask worker` sets what local_cluster sets."""
     import re

@@ -11,6 +11,7 @@ client and reported the same way. No rclpy import here.
 """
 
 import glob
+import importlib
 import logging
 from pathlib import Path
 import sys
@@ -156,11 +157,35 @@ LOCAL_CLUSTER_CONFIG = {
 }
 
 
+#: How :func:`local_cluster` starts its worker processes: forked from this one, after it has
+#: imported what a task imports (:data:`TASK_IMPORTS`). Spawned (Dask's default), each worker
+#: imported numpy, scipy, matplotlib, rosbags and Dask again: 1.4-2 s of both cores at every
+#: start (measured, ``doc/performance.md``, fleets). The workers are forked while the cluster
+#: starts, before this process does anything else; a worker that dies is forked again.
+LOCAL_START_METHOD = 'fork'
+
+#: What an analysis imports only when it first needs it (the figures, rosbags' readers, the
+#: chunk reader's lz4, the packaged parameters' lookup): imported by :func:`local_cluster`
+#: before it forks, so that no worker imports them again (tested).
+TASK_IMPORTS = ('matplotlib.figure', 'matplotlib.ticker', 'matplotlib.backends.backend_agg',
+                'PIL.BmpImagePlugin', 'PIL.GifImagePlugin', 'PIL.JpegImagePlugin',
+                'PIL.PngImagePlugin', 'PIL.PpmImagePlugin', 'rosbags.highlevel',
+                'rosbags.rosbag2', 'lz4.frame', 'ament_index_python.packages', 'yaml')
+
+
 def local_cluster(workers):
-    """Start a ``distributed.LocalCluster`` of ``workers`` processes of one thread each."""
+    """
+    Start a ``distributed.LocalCluster`` of ``workers`` processes of one thread each.
+
+    Its workers run with :data:`LOCAL_CLUSTER_CONFIG`, forked from this process
+    (:data:`LOCAL_START_METHOD`).
+    """
     import dask.config
     from distributed import LocalCluster
-    with dask.config.set(LOCAL_CLUSTER_CONFIG):
+    for name in TASK_IMPORTS:
+        importlib.import_module(name)
+    with dask.config.set({**LOCAL_CLUSTER_CONFIG,
+                          'distributed.worker.multiprocessing-method': LOCAL_START_METHOD}):
         return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                             dashboard_address=':0', silence_logs=logging.ERROR)
 
