@@ -3,10 +3,10 @@ Node benchmarks, real processes over DDS on loopback.
 
 - sim_node timing at rate_hz 100 and 1000: achieved rate and inter-arrival jitter seen by a
   subscriber in another process (this one);
-- end to end: sim_node + monitor_node (stability_rate_hz 0) at 100 Hz and 1 kHz, and at 1 kHz
-  the minimal rclpy relay (bench/relay.py) in the monitor's place: fraction of joint states that
-  produce a /stability array, latency from the joint-state stamp to the array's arrival, CPU
-  share of each process;
+- end to end: sim_node + monitor_node (stability_rate_hz 0) at 100 Hz and 1 kHz, and the
+  minimal rclpy relay (bench/relay.py, taking the topics the monitor takes) in the monitor's
+  place: fraction of joint states that produce a /stability array, latency from the joint-state
+  stamp to the array's arrival, CPU share of each process;
 - scale: one sim_node with 96 joints (16 arms x 6) and one monitor_node at 100 Hz.
 
 ``python -m bench.bench_nodes [--seconds S]``
@@ -64,8 +64,12 @@ def _consumer(consumer, executor, *args):
 
 
 def end_to_end(rclpy, node, rate_hz, seconds, consumer, n_joints=6, source='dual_encoder',
-               vibration=True, executor='own'):
-    """Return (kept fraction, latency p50, p99 [ms], sim CPU, consumer CPU, CPU per message)."""
+               vibration=True, executor='own', consumer_args=()):
+    """
+    Return (kept fraction, latency p50, p99 [ms], sim CPU, consumer CPU, CPU per message).
+
+    The consumer takes the scenario's parameters file, then ``consumer_args`` (``-p`` ones).
+    """
     from diagnostic_msgs.msg import DiagnosticArray
     received = []
 
@@ -79,7 +83,7 @@ def end_to_end(rclpy, node, rate_hz, seconds, consumer, n_joints=6, source='dual
                   vibration={'enabled': vibration})
     path = params_file(values)
     sim = start('crb_stability.ros.sim_node', '--ros-args', '--params-file', path)
-    other = _consumer(consumer, executor, '--ros-args', '--params-file', path)
+    other = _consumer(consumer, executor, '--ros-args', '--params-file', path, *consumer_args)
     try:
         _spin(rclpy, node, WARM_UP_S)
         cpu = CpuMeter(sim=sim, consumer=other)
@@ -139,12 +143,19 @@ def main(argv=None):
                 'jitter max [ms]', 'sim CPU [core]'), rows)
         rows = []
         # Each consumer on its own executor (the relay: SingleThreadedExecutor; monitor_node:
-        # LeanExecutor) and, for issue 22, on rclpy's EventsExecutor (bench/events.py).
+        # LeanExecutor) and, for issue 22, on rclpy's EventsExecutor (bench/events.py). A relay
+        # takes the topics the monitor takes under the same deflection source (bench/relay.py);
+        # "joint_states only" is the relay as it was before 2026-12-22.
+        only = 'joint_states only'
         for rate, consumer, joints, source, vibration, executor in (
-                (100, 'relay', 6, '-', True, 'own'), (100, 'relay', 6, '-', True, 'events'),
+                (100, 'relay', 6, 'dual_encoder', True, 'own'),
+                (100, 'relay', 6, 'dual_encoder', True, 'events'),
                 (100, 'monitor_node', 6, 'dual_encoder', True, 'own'),
                 (100, 'monitor_node', 6, 'dual_encoder', True, 'events'),
-                (1000, 'relay', 6, '-', True, 'own'), (1000, 'relay', 6, '-', True, 'events'),
+                (1000, 'relay', 6, 'dual_encoder', True, 'own'),
+                (1000, 'relay', 6, 'dual_encoder', True, 'events'),
+                (1000, 'relay', 6, only, True, 'events'),
+                (1000, 'relay', 6, 'torque_sensor', True, 'events'),
                 (1000, 'monitor_node', 6, 'torque_sensor', True, 'own'),
                 (1000, 'monitor_node', 6, 'torque_sensor', True, 'events'),
                 (1000, 'monitor_node', 6, 'dual_encoder', True, 'own'),
@@ -152,8 +163,9 @@ def main(argv=None):
                 (1000, 'monitor_node', 6, 'dual_encoder', False, 'own'),
                 (100, 'monitor_node', 96, 'dual_encoder', True, 'own')):
             measured = end_to_end(rclpy, node, rate, args.seconds, consumer, joints,
-                                  source if source != '-' else 'dual_encoder', vibration,
-                                  executor)
+                                  'dual_encoder' if source == only else source, vibration,
+                                  executor, ('-p', 'inputs:=joint_states') if source == only
+                                  else ())
             label = consumer if consumer == 'relay' or vibration else f'{consumer}, vibration off'
             rows.append((rate, joints, label, EXECUTORS[consumer, executor], source, *measured))
         for vibration, executor in ((True, 'own'), (True, 'events'), (False, 'own')):

@@ -3,10 +3,14 @@ The baseline of the end-to-end benchmark: the least an rclpy node can do per joi
 
 Answers every ``joint_states`` message with a DiagnosticArray of the same shape as
 monitor_node's (one status per joint, six KeyValues each, stamped with the joint state's
-stamp), computing nothing, spun by the same executor loop as the package's nodes.
-``python -m bench.relay``.
+stamp), computing nothing, spun by rclpy's SingleThreadedExecutor. It takes what monitor_node
+would take under the same parameters: ``motor_states`` with ``deflection_source:
+dual_encoder`` and the command topic while vibration is monitored, each taken raw (serialized:
+the cheapest take) and dropped; ``inputs: joint_states`` (``-p inputs:=joint_states``) takes
+the joint states alone, as the relay did before 2026-12-22. ``python -m bench.relay``.
 """
 
+from crb_stability.params import read_params_file
 from crb_stability.ros import main_for
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.executors import SingleThreadedExecutor
@@ -28,6 +32,19 @@ class Relay(Node):
                          reliability=ReliabilityPolicy.BEST_EFFORT)
         self.create_subscription(JointState, 'joint_states', self._on_joint_state, qos)
         self._publisher = self.create_publisher(DiagnosticArray, 'stability', 10)
+        # The monitor's subscriptions under the same parameters (its defaults: the package's).
+        defaults = read_params_file(None)
+        for name in ('deflection_source', 'command_topic', 'vibration.enabled'):
+            self.declare_parameter(name, defaults[name])
+        self.declare_parameter('inputs', 'monitor')
+        value = {name: self.get_parameter(name).value
+                 for name in ('deflection_source', 'command_topic', 'vibration.enabled', 'inputs')}
+        topics = [topic for topic, taken in (
+            ('motor_states', value['deflection_source'] == 'dual_encoder'),
+            (value['command_topic'], bool(value['command_topic']) and value['vibration.enabled']))
+            if taken and value['inputs'] == 'monitor']
+        for topic in topics:
+            self.create_subscription(JointState, topic, lambda data: None, qos, raw=True)
 
     def _on_joint_state(self, msg):
         array = DiagnosticArray()

@@ -206,12 +206,15 @@ def test_a_known_layout_is_learned_once():
         assert sum(len(v) for v in ros1._layouts.values()) == 1
 
 
-def test_the_string_cache_of_the_encoder_is_bounded():
+def test_the_caches_of_the_encoder_are_bounded():
     from crb_stability.serde import encode as cdr
     from uuid import uuid4
     for k in range(5000):          # scores are new strings every time: more than the bound
         cdr.encode_diagnostic_array(k, [(0, 'j', '', '', [('score', f'{uuid4().hex}')])])
     assert len(cdr._STRINGS) == 4096
+    for k in range(100):           # a label per topic: more than the bound, also kept bounded
+        cdr.encode_float64_multi_array([1.0], f'{uuid4().hex}')
+    assert len(cdr._MULTI_ARRAY_HEADS) == 64
 
 
 def test_diagnostic_array_encodes_what_rclpy_and_rosbags_decode():
@@ -236,8 +239,11 @@ def test_diagnostic_array_encodes_what_rclpy_and_rosbags_decode():
     assert encoded == bytes(ROS2.serialize_cdr(reference, 'diagnostic_msgs/msg/DiagnosticArray'))
     # Every alignment of what follows the header, and of the values after a hardware_id.
     varied = [(1, 'n', 'm', 'h' * k, [('key', 'v' * k)]) for k in range(4)]
+    # A status without values amid others: the next level follows its count, aligned.
+    bare = [(0, 'a', 'b', 'c', [('k', 'vv')]), (1, 'e', '', '', []), (2, 'x', 'y', 'z', [])]
+    assert encode_diagnostic_array(5, bare) == encode_diagnostic_array(5, bare, frame_id='')
     for frame in ('', 'a', 'ab', 'abc'):
-        for some in ([], statuses[1:3], varied):
+        for some in ([], statuses[1:3], varied, bare):
             assert encode_diagnostic_array(5, some, frame) == bytes(ROS2.serialize_cdr(
                 types['diagnostic_msgs/msg/DiagnosticArray'](
                     header=types['std_msgs/msg/Header'](
@@ -266,18 +272,23 @@ def test_diagnostic_array_encodes_what_rclpy_and_rosbags_decode():
 def test_float64_multi_array_encodes_what_rclpy_decodes():
     from rclpy.serialization import deserialize_message
     from std_msgs.msg import Float64MultiArray
+    from uuid import uuid4
     data = [0.5, float('nan'), -1e300, 2.0]
     # Byte for byte rosbags' serialization (zeroed padding), before rclpy reads it: rclpy's
-    # deserializer may hang on bytes that are not a message.
+    # deserializer may hang on bytes that are not a message. Labels never encoded before (the
+    # encoder keeps each label's header) and of every length modulo 8; integers as floats.
     types = ROS2.types
-    for values in (data, []):
-        expected = types['std_msgs/msg/Float64MultiArray'](
-            layout=types['std_msgs/msg/MultiArrayLayout'](dim=[
-                types['std_msgs/msg/MultiArrayDimension'](label='joints', size=len(values),
-                                                          stride=len(values))],
-                data_offset=0), data=np.array(values, dtype=float))
-        assert encode_float64_multi_array(values, 'joints') == bytes(
-            ROS2.serialize_cdr(expected, 'std_msgs/msg/Float64MultiArray'))
+    fresh = uuid4().hex
+    for values in (data, [], [1, 2, 3]):
+        for label in ('joints', *(fresh[:k] for k in range(8))):
+            expected = types['std_msgs/msg/Float64MultiArray'](
+                layout=types['std_msgs/msg/MultiArrayLayout'](dim=[
+                    types['std_msgs/msg/MultiArrayDimension'](label=label, size=len(values),
+                                                              stride=len(values))],
+                    data_offset=0), data=np.array(values, dtype=float))
+            reference = bytes(ROS2.serialize_cdr(expected, 'std_msgs/msg/Float64MultiArray'))
+            assert encode_float64_multi_array(values, label) == reference
+            assert encode_float64_multi_array(values, label) == reference   # its header kept
     decoded = deserialize_message(encode_float64_multi_array(data, 'joints'), Float64MultiArray)
     np.testing.assert_array_equal(decoded.data, data)
     dim, = decoded.layout.dim

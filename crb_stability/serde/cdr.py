@@ -59,10 +59,14 @@ class CdrWriter:
     def float64s(self, values):
         """Append a sequence of float64."""
         values = np.ascontiguousarray(values, dtype='<f8')
-        self.u32(values.size)
-        if values.size:
+        self.float64s_count(values.size)
+        self.raw(values.tobytes())
+
+    def float64s_count(self, count):
+        """Append a float64 sequence's count and the padding before its data."""
+        self.u32(count)
+        if count:
             self._pad(8)
-            self.raw(values.tobytes())
 
     def getvalue(self):
         """Return the message."""

@@ -14,17 +14,24 @@ from .cdr import CDR_HEADER, CdrWriter, I32_U32, stamp_parts, U32
 #: diagnostic_msgs/DiagnosticStatus levels.
 OK, WARN, ERROR, STALE = 0, 1, 2, 3
 
-_STRINGS = {}          # text -> its CDR string without padding (length, bytes, NUL)
+_STRINGS = {}          # text -> its CDR string, zero-padded to a multiple of 4 bytes
+
+#: The NUL that ends a string of n bytes and the zeros after it, by n % 4: a string starts
+#: aligned (a uint32 length), so this makes its end aligned for whatever uint32 follows.
+_ENDS = (b'\x00' * 4, b'\x00' * 3, b'\x00' * 2, b'\x00')
+
+#: A status' level octet and the padding after it, by level and by the offset % 4 it sits at
+#: (right after the previous status' last string, which CDR does not pad before an octet).
+_LEVELS = tuple(tuple(bytes((level,)) + b'\x00' * ((3 - offset) % 4) for offset in range(4))
+                for level in range(256))
 
 
-_PAD = (b'', b'\x00\x00\x00', b'\x00\x00', b'\x00')    # to the next multiple of 4, by size % 4
-
-
-def _cdr_string(text):
+def _padded_string(text):
+    """Return ``text`` as a CDR string that starts aligned, zero-padded to end aligned."""
     chunk = _STRINGS.get(text)
     if chunk is None:
         data = text.encode('utf-8')
-        chunk = U32.pack(len(data) + 1) + data + b'\x00'
+        chunk = U32.pack(len(data) + 1) + data + _ENDS[len(data) % 4]
         if len(_STRINGS) < 4096:      # names, keys and grades repeat; numbers rarely do
             _STRINGS[text] = chunk
     return chunk
@@ -49,37 +56,33 @@ def encode_diagnostic_array(stamp_ns, statuses, frame_id=''):
         CDR, as rclpy's ``serialize_message`` gives it (padding zeroed).
 
     """
-    # Every string and sequence length is a uint32 aligned to 4: the padding before one
-    # follows from the size so far (the level octet needs none). One pass, one join.
-    string = _cdr_string
+    # Every string and sequence length is a uint32 aligned to 4, so each string is written
+    # padded to end aligned; only a status' last string is followed by an octet (the next
+    # level) or by nothing, where CDR writes no padding: there the padding is cut off.
+    padded = _padded_string
     statuses = list(statuses)
-    head = I32_U32.pack(*stamp_parts(stamp_ns)) + string(frame_id)
-    size = len(head)                          # bytes after the encapsulation header
-    pad = _PAD[size % 4]
-    parts = [CDR_HEADER, head, pad, U32.pack(len(statuses))]
-    size += len(pad) + 4
+    parts = [CDR_HEADER, I32_U32.pack(*stamp_parts(stamp_ns)), padded(frame_id),
+             U32.pack(len(statuses))]
     append = parts.append
+    offset = 0                             # of the last string's end, % 4, in CDR's layout
     for level, name, message, hardware_id, values in statuses:
-        append(bytes((level,)))
-        size += 1
-        for text in (name, message, hardware_id):
-            pad = _PAD[size % 4]
-            chunk = string(text)
-            append(pad)
-            append(chunk)
-            size += len(pad) + len(chunk)
-        pad = _PAD[size % 4]
-        append(pad)
+        append(_LEVELS[level][offset])
+        append(padded(name))
+        append(padded(message))
+        append(padded(hardware_id))
         append(U32.pack(len(values)))
-        size += len(pad) + 4
+        offset = 0
         for key, value in values:
-            for text in (key, value):
-                pad = _PAD[size % 4]
-                chunk = string(text)
-                append(pad)
-                append(chunk)
-                size += len(pad) + len(chunk)
+            append(padded(key))
+            append(padded(value))
+        if values:
+            offset = parts[-1][0] & 3     # the length's low byte: (bytes + NUL) % 4
+            if offset:
+                parts[-1] = parts[-1][:offset - 4]
     return b''.join(parts)
+
+
+_MULTI_ARRAY_HEADS = {}    # (label, size) -> the message up to its data
 
 
 def encode_float64_multi_array(data, label):
@@ -88,12 +91,17 @@ def encode_float64_multi_array(data, label):
 
     The stride is the size, as the MultiArrayLayout convention has it for 1-D data.
     """
-    data = np.asarray(data, dtype=float)
-    out = CdrWriter()
-    out.u32(1)                                   # layout.dim: one MultiArrayDimension
-    out.string(label)
-    out.u32(data.size)
-    out.u32(data.size)                           # stride
-    out.u32(0)                                   # layout.data_offset
-    out.float64s(data)
-    return out.getvalue()
+    data = np.ascontiguousarray(data, dtype='<f8')
+    head = _MULTI_ARRAY_HEADS.get((label, data.size))
+    if head is None:
+        out = CdrWriter()
+        out.u32(1)                               # layout.dim: one MultiArrayDimension
+        out.string(label)
+        out.u32(data.size)
+        out.u32(data.size)                       # stride
+        out.u32(0)                               # layout.data_offset
+        out.float64s_count(data.size)
+        head = out.getvalue()
+        if len(_MULTI_ARRAY_HEADS) < 64:
+            _MULTI_ARRAY_HEADS[label, data.size] = head
+    return head + data.tobytes()
