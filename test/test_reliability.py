@@ -1,6 +1,6 @@
 """Faults, restarts and runtime parameter changes, with real processes over DDS."""
 
-from conftest import most_common_step_ns, stamp_ns
+from conftest import stamp_ns, stamp_steps_ns
 from crb_stability.params import load_robot_params, read_params_file
 import numpy as np
 import pytest
@@ -108,10 +108,14 @@ def test_monitor_parameters_change_at_runtime_or_are_rejected(start_node, listen
     assert listener.spin_until(lambda: _graded(arrays), STARTUP_TIMEOUT_S)
     result, = listener.set_parameters('/monitor_node', stability_rate_hz=25.0)
     assert result.successful
-    # The newest joint state used at each 25 Hz tick: stamps four joint states apart.
+    # The newest joint state used at each 25 Hz tick: four joint states (40 ms) apart on
+    # average. One step may be 30 or 50 ms (the inputs are taken in 20 ms batches, which fall
+    # between the ticks as a loaded machine lets them: 50 ms was once the most common step);
+    # the steps' sum is the span of the stamps, so their mean is the period (10 Hz: 100 ms).
     listener.spin_for(0.2)
     assert listener.collect(arrays, 25)
-    assert most_common_step_ns(arrays) == 40_000_000
+    steps = stamp_steps_ns(arrays)
+    assert round(sum(steps) / len(steps) / 10_000_000) == 4, steps
     for name, value in (('stale_timeout', -1.0), ('stability_rate_hz', float('nan')),
                         ('deflection_source', 'laser'), ('estimation_polyorder', 0),
                         ('fuzzy.acceleration.universe', [5.0, 1.0])):
