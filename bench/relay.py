@@ -12,6 +12,7 @@ the joint states alone, as the relay did before 2026-12-22. ``python -m bench.re
 
 from crb_stability.params import read_params_file
 from crb_stability.ros import main_for
+from crb_stability.ros.monitor_node import optional_inputs
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -34,17 +35,13 @@ class Relay(Node):
         self._publisher = self.create_publisher(DiagnosticArray, 'stability', 10)
         # The monitor's subscriptions under the same parameters (its defaults: the package's).
         defaults = read_params_file(None)
-        for name in ('deflection_source', 'command_topic', 'vibration.enabled'):
-            self.declare_parameter(name, defaults[name])
-        self.declare_parameter('inputs', 'monitor')
-        value = {name: self.get_parameter(name).value
-                 for name in ('deflection_source', 'command_topic', 'vibration.enabled', 'inputs')}
-        topics = [topic for topic, taken in (
-            ('motor_states', value['deflection_source'] == 'dual_encoder'),
-            (value['command_topic'], bool(value['command_topic']) and value['vibration.enabled']))
-            if taken and value['inputs'] == 'monitor']
-        for topic in topics:
-            self.create_subscription(JointState, topic, lambda data: None, qos, raw=True)
+        values = {name: self.declare_parameter(name, defaults[name]).value
+                  for name in ('deflection_source', 'command_topic', 'vibration.enabled')}
+        if self.declare_parameter('inputs', 'monitor').value == 'monitor':
+            motor, command = optional_inputs(values)
+            for topic in (['motor_states'] if motor else []) + (
+                    [values['command_topic']] if command else []):
+                self.create_subscription(JointState, topic, lambda data: None, qos, raw=True)
 
     def _on_joint_state(self, msg):
         array = DiagnosticArray()

@@ -47,6 +47,17 @@ FAST_INPUT_HOLD_S = 0.005
 FAST_INPUT_HZ = 250.0
 
 
+def optional_inputs(values):
+    """
+    Return whether monitor_node takes ``motor_states`` and the command topic under ``values``.
+
+    ``motor_states`` only when the deflection comes from them (each message costs a wake-up);
+    the command only while vibration is monitored (``command_topic`` is read-only).
+    """
+    return (values['deflection_source'] == 'dual_encoder',
+            bool(values['command_topic']) and values['vibration.enabled'])
+
+
 class MonitorNode(Node):
     """Stability monitor; see the module docstring for its interface."""
 
@@ -112,8 +123,7 @@ class MonitorNode(Node):
         else:
             self._monitor.reconfigure(monitor.arm, monitor.classifier, joint_scale(values),
                                       self._model_frequency())
-        # motor_states only when the deflection comes from them: each message costs a wake-up.
-        dual_encoder = values['deflection_source'] == 'dual_encoder'
+        dual_encoder, wants_command = optional_inputs(values)
         if dual_encoder and self._motor_subscription is None:
             self._motor_subscription = self.create_subscription(
                 JointState, 'motor_states', self._on_motor_state, self._sensor_qos, raw=True)
@@ -121,8 +131,6 @@ class MonitorNode(Node):
             unbatched(self, [self._motor_subscription])
             self.destroy_subscription(self._motor_subscription)
             self._motor_subscription = None
-        # The command only while vibration is monitored (command_topic is read-only).
-        wants_command = bool(values['command_topic']) and values['vibration.enabled']
         if wants_command and self._command_subscription is None:
             self._command_subscription = self.create_subscription(
                 JointState, values['command_topic'], self._on_command_state, self._sensor_qos,
