@@ -299,6 +299,17 @@ class StabilityClassifier:
             ``score``, ``grade`` and ``index``, each of the broadcast shape.
 
         """
+        score, grade = self.score_and_grade(acceleration, moment_of_inertia, deflection)
+        return StabilityResult(score=score, grade=grade,
+                               index=stability_index(acceleration, moment_of_inertia,
+                                                     deflection))
+
+    def score_and_grade(self, acceleration, moment_of_inertia, deflection):
+        """
+        Return the ``score`` and ``grade`` of :meth:`evaluate`, without the index.
+
+        For a caller whose index is of other inputs (the monitor's, unscaled).
+        """
         x, shape = self.clip_inputs(acceleration, moment_of_inertia, deflection)
         # Blocks of inferences whose working set stays in cache (the centroid's samples are
         # about 80 values per inference): a big batch is as fast per inference as a mid one.
@@ -307,6 +318,4 @@ class StabilityClassifier:
         else:
             score = np.concatenate([self._score(x[:, i:i + BLOCK])
                                     for i in range(0, x.shape[1], BLOCK)]).reshape(shape)
-        return StabilityResult(score=score, grade=self.grade_of(score),
-                               index=stability_index(acceleration, moment_of_inertia,
-                                                     deflection))
+        return score, self.grade_of(score)

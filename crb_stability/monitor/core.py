@@ -233,7 +233,8 @@ class StabilityMonitor:
             self._pending = self._pending.take(slice(used, None))
             result = self._use(rows, ready, partner, exact, assess_each, assess_at)
         elif assess_at.size:
-            result = self._grade(None, assess_at, None, None)
+            result = self._grade(None, np.full(assess_at.size, len(self._estimator) - 1),
+                                 assess_at, np.ones(assess_at.size, dtype=bool))
         else:
             result = self._nothing
         self._motor_states.trim(now_ns, int(self._pending.arrival[0])
@@ -286,30 +287,37 @@ class StabilityMonitor:
         self._last_ready = int(ready[-1])
         block = BlockState.of(rows, beta, graded, first_new)
         instants = assessment_instants(ready, normal, assess_each, assess_at)
-        result = self._nothing
         if instants is not None and instants[0].size:
             counts, nows, requested = instants
-            result = self._grade(block, nows, counts, requested)
-        self._state.take(block, rows.stamp.size)
+            # The state at each assessment and after the whole block, in one pass.
+            states = block.at(np.append(counts, rows.stamp.size), self._state)
+            result = self._grade(tuple(v[:-1] for v in states), block.newest_sample(counts),
+                                 nows, requested)
+            self._state.move_to(*(v[-1] for v in states))
+        else:
+            result = self._nothing
+            self._state.take(block, rows.stamp.size)
         if normal.any():
             self._estimator.update_advice(self._admission.newest_has_velocity)
         return result
 
-    def _grade(self, block, nows, counts, requested):
-        """Grade at ``nows``, after the first ``counts`` rows of ``block`` (None: no rows)."""
+    def _grade(self, states, newest, nows, requested):
+        """
+        Grade at ``nows`` (K,) from the per-joint state and the newest sample as of each.
+
+        ``states``: :meth:`BlockState.at`'s five arrays (None: the state after the last
+        block); ``newest`` (K,): the history index of the newest sample as of each instant.
+        """
         K, n = nows.size, self.arm.n_joints
-        state = self._state
-        if block is None:
+        if states is None:
+            state = self._state
             last_arrival = np.broadcast_to(state.last_valid_arrival, (K, n))
             angle = np.broadcast_to(state.deflection_angle, (K, n))
             frozen_for = np.broadcast_to(state.frozen_for, (K, n))
             stamp_rows = np.full(K, state.newest_stamp)
             sample_arrival = np.full(K, state.newest_arrival)
-            newest = np.full(K, len(self._estimator) - 1)
-            requested = np.ones(K, dtype=bool)
         else:
-            last_arrival, angle, frozen_for, stamp_rows, sample_arrival = block.at(counts, state)
-            newest = block.newest_sample(counts)
+            last_arrival, angle, frozen_for, stamp_rows, sample_arrival = states
         alpha, estimated_at = self._estimator.at(newest, sample_arrival)
         return self._grader.grade(nows, last_arrival, angle, frozen_for, stamp_rows, alpha,
                                   estimated_at, requested)

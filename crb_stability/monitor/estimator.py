@@ -9,6 +9,8 @@ hold the samples the fit needs at the observed rate, :attr:`AccelerationEstimato
 which window would.
 """
 
+import statistics
+
 import numpy as np
 
 from .assessments import round_up, WindowAdvice
@@ -109,7 +111,7 @@ class AccelerationEstimator:
         if segment.size < 4:                 # too few to tell the rate
             return
         # The typical interval: one missing or late sample does not change it.
-        interval_ns = float(np.median(np.diff(segment[-16:])))
+        interval_ns = float(statistics.median(np.diff(segment[-16:]).tolist()))
         holds = int(self._window_ns // interval_ns) + 1
         if holds >= needed:
             self.advice = None

@@ -73,16 +73,16 @@ class Grader:
             deflection = np.abs(angle) * arm.link_length
         inertia = np.broadcast_to(arm.arm_inertia, (K, n))
         scale_acc, scale_mi, scale_def = self._scale
-        result = self.classifier.evaluate(acceleration / scale_acc, inertia / scale_mi,
-                                          deflection / scale_def)
+        # The index is of the unscaled inputs (the classifier's would be of the scaled ones).
+        score, grade = self.classifier.score_and_grade(acceleration / scale_acc,
+                                                       inertia / scale_mi, deflection / scale_def)
         never = last_arrival == NEVER
         age_ns = nows[:, None] - last_arrival
         valid = ((age_ns <= self._stale_ns) & np.isfinite(acceleration)
                  & np.isfinite(deflection) & np.isnan(frozen_for) & ~never
                  & (nows[:, None] - estimated_at <= self._stale_ns))
         return Assessments(valid=valid, acceleration=acceleration, deflection=deflection,
-                           moment_of_inertia=np.array(inertia), score=result.score,
-                           grade=result.grade,
+                           moment_of_inertia=np.array(inertia), score=score, grade=grade,
                            index=stability_index(acceleration, inertia, deflection),
                            age=np.where(never, np.inf, age_ns * 1e-9), frozen_for=frozen_for,
                            stamp_ns=stamp_ns, now_ns=nows, requested=requested)

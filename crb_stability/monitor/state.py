@@ -35,8 +35,12 @@ class PerJointState:
 
     def take(self, block, used):
         """Move to the state after the first ``used`` rows of ``block`` (a BlockState)."""
-        (self.last_valid_arrival, self.deflection_angle, self.frozen_for, stamp,
-         arrival) = (v[0] for v in block.at(np.array([used]), self))
+        self.move_to(*(v[0] for v in block.at(np.array([used]), self)))
+
+    def move_to(self, last_valid_arrival, deflection_angle, frozen_for, stamp, arrival):
+        """Move to a state :meth:`BlockState.at` gave (one entry of its arrays)."""
+        self.last_valid_arrival, self.deflection_angle, self.frozen_for = (
+            last_valid_arrival, deflection_angle, frozen_for)
         self.newest_stamp, self.newest_arrival = int(stamp), int(arrival)
 
 
