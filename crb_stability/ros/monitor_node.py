@@ -270,7 +270,8 @@ class MonitorNode(Node):
         self._stability_pub.publish(stability_array(
             assessments, k, self._names, values['robot_model'], self._monitor.window_advice,
             values['estimation_window']))
-        self._scores_pub.publish(stability_scores(assessments, k))
+        if self._scores_pub.get_subscription_count():      # nobody listening: not encoded
+            self._scores_pub.publish(stability_scores(assessments, k))
         self._last_publish = now
 
     def _publish_vibration(self, estimates, k, now, stale=None):
