@@ -85,6 +85,10 @@ class AccelerationEstimator:
                     ends[missing])
                 fits[missing] = np.where(np.isnan(fits[missing]), by_position, fits[missing])
             estimate[have] = fits
+        if np.isfinite(estimate).all():          # every fit held (the usual case): as below
+            self._held_acceleration = estimate[-1].copy()
+            self._estimated_at = np.full(n, sample_arrival[-1])
+            return estimate, np.repeat(sample_arrival[:, None], n, axis=1)
         # Keep the last estimate through an estimator restart, but only while it is recent:
         # it ages from the arrival of the newest sample it was made from.
         held = np.concatenate([self._held_acceleration[None, :], estimate])

@@ -60,6 +60,7 @@ def encode_diagnostic_array(stamp_ns, statuses, frame_id=''):
     # padded to end aligned; only a status' last string is followed by an octet (the next
     # level) or by nothing, where CDR writes no padding: there the padding is cut off.
     padded = _padded_string
+    cached = _STRINGS.get               # a hit without the call (names, keys, grades repeat)
     statuses = list(statuses)
     parts = [CDR_HEADER, I32_U32.pack(*stamp_parts(stamp_ns)), padded(frame_id),
              U32.pack(len(statuses))]
@@ -67,14 +68,14 @@ def encode_diagnostic_array(stamp_ns, statuses, frame_id=''):
     offset = 0                             # of the last string's end, % 4, in CDR's layout
     for level, name, message, hardware_id, values in statuses:
         append(_LEVELS[level][offset])
-        append(padded(name))
-        append(padded(message))
-        append(padded(hardware_id))
+        append(cached(name) or padded(name))
+        append(cached(message) or padded(message))
+        append(cached(hardware_id) or padded(hardware_id))
         append(U32.pack(len(values)))
         offset = 0
         for key, value in values:
-            append(padded(key))
-            append(padded(value))
+            append(cached(key) or padded(key))
+            append(cached(value) or padded(value))
         if values:
             offset = parts[-1][0] & 3     # the length's low byte: (bytes + NUL) % 4
             if offset:
