@@ -6,8 +6,9 @@ match): ``joint_states`` and, for dual-encoder deflection, ``motor_states``
 (sensor_msgs/JointState), taken serialized and decoded in bulk (:mod:`crb_stability.serde`).
 
 Publishes ``stability`` (diagnostic_msgs/DiagnosticArray), one DiagnosticStatus per joint
-(:mod:`crb_stability.monitor.statuses`), and with each array ``stability_scores``
-(std_msgs/Float64MultiArray, one score per joint in ``joint_names`` order, NaN when STALE);
+(:mod:`crb_stability.monitor.statuses`), and with each array, while something subscribes to
+it, ``stability_scores`` (std_msgs/Float64MultiArray, one score per joint in ``joint_names``
+order, NaN when STALE);
 ``header.stamp`` of ``stability`` is the stamp of the newest joint state used. Every
 ``diagnostics_period`` the same statuses (names prefixed with the node's name, as
 diagnostic_updater does), with each joint's modes (:mod:`crb_stability.model.lyapunov`: natural
