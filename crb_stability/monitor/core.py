@@ -287,16 +287,14 @@ class StabilityMonitor:
         self._last_ready = int(ready[-1])
         block = BlockState.of(rows, beta, graded, first_new)
         instants = assessment_instants(ready, normal, assess_each, assess_at)
-        if instants is not None and instants[0].size:
-            counts, nows, requested = instants
-            # The state at each assessment and after the whole block, in one pass.
-            states = block.at(np.append(counts, rows.stamp.size), self._state)
+        counts = instants[0] if instants is not None else np.zeros(0, dtype=np.intp)
+        # The state at each assessment and after the whole block, in one pass.
+        states = block.at(np.append(counts, rows.stamp.size), self._state)
+        result = self._nothing
+        if counts.size:
             result = self._grade(tuple(v[:-1] for v in states), block.newest_sample(counts),
-                                 nows, requested)
-            self._state.move_to(*(v[-1] for v in states))
-        else:
-            result = self._nothing
-            self._state.take(block, rows.stamp.size)
+                                 *instants[1:])
+        self._state.move_to(*(v[-1] for v in states))
         if normal.any():
             self._estimator.update_advice(self._admission.newest_has_velocity)
         return result

@@ -33,10 +33,6 @@ class PerJointState:
         self.newest_arrival = NEVER
         self.newest_stamp = -1
 
-    def take(self, block, used):
-        """Move to the state after the first ``used`` rows of ``block`` (a BlockState)."""
-        self.move_to(*(v[0] for v in block.at(np.array([used]), self)))
-
     def move_to(self, last_valid_arrival, deflection_angle, frozen_for, stamp, arrival):
         """Move to a state :meth:`BlockState.at` gave (one entry of its arrays)."""
         self.last_valid_arrival, self.deflection_angle, self.frozen_for = (
