@@ -3,7 +3,8 @@
 import dataclasses
 
 from crb_stability.model import analyze, Stream
-from crb_stability.params import load_robot_params, ParameterError, read_params_file, resolve
+from crb_stability.params import (load_robot_params, ParameterError, read_params_file, resolve,
+                                  RobotParams)
 from crb_stability.serde import ERROR, OK, STALE, WARN
 from crb_stability.vibration import (CAUSES, coherence_at, dominant_peaks, estimate_windows,
                                      ESTIMATES, fit_damped_sine, matrix_pencil,
@@ -339,6 +340,36 @@ def test_the_ringdowns_of_the_simulator_give_the_models_modes(stiff_stream):
         np.testing.assert_allclose(estimates.frequency[rows, j], truth_f[j], rtol=0.005)
         np.testing.assert_allclose(estimates.damping_ratio[rows, j], modes.damping_ratio[j],
                                    rtol=0.05)
+
+
+def test_a_ringdown_is_fitted_from_its_onset_whatever_the_estimates_phase():
+    # Estimates fall on the stamps' 2 Hz ticks, anywhere in a move or a stop: less than
+    # min_cycles after one, the recent fit straddles two responses (it was 1.2 % off, 3x the
+    # damping). Ten phases of the ticks in the 5 s profile, at sim_node's 250 Hz; the
+    # transients' tip amplitude reaches 0.8 mm: amplitude_warn below it.
+    settings = VibrationSettings(rate_hz=2.0, window=4.0, min_frequency=1.0,
+                                 amplitude_warn=0.0005)
+    values = dict(stiff_values(), sensor_noise_std=1e-5)
+    robot = RobotParams.from_values(values)
+    modes = analyze(robot)
+    truth_f = modes.natural_frequency[0] / (2 * np.pi)
+    short = louds = 0
+    for phase_s in np.arange(10) * 0.05:
+        stream = Stream(values, 250.0, 12.0, start_ns=T0 + int(phase_s * 1e9), seed=7)
+        estimates, _ = run_monitor(stream, settings)
+        rows = estimates.estimate[:, 0] == ESTIMATES.index('ringdown')
+        assert rows.sum() >= 10
+        np.testing.assert_allclose(estimates.frequency[rows, 0], truth_f, rtol=0.001)
+        np.testing.assert_allclose(estimates.damping_ratio[rows, 0], modes.damping_ratio[0],
+                                   rtol=0.05)
+        short += int((estimates.cycles[rows, 0] < settings.min_cycles).sum())
+        transient = estimates.estimate[:, 0] == ESTIMATES.index('transient')
+        # A decaying transient above amplitude_warn is no sustained oscillation: OK, and said.
+        loud = transient & (estimates.amplitude[:, 0] >= settings.amplitude_warn)
+        assert set(estimates.level[loud, 0].tolist()) <= {OK}
+        assert all(m.startswith('transient oscillation at ') for m in estimates.message[loud, 0])
+        louds += int(loud.sum())
+    assert short > 0 and louds > 0          # both cases happened: fitted short, or a transient
 
 
 def test_estimates_are_the_same_however_the_samples_come(stiff_stream):

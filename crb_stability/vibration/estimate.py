@@ -6,7 +6,8 @@ oscillation to the last ``min_cycles`` cycles tells growing, decaying and sustai
 (:mod:`.ringdown`); a decaying oscillation, or one below ``amplitude_warn``, is fitted again
 from its onset (the envelope's last rise) for an accurate damping (``ringdown``); a sustained
 one is identified over the whole window by SSI-COV (:mod:`.subspace`, ``running``); a growing
-one keeps the recent fit (``transient``). Then the cause (:mod:`.cause`) and the level:
+one, or a decay whose onset is too recent for its own fit, keeps the recent fit
+(``transient``). Then the cause (:mod:`.cause`) and the level:
 
 - OK: no oscillation, one that decays, or one below ``amplitude_warn``;
 - WARN: a sustained oscillation whose tip amplitude stayed above ``amplitude_warn`` for the
@@ -207,7 +208,12 @@ def _oscillations(x, dt, settings, scale, candidates, model_frequency, command):
                                 trend.damping_ratio[k] * 2 * np.pi * trend.frequency[k],
                                 trend.amplitude_end[k], trend.r2[k] >= RINGDOWN_MIN_R2)
         spans[k] = min(length - onset, int(RINGDOWN_MAX_CYCLES * fs / trend.frequency[k]))
-    wanted = wanted[(spans[wanted] > recent[wanted])
+    # An onset inside the recent record (a move or a stop less than min_cycles ago) leaves the
+    # recent fit straddling two responses, biased (1.2 % in frequency at 4 cycles of 5): the
+    # decay is fitted from its onset then too, however short.
+    straddles = np.zeros(rows, dtype=bool)
+    straddles[wanted] = spans[wanted] < recent[wanted]
+    wanted = wanted[(spans[wanted] != recent[wanted])
                     & (spans[wanted] * dt * trend.frequency[wanted] >= MIN_WINDOW_CYCLES)]
     if wanted.size:
         sigma, omega = _pole(DampedSine(*(v[wanted] for v in trend)))
@@ -218,8 +224,11 @@ def _oscillations(x, dt, settings, scale, candidates, model_frequency, command):
                      & (ringdown.damping_ratio - ringdown.damping_half > 0)
                      & (ringdown.r2 >= RINGDOWN_MIN_R2)
                      & (decaying | (tip_low < settings.amplitude_warn)))
+    # Without a good ringdown fit, a decaying recent fit is the ringdown only if it is of one
+    # decay: it explains its record and no onset lies inside it (else a transient, on it).
+    clean_decay = decaying & ~straddles & (trend.r2 >= RINGDOWN_MIN_R2)
     estimate = np.where(~fitted, 0, np.where(growing, 3, np.where(
-        good_ringdown | decaying, 1, 3))).astype(np.int8)
+        good_ringdown | clean_decay, 1, 3))).astype(np.int8)
     use_ringdown = good_ringdown & ~growing
     pick = (lambda field: np.where(use_ringdown, getattr(ringdown, field),
                                    getattr(trend, field)))
@@ -247,7 +256,7 @@ def _oscillations(x, dt, settings, scale, candidates, model_frequency, command):
             coherence = coherence_at(x[k, length - judged[k]:], command[k, length - judged[k]:],
                                      fs, frequency[k])
         cause[k] = CAUSES.index(cause_of(frequency[k], coherence, model_frequency[k]))
-    above_warn = fitted & ~growing & ((estimate == 3) | (estimate == 2)) & \
+    above_warn = fitted & ~growing & ~decaying & ~use_ringdown & \
         (tip_low >= settings.amplitude_warn)
     level = np.where(growing & fitted, ERROR, np.where(above_warn, WARN, OK))
     amplitude_half = trend.amplitude_half * scale

@@ -52,9 +52,12 @@ def message_of(row, settings, rate_hz, model_frequency=None):
             text = (f'sustained oscillation at {f:.3g} Hz: tip amplitude {tip:.3g} mm above '
                     f'vibration.amplitude_warn {1e3 * settings.amplitude_warn:g} mm for '
                     f'{settings.min_cycles:g} cycles ({cause})')
-        else:
+        elif row.amplitude < settings.amplitude_warn:
             text = (f'oscillation at {f:.3g} Hz, tip amplitude {tip:.3g} mm below '
                     f'vibration.amplitude_warn ({cause})')
+        else:                  # a starting, changing or decaying one: a transient, no WARN
+            text = (f'transient oscillation at {f:.3g} Hz: tip amplitude {tip:.3g} mm, damping '
+                    f'ratio {ratio:.3g} ({cause})')
     if row.rate_too_low and note != 'stale':
         wanted = settings.max_frequency if model_frequency is None or \
             not np.isfinite(model_frequency) else max(settings.max_frequency, model_frequency)
