@@ -87,6 +87,12 @@
     # ---- monitor_node ----------------------------------------------------------------------
     stability_rate_hz: 10.0        # /stability arrays per second; 0 = one per joint state [Hz]
     stale_timeout: 1.0             # no valid data for this long -> STALE [s]
+    # With stability_rate_hz 0 and joint states faster than 250 Hz, inputs wait this long to
+    # be taken as one block: each block costs the core as much as ~10 joint states, so at
+    # 1 kHz 20 ms takes ~0.7x the CPU of 5 ms, for ~15 ms more latency on /stability
+    # (measured, doc/performance.md); a fifth of estimation_window, the grade's own time
+    # resolution [ASSUMED: no consumer of /stability needs it sooner]. 0: as they come [s].
+    input_hold: 0.02
     # dual_encoder: link - motor position, joint_states paired with motor_states by stamp;
     # torque_sensor: joint_states effort / S (on a real arm the measured torque holds the
     # gravity load too, so this deflection includes the sag under gravity); model: -I_arm

@@ -2,6 +2,7 @@
 
 import math
 from pathlib import Path
+import struct
 import time
 
 from conftest import most_common_step_ns, stamp_ns
@@ -136,6 +137,34 @@ def test_rate_zero_gives_one_array_per_joint_state(start_node, listener, tmp_pat
     heard = [a for _, a in graded[:-5] if stamp_ns(a) >= min(joint_stamps)]
     assert len(heard) >= 100 and all(stamp_ns(a) in joint_stamps for a in heard)
     assert most_common_step_ns(graded) == 10_000_000
+
+
+def test_fast_joint_states_wait_input_hold_and_none_is_lost(start_node, listener, tmp_path):
+    from diagnostic_msgs.msg import DiagnosticArray
+    heard = []                          # (arrival [ns], stamp [ns]) of each /stability array
+
+    def take(raw):                      # raw: this process must not be what delays them
+        sec, nanosec = struct.unpack_from('<iI', raw, 4)
+        heard.append((time.time_ns(), sec * 1_000_000_000 + nanosec))
+    listener.node.create_subscription(DiagnosticArray, 'stability', take, 1000, raw=True)
+    path = _params_file(tmp_path, rate_hz=500.0, stability_rate_hz=0, input_hold=0.05)
+    start_node('sim_node', '--ros-args', '--params-file', path)
+    start_node('monitor_node', '--ros-args', '--params-file', path)
+    assert listener.spin_until(lambda: len(heard) > 100, STARTUP_TIMEOUT_S)
+    listener.spin_for(2.5)              # the rate is known after two input statuses (1 s)
+
+    def measure():
+        listener.spin_for(0.5)
+        heard.clear()
+        assert listener.spin_until(lambda: len(heard) >= 1000, 30.0)
+        stamps = np.array([stamp for _, stamp in heard])
+        # None lost: stamps step by the 2 ms period (a watchdog array would repeat one).
+        assert set(np.diff(stamps).tolist()) <= {0, 2_000_000}
+        return np.median([arrival - stamp for arrival, stamp in heard]) * 1e-9
+    held = measure()
+    assert held >= 0.015                # 50 ms blocks: an array waits 25 ms on average
+    assert listener.set_parameters('monitor_node', input_hold=0.0)[0].successful
+    assert measure() < held / 3
 
 
 def test_rate_override_through_params_file(start_node, listener, tmp_path):

@@ -172,6 +172,10 @@ MONITOR_SPECS = (
               'received joint state.', low=0.0, high=10000.0),
     ParamSpec('stale_timeout', 'float', 's', 'A joint without valid data for this long is '
               'STALE.', low=0.0, low_open=True, high=3600.0),
+    ParamSpec('input_hold', 'float', 's', 'monitor_node, with stability_rate_hz 0 and joint '
+              'states faster than 250 Hz: input messages wait this long to be taken as one '
+              'block (less CPU per joint state, /stability up to this much later); 0: as they '
+              'come.', low=0.0, high=0.05),
     ParamSpec('deflection_source', 'string', '', 'dual_encoder: link minus motor position '
               '(joint_states and motor_states paired by stamp); torque_sensor: joint_states '
               'effort / stiffness; model: -I_arm alpha / stiffness from the estimated link '

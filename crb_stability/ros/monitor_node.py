@@ -38,13 +38,16 @@ from ..serde import encode_diagnostic_array, JointStateDecoder, STALE
 from ..vibration import vibration_array, vibration_frequencies, vibration_statuses
 
 WARN_THROTTLE_S = 5.0
-#: Queue depth of the input subscriptions: a batch taken every HOLD_S holds at most this many.
+#: Queue depth of the publishers (a block's arrays go out at once: a 20 ms hold at 1 kHz
+#: makes about 25).
 QUEUE_DEPTH = 100
+#: Queue depth of the input subscriptions: a block taken every HOLD_S or ``input_hold`` (at
+#: most 50 ms) holds at most this many per topic (4 kHz for 50 ms: 200, and the block's time).
+INPUT_QUEUE_DEPTH = 500
 #: With stability_rate_hz > 0, messages coalesce this long before being taken as one batch.
 HOLD_S = 0.02
-#: With stability_rate_hz 0 and joint states faster than FAST_INPUT_HZ, they coalesce this long
-#: (one wake-up and one block for a few: what makes 1 kHz affordable; latency + at most this).
-FAST_INPUT_HOLD_S = 0.005
+#: With stability_rate_hz 0 and joint states faster than this, they coalesce for ``input_hold``
+#: (one wake-up and one block for a few: what makes 1 kHz affordable; latency + at most that).
 FAST_INPUT_HZ = 250.0
 
 
@@ -75,9 +78,10 @@ class MonitorNode(Node):
         self._decoders = {topic: JointStateDecoder()
                           for topic in ('joint_states', 'motor_states', 'command_states')}
         self._rate_window = None
+        self._input_rate_hz = 0.0                 # as of the last input status [Hz]
         self._last_publish = None
         self._advised = False
-        self._sensor_qos = QoSProfile(depth=QUEUE_DEPTH, history=HistoryPolicy.KEEP_LAST,
+        self._sensor_qos = QoSProfile(depth=INPUT_QUEUE_DEPTH, history=HistoryPolicy.KEEP_LAST,
                                       reliability=ReliabilityPolicy.BEST_EFFORT)
         self._joint_subscription = self.create_subscription(
             JointState, 'joint_states', self._on_joint_state, self._sensor_qos, raw=True)
@@ -145,8 +149,8 @@ class MonitorNode(Node):
         inputs = ([self._joint_subscription] + ([self._motor_subscription] if dual_encoder
                                                 else [])
                   + ([self._command_subscription] if self._command_subscription else []))
-        self._batches = batched(self, inputs, self._on_batch, self._hold_s())
-        self._set_drain(self._hold_s())
+        self._batches = batched(self, inputs, self._on_batch, self._hold_s(self._input_rate_hz))
+        self._set_drain(self._hold_s(self._input_rate_hz))
         for timer in (self._rate_timer, self._watchdog, self._diagnostics_timer):
             if timer is not None:
                 self.destroy_timer(timer)
@@ -175,10 +179,10 @@ class MonitorNode(Node):
                 self.get_logger().error(f'{name}: model {reason}')
 
     def _hold_s(self, input_rate_hz=0.0):
-        """Return how long input messages coalesce before they are taken (see HOLD_S)."""
+        """Return how long input messages coalesce before they are taken (HOLD_S, input_hold)."""
         if self._params.values['stability_rate_hz'] > 0:
             return HOLD_S
-        return FAST_INPUT_HOLD_S if input_rate_hz > FAST_INPUT_HZ else 0.0
+        return self._params.values['input_hold'] if input_rate_hz > FAST_INPUT_HZ else 0.0
 
     def _warn_rejected(self, before):
         for reason, count in self._monitor.rejected.items():
@@ -324,6 +328,7 @@ class MonitorNode(Node):
             rate = (accepted - count) / ((now - then) * 1e-9) if now > then else 0.0
         self._rate_window = (now, accepted)
         if rate is not None:
+            self._input_rate_hz = rate
             self._set_drain(self._hold_s(rate))
         statuses.append(input_status(self._monitor, self._prefix + 'input',
                                      values['robot_model'], values['estimation_window'], rate))
