@@ -1,6 +1,7 @@
 """The CDR codec against serializers not ours: rclpy's (needs no rclpy.init) and rosbags'."""
 
 from crb_stability.serde import (encode_diagnostic_array, encode_float64_multi_array,
+                                 encode_keyed_statuses,
                                  JointStateDecoder, MalformedMessage, MAX_LAYOUTS, MAX_SLACK,
                                  parse_joint_state, ros1_joint_state_to_cdr)
 from hypothesis import given, settings, strategies as st
@@ -215,6 +216,39 @@ def test_the_caches_of_the_encoder_are_bounded():
     for k in range(100):           # a label per topic: more than the bound, also kept bounded
         cdr.encode_float64_multi_array([1.0], f'{uuid4().hex}')
     assert len(cdr._MULTI_ARRAY_HEADS) == 64
+
+
+def _rosbags_array(stamp_ns, statuses, frame_id=''):
+    types = ROS2.types
+    sec, nanosec = divmod(stamp_ns, 10 ** 9)
+    return bytes(ROS2.serialize_cdr(types['diagnostic_msgs/msg/DiagnosticArray'](
+        header=types['std_msgs/msg/Header'](
+            stamp=types['builtin_interfaces/msg/Time'](sec=sec, nanosec=nanosec),
+            frame_id=frame_id),
+        status=[types['diagnostic_msgs/msg/DiagnosticStatus'](
+            level=lv, name=n, message=m, hardware_id=h,
+            values=[types['diagnostic_msgs/msg/KeyValue'](key=k, value=v) for k, v in kv])
+            for lv, n, m, h, kv in statuses]), 'diagnostic_msgs/msg/DiagnosticArray'))
+
+
+def test_keyed_statuses_encode_as_rosbags_at_every_alignment():
+    from uuid import uuid4
+    fresh = uuid4().hex                       # strings the encoder has not cached yet
+    for shift in range(4):
+        keys = tuple(f'k{"é" * shift}' + 'y' * c for c in range(3))
+        names = [f'n{fresh[:j]}' for j in range(5)]
+        messages = ['m' * ((j + shift) % 5) for j in range(5)]
+        columns = [[f'{fresh[:(j + c + shift) % 7]}v' for j in range(5)] for c in range(3)]
+        levels = [j % 4 for j in range(5)]
+        hardware_id = 'h' * shift
+        statuses = [(levels[j], names[j], messages[j], hardware_id,
+                     [(keys[c], columns[c][j]) for c in range(3)]) for j in range(5)]
+        for frame in ('', 'ab'):
+            stamp = 1_797_000_000_123_456_789 + shift
+            encoded = encode_keyed_statuses(stamp, levels, names, messages, hardware_id, keys,
+                                            columns, frame)
+            assert encoded == _rosbags_array(stamp, statuses, frame)
+            assert encoded == encode_diagnostic_array(stamp, statuses, frame)
 
 
 def test_diagnostic_array_encodes_what_rclpy_and_rosbags_decode():

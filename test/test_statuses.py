@@ -105,6 +105,26 @@ def test_stability_array_and_scores_decode_as_the_messages():
     assert (scores.layout.dim[0].label, scores.layout.dim[0].size) == ('joints', 2)
 
 
+def test_stability_array_of_graded_joints_is_the_statuses_as_rosbags_serializes():
+    # Every joint graded: /stability is encoded column by column; its bytes are still those
+    # of joint_statuses' statuses, for values of every length (every padding).
+    from test_cdr import _rosbags_array
+    rng = np.random.default_rng(5)
+    names = ['a', 'bb', 'ccc', 'dddd', 'eeeee']
+    for trial in range(40):
+        size = (1, len(names))
+        values = {field: rng.random(size) * 10.0 ** rng.integers(-9, 4, size)
+                  for field in ('acceleration', 'deflection', 'moment_of_inertia', 'index')}
+        assessments = Assessments(
+            valid=np.ones(size, dtype=bool), score=rng.random(size),
+            grade=rng.choice(['low', 'medium', 'high'], size), age=np.full(size, 0.1),
+            frozen_for=np.full(size, math.nan), stamp_ns=np.array([T0 + trial]),
+            now_ns=np.array([T0 + trial]), requested=np.array([False]), **values)
+        hardware_id = 'arm' + 'x' * (trial % 4)
+        assert stability_array(assessments, 0, names, hardware_id) == _rosbags_array(
+            T0 + trial, joint_statuses(assessments, 0, names, hardware_id))
+
+
 def test_input_status_is_ok_for_clean_input_and_warns_with_rejections(classifier):
     monitor = make_monitor(classifier)
     end, _ = feed(monitor, 20)

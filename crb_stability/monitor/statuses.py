@@ -12,7 +12,8 @@ only ``grade`` = ``stale`` and says why in its message. No rclpy import here.
 import math
 
 from .rules import PAIRINGS, REJECTION_REASONS
-from ..serde import encode_diagnostic_array, encode_float64_multi_array, ERROR, OK, STALE, WARN
+from ..serde import (encode_diagnostic_array, encode_float64_multi_array, encode_keyed_statuses,
+                     ERROR, OK, STALE, WARN)
 
 LEVEL_OF_GRADE = {'high': OK, 'medium': WARN, 'low': ERROR}
 VALUE_KEYS = ('grade', 'score', 'index', 'acceleration', 'deflection', 'moment_of_inertia')
@@ -56,6 +57,11 @@ def stale_action(message):
                  if message.startswith(reason)), '')
 
 
+def graded_message(grade, score):
+    """Return the status message of a graded (valid) joint."""
+    return f'{grade} stability (score {score:.3f})'
+
+
 def joint_statuses(assessments, k, joint_names, hardware_id, prefix='', advice=None,
                    window_s=None):
     """
@@ -72,8 +78,8 @@ def joint_statuses(assessments, k, joint_names, hardware_id, prefix='', advice=N
     out = []
     for name, valid, grade, score, index, acceleration, deflection, inertia, age, frozen in rows:
         if valid:
-            out.append((LEVEL_OF_GRADE[grade], prefix + name,
-                        f'{grade} stability (score {score:.3f})', hardware_id,
+            out.append((LEVEL_OF_GRADE[grade], prefix + name, graded_message(grade, score),
+                        hardware_id,
                         [('grade', grade), ('score', repr(score)), ('index', repr(index)),
                          ('acceleration', repr(acceleration)),
                          ('deflection', repr(deflection)), ('moment_of_inertia', repr(inertia))]))
@@ -118,9 +124,25 @@ def array_stamp(assessments, k):
 
 
 def stability_array(assessments, k, joint_names, hardware_id, advice=None, window_s=None):
-    """Return ``/stability`` for assessment ``k`` as CDR bytes (stamped: :func:`array_stamp`)."""
-    return encode_diagnostic_array(array_stamp(assessments, k), joint_statuses(
-        assessments, k, joint_names, hardware_id, '', advice, window_s))
+    """
+    Return ``/stability`` for assessment ``k`` as CDR bytes (stamped: :func:`array_stamp`).
+
+    The statuses of :func:`joint_statuses`; when every joint is graded (the usual case, at
+    1 kHz once per joint state) encoded column by column: the same bytes in fewer steps.
+    """
+    stamp = array_stamp(assessments, k)
+    if False in assessments.valid[k].tolist():
+        return encode_diagnostic_array(stamp, joint_statuses(
+            assessments, k, joint_names, hardware_id, '', advice, window_s))
+    grades = assessments.grade[k].tolist()
+    scores = assessments.score[k].tolist()
+    columns = (grades, list(map(repr, scores)),
+               *(list(map(repr, field[k].tolist())) for field in (
+                   assessments.index, assessments.acceleration, assessments.deflection,
+                   assessments.moment_of_inertia)))
+    return encode_keyed_statuses(stamp, [LEVEL_OF_GRADE[grade] for grade in grades],
+                                 joint_names, list(map(graded_message, grades, scores)),
+                                 hardware_id, VALUE_KEYS, columns)
 
 
 def stability_scores(assessments, k):

@@ -83,6 +83,66 @@ def encode_diagnostic_array(stamp_ns, statuses, frame_id=''):
     return b''.join(parts)
 
 
+_KEYED_HEADS = {}          # (hardware_id, keys) -> the constant chunks before each value
+
+
+def encode_keyed_statuses(stamp_ns, levels, names, messages, hardware_id, keys, columns,
+                          frame_id=''):
+    """
+    Serialize a diagnostic_msgs/DiagnosticArray whose statuses share a hardware_id and keys.
+
+    The bytes :func:`encode_diagnostic_array` gives for the statuses ``(levels[i], names[i],
+    messages[i], hardware_id, [(keys[c], columns[c][i]) for each c])``, in fewer steps: what
+    does not change (the hardware_id, the count, the keys) is joined once per
+    ``(hardware_id, keys)``, and only the values are looked up or encoded per status.
+
+    Parameters
+    ----------
+    stamp_ns : int
+        header.stamp [ns].
+    levels : sequence of int, length m
+    names, messages : sequences of str, length m
+    hardware_id : str
+    keys : tuple of str, length c >= 1
+    columns : sequence of c sequences of str, each of length m
+        ``columns[c][i]``: the value of ``keys[c]`` in status i.
+    frame_id : str
+
+    """
+    heads = _KEYED_HEADS.get((hardware_id, keys))
+    if heads is None:
+        # Before the first value: the hardware_id, the count and the first key; before each
+        # later value: its key.
+        heads = ([_padded_string(hardware_id) + U32.pack(len(keys)) + _padded_string(keys[0])]
+                 + [_padded_string(key) for key in keys[1:]])
+        if len(_KEYED_HEADS) < 64:
+            _KEYED_HEADS[hardware_id, keys] = heads
+    padded = _padded_string
+    cached = _STRINGS.get
+    pack = U32.pack
+    ends = _ENDS
+    parts = [CDR_HEADER, I32_U32.pack(*stamp_parts(stamp_ns)), padded(frame_id),
+             pack(len(names))]
+    append = parts.append
+    offset = 0
+    for i, (level, name, message) in enumerate(zip(levels, names, messages)):
+        append(_LEVELS[level][offset])
+        append(cached(name) or padded(name))
+        append(cached(message) or padded(message))
+        for head, column in zip(heads, columns):
+            append(head)
+            value = column[i]
+            chunk = cached(value)
+            if chunk is None:                  # a number, new each time: not cached
+                data = value.encode()
+                chunk = pack(len(data) + 1) + data + ends[len(data) & 3]
+            append(chunk)
+        offset = chunk[0] & 3                  # the last value's (bytes + NUL) % 4
+        if offset:
+            parts[-1] = chunk[:offset - 4]
+    return b''.join(parts)
+
+
 _MULTI_ARRAY_HEADS = {}    # (label, size) -> the message up to its data
 
 
