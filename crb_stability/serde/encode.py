@@ -101,12 +101,24 @@ def encode_keyed_statuses(stamp_ns, levels, names, messages, hardware_id, keys, 
     stamp_ns : int
         header.stamp [ns].
     levels : sequence of int, length m
-    names, messages : sequences of str, length m
+        Each status' level, 0..3.
+    names : sequence of str, length m
+        Each status' name.
+    messages : sequence of str, length m
+        Each status' message.
     hardware_id : str
+        The hardware_id of every status.
     keys : tuple of str, length c >= 1
+        The keys of every status' values, in order.
     columns : sequence of c sequences of str, each of length m
         ``columns[c][i]``: the value of ``keys[c]`` in status i.
     frame_id : str
+        header.frame_id.
+
+    Returns
+    -------
+    bytes
+        CDR, as rclpy's ``serialize_message`` gives it (padding zeroed).
 
     """
     heads = _KEYED_HEADS.get((hardware_id, keys))
