@@ -7,7 +7,7 @@ from crb_stability.params import (load_robot_params, ParameterError, read_params
                                   RobotParams)
 from crb_stability.serde import ERROR, OK, STALE, WARN
 from crb_stability.vibration import (CAUSES, coherence_at, dominant_peaks, estimate_windows,
-                                     ESTIMATES, fit_damped_sine, matrix_pencil,
+                                     ESTIMATES, fit_damped_sine, matrix_pencil, NOTES,
                                      ssi_cov_interval, stiffness_and_damping, UniformSignal,
                                      VibrationMonitor, VibrationSettings, welch)
 import numpy as np
@@ -228,7 +228,8 @@ def _levels(windows, settings=SETTINGS, **kwargs):
                             **kwargs)
 
 
-def test_each_level_and_what_the_estimate_rests_on():
+def _five_kinds():
+    """Return 10 s at 100 Hz of: sustained, small, growing, free decay (from 8 s), quiet."""
     fs = 100.0
     t = np.arange(1000) / fs
     rng = np.random.default_rng(6)
@@ -240,7 +241,11 @@ def test_each_level_and_what_the_estimate_rests_on():
     free = np.where(t > 8.0, 0.004 * np.exp(-0.03 * w * (t - 8.0))
                     * np.cos(w * np.sqrt(1 - 0.03 ** 2) * (t - 8.0)), 0.0)    # OK, ringdown
     quiet = np.zeros(t.size)
-    out = _levels(np.stack([sustained, small, growing, free, quiet]) + noise)
+    return np.stack([sustained, small, growing, free, quiet]) + noise
+
+
+def test_each_level_and_what_the_estimate_rests_on():
+    out = _levels(_five_kinds())
     assert out.level.tolist() == [WARN, OK, ERROR, OK, OK]
     assert [ESTIMATES[e] for e in out.estimate] == ['running', 'running', 'transient',
                                                     'ringdown', '']
@@ -255,6 +260,31 @@ def test_each_level_and_what_the_estimate_rests_on():
     assert [CAUSES[c] for c in out.cause[:4]] == ['unknown'] * 4       # no command given
 
 
+def test_each_estimate_lies_in_its_interval_and_the_tip_is_the_signal_times_scale():
+    windows = _five_kinds()
+    out = _levels(windows)
+    fitted = slice(0, 4)
+    for low, value, high in [('frequency_low', 'frequency', 'frequency_high'),
+                             ('damping_low', 'damping_ratio', 'damping_high'),
+                             ('amplitude_low', 'amplitude', 'amplitude_high')]:
+        np.testing.assert_array_less(getattr(out, low)[fitted], getattr(out, value)[fitted])
+        np.testing.assert_array_less(getattr(out, value)[fitted], getattr(out, high)[fitted])
+    assert out.amplitude_low[0] < 0.004 < out.amplitude_high[0]        # the sine's, 4 mm
+    np.testing.assert_array_equal(out.duration, 10.0)                   # the window [s]
+    assert out.cycles[0] == pytest.approx(60.0, rel=0.01)               # running: the window
+    assert 11.0 <= out.cycles[3] <= 12.0                                # the decay since 8 s
+    assert not out.rate_too_low.any()
+    # The tip amplitude is the deflection times the link length; nothing else changes.
+    scale = np.array([0.5, 3.0, 1.5, 3.0, 1.0])
+    scaled = estimate_windows(windows, np.full(5, windows.shape[1]), 0.01, SETTINGS, scale)
+    for field in ('amplitude', 'amplitude_low', 'amplitude_high'):
+        np.testing.assert_allclose(getattr(scaled, field)[fitted],
+                                   scale[fitted] * getattr(out, field)[fitted], rtol=1e-12)
+    np.testing.assert_array_equal(scaled.frequency, out.frequency)
+    # 0.4 mm x 3 crosses amplitude_warn (1 mm): WARN; 4 mm x 0.5 stays above it.
+    assert scaled.level.tolist() == [WARN, WARN, ERROR, OK, OK]
+
+
 def test_a_sudden_onset_is_no_growth():
     fs = 100.0
     t = np.arange(1000) / fs
@@ -263,6 +293,49 @@ def test_a_sudden_onset_is_no_growth():
                      0.0)
     out = _levels(onset[None, :] + 1e-6 * np.random.default_rng(1).normal(size=t.size))
     assert out.level[0] != ERROR
+
+
+def test_an_oscillation_that_ended_is_never_estimated_at_another_frequency():
+    # 4 mm sines at 1-15 Hz that stop anywhere in the window, in noise of 1 um to 1 mm, some
+    # on a drift. Once a sine has stopped more than min_cycles ago, the recent cycles hold only
+    # noise; their fit had given up to 6 times the sine's frequency (39 of these 400 windows).
+    fs = 100.0
+    t = np.arange(1000) / fs
+    rng = np.random.default_rng(0)
+    truth = rng.uniform(1.0, 15.0, 400)
+    stops = rng.uniform(2.0, 9.9, 400)
+    noise = 10 ** rng.uniform(-6, -3, 400)
+    windows = (np.where(t < stops[:, None], 0.004 * np.sin(2 * np.pi * truth[:, None] * t), 0.0)
+               + noise[:, None] * rng.normal(size=(400, t.size))
+               + rng.integers(0, 2, 400)[:, None] * 0.001 * t)
+    out = _levels(windows)
+    found = np.isfinite(out.frequency)
+    assert 100 < found.sum() < 400                  # ended long ago: no estimate for some
+    np.testing.assert_array_less(np.abs(out.frequency[found] / truth[found] - 1), 0.21)
+    assert {NOTES[n] for n in out.note[~found]} <= {'no fit', 'no oscillation'}
+    assert {ESTIMATES[e] for e in out.estimate[~found]} == {''}
+    assert set(out.level[~found].tolist()) == {OK}
+
+
+def test_a_ringdown_that_died_into_the_noise_is_fitted_from_its_onset():
+    # The recent cycles are noise (the recent fit explains little): the onset is the largest
+    # half cycle of the last 30 cycles, and the fit starts there, never before it.
+    fs = 100.0
+    t = np.arange(1000) / fs
+    w = 2 * np.pi * 6.0
+    zeta = 0.05
+    onsets = np.array([7.0, 7.5, 8.0, 8.25])
+    age = t - onsets[:, None]
+    free = np.where(age > 0, 0.004 * np.exp(-zeta * w * age)
+                    * np.cos(w * np.sqrt(1 - zeta ** 2) * age + 0.3), 0.0)
+    out = _levels(free + 1e-4 * np.random.default_rng(3).normal(size=free.shape))
+    assert [ESTIMATES[e] for e in out.estimate] == ['ringdown'] * onsets.size
+    assert out.level.tolist() == [OK] * onsets.size
+    np.testing.assert_allclose(out.frequency, 6.0, rtol=0.005)
+    np.testing.assert_allclose(out.damping_ratio, zeta, rtol=0.1)
+    cycles_since_onset = (t[-1] + 1 / fs - onsets) * 6.0
+    assert np.all(out.cycles <= cycles_since_onset)
+    assert np.all(out.cycles >= cycles_since_onset - 1.0)
 
 
 def test_cause_command_mechanical_or_unknown():

@@ -26,7 +26,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .cause import cause_of, CAUSES, coherence_at
-from .ringdown import DampedSine, fit_damped_sine, fit_damped_sines
+from .ringdown import DampedSine, fit_damped_sines
 from .settings import GROWTH_MIN_R2, MIN_SAMPLES_PER_CYCLE, MIN_WINDOW_CYCLES
 from .spectrum import dominant_peaks
 from .subspace import ssi_cov_interval
@@ -45,6 +45,10 @@ ONSET_TOLERANCE = 1.5
 #: by more than this share of the whole rise (a sudden onset, the step response of a move or a
 #: stop, rises once and decays).
 GROWTH_STEADY, GROWTH_FACTOR, GROWTH_MAX_STEP = 0.6, 1.3, 0.5
+#: A fit or an SSI-COV mode is of the spectral peak it started from if its frequency lies within
+#: this share of the peak's; farther, it found something else (after an oscillation ended, the
+#: noise of the recent cycles fitted at another frequency): no estimate of that peak.
+CANDIDATE_TOLERANCE = 0.2
 #: What an estimate rests on.
 ESTIMATES = ('', 'ringdown', 'running', 'transient')
 #: Why there is no oscillation, or what else is to be said (the status message).
@@ -71,6 +75,11 @@ class Estimates(NamedTuple):
     duration: np.ndarray         #: seconds of data in the window
     rate_too_low: np.ndarray     #: the rate gives fewer than 4 samples per cycle of the band
     above_warn: np.ndarray       #: sustained above amplitude_warn for min_cycles cycles
+
+
+def _near(frequency, candidates):
+    """Return where ``frequency`` [Hz] is within :data:`CANDIDATE_TOLERANCE` of ``candidates``."""
+    return np.abs(frequency - candidates) <= CANDIDATE_TOLERANCE * candidates
 
 
 def _right_aligned(length, lengths):
@@ -192,12 +201,8 @@ def _oscillations(x, dt, settings, scale, candidates, model_frequency, command):
     fs = 1.0 / dt
     recent = np.minimum(length, np.round(settings.min_cycles * fs / candidates)).astype(int)
     trend = _fit_records(x, dt, recent, np.zeros(rows), 2 * np.pi * candidates, candidates)
-    for k in np.flatnonzero(~np.isfinite(trend.frequency)):
-        # A start at the spectral peak that did not converge: from the pencil's pole.
-        retry = fit_damped_sine(x[k, length - recent[k]:], dt, candidates[k])
-        for field, value in zip(trend, retry):
-            field[k] = value[0]
-    fitted = np.isfinite(trend.frequency)
+    fitted = _near(trend.frequency, candidates)
+    trend = DampedSine(*(np.where(fitted, v, np.nan) for v in trend))
     growing, decaying, tip_end, tip_low = _classify(x, dt, scale, trend, recent)
     # Ringdowns, from their onsets: where the recent fit decays, or the oscillation is small.
     wanted = np.flatnonzero(fitted & ~growing & (decaying | (tip_low < settings.amplitude_warn)))
@@ -220,7 +225,7 @@ def _oscillations(x, dt, settings, scale, candidates, model_frequency, command):
         refit = _fit_records(x[wanted], dt, spans[wanted], sigma, omega, trend.frequency[wanted])
         for field, value in zip(ringdown, refit):
             field[wanted] = value
-    good_ringdown = (np.isfinite(ringdown.frequency)
+    good_ringdown = (_near(ringdown.frequency, candidates)
                      & (ringdown.damping_ratio - ringdown.damping_half > 0)
                      & (ringdown.r2 >= RINGDOWN_MIN_R2)
                      & (decaying | (tip_low < settings.amplitude_warn)))
@@ -240,8 +245,7 @@ def _oscillations(x, dt, settings, scale, candidates, model_frequency, command):
     if sustained.size:
         f_ssi, z_ssi, f_ssi_half, z_ssi_half = ssi_cov_interval(x[sustained], fs,
                                                                 candidates[sustained])
-        ok = (np.isfinite(f_ssi) & np.isfinite(f_ssi_half)
-              & (np.abs(f_ssi - candidates[sustained]) <= 0.2 * candidates[sustained]))
+        ok = _near(f_ssi, candidates[sustained]) & np.isfinite(f_ssi_half)
         chosen = sustained[ok]
         frequency[chosen], f_half[chosen] = f_ssi[ok], f_ssi_half[ok]
         ratio[chosen], z_half[chosen] = z_ssi[ok], z_ssi_half[ok]
