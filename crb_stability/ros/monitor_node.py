@@ -149,8 +149,9 @@ class MonitorNode(Node):
         inputs = ([self._joint_subscription] + ([self._motor_subscription] if dual_encoder
                                                 else [])
                   + ([self._command_subscription] if self._command_subscription else []))
-        self._batches = batched(self, inputs, self._on_batch, self._hold_s(self._input_rate_hz))
-        self._set_drain(self._hold_s(self._input_rate_hz))
+        hold_s = self._hold_s()
+        self._batches = batched(self, inputs, self._on_batch, hold_s)
+        self._set_drain(hold_s)
         for timer in (self._rate_timer, self._watchdog, self._diagnostics_timer):
             if timer is not None:
                 self.destroy_timer(timer)
@@ -178,11 +179,12 @@ class MonitorNode(Node):
             if reason:
                 self.get_logger().error(f'{name}: model {reason}')
 
-    def _hold_s(self, input_rate_hz=0.0):
+    def _hold_s(self):
         """Return how long input messages coalesce before they are taken (HOLD_S, input_hold)."""
         if self._params.values['stability_rate_hz'] > 0:
             return HOLD_S
-        return self._params.values['input_hold'] if input_rate_hz > FAST_INPUT_HZ else 0.0
+        return (self._params.values['input_hold'] if self._input_rate_hz > FAST_INPUT_HZ
+                else 0.0)
 
     def _warn_rejected(self, before):
         for reason, count in self._monitor.rejected.items():
@@ -329,7 +331,7 @@ class MonitorNode(Node):
         self._rate_window = (now, accepted)
         if rate is not None:
             self._input_rate_hz = rate
-            self._set_drain(self._hold_s(rate))
+            self._set_drain(self._hold_s())
         statuses.append(input_status(self._monitor, self._prefix + 'input',
                                      values['robot_model'], values['estimation_window'], rate))
         self._diagnostics_pub.publish(encode_diagnostic_array(now, statuses))

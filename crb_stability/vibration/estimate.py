@@ -241,7 +241,8 @@ def _oscillations(x, dt, settings, scale, candidates, model_frequency, command):
     ratio, z_half = pick('damping_ratio'), pick('damping_half')
     record = np.where(use_ringdown, spans, recent)
     # Sustained: the mode over the whole window (running data), by SSI-COV.
-    sustained = np.flatnonzero(fitted & ~growing & ~decaying & ~use_ringdown)
+    steady = fitted & ~growing & ~decaying & ~use_ringdown
+    sustained = np.flatnonzero(steady)
     if sustained.size:
         f_ssi, z_ssi, f_ssi_half, z_ssi_half = ssi_cov_interval(x[sustained], fs,
                                                                 candidates[sustained])
@@ -260,8 +261,7 @@ def _oscillations(x, dt, settings, scale, candidates, model_frequency, command):
             coherence = coherence_at(x[k, length - judged[k]:], command[k, length - judged[k]:],
                                      fs, frequency[k])
         cause[k] = CAUSES.index(cause_of(frequency[k], coherence, model_frequency[k]))
-    above_warn = fitted & ~growing & ~decaying & ~use_ringdown & \
-        (tip_low >= settings.amplitude_warn)
+    above_warn = steady & (tip_low >= settings.amplitude_warn)
     level = np.where(growing & fitted, ERROR, np.where(above_warn, WARN, OK))
     amplitude_half = trend.amplitude_half * scale
     return Estimates(
