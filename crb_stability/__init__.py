@@ -12,6 +12,7 @@ A plain numpy/scipy core, usable offline and without ROS, and a thin ROS 2 shell
 - :mod:`crb_stability.analyze`: ``stability_analyze``; :mod:`crb_stability.design_report`:
   ``stability_report``;
 - :mod:`crb_stability.ros`: the nodes (the only subpackage that imports rclpy);
+- :mod:`crb_stability.targets`: outputs that never replace what the tool did not write;
 - :mod:`crb_stability.errors`: the exceptions.
 
 The Python API: ``doc/api.md``.

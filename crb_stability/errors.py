@@ -10,10 +10,12 @@ The package's errors, in one place: what a user gets told, and by which exceptio
   reports it as a corrupt recording).
 - :class:`AnalysisError`: a recording cannot be analysed (no such file, a missing topic, no
   usable joint state, ...); ``stability_analyze`` exits with status 1.
+- :class:`OutputError`: an output path that the tool may not write (something it did not
+  write is there, or it is an input); nothing was written. A command line exits 1.
 """
 
-__all__ = ['AnalysisError', 'MalformedMessage', 'McapChunkError', 'ParameterError',
-           'ParameterFileError']
+__all__ = ['AnalysisError', 'MalformedMessage', 'McapChunkError', 'OutputError',
+           'ParameterError', 'ParameterFileError']
 
 
 class ParameterError(ValueError):
@@ -42,3 +44,11 @@ class McapChunkError(ValueError):
 
 class AnalysisError(Exception):
     """Bad input: the message says what and where; exit status 1."""
+
+
+class OutputError(Exception):
+    """An output the tool may not write: ``option: why``; ``option`` names the option."""
+
+    def __init__(self, option, message):
+        super().__init__(f'{option}: {message}')
+        self.option, self.reason = option, message

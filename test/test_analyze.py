@@ -217,7 +217,7 @@ def test_report_files(recordings, stream, tmp_path, capsys):
     assert 'rejected_length_mismatch' not in text          # zero counters: in summary.json only
     png = (out / 'timeline.png').read_bytes()
     assert png.startswith(b'\x89PNG') and len(png) > 20000
-    assert not list(out.glob('*.partial'))
+    assert not list(out.glob('.*.tmp'))            # nothing left aside
 
 
 @pytest.mark.parametrize('stale_timeout, watch_ms, watchdog_ticks', [
@@ -532,7 +532,7 @@ def test_a_bag_without_a_usable_joint_state_is_an_error(tmp_path, capsys):
     err = _fails(capsys, [str(tmp_path / 'empty'), '--out', str(tmp_path / 'out'), '-p',
                           'deflection_source:=model'])
     assert err == 'stability_analyze: no usable joint state on /joint_states (empty)\n'
-    assert not (tmp_path / 'out' / 'stability.csv.partial').exists()
+    assert not list((tmp_path / 'out').glob('.stability.csv.*.tmp'))
 
 
 @pytest.mark.parametrize('storage', ['mcap', 'ros1'])
@@ -714,19 +714,18 @@ def test_the_written_bag_is_in_time_order_in_the_file(recordings, tmp_path):
     assert times == sorted(times)
 
 
-def test_write_bag_replaces_an_earlier_result_and_a_leftover_partial(recordings, tmp_path,
-                                                                     capsys):
+def test_write_bag_replaces_its_own_earlier_result_and_nothing_beside_it(
+        recordings, tmp_path, capsys):
     bag = tmp_path / 'result'
-    bag.mkdir()
-    (bag / 'old.txt').write_text('an earlier result')
-    partial = tmp_path / 'result.partial'            # left by an interrupted run
+    partial = tmp_path / 'result.partial'            # a user's folder of that name: not ours
     partial.mkdir()
     (partial / 'metadata.yaml').write_text('not a bag')
-    assert main([str(recordings['sqlite3']), '--out', str(tmp_path / 'out'), '--write-bag',
-                 str(bag)]) == 0
+    for _ in range(2):                               # the second run replaces the first's bag
+        assert main([str(recordings['sqlite3']), '--out', str(tmp_path / 'out'), '--write-bag',
+                     str(bag)]) == 0
     assert capsys.readouterr().out.splitlines()[-1] == str(bag)
-    assert sorted(p.name for p in tmp_path.iterdir()) == ['out', 'result']
-    assert not (bag / 'old.txt').exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['out', 'result', 'result.partial']
+    assert (partial / 'metadata.yaml').read_text() == 'not a bag'
     # No 'partial' in any final name: the storage file is named after the bag, as recorded.
     assert sorted(p.name for p in bag.iterdir()) == ['metadata.yaml', 'result.mcap']
     assert 'result.mcap' in (bag / 'metadata.yaml').read_text()
@@ -953,7 +952,7 @@ def test_help_describes_every_option(capsys, monkeypatch):
         '[--joint-states TOPIC]\n'
         '                         [--motor-states TOPIC] [--write-bag OUT] [--calibrate '
         'OUT.yaml]\n'
-        '                         [--identify OUT.yaml] [--strict] [--jobs N]\n'
+        '                         [--identify OUT.yaml] [--force] [--strict] [--jobs N]\n'
         '                         BAG [BAG ...]\n'
         '\n'
         'Grade the stability of every joint in a recording (rosbag2 or ROS 1 bag) as '
@@ -986,6 +985,10 @@ def test_help_describes_every_option(capsys, monkeypatch):
         "  --identify OUT.yaml   write the model's joint_stiffness and joint_damping "
         'identified from the\n'
         "                        recording's ringdowns\n"
+        '  --force               replace outputs this tool did not write (only the files it '
+        'writes;\n'
+        '                        default: refuse them, and replace only its own earlier '
+        'outputs)\n'
         '  --strict              exit 1 when the analysis has any warning (the outputs are '
         'written all the\n'
         '                        same)\n'
@@ -1035,7 +1038,7 @@ def test_the_recording_tools_help_describes_every_option_with_its_default(capsys
     assert '(default: mcap)' in text
     lines = text.split('options:', 1)[1].splitlines()
     entries = [k for k, line in enumerate(lines) if line.startswith('  -')]
-    assert len(entries) == 9
+    assert len(entries) == 10
     for k in entries:               # a description beside the option or on the next line
         beside = re.search(r'\S {2,}\S', lines[k].strip())
         below = k + 1 < len(lines) and lines[k + 1].startswith(' ' * 10)
@@ -1170,7 +1173,8 @@ def test_report_csv_names_are_fields_as_the_csv_module_writes_them(tmp_path):
 
 def test_report_csv_rows_are_exact(tmp_path):
     report = _hand_made_report(tmp_path)
-    assert (tmp_path / 'stability.csv.partial').exists()
+    aside = [p.name for p in tmp_path.iterdir()]           # written aside until kept
+    assert len(aside) == 1 and re.fullmatch(r'\.stability\.csv\.[0-9a-f]{8}\.tmp', aside[0])
     report.close(keep=True)
     assert sorted(p.name for p in tmp_path.iterdir()) == ['stability.csv']
     with open(tmp_path / 'stability.csv', newline='', encoding='utf-8') as stream:
@@ -1191,8 +1195,8 @@ def test_report_csv_rows_are_exact(tmp_path):
 def test_a_report_not_kept_leaves_no_csv(tmp_path):
     _hand_made_report(tmp_path).close(keep=False)
     assert list(tmp_path.iterdir()) == []
-    report = _hand_made_report(tmp_path)                 # its partial file already gone: fine
-    (tmp_path / 'stability.csv.partial').unlink()
+    report = _hand_made_report(tmp_path)                 # its file aside already gone: fine
+    next(tmp_path.glob('.stability.csv.*.tmp')).unlink()
     report.close(keep=False)
     assert list(tmp_path.iterdir()) == []
     _hand_made_report(None).close(keep=True)           # no folder: nothing written

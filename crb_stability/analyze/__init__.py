@@ -5,7 +5,8 @@
 - :mod:`.schedule`: :class:`Schedule`, when monitor_node would publish;
 - :mod:`.report`: :class:`Report`, what the analysis accumulates (and ``stability.csv``);
 - :mod:`.findings`: :func:`find_warnings`, what the user is told (:data:`WARNING_CODES`);
-- :mod:`.outputs`: :func:`write_summary`, :func:`write_calibration`;
+- :mod:`.outputs`: :func:`write_summary`, :func:`write_calibration`; :mod:`.ownership`: which
+  outputs are its own, every output claimed before the analysis (:func:`claim_analysis`);
 - :mod:`.timeline`: :func:`timeline_figure`, :func:`write_timeline`;
 - :mod:`.progress`: :class:`Progress`; :mod:`.cli`: the command line (also
   ``python -m crb_stability.analyze``);
@@ -22,6 +23,7 @@ from .fleet import (analyze_recording, expand_recordings, local_cluster, LOCAL_C
                     output_names, recording_topics, run_fleet)
 from .fleet_report import FLEET_COLUMNS, write_fleet_report
 from .outputs import overall_grades, write_calibration, write_outputs, write_summary
+from .ownership import claim_analysis, claim_fleet, is_own_report, REPORT_FILES
 from .progress import Progress
 from .report import CSV_COLUMNS, Report, TIME_BASE, TIMELINE_BINS
 from .run import analyze, CHUNK
@@ -31,8 +33,9 @@ from ..errors import AnalysisError
 
 __all__ = [
     'AnalysisError', 'CHUNK', 'CSV_COLUMNS', 'FLEET_COLUMNS', 'LOCAL_CLUSTER_CONFIG', 'Progress',
-    'Report', 'Schedule', 'TIMELINE_BINS', 'TIME_BASE', 'WARNING_CODES', 'analyze',
-    'analyze_recording', 'expand_recordings', 'find_warnings', 'local_cluster', 'output_names',
-    'overall_grades', 'recording_topics', 'run_fleet', 'timeline_figure', 'write_calibration',
+    'REPORT_FILES', 'Report', 'Schedule', 'TIMELINE_BINS', 'TIME_BASE', 'WARNING_CODES',
+    'analyze', 'analyze_recording', 'claim_analysis', 'claim_fleet', 'expand_recordings',
+    'find_warnings', 'is_own_report', 'local_cluster', 'output_names', 'overall_grades',
+    'recording_topics', 'run_fleet', 'timeline_figure', 'write_calibration',
     'write_fleet_report', 'write_outputs', 'write_summary', 'write_timeline',
 ]

@@ -2,8 +2,9 @@
 ``stability_analyze BAG [BAG ...] --out DIR``: a recording in, a stability report out.
 
 The command line of :func:`~crb_stability.analyze.run.analyze`; usage and outputs:
-``doc/analyze.md``. Exit status 0, 1 on bad input or parameters (nothing partial is left
-behind) or, with ``--strict``, on any warning; 2 on a usage error.
+``doc/analyze.md``. Exit status 0, 1 on bad input or parameters, or an output it may not
+write (nothing partial is left behind, nothing it did not write is replaced), or, with
+``--strict``, on any warning; 2 on a usage error.
 """
 
 import argparse
@@ -14,8 +15,9 @@ import numpy as np
 
 from .fleet_cli import analyze_fleet
 from .outputs import overall_grades, write_calibration, write_identification, write_outputs
+from .ownership import claim_analysis, remove_stale
 from .run import analyze, monitor_values
-from ..errors import AnalysisError, ParameterError
+from ..errors import AnalysisError, OutputError, ParameterError
 from ..fuzzy import calibrate
 from ..model import analyze_values
 from ..monitor import MONITOR_PARAMETERS
@@ -49,6 +51,10 @@ def main(argv=None):
     parser.add_argument('--identify', type=Path, metavar='OUT.yaml',
                         help="write the model's joint_stiffness and joint_damping identified from "
                         "the recording's ringdowns")
+    parser.add_argument('--force', action='store_true',
+                        help='replace outputs this tool did not write (only the files it '
+                        'writes; default: refuse them, and replace only its own earlier '
+                        'outputs)')
     parser.add_argument('--strict', action='store_true',
                         help='exit 1 when the analysis has any warning (the outputs are written '
                         'all the same)')
@@ -68,22 +74,27 @@ def main(argv=None):
             parser.error(f'--jobs analyses each recording on its own: not with {taken[0]}')
         return analyze_fleet(args.bags, args.out, args.params_file, args.set, None, args.jobs,
                              args.joint_states or 'joint_states',
-                             args.motor_states or 'motor_states', prog='stability_analyze')
+                             args.motor_states or 'motor_states', prog='stability_analyze',
+                             force=args.force)
     args.joint_states = args.joint_states or '/joint_states'
     args.motor_states = args.motor_states or '/motor_states'
     # The folders this run makes for --out: removed again when it fails (if still empty).
     made = [p for p in (args.out, *args.out.parents) if not p.exists()]
     try:
         values = monitor_values(args.params_file, args.set)
+        own, bag = claim_analysis(args.bags, args.params_file, args.out, args.write_bag,
+                                  args.calibrate, args.identify, args.force)
         args.out.mkdir(parents=True, exist_ok=True)
         model = None
         if args.identify:
             model = identification_model(values)
         report, _, summary = analyze(args.bags, values, args.joint_states, args.motor_states,
-                                     args.out, args.write_bag, keep_values=bool(args.calibrate),
+                                     args.out, bag, keep_values=bool(args.calibrate),
                                      origin={'params_files': args.params_file,
                                              'overrides': args.set})
         written = write_outputs(report, summary, values, args.out)
+        if own:
+            remove_stale(args.out, written)
         for warning in summary['warnings']:
             print(f'stability_analyze: warning: {warning["message"]}', file=sys.stderr)
         if args.calibrate:
@@ -109,7 +120,7 @@ def main(argv=None):
             written.append(args.identify)
         if args.write_bag:
             written.append(args.write_bag)
-    except (AnalysisError, ParameterError, OSError) as err:
+    except (AnalysisError, OutputError, ParameterError, OSError) as err:
         print(f'stability_analyze: {err}', file=sys.stderr)
         for folder in made:                       # deepest first
             try:

@@ -1,5 +1,7 @@
 """
-A CSV output of the analysis: written as ``NAME.partial``, renamed to NAME only when kept.
+A CSV output of the analysis: written aside, renamed to its name only when kept.
+
+Aside: under a fresh name beside it (:class:`~crb_stability.targets.ReplacingFile`).
 
 Rows are written as text for speed, so fields that the csv module would quote (a joint name
 with a comma) are quoted once, the way it does, by :func:`csv_fields`.
@@ -7,7 +9,8 @@ with a comma) are quoted once, the way it does, by :func:`csv_fields`.
 
 import csv
 import io
-import os
+
+from ..targets import ReplacingFile
 
 
 def csv_fields(texts):
@@ -27,24 +30,22 @@ def ns_text(stamp_ns):
 
 
 class PartialCsv:
-    """``out_dir / name`` with ``columns`` as its header, written as ``name.partial``."""
+    """``out_dir / name`` with ``columns`` as its header, written aside until kept."""
 
     def __init__(self, out_dir, name, columns):
-        self.path = out_dir / f'{name}.partial'
-        self._stream = open(self.path, 'w', newline='', encoding='utf-8')
-        csv.writer(self._stream).writerow(columns)
+        self._file = ReplacingFile(out_dir / name)
+        self.write = self._file.stream.write
+        csv.writer(self._file.stream).writerow(columns)
 
-    def write(self, text):
-        """Append rows already formatted (CRLF line ends, as the csv module writes)."""
-        self._stream.write(text)
+    #: Append rows already formatted (CRLF line ends, as the csv module writes).
+    write = None
 
     def close(self, keep):
         """Close; rename to the final name if ``keep``, else remove."""
-        if self._stream is None:
+        if self._file is None:
             return
-        self._stream.close()
-        self._stream = None
         if keep:
-            os.replace(self.path, self.path.with_suffix(''))
+            self._file.commit()
         else:
-            self.path.unlink(missing_ok=True)
+            self._file.discard()
+        self._file = None

@@ -18,6 +18,7 @@ import sys
 import time
 
 from .outputs import write_outputs
+from .ownership import is_own_report, remove_stale
 from .run import analyze, monitor_values
 from ..errors import AnalysisError, ParameterError
 from ..recording import JOINT_STATE, open_recording
@@ -123,11 +124,14 @@ def analyze_recording(path, out_dir, params_files=(), overrides=(),
         joint_topic, motor_topic = recording_topics(path, joint_topic, motor_topic)
         result['namespace'] = topic_namespace(joint_topic)
         values = monitor_values(params_files, overrides)
+        own = is_own_report(out_dir)         # claimed by the client: own, free or forced
         out_dir.mkdir(parents=True, exist_ok=True)
         report, _, summary = analyze([path], values, joint_topic, motor_topic, out_dir,
                                      progress=False, origin={'params_files': list(params_files),
                                                              'overrides': list(overrides)})
-        write_outputs(report, summary, values, out_dir)
+        written = write_outputs(report, summary, values, out_dir)
+        if own:
+            remove_stale(out_dir, written)
         result['summary'] = summary
     except (AnalysisError, ParameterError, OSError) as err:
         result['error'] = str(err)

@@ -13,27 +13,31 @@ import sys
 
 from .fleet import expand_recordings, local_cluster, output_names, run_fleet
 from .fleet_report import write_fleet_report
+from .ownership import claim_fleet
 from .run import monitor_values
-from ..errors import AnalysisError, ParameterError
+from ..errors import AnalysisError, OutputError, ParameterError
 from ..params import add_parameter_options
 
 
 def analyze_fleet(recordings, out_dir, params_files=(), overrides=(), scheduler=None,
                   workers=2, joint_topic='joint_states', motor_topic='motor_states',
-                  prog='stability_fleet'):
+                  prog='stability_fleet', force=False):
     """
     Analyse recordings (paths or globs) into ``out_dir/<recording>/``, and the fleet report.
 
     ``scheduler``: the address of a running Dask scheduler; None starts a local cluster of
     ``workers`` processes. Paths go to the workers absolute, so that a worker with another
-    working directory finds them. Returns the exit status; errors and failures on stderr.
+    working directory finds them. Every output is claimed first
+    (:func:`~crb_stability.analyze.ownership.claim_fleet`; ``force`` replaces files the tool
+    did not write). Returns the exit status; errors and failures on stderr.
     """
     try:
         monitor_values(params_files, overrides)     # bad parameters: before any worker
         paths = [p.absolute() for p in expand_recordings(recordings)]
         out_dir = Path(out_dir).absolute()
+        claim_fleet(paths, params_files, out_dir, output_names(paths), force)
         out_dir.mkdir(parents=True, exist_ok=True)
-    except (AnalysisError, ParameterError, OSError) as err:
+    except (AnalysisError, OutputError, ParameterError, OSError) as err:
         print(f'{prog}: {err}', file=sys.stderr)
         return 1
     from distributed import Client
@@ -78,6 +82,10 @@ def main(argv=None):
                         'cluster of --workers processes')
     parser.add_argument('--workers', type=int, default=2, metavar='N',
                         help='processes of the local cluster (default: %(default)s)')
+    parser.add_argument('--force', action='store_true',
+                        help='replace outputs this tool did not write (only the files it '
+                        'writes; default: refuse them, and replace only its own earlier '
+                        'outputs)')
     parser.add_argument('--joint-states', default='joint_states', metavar='TOPIC',
                         help="JointState topic of the link side; relative: in each recording's "
                         'namespace (default: %(default)s)')
@@ -88,7 +96,7 @@ def main(argv=None):
     if args.workers < 1:
         parser.error('--workers must be at least 1')
     return analyze_fleet(args.recordings, args.out, args.params_file, args.set, args.scheduler,
-                         args.workers, args.joint_states, args.motor_states)
+                         args.workers, args.joint_states, args.motor_states, force=args.force)
 
 
 if __name__ == '__main__':

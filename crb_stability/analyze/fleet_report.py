@@ -13,6 +13,9 @@ import math
 
 import numpy as np
 
+from .ownership import FLEET_MARK
+from ..targets import ReplacingFile, save_figure, write_text
+
 #: The columns of fleet.csv.
 FLEET_COLUMNS = ('recording', 'robot_model', 'namespace', 'joint', 'low', 'medium', 'high',
                  'stale', 'min_score', 'min_score_time', 'time_low_s', 'max_acceleration',
@@ -47,7 +50,7 @@ def fleet_rows(results):
 
 def write_fleet_csv(rows, path):
     """Write fleet.csv (numbers as ``repr``, empty where there is none)."""
-    with open(path, 'w', newline='', encoding='utf-8') as stream:
+    with ReplacingFile(path) as stream:
         writer = csv.writer(stream)
         writer.writerow(FLEET_COLUMNS)
         for row in rows:
@@ -64,7 +67,7 @@ def fleet_markdown(rows, results, params_files=(), overrides=()):
     """Return fleet.md's text: the failures, the worst joints ranked, the robots grouped."""
     graded = [r for r in rows if r['error'] is None]
     failed = [r for r in results if r['error'] is not None]
-    lines = ['# Fleet report', '',
+    lines = [FLEET_MARK, '',
              f'{len(results)} recordings, {len(failed)} failed; parameters files: '
              f'{", ".join(map(str, params_files)) or "none (the packaged config/crb15000.yaml)"}'
              f'; overrides: {", ".join(f"`{o}`" for o in overrides) or "none"}. Each '
@@ -153,7 +156,6 @@ def write_fleet_report(results, out_dir, params_files=(), overrides=()):
     rows = fleet_rows(results)
     paths = out_dir / 'fleet.csv', out_dir / 'fleet.md', out_dir / 'fleet.png'
     write_fleet_csv(rows, paths[0])
-    paths[1].write_text(fleet_markdown(rows, results, params_files, overrides),
-                        encoding='utf-8')
-    fleet_figure(rows).savefig(paths[2], dpi=90)
+    write_text(paths[1], fleet_markdown(rows, results, params_files, overrides))
+    save_figure(fleet_figure(rows), paths[2])
     return list(paths)

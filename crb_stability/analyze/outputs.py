@@ -2,14 +2,15 @@
 
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 
+from .ownership import CALIBRATION_MARK, IDENTIFICATION_MARK
 from .timeline import write_timeline
 from .vibration_figure import write_vibration_figure
 from ..fuzzy import grade_meaning, TERMS
 from ..model import analyze_values
+from ..targets import write_text
 
 
 def write_outputs(report, summary, values, out_dir):
@@ -36,7 +37,7 @@ def write_outputs(report, summary, values, out_dir):
 def write_summary(summary, out_dir):
     """Write summary.json and summary.md; return their paths."""
     json_path, md_path = out_dir / 'summary.json', out_dir / 'summary.md'
-    json_path.write_text(json.dumps(summary, indent=2) + '\n', encoding='utf-8')
+    write_text(json_path, json.dumps(summary, indent=2) + '\n')
     lines = ['# Stability analysis', '',
              f'Recording: {", ".join(summary["bags"])} ({summary["duration_s"]:.1f} s, stamps '
              f'{summary["first_stamp"]:.3f} to {summary["last_stamp"]:.3f} s), '
@@ -68,7 +69,7 @@ def write_summary(summary, out_dir):
     # The counters that are not zero (summary.json has them all).
     lines += ['', '## Messages', '', '| counter | messages |', '|---|---|']
     lines += [f'| {key} | {value} |' for key, value in summary['messages'].items() if value]
-    md_path.write_text('\n'.join(lines) + '\n', encoding='utf-8')
+    write_text(md_path, '\n'.join(lines) + '\n')
     return json_path, md_path
 
 
@@ -118,8 +119,7 @@ def write_identification(path, identified, model, paths):
                          model.joint_stiffness)
     damping = np.where(np.isfinite(identified.joint_damping), identified.joint_damping,
                        model.joint_damping)
-    header = ['# crb_stability: the flexible-joint model identified by stability_analyze '
-              '--identify',
+    header = [IDENTIFICATION_MARK,
               f'# from the ringdowns of {", ".join(map(str, paths))}.',
               '# joint_stiffness and joint_damping give the model, with the configured inertias',
               '# and motor, the flexible mode measured (natural frequency, damping ratio, 90 %',
@@ -141,7 +141,7 @@ def write_identification(path, identified, model, paths):
         'joint_stiffness': [float(v) for v in stiffness],
         'joint_damping': [float(v) for v in damping]}}}, default_flow_style=None,
         sort_keys=False, width=math.inf)
-    Path(path).write_text('\n'.join(header) + '\n' + body, encoding='utf-8')
+    write_text(path, '\n'.join(header) + '\n' + body)
 
 
 def write_calibration(path, design, paths, before, after):
@@ -155,7 +155,7 @@ def write_calibration(path, design, paths, before, after):
             node = node.setdefault(part, {})
         node[parts[-1]] = value
     header = [
-        '# crb_stability: a fuzzy design calibrated by stability_analyze --calibrate',
+        CALIBRATION_MARK,
         f'# from {", ".join(map(str, paths))}.',
         '# Table 6 rule base and output terms kept; input terms from the recording: per joint,',
         '# acceleration and deflection scaled by their median, terms peaking at the 10th / 50th',
@@ -169,7 +169,7 @@ def write_calibration(path, design, paths, before, after):
     # calibrations shows the parameters that changed.
     body = yaml.safe_dump({'/**': {'ros__parameters': nested}}, default_flow_style=None,
                           sort_keys=False, width=math.inf)
-    Path(path).write_text('\n'.join(header) + '\n' + body, encoding='utf-8')
+    write_text(path, '\n'.join(header) + '\n' + body)
 
 
 def overall_grades(summary):

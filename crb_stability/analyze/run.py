@@ -88,8 +88,10 @@ def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_stat
         Topics of the link-side and (dual encoders) motor-side joint states.
     out_dir : Path, optional
         Where to write ``stability.csv`` (nothing written when None).
-    write_bag : path-like, optional
-        Where to write the result as a rosbag2 (MCAP).
+    write_bag : path-like or BagTarget, optional
+        Where to write the result as a rosbag2 (MCAP); a path is claimed here
+        (:func:`~crb_stability.recording.bag_output_target`: an existing bag of another tool,
+        or anything else, is refused with OutputError), a BagTarget was claimed already.
     keep_values : bool
         Keep every valid acceleration and deflection (for calibration).
     progress : bool

@@ -3,6 +3,7 @@
 import numpy as np
 
 from .report import TIME_BASE, TIMELINE_BINS
+from ..targets import save_figure
 
 
 def timeline_figure(report):
@@ -68,5 +69,5 @@ def timeline_figure(report):
 def write_timeline(report, out_dir):
     """Write timeline.png (:func:`timeline_figure`); return its path."""
     path = out_dir / 'timeline.png'
-    timeline_figure(report).savefig(path, dpi=90)
+    save_figure(timeline_figure(report), path)
     return path

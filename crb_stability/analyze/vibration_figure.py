@@ -4,6 +4,7 @@ import numpy as np
 
 from .report import TIME_BASE
 from ..serde import ERROR
+from ..targets import save_figure
 
 #: Shades of the WARN and ERROR episodes.
 EPISODE_COLOURS = {1: '#f9ab00', ERROR: '#d93025'}
@@ -58,5 +59,5 @@ def vibration_figure(vibration_report, model_frequency=None, signal='deflection'
 def write_vibration_figure(vibration_report, out_dir, model_frequency=None, signal='deflection'):
     """Write vibration.png (:func:`vibration_figure`); return its path."""
     path = out_dir / 'vibration.png'
-    vibration_figure(vibration_report, model_frequency, signal).savefig(path, dpi=90)
+    save_figure(vibration_figure(vibration_report, model_frequency, signal), path)
     return path

@@ -8,22 +8,24 @@ Recordings: bags read and written with the ``rosbags`` library, and simulated re
 - :mod:`.salvage`: :class:`SalvagedRecording`, a recording that was cut off, read as far as it
   goes (``rosbags`` and the ``mcap`` library's stream reader);
 - :mod:`.writer`: :func:`open_writer`, :func:`serializer`, :func:`write_messages`;
-- :mod:`.bag_output`: :class:`BagOutput`, the analyser's ``--write-bag``;
+- :mod:`.bag_output`: :class:`BagOutput`, the analyser's ``--write-bag`` (its mark:
+  :func:`is_marked_bag`);
 - :mod:`.simulated`: :func:`write_stream`, what sim_node publishes as ``ros2 bag record``
   would write it; ``python -m crb_stability.recording OUT`` (:mod:`.cli`) makes one.
 
 No rclpy import here (rosbags and mcap are pure Python).
 """
 
-from .bag_output import BagOutput
+from .bag_output import BAG_OUTPUT_MARK, bag_output_target, BagOutput
 from .batches import Batch
 from .reader import JOINT_STATE, open_recording, Recording, select_connections
 from .salvage import needs_salvage, SalvagedRecording
 from .simulated import ARRIVAL_DELAY_NS, write_stream
-from .writer import open_writer, serializer, STORAGES, write_messages
+from .writer import is_marked_bag, MARK_KEY, open_writer, serializer, STORAGES, write_messages
 
 __all__ = [
-    'ARRIVAL_DELAY_NS', 'BagOutput', 'Batch', 'JOINT_STATE', 'Recording', 'STORAGES',
-    'SalvagedRecording', 'needs_salvage', 'open_recording', 'open_writer', 'select_connections',
-    'serializer', 'write_messages', 'write_stream',
+    'ARRIVAL_DELAY_NS', 'BAG_OUTPUT_MARK', 'BagOutput', 'Batch', 'JOINT_STATE', 'MARK_KEY',
+    'Recording', 'STORAGES', 'SalvagedRecording', 'bag_output_target', 'is_marked_bag',
+    'needs_salvage', 'open_recording', 'open_writer', 'select_connections', 'serializer',
+    'write_messages', 'write_stream',
 ]

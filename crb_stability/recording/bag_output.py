@@ -1,30 +1,41 @@
 """The analyser's ``--write-bag`` output: the input topics as read, ``/stability`` as published."""
 
-import os
-from pathlib import Path
-import shutil
-
 from .reader import JOINT_STATE
+from .writer import is_marked_bag, MARK_KEY
 from ..errors import MalformedMessage
 from ..serde import ros1_joint_state_to_cdr
+from ..targets import BagTarget
+
+#: The mark of a ``--write-bag`` bag (:data:`~crb_stability.recording.writer.MARK_KEY`).
+BAG_OUTPUT_MARK = 'stability_analyze --write-bag'
+
+
+def bag_output_target(path, force=False):
+    """Return the :class:`~crb_stability.targets.BagTarget` of ``--write-bag PATH``, claimed."""
+    return BagTarget('--write-bag', path, lambda p: is_marked_bag(p, BAG_OUTPUT_MARK), force,
+                     tool='stability_analyze --write-bag')
 
 
 class BagOutput:
-    """The ``--write-bag`` recording: input topics as read, ``/stability`` as published."""
+    """
+    The ``--write-bag`` recording: input topics as read, ``/stability`` as published.
 
-    def __init__(self, path, connections, ros1):
+    ``target``: a path, or the :class:`~crb_stability.targets.BagTarget` already claimed
+    (:func:`bag_output_target`). The bag is written aside and put in place by :meth:`close`.
+    """
+
+    def __init__(self, target, connections, ros1):
         from rosbags.rosbag2 import StoragePlugin, Writer
         from rosbags.typesys import get_typestore, Stores
-        self.path = Path(path)
-        # Written as OUT inside OUT.partial/: rosbags names the storage file after the bag's
-        # folder (OUT.mcap, and metadata.yaml says so), so the folder must be called OUT.
-        self.partial = self.path.with_name(self.path.name + '.partial')
-        shutil.rmtree(self.partial, ignore_errors=True)
-        self.partial.mkdir(parents=True)
+        self.target = target if isinstance(target, BagTarget) else bag_output_target(target)
+        self.path = self.target.path
         self.typestore = get_typestore(Stores.ROS2_JAZZY)
         self.ros1 = ros1
-        self.writer = Writer(self.partial / self.path.name, version=9,
+        # Written as OUT in a fresh folder beside it: rosbags names the storage file after
+        # the bag's folder (OUT.mcap, and metadata.yaml says so), so the folder must be OUT.
+        self.writer = Writer(self.target.temporary, version=9,
                              storage_plugin=StoragePlugin.MCAP)
+        self.writer.set_custom_data(MARK_KEY, BAG_OUTPUT_MARK)
         self.writer.open()
         self.inputs = {}
         for connection in connections:
@@ -57,8 +68,12 @@ class BagOutput:
 
     def close(self, keep):
         """Close; move the bag to its name if ``keep``, else remove it."""
-        self.writer.close()
+        try:
+            self.writer.close()
+        except BaseException:
+            self.target.discard()
+            raise
         if keep:
-            shutil.rmtree(self.path, ignore_errors=True)
-            os.replace(self.partial / self.path.name, self.path)
-        shutil.rmtree(self.partial, ignore_errors=True)
+            self.target.commit()
+        else:
+            self.target.discard()

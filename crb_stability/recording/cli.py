@@ -6,6 +6,10 @@
 the parameters file (the packaged CRB 15000 by default) under sim_node's voltage profile and
 writes ``/joint_states`` and ``/motor_states`` (sensor_msgs/JointState, the content sim_node
 publishes) as ``ros2 bag record`` would (:mod:`.simulated`).
+
+An existing OUT is replaced only when this tool wrote it (rosbag2: the mark in its metadata;
+a ROS 1 bag carries none), or with ``--force``; the bag is written aside and moved in when
+whole (:mod:`crb_stability.targets`). Exit status 0; 1 when OUT may not be written.
 """
 
 import argparse
@@ -13,9 +17,14 @@ from pathlib import Path
 import sys
 
 from .simulated import write_stream
-from .writer import STORAGES
+from .writer import is_marked_bag, STORAGES
+from ..errors import OutputError
 from ..model import Stream
 from ..params import add_parameter_options, read_params_files
+from ..targets import BagTarget, check_apart
+
+#: The mark of a bag this tool writes (:data:`~crb_stability.recording.writer.MARK_KEY`).
+RECORDING_MARK = 'crb_stability.recording'
 
 
 def main(argv=None):
@@ -38,14 +47,31 @@ def main(argv=None):
                         help='empty velocity arrays, as a position-only driver sends')
     parser.add_argument('--no-motor-states', action='store_true',
                         help='no /motor_states (an arm without motor-side encoders)')
+    parser.add_argument('--force', action='store_true',
+                        help='replace an OUT_BAG this tool did not write (default: refuse it, '
+                        'and replace only a recording of its own)')
     parser.add_argument('--applied-voltages', action='store_true',
                         help="also sim_node's applied_voltages (the command, for the cause of "
                         'an oscillation)')
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    folder = args.storage != 'ros1'
+    try:
+        check_apart([('the parameters file', p) for p in args.params_file],
+                    [('OUT_BAG', args.out, folder)])
+        target = BagTarget('OUT_BAG', args.out, lambda p: is_marked_bag(p, RECORDING_MARK),
+                           args.force, folder, 'crb_stability.recording')
+    except OutputError as err:
+        print(f'crb_stability.recording: {err}', file=sys.stderr)
+        return 1
     values = read_params_files([None] + args.params_file, 'sim_node', args.set)
     stream = Stream(values, args.rate_hz, args.seconds)
-    write_stream(args.out, args.storage, stream, stream.robot.joint_names,
-                 velocity=not args.no_velocity, motor_states=not args.no_motor_states,
-                 applied_voltages=args.applied_voltages)
+    try:
+        write_stream(target.temporary, args.storage, stream, stream.robot.joint_names,
+                     velocity=not args.no_velocity, motor_states=not args.no_motor_states,
+                     applied_voltages=args.applied_voltages,
+                     mark=RECORDING_MARK if folder else None)
+        target.commit()
+    finally:
+        target.discard()
     print(args.out)
     return 0

@@ -16,12 +16,14 @@ ARRIVAL_DELAY_NS = (300_000, 350_000, 380_000)
 
 
 def write_stream(path, storage, stream, names, velocity=True, motor_states=True, topics=(
-        '/joint_states', '/motor_states', '/applied_voltages'), applied_voltages=False):
+        '/joint_states', '/motor_states', '/applied_voltages'), applied_voltages=False,
+        mark=None):
     """
     Write a :class:`Stream` as sim_node's topics would be recorded.
 
     ``applied_voltages``: also the voltage of each step (sim_node's ``applied_voltages``,
-    the command), received after the joint state.
+    the command), received after the joint state. ``mark``: as
+    :func:`~crb_stability.recording.writer.open_writer` takes it.
     """
     _, serialize = serializer(storage)
     joint = stream.joint_states()
@@ -40,4 +42,4 @@ def write_stream(path, storage, stream, names, velocity=True, motor_states=True,
                 yield (topics[2], stamp + ARRIVAL_DELAY_NS[2],
                        serialize(stamp, names, empty, empty, stream.voltages[k]))
 
-    write_messages(path, storage, messages())
+    write_messages(path, storage, messages(), mark)

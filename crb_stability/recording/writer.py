@@ -1,10 +1,43 @@
 """Bags written with rosbags, in any storage: JointStates serialized as a recorder would."""
 
+import os
+
 import numpy as np
 
 from .reader import JOINT_STATE
+from ..targets import read_capped
 
 STORAGES = ('mcap', 'sqlite3', 'ros1')
+#: The ``custom_data`` key of a rosbag2 bag's metadata.yaml that says which tool of the package
+#: wrote it: the tool replaces a bag of its own, and nothing else, without ``--force``. A ROS 1
+#: bag has no such field, so it carries no mark.
+MARK_KEY = 'crb_stability.written_by'
+
+
+def is_marked_bag(path, mark):
+    """
+    Whether ``path`` is a rosbag2 folder that ``mark`` wrote (:data:`MARK_KEY`), and only that.
+
+    Only metadata.yaml and the storage files rosbags names after the folder may be there,
+    each a regular file; metadata.yaml is read no further than 1 MiB.
+    """
+    name = os.path.basename(os.path.abspath(path))
+    allowed = {'metadata.yaml', f'{name}.mcap', f'{name}.db3'}
+    try:
+        entries = list(os.scandir(path))
+    except OSError:
+        return False
+    if not all(e.name in allowed and e.is_file(follow_symlinks=False) for e in entries):
+        return False
+    text = read_capped(os.path.join(path, 'metadata.yaml'))
+    if text is None:
+        return False
+    import yaml
+    try:
+        data = yaml.safe_load(text)
+        return data['rosbag2_bagfile_information']['custom_data'][MARK_KEY] == mark
+    except (yaml.YAMLError, TypeError, KeyError, RecursionError):
+        return False
 
 
 def serializer(storage):
@@ -30,8 +63,12 @@ def serializer(storage):
     return store, serialize
 
 
-def open_writer(path, storage):
-    """Open a rosbags writer for ``storage``; return (writer, add_connection(topic, type))."""
+def open_writer(path, storage, mark=None):
+    """
+    Open a rosbags writer for ``storage``; return (writer, add_connection(topic, type)).
+
+    ``mark``: the tool that writes it, in a rosbag2 bag's metadata (:data:`MARK_KEY`).
+    """
     from rosbags.rosbag1 import Writer as Writer1
     from rosbags.rosbag2 import StoragePlugin, Writer
     store, _ = serializer(storage)
@@ -39,6 +76,8 @@ def open_writer(path, storage):
         writer = Writer1(path)
     else:
         writer = Writer(path, version=9, storage_plugin=StoragePlugin[storage.upper()])
+        if mark is not None:
+            writer.set_custom_data(MARK_KEY, mark)
     writer.open()
 
     def add(topic, msgtype=JOINT_STATE):
@@ -47,14 +86,14 @@ def open_writer(path, storage):
     return writer, add
 
 
-def write_messages(path, storage, messages):
+def write_messages(path, storage, messages, mark=None):
     """
     Write a recording.
 
     ``messages`` are ``(topic, receive_time_ns, bytes)`` in receive order; every topic is a
-    JointState topic.
+    JointState topic. ``mark``: as :func:`open_writer` takes it.
     """
-    writer, add = open_writer(path, storage)
+    writer, add = open_writer(path, storage, mark)
     connections = {}
     try:
         for topic, when, data in messages:
