@@ -229,26 +229,36 @@ def _bytes_in(directory):
 
 
 def _killed_recorder(path, storage):
-    """Run the simulated recorder and kill it (SIGKILL) once it has written 2.5 MB."""
+    """
+    Run the simulated recorder and kill it (SIGKILL) once it has written 2.5 MB.
+
+    Return the bag it left: the recording tool writes a bag aside and moves it to ``path``
+    when whole, so a killed one leaves it aside (``.NAME.XXXXXXXX.tmp/NAME``), where a killed
+    ``ros2 bag record`` would have left it at its path; nothing is at ``path``.
+    """
     process = subprocess.Popen(
         [sys.executable, '-m', 'crb_stability.recording', str(path), '--seconds', '900',
          '--storage', storage], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         deadline = time.monotonic() + 300
+        aside = []
         while time.monotonic() < deadline and process.poll() is None:
-            if _bytes_in(path) > 2_500_000:
+            aside = list(path.parent.glob(f'.{path.name}.*.tmp/{path.name}'))
+            if aside and _bytes_in(aside[0]) > 2_500_000:
                 break
             time.sleep(0.05)
         assert process.poll() is None, 'the recorder ended before it was killed'
     finally:
         process.send_signal(signal.SIGKILL)
         process.wait()
-    assert not (path / 'metadata.yaml').exists()            # written on close only
+    assert not path.exists()
+    bag, = aside
+    assert not (bag / 'metadata.yaml').exists()             # written on close only
+    return bag
 
 
 def test_a_killed_recorders_mcap_is_analysed_up_to_where_it_ends(tmp_path, capsys):
-    bag = tmp_path / 'killed'
-    _killed_recorder(bag, 'mcap')
+    bag = _killed_recorder(tmp_path / 'killed', 'mcap')
     storage, = bag.glob('*.mcap')
     code, summary, md = _run(tmp_path, bag)
     assert code == 0
@@ -294,9 +304,9 @@ def test_an_sqlite_recording_without_metadata_reads_as_the_closed_one(stream, tm
     write_stream(bag, 'sqlite3', stream, NAMES)
     _, closed, _ = _run(tmp_path, bag, name='closed')
     (bag / 'metadata.yaml').unlink()
-    code, summary, _ = _run(tmp_path, bag, name='unclosed')
+    code, summary, _ = _run(tmp_path, bag, name='unclosed_report')
     assert code == 0
-    assert (tmp_path / 'unclosed' / 'stability.csv').read_text() == \
+    assert (tmp_path / 'unclosed_report' / 'stability.csv').read_text() == \
         (tmp_path / 'closed' / 'stability.csv').read_text()
     warning, = summary['warnings']
     assert warning['message'].startswith(f'{bag} was cut off (no metadata.yaml: the recorder '
@@ -306,8 +316,7 @@ def test_an_sqlite_recording_without_metadata_reads_as_the_closed_one(stream, tm
 
 def test_a_killed_writer_that_committed_nothing_is_a_clear_error(tmp_path, capsys):
     """Killed, rosbags' sqlite writer (it commits on close) leaves topics and no message."""
-    bag = tmp_path / 'killed'
-    _killed_recorder(bag, 'sqlite3')
+    bag = _killed_recorder(tmp_path / 'killed', 'sqlite3')
     assert main([str(bag), '--out', str(tmp_path / 'out')]) == 1
     err = capsys.readouterr().err
     assert err.startswith('stability_analyze: no usable joint state on /joint_states (empty); '
