@@ -15,8 +15,14 @@ Vibration monitoring against known truth: accuracy, detection, cause, cost, iden
   on an hour of sensor noise only;
 - **cause**, on the simulator with the command it applied: a chirp sweeping through the 10 Hz
   mode (right: command), a sine off the mode (command), a free ringdown (mechanical);
-- **cost**: CPU per joint per estimate with 1 kHz joint states and a 10 s window, all joints
-  oscillating;
+- **moving arm**: point-to-point moves whose inertial deflection is as large as the
+  ringdowns, struck at the end of a move or mid-move (:func:`.arm_streams.struck_while_moving`),
+  1 kHz and 250 Hz, torque sensor and model source, damping ratio 0.02-0.1, 3 seeds of 60 s:
+  each ringdown's estimate at the first tick 5 cycles after its onset (ringdown, frequency
+  within 1 %, damping within 10 %), the errors' p90 against the Cramer-Rao p90 of a 5-cycle
+  fit at that rate and SNR, WARN/ERROR (none should be), CPU;
+- **cost**: CPU per joint per estimate with 1 kHz joint states, the 20 Hz band and the
+  automatic one (100 Hz), all joints oscillating;
 - **identification**: stiffness and damping identified from a simulated recording's ringdowns,
   against the configured values.
 """
@@ -34,6 +40,7 @@ from crb_stability.vibration import (CAUSES, dominant_peaks, ESTIMATES, fit_damp
 import numpy as np
 import scipy.signal
 
+from .arm_streams import Mode, struck_while_moving
 from .common import percentile, report
 
 SETTINGS = VibrationSettings(rate_hz=10.0, window=10.0, min_frequency=0.5, max_frequency=20.0,
@@ -58,7 +65,7 @@ def _methods(x, fs, f):
     out['pencil + Gauss-Newton'] = (fit.frequency[0], fit.damping_ratio[0])
     frequency, ratio = ssi_cov(x[None, :], fs, np.array([f * 1.02]))
     out['SSI-COV'] = (frequency[0], ratio[0])
-    peak, _ = dominant_peaks(x[None, :], fs, 0.2 * f, 4 * f)
+    peak = dominant_peaks(x[None, :], fs, 0.2 * f, 4 * f).frequency
     out['Welch peak'] = (peak[0], np.nan)
     return out
 
@@ -98,7 +105,7 @@ def running_accuracy(trials, rng):
             y = scipy.signal.lfilter([1.0], [1.0, -2 * r * np.cos(theta), r * r],
                                      rng.normal(size=2000 + 2000))[2000:]
             y = y / y.std() + rng.normal(0, 0.1, y.size)
-            peak, _ = dominant_peaks(y[None, :], fs, 0.2 * f, 4 * f)
+            peak = dominant_peaks(y[None, :], fs, 0.2 * f, 4 * f).frequency
             frequency, _, half, _ = ssi_cov_interval(y[None, :], fs, peak)
             errors.append(abs(frequency[0] - f) / f)
             held += abs(frequency[0] - f) <= half[0]
@@ -229,27 +236,91 @@ def cause(trials, rng):
 
 def cost():
     fs = 1000.0
-    t = np.arange(int(12 * fs)) / fs
+    t = np.arange(int(32 * fs)) / fs
     w = 2 * np.pi * 10.0
     x = (0.003 * np.sin(w * t)[:, None] * np.ones(6)
          + 1e-5 * np.random.default_rng(0).normal(size=(t.size, 6)))
-    settings = VibrationSettings(rate_hz=1000.0, window=10.0, min_frequency=0.5,
-                                 max_frequency=20.0, amplitude_warn=0.001, min_cycles=5.0)
-    monitor = VibrationMonitor(settings, np.ones(6), 'deflection', 10 ** 9)
     stamps = (10 ** 18 + np.round(t * 1e9)).astype(np.int64)
-    monitor.add(stamps[:10_500], x[:10_500], np.zeros(10_500, dtype=bool))
-    monitor.take()
-    # One estimate per joint state: each add of one sample makes one.
-    started = time.process_time()
-    for k in range(10_500, 11_500):
-        monitor.add(stamps[k:k + 1], x[k:k + 1], np.zeros(1, dtype=bool))
-    cpu = (time.process_time() - started) / 1000
-    made = len(monitor.take())
-    rows = [['per estimate, 6 joints oscillating', 1e3 * cpu * 1000 / made],
-            ['per joint per estimate', 1e3 * cpu * 1000 / made / 6]]
-    report('vibration_cost', 'CPU of an estimate: 1 kHz joint states, a 10 s window '
-           '(the grid at 166.7 Hz), 6 joints at 10 Hz', ['what', 'ms'], rows)
-    return cpu * 1000 / made / 6
+    rows = []
+    for top in (20.0, 0.0):
+        settings = VibrationSettings(rate_hz=10.0, max_frequency=top)
+        monitor = VibrationMonitor(settings, np.ones(6), 'deflection', 10 ** 9)
+        monitor.add(stamps[:30_000], x[:30_000], np.zeros(30_000, dtype=bool))
+        monitor.take()
+        # Then as a node gets them, one joint state at a time: the grid's work per sample
+        # and the estimates at 10 Hz, per estimate.
+        started = time.process_time()
+        for k in range(30_000, 32_000):
+            monitor.add(stamps[k:k + 1], x[k:k + 1], np.zeros(1, dtype=bool))
+        cpu = time.process_time() - started
+        made = len(monitor.take())
+        band = f'{top:g} Hz' if top else f'automatic ({monitor.top:g} Hz)'
+        rows.append([f'band to {band}, {len(monitor.signal.plan.bands)} octaves',
+                     1e3 * cpu / made, 1e3 * cpu / made / 6])
+    report('vibration_cost', 'CPU of an estimate: 1 kHz joint states one at a time, '
+           'estimates at 10 Hz, the default 30 s window, 6 joints at 10 Hz',
+           ['band', 'per estimate [ms]', 'per joint per estimate [ms]'], rows)
+    return rows
+
+
+def _cramer_rao_p90(rate, f, zeta, cycles=5.0, trials=400, rng=None):
+    """Return the damping ratio's p90 relative error of the unbiased 5-cycle fit (Monte Carlo)."""
+    rng = rng or np.random.default_rng(0)
+    t = np.arange(int(cycles * rate / f)) / rate
+    w = 2 * np.pi * f
+    errors = []
+    for _ in range(trials):
+        x = 1e-3 * np.exp(-zeta * w * t) * np.sin(w * t + rng.uniform(0, 6.3))
+        fit = fit_damped_sine(x + rng.normal(0, 1e-3 / np.sqrt(2) / 10, t.size), 1 / rate, f)
+        errors.append(abs(fit.damping_ratio[0] / zeta - 1))
+    return percentile(errors, 90)
+
+
+def moving_arm(seeds=3, seconds=60.0, f=12.0):
+    """Ringdowns on a moving arm: share right at the first tick 5 cycles after each onset."""
+    rows = []
+    for rate in (1000.0, 250.0):
+        for source in ('torque', 'model'):
+            for zeta in (0.02, 0.03, 0.1):
+                right, f_err, z_err, alarms, cpu, made = [], [], [], 0, 0.0, 0
+                for seed in range(seeds):
+                    arm = struck_while_moving(np.random.default_rng(seed), rate, source,
+                                              Mode(f, zeta), seconds)
+                    monitor = VibrationMonitor(VibrationSettings(rate_hz=10.0), arm.scale,
+                                               arm.kind)
+                    step = max(1, int(rate / 50))
+                    started = time.process_time()
+                    for a in range(0, arm.stamps_ns.size, step):
+                        b = min(a + step, arm.stamps_ns.size)
+                        monitor.add(arm.stamps_ns[a:b], arm.signal[a:b],
+                                    np.zeros(b - a, dtype=bool))
+                    cpu += time.process_time() - started
+                    out = monitor.take()
+                    made += len(out) * arm.scale.size
+                    alarms += int(np.isin(out.level, (WARN, ERROR)).sum())
+                    times = (out.stamp_ns - arm.stamps_ns[0]) * 1e-9
+                    for j, onsets in enumerate(arm.onsets):
+                        for onset in onsets:
+                            k = int(np.searchsorted(times, onset + 5 / f - 1e-9))
+                            if k >= times.size:
+                                continue
+                            ringdown = out.estimate[k, j] == ESTIMATES.index('ringdown')
+                            fe = abs(out.frequency[k, j] / f - 1)
+                            ze = abs(out.damping_ratio[k, j] / zeta - 1)
+                            right.append(bool(ringdown and fe <= 0.01 and ze <= 0.1))
+                            if ringdown:
+                                f_err.append(fe)
+                                z_err.append(ze)
+                rows.append([f'{rate:.0f} Hz', source, zeta, f'{sum(right)}/{len(right)}',
+                             100 * percentile(f_err, 90), 100 * percentile(z_err, 90),
+                             100 * _cramer_rao_p90(rate, f, zeta), alarms,
+                             1e3 * cpu / max(made, 1)])
+    report('vibration_moving_arm', f'Ringdowns of a {f:g} Hz mode on a moving arm, {seeds} '
+           f'seeds x {seconds:g} s x 3 joints, the first tick 5 cycles after each onset',
+           ['rate', 'source', 'zeta', 'right', 'frequency error p90 [%]',
+            'damping error p90 [%]', 'Cramer-Rao damping p90 [%]', 'WARN/ERROR',
+            'CPU per joint per estimate [ms]'], rows)
+    return rows
 
 
 def identification():
@@ -282,6 +353,7 @@ def main(argv=None):
     running_accuracy(args.trials, rng)
     detection(rng)
     cause(max(2, args.trials // 50), rng)
+    moving_arm(max(1, min(3, args.trials // 60)))
     cost()
     identification()
     return 0

@@ -122,9 +122,9 @@
     vibration:
       enabled: true
       rate_hz: 1.0                 # estimates per second, on the joint states' stamps [Hz]
-      window: 10.0                 # running estimate's window; 3 cycles of min_frequency [s]
+      window: 30.0                 # longest window a band reads; 3 cycles of min_frequency [s]
       min_frequency: 0.5           # lowest oscillation looked for [Hz]
-      max_frequency: 20.0          # highest; joint states must come at 4 x this [Hz]
+      max_frequency: 0.0           # highest [Hz]; 0: a quarter of the joint-state rate, <= 100
       amplitude_warn: 0.001        # a sustained tip oscillation above 1 mm is WARN [m] [A]
       min_cycles: 5.0              # for this many cycles (and the recent fit's length) [-]
       command_field: "effort"      # applied_voltages carries the voltage in effort [V]

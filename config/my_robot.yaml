@@ -88,9 +88,9 @@
     vibration:
       enabled: true
       rate_hz: 1.0               # estimates per second [Hz]
-      window: 10.0               # [s]; holds 3 cycles of min_frequency
+      window: 30.0               # [s]; the longest a band reads; 3 cycles of min_frequency
       min_frequency: 0.5         # [Hz]
-      max_frequency: 20.0        # [Hz]; joint states must come at 4 x this
+      max_frequency: 0.0         # [Hz]; 0: a quarter of the joint-state rate (<= 100 Hz)
       amplitude_warn: 0.001      # tip amplitude of a sustained oscillation that is WARN [m]
       min_cycles: 5.0            # cycles it must last [-]
       command_field: "position"  # the command topic's field that carries the command

@@ -543,14 +543,15 @@ def test_write_bag_holds_the_inputs_and_stability_as_published(recordings, stora
     rows = _read_csv(out / 'stability.csv')
     vibration_rows = _read_csv(out / 'vibration.csv')
     estimates = len(vibration_rows) // 6
-    assert estimates == 8                     # 1 Hz; STALE until the window holds 6 s
+    assert estimates == 8                     # 1 Hz
     times = [float(r['time']) for r in vibration_rows[::6]]
     # On the receive clock from the first message (a motor state): each estimate falls when
     # its joint state arrives, 0.05 ms after the motor state of the same stamp.
     after = (ARRIVAL_DELAY_NS[1] - ARRIVAL_DELAY_NS[0]) * 1e-9
     assert times == pytest.approx([t - 0.01 + after for t in range(1, 9)], abs=1e-9)
     levels = [r['level'] for r in vibration_rows]
-    assert set(levels[:36]) == {'stale'} and 'stale' not in levels[36:]
+    # From the first second: the bands above 3 Hz hold 3 cycles of their lowest frequency.
+    assert 'stale' not in levels
     store = get_typestore(Stores.ROS2_JAZZY)
     with AnyReader([bag]) as reader:
         topics = {name: info.msgcount for name, info in reader.topics.items()}

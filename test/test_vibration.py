@@ -1,15 +1,16 @@
-"""Vibration monitoring's core: against analytic damped sines, resonators and the model's modes."""
+"""Vibration monitoring's core: against analytic damped sines, scipy's filters and the model."""
 
 import dataclasses
 
-from crb_stability.model import analyze, Stream
+from crb_stability.model import analyze, FlexibleJointArm, Stream
 from crb_stability.params import (load_robot_params, ParameterError, read_params_file, resolve,
                                   RobotParams)
-from crb_stability.serde import ERROR, OK, STALE, WARN
-from crb_stability.vibration import (CAUSES, coherence_at, dominant_peaks, estimate_windows,
-                                     ESTIMATES, fit_damped_sine, matrix_pencil, NOTES,
-                                     ssi_cov_interval, stiffness_and_damping, UniformSignal,
-                                     VibrationMonitor, VibrationSettings, welch)
+from crb_stability.serde import OK, STALE, WARN
+from crb_stability.vibration import (band_top, BandPlan, CAUSES, command_component,
+                                     dominant_peaks, ESTIMATES, fit_damped_sine, matrix_pencil,
+                                     resonant_gain, ssi_cov_interval, stiffness_and_damping,
+                                     UniformSignal, VibrationMonitor, VibrationSettings, welch)
+from crb_stability.vibration.bands import butterworth_gain
 import numpy as np
 import pytest
 import scipy.signal
@@ -99,29 +100,115 @@ def test_the_welch_estimate_is_scipys_up_to_its_scaling():
     np.testing.assert_allclose(ratio, ratio[0, 0], rtol=1e-9)
 
 
-def test_the_spectral_stage_finds_a_sine_in_noise_and_nothing_in_noise_or_a_constant():
+def test_the_spectral_stage_finds_a_line_anywhere_in_its_band_its_edges_included():
+    # A maximum in the band's first or last bins was dropped: a 3 mm sine at 0.5-0.65 Hz or at
+    # 19.9-20 Hz read "no oscillation".
     rng = np.random.default_rng(1)
     fs = 100.0
-    t = np.arange(1000) / fs
-    sine = np.sin(2 * np.pi * 7.3 * t) * 0.5 + rng.normal(size=t.size)
-    noise = rng.normal(size=t.size)
-    constant = np.full(t.size, 3.0)
-    peaks, prominence = dominant_peaks(np.stack([sine, noise, constant]), fs, 0.5, 20.0)
-    assert peaks[0] == pytest.approx(7.3, abs=0.1)
-    assert np.isnan(peaks[1]) and np.isnan(peaks[2])
-    assert np.isnan(prominence[2])
+    t = np.arange(4000) / fs
+    for f in (0.52, 7.3, 19.9):
+        sine = np.sin(2 * np.pi * f * t) * 0.5 + rng.normal(size=t.size)
+        noise = rng.normal(size=t.size)
+        constant = np.full(t.size, 3.0)
+        peaks = dominant_peaks(np.stack([sine, noise, constant]), fs, 0.5, 20.0)
+        assert peaks.frequency[0] == pytest.approx(f, rel=0.01)
+        assert np.isnan(peaks.frequency[1]) and np.isnan(peaks.frequency[2])
+        assert np.isnan(peaks.prominence_db[2])
 
 
-def test_coherence_tells_a_forced_oscillation_from_a_free_one():
+def test_a_line_above_the_band_is_seen_apart_and_never_taken_for_one_in_it():
+    rng = np.random.default_rng(2)
+    fs = 200.0
+    t = np.arange(4000) / fs
+    x = np.sin(2 * np.pi * 31.0 * t) + rng.normal(size=t.size)
+    peaks = dominant_peaks(x[None, :], fs, 0.5, 20.0, above_limit=40.0)
+    assert np.isnan(peaks.frequency[0])
+    assert peaks.above[0] == pytest.approx(31.0, rel=0.01)
+
+
+def test_the_butterworth_gain_is_scipys():
+    f = np.linspace(0.1, 240.0, 400)
+    for cutoff, order, highpass in ((20.0, 6, False), (3.0, 4, True), (100.0, 4, False)):
+        sos = scipy.signal.butter(order, cutoff, 'highpass' if highpass else 'lowpass',
+                                  fs=500.0, output='sos')
+        _, response = scipy.signal.sosfreqz(sos, f, fs=500.0)
+        np.testing.assert_allclose(butterworth_gain(f, cutoff, 500.0, order, highpass),
+                                   np.abs(response), rtol=1e-9, atol=1e-12)
+
+
+def test_the_band_plan_is_octaves_from_the_top_each_read_at_eight_samples_per_cycle():
+    auto = VibrationSettings(max_frequency=0.0, min_frequency=0.5)
+    assert band_top(auto, 1000.0) == 100.0            # a quarter of the rate, capped
+    assert band_top(auto, 250.0) == 62.5
+    assert band_top(SETTINGS, 1000.0) == 20.0          # a band set keeps its meaning
+    plan = BandPlan(auto, 1000.0)
+    highs = [b.high for b in plan.bands]
+    lows = [b.low for b in plan.bands]
+    assert highs[0] == 100.0 and lows[-1] == 0.5
+    assert highs[1:] == lows[:-1]                       # contiguous, no gap, no overlap
+    assert all(h / lo <= 2.0 + 1e-12 for h, lo in zip(highs, lows))
+    for band in plan.bands:
+        assert 8 * band.high <= band.rate < 16 * band.high or band.level == 0
+        assert band.detect_s == pytest.approx(min(auto.window, 16 / band.low))
+    # A band set above what the rate shows is read up to a quarter of the rate.
+    slow = BandPlan(SETTINGS, 40.0)
+    assert slow.top == 10.0 and slow.bands[0].high == 10.0
+
+
+def test_the_anti_alias_filters_hold_what_would_fold_into_the_band_out_of_it():
+    # 1 kHz into a 20 Hz band: level 0 at 166.7 Hz, the top band read there. What folds into
+    # [0.5, 20] Hz comes from 146.7-186 Hz (and higher images): below -50 dB through the
+    # anti-alias low-pass (6th order at 50 Hz). Between the band and 83 Hz nothing folds, and
+    # the band's spectral search and fits stop at its top (test_vibration_arm's aliases).
+    plan = BandPlan(SETTINGS, 1000.0)
+    assert plan.grid_rate == pytest.approx(1000.0 / 6)
+    folding = plan.grid_rate - np.array([20.0, 10.0, 0.5])
+    db = 20 * np.log10(plan.gain(0, np.concatenate([[20.0], folding, folding + 40.0]),
+                                 highpass=False))
+    assert db[0] > -0.5                                 # flat in the band
+    assert np.all(db[1:] < -50)
+
+
+def test_unbiased_autocorrelation_gives_a_sustained_sine_no_damping():
+    # Dividing the autocorrelation by N (not N - k) read a pure 1 Hz sine over 10 s at zeta
+    # 0.0177: a mode looked better damped than it is.
+    fs = 50.0
+    t = np.arange(int(10 * fs)) / fs
+    x = np.sin(2 * np.pi * 1.0 * t) + 1e-3 * np.random.default_rng(0).normal(size=t.size)
+    _, ratio, _, _ = (v[0] for v in ssi_cov_interval(x[None, :], fs, np.array([1.0])))
+    assert abs(ratio) < 0.002
+
+
+def test_command_component_weighs_amplitude_and_coherence():
     fs, f = 200.0, 10.0
     t = np.arange(2000) / fs
     command = np.sin(2 * np.pi * f * t)
     forced = 3.0 * np.sin(2 * np.pi * f * t + 0.7)
     noise = np.random.default_rng(2).normal(size=t.size)
-    assert coherence_at(forced + 0.1 * noise, command, fs, f) > 0.95
-    assert coherence_at(forced, noise, fs, f) < 0.5
-    assert coherence_at(forced, np.zeros(t.size), fs, f) == 0.0       # a stopped command
-    assert np.isnan(coherence_at(forced[:40], command[:40], fs, f))    # fewer than 3 cycles
+    coherence, signal_amplitude, command_amplitude = command_component(
+        forced + 0.1 * noise, command, fs, f)
+    assert coherence > 0.95
+    assert signal_amplitude == pytest.approx(3.0, rel=0.02)
+    assert command_amplitude == pytest.approx(1.0, rel=0.02)
+    assert command_component(forced, noise, fs, f)[0] < 0.5
+    assert command_component(forced, np.zeros(t.size), fs, f)[0] == 0.0    # a stopped command
+    assert np.isnan(command_component(forced[:40], command[:40], fs, f)[0])   # under 6 cycles
+    np.testing.assert_allclose(resonant_gain(np.array([0.05, 0.001, np.nan])), [10, 50, 50])
+
+
+def test_the_voltage_response_is_the_closed_form_of_the_flexible_joint():
+    # beta / V = -s b / ((s^2 + S / I_arm) (I1 s + c) + S s), from eqs. 14-15.
+    robot = load_robot_params()
+    model = FlexibleJointArm(robot)
+    f = np.array([0.5, 3.0, 12.0, 40.0, 7.0, 7.0])
+    joints = np.array([0, 1, 2, 3, 4, 5])
+    s = 2j * np.pi * f
+    b = model.torque_per_volt[joints]
+    c = model.back_emf_damping[joints] + robot.joint_damping[joints]
+    stiffness, i1 = robot.joint_stiffness[joints], robot.motor_side_inertia[joints]
+    i_arm = robot.arm_inertia[joints]
+    expected = np.abs(-s * b / ((s ** 2 + stiffness / i_arm) * (i1 * s + c) + stiffness * s))
+    np.testing.assert_allclose(model.deflection_per_volt(f, joints), expected, rtol=1e-9)
 
 
 # ---- the grid ---------------------------------------------------------------------------
@@ -132,6 +219,11 @@ def _append_all(signal, stamps, values, cuts):
         signal.append(stamps[a:b], values[a:b], np.zeros(b - a, dtype=bool))
 
 
+def _grid(signal):
+    times, values = zip(*signal.tap)
+    return np.concatenate(times), np.concatenate(values)
+
+
 def test_the_grid_interpolates_a_line_exactly_through_jitter_and_lost_samples():
     rng = np.random.default_rng(4)
     steps = np.round(rng.uniform(8, 12, 400) * MS).astype(np.int64)
@@ -139,43 +231,49 @@ def test_the_grid_interpolates_a_line_exactly_through_jitter_and_lost_samples():
     keep = rng.random(stamps.size) > 0.05
     stamps = stamps[keep]
     values = np.stack([(stamps - T0) * 1e-9 * 2.0 + 1.0, -(stamps - T0) * 1e-9], axis=1)
-    signal = UniformSignal(2, max_frequency=20.0, keep_ns=10 ** 12)
+    signal = UniformSignal(2, SETTINGS, 50 * MS)
+    signal.tap = []
     _append_all(signal, stamps, values, [7, 100, 101, 250])
     assert signal.restarts == 0
-    assert np.all(np.diff(signal.times) == signal.dt_ns)
-    expected = np.stack([(signal.times - T0) * 1e-9 * 2.0 + 1.0,
-                         -(signal.times - T0) * 1e-9], axis=1)
-    np.testing.assert_allclose(signal.values, expected, rtol=0, atol=1e-12)
+    times, grid = _grid(signal)
+    assert np.all(np.diff(times) == signal.dt_ns) and times[0] == stamps[0]
+    expected = np.stack([(times - T0) * 1e-9 * 2.0 + 1.0, -(times - T0) * 1e-9], axis=1)
+    np.testing.assert_allclose(grid, expected, rtol=0, atol=1e-12)
 
 
 @pytest.mark.parametrize('cuts', [[1], [16, 17], [5, 77, 300], list(range(1, 500, 37))])
-def test_the_grid_is_the_same_however_the_stream_is_cut(cuts):
+def test_the_grid_and_the_bands_are_the_same_however_the_stream_is_cut(cuts):
     rng = np.random.default_rng(5)
     stamps = T0 + np.cumsum(np.round(rng.uniform(0.8, 1.2, 600) * MS)).astype(np.int64)
     values = rng.normal(size=(600, 3))
     values[200:203, 1] = np.nan
-    whole = UniformSignal(3, 20.0, 10 ** 12)
+    whole, parts = (UniformSignal(3, SETTINGS, 50 * MS) for _ in range(2))
+    whole.tap, parts.tap = [], []
     _append_all(whole, stamps, values, [])
-    parts = UniformSignal(3, 20.0, 10 ** 12)
     _append_all(parts, stamps, values, cuts)
     assert whole.dt_ns == parts.dt_ns == 6 * whole.nominal_ns    # 1 kHz: 8 samples per 20 Hz
-    np.testing.assert_array_equal(whole.times, parts.times)
-    np.testing.assert_array_equal(whole.values, parts.values)
+    for a, b in zip(_grid(whole), _grid(parts)):
+        np.testing.assert_array_equal(a, b)
+    for k in range(len(whole.plan.bands)):
+        for a, b in zip(whole.pyramid.window(k, 10 ** 12), parts.pyramid.window(k, 10 ** 12)):
+            np.testing.assert_array_equal(a, b)
 
 
 def test_the_grid_is_scipys_butterworth_then_linear_interpolation():
-    """Decimating 1 kHz to 166.7 Hz: sosfilt from rest on the first sample, then np.interp."""
+    """Decimating 1 kHz by 6: the plan's anti-alias sosfilt from rest, then np.interp."""
     rng = np.random.default_rng(6)
     stamps = T0 + np.arange(3000, dtype=np.int64) * MS
     values = rng.normal(size=(3000, 2)) + np.sin(np.arange(3000) * 0.05)[:, None]
-    signal = UniformSignal(2, 20.0, 10 ** 12)
+    signal = UniformSignal(2, SETTINGS, 50 * MS)
+    signal.tap = []
     _append_all(signal, stamps, values, [3, 10, 11, 500, 2999])
-    sos = scipy.signal.butter(4, 0.8 / 6, output='sos')
+    sos = scipy.signal.butter(6, 50.0, fs=1000.0, output='sos')     # 2.5 x the band's top
     zi = scipy.signal.sosfilt_zi(sos)[:, :, None] * values[0]
     filtered, _ = scipy.signal.sosfilt(sos, values, axis=0, zi=zi)
+    times, grid = _grid(signal)
     for j in range(2):
-        expected = np.interp(signal.times.astype(float), stamps.astype(float), filtered[:, j])
-        np.testing.assert_allclose(signal.values[:, j], expected, rtol=0, atol=1e-12)
+        expected = np.interp(times.astype(float), stamps.astype(float), filtered[:, j])
+        np.testing.assert_allclose(grid[:, j], expected, rtol=0, atol=1e-12)
 
 
 def test_the_history_keeps_earlier_views_as_they_were():
@@ -193,173 +291,65 @@ def test_the_history_keeps_earlier_views_as_they_were():
     assert rows.times.tolist() == [1, 2]
 
 
-def test_a_gap_or_a_change_of_rate_restarts_the_grid_and_is_counted():
+def test_a_short_gap_is_bridged_a_long_one_or_a_change_of_rate_restarts():
     stamps = T0 + np.arange(100, dtype=np.int64) * 10 * MS
-    later = stamps[-1] + 500 * MS + np.arange(100, dtype=np.int64) * 10 * MS    # a 0.5 s gap
-    faster = later[-1] + np.arange(1, 101, dtype=np.int64) * 2 * MS               # 500 Hz
-    signal = UniformSignal(1, 20.0, 10 ** 12)
-    for block in (stamps, later, faster):
+    bridged = stamps[-1] + 60 * MS + np.arange(100, dtype=np.int64) * 10 * MS   # 50 ms lost
+    later = bridged[-1] + 500 * MS + np.arange(100, dtype=np.int64) * 10 * MS   # 0.5 s lost
+    faster = later[-1] + np.arange(1, 101, dtype=np.int64) * 2 * MS              # 500 Hz
+    signal = UniformSignal(1, SETTINGS, 100 * MS)
+    for block in (stamps, bridged):
         signal.append(block, np.ones((block.size, 1)), np.zeros(block.size, dtype=bool))
-    assert signal.restarts == 2
-    assert signal.nominal_ns == 2 * MS and signal.times[0] > later[-1]
+    assert (signal.restarts, signal.bridged) == (0, 1)
+    for block in (later, faster):
+        signal.append(block, np.ones((block.size, 1)), np.zeros(block.size, dtype=bool))
+    assert (signal.restarts, signal.bridged) == (2, 1)
+    assert signal.nominal_ns == 2 * MS
 
 
-def test_a_joint_missing_longer_than_a_gap_starts_its_window_again():
-    stamps = T0 + np.arange(200, dtype=np.int64) * 10 * MS
-    values = np.ones((200, 2))
-    values[50:80, 1] = np.nan                       # 0.3 s: longer than 4 intervals
-    values[120:122, 1] = np.nan                     # 20 ms: held over
-    signal = UniformSignal(2, 20.0, 10 ** 12)
-    signal.append(stamps, values, np.zeros(200, dtype=bool))
-    _, _, starts = signal.window(10 ** 12)
-    assert starts[0] == 0
-    assert signal.times[starts[1]] >= stamps[80]
-    assert np.all(np.isfinite(signal.values))
+def test_a_joint_missing_longer_than_a_bands_bridge_starts_that_bands_window_again():
+    stamps = T0 + np.arange(2000, dtype=np.int64) * 10 * MS
+    values = np.ones((2000, 2))
+    values[500:530, 1] = np.nan                     # 0.3 s: longer than any band's bridge
+    signal = UniformSignal(2, SETTINGS, 100 * MS)
+    signal.append(stamps, values, np.zeros(2000, dtype=bool))
+    for k in range(len(signal.plan.bands)):
+        times, _, _, starts = signal.pyramid.window(k, 10 ** 12)
+        assert starts[0] == 0
+        assert times[starts[1]] >= stamps[530]
     assert signal.newest_valid_ns.tolist() == [stamps[-1], stamps[-1]]
 
 
-# ---- estimates ----------------------------------------------------------------------------
+# ---- the monitor ----------------------------------------------------------------------------
 
 
-def _levels(windows, settings=SETTINGS, **kwargs):
-    fs = 100.0
-    lengths = np.full(windows.shape[0], windows.shape[1])
-    return estimate_windows(windows, lengths, 1 / fs, settings, np.ones(windows.shape[0]),
-                            **kwargs)
+def feed(monitor, stamps, x, step=20):
+    for a in range(0, stamps.size, step):
+        b = min(a + step, stamps.size)
+        monitor.add(stamps[a:b], x[a:b], np.zeros(b - a, dtype=bool))
+    return monitor.take()
 
 
-def _five_kinds():
-    """Return 10 s at 100 Hz of: sustained, small, growing, free decay (from 8 s), quiet."""
-    fs = 100.0
-    t = np.arange(1000) / fs
-    rng = np.random.default_rng(6)
-    noise = 1e-5 * rng.normal(size=(5, t.size))
-    w = 2 * np.pi * 6.0
-    sustained = 0.004 * np.sin(w * t)                           # 4 mm, steady: WARN
-    small = 0.0004 * np.sin(w * t)                              # below amplitude_warn: OK
-    growing = 0.0001 * np.exp(0.02 * w * t) * np.sin(w * t)     # zeta -0.02: ERROR
-    free = np.where(t > 8.0, 0.004 * np.exp(-0.03 * w * (t - 8.0))
-                    * np.cos(w * np.sqrt(1 - 0.03 ** 2) * (t - 8.0)), 0.0)    # OK, ringdown
-    quiet = np.zeros(t.size)
-    return np.stack([sustained, small, growing, free, quiet]) + noise
+def test_a_short_window_is_stale_only_while_no_band_could_show_three_cycles():
+    # 100 Hz samples of silence: after 0.1 s the top band (12.5-25 Hz) holds 3 cycles of its
+    # lowest frequency; until 6 s, the message says what the lowest band waits for.
+    stamps = T0 + np.arange(700, dtype=np.int64) * 10 * MS
+    monitor = VibrationMonitor(dataclasses.replace(SETTINGS, max_frequency=0.0, rate_hz=10.0),
+                               np.ones(1))
+    out = feed(monitor, stamps, np.zeros((700, 1)))
+    age = (out.stamp_ns - stamps[0]) * 1e-9
+    assert set(out.level[age < 0.2, 0].tolist()) == {STALE}
+    assert set(out.level[age >= 0.3, 0].tolist()) == {OK}
+    middle = np.flatnonzero((age > 1.0) & (age < 5.0))
+    assert all('(3 cycles of 0.5 Hz need 6 s)' in m for m in out.message[middle, 0])
+    assert not any('need' in m for m in out.message[age > 6.5, 0])
 
 
-def test_each_level_and_what_the_estimate_rests_on():
-    out = _levels(_five_kinds())
-    assert out.level.tolist() == [WARN, OK, ERROR, OK, OK]
-    assert [ESTIMATES[e] for e in out.estimate] == ['running', 'running', 'transient',
-                                                    'ringdown', '']
-    np.testing.assert_allclose(out.frequency[:4], 6.0, rtol=0.01)
-    assert out.damping_ratio[2] == pytest.approx(-0.02, rel=0.1)
-    assert out.damping_high[2] < 0
-    assert out.damping_ratio[3] == pytest.approx(0.03, rel=0.1)
-    assert out.damping_low[3] > 0
-    assert out.amplitude[0] == pytest.approx(0.004, rel=0.02)
-    assert out.above_warn.tolist() == [True, False, False, False, False]
-    assert np.isnan(out.frequency[4]) and CAUSES[out.cause[4]] == 'none'
-    assert [CAUSES[c] for c in out.cause[:4]] == ['unknown'] * 4       # no command given
-
-
-def test_each_estimate_lies_in_its_interval_and_the_tip_is_the_signal_times_scale():
-    windows = _five_kinds()
-    out = _levels(windows)
-    fitted = slice(0, 4)
-    for low, value, high in [('frequency_low', 'frequency', 'frequency_high'),
-                             ('damping_low', 'damping_ratio', 'damping_high'),
-                             ('amplitude_low', 'amplitude', 'amplitude_high')]:
-        np.testing.assert_array_less(getattr(out, low)[fitted], getattr(out, value)[fitted])
-        np.testing.assert_array_less(getattr(out, value)[fitted], getattr(out, high)[fitted])
-    assert out.amplitude_low[0] < 0.004 < out.amplitude_high[0]        # the sine's, 4 mm
-    np.testing.assert_array_equal(out.duration, 10.0)                   # the window [s]
-    assert out.cycles[0] == pytest.approx(60.0, rel=0.01)               # running: the window
-    assert 11.0 <= out.cycles[3] <= 12.0                                # the decay since 8 s
-    assert not out.rate_too_low.any()
-    # The tip amplitude is the deflection times the link length; nothing else changes.
-    scale = np.array([0.5, 3.0, 1.5, 3.0, 1.0])
-    scaled = estimate_windows(windows, np.full(5, windows.shape[1]), 0.01, SETTINGS, scale)
-    for field in ('amplitude', 'amplitude_low', 'amplitude_high'):
-        np.testing.assert_allclose(getattr(scaled, field)[fitted],
-                                   scale[fitted] * getattr(out, field)[fitted], rtol=1e-12)
-    np.testing.assert_array_equal(scaled.frequency, out.frequency)
-    # 0.4 mm x 3 crosses amplitude_warn (1 mm): WARN; 4 mm x 0.5 stays above it.
-    assert scaled.level.tolist() == [WARN, WARN, ERROR, OK, OK]
-
-
-def test_a_sudden_onset_is_no_growth():
-    fs = 100.0
-    t = np.arange(1000) / fs
-    w = 2 * np.pi * 6.0
-    onset = np.where(t > 9.6, 0.004 * np.exp(-0.03 * w * (t - 9.6)) * np.sin(w * (t - 9.6)),
-                     0.0)
-    out = _levels(onset[None, :] + 1e-6 * np.random.default_rng(1).normal(size=t.size))
-    assert out.level[0] != ERROR
-
-
-def test_an_oscillation_that_ended_is_never_estimated_at_another_frequency():
-    # 4 mm sines at 1-15 Hz that stop anywhere in the window, in noise of 1 um to 1 mm, some
-    # on a drift. Once a sine has stopped more than min_cycles ago, the recent cycles hold only
-    # noise; their fit had given up to 6 times the sine's frequency (39 of these 400 windows).
-    fs = 100.0
-    t = np.arange(1000) / fs
-    rng = np.random.default_rng(0)
-    truth = rng.uniform(1.0, 15.0, 400)
-    stops = rng.uniform(2.0, 9.9, 400)
-    noise = 10 ** rng.uniform(-6, -3, 400)
-    windows = (np.where(t < stops[:, None], 0.004 * np.sin(2 * np.pi * truth[:, None] * t), 0.0)
-               + noise[:, None] * rng.normal(size=(400, t.size))
-               + rng.integers(0, 2, 400)[:, None] * 0.001 * t)
-    out = _levels(windows)
-    found = np.isfinite(out.frequency)
-    assert 100 < found.sum() < 400                  # ended long ago: no estimate for some
-    np.testing.assert_array_less(np.abs(out.frequency[found] / truth[found] - 1), 0.21)
-    assert {NOTES[n] for n in out.note[~found]} <= {'no fit', 'no oscillation'}
-    assert {ESTIMATES[e] for e in out.estimate[~found]} == {''}
-    assert set(out.level[~found].tolist()) == {OK}
-
-
-def test_a_ringdown_that_died_into_the_noise_is_fitted_from_its_onset():
-    # The recent cycles are noise (the recent fit explains little): the onset is the largest
-    # half cycle of the last 30 cycles, and the fit starts there, never before it.
-    fs = 100.0
-    t = np.arange(1000) / fs
-    w = 2 * np.pi * 6.0
-    zeta = 0.05
-    onsets = np.array([7.0, 7.5, 8.0, 8.25])
-    age = t - onsets[:, None]
-    free = np.where(age > 0, 0.004 * np.exp(-zeta * w * age)
-                    * np.cos(w * np.sqrt(1 - zeta ** 2) * age + 0.3), 0.0)
-    out = _levels(free + 1e-4 * np.random.default_rng(3).normal(size=free.shape))
-    assert [ESTIMATES[e] for e in out.estimate] == ['ringdown'] * onsets.size
-    assert out.level.tolist() == [OK] * onsets.size
-    np.testing.assert_allclose(out.frequency, 6.0, rtol=0.005)
-    np.testing.assert_allclose(out.damping_ratio, zeta, rtol=0.1)
-    cycles_since_onset = (t[-1] + 1 / fs - onsets) * 6.0
-    assert np.all(out.cycles <= cycles_since_onset)
-    assert np.all(out.cycles >= cycles_since_onset - 1.0)
-
-
-def test_cause_command_mechanical_or_unknown():
-    fs = 100.0
-    t = np.arange(1000) / fs
-    w = 2 * np.pi * 6.0
-    forced = 0.004 * np.sin(w * t + 0.4)
-    free = np.where(t > 8.0, 0.004 * np.exp(-0.03 * w * (t - 8.0)) * np.sin(w * (t - 8.0)), 0)
-    command = np.stack([np.sin(w * t), np.where(t > 8.0, 0.0, 1.0)])
-    out = _levels(np.stack([forced, free]) + 1e-6, command=command,
-                  model_frequency=np.array([6.1, 6.1]))
-    assert [CAUSES[c] for c in out.cause] == ['command', 'mechanical']
-    # The model's mode far from the oscillation: not known to be mechanical.
-    far = _levels(free[None, :] + 1e-6, command=command[1:], model_frequency=np.array([2.0]))
-    assert CAUSES[far.cause[0]] == 'unknown'
-
-
-def test_a_short_window_is_stale_and_a_slow_rate_is_never_a_silent_ok():
-    short = _levels(np.zeros((1, 300)))                 # 3 s: 3 cycles of 0.5 Hz need 6
-    assert short.level[0] == STALE
-    fs = 50.0                                           # 4 x 20 Hz need 80
-    out = estimate_windows(np.zeros((1, 500)), np.array([500]), 1 / fs, SETTINGS,
-                           np.ones(1))
-    assert out.level[0] == WARN and out.rate_too_low[0]
+def test_a_slow_rate_is_never_a_silent_ok():
+    stamps = T0 + np.arange(1000, dtype=np.int64) * 20 * MS        # 50 Hz for a 20 Hz band
+    monitor = VibrationMonitor(SETTINGS, np.ones(1))
+    out = feed(monitor, stamps, np.zeros((1000, 1)))
+    assert out.level[-1, 0] == WARN and monitor.rate_note().startswith(
+        'joint-state rate 50 Hz too low for vibration up to 20 Hz (needs 80 Hz')
 
 
 def test_settings_refuse_a_band_or_window_that_cannot_be():
@@ -389,10 +379,14 @@ def stiff_stream():
 
 
 def run_monitor(stream, settings=SETTINGS, cuts=50, command=None):
+    from crb_stability.monitor.vibration_feed import command_response
     robot = stream.robot
     modes = analyze(robot)
+    # The voltage's response through the model: a coherent command is the cause only if it
+    # could produce the amplitude.
+    response = command_response('effort', robot, (FlexibleJointArm(robot),) * 2)
     monitor = VibrationMonitor(settings, robot.link_length, 'deflection', 10 ** 9,
-                               modes.natural_frequency / (2 * np.pi))
+                               modes.natural_frequency / (2 * np.pi), response)
     link, motor = stream.joint_states()[0], stream.motor_states()[0]
     beta = link - motor
     stamps = stream.stamps_ns
@@ -489,8 +483,9 @@ def test_no_valid_sample_for_stale_timeout_is_stale(stiff_stream):
 def test_the_input_status_says_a_rate_too_low_for_the_band_and_counts_restarts():
     from crb_stability.monitor import (batch_of, input_status, Messages, MONITOR_PARAMETERS,
                                        StabilityMonitor)
-    values = resolve(dict(read_params_file(None), deflection_source='torque_sensor'),
-                     MONITOR_PARAMETERS)
+    # A band set (the packaged default is automatic: a quarter of the rate) keeps its meaning.
+    values = resolve(dict(read_params_file(None), deflection_source='torque_sensor',
+                          **{'vibration.max_frequency': 20.0}), MONITOR_PARAMETERS)
     monitor = StabilityMonitor.from_values(values)
     names = tuple(values['joint_names'])
     # 20 Hz joint states for 8 s, a 2 s gap, 4 s more: too slow for 20 Hz (needs 80 Hz).
@@ -512,9 +507,10 @@ def test_the_input_status_says_a_rate_too_low_for_the_band_and_counts_restarts()
     full = (estimates.stamp_ns >= T0 + 6 * 10 ** 9) & (estimates.stamp_ns < T0 + 8 * 10 ** 9)
     assert full.sum() == 2 and set(estimates.level[full].ravel().tolist()) == {WARN}
     assert all(m.startswith(prefix) for m in estimates.message[full].ravel())
-    # After it the window starts again: STALE while collecting, and still said.
-    assert set(estimates.level[-1].tolist()) == {STALE}
-    assert estimates.message[-1][0].startswith(prefix + ' (needs 80 Hz); collecting: ')
+    # After it the window starts again: the bands that hold 3 cycles already estimate, and
+    # the rate is still said.
+    assert set(estimates.level[-1].tolist()) == {WARN}
+    assert all(m.startswith(prefix) for m in estimates.message[-1])
 
 
 # ---- identification -----------------------------------------------------------------------

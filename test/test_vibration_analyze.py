@@ -96,13 +96,11 @@ def test_the_summary_gives_each_joints_frequency_lowest_damping_and_episodes(exa
         # A stable arm: never growing, so no ERROR (the new ringdown of each stop is a sudden
         # onset, not growth).
         assert entry['error_s'] == 0.0
-        if j == 3:
-            # zeta 0.18: each stop's transient dies within a cycle or two, no spectral peak.
-            assert entry['dominant_frequency'] is entry['lowest_damping_ratio'] is None
-        else:
-            assert entry['dominant_frequency'] == pytest.approx(truth[j], rel=0.02)
-            assert 0 < entry['lowest_damping_ratio'] < 1.5 * zeta[j]
-            assert 0 <= entry['lowest_damping_time'] <= SECONDS
+        # joint_4 too (zeta 0.18): its ringdowns lose 99.7 % in 5 cycles, 40 dB above the
+        # noise at their onset; the spectra missed them, the octave's events do not.
+        assert entry['dominant_frequency'] == pytest.approx(truth[j], rel=0.02)
+        assert 0 < entry['lowest_damping_ratio'] < 1.5 * zeta[j]
+        assert 0 <= entry['lowest_damping_time'] <= SECONDS
         assert entry['warn_s'] % 1.0 == 0                       # whole estimates
         worst = entry['worst_episode']
         assert (entry['episodes'] > 0) == (entry['warn_s'] > 0)    # runs of WARN
@@ -140,17 +138,15 @@ def test_identify_writes_the_stiffness_and_damping_that_were_configured(example,
     damping = np.array(configured['joint_damping'])
     found = yaml.safe_load(text)['/**']['ros__parameters']
     assert set(found) == {'joint_stiffness', 'joint_damping'}
-    identified = [j for j in range(6) if j != 3]
+    # All six: joint_4's ringdowns (zeta 0.18) are now found too (see the summary's test).
+    identified = list(range(6))
     np.testing.assert_allclose(np.array(found['joint_stiffness'])[identified],
                                stiffness[identified], rtol=0.02)
     np.testing.assert_allclose(np.array(found['joint_damping'])[identified],
                                damping[identified], rtol=0.15)
-    # joint_4 has no ringdown of min_cycles: left at the configured values, and said why.
-    assert found['joint_stiffness'][3] == stiffness[3]
-    assert found['joint_damping'][3] == damping[3]
-    assert '#   joint_4: not identified (no ringdown of 5 cycles or more' in text
+    assert 'not identified' not in text
     assert f'# from the ringdowns of {example["bag"]}.' in text
-    assert text.count(' Hz, damping ratio ') == 5 and text.count('+/-') == 10
+    assert text.count(' Hz, damping ratio ') == 6 and text.count('+/-') == 12
 
 
 def test_the_identified_file_is_a_parameters_file_the_nodes_take_after_the_robots(example):

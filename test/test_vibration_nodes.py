@@ -142,13 +142,15 @@ def test_vibration_is_switched_and_validated_at_runtime(start_node, listener, tm
     grades.clear()
     listener.spin_for(3.0)
     assert not arrays and len(grades) >= 10
-    bad, = listener.set_parameters('/monitor_node', **{'vibration.min_frequency': 30.0})
-    assert not bad.successful and "'vibration.min_frequency'" in bad.reason
+    bad, = listener.set_parameters('/monitor_node', **{'vibration.window': 1.0})
+    assert not bad.successful and "'vibration.window'" in bad.reason
     result, = listener.set_parameters('/monitor_node', **{'vibration.enabled': True})
     assert result.successful
-    # Windows start afresh (STALE while collecting), and the command is heard again: a
-    # ringdown after a stop is mechanical, not unknown.
-    assert listener.spin_until(lambda: arrays and arrays[-1][1].status[0].level == STALE, 5.0)
+    # Windows start afresh (the lowest octave waits for its 3 cycles again, and says so), and
+    # the command is heard again: a ringdown after a stop is mechanical, not unknown.
+    assert listener.spin_until(lambda: arrays and (
+        arrays[-1][1].status[0].level == STALE
+        or '(3 cycles of 1 Hz need 3 s)' in arrays[-1][1].status[0].message), 5.0)
     assert listener.spin_until(mechanical, 20.0)
 
 
@@ -232,6 +234,9 @@ def test_the_replayed_recording_gives_the_analysers_vibration(start_node, listen
             assert found['cause'] == row['cause']
             if row['frequency']:
                 for key in ('frequency', 'damping_ratio', 'amplitude', 'cycles'):
-                    assert float(found[key]) == pytest.approx(float(row[key]), rel=1e-9)
+                    if row[key]:
+                        assert float(found[key]) == pytest.approx(float(row[key]), rel=1e-9)
+                    else:                   # a value the data cannot support: left out
+                        assert key not in found
                 compared += 1
     assert compared >= 6 * 4

@@ -202,7 +202,8 @@ def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_stat
                     if times.size:
                         # The grid is on the stamps' clock; the figure on the receive clock.
                         vibration_report.add_signal(
-                            times, signal, monitor.first_arrival_ns - monitor.first_stamp_ns)
+                            times, signal, monitor.first_arrival_ns - monitor.first_stamp_ns,
+                            monitor.vibration.top)
             previous_now = now
             kept = schedule.keep(result, ticks[watchdog])
             if not kept.all():

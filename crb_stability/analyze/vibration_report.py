@@ -13,7 +13,10 @@ import numpy as np
 from .csv_output import csv_fields, ns_text, PartialCsv
 from .report import track_minimum
 from ..serde import ERROR, OK, STALE, WARN
-from ..vibration import CAUSES, RingdownEpisodes
+from ..vibration import CAUSES, ESTIMATES, RingdownEpisodes
+from ..vibration.settings import AUTO_MAX_FREQUENCY
+
+TRANSIENT = ESTIMATES.index('transient')
 
 VIBRATION_COLUMNS = ('stamp', 'time', 'joint', 'level', 'frequency', 'damping_ratio',
                      'amplitude', 'cycles', 'cause')
@@ -58,6 +61,7 @@ class VibrationReport:
         self.ringdowns = RingdownEpisodes(n)
         self.start, self.end = start_ns, max(end_ns, start_ns + 1)
         self.spectrum = None                            # (columns, bins, n), filled lazily
+        self.top = None                                 # the spectrogram's top [Hz]
         self._spectrum_counts = np.zeros(SPECTROGRAM_COLUMNS)
         self._carry = None
 
@@ -72,7 +76,9 @@ class VibrationReport:
         oscillating = np.isfinite(v.frequency) & (v.level != STALE)
         for j in range(len(self.names)):
             self.frequencies[j].extend(v.frequency[oscillating[:, j], j].tolist())
-        track_minimum(np.where(oscillating, v.damping_ratio, np.inf), self.lowest_damping,
+        # The lowest damping of the mode: a transient's (a start, a forced response) is none.
+        judged = oscillating & ((v.estimate != TRANSIENT) | (v.level == ERROR))
+        track_minimum(np.where(judged, v.damping_ratio, np.inf), self.lowest_damping,
                       ((v.now_ns, self.lowest_damping_now),))
         self._track_episodes(v)
         self.ringdowns.add(v)
@@ -114,8 +120,10 @@ class VibrationReport:
                 level = LEVEL_NAMES[int(v.level[k, j])]
                 cause = CAUSES[int(v.cause[k, j])]
                 if np.isfinite(v.frequency[k, j]) and level != 'stale':
-                    numbers = ','.join(repr(float(x[k, j])) for x in (
-                        v.frequency, v.damping_ratio, v.amplitude, v.cycles))
+                    # A value the data cannot support (NaN) is left empty.
+                    numbers = ','.join(repr(float(x[k, j])) if np.isfinite(x[k, j]) else ''
+                                       for x in (v.frequency, v.damping_ratio, v.amplitude,
+                                                 v.cycles))
                 else:
                     numbers = ',,,'
                 lines.append(f'{head}{name},{level},{numbers},{cause}\r\n')
@@ -125,12 +133,16 @@ class VibrationReport:
         """Return an instant of the receive clock [ns] on the analysis's time base [s]."""
         return (now_ns - self.start) * 1e-9
 
-    def add_signal(self, times, values, offset_ns=0):
+    def add_signal(self, times, values, offset_ns=0, top=None):
         """
         Add grid samples (m,) [ns], (m, n) tip displacement [m] to the spectrogram.
 
         ``times`` are on the stamps' clock; ``offset_ns`` takes them to the receive clock.
+        ``top`` [Hz]: the band's top in force (the first one given sets the figure's axis; by
+        default ``max_frequency``).
         """
+        if self.top is None:
+            self.top = top or self.settings.max_frequency
         times = times + offset_ns
         if self._carry is not None:
             times = np.concatenate([self._carry[0], times])
@@ -151,8 +163,7 @@ class VibrationReport:
         taper = np.hanning(segment)
         power = np.abs(np.fft.rfft(frames * taper, axis=2)) ** 2 / np.sum(taper ** 2) * dt
         freqs = np.fft.rfftfreq(segment, dt)
-        centres = (np.arange(SPECTROGRAM_BINS) + 0.5) * self.settings.max_frequency \
-            / SPECTROGRAM_BINS
+        centres = (np.arange(SPECTROGRAM_BINS) + 0.5) * self.top / SPECTROGRAM_BINS
         binned = np.empty((count, SPECTROGRAM_BINS, power.shape[1]))
         for j in range(power.shape[1]):
             for c in range(count):
@@ -176,7 +187,8 @@ class VibrationReport:
                  else np.zeros((SPECTROGRAM_COLUMNS, SPECTROGRAM_BINS, len(self.names))))
         power[self._spectrum_counts == 0] = np.nan
         times = np.linspace(0.0, (self.end - self.start) * 1e-9, SPECTROGRAM_COLUMNS + 1)
-        return times, np.linspace(0.0, self.settings.max_frequency, SPECTROGRAM_BINS + 1), power
+        top = self.top or self.settings.max_frequency or AUTO_MAX_FREQUENCY    # no signal yet
+        return times, np.linspace(0.0, top, SPECTROGRAM_BINS + 1), power
 
     def close(self, keep):
         """End the running episodes; keep (rename) or remove vibration.csv."""

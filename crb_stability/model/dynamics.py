@@ -104,6 +104,19 @@ class FlexibleJointArm:
         """Return the number of joints n."""
         return self.A.shape[0]
 
+    def deflection_per_volt(self, frequency, joints):
+        """
+        Return |beta / V_a| at ``frequency`` [Hz] for ``joints``, both shape (R,) [rad/V].
+
+        The steady-state response of the deflection to a sine of armature voltage:
+        |e_2^T (j omega I - A)^-1 B| of each joint's state-space model.
+        """
+        s = 2j * np.pi * np.asarray(frequency, dtype=float)
+        joints = np.asarray(joints, dtype=int)
+        system = s[:, None, None] * np.eye(4) - self.A[joints]
+        state = np.linalg.solve(system, self.B[joints][:, :, None].astype(complex))
+        return np.abs(state[:, 1, 0])
+
     def discretize(self, dt):
         """
         Return the zero-order-hold discretisation for step ``dt`` [s].

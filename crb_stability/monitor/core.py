@@ -30,8 +30,9 @@ from .state import assessment_instants, BlockState, PerJointState
 from .vibration_feed import VibrationFeed
 from ..errors import ParameterError
 from ..fuzzy import StabilityClassifier
-from ..model import analyze_values
-from ..params import ArmParams, DEFLECTION_SOURCES, NEVER, seconds_to_ns, STIFFNESS_SOURCES
+from ..model import analyze_values, FlexibleJointArm, with_payload
+from ..params import (ArmParams, DEFLECTION_SOURCES, ModelParams, NEVER, seconds_to_ns,
+                      STIFFNESS_SOURCES)
 from ..vibration import VibrationSettings
 
 
@@ -53,6 +54,9 @@ class StabilityMonitor:
         Monitor each joint's oscillation too (:attr:`vibration`); None: not.
     model_frequency : ndarray, shape (n,), optional
         The model's flexible mode per joint [Hz], for the vibration monitor.
+    models : (FlexibleJointArm, FlexibleJointArm), optional
+        The model without and with the payload: a voltage command's response, for the
+        vibration's cause (:func:`~crb_stability.monitor.vibration_feed.command_response`).
 
     Attributes
     ----------
@@ -64,7 +68,7 @@ class StabilityMonitor:
     """
 
     def __init__(self, arm, classifier, settings=MonitorSettings(), joint_scale=None,
-                 vibration=None, model_frequency=None):
+                 vibration=None, model_frequency=None, models=None):
         if settings.deflection_source not in DEFLECTION_SOURCES:
             raise ValueError(f'deflection_source must be one of {DEFLECTION_SOURCES}')
         n = arm.n_joints
@@ -91,17 +95,22 @@ class StabilityMonitor:
         #: stamps' clock to the receive clock
         self.first_stamp_ns = self.first_arrival_ns = None
         self._vibration = VibrationFeed(vibration, arm, settings.deflection_source,
-                                        self._stale_ns, model_frequency)
+                                        self._stale_ns, model_frequency, models)
 
     @classmethod
     def from_values(cls, values):
         """Build a monitor from validated parameter values (raises ParameterError)."""
         vibration = VibrationSettings.from_values(values)
         modes, _ = analyze_values(values) if vibration.enabled else (None, ())
+        models = None
+        if modes is not None:
+            robot = ModelParams.from_values(values)
+            models = tuple(FlexibleJointArm(with_payload(robot, attached))
+                           for attached in (False, True))
         return cls(ArmParams.from_values(values), StabilityClassifier.from_params(values),
                    MonitorSettings.from_values(values), joint_scale(values),
                    vibration if vibration.enabled else None,
-                   None if modes is None else modes.natural_frequency / (2 * np.pi))
+                   None if modes is None else modes.natural_frequency / (2 * np.pi), models)
 
     def keep_vibration_signal(self):
         """Keep the vibration signal for ``vibration.drain_signal()`` (the analyser's figure)."""

@@ -6,11 +6,37 @@ The signal is the deflection angle beta where the source measures it (``dual_enc
 velocities, the position), which the vibration monitor differentiates to the link
 acceleration, beta's shape by eq. (10). Commands are taken from the ``vibration.command_field``
 of each ``command_topic`` message, laid out on the joints as joint states are.
+
+A command coherent with an oscillation is its cause only if it could produce the amplitude
+measured (:func:`command_response`): through the model's voltage-to-deflection response where
+the command is an ``effort`` and the model is configured (sim_node's ``applied_voltages``), a
+stated bound for a ``position`` or ``velocity`` command (the mode's resonant gain), none
+otherwise (the cause is then ``unknown``).
 """
 
 import numpy as np
 
-from ..vibration import VibrationMonitor
+from ..vibration import resonant_gain, VibrationMonitor
+
+
+def command_response(field, arm, models):
+    """
+    Return ``response(frequency, damping_ratio, joints)`` [m per command unit], or None.
+
+    The largest tip amplitude a unit of the command's ``field`` can produce at ``frequency``
+    [Hz] on ``joints`` (all (R,)): ``effort`` (volts) through ``models[payload_attached]``
+    (:class:`~crb_stability.model.FlexibleJointArm`, |beta / V_a| L); ``position`` [rad]: the
+    resonant gain Q L; ``velocity`` [rad/s]: Q L / (2 pi f). None where nothing bounds it.
+    """
+    length = arm.link_length
+    if field == 'effort':
+        if models is None:
+            return None
+        model = models[bool(arm.payload_attached)]
+        return lambda f, ratio, joints: model.deflection_per_volt(f, joints) * length[joints]
+    if field == 'position':
+        return lambda f, ratio, joints: resonant_gain(ratio) * length[joints]
+    return lambda f, ratio, joints: resonant_gain(ratio) * length[joints] / (2 * np.pi * f)
 
 
 class VibrationFeed:
@@ -27,12 +53,15 @@ class VibrationFeed:
         ``stale_timeout`` [ns].
     model_frequency : ndarray, shape (n,), optional
         The model's flexible mode [Hz].
+    models : (FlexibleJointArm, FlexibleJointArm), optional
+        The model without and with the payload (the cause's voltage response).
 
     """
 
-    def __init__(self, settings, arm, deflection_source, stale_ns, model_frequency):
+    def __init__(self, settings, arm, deflection_source, stale_ns, model_frequency, models=None):
         self.settings = settings
         self._arm = arm
+        self._models = models
         self._model_source = deflection_source == 'model'
         self._stale_ns = stale_ns
         self._model_frequency = model_frequency
@@ -41,7 +70,7 @@ class VibrationFeed:
         self._keep_signal = False
         if settings is not None and not self._model_source:
             self.monitor = VibrationMonitor(settings, self._scale(), 'deflection', stale_ns,
-                                            model_frequency)
+                                            model_frequency, self._response())
 
     def _scale(self):
         """Tip displacement per unit of the signal [m] (n,) (see VibrationMonitor)."""
@@ -50,11 +79,14 @@ class VibrationFeed:
             return arm.link_length * arm.arm_inertia / arm.joint_stiffness
         return arm.link_length
 
+    def _response(self):
+        return command_response(self.settings.command_field, self._arm, self._models)
+
     def reconfigure(self, arm, model_frequency):
         """Take a new arm (payload) and the model's mode for it."""
         self._arm, self._model_frequency = arm, model_frequency
         if self.monitor is not None:
-            self.monitor.reconfigure(self._scale(), model_frequency)
+            self.monitor.reconfigure(self._scale(), model_frequency, self._response())
 
     def keep_signal(self):
         """Keep the vibration signal's grid points for the analyser (now and once created)."""
@@ -71,7 +103,7 @@ class VibrationFeed:
                 with_velocity = bool(np.isfinite(rows.velocity[samples]).any())
                 self.monitor = VibrationMonitor(
                     self.settings, self._scale(), 'velocity' if with_velocity else 'position',
-                    self._stale_ns, self._model_frequency)
+                    self._stale_ns, self._model_frequency, self._response())
                 if self._keep_signal:
                     self.monitor.keep_signal()
             beta = rows.velocity if self.monitor.kind == 'velocity' else rows.position

@@ -2,10 +2,11 @@
 Vibration monitoring: each joint's oscillation frequency, damping, amplitude, cause and level.
 
 - :mod:`.monitor`: :class:`VibrationMonitor`, estimates of every joint at a rate on the joint
-  states' stamps, from its signal kept on a uniform grid (:mod:`.grid`);
-- the estimate (:mod:`.estimate`): a spectral stage (:mod:`.spectrum`), ringdown and trend
-  fits (:mod:`.ringdown`), SSI-COV on running data (:mod:`.subspace`), the cause
-  (:mod:`.cause`);
+  states' stamps, from its signal kept on a uniform grid (:mod:`.grid`) and cut into octaves
+  (:mod:`.bands`), each read at its own rate through a decimation pyramid (:mod:`.pyramid`);
+- the estimate of a band (:mod:`.estimate`): a spectral stage against the local noise floor
+  (:mod:`.spectrum`), ringdown and trend fits (:mod:`.ringdown`), SSI-COV on running data
+  (:mod:`.subspace`), the cause (:mod:`.cause`);
 - :mod:`.identification`: the model's stiffness and damping from the ringdowns;
 - :mod:`.statuses`: the estimates as diagnostic statuses, in words;
 - :mod:`.settings`: ``vibration.*`` parameters and the fixed choices behind them.
@@ -14,12 +15,14 @@ How it works and what was measured: ``doc/vibration.md``. No rclpy import here.
 """
 
 from .assessments import VibrationAssessments
-from .cause import CAUSES, coherence_at
-from .estimate import estimate_windows, ESTIMATES, Estimates, NOTES
+from .bands import Band, band_top, BandPlan
+from .cause import CAUSES, command_component, resonant_gain
+from .estimate import estimate_band, ESTIMATES, Estimates, NOTES
 from .grid import UniformSignal
 from .identification import (Identified, identify, RingdownEpisodes, ringdowns,
                              stiffness_and_damping)
 from .monitor import VibrationMonitor
+from .pyramid import Pyramid
 from .ringdown import DampedSine, fit_damped_sine, fit_damped_sines, matrix_pencil
 from .settings import COMMAND_FIELDS, VIBRATION_SPECS, VibrationSettings
 from .spectrum import dominant_peaks, welch
@@ -27,11 +30,11 @@ from .statuses import message_of, vibration_array, vibration_frequencies, vibrat
 from .subspace import ssi_cov, ssi_cov_interval
 
 __all__ = [
-    'CAUSES', 'COMMAND_FIELDS', 'DampedSine', 'ESTIMATES', 'Estimates', 'Identified', 'NOTES',
-    'RingdownEpisodes',
-    'UniformSignal', 'VIBRATION_SPECS', 'VibrationAssessments', 'VibrationMonitor',
-    'VibrationSettings', 'coherence_at', 'dominant_peaks', 'estimate_windows',
-    'fit_damped_sine', 'fit_damped_sines', 'identify', 'matrix_pencil', 'message_of',
-    'ringdowns', 'ssi_cov', 'ssi_cov_interval', 'stiffness_and_damping', 'vibration_array',
-    'vibration_frequencies', 'vibration_statuses', 'welch',
+    'Band', 'BandPlan', 'CAUSES', 'COMMAND_FIELDS', 'DampedSine', 'ESTIMATES', 'Estimates',
+    'Identified', 'NOTES', 'Pyramid', 'RingdownEpisodes', 'UniformSignal', 'VIBRATION_SPECS',
+    'VibrationAssessments', 'VibrationMonitor', 'VibrationSettings', 'band_top',
+    'command_component', 'resonant_gain', 'dominant_peaks', 'estimate_band', 'fit_damped_sine',
+    'fit_damped_sines', 'identify', 'matrix_pencil', 'message_of', 'ringdowns', 'ssi_cov',
+    'ssi_cov_interval', 'stiffness_and_damping', 'vibration_array', 'vibration_frequencies',
+    'vibration_statuses', 'welch',
 ]

@@ -36,6 +36,8 @@ class VibrationAssessments(NamedTuple):
     duration: np.ndarray
     rate_too_low: np.ndarray
     above_warn: np.ndarray
+    observed_low: np.ndarray
+    above_band: np.ndarray
     age: np.ndarray
     message: np.ndarray
     stamp_ns: np.ndarray
@@ -60,7 +62,8 @@ class VibrationAssessments(NamedTuple):
         """Return no estimates for n joints."""
         fields = [np.zeros((0, n), dtype=np.int8)] + [np.zeros((0, n)) for _ in range(10)]
         fields += [np.zeros((0, n), dtype=np.int8) for _ in range(3)]
-        fields += [np.zeros((0, n)), np.zeros((0, n), dtype=bool), np.zeros((0, n), dtype=bool)]
+        fields += [np.zeros((0, n)), np.zeros((0, n), dtype=bool), np.zeros((0, n), dtype=bool),
+                   np.zeros((0, n)), np.zeros((0, n))]
         return cls(*fields, np.zeros((0, n)), np.zeros((0, n), dtype=object),
                    np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
 

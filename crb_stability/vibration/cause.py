@@ -1,11 +1,21 @@
 """
 The cause of an oscillation: the command, the mechanics, or not known.
 
-The command carries an oscillation when command and signal are coherent at its frequency:
-the magnitude-squared coherence |sum X_k U_k*|^2 / (sum |X_k|^2 sum |U_k|^2) of their Fourier
-coefficients at that frequency over consecutive one-cycle blocks of the estimate's own record
-(Welch's estimate with rectangular windows, at one frequency). A command that does not move
-there (the stop after which a ringdown rings) has no coefficient: coherence 0.
+The command carries an oscillation when two things hold at its frequency f:
+
+- **coherence**: the magnitude-squared coherence |sum X_b U_b*|^2 / (sum |X_b|^2 sum |U_b|^2)
+  of the signal's and the command's Fourier coefficients at f over consecutive blocks of the
+  estimate's own record (each block :data:`BLOCK_CYCLES` cycles or more, Hann-tapered, its
+  linear trend removed: a move's ramp is not a component at f) is at least
+  :data:`~.settings.COMMAND_COHERENCE`;
+- **amplitude**: the command's component at f could produce the oscillation measured: the
+  tip amplitude is at most :data:`RESPONSE_MARGIN` times the command's amplitude there times
+  the largest response from command to tip at f (the model's, or a stated bound: see
+  :mod:`.monitor`). A line in the command far too small to drive what is measured (a
+  quantised ramp's) is coherent by chance, not the cause.
+
+A command that does not move at f (the stop after which a ringdown rings) has no component
+there: coherence 0.
 """
 
 import numpy as np
@@ -13,45 +23,88 @@ import numpy as np
 from .settings import COMMAND_COHERENCE, MODEL_TOLERANCE
 
 CAUSES = ('none', 'mechanical', 'command', 'unknown')
+#: Cycles of a coherence block at least (more where the record is long: three blocks at least;
+#: a longer block resolves f better: 2 cycles resolve it to about f / 2).
+BLOCK_CYCLES = 2
+#: Blocks a long record is cut into: a noise command's coherence over K blocks exceeds 0.5
+#: with a probability of 0.5^(K - 1) (0.8 % at 8; at 3 blocks it was 25 %).
+COHERENCE_BLOCKS = 8
+#: The measured amplitude may exceed the command's times the response by this factor (the
+#: response is a model's, or a bound).
+RESPONSE_MARGIN = 2.0
+#: The damping ratio below which :func:`resonant_gain` takes this one (an estimate's may be
+#: near 0 or NaN): a bound of 50.
+BOUND_DAMPING = 0.01
 
 
-def coherence_at(signal, command, fs, frequency):
+def resonant_gain(damping_ratio):
     """
-    Return the coherence of ``signal`` and ``command`` (N,) at ``frequency`` [Hz], in [0, 1].
+    Return Q = 1 / (2 zeta), the largest gain of a mode of ``damping_ratio`` (R,) to its input.
 
-    Over one-cycle blocks (at least 3; fewer: NaN); 0 when the command has no component there.
+    A second-order mode driven at its natural frequency amplifies its input's motion by Q; no
+    frequency does more. Without a model, a position command of amplitude u moves the tip by
+    at most Q u L. ``damping_ratio`` below :data:`BOUND_DAMPING` (or NaN) is taken as it.
     """
-    period = int(round(fs / frequency))
-    blocks = signal.size // period if period >= 2 else 0
-    if blocks < 3:
-        return np.nan
-    size = blocks * period
+    ratio = np.asarray(damping_ratio, dtype=float)
+    return 1.0 / (2.0 * np.where(ratio > BOUND_DAMPING, ratio, BOUND_DAMPING))
+
+
+def command_component(signal, command, fs, frequency):
+    """
+    Return ``(coherence, signal_amplitude, command_amplitude)`` at ``frequency`` [Hz].
+
+    Over :data:`COHERENCE_BLOCKS` blocks of ``signal`` and ``command`` (N,), each
+    :data:`BLOCK_CYCLES` cycles at least (three blocks at least; fewer: NaN). Amplitudes are
+    of the component at the frequency, in each signal's unit (the Hann taper's gain divided
+    out). Coherence 0 when the command has no component there.
+    """
+    period = fs / frequency
+    size = int(max(BLOCK_CYCLES * period, signal.size // COHERENCE_BLOCKS))
+    if size < 4 or signal.size < 3 * size:
+        return np.nan, np.nan, np.nan
+    blocks = signal.size // size
+    span = blocks * size
+    taper = np.hanning(size)
     t = np.arange(size) / fs
-    phasor = np.exp(-2j * np.pi * frequency * t).reshape(blocks, period)
-    x = (signal[-size:] - signal[-size:].mean()).reshape(blocks, period)
-    u = (command[-size:] - command[-size:].mean()).reshape(blocks, period)
-    sx, su = (x * phasor).sum(axis=1), (u * phasor).sum(axis=1)
-    power_u = float(np.sum(np.abs(su) ** 2))
-    scale = float(np.sum(u ** 2))
-    if power_u <= 1e-12 * max(scale, 1e-300) or scale == 0.0:
-        return 0.0
-    power_x = float(np.sum(np.abs(sx) ** 2))
-    if power_x == 0.0:
-        return 0.0
-    return float(np.abs(np.sum(sx * su.conj())) ** 2 / (power_x * power_u))
+    phasor = taper * np.exp(-2j * np.pi * frequency * t)
+    ramp = np.linspace(-1.0, 1.0, size)
+
+    def coefficients(x):
+        x = x[x.size - span:].reshape(blocks, size)
+        x = x - x.mean(axis=1, keepdims=True)
+        slope = (x @ ramp) / (ramp @ ramp)
+        return (x - slope[:, None] * ramp) @ phasor
+
+    sx, su = coefficients(signal), coefficients(command)
+    gain = taper.sum() / 2.0                 # a unit sine's coefficient through the taper
+    amplitude_x = float(np.sqrt(np.mean(np.abs(sx) ** 2))) / gain
+    amplitude_u = float(np.sqrt(np.mean(np.abs(su) ** 2))) / gain
+    power_x, power_u = float(np.sum(np.abs(sx) ** 2)), float(np.sum(np.abs(su) ** 2))
+    scale = float(np.sum(np.asarray(command) ** 2))
+    if power_u <= 1e-24 * max(scale, 1e-300) or power_x == 0.0:
+        return 0.0, amplitude_x, amplitude_u
+    return (float(np.abs(np.sum(sx * su.conj())) ** 2 / (power_x * power_u)), amplitude_x,
+            amplitude_u)
 
 
-def cause_of(frequency, coherence, model_frequency):
+def cause_of(frequency, coherence, plausible, model_frequency):
     """
     Return the cause of an oscillation at ``frequency`` [Hz].
 
-    ``coherence`` with the command there (None: no command to compare with), and
+    ``coherence`` with the command there (None or NaN: no command to compare with),
+    ``plausible`` whether the command's component could produce the amplitude measured
+    (None: no bound is known, and a coherent command is then no proof either way), and
     ``model_frequency`` [Hz], the model's mode (None: no model).
     """
     if coherence is None or not np.isfinite(coherence):
         return 'unknown'
     if coherence >= COMMAND_COHERENCE:
-        return 'command'
+        return 'command' if plausible else 'unknown' if plausible is None else \
+            _mechanical(frequency, model_frequency)
+    return _mechanical(frequency, model_frequency)
+
+
+def _mechanical(frequency, model_frequency):
     if model_frequency is not None and np.isfinite(model_frequency) and \
             abs(frequency - model_frequency) > MODEL_TOLERANCE * model_frequency:
         return 'unknown'

@@ -1,23 +1,36 @@
 """
-Estimates of the dominant oscillation of many signal windows at once (joints x instants).
+Estimates of the dominant oscillation in one band of many signal windows at once.
 
-Per window (a row): the spectral stage finds a candidate (:mod:`.spectrum`); a fit of one damped
-oscillation to the last ``min_cycles`` cycles tells growing, decaying and sustained apart
-(:mod:`.ringdown`); a decaying oscillation, or one below ``amplitude_warn``, is fitted again
-from its onset (the envelope's last rise) for an accurate damping (``ringdown``); a sustained
-one is identified over the whole window by SSI-COV (:mod:`.subspace`, ``running``); a growing
-one, or a decay whose onset is too recent for its own fit, keeps the recent fit
-(``transient``). Then the cause (:mod:`.cause`) and the level:
+Per window (a row), in one octave of the band (:mod:`.bands`), on its high-passed signal:
+
+1. the spectral stage finds the band's candidate against the local noise floor
+   (:mod:`.spectrum`); while the window fills, only frequencies it holds 3 cycles of;
+2. a fit of one damped oscillation to the last ``min_cycles`` cycles (:mod:`.ringdown`)
+   tells growing, decaying and sustained apart: **decaying** when its envelope falls
+   significantly and by :data:`~.settings.DECAY_MIN_FALL` at least; **growing** when the
+   damping ratio's whole 90 % interval is below 0, the swing rises steadily (not a sudden
+   onset), the record is a free response (below) and the band's running window does not show
+   the mode stable (SSI-COV: a randomly excited stable mode's envelope rises now and then);
+3. a decaying oscillation, or one below ``amplitude_warn``, is fitted again from its onset
+   (the envelope's last rise); it is a ``ringdown`` only when that record is a **free decay**:
+   the fit's residual is no narrowband response at the frequency (the lag-one-period
+   correlation test, :func:`free_response`); a random response is not;
+4. a sustained oscillation is identified over the band's running window by SSI-COV
+   (:mod:`.subspace`, ``running``);
+5. otherwise it is a ``transient`` (a growth, a start, a forced response, a decay too young).
+
+The fits read the level's signal before the band's high-pass (differentiated to beta's shape
+for a velocity or a position), the motion a trend under the oscillation. Then the cause
+(:mod:`.cause`), the amplitude (the fitted one divided by the filters' and the derivatives'
+gain at the frequency) and the level:
 
 - OK: no oscillation, one that decays, or one below ``amplitude_warn``;
 - WARN: a sustained oscillation whose tip amplitude stayed above ``amplitude_warn`` for the
   ``min_cycles`` cycles of the recent fit;
-- ERROR: a growing one (damping ratio below 0, its whole 90 % interval too, rising steadily);
-- STALE: too little data (the window must hold 3 cycles of the lowest frequency looked for) or
-  no valid sample for ``stale_timeout``.
+- ERROR: a growing one.
 
-A rate that cannot give 4 samples per cycle of the band asked for (``max_frequency``, or the
-model's mode above it) is never an OK: it is flagged, and makes the level WARN. Every row is
+A row's values agree with its level: a damping ratio below 0 only with ERROR or a transient,
+and a value whose 90 % interval is wider than the value itself is left out (NaN). Every row is
 computed with the same operations, so a window gives the same estimate alone or in a batch.
 """
 
@@ -25,30 +38,44 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .cause import cause_of, CAUSES, coherence_at
+from .cause import BLOCK_CYCLES, cause_of, CAUSES, command_component, RESPONSE_MARGIN
+from .detect import candidates_of
 from .ringdown import DampedSine, fit_damped_sines
-from .settings import GROWTH_MIN_R2, MIN_SAMPLES_PER_CYCLE, MIN_WINDOW_CYCLES
-from .spectrum import dominant_peaks
+from .settings import DECAY_MIN_FALL, GROWTH_MIN_R2, MIN_WINDOW_CYCLES
+from .shapes import (crosses_regularly, grows_steadily, RINGDOWN_MAX_CYCLES, ringdown_onset,
+                     rose_at, stands_out)
 from .subspace import ssi_cov_interval
 from ..serde import ERROR, OK, STALE, WARN
 
-#: The fits read at most this many samples per cycle (more are averaged in blocks).
-FIT_SAMPLES_PER_CYCLE = 10
-#: A ringdown fit reads at most this many cycles (more add little to its damping).
-RINGDOWN_MAX_CYCLES = 30
+#: An oscillation is what a damped sine explains this share of over the recent cycles at
+#: least (about the trend): the arm's own motion in the band's low end, a train of pulses,
+#: gave 0.13 (median; 90 % below 0.66), a spectral line of noise less.
+OSCILLATION_MIN_R2 = 0.5
 #: A ringdown found after the recent fit saw none must explain this share of its record.
 RINGDOWN_MIN_R2 = 0.8
-#: Going back from the end, a half-cycle envelope off the recent fit's by more than this
-#: factor (two in a row) is before the onset of the decay.
-ONSET_TOLERANCE = 1.5
-#: A growing oscillation rises in this share of its cycles, by this factor in all, no one cycle
-#: by more than this share of the whole rise (a sudden onset, the step response of a move or a
-#: stop, rises once and decays).
-GROWTH_STEADY, GROWTH_FACTOR, GROWTH_MAX_STEP = 0.6, 1.3, 0.5
 #: A fit or an SSI-COV mode is of the spectral peak it started from if its frequency lies within
 #: this share of the peak's; farther, it found something else (after an oscillation ended, the
 #: noise of the recent cycles fitted at another frequency): no estimate of that peak.
 CANDIDATE_TOLERANCE = 0.2
+#: A growth's damping ratio is above minus this: a faster "growth" (x 1.87 a cycle at 0.1) is
+#: an onset inside the recent record (a stop, a bump: a fit over the quiet before and the
+#: ringing after reads -0.13 to -0.18), not an instability, which grows a few % a cycle.
+GROWTH_MAX_RATE = 0.1
+#: A mode whose damping ratio SSI-COV's 90 % interval puts above this over the band's running
+#: window is stable: a rise of its envelope is not growth.
+STABLE_DAMPING = 0.0
+#: The fits' trend under the oscillation: a quadratic in the record's time. Over a few cycles
+#: the arm's motion is smooth (a minimum-jerk move's inertial deflection is a cubic in time: a
+#: quadratic leaves 2 % of a 1 mm ringdown over 5 cycles at 12 Hz); fitted on the level's
+#: signal, not the band's high-passed one, whose response to a ringdown's own low-frequency
+#: content at its onset biased the damping ratio by +6 to +8 % (5 cycles, noise-free).
+TREND_DEGREE = 2
+#: A derivative of the signal given (the model source's acceleration from a position) has a
+#: step or an impulse where a ringdown starts (the link's speed jumps at a bump), which the
+#: pyramid's low-passes spread over a fraction of a cycle: per derivative, the decay is fitted
+#: from this many cycles after its onset (measured, 12 Hz, zeta 0.02, a still arm: the damping
+#: ratio's spread 2.2 % without, 0.3 % with).
+ONSET_SKIP_CYCLES = 0.25
 #: What an estimate rests on.
 ESTIMATES = ('', 'ringdown', 'running', 'transient')
 #: Why there is no oscillation, or what else is to be said (the status message).
@@ -75,6 +102,25 @@ class Estimates(NamedTuple):
     duration: np.ndarray         #: seconds of data in the window
     rate_too_low: np.ndarray     #: the rate gives fewer than 4 samples per cycle of the band
     above_warn: np.ndarray       #: sustained above amplitude_warn for min_cycles cycles
+    observed_low: np.ndarray     #: the lowest frequency the data could show yet [Hz] (inf)
+    above_band: np.ndarray       #: a spectral line seen above the band [Hz] (NaN: none)
+
+
+def empty_estimates(rows, note, duration=np.nan):
+    """Return R estimates without an oscillation: level OK (STALE for 'collecting')."""
+    nan = np.full(rows, np.nan)
+    level = STALE if note in ('collecting', 'stale') else OK
+    return Estimates(np.full(rows, level, dtype=np.int8), *(nan.copy() for _ in range(10)),
+                     np.zeros(rows, dtype=np.int8), np.zeros(rows, dtype=np.int8),
+                     np.full(rows, NOTES.index(note), dtype=np.int8), np.full(rows, duration),
+                     np.zeros(rows, dtype=bool), np.zeros(rows, dtype=bool),
+                     np.full(rows, np.inf), nan.copy())
+
+
+def put(out, rows, part):
+    """Write Estimates ``part`` into rows ``rows`` of ``out``."""
+    for field, value in zip(out, part):
+        field[rows] = value
 
 
 def _near(frequency, candidates):
@@ -87,67 +133,6 @@ def _right_aligned(length, lengths):
     return (np.arange(length)[None, :] >= length - np.asarray(lengths)[:, None]).astype(float)
 
 
-def _envelope(x, fs, frequency):
-    """Return the peak |x - mean| of each half cycle of ``x`` (oldest first) and its length."""
-    half = max(1, int(round(fs / (2.0 * frequency))))
-    blocks = x.size // half
-    tail = x[x.size - blocks * half:]
-    return np.abs(tail - tail.mean()).reshape(blocks, half).max(axis=1), half
-
-
-def _ringdown_onset(x, fs, frequency, sigma, amplitude_end, follows):
-    """
-    Return where the decay that ends the record began (an index of ``x``).
-
-    Where the recent fit ``follows`` the record (it explains it: the ringdown still rings),
-    going back from the end a ringdown's half-cycle envelope rises as the fit's envelope,
-    ``amplitude_end`` exp(sigma (T - t)); the onset is where it leaves that curve (outside a
-    factor :data:`ONSET_TOLERANCE` for two half cycles in a row: before a stop the arm moved,
-    or an earlier ringdown rang with another phase). Where it does not (the ringdown has died
-    into the noise), the onset is the envelope's largest half cycle within the last
-    :data:`RINGDOWN_MAX_CYCLES` cycles. The block found may begin before the onset (a fit
-    that includes what came before is biased), so the decay is taken from the block after it.
-    """
-    envelope, half = _envelope(x, fs, frequency)
-    blocks = envelope.size
-    if not follows:
-        first = max(0, blocks - 2 * RINGDOWN_MAX_CYCLES)
-        k = first + int(np.argmax(envelope[first:]))
-        return x.size - (blocks - k - 1) * half
-    # Half-cycle peaks of a decaying sine sit between the envelope and a cos(pi / 2) below
-    # it: compare with the curve at each block's middle.
-    age = (blocks - np.arange(blocks) - 0.5) * half / fs
-    predicted = amplitude_end * np.exp(np.clip(sigma * age, -40.0, 40.0))
-    ratio = envelope / np.maximum(predicted, 1e-300)
-    off = (ratio < 1.0 / ONSET_TOLERANCE) | (ratio > ONSET_TOLERANCE)
-    k = blocks - 1
-    while k > 0 and not (off[k - 1] and (k < 2 or off[k - 2])):
-        k -= 1
-    # Block k is the first that follows the curve; it may straddle the onset: start after it.
-    return x.size - (blocks - k - 1) * half
-
-
-def _grows(x, fs, frequency):
-    """
-    Return whether the oscillation in ``x`` grows steadily (not a sudden onset).
-
-    Per full cycle its peak-to-peak swing (an offset or a half-cycle asymmetry cancels):
-    growing when the swing rises in :data:`GROWTH_STEADY` of the cycles, by
-    :data:`GROWTH_FACTOR` in all, and no one cycle's rise carries more than
-    :data:`GROWTH_MAX_STEP` of it (a stop's new ringdown jumps once, then decays).
-    """
-    period = max(2, int(round(fs / frequency)))
-    blocks = x.size // period
-    if blocks < 3:
-        return False
-    cycles = x[x.size - blocks * period:].reshape(blocks, period)
-    swing = np.log(np.maximum(cycles.max(axis=1) - cycles.min(axis=1), 1e-300))
-    steps = np.diff(swing)
-    rise = swing[-1] - swing[0]
-    return bool(np.mean(steps > 0) >= GROWTH_STEADY and rise >= np.log(GROWTH_FACTOR)
-                and steps.max() <= GROWTH_MAX_STEP * rise)
-
-
 def _pole(fit):
     """Return (sigma, omega) of fits (DampedSine), to start other fits from."""
     natural = 2 * np.pi * fit.frequency
@@ -155,83 +140,119 @@ def _pole(fit):
     return ratio * natural, natural * np.sqrt(np.maximum(1.0 - ratio ** 2, 1e-12))
 
 
-def _fit_records(x, dt, lengths, sigma, omega, candidates):
+def _fit(x, dt, lengths, sigma, omega):
+    """Fit the last ``lengths`` samples of rows ``x`` (B, N) (a DampedSine)."""
+    longest = int(np.max(lengths))
+    records = x[:, x.shape[1] - longest:]
+    return fit_damped_sines(records, _right_aligned(longest, lengths), dt, sigma, omega,
+                            trend=TREND_DEGREE)
+
+
+def _masked(fit, keep):
+    return DampedSine(*(np.where(keep, v, np.nan) for v in fit))
+
+
+def _ringdowns(band_x, x, lengths, dt, settings, recent, trend, fitted, growing, decaying,
+               tip_low, skip, band_per_fit):
     """
-    Fit the last ``lengths`` samples of each row of ``x`` (B, N), from poles (sigma, omega).
+    Fit the ringdowns from their onsets; return (fit, spans, straddles, rose).
 
-    Rows are grouped by how many samples they may skip: a row with more than
-    :data:`FIT_SAMPLES_PER_CYCLE` samples per cycle of its candidate is averaged over blocks
-    of ``stride`` samples first (a moving average: it keeps the frequency and the damping, and
-    scales the amplitude by sinc(f dt'), by less than 2 % there; the same for a row alone or
-    in a batch). Returns a DampedSine (B,).
+    Onsets are found on the band's signal ``band_x`` (its amplitude ``band_per_fit`` times the
+    fits'), the fits on ``x``.
     """
-    rows, length = x.shape
-    out = DampedSine(*(np.full(rows, np.nan) for _ in DampedSine._fields))
-    strides = np.maximum(1, (1.0 / (dt * FIT_SAMPLES_PER_CYCLE * candidates)).astype(int))
-    strides = 2 ** np.floor(np.log2(strides)).astype(int)        # a few groups, powers of 2
-    for stride in np.unique(strides):
-        group = np.flatnonzero(strides == stride)
-        counts = np.asarray(lengths)[group] // stride
-        longest = int(counts.max())
-        if longest < 8:
-            continue
-        tail = x[group, length - longest * stride:]
-        records = tail.reshape(group.size, longest, stride).mean(axis=2)
-        fitted = fit_damped_sines(records, _right_aligned(longest, counts), dt * stride,
-                                  sigma[group], omega[group])
-        for field, value in zip(out, fitted):
-            field[group] = value
-    return out
-
-
-def _classify(x, dt, scale, trend, recent):
-    """Return per row: growing, decaying (bools) and the trend's tip amplitudes (end, lowest)."""
-    growing = (trend.damping_ratio + trend.damping_half < 0) & (trend.r2 >= GROWTH_MIN_R2)
-    for k in np.flatnonzero(growing):
-        growing[k] = _grows(x[k, x.shape[1] - recent[k]:], 1.0 / dt, trend.frequency[k])
-    decaying = trend.damping_ratio - trend.damping_half > 0
-    tip_end = trend.amplitude_end * scale
-    tip_low = np.minimum(trend.amplitude_start, trend.amplitude_end) * scale
-    return growing, decaying, tip_end, tip_low
-
-
-def _oscillations(x, dt, settings, scale, candidates, model_frequency, command):
-    """Estimate rows ``x`` (B, N) that have a spectral peak at ``candidates`` (B,)."""
     rows, length = x.shape
     fs = 1.0 / dt
-    recent = np.minimum(length, np.round(settings.min_cycles * fs / candidates)).astype(int)
-    trend = _fit_records(x, dt, recent, np.zeros(rows), 2 * np.pi * candidates, candidates)
-    fitted = _near(trend.frequency, candidates)
-    trend = DampedSine(*(np.where(fitted, v, np.nan) for v in trend))
-    growing, decaying, tip_end, tip_low = _classify(x, dt, scale, trend, recent)
-    # Ringdowns, from their onsets: where the recent fit decays, or the oscillation is small.
-    wanted = np.flatnonzero(fitted & ~growing & (decaying | (tip_low < settings.amplitude_warn)))
     ringdown = DampedSine(*(np.full(rows, np.nan) for _ in DampedSine._fields))
+    rose = np.zeros(rows, dtype=bool)
     spans = np.zeros(rows, dtype=int)
-    for k in wanted:
-        onset = _ringdown_onset(x[k], fs, trend.frequency[k],
-                                trend.damping_ratio[k] * 2 * np.pi * trend.frequency[k],
-                                trend.amplitude_end[k], trend.r2[k] >= RINGDOWN_MIN_R2)
-        spans[k] = min(length - onset, int(RINGDOWN_MAX_CYCLES * fs / trend.frequency[k]))
-    # An onset inside the recent record (a move or a stop less than min_cycles ago) leaves the
-    # recent fit straddling two responses, biased (1.2 % in frequency at 4 cycles of 5): the
-    # decay is fitted from its onset then too, however short.
-    straddles = np.zeros(rows, dtype=bool)
-    straddles[wanted] = spans[wanted] < recent[wanted]
+    for k in np.flatnonzero(fitted & ~growing):
+        # On the band's signal: the motion under the fits' signal is no envelope.
+        valid = band_x[k, length - lengths[k]:]
+        onset = ringdown_onset(valid, fs, trend.frequency[k],
+                               trend.damping_ratio[k] * 2 * np.pi * trend.frequency[k],
+                               trend.amplitude_end[k] * band_per_fit[k],
+                               trend.r2[k] >= RINGDOWN_MIN_R2)
+        rose[k] = rose_at(valid, onset, fs, trend.frequency[k])
+        onset += int(round(skip * fs / trend.frequency[k]))
+        spans[k] = max(0, min(valid.size - onset,
+                              int(RINGDOWN_MAX_CYCLES * fs / trend.frequency[k])))
+    # An onset inside the recent record (a move, a stop or a bump less than min_cycles ago)
+    # leaves the recent fit straddling two responses, biased (1.2 % in frequency at 4 cycles of
+    # 5): the decay is fitted from its onset then too, however short; and what started there
+    # is no sustained oscillation (yet).
+    straddles = fitted & ~growing & (spans < recent)
+    wanted = np.flatnonzero(fitted & ~growing & (decaying | (tip_low < settings.amplitude_warn)))
     wanted = wanted[(spans[wanted] != recent[wanted])
                     & (spans[wanted] * dt * trend.frequency[wanted] >= MIN_WINDOW_CYCLES)]
     if wanted.size:
         sigma, omega = _pole(DampedSine(*(v[wanted] for v in trend)))
-        refit = _fit_records(x[wanted], dt, spans[wanted], sigma, omega, trend.frequency[wanted])
+        refit = _fit(x[wanted], dt, spans[wanted], sigma, omega)
         for field, value in zip(ringdown, refit):
             field[wanted] = value
-    good_ringdown = (_near(ringdown.frequency, candidates)
+    return ringdown, spans, straddles, rose
+
+
+def _oscillations(band_x, x, lengths, dt, settings, limits, candidates, context):
+    """
+    Estimate rows that have a spectral candidate at ``candidates`` (B,).
+
+    ``band_x`` (B, N): the band's high-passed signal (SSI-COV reads it); ``x`` (B, N) beta's
+    shape on the level's samples, before the high-pass (the fits read it), valid on its last
+    ``lengths``.
+    """
+    scale, (tip_gain, band_per_fit), model_frequency, command, response, skip = context
+    rows, length = x.shape
+    fs = 1.0 / dt
+    # The band's signal on the fits' samples: each central difference drops one at either end.
+    shift = (band_x.shape[1] - length) // 2
+    band_x = band_x[:, shift:shift + length]
+    recent = np.minimum(lengths, np.round(settings.min_cycles * fs / candidates)).astype(int)
+    trend = _fit(x, dt, recent, np.zeros(rows), 2 * np.pi * candidates)
+    # In the band: a line on its edge itself is fitted either side of it, within its interval.
+    fitted = (_near(trend.frequency, candidates)
+              & (trend.frequency + trend.frequency_half >= limits[0])
+              & (trend.frequency - trend.frequency_half <= limits[1])
+              & (trend.r2 >= OSCILLATION_MIN_R2))
+    trend = _masked(trend, fitted)
+    # The tip amplitude per unit of the fitted amplitude: the filters' (and derivatives') gain
+    # at the frequency divided out.
+    tip_per_unit = scale / tip_gain(np.where(fitted, trend.frequency, candidates))
+    tip_end = trend.amplitude_end * tip_per_unit
+    tip_low = np.minimum(trend.amplitude_start, trend.amplitude_end) * tip_per_unit
+    growing = ((trend.damping_ratio + trend.damping_half < 0) & (trend.r2 >= GROWTH_MIN_R2)
+               & (trend.damping_ratio >= -GROWTH_MAX_RATE))
+    for k in np.flatnonzero(growing):
+        growing[k] = (grows_steadily(band_x[k, length - recent[k]:], fs, trend.frequency[k])
+                      and stands_out(band_x[k, length - lengths[k]:], recent[k], fs,
+                                     trend.frequency[k]))
+    fall = 1.0 - trend.amplitude_end / np.where(trend.amplitude_start > 0,
+                                                trend.amplitude_start, np.inf)
+    decaying = (trend.damping_ratio - trend.damping_half > 0) & (fall >= DECAY_MIN_FALL)
+    # A mode the band's running window shows stable does not grow: a randomly excited one's
+    # envelope rises now and then, as steadily as a growth's over a few cycles.
+    rising = np.flatnonzero(growing)
+    if rising.size:
+        _, z_ssi, _, z_ssi_half = _ssi(band_x[rising], lengths[rising], fs,
+                                       trend.frequency[rising])
+        growing[rising] = ~(z_ssi - z_ssi_half > STABLE_DAMPING)
+    ringdown, spans, straddles, rose = _ringdowns(
+        band_x, x, lengths, dt, settings, recent, trend, fitted, growing, decaying, tip_low,
+        skip, band_per_fit(np.where(fitted, trend.frequency, candidates)))
+    good_ringdown = (_near(ringdown.frequency, candidates) & rose
                      & (ringdown.damping_ratio - ringdown.damping_half > 0)
                      & (ringdown.r2 >= RINGDOWN_MIN_R2)
                      & (decaying | (tip_low < settings.amplitude_warn)))
     # Without a good ringdown fit, a decaying recent fit is the ringdown only if it is of one
-    # decay: it explains its record and no onset lies inside it (else a transient, on it).
-    clean_decay = decaying & ~straddles & (trend.r2 >= RINGDOWN_MIN_R2)
+    # free decay: it explains its record, started with a rise, and no onset lies inside it.
+    clean_decay = decaying & ~straddles & (trend.r2 >= RINGDOWN_MIN_R2) & rose
+    # What is no free decay must be an oscillation in its newest cycles: the motion's pulses in
+    # the band's low end, or noise, are not.
+    for k in np.flatnonzero(fitted & ~((good_ringdown | clean_decay) & ~growing)):
+        if not crosses_regularly(band_x[k, length - lengths[k]:], fs, trend.frequency[k]):
+            fitted[k] = growing[k] = False
+    good_ringdown &= fitted
+    clean_decay &= fitted
+    trend = _masked(trend, fitted)
     estimate = np.where(~fitted, 0, np.where(growing, 3, np.where(
         good_ringdown | clean_decay, 1, 3))).astype(np.int8)
     use_ringdown = good_ringdown & ~growing
@@ -240,109 +261,175 @@ def _oscillations(x, dt, settings, scale, candidates, model_frequency, command):
     frequency, f_half = pick('frequency'), pick('frequency_half')
     ratio, z_half = pick('damping_ratio'), pick('damping_half')
     record = np.where(use_ringdown, spans, recent)
-    # Sustained: the mode over the whole window (running data), by SSI-COV.
-    steady = fitted & ~growing & ~decaying & ~use_ringdown
+    # Sustained: the mode over the band's running window (running data), by SSI-COV.
+    steady = fitted & ~growing & ~decaying & ~use_ringdown & ~straddles
     sustained = np.flatnonzero(steady)
     if sustained.size:
-        f_ssi, z_ssi, f_ssi_half, z_ssi_half = ssi_cov_interval(x[sustained], fs,
-                                                                candidates[sustained])
+        f_ssi, z_ssi, f_ssi_half, z_ssi_half = _ssi(band_x[sustained], lengths[sustained], fs,
+                                                    candidates[sustained])
         ok = _near(f_ssi, candidates[sustained]) & np.isfinite(f_ssi_half)
         chosen = sustained[ok]
         frequency[chosen], f_half[chosen] = f_ssi[ok], f_ssi_half[ok]
         ratio[chosen], z_half[chosen] = z_ssi[ok], z_ssi_half[ok]
-        record[chosen], estimate[chosen] = length, 2
-    cause = np.zeros(rows, dtype=np.int8)
-    # The cause from the recent cycles (a ringdown: from its onset): what carries the
-    # oscillation now (a sweep passing the mode carries it while it passes).
-    judged = np.where(use_ringdown, spans, recent)
-    for k in np.flatnonzero(fitted):
-        coherence = None
-        if command is not None and np.all(np.isfinite(command[k])):
-            coherence = coherence_at(x[k, length - judged[k]:], command[k, length - judged[k]:],
-                                     fs, frequency[k])
-        cause[k] = CAUSES.index(cause_of(frequency[k], coherence, model_frequency[k]))
-    above_warn = steady & (tip_low >= settings.amplitude_warn)
+        record[chosen], estimate[chosen] = lengths[chosen], 2
+    # The cause is judged on the record the estimate rests on, and on three coherence blocks
+    # at least (a 5-cycle record holds fewer), within the window.
+    blocks = np.ceil(3 * BLOCK_CYCLES * fs / np.where(fitted, frequency, np.inf)).astype(int)
+    judged = np.minimum(np.maximum(np.where(use_ringdown, spans, recent), blocks), lengths)
+    cause = _causes(x, fs, fitted, frequency, ratio, judged, tip_end, tip_per_unit,
+                    model_frequency, command, response)
+    # Above amplitude_warn with 90 % confidence: the fit's lowest envelope, less its interval.
+    above_warn = steady & (tip_low - trend.amplitude_half * tip_per_unit
+                           >= settings.amplitude_warn)
     level = np.where(growing & fitted, ERROR, np.where(above_warn, WARN, OK))
-    amplitude_half = trend.amplitude_half * scale
-    return Estimates(
+    amplitude_half = trend.amplitude_half * tip_per_unit
+    out = Estimates(
         level=level.astype(np.int8), frequency=frequency, frequency_low=frequency - f_half,
         frequency_high=frequency + f_half, damping_ratio=ratio, damping_low=ratio - z_half,
         damping_high=ratio + z_half, amplitude=tip_end, amplitude_low=tip_end - amplitude_half,
         amplitude_high=tip_end + amplitude_half, cycles=record * dt * frequency, cause=cause,
         estimate=estimate, note=np.where(fitted, 0, NOTES.index('no fit')).astype(np.int8),
-        duration=np.full(rows, length * dt), rate_too_low=np.zeros(rows, dtype=bool),
-        above_warn=above_warn)
+        duration=lengths * dt, rate_too_low=np.zeros(rows, dtype=bool),
+        above_warn=above_warn, observed_low=np.full(rows, np.inf),
+        above_band=np.full(rows, np.nan))
+    return _consistent(out)
 
 
-def empty_estimates(rows, note, duration=np.nan):
-    """Return R estimates without an oscillation: level OK (STALE for 'collecting')."""
-    nan = np.full(rows, np.nan)
-    level = STALE if note in ('collecting', 'stale') else OK
-    return Estimates(np.full(rows, level, dtype=np.int8), *(nan.copy() for _ in range(10)),
-                     np.zeros(rows, dtype=np.int8), np.zeros(rows, dtype=np.int8),
-                     np.full(rows, NOTES.index(note), dtype=np.int8), np.full(rows, duration),
-                     np.zeros(rows, dtype=bool), np.zeros(rows, dtype=bool))
+def _ssi(x, lengths, fs, candidates):
+    """SSI-COV with intervals on each row's valid samples (rows grouped by length)."""
+    out = [np.full(x.shape[0], np.nan) for _ in range(4)]
+    for length in np.unique(lengths):
+        group = np.flatnonzero(lengths == length)
+        for field, value in zip(out, ssi_cov_interval(x[group, x.shape[1] - length:], fs,
+                                                      candidates[group])):
+            field[group] = value
+    return out
 
 
-def _put(out, rows, part):
-    for field, value in zip(out, part):
-        field[rows] = value
+def _causes(x, fs, fitted, frequency, ratio, judged, tip_end, tip_per_unit, model_frequency,
+            command, response):
+    """Return the cause of each row: coherence with the command, and its amplitude."""
+    rows, length = x.shape
+    cause = np.zeros(rows, dtype=np.int8)
+    bound = None
+    if response is not None:
+        bound = response(frequency, ratio)
+    for k in np.flatnonzero(fitted):
+        coherence = plausible = None
+        start = length - judged[k]
+        if command is not None and np.all(np.isfinite(command[k, start:])):
+            coherence, signal_amplitude, command_amplitude = command_component(
+                x[k, start:], command[k, start:], fs, frequency[k])
+            if bound is not None and np.isfinite(bound[k]):
+                tip = signal_amplitude * tip_per_unit[k]
+                plausible = bool(tip <= RESPONSE_MARGIN * bound[k] * command_amplitude)
+        cause[k] = CAUSES.index(cause_of(frequency[k], coherence, plausible, model_frequency[k]))
+    return cause
 
 
-def estimate_windows(windows, lengths, dt, settings, scale, model_frequency=None, command=None):
+def _consistent(out):
+    """Leave out what the data cannot support, and a negative damping of no growth."""
+    for value, low, high in ((out.frequency, out.frequency_low, out.frequency_high),
+                             (out.damping_ratio, out.damping_low, out.damping_high),
+                             (out.amplitude, out.amplitude_low, out.amplitude_high)):
+        vague = ~(high - low <= np.abs(value))
+        for field in (value, low, high):
+            field[vague] = np.nan
+    growth = (out.level == ERROR) | (out.estimate == ESTIMATES.index('transient'))
+    negative = (out.damping_ratio < 0) & ~growth
+    for field in (out.damping_ratio, out.damping_low, out.damping_high):
+        field[negative] = np.nan
+    return out
+
+
+def estimate_band(x, level, lengths, dt, band, settings, scale, limits, power=0, gains=None,
+                  model_frequency=None, command=None, response=None, above_limit=None):
     """
-    Estimate the dominant oscillation of R signal windows.
+    Estimate the dominant oscillation in one band of R signal windows.
 
     Parameters
     ----------
-    windows : ndarray, shape (R, N)
-        Uniform samples, oldest first, of a deflection angle beta [rad] (or of any signal
-        proportional to it); each row valid on its last ``lengths`` samples.
+    x : ndarray, shape (R, N)
+        Uniform samples, oldest first, of the band's signal, high-passed (beta's shape, or
+        ``power`` integrals of it); each row valid on its last ``lengths`` samples.
+    level : ndarray, shape (R, N)
+        The same before the high-pass (what the fits read).
     lengths : ndarray, shape (R,)
         Valid samples per row.
     dt : float
         Sample spacing [s].
+    band : crb_stability.vibration.bands.Band
+        Its ``low``, ``high`` [Hz] and ``detect_s``, the spectral window [s], are read.
     settings : crb_stability.vibration.settings.VibrationSettings
-        The band, ``amplitude_warn`` and ``min_cycles``.
+        ``amplitude_warn``, ``min_cycles``.
     scale : ndarray, shape (R,)
-        Tip displacement per unit of signal [m] (the link length L for beta).
+        Tip displacement per unit of beta's shape [m] (the link length L for beta).
+    limits : (float, float)
+        The whole band [Hz]: no estimate lies outside it (one on its edge, within its own
+        90 % interval of it).
+    power : int
+        0: the signal is beta's shape; 1, 2: its first or second integral (a velocity, a
+        position whose acceleration is beta's shape): the fits read ``level`` differentiated
+        as often (central differences, their gain at the frequency divided out).
+    gains : (callable, callable), optional
+        ``gain(frequency)`` of the filters from the input to ``x`` and to ``level`` (1
+        without).
     model_frequency : ndarray, shape (R,), optional
-        The model's flexible mode [Hz] (NaN: none): its band must be observable too, and a
-        mechanical oscillation is near it.
+        The model's flexible mode [Hz] (NaN: none).
     command : ndarray, shape (R, N), optional
-        The command on the same grid; a row with a NaN has none.
+        The command on the same samples; a row with a NaN has none.
+    response : callable, optional
+        ``response(frequency (R,), damping_ratio (R,))``: the largest tip amplitude [m] a
+        unit of command at that frequency can produce (NaN: no bound known).
+    above_limit : float, optional
+        Also look for a line above the band, up to this [Hz] (:attr:`Estimates.above_band`).
 
     Returns
     -------
     Estimates
 
     """
-    rows, samples = windows.shape
+    rows, samples = x.shape
     fs = 1.0 / dt
-    model = (np.full(rows, np.nan) if model_frequency is None
-             else np.asarray(model_frequency, dtype=float))
+    lengths = np.asarray(lengths)
+    unit = (lambda f: np.ones_like(np.asarray(f, dtype=float)))
+    gain, level_gain = gains if gains is not None else (unit, unit)
+    model = np.full(rows, np.nan) if model_frequency is None else np.asarray(model_frequency)
     out = empty_estimates(rows, 'no oscillation')
-    f_high = min(settings.max_frequency, fs / MIN_SAMPLES_PER_CYCLE)
-    for length in np.unique(lengths):
-        group = np.flatnonzero(lengths == length)
-        duration = length * dt
-        f_low = settings.min_frequency
-        # Until the window holds 3 cycles of the lowest frequency, the band is not observed.
-        if duration * f_low < MIN_WINDOW_CYCLES or f_low >= f_high:
-            _put(out, group, empty_estimates(group.size, 'collecting', duration))
-            continue
-        x = windows[group, samples - length:]
-        peaks, _ = dominant_peaks(x, fs, f_low, f_high)
-        out.duration[group] = duration
-        found = np.flatnonzero(np.isfinite(peaks))
-        if found.size:
-            rows_found = group[found]
-            _put(out, rows_found, _oscillations(
-                x[found], dt, settings, np.asarray(scale)[rows_found], peaks[found],
-                model[rows_found], None if command is None else
-                command[rows_found, samples - length:]))
-    wanted = np.fmax(settings.max_frequency, model)
-    out.rate_too_low[:] = fs < MIN_SAMPLES_PER_CYCLE * wanted
-    slow = out.rate_too_low & (out.level != ERROR) & (out.level != STALE)
-    out.level[slow] = WARN
+    out.duration[:] = lengths * dt
+    with np.errstate(all='ignore'):
+        candidates, observed_low, above = candidates_of(x, lengths, fs, band, gain, above_limit)
+        out.observed_low[:], out.above_band[:] = observed_low, above
+        chosen = np.flatnonzero(np.isfinite(candidates))
+        if chosen.size:
+            fit_x, fit_lengths = level[chosen], lengths[chosen]
+            for _ in range(power):
+                # Central differences only (a one-sided one at the newest sample has another
+                # gain and phase: it biased the damping ratio by +15 % at 12 Hz, zeta 0.02);
+                # one at a row's first valid sample reads the zeros before it.
+                fit_x = (fit_x[:, 2:] - fit_x[:, :-2]) / (2.0 * dt)
+                fit_lengths = np.maximum(fit_lengths - 2, 0)
+
+            def tip_gain(frequency):
+                omega_dt = 2 * np.pi * frequency * dt
+                return level_gain(frequency) * (np.sin(omega_dt) / omega_dt) ** power
+
+            def band_per_fit(frequency):
+                # A central difference multiplies a sine's amplitude by sin(omega dt) / dt.
+                return gain(frequency) / level_gain(frequency) / (
+                    np.sin(2 * np.pi * frequency * dt) / dt) ** power
+
+            context = (np.asarray(scale)[chosen], (tip_gain, band_per_fit), model[chosen],
+                       None if command is None else command[chosen],
+                       None if response is None else _rows(response, chosen),
+                       ONSET_SKIP_CYCLES * power)
+            part = _oscillations(x[chosen], fit_x, fit_lengths, dt, settings, limits,
+                                 candidates[chosen], context)
+            put(out, chosen, part._replace(observed_low=observed_low[chosen],
+                                           above_band=above[chosen]))
     return out
+
+
+def _rows(response, rows):
+    """Return ``response`` restricted to ``rows`` of the batch it was made for."""
+    return lambda frequency, ratio: response(frequency, ratio, rows)

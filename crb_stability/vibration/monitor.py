@@ -2,11 +2,14 @@
 Vibration monitoring of a stream: the joints' signal and command in, estimates out, in order.
 
 :class:`VibrationMonitor` takes the samples the stability monitor uses (the deflection angle
-beta, or, with the ``model`` source, the link velocity or position) and the commands, keeps
-them on a uniform grid (:mod:`.grid`), and makes an estimate of every joint
-(:mod:`.estimate`) each time the joint states' stamps pass a multiple of 1 / ``rate_hz``: right
-after that joint state. Estimates depend on the samples alone, in order, so the live node and
-the analyser of a recording make the same estimates after the same joint states.
+beta, or, with the ``model`` source, the link velocity or position), keeps them on a uniform
+grid and its band pyramid (:mod:`.grid`, :mod:`.pyramid`), and makes an estimate of every
+joint each time the joint states' stamps pass a multiple of 1 / ``rate_hz``: right after that
+joint state. Each octave of the band is estimated on its own signal and window
+(:func:`~.estimate.estimate_band`), and each joint's dominant oscillation is the most severe of
+its bands' (ERROR, WARN, OK), the largest at the tip among equals. Estimates depend on the
+samples alone, in order, so the live node and the analyser of a recording make the same
+estimates after the same joint states.
 """
 
 from typing import NamedTuple
@@ -14,19 +17,20 @@ from typing import NamedTuple
 import numpy as np
 
 from .assessments import VibrationAssessments
-from .estimate import empty_estimates, estimate_windows, Estimates
+from .estimate import empty_estimates, estimate_band, Estimates, NOTES, put
 from .grid import UniformSignal
 from .history import TimedRows
-from .settings import MIN_SAMPLES_PER_CYCLE
+from .settings import BRIDGE_FRACTION, MIN_SAMPLES_PER_CYCLE
 from .statuses import message_of
 from ..params import NEVER, seconds_to_ns
+from ..serde import ERROR, STALE, WARN
 
 #: Samples kept back at most before they go onto the grid (between two estimates), and command
 #: blocks before they are merged.
 PENDING_SAMPLES, PENDING_BLOCKS = 256, 64
-#: History kept beyond the window [s] (the grid trims amortised).
+#: Commands kept beyond the longest band window [s].
 KEEP_MARGIN_S = 2.0
-#: Signals the monitor may be given, and how often each is differentiated to beta's shape.
+#: Signals the monitor may be given, and how many integrals of beta's shape each is.
 KINDS = {'deflection': 0, 'velocity': 1, 'position': 2}
 
 
@@ -38,36 +42,40 @@ class VibrationMonitor:
     ----------
     settings : crb_stability.vibration.settings.VibrationSettings
     scale : ndarray, shape (n,)
-        Tip displacement per unit of the signal [m]: the link length L for beta; for the
+        Tip displacement per unit of beta's shape [m]: the link length L for beta; for the
         ``model`` source, L I_arm / S, which turns a link acceleration into beta's tip
         displacement (eq. 10).
     kind : {'deflection', 'velocity', 'position'}
-        The signal given: beta itself, or the link velocity or position, differentiated once
-        or twice on the grid to the link acceleration.
+        Beta, or the link velocity or position, whose derivative (the link acceleration) has
+        beta's shape: detected as given (no noise made to rise with frequency), fitted on
+        central differences (their gain divided out).
     stale_ns : int
         ``stale_timeout`` [ns]: a joint without a valid sample this long before an estimate
         is STALE.
     model_frequency : ndarray, shape (n,), optional
         The model's flexible mode per joint [Hz].
+    response : callable, optional
+        ``response(frequency, damping_ratio, joints)`` (R,): the largest tip amplitude [m] a
+        unit of command can produce (NaN: unknown; without it a coherent command: ``unknown``).
 
     """
 
     def __init__(self, settings, scale, kind='deflection', stale_ns=10 ** 9,
-                 model_frequency=None):
+                 model_frequency=None, response=None):
         self.settings = settings
         self.scale = np.asarray(scale, dtype=float)
         self.kind = kind
-        self._derivatives = KINDS[kind]
+        self._power = KINDS[kind]
         self.n = n = self.scale.size
         self._stale_ns = int(stale_ns)
         self._stale_s = self._stale_ns * 1e-9
         self.model_frequency = model_frequency
-        self._window_ns = seconds_to_ns(settings.window)
-        keep = self._window_ns + seconds_to_ns(KEEP_MARGIN_S)
-        self._signal = UniformSignal(n, settings.max_frequency, keep)
+        self.response = response
+        bridge = min(BRIDGE_FRACTION / (2 * settings.min_frequency), self._stale_s)
+        self._signal = UniformSignal(n, settings, seconds_to_ns(bridge))
         self._pending = []                 # blocks not on the grid yet (no tick in them)
         self._pending_samples = 0
-        self._keep_ns = keep
+        self._keep_ns = seconds_to_ns(settings.window + KEEP_MARGIN_S)
         self._period_ns = max(1, seconds_to_ns(1.0 / settings.rate_hz))
         self._last_tick = None
         self._commands = TimedRows(n)
@@ -75,12 +83,20 @@ class VibrationMonitor:
         self._made = []                    # VibrationAssessments not taken yet
         #: the newest estimate of every joint (VibrationAssessments, K = 1; None: none yet)
         self.latest = None
+        #: per joint, the strongest line seen above the band so far [Hz] (NaN: none)
+        self.above_band = np.full(n, np.nan)
 
     @property
     def signal(self):
         """Return the joints' signal on the grid (UniformSignal), all samples given on it."""
         self._flush()
         return self._signal
+
+    @property
+    def top(self):
+        """Return the band's top [Hz] in force (None before the input rate is known)."""
+        plan = self.signal.plan
+        return None if plan is None else plan.top
 
     def _flush(self):
         """Put the pending blocks onto the grid (cut anywhere, the grid is the same)."""
@@ -89,10 +105,11 @@ class VibrationMonitor:
             parts = [np.concatenate(field) for field in zip(*pending)]
             self._signal.append(*parts)
 
-    def reconfigure(self, scale, model_frequency):
-        """Swap what needs no new history (payload, the model's mode)."""
+    def reconfigure(self, scale, model_frequency, response=None):
+        """Swap what needs no new history (payload, the model's mode, the response)."""
         self.scale = np.asarray(scale, dtype=float)
         self.model_frequency = model_frequency
+        self.response = response
 
     def keep_signal(self):
         """From now on keep every grid point for :meth:`drain_signal` (the analyser's)."""
@@ -101,11 +118,11 @@ class VibrationMonitor:
 
     def drain_signal(self):
         """
-        Return the grid points made since the last call, as tip displacement [m].
+        Return the level-0 points made since the last call, as tip displacement [m].
 
         ``(times (m,) [ns], displacement (m, n))``: beta L, or for the ``model`` source the
-        link acceleration turned into beta's tip displacement (each block differentiated on
-        its own: a sample at a block's edge is less exact).
+        link acceleration (each block differentiated on its own: a sample at a block's edge is
+        less exact; for the figure) turned into beta's tip displacement.
         """
         tap = self.signal.tap or []
         self.signal.tap = [] if self.signal.tap is not None else None
@@ -113,25 +130,40 @@ class VibrationMonitor:
             return np.zeros(0, dtype=np.int64), np.zeros((0, self.n))
         times = np.concatenate([t for t, _ in tap])
         values = np.concatenate([v for _, v in tap])
-        if self._derivatives and values.shape[0] > 1:
+        if self._power and values.shape[0] > 1:
             dt = self.signal.dt_ns * 1e-9
-            for _ in range(self._derivatives):
+            for _ in range(self._power):
                 values = np.gradient(values, dt, axis=0)
         return times, values * self.scale
+
+    def _wanted(self):
+        """Return the highest frequency the rate must show [Hz]: a band set, a model's mode."""
+        wanted = self.settings.max_frequency
+        if self.model_frequency is not None and np.isfinite(self.model_frequency).any():
+            wanted = max(wanted, float(np.nanmax(self.model_frequency)))
+        return wanted
 
     def rate_note(self):
         """Return what is wrong with the joint-state rate for the band, in words, or None."""
         rate = self.signal.input_rate_hz
         if rate is None:
             return None
-        wanted = self.settings.max_frequency
-        if self.model_frequency is not None and np.isfinite(self.model_frequency).any():
-            wanted = max(wanted, float(np.nanmax(self.model_frequency)))
+        wanted = self._wanted()
         if rate >= MIN_SAMPLES_PER_CYCLE * wanted:
             return None
         return (f'joint-state rate {rate:.3g} Hz too low for vibration up to {wanted:.3g} Hz '
                 f'(needs {MIN_SAMPLES_PER_CYCLE * wanted:.3g} Hz: {MIN_SAMPLES_PER_CYCLE} '
                 'samples per cycle; lower vibration.max_frequency or raise the rate)')
+
+    def above_note(self, joint_names):
+        """Return where a line above the band was seen, in words, or None."""
+        seen = np.flatnonzero(np.isfinite(self.above_band))
+        if not seen.size or self.top is None:
+            return None
+        j = int(seen[np.argmax(self.above_band[seen])])
+        return (f'a spectral line at {self.above_band[j]:.3g} Hz above the vibration band (up '
+                f'to {self.top:.3g} Hz) on {joint_names[j]}: vibration.max_frequency '
+                f'{1.25 * self.above_band[j]:.3g} would see it')
 
     def add_commands(self, stamps_ns, values):
         """Keep commands (k,) stamps [ns] and (k, n) values, NaN where a joint is absent."""
@@ -192,10 +224,8 @@ class VibrationMonitor:
             self._signal.append(stamps_ns[begin:row + 1], signal[begin:row + 1],
                                 restart[begin:row + 1])
             begin = row + 1
-            snapshot = self._snapshot(int(stamps_ns[row]))
-            if snapshot is not None:
-                snapshots.append(snapshot + (int(stamps_ns[row] if ready_ns is None
-                                                 else ready_ns[row]),))
+            snapshots.append(self._snapshot(int(stamps_ns[row]), int(
+                stamps_ns[row] if ready_ns is None else ready_ns[row])))
         if begin < k:
             self._signal.append(stamps_ns[begin:], signal[begin:], restart[begin:])
         if snapshots:
@@ -206,70 +236,87 @@ class VibrationMonitor:
         made, self._made = self._made, []
         return VibrationAssessments.concat(made, self.n)
 
-    def _snapshot(self, stamp_ns):
-        """Return what an estimate after the joint state of ``stamp_ns`` reads, or None."""
+    def _snapshot(self, stamp_ns, now_ns):
+        """Return what an estimate after the joint state of ``stamp_ns`` reads."""
         signal = self._signal
-        if signal.dt_ns is None:
-            return None                        # the rate is not known yet: nothing to read
-        times, values, starts = signal.window(self._window_ns)
-        dt = signal.dt_ns * 1e-9
-        for _ in range(self._derivatives):
-            values = np.gradient(values, dt, axis=0) if values.shape[0] > 1 else \
-                np.zeros_like(values)
-        if self._derivatives:
-            # Differences across a joint's restart are not its motion: skip two samples.
-            starts = np.minimum(starts + 2 * self._derivatives, times.size)
         newest = signal.newest_valid_ns
         age = np.where(newest == NEVER, np.inf, (stamp_ns - newest) * 1e-9)
-        return stamp_ns, dt, values, times.size - starts, age, self._command_on(times)
+        bands = []
+        if signal.pyramid is not None:
+            for k, band in enumerate(signal.plan.bands):
+                times, values, level, starts = signal.pyramid.window(
+                    k, seconds_to_ns(band.run_s))
+                bands.append((values, level, times.size - starts, self._command_on(times)))
+        return _Snapshot(stamp_ns, now_ns, signal.plan, bands, age)
 
     def _estimate(self, snapshots):
-        """Estimate every joint at every snapshot: one batch of K n windows."""
-        n = self.n
-        size = max(s[2].shape[0] for s in snapshots)
-        rows = len(snapshots) * n
-        windows = np.zeros((rows, size))
-        lengths = np.zeros(rows, dtype=np.intp)
-        command = None if snapshots[0][5] is None else np.full((rows, size), np.nan)
-        ages = np.zeros(rows)
-        dts = {s[1] for s in snapshots}
-        parts = []
-        for dt in sorted(dts):
-            chosen = [i for i, s in enumerate(snapshots) if s[1] == dt]
-            index = np.concatenate([np.arange(i * n, (i + 1) * n) for i in chosen])
-            for i in chosen:
-                _, _, values, valid, age, joint_command, _ = snapshots[i]
-                rows_i = slice(i * n, (i + 1) * n)
-                windows[rows_i, size - values.shape[0]:] = values.T
-                lengths[rows_i] = valid
-                ages[rows_i] = age
-                if command is not None:
-                    command[rows_i, size - values.shape[0]:] = joint_command.T
-            model = None if self.model_frequency is None else np.tile(self.model_frequency,
-                                                                      len(chosen))
-            # One sample spacing (the usual case): the windows as they are, not a copy.
-            every = len(chosen) == len(snapshots)
-            estimates = estimate_windows(
-                windows if every else windows[index], lengths[index], dt, self.settings,
-                np.tile(self.scale, len(chosen)), model,
-                command if command is None or every else command[index])
-            parts.append((index, estimates))
-        out = empty_estimates(rows, 'no oscillation')
-        for index, estimates in parts:
-            for field, value in zip(out, estimates):
-                field[index] = value
+        """Estimate every joint at every snapshot: each band one batch of K n windows."""
+        n, count = self.n, len(snapshots)
+        rows = count * n
+        out = empty_estimates(rows, 'collecting')
+        plans = {id(s.plan): s.plan for s in snapshots if s.plan is not None}
+        for plan in plans.values():
+            mine = [i for i, s in enumerate(snapshots) if s.plan is plan]
+            index = np.concatenate([np.arange(i * n, (i + 1) * n) for i in mine])
+            for k in range(len(plan.bands)):
+                part = self._estimate_band(plan, k, [snapshots[i].bands[k] for i in mine],
+                                           len(mine))
+                _merge(out, index, part)
+        ages = np.concatenate([s.age for s in snapshots])
         stale = ages > self._stale_s
-        for field, value in zip(out, empty_estimates(int(stale.sum()), 'stale')):
-            field[stale] = value
-        rate = self.signal.rate_hz
+        put(out, np.flatnonzero(stale), empty_estimates(int(stale.sum()), 'stale'))
+        self._rate_check(out, snapshots)
+        above = out.above_band.reshape(count, n)
+        for i in range(count):
+            seen = np.isfinite(above[i])
+            self.above_band[seen] = np.fmax(self.above_band[seen], above[i][seen])
         model = (np.full(n, np.nan) if self.model_frequency is None
                  else np.asarray(self.model_frequency))
-        messages = [message_of(_row(out, ages, r), self.settings, rate, model[r % n])
-                    for r in range(rows)]
-        assessments = VibrationAssessments.of(out, ages, messages, [s[0] for s in snapshots],
-                                              [s[6] for s in snapshots])
+        input_rate = self.signal.input_rate_hz
+        messages = [message_of(_row(out, ages, r), self.settings, input_rate, model[r % n],
+                               snapshots[r // n].plan) for r in range(rows)]
+        assessments = VibrationAssessments.of(out, ages, messages, [s.stamp for s in snapshots],
+                                              [s.now for s in snapshots])
         self.latest = VibrationAssessments(*(field[-1:] for field in assessments))
         return assessments
+
+    def _estimate_band(self, plan, k, windows, count):
+        """Estimate band ``k`` of ``count`` snapshots' windows (signal, level, valid, command)."""
+        n = self.n
+        band = plan.bands[k]
+        size = max(values.shape[0] for values, _, _, _ in windows)
+        x = np.zeros((count * n, size))
+        level_x = np.zeros((count * n, size))
+        lengths = np.zeros(count * n, dtype=np.intp)
+        command = None if windows[0][3] is None else np.full((count * n, size), np.nan)
+        for i, (values, level, valid, joint_command) in enumerate(windows):
+            rows = slice(i * n, (i + 1) * n)
+            x[rows, size - values.shape[0]:] = values.T
+            level_x[rows, size - values.shape[0]:] = level.T
+            lengths[rows] = valid
+            if command is not None:
+                command[rows, size - values.shape[0]:] = joint_command.T
+        joints = np.tile(np.arange(n), count)
+        model = None if self.model_frequency is None else np.asarray(self.model_frequency)[
+            joints]
+        response = None if self.response is None else (
+            lambda frequency, ratio, rows: self.response(frequency, ratio, joints[rows]))
+        top_band = k == 0
+        return estimate_band(
+            x, level_x, lengths, 1.0 / band.rate, band, self.settings, self.scale[joints],
+            (self.settings.min_frequency, plan.top), self._power,
+            (lambda f: plan.gain(k, f), lambda f: plan.gain(k, f, highpass=False)),
+            model, command, response,
+            above_limit=min(2.0 * plan.top, 0.4 * band.rate) if top_band else None)
+
+    def _rate_check(self, out, snapshots):
+        """Flag a rate too low for the band asked for (or the model's mode): WARN."""
+        rate = self.signal.input_rate_hz
+        if rate is None:
+            return
+        out.rate_too_low[:] = rate < MIN_SAMPLES_PER_CYCLE * self._wanted()
+        slow = out.rate_too_low & (out.level != ERROR) & (out.level != STALE)
+        out.level[slow] = WARN
 
     def _command_on(self, times):
         """Return the commands at the grid ``times`` (N, n), NaN for a joint without; or None."""
@@ -286,6 +333,44 @@ class VibrationMonitor:
             if have.sum() >= 2 and times[-1] - stamps[have][-1] <= self._stale_ns:
                 out[:, j] = np.interp(times, stamps[have], values[have, j])
         return out
+
+
+class _Snapshot(NamedTuple):
+    stamp: int
+    now: int
+    plan: object
+    bands: list
+    age: np.ndarray
+
+
+def _merge(out, index, part):
+    """
+    Take a band's estimates ``part`` of rows ``index`` where they are the dominant so far.
+
+    A row's dominant oscillation is its most severe (ERROR, WARN, then OK), then the largest
+    at the tip. A band that could observe the row (any) lifts it out of 'collecting'.
+    """
+    current = Estimates(*(field[index] for field in out))
+    observable = np.isfinite(part.observed_low)
+    has = np.isfinite(part.frequency)
+    # Severity: ERROR > WARN > OK (their codes' order; STALE never comes from a band).
+    new_key = np.where(has, part.level.astype(int) + 1, 0)
+    old = np.isfinite(current.frequency)
+    old_key = np.where(old, current.level.astype(int) + 1, 0)
+    amplitude = np.where(np.isfinite(part.amplitude), part.amplitude, 0.0)
+    old_amplitude = np.where(np.isfinite(current.amplitude), current.amplitude, 0.0)
+    better = has & ((new_key > old_key) | ((new_key == old_key) & (amplitude > old_amplitude)))
+    collecting = current.note == NOTES.index('collecting')
+    take = better | (observable & collecting & ~old)
+    observed = np.fmin(current.observed_low, part.observed_low)
+    above = np.where(np.isfinite(part.above_band), part.above_band, current.above_band)
+    duration = np.fmax(current.duration, part.duration)
+    no_fit = (part.note == NOTES.index('no fit')) & ~old & ~better
+    put(out, index[take], Estimates(*(field[take] for field in part)))
+    out.observed_low[index] = observed
+    out.above_band[index] = above
+    out.duration[index] = duration
+    out.note[index[no_fit]] = NOTES.index('no fit')
 
 
 def _row(estimates, ages, r):

@@ -1,7 +1,9 @@
 """
 Time-domain fits of one damped oscillation: a ringdown, a growth, or a sustained oscillation.
 
-x(t) = exp(-sigma t) (a cos(omega t) + b sin(omega t)) + c, fitted to short records by
+x(t) = exp(-sigma t) (a cos(omega t) + b sin(omega t)) + c(t), c a polynomial of the record's
+time of degree 0 (a constant) or more (the arm's motion under the oscillation, a smooth trend
+over a few cycles), fitted to short records by
 weighted nonlinear least squares (Gauss-Newton with step halving), all records of a batch at
 once, from a starting pole: the spectral peak (sigma 0), an earlier fit, or the matrix pencil's
 pole (Hua and Sarkar: the Hankel matrix of the record, its signal subspace and the shift between
@@ -64,22 +66,26 @@ def _quantile(dof):
     return value
 
 
-def _model(t, p):
-    """Return the model (B, N) and its Jacobian (B, N, 5) at parameters p (B, 5)."""
-    sigma, omega, a, b, c = (p[:, i, None] for i in range(5))
+def _model(t, powers, p):
+    """
+    Return the model (B, N) and its Jacobian (B, N, P) at parameters p (B, P).
+
+    ``powers`` (B, N, P - 4): the trend's basis, the record's scaled time to 0, 1, ...
+    """
+    sigma, omega, a, b = (p[:, i, None] for i in range(4))
     envelope = np.exp(np.clip(-sigma * t, -MAX_DECAY, MAX_DECAY))
     cos, sin = np.cos(omega * t), np.sin(omega * t)
     oscillation = envelope * (a * cos + b * sin)
-    jacobian = np.empty(t.shape + (5,))
+    jacobian = np.empty(t.shape + (p.shape[1],))
     jacobian[..., 0] = -t * oscillation
     jacobian[..., 1] = t * envelope * (b * cos - a * sin)
     jacobian[..., 2] = envelope * cos
     jacobian[..., 3] = envelope * sin
-    jacobian[..., 4] = 1.0
-    return oscillation + c, jacobian
+    jacobian[..., 4:] = powers
+    return oscillation + np.einsum('bnk,bk->bn', powers, p[:, 4:]), jacobian
 
 
-def fit_damped_sines(x, weight, dt, sigma, omega):
+def fit_damped_sines(x, weight, dt, sigma, omega, residuals=False, trend=0):
     """
     Fit one damped oscillation to each record of a batch.
 
@@ -95,10 +101,16 @@ def fit_damped_sines(x, weight, dt, sigma, omega):
     sigma, omega : ndarray, shape (B,)
         The starting pole: decay rate [1/s] and angular frequency [rad/s].
 
+    residuals : bool
+        Also return the residuals (B, N), 0 where a record has no sample.
+    trend : int
+        Degree of the polynomial under the oscillation (0: a constant).
+
     Returns
     -------
     DampedSine
-        NaN where a fit does not converge to an oscillation (omega > 0, finite).
+        NaN where a fit does not converge to an oscillation (omega > 0, finite); with
+        ``residuals``, ``(DampedSine, residuals)``.
 
     """
     rows, samples = x.shape
@@ -107,16 +119,22 @@ def fit_damped_sines(x, weight, dt, sigma, omega):
     # Each record's own time, 0 at its first sample (its start).
     t = (np.arange(samples)[None, :] - first[:, None]) * dt * weight
     x = x * weight
+    # The trend in the record's time scaled to [-1, 1] (a well-conditioned basis).
+    span = np.maximum(t.max(axis=1, keepdims=True), dt)
+    scaled = (2.0 * t / span - 1.0) * weight
+    powers = scaled[..., None] ** np.arange(trend + 1) * weight[..., None]
     envelope = np.exp(-sigma[:, None] * t)
-    basis = np.stack([envelope * np.cos(omega[:, None] * t),
-                      envelope * np.sin(omega[:, None] * t), np.ones_like(t)], axis=2)
+    basis = np.concatenate([np.stack([envelope * np.cos(omega[:, None] * t),
+                                      envelope * np.sin(omega[:, None] * t)], axis=2), powers],
+                           axis=2)
     basis *= weight[:, :, None]
-    normal = np.einsum('bni,bnj->bij', basis, basis) + 1e-300 * np.eye(3)
+    size = basis.shape[2]
+    normal = np.einsum('bni,bnj->bij', basis, basis) + 1e-300 * np.eye(size)
     linear = np.linalg.solve(normal, np.einsum('bni,bn->bi', basis, x)[..., None])[..., 0]
     p = np.concatenate([sigma[:, None], omega[:, None], linear], axis=1)
 
     def evaluate(params):
-        value, jacobian = _model(t, params)
+        value, jacobian = _model(t, powers, params)
         jacobian *= weight[:, :, None]
         residual = (x - value) * weight
         return residual, jacobian, np.einsum('bn,bn->b', residual, residual)
@@ -128,7 +146,7 @@ def fit_damped_sines(x, weight, dt, sigma, omega):
             break
         transposed = jacobian.transpose(0, 2, 1)
         normal = transposed @ jacobian
-        normal[~active] = np.eye(5)
+        normal[~active] = np.eye(size + 2)
         gradient = (transposed @ residual[..., None])[..., 0]
         gradient[~active] = 0.0
         try:
@@ -144,7 +162,7 @@ def fit_damped_sines(x, weight, dt, sigma, omega):
                 break
             step[worse] *= 0.5
             trial[worse] = p[worse] + step[worse]
-            value, jacobian_worse = _model(t[worse], trial[worse])
+            value, jacobian_worse = _model(t[worse], powers[worse], trial[worse])
             jacobian_worse *= weight[worse, :, None]
             trial_residual[worse] = (x[worse] - value) * weight[worse]
             trial_jacobian[worse] = jacobian_worse
@@ -159,16 +177,18 @@ def fit_damped_sines(x, weight, dt, sigma, omega):
         moved = np.abs(step[:, 0]) + np.abs(step[:, 1])
         active &= (better & (moved > TOLERANCE * np.abs(p[:, 1]))
                    & (gain > TOLERANCE * TOLERANCE * cost))
-    return _statistics(x, weight, t, p, jacobian, cost, counts)
+    fit = _statistics(x, weight, t, p, jacobian, cost, counts, powers)
+    return (fit, residual) if residuals else fit
 
 
-def _statistics(x, weight, t, p, jacobian, cost, counts):
+def _statistics(x, weight, t, p, jacobian, cost, counts, powers):
     """Return the DampedSine of converged parameters, with their intervals."""
-    sigma, omega, a, b, _ = p.T
-    dof = np.maximum(counts - 5, 1)
+    sigma, omega, a, b = p.T[:4]
+    size = p.shape[1]
+    dof = np.maximum(counts - size, 1)
     normal = jacobian.transpose(0, 2, 1) @ jacobian
     good = np.isfinite(p).all(axis=1) & (omega > 0) & (counts >= 8)
-    normal[~good] = np.eye(5)
+    normal[~good] = np.eye(size)
     try:
         covariance = (cost / dof)[:, None, None] * np.linalg.inv(normal)
     except np.linalg.LinAlgError:
@@ -182,21 +202,28 @@ def _statistics(x, weight, t, p, jacobian, cost, counts):
     safe = np.where(natural > 0, natural, 1.0)
     safe_magnitude = np.where(magnitude > 0, magnitude, 1.0)
     zeros = np.zeros_like(sigma)
+    trend = [zeros] * (size - 4)
     # Gradients for the delta method: f = |lambda| / 2 pi, zeta = sigma / |lambda|,
     # the envelope at the end sqrt(a^2 + b^2) exp(-sigma T).
-    grad_f = np.stack([sigma, omega, zeros, zeros, zeros], 1) / (safe * 2 * np.pi)[:, None]
-    grad_z = np.stack([omega ** 2, -sigma * omega, zeros, zeros, zeros], 1) / \
+    grad_f = np.stack([sigma, omega, zeros, zeros, *trend], 1) / (safe * 2 * np.pi)[:, None]
+    grad_z = np.stack([omega ** 2, -sigma * omega, zeros, zeros, *trend], 1) / \
         (safe ** 3)[:, None]
     grad_a = np.stack([-duration * end, zeros, a * decay / safe_magnitude,
-                       b * decay / safe_magnitude, zeros], 1)
+                       b * decay / safe_magnitude, *trend], 1)
     quantile = np.array([_quantile(int(d)) for d in dof])
 
     def half(gradient):
         variance = np.einsum('bi,bij,bj->b', gradient, covariance, gradient)
         return quantile * np.sqrt(np.maximum(variance, 0.0))
 
-    mean = (x * weight).sum(axis=1) / np.maximum(counts, 1)
-    spread = np.einsum('bn,bn->b', (x - mean[:, None]) * weight, (x - mean[:, None]) * weight)
+    # The share of the record's variance about its trend alone (the polynomial fitted by
+    # itself) that the oscillation explains: a motion the trend follows explains nothing.
+    basis = powers * weight[..., None]
+    coefficients = np.linalg.solve(np.einsum('bni,bnj->bij', basis, basis)
+                                   + 1e-300 * np.eye(basis.shape[2]),
+                                   np.einsum('bni,bn->bi', basis, x)[..., None])[..., 0]
+    detrended = (x - np.einsum('bni,bi->bn', basis, coefficients)) * weight
+    spread = np.einsum('bn,bn->b', detrended, detrended)
     r2 = np.where(spread > 0, 1.0 - cost / np.where(spread > 0, spread, 1.0), 0.0)
     fields = (natural / (2 * np.pi), sigma / safe, magnitude, end, half(grad_f), half(grad_z),
               half(grad_a), r2, duration)

@@ -1,16 +1,30 @@
 """
-The spectral stage: Welch spectra of the window and the dominant peak of each signal.
+The spectral stage: a band's spectrum and its oscillation candidate, against the local floor.
 
-A peak is an oscillation candidate when it stands
-:data:`~crb_stability.vibration.settings.PEAK_PROMINENCE_DB` above the median of the band (the
-noise floor); its frequency is refined by a parabola through the log spectrum at the peak bin
-and its neighbours. The subspace and ringdown fits refine it further.
+A band's window gives a Welch spectrum (three half-overlapping Hann segments; a single Hann
+periodogram while the window is still filling). The spectrum is whitened by the band's own
+filters (so their roll-off is not taken for a quieter floor) and each bin compared with the
+**local noise floor**: the running median of the spectrum over :data:`~.settings.FLOOR_BINS`
+bins either side. A broad bump (the arm's motion, coloured noise, a differentiated signal's
+rising floor) is floor; a line stands above it. A candidate is a local maximum that pure noise
+would exceed with probability :data:`~.settings.PEAK_FALSE_ALARM` (the chi-squared quantile of
+the spectrum's degrees of freedom over its median); its frequency is refined by a parabola
+through the log spectrum and must lie in the band. A maximum at the band's edge counts, as
+long as it is a maximum (a line just outside has its skirt there, not a maximum). Of the
+candidates, the strongest is the band's.
 """
+
+import functools
 
 import numpy as np
 import scipy.signal
+import scipy.special
 
-from .settings import PEAK_PROMINENCE_DB
+from .settings import FLOOR_BINS, PEAK_FALSE_ALARM
+
+#: Degrees of freedom of a bin of three half-overlapping Hann segments (Welch's formula, the
+#: overlap's correlation 0.167) and of one periodogram.
+WELCH_DOF, PERIODOGRAM_DOF = 2 * 9 / (3 + 4 * 0.167 ** 2), 2.0
 
 
 def welch(x, fs, segment):
@@ -31,60 +45,159 @@ def welch(x, fs, segment):
     return np.fft.rfftfreq(segment, 1.0 / fs), power
 
 
-def _hann(size, cache={}):
-    taper = cache.get(size)
-    if taper is None:
-        taper = cache[size] = scipy.signal.get_window('hann', size)
-        if len(cache) > 16:
-            cache.clear()
-    return taper
+def periodogram(x, fs):
+    """Return one Hann periodogram of rows ``x`` (n, N), zero-padded to 2N: (F,), (n, F)."""
+    samples = x.shape[1]
+    frames = (x - x.mean(axis=1, keepdims=True)) * _hann(samples)
+    return (np.fft.rfftfreq(2 * samples, 1.0 / fs),
+            np.abs(np.fft.rfft(frames, 2 * samples, axis=1)) ** 2)
 
 
-def dominant_peaks(x, fs, f_low, f_high):
+@functools.lru_cache(maxsize=16)
+def _hann(size):
+    return scipy.signal.get_window('hann', size)
+
+
+@functools.lru_cache(maxsize=8)
+def threshold(dof, probability=PEAK_FALSE_ALARM):
+    """Return the ratio to the median floor that noise exceeds with ``probability`` (chi2)."""
+    half = dof / 2.0
+    return float(scipy.special.gammainccinv(half, probability)
+                 / scipy.special.gammainccinv(half, 0.5))
+
+
+def local_floor(power, half_width=FLOOR_BINS):
+    """Return the running median of each row of ``power`` (n, F) over 2 half_width + 1 bins."""
+    padded = np.pad(power, ((0, 0), (half_width, half_width)), mode='reflect')
+    return np.median(np.lib.stride_tricks.sliding_window_view(padded, 2 * half_width + 1,
+                                                              axis=1), axis=2)
+
+
+class Peaks:
+    """A band's candidates, per row (n,): frequency [Hz] and prominence [dB], NaN: none."""
+
+    def __init__(self, frequency, prominence_db, above):
+        self.frequency, self.prominence_db = frequency, prominence_db
+        #: the strongest line seen above the band [Hz] (NaN: none)
+        self.above = above
+
+
+def dominant_peaks(x, fs, f_low, f_high, whitening=None, search_low=None, single=False,
+                   above_limit=None, recent=0):
     """
-    Find the strongest spectral peak of each signal inside a band.
+    Find the strongest spectral line of each signal inside a band.
 
     Parameters
     ----------
     x : ndarray, shape (n, N)
-        Uniformly sampled signals (any offset: each segment's mean is removed).
+        Uniformly sampled signals (each segment's mean is removed).
     fs : float
         Sample rate [Hz].
     f_low, f_high : float
         The band [Hz].
+    whitening : callable, optional
+        ``gain(frequencies (F,))``: the filters' gain the signal went through (its square
+        divides the spectrum before the floor is taken).
+    search_low : float, optional
+        Look no lower than this [Hz] (a window still filling: 3 of its cycles).
+    single : bool
+        One periodogram of the whole window instead of Welch's three segments.
+    above_limit : float, optional
+        Also look above the band, up to this [Hz], for :attr:`Peaks.above`.
+    recent : int
+        With Welch's segments, where they find no line, also the periodograms of the
+        window's last half, quarter, ... (``recent`` of them, each 3 cycles of ``f_high`` at
+        least), against the same floor scaled to their length: a ringdown a few cycles old is
+        a small part of the window, and the Hann taper weighs its newest samples least.
 
     Returns
     -------
-    frequency : ndarray, shape (n,)
-        The peak's frequency [Hz], NaN where no peak stands out.
-    prominence_db : ndarray, shape (n,)
-        The peak over the band's median [dB] (NaN for a constant signal).
+    Peaks
 
     """
     n, samples = x.shape
     nan = np.full(n, np.nan)
-    # Three half-window Hann segments: resolution 2 / T, a noise floor that is stable enough
-    # for a 10 dB threshold (chi-squared with about 6 degrees of freedom per bin).
-    segment = samples // 2
-    if segment < 8:
-        return nan, nan.copy()
-    freqs, power = welch(x, fs, segment)
-    band = np.flatnonzero((freqs >= f_low) & (freqs <= f_high))
-    if band.size < 3:
-        return nan, nan.copy()
-    inside = power[:, band]
-    floor = np.median(inside, axis=1)
-    k = np.argmax(inside, axis=1)
-    peak = inside[np.arange(n), k]
-    with np.errstate(divide='ignore', invalid='ignore'):
-        prominence = 10.0 * np.log10(peak / floor)
-    found = np.isfinite(prominence) & (prominence >= PEAK_PROMINENCE_DB)
-    found &= (k > 0) & (k < band.size - 1)             # a maximum, not the band's edge
-    index = band[np.clip(k, 1, band.size - 2)]
-    rows = np.arange(n)
-    with np.errstate(divide='ignore', invalid='ignore'):
-        a, b, c = (np.log(power[rows, index + d]) for d in (-1, 0, 1))
-        shift = np.where(found, 0.5 * (a - c) / (a - 2.0 * b + c), 0.0)
+    if samples < 16:
+        return Peaks(nan, nan.copy(), nan.copy())
+    segment = samples if single else samples // 2
+    freqs, power = periodogram(x, fs) if single else welch(x, fs, segment)
+    dof = PERIODOGRAM_DOF if single else WELCH_DOF
     step = freqs[1] - freqs[0]
-    frequency = np.where(found, freqs[index] + np.clip(shift, -0.5, 0.5) * step, np.nan)
-    return frequency, np.where(np.isfinite(prominence), prominence, np.nan)
+    lowest = f_low if search_low is None else max(f_low, search_low)
+    top = f_high if above_limit is None else max(f_high, above_limit)
+    # The spectrum around the band (its floor needs bins either side), never DC.
+    # The floor's width in the spectrum's own resolution: the periodogram's bins are half as
+    # wide (zero-padded to 2N), and a narrower median sat on a short window's main lobe (a
+    # 6 Hz ringdown in a 2 s window stood 7.5 times above such a floor, 20 needed).
+    width = FLOOR_BINS * (2 if single else 1)
+    first = max(1, int(np.floor(0.25 * lowest / step)))
+    last = min(freqs.size - 1, int(np.ceil(2.0 * top / step)) + 1)
+    if last - first < 2 * width + 3:
+        first = max(1, min(first, last - 2 * width - 3))
+    if last - first < 5:
+        return Peaks(nan, nan.copy(), nan.copy())
+    band = slice(first, last + 1)
+    band_freqs = freqs[band]
+    gain2 = 1.0 if whitening is None else np.maximum(whitening(band_freqs), 1e-2) ** 2
+    white = power[:, band] / gain2
+    floor = local_floor(white, width)
+    frequency, prominence, above = _lines(white, floor, band_freqs, step, threshold(dof),
+                                          lowest, f_high, top)
+    if single or not recent:
+        return Peaks(frequency, prominence, above)
+    # The recent spans, on the Welch grid (zero-padded to a segment), against its floor: a
+    # Hann periodogram of L samples holds L / segment times a segment's noise power.
+    spans = [segment >> j for j in range(recent) if (segment >> j) * f_high >= 3 * fs]
+    missing = np.flatnonzero(~np.isfinite(frequency))
+    if not spans or not missing.size:
+        return Peaks(frequency, prominence, above)
+    stacked, floors = [], []
+    for size in spans:
+        frames = x[missing, samples - size:]
+        frames = (frames - frames.mean(axis=1, keepdims=True)) * _hann(size)
+        stacked.append((np.abs(np.fft.rfft(frames, segment, axis=1)) ** 2)[:, band] / gain2)
+        floors.append(floor[missing] * (size / segment))
+    ratio_threshold = threshold(PERIODOGRAM_DOF) * _median_ratio(PERIODOGRAM_DOF) / \
+        _median_ratio(dof)
+    f_span, p_span, _ = _lines(np.concatenate(stacked), np.concatenate(floors), band_freqs,
+                               step, ratio_threshold, lowest, f_high, f_high)
+    f_span, p_span = (v.reshape(len(spans), missing.size) for v in (f_span, p_span))
+    best = np.argmax(np.where(np.isfinite(p_span), p_span, -np.inf), axis=0)
+    columns = np.arange(missing.size)
+    frequency[missing] = f_span[best, columns]
+    prominence[missing] = p_span[best, columns]
+    return Peaks(frequency, prominence, above)
+
+
+@functools.lru_cache(maxsize=8)
+def _median_ratio(dof):
+    """Return the median of chi2(dof) / dof: a floor's value over the mean noise power."""
+    return float(2.0 * scipy.special.gammainccinv(dof / 2.0, 0.5) / dof)
+
+
+def _lines(white, floor, freqs, step, limit, lowest, f_high, top):
+    """Return per row the strongest line in [lowest, f_high] and one in (f_high, top]."""
+    with np.errstate(divide='ignore', invalid='ignore'):
+        ratio = white / floor
+    inner = np.zeros_like(ratio, dtype=bool)
+    inner[:, 1:-1] = (white[:, 1:-1] >= white[:, :-2]) & (white[:, 1:-1] > white[:, 2:])
+    candidate = inner & (ratio >= limit) & np.isfinite(ratio)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        log = np.log(white)
+        a, b, c = log[:, :-2], log[:, 1:-1], log[:, 2:]
+        shift = np.zeros_like(white)
+        shift[:, 1:-1] = np.clip(0.5 * (a - c) / (a - 2.0 * b + c), -0.5, 0.5)
+    refined = freqs[None, :] + np.where(np.isfinite(shift), shift, 0.0) * step
+    inside = candidate & (refined >= lowest) & (refined <= f_high)
+    above = candidate & (refined > f_high) & (refined <= top)
+    frequency, prominence = _strongest(inside, white, refined, ratio)
+    return frequency, prominence, _strongest(above, white, refined, ratio)[0]
+
+
+def _strongest(mask, power, refined, ratio):
+    """Return, per row, the frequency and prominence [dB] of the strongest masked bin."""
+    rows = np.arange(mask.shape[0])
+    k = np.argmax(np.where(mask, power, -np.inf), axis=1)
+    found = mask[rows, k]
+    return (np.where(found, refined[rows, k], np.nan),
+            np.where(found, 10.0 * np.log10(np.where(found, ratio[rows, k], 1.0)), np.nan))

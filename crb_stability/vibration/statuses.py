@@ -20,12 +20,49 @@ from .settings import MIN_SAMPLES_PER_CYCLE, MIN_WINDOW_CYCLES
 from ..serde import encode_diagnostic_array, encode_float64_multi_array, ERROR, STALE
 
 
-def message_of(row, settings, rate_hz, model_frequency=None):
+def _number(value, form):
+    """Return ``value`` formatted, or a dash where the data did not support one (NaN)."""
+    return format(value, form) if math.isfinite(value) else '–'
+
+
+def _waiting(row, settings, plan):
+    """Return what a joint's estimate still waits for, in words."""
+    if plan is None or not plan.bands:
+        return 'collecting: the joint-state rate is not known yet'
+    top = plan.top
+    return (f'collecting: the window holds {row.duration:.2f} s, {MIN_WINDOW_CYCLES} cycles '
+            f'of {top:.3g} Hz need {MIN_WINDOW_CYCLES / top:.3g} s')
+
+
+def _oscillation(row, settings, cause):
+    f, tip = row.frequency, 1e3 * row.amplitude
+    ratio = _number(row.damping_ratio, '.3g')
+    if row.level == ERROR:
+        return (f'growing oscillation at {f:.3g} Hz: damping ratio {ratio}, tip amplitude '
+                f'{_number(tip, ".3g")} mm ({cause})')
+    if ESTIMATES[int(row.estimate)] == 'ringdown':
+        return (f'decaying oscillation at {f:.3g} Hz: damping ratio {ratio} over '
+                f'{row.cycles:.1f} cycles ({cause})')
+    if row.above_warn:
+        return (f'sustained oscillation at {f:.3g} Hz: tip amplitude {_number(tip, ".3g")} mm '
+                f'above vibration.amplitude_warn {1e3 * settings.amplitude_warn:g} mm for '
+                f'{settings.min_cycles:g} cycles ({cause})')
+    if not row.amplitude >= settings.amplitude_warn:
+        return (f'oscillation at {f:.3g} Hz, tip amplitude {_number(tip, ".3g")} mm below '
+                f'vibration.amplitude_warn ({cause})')
+    # A starting, changing or decaying one: a transient, no WARN.
+    return (f'transient oscillation at {f:.3g} Hz: tip amplitude {tip:.3g} mm, damping ratio '
+            f'{ratio} ({cause})')
+
+
+def message_of(row, settings, input_rate_hz, model_frequency=None, plan=None):
     """
     Return the status message of one joint's estimate.
 
     ``row`` is a mapping (or namedtuple) of the estimate's fields (Estimates, with ``age``),
-    ``rate_hz`` the grid's sample rate [Hz], ``model_frequency`` the model's mode [Hz].
+    ``input_rate_hz`` the joint states' rate [Hz], ``model_frequency`` the model's mode [Hz],
+    ``plan`` the :class:`~crb_stability.vibration.bands.BandPlan` in force (None: the rate is
+    not known yet).
     """
     note = NOTES[int(row.note)]
     cause = CAUSES[int(row.cause)]
@@ -33,35 +70,25 @@ def message_of(row, settings, rate_hz, model_frequency=None):
         text = ('no valid data yet' if math.isinf(row.age)
                 else f'no valid data for {row.age:.2f} s')
     elif note == 'collecting':
-        needed = MIN_WINDOW_CYCLES / settings.min_frequency
-        text = (f'collecting: the window holds {row.duration:.2f} s, {MIN_WINDOW_CYCLES} cycles '
-                f'of {settings.min_frequency:g} Hz need {needed:g} s')
-    elif note == 'no oscillation':
-        text = 'no oscillation'
-    elif note == 'no fit':
-        text = 'a spectral peak that no damped oscillation fits'
+        text = _waiting(row, settings, plan)
     else:
-        f, ratio, tip = row.frequency, row.damping_ratio, 1e3 * row.amplitude
-        if row.level == ERROR:
-            text = (f'growing oscillation at {f:.3g} Hz: damping ratio {ratio:.3g}, tip '
-                    f'amplitude {tip:.3g} mm ({cause})')
-        elif ESTIMATES[int(row.estimate)] == 'ringdown':
-            text = (f'decaying oscillation at {f:.3g} Hz: damping ratio {ratio:.3g} over '
-                    f'{row.cycles:.1f} cycles ({cause})')
-        elif row.above_warn:
-            text = (f'sustained oscillation at {f:.3g} Hz: tip amplitude {tip:.3g} mm above '
-                    f'vibration.amplitude_warn {1e3 * settings.amplitude_warn:g} mm for '
-                    f'{settings.min_cycles:g} cycles ({cause})')
-        elif row.amplitude < settings.amplitude_warn:
-            text = (f'oscillation at {f:.3g} Hz, tip amplitude {tip:.3g} mm below '
-                    f'vibration.amplitude_warn ({cause})')
-        else:                  # a starting, changing or decaying one: a transient, no WARN
-            text = (f'transient oscillation at {f:.3g} Hz: tip amplitude {tip:.3g} mm, damping '
-                    f'ratio {ratio:.3g} ({cause})')
+        low = settings.min_frequency
+        waiting = math.isfinite(row.observed_low) and row.observed_low > low * (1 + 1e-9)
+        wait = (f'{MIN_WINDOW_CYCLES} cycles of {low:g} Hz need {MIN_WINDOW_CYCLES / low:g} s'
+                if waiting else '')
+        if note in ('no oscillation', 'no fit'):
+            text = ('no oscillation' if note == 'no oscillation'
+                    else 'a spectral peak that no damped oscillation fits')
+            if waiting:
+                text += f' above {row.observed_low:.3g} Hz so far ({wait})'
+        else:
+            text = _oscillation(row, settings, cause)
+            if waiting:          # what lies lower cannot show yet: said, as without one
+                text += f'; nothing below {row.observed_low:.3g} Hz seen yet ({wait})'
     if row.rate_too_low and note != 'stale':
         wanted = settings.max_frequency if model_frequency is None or \
             not np.isfinite(model_frequency) else max(settings.max_frequency, model_frequency)
-        text = (f'joint-state rate too low: {rate_hz:.3g} Hz gives fewer than '
+        text = (f'joint-state rate too low: {input_rate_hz:.3g} Hz gives fewer than '
                 f'{MIN_SAMPLES_PER_CYCLE} samples per cycle of {wanted:.3g} Hz (needs '
                 f'{MIN_SAMPLES_PER_CYCLE * wanted:.3g} Hz); {text}')
     return text
@@ -97,6 +124,8 @@ def vibration_statuses(assessments, k, joint_names, hardware_id, prefix='', suff
                     ('amplitude', (a.amplitude[k, j], a.amplitude_low[k, j],
                                    a.amplitude_high[k, j])),
                     ('cycles', (cycles, cycles * low / f, cycles * high / f))):
+                if not math.isfinite(triple[0]):
+                    continue                # the data do not support a value: none is given
                 values += [(key, repr(float(triple[0]))), (f'{key}_low', repr(float(triple[1]))),
                            (f'{key}_high', repr(float(triple[2])))]
         if model is not None:

@@ -31,11 +31,18 @@ SECOND_MODE = 0.05
 
 
 def _autocorrelation(x, max_lag):
-    """Return the biased autocorrelation (rows of x, lags 0 .. max_lag) via the FFT."""
+    """
+    Return the unbiased autocorrelation (rows of x, lags 0 .. max_lag) via the FFT.
+
+    Each lag k divided by the N - k products it sums: the biased estimate (divided by N)
+    tapers the correlations by (1 - k / N), which SSI-COV reads as extra damping, about
+    1 / (2 pi f T) (2 Hz, zeta 0.01, over 10 s: 0.0207 instead of 0.01).
+    """
     samples = x.shape[-1]
     size = 1 << int(np.ceil(np.log2(2 * samples)))
     spectrum = np.fft.rfft(x - x.mean(axis=-1, keepdims=True), size)
-    return np.fft.irfft(spectrum * spectrum.conj(), size)[..., :max_lag + 1] / samples
+    return (np.fft.irfft(spectrum * spectrum.conj(), size)[..., :max_lag + 1]
+            / (samples - np.arange(max_lag + 1)))
 
 
 def ssi_cov(x, fs, candidate):

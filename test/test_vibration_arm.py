@@ -1,0 +1,260 @@
+"""
+The vibration monitor on streams shaped like a real arm's, with known truth (bench.arm_streams).
+
+Moving point to point with the inertial deflection of each move as large as the ringdowns,
+struck at the end of a move or mid-move, noisy, jittered, with dropouts, short; excited stable
+modes; lines at and beyond the band's edges. Every expected value is the stream's own truth.
+"""
+
+from bench.arm_streams import Mode, point_to_point, stamps, struck_while_moving
+from crb_stability.serde import ERROR, OK, WARN
+from crb_stability.vibration import (CAUSES, ESTIMATES, resonant_gain, VibrationMonitor,
+                                     VibrationSettings)
+import numpy as np
+import pytest
+
+RINGDOWN = ESTIMATES.index('ringdown')
+
+
+def feed(monitor, ns, x, step=20, command=None):
+    for a in range(0, ns.size, step):
+        b = min(a + step, ns.size)
+        if command is not None:
+            monitor.add_commands(ns[a:b], command[a:b])
+        monitor.add(ns[a:b], x[a:b], np.zeros(b - a, dtype=bool))
+    return monitor.take()
+
+
+def moving_ringdowns(seed, rate, source, zeta, f=12.0):
+    """Return the monitor's estimates, each joint's onsets [s] and the first stamp [ns]."""
+    arm = struck_while_moving(np.random.default_rng(seed), rate, source, Mode(f, zeta))
+    monitor = VibrationMonitor(VibrationSettings(rate_hz=10.0), arm.scale, arm.kind)
+    return (feed(monitor, arm.stamps_ns, arm.signal, max(1, int(rate / 50))), arm.onsets,
+            arm.stamps_ns[0])
+
+
+def first_ticks(estimates, onsets, first_ns, f):
+    """Return (estimate, frequency, damping ratio) of the first tick 5 cycles after each onset."""
+    times = (estimates.stamp_ns - first_ns) * 1e-9
+    rows = []
+    for j, starts in enumerate(onsets):
+        for onset in starts:
+            k = int(np.searchsorted(times, onset + 5 / f - 1e-9))
+            if k < times.size:
+                rows.append((estimates.estimate[k, j], estimates.frequency[k, j],
+                             estimates.damping_ratio[k, j]))
+    return rows
+
+
+def assert_consistent(estimates):
+    """Assert a row's values agree with its level: no negative damping without growth."""
+    growth = (estimates.level == ERROR) | (estimates.estimate == ESTIMATES.index('transient'))
+    assert not np.any((estimates.damping_ratio < 0) & ~growth)
+    for value, low, high in (('frequency', 'frequency_low', 'frequency_high'),
+                             ('damping_ratio', 'damping_low', 'damping_high')):
+        v, lo, hi = (getattr(estimates, name) for name in (value, low, high))
+        shown = np.isfinite(v)
+        assert np.all(hi[shown] - lo[shown] <= np.abs(v[shown]))
+
+
+@pytest.mark.parametrize('rate, source, zeta, share', [
+    (1000.0, 'torque', 0.03, 0.9), (1000.0, 'torque', 0.1, 0.75),
+    (1000.0, 'model', 0.02, 0.9), (250.0, 'model', 0.03, 0.9)])
+def test_every_ringdown_of_a_moving_arm_is_estimated_five_cycles_after_its_onset(
+        rate, source, zeta, share):
+    # Before: not one ringdown got an estimate while it rang on a moving arm; the motion
+    # filled the one spectrum of the window.
+    estimates, onsets, first_ns = moving_ringdowns(0, rate, source, zeta)
+    rows = first_ticks(estimates, onsets, first_ns, 12.0)
+    assert len(rows) >= 25
+    good = [kind == RINGDOWN and abs(f / 12.0 - 1) <= 0.01 and abs(z / zeta - 1) <= 0.10
+            for kind, f, z in rows]
+    assert np.mean(good) >= share
+    assert not np.any((estimates.level == WARN) | (estimates.level == ERROR))
+    assert_consistent(estimates)
+
+
+@pytest.mark.parametrize('rate, source', [(1000.0, 'torque'), (250.0, 'torque'),
+                                          (250.0, 'model')])
+def test_a_growing_oscillation_during_motion_is_error_within_five_cycles(rate, source):
+    f, zeta, noise = 8.0, -0.02, 1e-4
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        ns, t = stamps(rng, 30.0, rate)
+        q, alpha, _ = point_to_point(rng, t)
+        onset, w = 20.0, 2 * np.pi * f
+        age = np.maximum(t - onset, 0.0)
+        # From 5 times the noise's RMS envelope (sqrt 2 sigma), growing at 2 % of omega.
+        growth = np.where(t >= onset, 5 * noise * np.exp(-zeta * w * age) * np.sin(w * age), 0)
+        if source == 'model':
+            x, kind, scale = q + growth + rng.normal(0, 1e-6, t.size), 'position', 1 / w ** 2
+        else:
+            x = (-1e-3 / np.abs(alpha).max() * alpha + growth
+                 + rng.normal(0, noise / np.sqrt(2), t.size))
+            kind, scale = 'deflection', 1.0
+        out = feed(VibrationMonitor(VibrationSettings(rate_hz=10.0), np.array([scale]), kind),
+                   ns, x[:, None])
+        times = (out.stamp_ns - ns[0]) * 1e-9
+        alarms = (out.level[:, 0] == ERROR) | (out.level[:, 0] == WARN)
+        assert not alarms[times < onset].any()
+        first = times[(out.level[:, 0] == ERROR) & (times >= onset)][0]
+        assert (first - onset) * f <= 5.0 + f / 10.0          # 5 cycles, and one tick
+        assert_consistent(out)
+
+
+def test_an_arm_that_only_moves_raises_no_alarm():
+    rng = np.random.default_rng(3)
+    ns, t = stamps(rng, 120.0, 1000.0)
+    x = []
+    for _ in range(3):
+        _, alpha, _ = point_to_point(rng, t)
+        x.append(-1e-3 / np.abs(alpha).max() * alpha + rng.normal(0, 7e-5, t.size))
+    out = feed(VibrationMonitor(VibrationSettings(rate_hz=10.0), np.ones(3)), ns,
+               np.array(x).T)
+    assert set(out.level.ravel().tolist()) == {OK}
+    # The moves' rhythm (2-4 s moves, 0.5-1.5 s rests) reaches the band's bottom octave now
+    # and then as a regular crossing; measured 3 of 3 597 rows, all at 0.49-0.5 Hz.
+    shown = np.isfinite(out.frequency)
+    assert shown.mean() < 0.005 and np.all(out.frequency[shown] < 0.6)
+
+
+def test_a_randomly_excited_stable_mode_is_never_an_error_nor_a_warn_below_amplitude_warn():
+    # Before: 3.2-4.5 % of estimates read ERROR "growing oscillation" on such a mode.
+    for seed, (f, zeta, rms) in enumerate([(5.0, 0.01, 0.5), (10.0, 0.02, 0.3),
+                                           (2.0, 0.005, 0.3), (20.0, 0.05, 0.5)]):
+        rng = np.random.default_rng(seed)
+        ns, t = stamps(rng, 120.0, 500.0)
+        y = Mode(f, zeta).random(rng, t, rms * 1e-3)
+        out = feed(VibrationMonitor(VibrationSettings(rate_hz=10.0, max_frequency=25.0),
+                                    np.ones(1)), ns, (y + rng.normal(0, 1e-5, t.size))[:, None])
+        assert not (out.level == ERROR).any()
+        # A WARN only where the tip was above amplitude_warn in the recent cycles.
+        index = np.minimum(np.searchsorted(ns, out.stamp_ns), t.size - 1)
+        span = int(5 / f * 500)
+        peak = np.array([np.abs(y[max(0, i - span):i + 1]).max() for i in index])
+        assert not np.any((out.level[:, 0] == WARN) & (peak < 1e-3))
+        assert np.isfinite(out.frequency[:, 0]).mean() > 0.5
+        assert_consistent(out)
+
+
+@pytest.mark.parametrize('f', [0.52, 5.0, 19.9, 20.0])
+def test_a_sustained_oscillation_anywhere_in_the_band_is_estimated(f):
+    # Before: 3 mm at 0.50-0.65 Hz or 19.9-20.0 Hz read OK "no oscillation".
+    rng = np.random.default_rng(1)
+    ns, t = stamps(rng, 40.0, 500.0)
+    x = 0.003 * np.sin(2 * np.pi * f * t) + rng.normal(0, 1e-5, t.size)
+    out = feed(VibrationMonitor(VibrationSettings(rate_hz=2.0, max_frequency=20.0), np.ones(1)),
+               ns, x[:, None])
+    late = (out.stamp_ns - ns[0]) * 1e-9 > 30.0
+    close = np.abs(out.frequency[late, 0] / f - 1) <= 0.02
+    assert close.mean() >= (0.6 if f == 20.0 else 1.0)       # on the edge: either side of it
+    assert set(out.level[late, 0][close].tolist()) == {WARN}
+
+
+def test_content_below_the_band_neither_hides_an_oscillation_nor_counts_as_one():
+    rng = np.random.default_rng(2)
+    ns, t = stamps(rng, 40.0, 500.0)
+    slow = 0.01 * np.sin(2 * np.pi * 0.3 * t)
+    inside = 0.0015 * np.sin(2 * np.pi * 10.0 * t)
+    noise = rng.normal(0, 1e-5, (t.size, 2))
+    out = feed(VibrationMonitor(VibrationSettings(rate_hz=2.0, max_frequency=20.0), np.ones(2)),
+               ns, np.stack([slow + inside, slow], axis=1) + noise)
+    late = (out.stamp_ns - ns[0]) * 1e-9 > 30.0
+    np.testing.assert_allclose(out.frequency[late, 0], 10.0, rtol=0.001)
+    assert set(out.level[late, 0].tolist()) == {WARN}
+    assert not np.isfinite(out.frequency[late, 1]).any()
+
+
+def test_a_wandering_sustained_oscillation_stays_warn():
+    # Before: a 3 mm oscillation wandering +-2 % read OK "decaying" in 37 % of updates.
+    for wander in (0.0, 0.02, 0.05):
+        rng = np.random.default_rng(3)
+        ns, t = stamps(rng, 60.0, 500.0)
+        x = Mode(6.0, 0.0).sine(t, 0.003, wander=wander) + rng.normal(0, 1e-5, t.size)
+        out = feed(VibrationMonitor(VibrationSettings(rate_hz=5.0, max_frequency=20.0),
+                                    np.ones(1)), ns, x[:, None])
+        late = (out.stamp_ns - ns[0]) * 1e-9 > 35.0
+        assert np.mean(out.level[late, 0] == WARN) >= 0.95
+
+
+def test_four_dropped_messages_in_four_thousand_are_bridged_not_a_restart():
+    # Before: the monitor was STALE 100 % of the time and never reached WARN (14 restarts).
+    firsts = []
+    for drop in (0, 4):
+        rng = np.random.default_rng(4)
+        ns, t = stamps(rng, 40.0, 1000.0, drop_every=4000, drop=drop)
+        x = 0.003 * np.sin(2 * np.pi * 8.0 * t) + rng.normal(0, 1e-5, t.size)
+        monitor = VibrationMonitor(VibrationSettings(rate_hz=2.0, max_frequency=20.0),
+                                   np.ones(1))
+        out = feed(monitor, ns, x[:, None])
+        assert monitor.signal.restarts == 0
+        assert monitor.signal.bridged == (9 if drop else 0)
+        warn = out.level[:, 0] == WARN
+        firsts.append(out.stamp_ns[warn][0] - ns[0])
+        assert warn[(out.stamp_ns - ns[0]) * 1e-9 > 2.0].all()
+    assert abs(firsts[1] - firsts[0]) < 10 ** 8
+
+
+@pytest.mark.parametrize('f', [30.0, 40.0, 100.0, 150.0])
+def test_a_line_above_the_band_gives_no_estimate_in_it(f):
+    # Before: 1 mm at 150 Hz in 1 kHz joint states read "decaying oscillation at 16.7 Hz".
+    rng = np.random.default_rng(5)
+    ns, t = stamps(rng, 30.0, 1000.0)
+    x = 0.001 * np.sin(2 * np.pi * f * t) + rng.normal(0, 1e-5, t.size)
+    monitor = VibrationMonitor(VibrationSettings(rate_hz=2.0, max_frequency=20.0), np.ones(1))
+    out = feed(monitor, ns, x[:, None])
+    assert not np.isfinite(out.frequency).any()
+    if f < 40.0:                    # below twice the top: seen, and said
+        assert monitor.above_band[0] == pytest.approx(f, rel=0.01)
+        assert monitor.above_note(('joint_1',)).startswith(
+            f'a spectral line at {f:.3g} Hz above the vibration band (up to 20 Hz) on joint_1')
+
+
+@pytest.mark.parametrize('kind', ['position', 'velocity', 'deflection'])
+def test_sensor_noise_alone_is_no_oscillation_for_any_source(kind):
+    # Before: with the model source, differentiated noise gave "oscillation at 19.3 Hz" in
+    # 64 % of estimates: its spectrum rises with frequency, and a median is no floor for it.
+    rng = np.random.default_rng(6)
+    ns, t = stamps(rng, 60.0, 1000.0)
+    monitor = VibrationMonitor(VibrationSettings(rate_hz=5.0), np.ones(3), kind)
+    out = feed(monitor, ns, rng.normal(0, 1e-5, (t.size, 3)))
+    assert monitor.top == pytest.approx(100.0)              # the automatic band at 1 kHz
+    assert np.isfinite(out.frequency).mean() <= 0.001
+    assert set(out.level.ravel().tolist()) <= {OK, 3}       # OK, or STALE while filling
+
+
+def test_a_short_recording_gets_estimates_from_its_first_seconds():
+    # Before: every joint was STALE for the first 5-6 s: a 2.7 s recording had no estimate.
+    rng = np.random.default_rng(7)
+    ns, t = stamps(rng, 2.7, 1000.0)
+    x = Mode(6.0, 0.02).impulse(t, 0.5, 0.002) + rng.normal(0, 1e-5, t.size)
+    out = feed(VibrationMonitor(VibrationSettings(), np.ones(1)), ns, x[:, None])
+    times = (out.stamp_ns - ns[0]) * 1e-9
+    ringdown = out.estimate[:, 0] == RINGDOWN
+    assert times[ringdown][0] <= 0.5 + 5 / 6.0 + 0.1         # 5 cycles after the onset, a tick
+    np.testing.assert_allclose(out.frequency[ringdown, 0], 6.0, rtol=0.01)
+    np.testing.assert_allclose(out.damping_ratio[ringdown, 0], 0.02, rtol=0.1)
+    waiting = [m for m in out.message[:, 0] if m.startswith('no oscillation')]
+    assert waiting and all(m.endswith('so far (3 cycles of 0.5 Hz need 6 s)') for m in waiting)
+    assert all(m.endswith('seen yet (3 cycles of 0.5 Hz need 6 s)')
+               for m in out.message[ringdown, 0])
+
+
+def test_a_coherent_command_is_the_cause_only_if_it_could_produce_the_amplitude():
+    # A trapezoid position command stored to 1e-6 rad whispers near a 70 Hz ripple 1 000
+    # times larger than it could produce: before, its coherence alone made it the cause.
+    rng = np.random.default_rng(0)
+    ns, t = stamps(rng, 20.0, 1000.0, jitter=0.0)
+    ripple = 2e-4 * np.sin(2 * np.pi * 70.0 * t)
+    whisper = np.round(np.clip(t / 5, 0, 1) * 0.5 + 2e-7 * np.sin(2 * np.pi * 70 * t + 0.3), 6)
+    real = 1e-3 * np.sin(2 * np.pi * 70.0 * t + 0.5)
+    settings = VibrationSettings(rate_hz=2.0, command_topic='commands',
+                                 command_field='position', amplitude_warn=1e-4)
+    x = (ripple + rng.normal(0, 1e-6, t.size))[:, None]
+    for command, expected in ((whisper, 'mechanical'), (real, 'command')):
+        monitor = VibrationMonitor(settings, np.ones(1), response=lambda f, ratio, joints:
+                                   resonant_gain(ratio) * 1.0)
+        out = feed(monitor, ns, x, 50, command[:, None])
+        shown = np.isfinite(out.frequency[:, 0])
+        causes = [CAUSES[c] for c in out.cause[shown, 0]]
+        assert shown.sum() >= 30 and causes.count(expected) >= 0.95 * len(causes)
