@@ -126,6 +126,20 @@ def test_a_line_above_the_band_is_seen_apart_and_never_taken_for_one_in_it():
     assert peaks.above[0] == pytest.approx(31.0, rel=0.01)
 
 
+def test_a_strong_line_beside_the_band_gives_no_line_in_it():
+    # A taper's sidelobes are local maxima above a median of their neighbours: a 3 mm line at
+    # 10 Hz, 50 dB above the noise, had given "lines" at 4.6 Hz (and 41 Hz) in the octaves
+    # beside its own.
+    rng = np.random.default_rng(3)
+    fs = 62.5
+    t = np.arange(int(5.12 * fs)) / fs
+    x = 3e-3 * np.sin(2 * np.pi * 10.0 * t) + 1e-6 * rng.normal(size=(4, t.size))
+    # Welch, and the recent spans (the last eighth: 40 samples, its main lobe 3 Hz wide).
+    assert np.isnan(dominant_peaks(x, fs, 3.125, 6.25, recent=3).frequency).all()
+    np.testing.assert_allclose(dominant_peaks(x, fs, 6.25, 12.5, recent=3).frequency, 10.0,
+                               rtol=0.01)
+
+
 def test_the_butterworth_gain_is_scipys():
     f = np.linspace(0.1, 240.0, 400)
     for cutoff, order, highpass in ((20.0, 6, False), (3.0, 4, True), (100.0, 4, False)):

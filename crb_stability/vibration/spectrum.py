@@ -17,6 +17,7 @@ candidates, the strongest is the band's.
 import functools
 
 import numpy as np
+import scipy.ndimage
 import scipy.signal
 import scipy.special
 
@@ -142,7 +143,7 @@ def dominant_peaks(x, fs, f_low, f_high, whitening=None, search_low=None, single
     white = power[:, band] / gain2
     floor = local_floor(white, width)
     frequency, prominence, above = _lines(white, floor, band_freqs, step, threshold(dof),
-                                          lowest, f_high, top)
+                                          lowest, f_high, top, width)
     if single or not recent:
         return Peaks(frequency, prominence, above)
     # The recent spans, on the Welch grid (zero-padded to a segment), against its floor: a
@@ -151,17 +152,18 @@ def dominant_peaks(x, fs, f_low, f_high, whitening=None, search_low=None, single
     missing = np.flatnonzero(~np.isfinite(frequency))
     if not spans or not missing.size:
         return Peaks(frequency, prominence, above)
-    stacked, floors = [], []
-    for size in spans:
-        frames = x[missing, samples - size:]
-        frames = (frames - frames.mean(axis=1, keepdims=True)) * _hann(size)
-        stacked.append((np.abs(np.fft.rfft(frames, segment, axis=1)) ** 2)[:, band] / gain2)
-        floors.append(floor[missing] * (size / segment))
     ratio_threshold = threshold(PERIODOGRAM_DOF) * _median_ratio(PERIODOGRAM_DOF) / \
         _median_ratio(dof)
-    f_span, p_span, _ = _lines(np.concatenate(stacked), np.concatenate(floors), band_freqs,
-                               step, ratio_threshold, lowest, f_high, f_high)
-    f_span, p_span = (v.reshape(len(spans), missing.size) for v in (f_span, p_span))
+    f_span, p_span = (np.empty((len(spans), missing.size)) for _ in range(2))
+    for i, size in enumerate(spans):
+        frames = x[missing, samples - size:]
+        frames = (frames - frames.mean(axis=1, keepdims=True)) * _hann(size)
+        white_span = (np.abs(np.fft.rfft(frames, segment, axis=1)) ** 2)[:, band] / gain2
+        # Zero-padded to a segment: the span's own bins are segment / size of these wide (a
+        # strong line's main lobe and sidelobes reach as far in them).
+        f_span[i], p_span[i], _ = _lines(white_span, floor[missing] * (size / segment),
+                                         band_freqs, step, ratio_threshold, lowest, f_high,
+                                         f_high, FLOOR_BINS * segment // size)
     best = np.argmax(np.where(np.isfinite(p_span), p_span, -np.inf), axis=0)
     columns = np.arange(missing.size)
     frequency[missing] = f_span[best, columns]
@@ -175,29 +177,42 @@ def _median_ratio(dof):
     return float(2.0 * scipy.special.gammainccinv(dof / 2.0, 0.5) / dof)
 
 
-def _lines(white, floor, freqs, step, limit, lowest, f_high, top):
-    """Return per row the strongest line in [lowest, f_high] and one in (f_high, top]."""
+def _lines(white, floor, freqs, step, limit, lowest, f_high, top, width=FLOOR_BINS):
+    """
+    Return per row the strongest line in [lowest, f_high] and one in (f_high, top].
+
+    A line is the highest bin within ``width`` bins either side: a strong line's taper
+    sidelobes are local maxima too, each above a median of its neighbours (a 3 mm line at
+    10 Hz gave "lines" at 4.6 and 41 Hz in the octaves beside it), but none is the highest of
+    its neighbourhood, which rises toward the line.
+    """
     with np.errstate(divide='ignore', invalid='ignore'):
         ratio = white / floor
+    highest = scipy.ndimage.maximum_filter1d(white, 2 * width + 1, axis=1, mode='constant',
+                                             cval=-np.inf)
     inner = np.zeros_like(ratio, dtype=bool)
-    inner[:, 1:-1] = (white[:, 1:-1] >= white[:, :-2]) & (white[:, 1:-1] > white[:, 2:])
-    candidate = inner & (ratio >= limit) & np.isfinite(ratio)
+    inner[:, 1:-1] = ((white[:, 1:-1] >= white[:, :-2]) & (white[:, 1:-1] > white[:, 2:])
+                      & (white[:, 1:-1] >= highest[:, 1:-1]))
+    rows, bins = np.nonzero(inner & (ratio >= limit) & np.isfinite(ratio))
+    # The peak between bins: a parabola through the log power of the bin and its neighbours.
     with np.errstate(divide='ignore', invalid='ignore'):
-        log = np.log(white)
-        a, b, c = log[:, :-2], log[:, 1:-1], log[:, 2:]
-        shift = np.zeros_like(white)
-        shift[:, 1:-1] = np.clip(0.5 * (a - c) / (a - 2.0 * b + c), -0.5, 0.5)
-    refined = freqs[None, :] + np.where(np.isfinite(shift), shift, 0.0) * step
-    inside = candidate & (refined >= lowest) & (refined <= f_high)
-    above = candidate & (refined > f_high) & (refined <= top)
-    frequency, prominence = _strongest(inside, white, refined, ratio)
-    return frequency, prominence, _strongest(above, white, refined, ratio)[0]
+        a, b, c = (np.log(white[rows, bins + d]) for d in (-1, 0, 1))
+        shift = np.clip(0.5 * (a - c) / (a - 2.0 * b + c), -0.5, 0.5)
+    refined = freqs[bins] + np.where(np.isfinite(shift), shift, 0.0) * step
+    power, prominence = white[rows, bins], 10.0 * np.log10(ratio[rows, bins])
+    count = white.shape[0]
+    inside = (refined >= lowest) & (refined <= f_high)
+    above = (refined > f_high) & (refined <= top)
+    frequency, strength = _strongest(count, rows, inside, power, refined, prominence)
+    return frequency, strength, _strongest(count, rows, above, power, refined, prominence)[0]
 
 
-def _strongest(mask, power, refined, ratio):
-    """Return, per row, the frequency and prominence [dB] of the strongest masked bin."""
-    rows = np.arange(mask.shape[0])
-    k = np.argmax(np.where(mask, power, -np.inf), axis=1)
-    found = mask[rows, k]
-    return (np.where(found, refined[rows, k], np.nan),
-            np.where(found, 10.0 * np.log10(np.where(found, ratio[rows, k], 1.0)), np.nan))
+def _strongest(count, rows, chosen, power, refined, prominence):
+    """Return, per row (count,), the frequency and prominence [dB] of its strongest line."""
+    frequency, strength = np.full(count, np.nan), np.full(count, np.nan)
+    rows, power, refined, prominence = (v[chosen] for v in (rows, power, refined, prominence))
+    order = np.lexsort((power, rows))              # by row, then power: its last is strongest
+    ends = np.append(rows[order][1:] != rows[order][:-1], True) if rows.size else []
+    last = order[ends]
+    frequency[rows[last]], strength[rows[last]] = refined[last], prominence[last]
+    return frequency, strength
