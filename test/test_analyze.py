@@ -362,10 +362,15 @@ def test_messages_a_damaged_mcap_file_loses_are_counted_and_said(recordings, tmp
     assert summary['messages_unread'] == 1600 - read
     warning = (f'{1600 - read} of the 1600 messages the recording lists on the topics read '
                'could not be read (a damaged file?)')
-    assert capsys.readouterr().err == f'stability_analyze: warning: {warning}\n'
+    # What was read is also too short for the vibration band's bottom (vibration_short).
+    err = capsys.readouterr().err.splitlines()
+    assert err[0] == f'stability_analyze: warning: {warning}' and len(err) == 2
+    assert err[1].startswith('stability_analyze: warning: the recording holds ')
     assert f'- **messages_unread**: {warning}.' in (out / 'summary.md').read_text(
         encoding='utf-8')
-    assert summary['warnings'] == [{'code': 'messages_unread', 'message': warning, 'joints': []}]
+    assert summary['warnings'][0] == {'code': 'messages_unread', 'message': warning,
+                                      'joints': []}
+    assert [w['code'] for w in summary['warnings']] == ['messages_unread', 'vibration_short']
     assert main([str(recordings['mcap']), '--out', str(out)]) == 0
     assert json.loads((out / 'summary.json').read_text())['messages_unread'] == 0
     assert capsys.readouterr().err == ''
@@ -880,8 +885,13 @@ def test_a_calibration_on_other_topics_reads_them_twice_and_shows_progress_once(
     assert main([str(bag), '--out', str(tmp_path / 'o'), '--joint-states', '/arm/joint_states',
                  '--motor-states', '/arm/motor_states', '--calibrate',
                  str(tmp_path / 'fitted.yaml')]) == 0
-    assert terminal.getvalue().count('\n') == 1          # the first analysis's progress only
-    assert '1000/1000 messages (100 %)' in terminal.getvalue()
+    # The first analysis's progress only, and its one warning: 5 s hold no 3 cycles of 0.5 Hz.
+    assert terminal.getvalue().count('\n') == 2
+    assert terminal.getvalue().count('1000/1000 messages (100 %)') == 1
+    assert terminal.getvalue().endswith(
+        'stability_analyze: warning: the recording holds 4.99 s of joint states: no '
+        'oscillation below 0.601 Hz could show its 3 cycles (vibration.min_frequency 0.5 Hz '
+        'needs 6 s); record longer, or raise vibration.min_frequency\n')
     assert (tmp_path / 'fitted.yaml').read_text().startswith('# crb_stability')
 
 

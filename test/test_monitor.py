@@ -221,9 +221,16 @@ def test_a_single_joint_arm_is_estimated_from_its_velocity(classifier, names):
 
 
 def test_a_message_naming_one_joint_has_its_velocity_checked(classifier):
+    # Once the joint's velocity has been finite: a NaN before that is a velocity the driver
+    # does not have (joint_state_broadcaster's fill), no bad data.
     monitor = make_monitor(classifier, deflection_source='model')
     monitor.process(joint_states=one((T0, ('joint_3',), [0.0], [np.nan], []), T0), now_ns=T0)
-    assert monitor.rejected['non_finite'] == 1 and monitor.accepted['joint_states'] == 1
+    assert monitor.rejected['non_finite'] == 0
+    monitor.process(joint_states=one((T0 + DT, ('joint_3',), [0.0], [0.1], []), T0 + DT),
+                    now_ns=T0 + DT)
+    monitor.process(joint_states=one((T0 + 2 * DT, ('joint_3',), [0.0], [np.nan], []),
+                                     T0 + 2 * DT), now_ns=T0 + 2 * DT)
+    assert monitor.rejected['non_finite'] == 1 and monitor.accepted['joint_states'] == 3
 
 
 @pytest.mark.parametrize('bad', ['velocity', 'effort'])
@@ -236,8 +243,14 @@ def test_with_the_torque_sensor_a_non_finite_velocity_or_effort_skips_the_joint(
         (velocity if bad == 'velocity' else effort)[3] = np.nan
         monitor.process(joint_states=one((stamp, NAMES, np.zeros(6), velocity, effort), stamp),
                         now_ns=stamp)
-    assert monitor.rejected['non_finite'] == 30
-    assert monitor.assess(T0 + 29 * DT).valid[0].tolist() == [True] * 3 + [False] + [True] * 2
+    if bad == 'velocity':
+        # NaN in every message: joint_4 has no velocity interface (JSB's fill), no bad data;
+        # its acceleration comes from its positions.
+        assert monitor.rejected['non_finite'] == 0
+        assert monitor.assess(T0 + 29 * DT).valid[0].all()
+    else:                           # the torque sensor's effort is the deflection: needed
+        assert monitor.rejected['non_finite'] == 30
+        assert monitor.assess(T0 + 29 * DT).valid[0].tolist() == [True] * 3 + [False] + [True] * 2
 
 
 def test_motor_states_are_counted_but_not_used_without_dual_encoders(classifier):

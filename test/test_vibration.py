@@ -515,6 +515,8 @@ def test_the_input_status_says_a_rate_too_low_for_the_band_and_counts_restarts()
         'joint-state rate 20 Hz too low for vibration up to 20 Hz (needs 80 Hz: 4 samples per '
         'cycle; lower vibration.max_frequency or raise the rate)')
     assert dict(status)['vibration_restarts'] == '1'
+    assert dict(status)['vibration_bridged'] == '0'
+    assert dict(status)['vibration_band_top_hz'] == '5.0'        # what 20 Hz can show
     estimates = monitor.vibration.take()
     prefix = 'joint-state rate too low: 20 Hz gives fewer than 4 samples per cycle of 20 Hz'
     # Before the gap, once the window holds 6 s: WARN for the rate, never a silent OK.
@@ -525,6 +527,31 @@ def test_the_input_status_says_a_rate_too_low_for_the_band_and_counts_restarts()
     # the rate is still said.
     assert set(estimates.level[-1].tolist()) == {WARN}
     assert all(m.startswith(prefix) for m in estimates.message[-1])
+
+
+def test_the_input_status_says_where_a_line_above_the_band_was_seen():
+    from crb_stability.monitor import (batch_of, input_status, Messages, MONITOR_PARAMETERS,
+                                       StabilityMonitor)
+    values = resolve(dict(read_params_file(None), deflection_source='torque_sensor',
+                          **{'vibration.max_frequency': 20.0, 'vibration.rate_hz': 2.0}),
+                     MONITOR_PARAMETERS)
+    monitor = StabilityMonitor.from_values(values)
+    names = tuple(values['joint_names'])
+    rng = np.random.default_rng(0)
+    stamps = T0 + np.arange(4000, dtype=np.int64) * MS                 # 4 s at 1 kHz
+    t = (stamps - T0) * 1e-9
+    line = np.sin(2 * np.pi * 31.0 * t)                                 # a 31 Hz torque line
+    for block in range(0, 4000, 500):
+        messages = [(int(stamps[k]), names, [0.01 * np.sin(t[k])] * 6, [0.0] * 6,
+                     [0.0, line[k] + 1e-4 * rng.normal(), 0.0, 0.0, 0.0, 0.0])
+                    for k in range(block, block + 500)]
+        monitor.process(joint_states=Messages(batch_of(messages), stamps[block:block + 500]),
+                        now_ns=int(stamps[block + 499]))
+    level, _, message, _, status = input_status(monitor, 'm: input', 'arm', 0.1)
+    assert level == OK
+    assert message == ('all input valid; a spectral line at 31 Hz above the vibration band '
+                       '(up to 20 Hz) on joint_2: vibration.max_frequency 38.8 would see it')
+    assert dict(status)['vibration_band_top_hz'] == '20.0'
 
 
 # ---- identification -----------------------------------------------------------------------

@@ -57,7 +57,8 @@ def test_vibration_csv_has_a_row_per_estimate_and_joint_with_the_models_mode(exa
     assert example['code'] == 0
     path = example['out'] / 'vibration.csv'
     header = path.read_bytes().split(b'\r\n', 1)[0].decode()
-    assert header == 'stamp,time,joint,level,frequency,damping_ratio,amplitude,cycles,cause'
+    assert header == ('stamp,time,joint,level,frequency,damping_ratio,amplitude,cycles,cause,'
+                      'estimate')
     rows = _rows(path)
     names = list(example['robot'].joint_names)
     assert len(rows) == 6 * 60                          # 1 Hz over 60 s
@@ -67,7 +68,7 @@ def test_vibration_csv_has_a_row_per_estimate_and_joint_with_the_models_mode(exa
     for j, name in enumerate(names):
         ringing = [r for r in rows if r['joint'] == name and r['frequency']
                    and r['cause'] == 'mechanical' and r['level'] == 'ok']
-        if j == 3:                  # zeta 0.18: decays within a cycle or two, never 5
+        if j == 3:                  # zeta 0.18: a few ringdowns (3), fitted from their onset
             continue
         assert len(ringing) >= 10
         found = np.array([float(r['frequency']) for r in ringing])
@@ -76,6 +77,10 @@ def test_vibration_csv_has_a_row_per_estimate_and_joint_with_the_models_mode(exa
     quiet = [r for r in rows if not r['frequency']]
     assert all(r['damping_ratio'] == r['amplitude'] == r['cycles'] == '' for r in quiet)
     assert all(r['cause'] == 'none' or r['level'] == 'stale' for r in quiet)
+    assert all(r['estimate'] == '' for r in quiet)
+    # What each estimate rests on: the stop-and-go arm's ringdowns.
+    assert {r['estimate'] for r in rows if r['frequency']} <= {'ringdown', 'running', 'transient'}
+    assert sum(r['estimate'] == 'ringdown' for r in rows) >= 5 * 10
     # time counts from the first joint state; stamps step by 1 s (vibration.rate_hz).
     times = [float(r['time']) for r in rows[::6]]
     np.testing.assert_allclose(np.diff(times), 1.0, atol=1e-9)
@@ -87,7 +92,8 @@ def test_the_summary_gives_each_joints_frequency_lowest_damping_and_episodes(exa
     truth = example['modes'].natural_frequency / (2 * math.pi)
     zeta = example['modes'].damping_ratio
     assert summary['vibration']['command_topic'] == '/applied_voltages'
-    assert summary['vibration']['restarts'] == 0
+    assert summary['vibration']['restarts'] == summary['vibration']['bridged'] == 0
+    assert summary['vibration']['band_top_hz'] == pytest.approx(62.5)    # 250 Hz / 4
     for j, name in enumerate(example['robot'].joint_names):
         entry = summary['joints'][name]['vibration']
         assert set(entry) == {'dominant_frequency', 'lowest_damping_ratio',

@@ -8,11 +8,12 @@ them.
 """
 
 from ..fuzzy import TERMS
+from ..vibration.settings import MIN_WINDOW_CYCLES
 
 #: Every warning's code, in the order they are listed.
 WARNING_CODES = ('cut_off', 'messages_unread', 'missing_joints', 'stamps_not_advancing',
                  'mostly_rejected', 'window_advice', 'never_graded', 'mostly_stale',
-                 'one_grade')
+                 'one_grade', 'vibration_short', 'vibration_above_band')
 #: A joint STALE more than this fraction of the assessments is said.
 STALE_FRACTION = 0.5
 #: More than this fraction of the joint states rejected is said.
@@ -96,6 +97,28 @@ def find_warnings(summary, monitor, notes=()):
                                'usable joint state within stale_timeout (see the Messages '
                                'table and doc/input-rules.md)', stale))
         out += _one_grade(joints, graded, summary['design'])
+    return out + _vibration(monitor)
+
+
+def _vibration(monitor):
+    """Return what the vibration band could not see: the recording too short, a line above."""
+    vibration = monitor.vibration
+    if vibration is None or monitor.first_stamp_ns is None:
+        return []
+    out = []
+    low = vibration.settings.min_frequency
+    seconds = (monitor.newest_stamp_ns - monitor.first_stamp_ns) * 1e-9
+    # Stamps that never advanced are said already (stamps_not_advancing).
+    if 0 < seconds and seconds * low < MIN_WINDOW_CYCLES:
+        shown = MIN_WINDOW_CYCLES / seconds
+        out.append(warning('vibration_short', f'the recording holds {seconds:.3g} s of joint '
+                           f'states: no oscillation below {shown:.3g} Hz could show its '
+                           f'{MIN_WINDOW_CYCLES} cycles (vibration.min_frequency {low:g} Hz '
+                           f'needs {MIN_WINDOW_CYCLES / low:g} s); record longer, or raise '
+                           'vibration.min_frequency'))
+    above = vibration.above_note(monitor.arm.joint_names)
+    if above:
+        out.append(warning('vibration_above_band', above))
     return out
 
 

@@ -258,7 +258,9 @@ def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_stat
             summary['vibration'] = {
                 'rate_hz': vibration.rate_hz,
                 'command_topic': command_topic if command_connections else None,
-                'restarts': monitor.vibration.signal.restarts if monitor.vibration else 0}
+                'restarts': monitor.vibration.signal.restarts if monitor.vibration else 0,
+                'bridged': monitor.vibration.signal.bridged if monitor.vibration else 0,
+                'band_top_hz': monitor.vibration.top if monitor.vibration else None}
             for name, entry in vibration_report.joints().items():
                 summary['joints'][name]['vibration'] = entry
         summary['warnings'] = find_warnings(summary, monitor, reader.notes)

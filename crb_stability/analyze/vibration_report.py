@@ -19,7 +19,7 @@ from ..vibration.settings import AUTO_MAX_FREQUENCY
 TRANSIENT = ESTIMATES.index('transient')
 
 VIBRATION_COLUMNS = ('stamp', 'time', 'joint', 'level', 'frequency', 'damping_ratio',
-                     'amplitude', 'cycles', 'cause')
+                     'amplitude', 'cycles', 'cause', 'estimate')
 LEVEL_NAMES = {OK: 'ok', WARN: 'warn', ERROR: 'error', STALE: 'stale'}
 #: Time columns of the spectrogram at most, and its frequency bins.
 SPECTROGRAM_COLUMNS, SPECTROGRAM_BINS = 600, 128
@@ -126,7 +126,8 @@ class VibrationReport:
                                                  v.cycles))
                 else:
                     numbers = ',,,'
-                lines.append(f'{head}{name},{level},{numbers},{cause}\r\n')
+                estimate = ESTIMATES[int(v.estimate[k, j])]    # '' without one
+                lines.append(f'{head}{name},{level},{numbers},{cause},{estimate}\r\n')
         self._csv.write(''.join(lines))
 
     def time(self, now_ns):

@@ -41,8 +41,45 @@ class JointStateAdmission:
         self._torque = torque_sensor
         self._frozen = FrozenDetector(frozen_ns)
         self._last_stamp = None                  # newest stamp accepted [ns]
+        # Per field, whether messages carried it and whether any joint's value was finite:
+        # joint_state_broadcaster fills the interfaces a joint lacks with NaN, in every message.
+        self._carried = {'velocity': False, 'effort': False}
+        self._finite_seen = None                 # field -> (n,) bool, from the first block
         #: whether the newest admitted joint state carried velocities
         self.newest_has_velocity = True
+
+    def _track_fields(self, present, has_velocity, velocity, effort):
+        """
+        Return, per field, where (k, n) a joint's values had never been finite up to a message.
+
+        Message by message (the same however the stream is cut into blocks).
+        """
+        if self._finite_seen is None:
+            n = present.shape[1]
+            self._finite_seen = {field: np.zeros(n, dtype=bool) for field in self._carried}
+        # The effort is read only where it is the joint torque (torque_sensor).
+        carried = {'velocity': has_velocity,
+                   'effort': np.full_like(has_velocity, self._torque)}
+        never = {}
+        for field, values in (('velocity', velocity), ('effort', effort)):
+            self._carried[field] |= bool(carried[field].any())
+            finite = np.isfinite(values) & present & carried[field][:, None]
+            seen = np.logical_or.accumulate(finite, axis=0) | self._finite_seen[field]
+            self._finite_seen[field] = seen[-1]
+            never[field] = ~seen
+        return never
+
+    def unpublished(self):
+        """
+        Return the fields messages carry as NaN only, on every joint so far, in words.
+
+        ``['velocity: not published (NaN)']``: joint_state_broadcaster's fill for an interface
+        the hardware does not have (an empty field is not listed).
+        """
+        if self._finite_seen is None:
+            return []
+        return [f'{field}: not published (NaN)' for field, seen in self._finite_seen.items()
+                if self._carried[field] and not seen.any()]
 
     def admit(self, messages):
         """
@@ -71,7 +108,11 @@ class JointStateAdmission:
             return None
         position, velocity, effort = position[rows], velocity[rows], effort[rows]
         present, stamps, has_velocity = present[rows], stamps[rows], has_velocity[rows]
-        finite = np.isfinite(position) & (np.isfinite(velocity) | ~has_velocity[:, None])
+        unpublished = self._track_fields(present, has_velocity, velocity, effort)
+        # A velocity NaN in every message so far is one the driver does not have: absent, as
+        # an empty one is (its NaN is no bad data); a NaN among finite ones still is.
+        finite = np.isfinite(position) & (np.isfinite(velocity) | ~has_velocity[:, None]
+                                          | unpublished['velocity'])
         if torque:
             finite &= np.isfinite(effort)
         kinematic = present & finite
@@ -86,6 +127,6 @@ class JointStateAdmission:
         if frozen.any():
             counts.reject('frozen', frozen.sum())
         counts.accepted['joint_states'] += int(frozen.size - frozen.sum())
-        self.newest_has_velocity = bool(has_velocity[-1])
+        self.newest_has_velocity = bool(has_velocity[-1]) and not unpublished['velocity'][-1].all()
         return JointStateRows(stamps, arrival, position, velocity, effort, present, kinematic,
                               restart, frozen_for)

@@ -147,6 +147,11 @@ class StabilityMonitor:
         return self.counts.pairings
 
     @property
+    def unpublished_fields(self):
+        """Return the joint-state fields carried as NaN only, in words (see admission)."""
+        return self._admission.unpublished()
+
+    @property
     def window_advice(self):
         """Return a WindowAdvice while the window holds too few samples for the fit, or None."""
         return self._estimator.advice

@@ -42,6 +42,8 @@ class FrozenDetector:
                  & (velocity.view(np.int64) == earlier[2].view(np.int64))
                  & (effort.view(np.int64) == earlier[3].view(np.int64)))
         unchanged = (equal | ~present).all(axis=1) & (present <= earlier[0]).all(axis=1)
+        # NaN is no value: positions that are NaN (rejected) are never frozen.
+        unchanged &= (np.isfinite(position) | ~present).all(axis=1)
         if self._previous is None:
             unchanged[0] = False
         # When the values last changed: the stamp of the newest message at or before each that

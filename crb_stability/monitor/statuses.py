@@ -176,7 +176,8 @@ def input_status(monitor, name, hardware_id, window_s, rate_hz=None):
     state has yet, while the estimation window is too short for the input rate, or while the
     rate is too low for the vibration band; values are the counts of :func:`input_counts`, the
     joint states waiting for a motor state, the input rate (when given), the newest stamp used,
-    any window advice and the vibration monitor's restarts (gaps).
+    any window advice and the vibration monitor's restarts (long gaps), gaps bridged and the
+    band's top in force [Hz]; a spectral line seen above the band is said in the message.
     """
     rejected = sum(monitor.rejected[r] for r in COUNTED_REJECTIONS)
     advice = monitor.window_advice
@@ -195,6 +196,13 @@ def input_status(monitor, name, hardware_id, window_s, rate_hz=None):
     if too_slow:
         message = too_slow if level == WARN and message == 'all input valid' else \
             f'{message}; {too_slow}'
+    # A field the driver fills with NaN (joint_state_broadcaster) is no fault either: said.
+    for field in monitor.unpublished_fields:
+        message = f'{message}; {field}'
+    # A line above the band is no fault of the input: said, the level unchanged.
+    above = vibration.above_note(monitor.arm.joint_names) if vibration is not None else None
+    if above:
+        message = f'{message}; {above}'
     values = [(key, str(count)) for key, count in input_counts(monitor)]
     values.append(('pending_joint_states', str(monitor.pending)))
     if rate_hz is not None:
@@ -206,4 +214,7 @@ def input_status(monitor, name, hardware_id, window_s, rate_hz=None):
         values.append(('suggested_estimation_window', repr(advice.suggested_window_s)))
     if vibration is not None:
         values.append(('vibration_restarts', str(vibration.signal.restarts)))
+        values.append(('vibration_bridged', str(vibration.signal.bridged)))
+        if vibration.top is not None:
+            values.append(('vibration_band_top_hz', repr(float(vibration.top))))
     return level, name, message, hardware_id, values

@@ -1,0 +1,68 @@
+"""
+Joint states as ros2_control's joint_state_broadcaster publishes them.
+
+JSB sends velocity and effort at full length and fills the interfaces a joint lacks with NaN
+(``kUninitializedValue``) in every message. Such a field is one the driver does not have: it is
+absent, said once in the input status, and no rejection; a NaN among finite values still is.
+"""
+
+from crb_stability.monitor import (batch_of, input_status, Messages, MONITOR_PARAMETERS,
+                                   StabilityMonitor)
+from crb_stability.params import read_params_file, resolve
+from crb_stability.serde import OK
+import numpy as np
+
+MS = 1_000_000
+T0 = 1_700_000_000 * 10 ** 9
+NAN = float('nan')
+
+
+def run(velocity, effort, seconds=3.0, rate_hz=250.0, spoil=None):
+    """Feed a moving arm's positions with the given velocity/effort fill; return the monitor."""
+    values = resolve(dict(read_params_file(None), deflection_source='model'),
+                     MONITOR_PARAMETERS)
+    monitor = StabilityMonitor.from_values(values)
+    names = tuple(values['joint_names'])
+    count = int(seconds * rate_hz)
+    stamps = T0 + np.round(np.arange(count) * 1e9 / rate_hz).astype(np.int64)
+    t = (stamps - T0) * 1e-9
+    messages = []
+    for k in range(count):
+        position = [0.1 * np.sin(t[k] + j) for j in range(6)]
+        speed = [0.1 * np.cos(t[k] + j) for j in range(6)] if velocity == 'finite' else \
+            [NAN] * 6
+        messages.append((int(stamps[k]), names, position, speed,
+                         [NAN] * 6 if effort == 'nan' else [1.0] * 6))
+    if spoil is not None:
+        messages[spoil] = messages[spoil][:3] + ([NAN] * 6,) + messages[spoil][4:]
+    for block in range(0, count, 50):
+        part = messages[block:block + 50]
+        monitor.process(joint_states=Messages(batch_of(part), stamps[block:block + 50]),
+                        now_ns=int(stamps[block + len(part) - 1]))
+    return monitor, int(stamps[-1])
+
+
+def test_a_position_only_jsb_stream_is_graded_and_its_nan_fields_said_once():
+    # Before: NaN velocities were rejected as non_finite, the values replaced by NaN, and the
+    # identical NaNs then read as frozen: every joint STALE "values frozen".
+    monitor, end = run(velocity='nan', effort='nan')
+    assert monitor.assess(end).valid.all()
+    assert monitor.rejected['non_finite'] == monitor.rejected['frozen'] == 0
+    level, _, message, _, _ = input_status(monitor, 'm: input', 'arm', 0.1)
+    assert level == OK
+    # The effort is not read with the model source (only a torque sensor's is).
+    assert message == 'all input valid; velocity: not published (NaN)'
+
+
+def test_positions_and_velocities_with_nan_effort_are_graded():
+    monitor, end = run(velocity='finite', effort='nan')
+    assert monitor.assess(end).valid.all()
+    assert sum(monitor.rejected.values()) == 0
+    assert monitor.unpublished_fields == []
+
+
+def test_a_nan_among_finite_velocities_is_still_bad_data():
+    monitor, end = run(velocity='finite', effort='finite', spoil=300)
+    assert monitor.rejected['non_finite'] == 1
+    assert monitor.unpublished_fields == []
+    assert monitor.assess(end).valid.all()
