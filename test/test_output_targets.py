@@ -172,12 +172,14 @@ def test_out_keeps_files_it_does_not_write_and_refuses_those_at_its_names(tree, 
 def test_a_symlink_planted_in_out_is_refused_and_never_written_through(tree, capsys):
     out = tree / 'report'
     assert main([str(tree / 'sim_copy'), '--out', str(out)]) == 0      # the tool's own report
+    capsys.readouterr()                      # its warnings (a 3 s recording: vibration_short)
     (out / 'summary.json').rename(out / 'kept.json')
     (out / 'summary.json').symlink_to(tree / 'outside.txt')    # no summary: none of it is own
     before = _snapshot(tree)
     _one_line_error(capsys, [tree / 'sim_copy', '--out', out], 'stability.csv', 'did not write')
     assert _snapshot(tree) == before
     assert main([str(tree / 'sim_copy'), '--out', str(out), '--force']) == 0
+    capsys.readouterr()
     assert not (out / 'summary.json').is_symlink()
     assert (tree / 'outside.txt').read_text() == 'outside the outputs'
     # Within its own report too: a planted link at one of its names is refused.
