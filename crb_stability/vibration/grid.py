@@ -26,7 +26,7 @@ was cut into blocks (live or from a recording).
 import numpy as np
 
 from .bands import BandPlan
-from .pyramid import _filter, _rest, Pyramid
+from .pyramid import at_rest, filter_block, Pyramid
 from ..params import NEVER
 
 #: A stamp step longer than this many nominal intervals is a gap (bridged or a restart).
@@ -205,8 +205,8 @@ class UniformSignal:
         sos = self.plan.antialias
         if sos is not None:
             if self._zi is None:
-                self._zi = _rest(sos, values[0])   # at rest on the first sample: no step
-            values = _filter(sos, self._zi, values)
+                self._zi = at_rest(sos, values[0])   # at rest on the first sample: no step
+            values = filter_block(sos, self._zi, values)
         if self._previous is None:
             all_stamps, all_values = stamps, values
         else:

@@ -26,7 +26,7 @@ from .settings import BRIDGE_FRACTION
 KEEP_MARGIN_S = 1.0
 
 
-def _filter(sos, state, values):
+def filter_block(sos, state, values):
     """Run second-order sections over a block (k, n), their state (s, 2, n) carried over."""
     for s, section in enumerate(sos):
         values, state[s] = scipy.signal.lfilter(section[:3], section[3:], values, axis=0,
@@ -34,7 +34,7 @@ def _filter(sos, state, values):
     return values
 
 
-def _rest(sos, first):
+def at_rest(sos, first):
     """Return a filter's state at rest on ``first`` (n,): a constant input gives no step."""
     return scipy.signal.sosfilt_zi(sos)[:, :, None] * first[None, None, :]
 
@@ -57,9 +57,9 @@ class Pyramid:
         self.plan = plan
         first = np.asarray(first, dtype=float)
         self.n = n = first.size
-        self._lowpass = [_rest(plan.lowpass, first) for _ in range(plan.levels - 1)]
+        self._lowpass = [at_rest(plan.lowpass, first) for _ in range(plan.levels - 1)]
         self._phase = [0] * plan.levels                # samples of each level so far, mod 2
-        self._highpass = [_rest(band.highpass, first) for band in plan.bands]
+        self._highpass = [at_rest(band.highpass, first) for band in plan.bands]
         self.signals = [TimedRows(n) for _ in plan.bands]
         self.levels = [TimedRows(n) for _ in plan.bands]
         self._keep_ns = [int((band.run_s + KEEP_MARGIN_S) * 1e9) for band in plan.bands]
@@ -74,7 +74,7 @@ class Pyramid:
             if not times.size:
                 levels.append((times, block))
                 continue
-            filtered = _filter(self.plan.lowpass, self._lowpass[j - 1], block)
+            filtered = filter_block(self.plan.lowpass, self._lowpass[j - 1], block)
             keep = slice(self._phase[j], None, 2)
             # The next block of this level starts on the sample after the last one read.
             self._phase[j] = (self._phase[j] + times.size) % 2
@@ -82,7 +82,8 @@ class Pyramid:
         for k, band in enumerate(self.plan.bands):
             times, block = levels[band.level]
             if times.size:
-                self.signals[k].append(times, _filter(band.highpass, self._highpass[k], block))
+                self.signals[k].append(times, filter_block(band.highpass, self._highpass[k],
+                                                           block))
                 self.levels[k].append(times, block)
                 for rows in (self.signals[k], self.levels[k]):
                     rows.forget_before(times[-1] - self._keep_ns[k])

@@ -25,7 +25,7 @@ def _number(value, form):
     return format(value, form) if math.isfinite(value) else '–'
 
 
-def _waiting(row, settings, plan):
+def _waiting(row, plan):
     """Return what a joint's estimate still waits for, in words."""
     if plan is None or not plan.bands:
         return 'collecting: the joint-state rate is not known yet'
@@ -70,7 +70,7 @@ def message_of(row, settings, input_rate_hz, model_frequency=None, plan=None):
         text = ('no valid data yet' if math.isinf(row.age)
                 else f'no valid data for {row.age:.2f} s')
     elif note == 'collecting':
-        text = _waiting(row, settings, plan)
+        text = _waiting(row, plan)
     else:
         low = settings.min_frequency
         waiting = math.isfinite(row.observed_low) and row.observed_low > low * (1 + 1e-9)
