@@ -66,3 +66,20 @@ def test_a_nan_among_finite_velocities_is_still_bad_data():
     assert monitor.rejected['non_finite'] == 1
     assert monitor.unpublished_fields == []
     assert monitor.assess(end).valid.all()
+
+
+def test_values_rejected_as_nan_are_never_called_frozen():
+    # A torque sensor's effort NaN on every joint (JSB without an effort interface): every
+    # joint state is non_finite, its values replaced by NaN, and identical NaNs had then been
+    # counted as frozen too, the STALE message saying "values frozen" for a missing field.
+    values = resolve(dict(read_params_file(None), deflection_source='torque_sensor',
+                          frozen_timeout=0.5), MONITOR_PARAMETERS)
+    monitor = StabilityMonitor.from_values(values)
+    names = tuple(values['joint_names'])
+    stamps = T0 + np.arange(500, dtype=np.int64) * 4 * MS            # 2 s at 250 Hz
+    messages = [(int(s), names, [1e-3 * k] * 6, [0.1] * 6, [NAN] * 6)
+                for k, s in enumerate(stamps)]
+    monitor.process(joint_states=Messages(batch_of(messages), stamps), now_ns=int(stamps[-1]))
+    assert monitor.rejected['non_finite'] == 500
+    assert monitor.rejected['frozen'] == 0
+    assert monitor.unpublished_fields == ['effort: not published (NaN)']
