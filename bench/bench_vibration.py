@@ -41,7 +41,7 @@ import numpy as np
 import scipy.signal
 
 from .arm_streams import Mode, struck_while_moving
-from .common import percentile, report
+from .common import best_time, percentile, report
 
 SETTINGS = VibrationSettings(rate_hz=10.0, window=10.0, min_frequency=0.5, max_frequency=20.0,
                              amplitude_warn=0.001, min_cycles=5.0)
@@ -234,33 +234,49 @@ def cause(trials, rng):
     return rows
 
 
-def cost():
+def cost(rounds=3):
+    """CPU per joint per estimate, best of ``rounds``, against a same-run reference."""
     fs = 1000.0
     t = np.arange(int(32 * fs)) / fs
     w = 2 * np.pi * 10.0
     x = (0.003 * np.sin(w * t)[:, None] * np.ones(6)
          + 1e-5 * np.random.default_rng(0).normal(size=(t.size, 6)))
     stamps = (10 ** 18 + np.round(t * 1e9)).astype(np.int64)
+    # The reference: one scipy.signal.welch of a joint's 30 s window at the input rate, what a
+    # single spectrum of the whole band would cost.
+    reference = best_time(lambda: scipy.signal.welch(x[:30_000, 0], fs, nperseg=1024))
     rows = []
     for top in (20.0, 0.0):
         settings = VibrationSettings(rate_hz=10.0, max_frequency=top)
-        monitor = VibrationMonitor(settings, np.ones(6), 'deflection', 10 ** 9)
-        monitor.add(stamps[:30_000], x[:30_000], np.zeros(30_000, dtype=bool))
-        monitor.take()
-        # Then as a node gets them, one joint state at a time: the grid's work per sample
-        # and the estimates at 10 Hz, per estimate.
-        started = time.process_time()
-        for k in range(30_000, 32_000):
-            monitor.add(stamps[k:k + 1], x[k:k + 1], np.zeros(1, dtype=bool))
-        cpu = time.process_time() - started
-        made = len(monitor.take())
+        per_estimate = []
+        for _ in range(rounds):
+            monitor = VibrationMonitor(settings, np.ones(6), 'deflection', 10 ** 9)
+            monitor.add(stamps[:30_000], x[:30_000], np.zeros(30_000, dtype=bool))
+            monitor.take()
+
+            def feed():
+                # As a node gets them, one joint state at a time: the grid's work per sample
+                # and the estimates at 10 Hz, per estimate.
+                for k in range(30_000, 32_000):
+                    monitor.add(stamps[k:k + 1], x[k:k + 1], np.zeros(1, dtype=bool))
+            cpu = _cpu(feed)
+            per_estimate.append(cpu / len(monitor.take()))
+        best = min(per_estimate)
         band = f'{top:g} Hz' if top else f'automatic ({monitor.top:g} Hz)'
         rows.append([f'band to {band}, {len(monitor.signal.plan.bands)} octaves',
-                     1e3 * cpu / made, 1e3 * cpu / made / 6])
-    report('vibration_cost', 'CPU of an estimate: 1 kHz joint states one at a time, '
-           'estimates at 10 Hz, the default 30 s window, 6 joints at 10 Hz',
-           ['band', 'per estimate [ms]', 'per joint per estimate [ms]'], rows)
+                     1e3 * best, 1e3 * best / 6, best / 6 / reference])
+    report('vibration_cost', 'CPU of an estimate (best of 3): 1 kHz joint states one at a '
+           'time, estimates at 10 Hz, the default 30 s window, 6 joints at 10 Hz; reference: '
+           f'one scipy.signal.welch of a 30 s window, {1e3 * reference:.3f} ms',
+           ['band', 'per estimate [ms]', 'per joint per estimate [ms]', 'x reference'], rows)
     return rows
+
+
+def _cpu(function):
+    """Return the process CPU time [s] of one call of ``function()``."""
+    started = time.process_time()
+    function()
+    return time.process_time() - started
 
 
 def _cramer_rao_p90(rate, f, zeta, cycles=5.0, trials=400, rng=None):

@@ -140,6 +140,35 @@ def test_a_strong_line_beside_the_band_gives_no_line_in_it():
                                rtol=0.01)
 
 
+def test_the_octaves_searched_as_one_batch_find_what_each_finds_alone():
+    # Three octaves at three rates, each with its own filters' gain, rows full and filling,
+    # a line, noise, a free decay 5 cycles old (an event): the batch is the octaves' own.
+    from crb_stability.vibration.detect import BandWindows, candidates_of, candidates_of_bands
+    rng = np.random.default_rng(4)
+    plan = BandPlan(dataclasses.replace(SETTINGS, max_frequency=100.0), 1000.0)
+    items, truth = [], []
+    for k, f in ((0, 71.0), (2, 17.3), (3, 9.1)):
+        band = plan.bands[k]
+        size = int(round(band.run_s * band.rate))
+        t = np.arange(size) / band.rate
+        line = np.sin(2 * np.pi * f * t)
+        decay = np.where(t > t[-1] - 5 / f, np.exp(-0.05 * 2 * np.pi * f * (t - t[-1] + 5 / f))
+                         * np.sin(2 * np.pi * f * (t - t[-1] + 5 / f)), 0.0)
+        x = np.stack([line, np.zeros(size), decay, line]) + 1e-3 * rng.normal(size=(4, size))
+        lengths = np.array([size, size, size, int(round(0.6 * band.detect_s * band.rate))])
+        items.append(BandWindows(x, lengths, band.rate, band, lambda v, k=k: plan.gain(k, v),
+                                 120.0 if k == 0 else None))
+        truth.append(f)
+    batch = candidates_of_bands(items)
+    for item, found, f in zip(items, batch, truth):
+        alone = candidates_of(*item)
+        for a, b in zip(alone, found):
+            np.testing.assert_allclose(a, b, rtol=1e-12)
+        np.testing.assert_allclose(found[0][[0, 3]], f, rtol=0.01)
+        assert found[0][2] == pytest.approx(f, rel=0.03)      # a candidate, refined by the fits
+        assert np.isnan(found[0][1])
+
+
 def test_the_butterworth_gain_is_scipys():
     f = np.linspace(0.1, 240.0, 400)
     for cutoff, order, highpass in ((20.0, 6, False), (3.0, 4, True), (100.0, 4, False)):

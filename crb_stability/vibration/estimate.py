@@ -343,7 +343,8 @@ def _consistent(out):
 
 
 def estimate_band(x, level, lengths, dt, band, settings, scale, limits, power=0, gains=None,
-                  model_frequency=None, command=None, response=None, above_limit=None):
+                  model_frequency=None, command=None, response=None, above_limit=None,
+                  found=None):
     """
     Estimate the dominant oscillation in one band of R signal windows.
 
@@ -383,6 +384,9 @@ def estimate_band(x, level, lengths, dt, band, settings, scale, limits, power=0,
         unit of command at that frequency can produce (NaN: no bound known).
     above_limit : float, optional
         Also look for a line above the band, up to this [Hz] (:attr:`Estimates.above_band`).
+    found : tuple of ndarray, optional
+        What :func:`~.detect.candidates_of` returns for these rows, where it was already
+        searched (:func:`~.detect.candidates_of_bands`, all of a plan's octaves at once).
 
     Returns
     -------
@@ -398,7 +402,8 @@ def estimate_band(x, level, lengths, dt, band, settings, scale, limits, power=0,
     out = empty_estimates(rows, 'no oscillation')
     out.duration[:] = lengths * dt
     with np.errstate(all='ignore'):
-        candidates, observed_low, above = candidates_of(x, lengths, fs, band, gain, above_limit)
+        candidates, observed_low, above = found if found is not None else candidates_of(
+            x, lengths, fs, band, gain, above_limit)
         out.observed_low[:], out.above_band[:] = observed_low, above
         chosen = np.flatnonzero(np.isfinite(candidates))
         if chosen.size:

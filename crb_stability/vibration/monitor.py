@@ -17,6 +17,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .assessments import VibrationAssessments
+from .detect import BandWindows, candidates_of_bands
 from .estimate import empty_estimates, estimate_band, Estimates, NOTES, put
 from .grid import UniformSignal
 from .history import TimedRows
@@ -258,10 +259,14 @@ class VibrationMonitor:
         for plan in plans.values():
             mine = [i for i, s in enumerate(snapshots) if s.plan is plan]
             index = np.concatenate([np.arange(i * n, (i + 1) * n) for i in mine])
-            for k in range(len(plan.bands)):
-                part = self._estimate_band(plan, k, [snapshots[i].bands[k] for i in mine],
-                                           len(mine))
-                _merge(out, index, part)
+            inputs = [self._band_input(plan, k, [snapshots[i].bands[k] for i in mine],
+                                       len(mine)) for k in range(len(plan.bands))]
+            found = candidates_of_bands([BandWindows(
+                x, lengths, band.rate, band, (lambda f, k=k: plan.gain(k, f)),
+                self._above_limit(plan, k)) for k, (band, x, _, lengths, _) in
+                enumerate(inputs)])
+            for k, (band_input, band_found) in enumerate(zip(inputs, found)):
+                _merge(out, index, self._estimate_band(plan, k, band_input, band_found))
         ages = np.concatenate([s.age for s in snapshots])
         stale = ages > self._stale_s
         put(out, np.flatnonzero(stale), empty_estimates(int(stale.sum()), 'stale'))
@@ -280,8 +285,12 @@ class VibrationMonitor:
         self.latest = VibrationAssessments(*(field[-1:] for field in assessments))
         return assessments
 
-    def _estimate_band(self, plan, k, windows, count):
-        """Estimate band ``k`` of ``count`` snapshots' windows (signal, level, valid, command)."""
+    def _band_input(self, plan, k, windows, count):
+        """
+        Return band ``k``'s rows of ``count`` snapshots' windows (signal, level, valid, command).
+
+        ``(band, x, level, lengths, command)``: each (count n, N), lengths (count n,).
+        """
         n = self.n
         band = plan.bands[k]
         size = max(values.shape[0] for values, _, _, _ in windows)
@@ -296,18 +305,26 @@ class VibrationMonitor:
             lengths[rows] = valid
             if command is not None:
                 command[rows, size - values.shape[0]:] = joint_command.T
-        joints = np.tile(np.arange(n), count)
+        return band, x, level_x, lengths, command
+
+    @staticmethod
+    def _above_limit(plan, k):
+        """Return how far above the band the top octave looks [Hz] (None: the others)."""
+        return min(2.0 * plan.top, 0.4 * plan.bands[0].rate) if k == 0 else None
+
+    def _estimate_band(self, plan, k, band_input, found):
+        """Estimate band ``k`` from its :meth:`_band_input` and its candidates ``found``."""
+        band, x, level_x, lengths, command = band_input
+        joints = np.tile(np.arange(self.n), x.shape[0] // self.n)
         model = None if self.model_frequency is None else np.asarray(self.model_frequency)[
             joints]
         response = None if self.response is None else (
             lambda frequency, ratio, rows: self.response(frequency, ratio, joints[rows]))
-        top_band = k == 0
         return estimate_band(
             x, level_x, lengths, 1.0 / band.rate, band, self.settings, self.scale[joints],
             (self.settings.min_frequency, plan.top), self._power,
             (lambda f: plan.gain(k, f), lambda f: plan.gain(k, f, highpass=False)),
-            model, command, response,
-            above_limit=min(2.0 * plan.top, 0.4 * band.rate) if top_band else None)
+            model, command, response, above_limit=self._above_limit(plan, k), found=found)
 
     def _rate_check(self, out, snapshots):
         """Flag a rate too low for the band asked for (or the model's mode): WARN."""

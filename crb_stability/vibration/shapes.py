@@ -68,9 +68,11 @@ def ringdown_onset(x, fs, frequency, sigma, amplitude_end, follows):
     predicted = amplitude_end * np.exp(np.clip(sigma * age, -40.0, 40.0))
     ratio = envelope / np.maximum(predicted, 1e-300)
     off = (ratio < 1.0 / ONSET_TOLERANCE) | (ratio > ONSET_TOLERANCE)
-    k = blocks - 1
-    while k > 0 and not (off[k - 1] and (k < 2 or off[k - 2])):
-        k -= 1
+    # The newest block k whose two before it are off the curve (one, for k = 1).
+    leaves = off[:-1].copy()
+    leaves[1:] &= off[:-2]
+    after = np.flatnonzero(leaves)
+    k = int(after[-1]) + 1 if after.size else min(0, blocks - 1)
     # Block k is the first that follows the curve; it may straddle the onset: start after it.
     return x.size - (blocks - k - 1) * half
 

@@ -97,8 +97,8 @@ def dominant_peaks(x, fs, f_low, f_high, whitening=None, search_low=None, single
     f_low, f_high : float
         The band [Hz].
     whitening : callable, optional
-        ``gain(frequencies (F,))``: the filters' gain the signal went through (its square
-        divides the spectrum before the floor is taken).
+        ``gain(frequencies (F,))``, shape (F,) or (n, F): the filters' gain the signal went
+        through (its square divides the spectrum before the floor is taken).
     search_low : float, optional
         Look no lower than this [Hz] (a window still filling: 3 of its cycles).
     single : bool
@@ -139,7 +139,8 @@ def dominant_peaks(x, fs, f_low, f_high, whitening=None, search_low=None, single
         return Peaks(nan, nan.copy(), nan.copy())
     band = slice(first, last + 1)
     band_freqs = freqs[band]
-    gain2 = 1.0 if whitening is None else np.maximum(whitening(band_freqs), 1e-2) ** 2
+    gain2 = np.broadcast_to(1.0 if whitening is None else
+                            np.maximum(whitening(band_freqs), 1e-2) ** 2, (n, band_freqs.size))
     white = power[:, band] / gain2
     floor = local_floor(white, width)
     frequency, prominence, above = _lines(white, floor, band_freqs, step, threshold(dof),
@@ -158,7 +159,8 @@ def dominant_peaks(x, fs, f_low, f_high, whitening=None, search_low=None, single
     for i, size in enumerate(spans):
         frames = x[missing, samples - size:]
         frames = (frames - frames.mean(axis=1, keepdims=True)) * _hann(size)
-        white_span = (np.abs(np.fft.rfft(frames, segment, axis=1)) ** 2)[:, band] / gain2
+        white_span = (np.abs(np.fft.rfft(frames, segment, axis=1)) ** 2)[:, band] / \
+            gain2[missing]
         # Zero-padded to a segment: the span's own bins are segment / size of these wide (a
         # strong line's main lobe and sidelobes reach as far in them).
         f_span[i], p_span[i], _ = _lines(white_span, floor[missing] * (size / segment),
