@@ -12,10 +12,35 @@ The package's errors, in one place: what a user gets told, and by which exceptio
   usable joint state, ...); ``stability_analyze`` exits with status 1.
 - :class:`OutputError`: an output path that the tool may not write (something it did not
   write is there, or it is an input); nothing was written. A command line exits 1.
+
+A message quotes what it got through :func:`excerpt`: a bounded excerpt, never a whole input
+(a list of a million joint names once made one 10.9 MB line).
 """
 
+import reprlib
+
 __all__ = ['AnalysisError', 'MalformedMessage', 'McapChunkError', 'OutputError',
-           'ParameterError', 'ParameterFileError']
+           'ParameterError', 'ParameterFileError', 'excerpt', 'shortened']
+
+#: At most this many characters of any value a message quotes.
+EXCERPT_CHARS = 80
+
+_REPR = reprlib.Repr()
+_REPR.maxlevel, _REPR.maxlist, _REPR.maxtuple, _REPR.maxdict = 2, 6, 6, 4
+_REPR.maxstring, _REPR.maxlong, _REPR.maxother = 60, 40, 60
+
+
+def excerpt(value):
+    """Return ``repr(value)`` cut to :data:`EXCERPT_CHARS` (long containers as ``...``)."""
+    return shortened(_REPR.repr(value))
+
+
+def shortened(text):
+    """Return ``text`` (a path, a name) cut to :data:`EXCERPT_CHARS`, ``...`` in the middle."""
+    if len(text) <= EXCERPT_CHARS:
+        return text
+    half = (EXCERPT_CHARS - 3) // 2
+    return text[:half] + '...' + text[len(text) - half:]
 
 
 class ParameterError(ValueError):

@@ -190,32 +190,33 @@ def test_names_and_order_are_matched_case_insensitively():
 
 @pytest.mark.parametrize('change, message', [
     (("'trimf',[0.16424 686 1472]", "'gaussmf',[100 686]"),
-     ":28: Acceleration medium is 'gaussmf'; supported here: trimf, trapmf"),
+     ':28: acceleration medium: its type is not supported here (trimf, trapmf)'),
     (('1 2 3, 3 (1) : 1', '1 2 3, 3 (1) : 2'),
-     ":48: rule '1 2 3, 3 (1) : 2': only and-rules (connection 1) are supported, not or (2)"),
+     ':48: rule: only and-rules (connection 1) are supported, not or (2)'),
     (('1 2 3, 3 (1) : 1', '1 2 3, 3 (0.5) : 1'),
-     ":48: rule '1 2 3, 3 (0.5) : 1': weight 0.5 is not supported (only 1)"),
+     ':48: rule: a weight other than 1 is not supported'),
     (('1 2 3, 3 (1) : 1', '0 2 3, 3 (1) : 1'),
-     ":48: rule '0 2 3, 3 (1) : 1': every input and the output need a term 1..3 (no 0 = "
-     "don't care, no negative = not)"),
+     ":48: rule: every input and the output need a term 1..3 (no 0 = don't care, no negative "
+     '= not)'),
     (('1 2 3, 3 (1) : 1', '-1 2 3, 3 (1) : 1'),
-     ":48: rule '-1 2 3, 3 (1) : 1': every input and the output need a term 1..3 (no 0 = "
-     "don't care, no negative = not)"),
+     ":48: rule: every input and the output need a term 1..3 (no 0 = don't care, no negative "
+     '= not)'),
     (("Name='Deflection'\nRange=[0 0.05]\nNumMFs=3",
       "Name='Deflection'\nRange=[0 0.05]\nNumMFs=4"),
-     ': [Input1] Deflection has 4 membership functions; supported: exactly 3 (low, medium, high)'),
+     ': [Input1] deflection has 4 membership functions; supported: exactly 3 (low, medium, '
+     'high)'),
     (("Name='Acceleration'", "Name='Jerk'"),
-     ": [Input2] Name='Jerk' is not one of acceleration, moment_of_inertia (case-insensitive)"),
+     ': [Input2] Name is not one of acceleration, moment_of_inertia (case-insensitive)'),
     (("Type='mamdani'", "Type='tsukamoto'"),
-     ": Type='tsukamoto' is not supported (mamdani or sugeno)"),
+     ': [System] Type is not supported (mamdani or sugeno)'),
     (("ImpMethod='min'", "ImpMethod='prod'"),
-     ": ImpMethod='prod' is not supported for mamdani (supported: min)"),
+     ': [System] ImpMethod is not supported for mamdani (supported: min)'),
     (("DefuzzMethod='centroid'", "DefuzzMethod='bisector'"),
-     ": DefuzzMethod='bisector' is not supported for mamdani (supported: centroid)"),
+     ': [System] DefuzzMethod is not supported for mamdani (supported: centroid)'),
     (('NumOutputs=1', 'NumOutputs=2'),
      ': 3 inputs and 2 outputs; supported: 3 and 1'),
     (("MF1='LOW'", "MF1='tiny'"),
-     ":19: Deflection term 'tiny' is not one of low, medium, high"),
+     ':19: deflection MF1 term is not one of low, medium, high'),
     (('[Rules]\n1 2 3, 3 (1) : 1\n3 1 1, 1 (1) : 1\n', '[Rules]\n'),
      ': [Rules] is empty'),
     (('[Output1]', '[Output2]'),
@@ -223,9 +224,9 @@ def test_names_and_order_are_matched_case_insensitively():
     (('[Rules]\n', '[Rules]\n[Rules]\n'),
      ':48: section [Rules] appears twice'),
     (("% written by hand, as MATLAB's writefis lays it out\n", 'Name=x\n'),
-     ":1: 'Name=x' before any [section]"),
+     ':1: text before any [section] (a .fis file starts with [System])'),
     (('NumInputs=3\n', 'NumInputs 3\n'),
-     ":6: [System] line 'NumInputs 3' is not key=value"),
+     ':6: [System] line is not key=value'),
     (("Name='gofa'\nType='mamdani'\n", "Name='gofa'\n"),
      ': [System] has no Type'),
     (("Name='Deflection'\n", ''),
@@ -233,73 +234,72 @@ def test_names_and_order_are_matched_case_insensitively():
     (('Range=[0 0.05]\n', ''),
      ': [Input1] has no Range'),
     (('Range=[0 0.05]', 'Range=[0 a]'),
-     ":17: Range '[0 a]': not a list of numbers"),
+     ':17: Range: not a list of numbers'),
     (("MF3='High':'trapmf',[0.025 0.0492 0.05 0.05]\n", ''),
      ': [Input1] has no MF3'),
     (("MF3='High':'trapmf',[0.025 0.0492 0.05 0.05]", "MF3='High' 'trapmf' [0.025]"),
-     ':21: MF3 "\'High\' \'trapmf\' [0.025]" is not \'name\':\'type\',[params]'),
+     ":21: MF3 is not 'name':'type',[params]"),
     (("MF3='High':'trapmf',[0.025 0.0492 0.05 0.05]",
       "MF3='low':'trapmf',[0.025 0.0492 0.05 0.05]"),
-     ":21: Deflection term 'low' appears twice"),
+     ":21: deflection term 'low' appears twice"),
     (("MF3='High':'trapmf',[0.025 0.0492 0.05 0.05]", "MF3='High':'trapmf',[0.025 0.0492 0.05]"),
-     ':21: trapmf Deflection high has 3 parameters, expected 4'),
+     ':21: trapmf deflection high has 3 parameters, expected 4'),
     (("MF3='High':'trapmf',[0.025 0.0492 0.05 0.05]", "MF3='High':'trapmf',[0.025 0.0492 0.05 x]"),
-     ":21: MF3 parameters '0.025 0.0492 0.05 x': not a list of numbers"),
+     ':21: MF3 parameters: not a list of numbers'),
     (('[Rules]\n', '[Input4]\nName=x\n\n[Rules]\n'),
-     ": sections ['Input4'] are not supported (this package takes 3 inputs and 1 output)"),
+     ': 1 section(s) other than System, Input1, Input2, Input3, Output1, Rules are not '
+     'supported (this package takes 3 inputs and 1 output)'),
     (('NumInputs=3', 'NumInputs=2'),
      ': 2 inputs and 1 outputs; supported: 3 and 1'),
     (("AndMethod='min'", "AndMethod='max'"),
-     ": AndMethod='max' is not supported for mamdani (supported: min, prod)"),
+     ': [System] AndMethod is not supported for mamdani (supported: min, prod)'),
     (('1 2 3, 3 (1) : 1', '1 2 3 3 (1) : 1'),
-     ':48: rule \'1 2 3 3 (1) : 1\' is not "i1 i2 i3, o (weight) : connection"'),
+     ':48: rule is not "i1 i2 i3, o (weight) : connection"'),
     (('1 2 3, 3 (1) : 1', '1 2, 3 (1) : 1'),
-     ":48: rule '1 2, 3 (1) : 1' needs 3 input terms and 1 output term"),
+     ':48: rule needs 3 input terms and 1 output term'),
     (('1 2 3, 3 (1) : 1', '1 2 3, 3 (x) : 1'),
-     ":48: rule '1 2 3, 3 (x) : 1': weight x is not supported (only 1)"),
+     ':48: rule: a weight other than 1 is not supported'),
     (('1 2 3, 3 (1) : 1', '1 2 3, 4 (1) : 1'),
-     ":48: rule '1 2 3, 4 (1) : 1': every input and the output need a term 1..3 (no 0 = "
-     "don't care, no negative = not)"),
+     ":48: rule: every input and the output need a term 1..3 (no 0 = don't care, no negative "
+     '= not)'),
     (("MF1='Low':'trimf',[0 0 0.5]", "MF1='Low':'constant',[0]"),
-     ":43: Stability low is 'constant'; supported here: trimf, trapmf"),
+     ':43: stability low: its type is not supported here (trimf, trapmf)'),
     (("AggMethod='max'", "AggMethod='sum'"),
-     ": AggMethod='sum' is not supported for mamdani (supported: max)"),
+     ': [System] AggMethod is not supported for mamdani (supported: max)'),
     (("Name='Stability'", "Name='Safety'"),
-     ": [Output1] Name='Safety' is not one of stability (case-insensitive)"),
+     ': [Output1] Name is not one of stability (case-insensitive)'),
     (("Name='Acceleration'", "Name='Deflection'"),
-     ": [Input2] Name='Deflection' is not one of acceleration, moment_of_inertia "
-     '(case-insensitive)'),
+     ': [Input2] Name is not one of acceleration, moment_of_inertia (case-insensitive)'),
     (("Type='mamdani'", "Type='sugeno'"),       # Sugeno: its own methods and constant outputs
-     ": DefuzzMethod='centroid' is not supported for sugeno (supported: wtaver)"),
+     ': [System] DefuzzMethod is not supported for sugeno (supported: wtaver)'),
     (("Type='mamdani'", "Type='sugeno'", "DefuzzMethod='centroid'", "DefuzzMethod='wtaver'"),
-     ":43: Stability low is 'trimf'; supported here: constant"),
+     ':43: stability low: its type is not supported here (constant)'),
     (("Type='mamdani'", "Type='sugeno'", "ImpMethod='min'", "ImpMethod='max'"),
-     ": ImpMethod='max' is not supported for sugeno (supported: prod, min)"),
+     ': [System] ImpMethod is not supported for sugeno (supported: prod, min)'),
     (('NumInputs=3', 'NumInputs=three'),
-     ':6: [System] NumInputs=three is not a whole number'),
+     ':6: [System] NumInputs is not a whole number'),
     (('NumOutputs=1', 'NumOutputs=nan'),
-     ':7: [System] NumOutputs=nan is not a whole number'),
+     ':7: [System] NumOutputs is not a whole number'),
     (('Range=[0 0.05]\nNumMFs=3', 'Range=[0 0.05]\nNumMFs=3.5'),
-     ':18: [Input1] NumMFs=3.5 is not a whole number'),
+     ':18: [Input1] NumMFs is not a whole number'),
     (('Range=[0 0.05]\nNumMFs=3\n', 'Range=[0 0.05]\n'),
      ': [Input1] has no NumMFs'),
     (('NumRules=2', 'NumRules=3'),           # a file cut short loses rules: said, not guessed
      ': NumRules=3 but [Rules] has 2 rules'),
     (('1 2 3, 3 (1) : 1', '1-1 2 3, 3 (1) : 1'),
-     ':48: rule \'1-1 2 3, 3 (1) : 1\' is not "i1 i2 i3, o (weight) : connection"'),
+     ':48: rule is not "i1 i2 i3, o (weight) : connection"'),
     (('NumInputs=3\n', 'NumInputs=3\nXbad\n'),    # only % and # start a comment
-     ":7: [System] line 'Xbad' is not key=value"),
+     ':7: [System] line is not key=value'),
     (('Range=[0 0.05]\n', 'Range=[0 0.05]\nbad line\n'),
-     ":18: [Input1] line 'bad line' is not key=value"),
+     ':18: [Input1] line is not key=value'),
     (('[Output1]\n', '[Output1]\nbad line\n'),
-     ":40: [Output1] line 'bad line' is not key=value"),
+     ':40: [Output1] line is not key=value'),
     (("Name='Acceleration'", "Name='a=b'"),     # split at the first =
-     ": [Input2] Name='a=b' is not one of acceleration, moment_of_inertia (case-insensitive)"),
+     ': [Input2] Name is not one of acceleration, moment_of_inertia (case-insensitive)'),
     (("Name='Acceleration'", "Name='AccelerationX'"),  # only quotes are stripped
-     ": [Input2] Name='AccelerationX' is not one of acceleration, moment_of_inertia "
-     '(case-insensitive)'),
+     ': [Input2] Name is not one of acceleration, moment_of_inertia (case-insensitive)'),
     (('Range=[0 0.05]', 'Range=[0 0.05X]'),
-     ":17: Range '[0 0.05X]': not a list of numbers"),
+     ':17: Range: not a list of numbers'),
     (('Range=[0 0.05]', 'Range=[0]'),
      ': [Input1] fuzzy.deflection.universe: got [0.0]; expected [lower, upper] with finite '
      'lower < upper'),
@@ -428,3 +428,46 @@ def test_a_sugeno_fis_file_is_graded_by_the_output_terms_of_the_parameters(tmp_p
     assert list(packaged.grade_of([0.2, 0.62])) == ['low', 'medium']
     alone = StabilityClassifier.from_params({'fuzzy.fis_file': str(path)})
     assert list(alone.grade_of([0.2, 0.62])) == ['low', 'medium']
+
+
+def _refusal(path):
+    with pytest.raises(ParameterError) as raised:
+        read_fis(path)
+    assert raised.value.name == 'fuzzy.fis_file'
+    return str(raised.value)
+
+
+def test_a_file_that_is_not_a_fis_file_is_refused_without_a_word_of_its_content(tmp_path):
+    # /proc/self/environ came back whole in the refusal (a planted SECRET_TOKEN with it), and
+    # /etc/shadow gave its first line: the reason goes to whoever set the parameter.
+    secrets = {'environ': 'SECRET_TOKEN=s3cr3t-7f1e\0HOME=/root\0',
+               'shadow': 'root:$y$j9T$s3cr3t-7f1e:19000:0:99999:7:::\n',
+               'ini': '[default]\naws_secret=s3cr3t-7f1e\n',
+               'fis-shaped': MATLAB_STYLE.replace("Type='mamdani'", "Type='s3cr3t-7f1e'")
+               .replace('NumInputs=3', 'NumInputs=s3cr3t-7f1e')}
+    for name, text in secrets.items():
+        path = tmp_path / name
+        path.write_text(text, encoding='utf-8')
+        message = _refusal(path)
+        assert 's3cr3t' not in message and 'root:' not in message, message
+        assert str(path) in message
+    assert 'SECRET' not in _refusal('/proc/self/environ')
+
+
+def test_only_a_regular_file_of_at_most_a_megabyte_is_read(tmp_path):
+    # /dev/zero was read without end: 1.5 GB in 3 s, then MemoryError.
+    import os
+    assert 'is not a regular file' in _refusal('/dev/zero')
+    assert 'is not a regular file' in _refusal(tmp_path)
+    fifo = tmp_path / 'fifo'
+    os.mkfifo(fifo)
+    assert 'is not a regular file' in _refusal(fifo)           # and it did not wait
+    big = tmp_path / 'big.fis'
+    big.write_text(MATLAB_STYLE + '%' + 'x' * (1 << 20) + '\n', encoding='utf-8')
+    assert f'is larger than {1 << 20} bytes' in _refusal(big)
+    padded = tmp_path / 'padded.fis'                           # a comment under the cap: read
+    padded.write_text(MATLAB_STYLE + '%' + 'x' * 100_000 + '\n', encoding='utf-8')
+    assert read_fis(padded).rules == parse_fis(MATLAB_STYLE).rules
+    latin = tmp_path / 'latin.fis'
+    latin.write_bytes(b'\xff\xfe' + b'x' * 10)
+    assert 'is not UTF-8 text' in _refusal(latin)

@@ -119,6 +119,8 @@ def test_invalid_sim_values_name_the_parameter(name, value):
     (ParamSpec('p', 'float', '', '', low=-1.5), 'a finite number, >= -1.5'),
     (ParamSpec('p', 'float', 'Hz', '', low=0.0, low_open=True, high=1e4),
      'a finite number [Hz], > 0 and <= 10000'),
+    (ParamSpec('p', 'float', 'Hz', '', low=0.0, high=1e4, nonzero_low=1e-3),
+     'a finite number [Hz], 0 or >= 0.001 and <= 10000'),
     (ParamSpec('p', 'int', '', '', high=10), 'an integer, <= 10'),
     (ParamSpec('p', 'joint_array', 'm', '', low=0.0, low_open=True),
      'a list of finite numbers, one per joint (as joint_names) [m], each > 0'),
@@ -204,14 +206,13 @@ LENGTH = ('a list of finite numbers, one per joint (as joint_names) [m], '
     ('robot_model', 5, 'got 5; expected a string'),
     ('joint_names', [1, 2, 3, 4, 5, 6], 'got [1, 2, 3, 4, 5, 6]; expected a non-empty list of '
      'distinct, non-empty strings'),
-    ('rate_hz', True, 'got True; expected a finite number [Hz], > 0 and <= 10000'),
+    ('rate_hz', True, 'got True; expected a finite number [Hz], >= 0.001 and <= 10000'),
     ('noise_seed', 1.5, 'got 1.5; expected an integer, >= -1 and <= 2.14748e+09'),
     ('noise_seed', '7', "got '7'; expected an integer, >= -1 and <= 2.14748e+09"),
     ('noise_seed', float('inf'), 'got inf; expected an integer, >= -1 and <= 2.14748e+09'),
     ('noise_seed', float('nan'), 'got nan; expected an integer, >= -1 and <= 2.14748e+09'),
     ('rate_hz', 10 ** 400, 'got an integer beyond the range of a float; expected a finite '
-     'number [Hz], > 0 and <= 10000'),
-    ('link_length', [10 ** 400] * 6, f'got {[10 ** 400] * 6!r}; expected {LENGTH}'),
+     'number [Hz], >= 0.001 and <= 10000'),
     ('link_length', 'abc', f"got 'abc'; expected {LENGTH}"),
     ('link_length', 0.5, f'got 0.5; expected {LENGTH}'),
     ('link_length', [], f'got []; expected {LENGTH}'),
@@ -277,13 +278,46 @@ def test_the_packaged_file_is_found_in_the_ament_index_first(tmp_path, monkeypat
         default_params_path()
 
 
+@pytest.mark.parametrize('name, value', [
+    ('link_length', [10 ** 400] * 6), ('joint_names', ['j'] * 10 ** 6 + [1]),
+    ('robot_model', 7.5), ('voltage_profile', 'x' * 10 ** 7), ('link_length', [1e-300] * 10 ** 6)])
+def test_a_bad_value_is_quoted_in_a_bounded_excerpt_never_whole(name, value):
+    # A million joint names were echoed whole: one 10.9 MB line on stderr.
+    values = default_values()
+    values[name] = value
+    with pytest.raises(ParameterError) as caught:
+        validate(values, ROBOT_SPECS + SIM_SPECS)
+    got = caught.value.reason.split('; expected')[0]
+    assert got.startswith('got ') and len(got) <= 4 + 80
+
+
+@pytest.mark.parametrize('name, value, accepted', [
+    ('stability_rate_hz', 0.0, True), ('stability_rate_hz', 1e-3, True),
+    ('stability_rate_hz', 1e-300, False), ('stability_rate_hz', 9.9e-4, False),
+    ('frozen_timeout', 0.0, True), ('frozen_timeout', 1e-300, False),
+    ('stale_timeout', 1e-300, False), ('stale_timeout', 0.01, True),
+    ('diagnostics_period', 1e-300, False), ('max_sample_gap', 1e-300, False),
+    ('fuzzy.deflection.joint_scale', [1e-300] * 6, False),
+    ('fuzzy.deflection.joint_scale', [1e300] * 6, False)])
+def test_a_value_that_would_stop_a_timer_or_overflow_is_rejected(name, value, accepted):
+    # stability_rate_hz 1e-300 exited monitor_node with an OverflowError; stale_timeout
+    # 1e-300 made a watchdog of period 0 (1 500 arrays/s, 93 % CPU).
+    from crb_stability.monitor import MONITOR_PARAMETERS
+    values = resolve({name: value}, MONITOR_PARAMETERS) if accepted else None
+    if not accepted:
+        with pytest.raises(ParameterError, match=name):
+            resolve({name: value}, MONITOR_PARAMETERS)
+    else:
+        assert values[name] == pytest.approx(value)
+
+
 def test_an_invalid_value_error_says_what_was_got_and_what_is_expected():
     values = default_values()
     values['rate_hz'] = 0.0
     with pytest.raises(ParameterError) as caught:
         validate(values, ROBOT_SPECS + SIM_SPECS)
     assert str(caught.value) == ("invalid parameter 'rate_hz': got 0.0; expected a finite "
-                                 'number [Hz], > 0 and <= 10000')
+                                 'number [Hz], >= 0.001 and <= 10000')
 
 
 def test_overrides_are_name_value_pairs_read_as_yaml(tmp_path):
@@ -465,3 +499,14 @@ def test_names_no_node_declares_are_found_with_the_nearest_known_one():
     assert unknown_parameter_text(*found[0]) == ("unknown parameter 'deflection_sorce' (did you "
                                                  "mean 'deflection_source'?)")
     assert unknown_parameter_text('zzz_qq', None) == "unknown parameter 'zzz_qq'"
+
+
+def test_doc_parameters_gives_every_numeric_range_as_the_specs_do():
+    from pathlib import Path
+    from crb_stability.monitor import MONITOR_PARAMETERS
+    from crb_stability.params import NODE_SPECS
+    text = (Path(__file__).resolve().parent.parent / 'doc' / 'parameters.md').read_text()
+    ranges = text.split('\n## Ranges\n', 1)[1]
+    for spec in MONITOR_PARAMETERS + ROBOT_SPECS + SIM_SPECS + NODE_SPECS:
+        if spec.kind in ('float', 'int', 'joint_array'):
+            assert f'| `{spec.name}` | {spec.expected()} |' in ranges, spec.name

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import excerpt, ParameterError
 
 TERMS = ('low', 'medium', 'high')
 INPUTS = ('acceleration', 'moment_of_inertia', 'deflection')
@@ -42,8 +42,8 @@ class FuzzyVariable:
         universe = np.asarray(self.universe, dtype=float)
         if universe.shape != (2,) or not np.isfinite(universe).all() or universe[0] >= universe[1]:
             raise ParameterError(f'fuzzy.{self.name}.universe',
-                                 f'got {list(self.universe)}; expected [lower, upper] with '
-                                 'finite lower < upper')
+                                 f'got {excerpt(list(self.universe))}; expected [lower, upper] '
+                                 'with finite lower < upper')
         if set(self.breakpoints) != set(TERMS):
             raise ParameterError(f'fuzzy.{self.name}', f'terms {sorted(self.breakpoints)}; '
                                  f'expected exactly {", ".join(TERMS)}')
@@ -52,7 +52,7 @@ class FuzzyVariable:
             if (points.ndim != 1 or points.size not in (3, 4) or not np.isfinite(points).all()
                     or np.any(np.diff(points) < 0) or points[0] == points[-1]):
                 raise ParameterError(
-                    f'fuzzy.{self.name}.{term}', f'got {points.tolist()}; expected 3 '
+                    f'fuzzy.{self.name}.{term}', f'got {excerpt(points.tolist())}; expected 3 '
                     '(triangle) or 4 (trapezoid) finite, non-decreasing values, not all equal')
 
     def trapezoids(self):
@@ -72,17 +72,17 @@ def parse_rule(text):
     that order; the consequent is the stability term.
     """
     if not isinstance(text, str) or text.count('->') != 1:
-        raise ParameterError('fuzzy.rules', f'rule {text!r}: expected "<acceleration> '
+        raise ParameterError('fuzzy.rules', f'rule {excerpt(text)}: expected "<acceleration> '
                              '<moment_of_inertia> <deflection> -> <stability>", e.g. '
                              '"low low high -> low"')
     left, right = (part.split() for part in text.split('->'))
     if len(left) != len(INPUTS) or len(right) != 1:
-        raise ParameterError('fuzzy.rules', f'rule {text!r}: expected {len(INPUTS)} terms '
-                             'before "->" and 1 after')
+        raise ParameterError('fuzzy.rules', f'rule {excerpt(text)}: expected {len(INPUTS)} '
+                             'terms before "->" and 1 after')
     unknown = [t for t in left + right if t not in TERMS]
     if unknown:
-        raise ParameterError('fuzzy.rules', f'rule {text!r}: unknown term(s) {unknown}; '
-                             f'terms are {", ".join(TERMS)}')
+        raise ParameterError('fuzzy.rules', f'rule {excerpt(text)}: unknown term(s) '
+                             f'{excerpt(unknown)}; terms are {", ".join(TERMS)}')
     return tuple(TERMS.index(t) for t in left), TERMS.index(right[0])
 
 
@@ -139,11 +139,11 @@ class FuzzyDesign:
     def __post_init__(self):
         """Check the design; resolve the default Sugeno constants."""
         if self.method not in METHODS:
-            raise ParameterError('fuzzy.method', f'got {self.method!r}; expected one of '
+            raise ParameterError('fuzzy.method', f'got {excerpt(self.method)}; expected one of '
                                  f'{", ".join(METHODS)}')
         if self.and_method not in AND_METHODS:
-            raise ParameterError('fuzzy.and_method', f'got {self.and_method!r}; expected one '
-                                 f'of {", ".join(AND_METHODS)}')
+            raise ParameterError('fuzzy.and_method', f'got {excerpt(self.and_method)}; '
+                                 f'expected one of {", ".join(AND_METHODS)}')
         object.__setattr__(self, 'inputs', tuple(self.inputs))
         if [v.name for v in self.inputs] != list(INPUTS):
             raise ValueError(f'inputs must be {INPUTS}')
@@ -153,8 +153,8 @@ class FuzzyDesign:
         seen = {}
         for text, (antecedent, _) in zip(rules, self.parsed_rules(rules)):
             if antecedent in seen:
-                raise ParameterError('fuzzy.rules', f'rules {seen[antecedent]!r} and {text!r} '
-                                     'have the same antecedent')
+                raise ParameterError('fuzzy.rules', f'rules {excerpt(seen[antecedent])} and '
+                                     f'{excerpt(text)} have the same antecedent')
             seen[antecedent] = text
         object.__setattr__(self, 'rules', rules)
         constants = self.sugeno_constants
@@ -163,11 +163,11 @@ class FuzzyDesign:
         constants = np.asarray(constants, dtype=float)
         for term, value in zip(TERMS, np.atleast_1d(constants).tolist()):
             if not math.isfinite(value):
-                raise ParameterError(f'fuzzy.sugeno.{term}', f'got {value!r}; expected a finite '
-                                     'number')
+                raise ParameterError(f'fuzzy.sugeno.{term}', f'got {excerpt(value)}; expected a '
+                                     'finite number')
         if constants.shape != (len(TERMS),):
-            raise ParameterError('fuzzy.sugeno', f'got {constants.tolist()}; expected one '
-                                 'constant per stability term (low, medium, high)')
+            raise ParameterError('fuzzy.sugeno', f'got {excerpt(constants.tolist())}; expected '
+                                 'one constant per stability term (low, medium, high)')
         object.__setattr__(self, 'sugeno_constants', tuple(constants.tolist()))
 
     def parsed_rules(self, rules=None):

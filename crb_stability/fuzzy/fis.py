@@ -16,16 +16,24 @@ other methods (those of the Type) may be left out; NumRules, when given, must ma
 Numbers may be separated by blanks or commas. Anything else is a
 :class:`~crb_stability.params.ParameterError` naming the file and what is not supported.
 Export then import gives the same scores exactly.
+
+The file is named by a parameter that anyone on the DDS domain may set, and its errors go back
+to that caller: it must be a regular file of at most :data:`MAX_FIS_BYTES`, and no error quotes
+its content (a line number and what was expected; ``/proc/self/environ`` once came back whole).
 """
 
+import os
 from pathlib import Path
 import re
+import stat
 
 from .design import FuzzyDesign, FuzzyVariable, INPUTS, OUTPUT, TERMS
-from ..errors import ParameterError
+from ..errors import ParameterError, shortened
 from ..params import read_params_file
 
 PARAMETER = 'fuzzy.fis_file'
+#: The largest .fis file read [bytes]: the paper's is 2 KB (``/dev/zero`` read without end).
+MAX_FIS_BYTES = 1 << 20
 _AND = {'min': 'min', 'product': 'prod'}
 _MF = re.compile(r"^'(?P<name>[^']*)'\s*:\s*'(?P<type>[^']*)'\s*,\s*\[(?P<params>[^\]]*)\]$")
 _INDICES = r'-?\d+(?:\s+-?\d+)*'            # whole numbers separated by blanks
@@ -108,11 +116,28 @@ def read_fis(path, output_terms=None):
 
     """
     path = Path(path)
+    return parse_fis(_read_text(path), shortened(str(path)), output_terms)
+
+
+def _read_text(path):
+    """Return a regular file's text, at most :data:`MAX_FIS_BYTES`, or a ParameterError."""
+    name = shortened(str(path))
     try:
-        text = path.read_text(encoding='utf-8')
-    except (OSError, UnicodeDecodeError) as err:
-        raise ParameterError(PARAMETER, f'cannot read {path}: {err}') from None
-    return parse_fis(text, str(path), output_terms)
+        # O_NONBLOCK: opening a FIFO must not wait for a writer (it is refused just after).
+        descriptor = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+    except OSError as err:
+        raise ParameterError(PARAMETER, f'cannot read {name}: {err.strerror}') from None
+    if not stat.S_ISREG(os.fstat(descriptor).st_mode):
+        os.close(descriptor)
+        raise ParameterError(PARAMETER, f'{name} is not a regular file')
+    with os.fdopen(descriptor, 'rb') as stream:
+        data = stream.read(MAX_FIS_BYTES + 1)
+    if len(data) > MAX_FIS_BYTES:
+        raise ParameterError(PARAMETER, f'{name} is larger than {MAX_FIS_BYTES} bytes')
+    try:
+        return data.decode('utf-8')
+    except UnicodeDecodeError:
+        raise ParameterError(PARAMETER, f'{name} is not UTF-8 text') from None
 
 
 def _sections(text, source):
@@ -130,8 +155,8 @@ def _sections(text, source):
                                      'appears twice')
             sections[current] = []
         elif current is None:
-            raise ParameterError(PARAMETER, f'{source}:{number}: {line!r} before any '
-                                 '[section]')
+            raise ParameterError(PARAMETER, f'{source}:{number}: text before any [section] '
+                                 '(a .fis file starts with [System])')
         else:
             sections[current].append((number, line))
     return sections
@@ -142,8 +167,8 @@ def _keys(entries, source, section):
     for number, line in entries:
         key, sep, value = line.partition('=')
         if not sep:
-            raise ParameterError(PARAMETER, f'{source}:{number}: [{section}] line {line!r} is '
-                                 'not key=value')
+            raise ParameterError(PARAMETER, f'{source}:{number}: [{section}] line is not '
+                                 'key=value')
         out[key.strip().lower()] = (number, value.strip())
     return out
 
@@ -172,8 +197,8 @@ def _count(keys, key, source, section, default=None):
     except ValueError:
         count = float('nan')
     if not count.is_integer():
-        raise ParameterError(PARAMETER, f'{source}:{keys[key.lower()][0]}: [{section}] {key}='
-                             f'{text} is not a whole number')
+        raise ParameterError(PARAMETER, f'{source}:{keys[key.lower()][0]}: [{section}] {key} '
+                             'is not a whole number')
     return int(count)
 
 
@@ -181,7 +206,7 @@ def _vector_of(text, source, number, what):
     try:
         values = [float(v) for v in text.strip().strip('[]').replace(',', ' ').split()]
     except ValueError:
-        raise ParameterError(PARAMETER, f'{source}:{number}: {what} {text!r}: not a list of '
+        raise ParameterError(PARAMETER, f'{source}:{number}: {what}: not a list of '
                              'numbers') from None
     return values
 
@@ -196,7 +221,7 @@ def _variable(keys, source, section, expected_names, sugeno_output):
     name = _string(keys, 'Name', source, section)
     canonical = name.lower()
     if canonical not in expected_names:
-        raise ParameterError(PARAMETER, f"{source}: [{section}] Name='{name}' is not one of "
+        raise ParameterError(PARAMETER, f'{source}: [{section}] Name is not one of '
                              f'{", ".join(expected_names)} (case-insensitive)')
     number, value = keys.get('range', (None, None))
     if value is None:
@@ -204,7 +229,7 @@ def _variable(keys, source, section, expected_names, sugeno_output):
     universe = _vector_of(value, source, number, 'Range')
     mf_count = _count(keys, 'NumMFs', source, section)
     if mf_count != len(TERMS):
-        raise ParameterError(PARAMETER, f'{source}: [{section}] {name} has {mf_count} '
+        raise ParameterError(PARAMETER, f'{source}: [{section}] {canonical} has {mf_count} '
                              f'membership functions; supported: exactly {len(TERMS)} '
                              f'({", ".join(TERMS)})')
     terms, term_of_index = {}, [None]
@@ -214,23 +239,23 @@ def _variable(keys, source, section, expected_names, sugeno_output):
             raise ParameterError(PARAMETER, f'{source}: [{section}] has no MF{k}')
         match = _MF.match(text)
         if not match:
-            raise ParameterError(PARAMETER, f'{source}:{number}: MF{k} {text!r} is not '
+            raise ParameterError(PARAMETER, f'{source}:{number}: MF{k} is not '
                                  "'name':'type',[params]")
         term, kind = match.group('name').strip().lower(), match.group('type').strip().lower()
         if term not in TERMS:
-            raise ParameterError(PARAMETER, f'{source}:{number}: {name} term '
-                                 f"'{match.group('name')}' is not one of {', '.join(TERMS)}")
+            raise ParameterError(PARAMETER, f'{source}:{number}: {canonical} MF{k} term is '
+                                 f"not one of {', '.join(TERMS)}")
         if term in terms:
-            raise ParameterError(PARAMETER, f'{source}:{number}: {name} term {term!r} appears '
-                                 'twice')
+            raise ParameterError(PARAMETER, f'{source}:{number}: {canonical} term {term!r} '
+                                 'appears twice')
         params = _vector_of(match.group('params'), source, number, f'MF{k} parameters')
         supported = ('constant',) if sugeno_output else ('trimf', 'trapmf')
         sizes = {'trimf': 3, 'trapmf': 4, 'constant': 1}
         if kind not in supported:
-            raise ParameterError(PARAMETER, f"{source}:{number}: {name} {term} is '{kind}'; "
-                                 f"supported here: {', '.join(supported)}")
+            raise ParameterError(PARAMETER, f'{source}:{number}: {canonical} {term}: its type '
+                                 f"is not supported here ({', '.join(supported)})")
         if len(params) != sizes[kind]:
-            raise ParameterError(PARAMETER, f'{source}:{number}: {kind} {name} {term} has '
+            raise ParameterError(PARAMETER, f'{source}:{number}: {kind} {canonical} {term} has '
                                  f'{len(params)} parameters, expected {sizes[kind]}')
         terms[term] = params
         term_of_index.append(TERMS.index(term))
@@ -246,12 +271,13 @@ def parse_fis(text, source='<fis>', output_terms=None):
     known = ('System', 'Input1', 'Input2', 'Input3', 'Output1', 'Rules')
     extra = [s for s in sections if s not in known]
     if extra:
-        raise ParameterError(PARAMETER, f'{source}: sections {extra} are not supported (this '
-                             f'package takes {len(INPUTS)} inputs and 1 output)')
+        raise ParameterError(PARAMETER, f'{source}: {len(extra)} section(s) other than '
+                             f'{", ".join(known)} are not supported (this package takes '
+                             f'{len(INPUTS)} inputs and 1 output)')
     system = _keys(sections['System'], source, 'System')
     kind = _string(system, 'Type', source, 'System').lower()
     if kind not in ('mamdani', 'sugeno'):
-        raise ParameterError(PARAMETER, f"{source}: Type='{kind}' is not supported (mamdani or "
+        raise ParameterError(PARAMETER, f'{source}: [System] Type is not supported (mamdani or '
                              'sugeno)')
     counts = {key: _count(system, key, source, 'System', -1)     # -1: not given
               for key in ('NumInputs', 'NumOutputs', 'NumRules')}
@@ -269,8 +295,8 @@ def parse_fis(text, source='<fis>', output_terms=None):
                  'DefuzzMethod': ('centroid',) if mamdani else ('wtaver',)}
     for key, allowed in supported.items():
         if methods[key] not in allowed:
-            raise ParameterError(PARAMETER, f"{source}: {key}='{methods[key]}' is not supported "
-                                 f"for {kind} (supported: {', '.join(allowed)})")
+            raise ParameterError(PARAMETER, f'{source}: [System] {key} is not supported for '
+                                 f"{kind} (supported: {', '.join(allowed)})")
     variables, term_maps, order = {}, {}, []
     for section in ('Input1', 'Input2', 'Input3'):
         name, universe, terms, term_map = _variable(
@@ -317,25 +343,25 @@ def _rules(entries, source, order, term_maps, output_map):
     for number, line in entries:
         match = _RULE.match(line)
         if not match:
-            raise ParameterError(PARAMETER, f'{source}:{number}: rule {line!r} is not '
+            raise ParameterError(PARAMETER, f'{source}:{number}: rule is not '
                                  '"i1 i2 i3, o (weight) : connection"')
         indices = [int(v) for v in match.group('inputs').split()]
         outputs = [int(v) for v in match.group('outputs').split()]
         if len(indices) != len(INPUTS) or len(outputs) != 1:
-            raise ParameterError(PARAMETER, f'{source}:{number}: rule {line!r} needs '
+            raise ParameterError(PARAMETER, f'{source}:{number}: rule needs '
                                  f'{len(INPUTS)} input terms and 1 output term')
         if match.group('connection') != '1':
-            raise ParameterError(PARAMETER, f'{source}:{number}: rule {line!r}: only and-rules '
+            raise ParameterError(PARAMETER, f'{source}:{number}: rule: only and-rules '
                                  '(connection 1) are supported, not or (2)')
         try:
             weight = float(match.group('weight'))
         except ValueError:
             weight = None
         if weight != 1.0:
-            raise ParameterError(PARAMETER, f'{source}:{number}: rule {line!r}: weight '
-                                 f'{match.group("weight").strip()} is not supported (only 1)')
+            raise ParameterError(PARAMETER, f'{source}:{number}: rule: a weight other than 1 '
+                                 'is not supported')
         if not all(1 <= i <= len(TERMS) for i in indices + outputs):
-            raise ParameterError(PARAMETER, f'{source}:{number}: rule {line!r}: every input '
+            raise ParameterError(PARAMETER, f'{source}:{number}: rule: every input '
                                  f'and the output need a term 1..{len(TERMS)} (no 0 = '
                                  "don't care, no negative = not)")
         terms = {name: TERMS[term_maps[name][i]] for name, i in zip(order, indices)}

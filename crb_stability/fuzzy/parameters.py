@@ -13,7 +13,7 @@ import numpy as np
 
 from .design import AND_METHODS, FuzzyDesign, FuzzyVariable, INPUTS, METHODS, OUTPUT, TERMS
 from .fis import read_fis
-from ..errors import ParameterError
+from ..errors import excerpt, ParameterError
 from ..params import ParamSpec, read_params_file
 
 #: Parameter specs of the fuzzy design; the values are in the parameters file (``fuzzy:``).
@@ -89,7 +89,7 @@ def design_from_params(values):
         variables.append(FuzzyVariable(name, universe, breakpoints))
     rules = values['fuzzy.rules']
     if isinstance(rules, str) or not hasattr(rules, '__iter__'):
-        raise ParameterError('fuzzy.rules', f'got {rules!r}; expected a list of strings')
+        raise ParameterError('fuzzy.rules', f'got {excerpt(rules)}; expected a list of strings')
     constants = [values.get(f'fuzzy.sugeno.{term}') for term in TERMS]
     if all(value is None for value in constants):
         constants = None
@@ -124,7 +124,7 @@ def _floats(values, name):
     try:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise ParameterError(name, f'got {value!r}; expected a list of numbers') from None
+        raise ParameterError(name, f'got {excerpt(value)}; expected a list of numbers') from None
     if array.ndim != 1:
-        raise ParameterError(name, f'got {value!r}; expected a list of numbers')
+        raise ParameterError(name, f'got {excerpt(value)}; expected a list of numbers')
     return array.tolist()

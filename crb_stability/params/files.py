@@ -15,7 +15,7 @@ import re
 
 import yaml
 
-from ..errors import ParameterError, ParameterFileError
+from ..errors import excerpt, ParameterError, ParameterFileError
 
 PACKAGE_NAME = 'crb_stability'
 #: Parameters rclpy declares on every node (besides ``qos_overrides.*``).
@@ -194,7 +194,7 @@ def read_params_files(paths, node_name=None, overrides=()):
         try:
             flat[name] = yaml.safe_load(value) if value else ''
         except yaml.YAMLError as err:
-            raise ParameterError(name, f'value {value!r} is not YAML: {err}') from None
+            raise ParameterError(name, f'value {excerpt(value)} is not YAML: {err}') from None
     return flat
 
 

@@ -25,7 +25,8 @@ class ParamSpec:
 
     ``kind`` is one of ``'float'``, ``'int'``, ``'bool'``, ``'string'``, ``'string_array'``,
     ``'joint_array'`` (floats, one per joint) or ``'float_array'``. Scalars and joint arrays must
-    lie in ``[low, high]``; ``low_open`` makes the lower bound exclusive (``> low``).
+    lie in ``[low, high]``; ``low_open`` makes the lower bound exclusive (``> low``);
+    ``nonzero_low``: 0, or at least this.
     ``choices`` restricts strings. ``read_only`` parameters cannot change at runtime.
     A parameter that is not ``required`` may be left unset (``None``). For a robot other than
     the packaged one (other ``joint_names``) a joint array has no default unless
@@ -43,6 +44,9 @@ class ParamSpec:
     read_only: bool = False
     required: bool = True
     per_joint_default: float = None
+    #: Where 0 has a meaning of its own (disabled, automatic): a value other than 0 must be at
+    #: least this (a rate of 1e-300 Hz is a period beyond any timer's).
+    nonzero_low: float = None
 
     def expected(self):
         """Return the expected form in words, for error messages and descriptors."""
@@ -55,6 +59,9 @@ class ParamSpec:
         bound = f"{'>' if self.low_open else '>='} {self.low:g}" if self.low > -math.inf else ''
         if self.high < math.inf:
             bound = f'{bound} and <= {self.high:g}' if bound else f'<= {self.high:g}'
+        if self.nonzero_low is not None:
+            top = f' and <= {self.high:g}' if self.high < math.inf else ''
+            bound = f'0 or >= {self.nonzero_low:g}{top}'
         what = {'float': 'a finite number', 'int': 'an integer',
                 'joint_array': 'a list of finite numbers, one per joint (as joint_names)',
                 'float_array': 'a non-empty list of finite numbers'}[self.kind]
@@ -103,9 +110,9 @@ MODEL_ONLY_SPECS = (
     _positive_joint_array('motor_side_inertia', 'kg m^2', 'Motor-side inertia I1 (assumed, see '
                           'doc/model.md).'),
     ParamSpec('gearbox_efficiency', 'float', '', 'Gearbox efficiency eta_g (Table 3).',
-              low=0.0, low_open=True, high=1.0),
+              low=1e-3, high=1.0),
     ParamSpec('motor_efficiency', 'float', '', 'Motor efficiency eta_m (Table 3, 98.80 %).',
-              low=0.0, low_open=True, high=1.0),
+              low=1e-3, high=1.0),
     ParamSpec('armature_resistance', 'float', 'ohm', 'Armature resistance Ra (Table 4).',
               low=MAGNITUDE_LOW, high=1e6),
     ParamSpec('torque_constant', 'float', 'N m/A', 'Motor torque constant Kt (Table 4).',
@@ -126,7 +133,7 @@ ROBOT_SPECS = MODEL_SPECS + (
     _positive_joint_array('link_inner_diameter', 'm', 'Link tube inner diameter d (Table 1).'),
     _positive_joint_array('link_outer_diameter', 'm', 'Link tube outer diameter D (Table 1).'),
     ParamSpec('armature_voltage_max', 'float', 'V', 'Armature voltage Va; voltages are clamped '
-              'to +/-Va (Table 3).', low=0.0, low_open=True, high=1e4),
+              'to +/-Va (Table 3).', low=1e-6, high=1e4),
     ParamSpec('position_lower_limit', 'joint_array', 'rad', 'Lower joint position limit.'),
     ParamSpec('position_upper_limit', 'joint_array', 'rad', 'Upper joint position limit.'),
     _positive_joint_array('velocity_limit', 'rad/s', 'Joint velocity limit.'),
@@ -137,8 +144,8 @@ VOLTAGE_PROFILES = ('constant', 'step', 'sine', 'chirp', 'stop_and_go')
 
 
 SIM_SPECS = (
-    ParamSpec('rate_hz', 'float', 'Hz', 'Integration and publish rate.', low=0.0,
-              low_open=True, high=10000.0),
+    ParamSpec('rate_hz', 'float', 'Hz', 'Integration and publish rate.', low=1e-3,
+              high=10000.0),
     ParamSpec('sensor_noise_std', 'float', 'rad', 'Std of Gaussian noise on published '
               'positions [rad] and velocities [rad/s]; 0 disables.', low=0.0, high=1.0),
     ParamSpec('noise_seed', 'int', '', 'Seed of the noise generator; -1 = fresh entropy.',
@@ -153,10 +160,10 @@ SIM_SPECS = (
     ParamSpec('chirp_end_frequency', 'float', 'Hz', 'Chirp frequency at chirp_duration.',
               low=0.0, high=1e3),
     ParamSpec('chirp_duration', 'float', 's', 'Length of one chirp sweep (it repeats).',
-              low=0.0, low_open=True, high=1e6),
+              low=1e-3, high=1e6),
     ParamSpec('step_time', 'float', 's', 'Step profile: time of the step.', low=0.0, high=1e6),
     ParamSpec('command_timeout', 'float', 's', 'A /motor_voltages command older than this '
-              'hands control back to the profile.', low=0.0, low_open=True, high=1e6),
+              'hands control back to the profile.', low=1e-3, high=1e6),
 )
 
 
@@ -169,9 +176,9 @@ STIFFNESS_SOURCES = ('torque_sensor', 'model')
 
 MONITOR_SPECS = (
     ParamSpec('stability_rate_hz', 'float', 'Hz', 'Rate of /stability arrays; 0 = one array per '
-              'received joint state.', low=0.0, high=10000.0),
+              'received joint state.', low=0.0, high=10000.0, nonzero_low=1e-3),
     ParamSpec('stale_timeout', 'float', 's', 'A joint without valid data for this long is '
-              'STALE.', low=0.0, low_open=True, high=3600.0),
+              'STALE.', low=1e-2, high=3600.0),
     ParamSpec('input_hold', 'float', 's', 'monitor_node, with stability_rate_hz 0 and joint '
               'states faster than 250 Hz: input messages wait this long to be taken as one '
               'block (less CPU per joint state, /stability up to this much later); 0: as they '
@@ -181,20 +188,20 @@ MONITOR_SPECS = (
               'effort / stiffness; model: -I_arm alpha / stiffness from the estimated link '
               'acceleration (eq. 10).', choices=DEFLECTION_SOURCES),
     ParamSpec('estimation_window', 'float', 's', 'Window of the local polynomial fit that '
-              'differentiates the link velocity.', low=0.0, low_open=True, high=10.0),
+              'differentiates the link velocity.', low=1e-3, high=10.0),
     ParamSpec('estimation_polyorder', 'int', '', 'Degree of that polynomial.', low=1, high=4),
     ParamSpec('max_sample_gap', 'float', 's', 'A stamp gap (or jump back) longer than this '
-              'restarts the estimator.', low=0.0, low_open=True, high=3600.0),
+              'restarts the estimator.', low=1e-4, high=3600.0),
     ParamSpec('motor_state_max_age', 'float', 's', 'A joint state waits this long for the '
               'motor state of its own stamp, then takes the nearest one within this stamp '
-              'difference.', low=0.0, low_open=True, high=10.0),
+              'difference.', low=1e-6, high=10.0),
     ParamSpec('frozen_timeout', 'float', 's', 'Values bit-identical on every joint this long '
               'while stamps advance: the joints are STALE (a source republishing old data); '
-              '0 disables.', low=0.0, high=3600.0),
+              '0 disables.', low=0.0, high=3600.0, nonzero_low=1e-3),
 ) + tuple(
     ParamSpec(f'fuzzy.{name}.joint_scale', 'joint_array', unit, f'Per joint, the fuzzy system '
               f'sees {name} / joint_scale (1: the physical value; a calibrated design sets '
-              'it).', low=0.0, low_open=True, per_joint_default=1.0)
+              'it).', low=MAGNITUDE_LOW, high=MAGNITUDE_HIGH, per_joint_default=1.0)
     for name, unit in (('acceleration', 'm/s^2'), ('moment_of_inertia', 'kg m^2'),
                        ('deflection', 'm')))
 
@@ -202,7 +209,7 @@ MONITOR_SPECS = (
 #: Declared by both nodes.
 NODE_SPECS = (
     ParamSpec('diagnostics_period', 'float', 's', "Period of the node's statuses on "
-              '/diagnostics.', low=0.0, low_open=True, high=3600.0),
+              '/diagnostics.', low=1e-2, high=3600.0),
 )
 
 

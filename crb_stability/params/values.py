@@ -14,7 +14,7 @@ import numpy as np
 
 from .files import read_params_file
 from .spec import MONITOR_SPECS, ROBOT_SPECS, SIM_SPECS, spec_by_name
-from ..errors import ParameterError
+from ..errors import excerpt, ParameterError
 
 
 def select_joints(values, indices, joint_names=None):
@@ -126,7 +126,7 @@ def resolve(given, specs):
     if joint_names is None:
         joint_names = read_params_file(None)['joint_names']
     elif not isinstance(joint_names, (list, tuple)):
-        raise ParameterError('joint_names', f'got {joint_names!r}; expected '
+        raise ParameterError('joint_names', f'got {excerpt(joint_names)}; expected '
                              f'{spec_by_name("joint_names").expected()}')
     values = defaults_for(specs, joint_names)
     values.update({spec.name: given[spec.name] for spec in specs if spec.name in given})
@@ -139,37 +139,37 @@ def _check(spec, value, n_joints):
 
     if spec.kind == 'bool':
         if not isinstance(value, (bool, np.bool_)):
-            fail(f'got {value!r}')
+            fail(f'got {excerpt(value)}')
         return bool(value)
     if spec.kind == 'string':
         if not isinstance(value, str) or (spec.choices and value not in spec.choices):
-            fail(f'got {value!r}')
+            fail(f'got {excerpt(value)}')
         return value
     if spec.kind == 'string_array':
         items = tuple(value) if isinstance(value, (list, tuple)) else None
         if (not items or not all(isinstance(s, str) and s for s in items)
                 or len(set(items)) != len(items)):
-            fail(f'got {value!r}')
+            fail(f'got {excerpt(value)}')
         return items
     if spec.kind in ('float', 'int'):
         if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
-            fail(f'got {value!r}')
+            fail(f'got {excerpt(value)}')
         if isinstance(value, int) and abs(value) > sys.float_info.max:
             fail('got an integer beyond the range of a float')
         # int() of inf or nan raises, not fails: test finiteness first.
         if spec.kind == 'int' and not (math.isfinite(value) and int(value) == value):
-            fail(f'got {value!r}')
+            fail(f'got {excerpt(value)}')
         _check_bounds(spec, np.asarray([value], dtype=float), fail)
         return int(value) if spec.kind == 'int' else float(value)
     # float arrays
     if isinstance(value, (str, bytes)) or not hasattr(value, '__len__'):
-        fail(f'got {value!r}')
+        fail(f'got {excerpt(value)}')
     try:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError, OverflowError):     # OverflowError: an integer beyond float
-        fail(f'got {value!r}')
+        fail(f'got {excerpt(value)}')
     if array.ndim != 1 or array.size == 0 or any(isinstance(v, (bool, np.bool_)) for v in value):
-        fail(f'got {value!r}')
+        fail(f'got {excerpt(value)}')
     if spec.kind == 'joint_array' and n_joints is not None and array.size != n_joints:
         fail(f'got {array.size} value{"s" if array.size != 1 else ""} for {n_joints} '
              f'joint{"s" if n_joints != 1 else ""}')
@@ -179,8 +179,11 @@ def _check(spec, value, n_joints):
 
 
 def _check_bounds(spec, array, fail):
+    shown = excerpt(array.tolist() if array.size > 1 else float(array[0]))
     if not np.all(np.isfinite(array)):
-        fail(f'got non-finite value {array.tolist()}')
+        fail(f'got non-finite value {shown}')
     too_low = array <= spec.low if spec.low_open else array < spec.low
+    if spec.nonzero_low is not None:
+        too_low |= (array != 0) & (np.abs(array) < spec.nonzero_low)
     if np.any(too_low) or np.any(array > spec.high):
-        fail(f'got {array.tolist() if array.size > 1 else array[0]}')
+        fail(f'got {shown}')

@@ -11,7 +11,7 @@ from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterVal
 from rclpy.executors import ExternalShutdownException
 
 from .lean_executor import LeanExecutor
-from ..errors import ParameterError
+from ..errors import excerpt, ParameterError
 from ..monitor import DECLARED_PARAMETERS
 from ..params import (defaults_for, read_params_file, unknown_parameter_text,
                       unknown_parameters, validate)
@@ -77,6 +77,7 @@ class ValidatedParameters:
         self._apply = apply
         self._check = check
         self._pending = None
+        self._logger = node.get_logger()
         node.add_on_set_parameters_callback(self._on_set)
         node.add_post_set_parameters_callback(self._on_post_set)
 
@@ -91,13 +92,28 @@ class ValidatedParameters:
                 self._check(checked)
         except (ParameterError, ValueError) as err:
             return SetParametersResult(successful=False, reason=str(err))
+        except Exception as err:       # a parameter call never kills the node
+            return SetParametersResult(successful=False, reason=_unexpected(parameters, err))
         self._pending = checked
         return SetParametersResult(successful=True)
 
     def _on_post_set(self, parameters):
         if self._pending is not None:
-            self.values, self._pending = self._pending, None
-            self._apply(self.values)
+            values, self._pending = self._pending, None
+            try:
+                self._apply(values)
+            except Exception as err:   # the node goes back to its former settings
+                self._logger.error(_unexpected(parameters, err) + '; the former values stay '
+                                   'in effect')
+                self._apply(self.values)
+                return
+            self.values = values
+
+
+def _unexpected(parameters, err):
+    """Return one line for an error no check foresaw, naming the parameters set."""
+    names = ', '.join(excerpt(p.name) for p in parameters[:5])
+    return f'cannot apply {names}: {type(err).__name__}: {excerpt(str(err))}'
 
 
 def params_file_arguments(args):

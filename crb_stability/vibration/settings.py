@@ -17,21 +17,21 @@ VIBRATION_SPECS = (
     ParamSpec('vibration.enabled', 'bool', '', "Estimate each joint's dominant oscillation "
               '(frequency, damping, amplitude, cause) and publish it on vibration.'),
     ParamSpec('vibration.rate_hz', 'float', 'Hz', 'How often the oscillation is estimated, on '
-              "the joint states' stamps; vibration is published at this rate.", low=0.0,
-              low_open=True, high=100.0),
+              "the joint states' stamps; vibration is published at this rate.", low=1e-3,
+              high=100.0),
     ParamSpec('vibration.window', 'float', 's', 'The longest window a band reads (each octave '
               'of the band reads 16 cycles of its lowest frequency for its spectrum and 200 for '
               'its running estimate, at most this); it must hold 3 cycles of '
-              'vibration.min_frequency.', low=0.0, low_open=True, high=600.0),
+              'vibration.min_frequency.', low=1e-3, high=600.0),
     ParamSpec('vibration.min_frequency', 'float', 'Hz', 'Lowest oscillation frequency looked '
-              'for.', low=0.0, low_open=True, high=1e4),
+              'for.', low=1e-3, high=1e4),
     ParamSpec('vibration.max_frequency', 'float', 'Hz', 'Highest oscillation frequency looked '
               'for; 0: what the joint-state rate can show (a quarter of it, at most 100 Hz). A '
               'value set: the joint-state rate must give 4 samples per cycle of it.', low=0.0,
-              high=1e4),
+              high=1e4, nonzero_low=1e-3),
     ParamSpec('vibration.amplitude_warn', 'float', 'm', 'A sustained oscillation whose tip '
               'amplitude |beta| L stays above this for vibration.min_cycles cycles is WARN.',
-              low=0.0, low_open=True, high=100.0),
+              low=1e-9, high=100.0),
     ParamSpec('vibration.min_cycles', 'float', '', 'Cycles a sustained oscillation must last '
               'to be WARN, and the length of the recent fit that tells sustained, decaying and '
               'growing apart.', low=3.0, high=1000.0),
