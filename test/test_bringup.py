@@ -39,7 +39,7 @@ def test_the_table_says_why_a_joint_is_stale_and_what_to_do():
     from crb_stability.ros.view import format_table
     import math
     start = 1_700_000_000 * 10 ** 9
-    never, lost = stale_reason(math.inf, math.nan), stale_reason(2.5, math.nan)
+    never, lost = stale_reason(math.inf, math.nan, hint='unnamed'), stale_reason(2.5, math.nan)
     frozen = stale_reason(0.0, 3.0)
     array = _array(start + 12_345_000_000, [
         ('joint_1', 0, 'high stability (score 0.900)',
@@ -51,7 +51,8 @@ def test_the_table_says_why_a_joint_is_stale_and_what_to_do():
     assert text[0] == 'About the design.' and text[1] == '' and text[2].startswith('joint')
     assert text[4].split()[:4] == ['joint_1', 'OK', 'high', '0.9']
     assert text[8:11] == [
-        'joint_2 STALE: no valid data yet -> no joint state has named this joint yet: check '
+        'joint_2 STALE: never named by a joint state -> no joint state has named this joint '
+        'yet: check '
         'joint_names against the names on the joint states topic, and that something '
         'publishes there',
         'joint_3 STALE: no valid data for 2.50 s -> its joint states stopped or are rejected: '

@@ -83,3 +83,84 @@ def test_values_rejected_as_nan_are_never_called_frozen():
     assert monitor.rejected['non_finite'] == 500
     assert monitor.rejected['frozen'] == 0
     assert monitor.unpublished_fields == ['effort: not published (NaN)']
+
+
+def _feed(monitor, messages, stamps):
+    for block in range(0, len(messages), 50):
+        part = messages[block:block + 50]
+        monitor.process(joint_states=Messages(batch_of(part), stamps[block:block + len(part)]),
+                        now_ns=int(stamps[block + len(part) - 1]))
+
+
+def _arm_messages(names, count=500, rate_hz=250.0, effort=1.0, extra=()):
+    """Return a moving arm's JSB messages (and ``extra`` joints appended), and their stamps."""
+    stamps = T0 + np.round(np.arange(count) * 1e9 / rate_hz).astype(np.int64)
+    t = (stamps - T0) * 1e-9
+    return [(int(s), tuple(names) + tuple(extra),
+             [0.1 * np.sin(t[k] + j) for j in range(6)] + [0.01] * len(extra),
+             [NAN] * (6 + len(extra)), [effort] * (6 + len(extra)))
+            for k, s in enumerate(stamps)], stamps
+
+
+def test_a_gripper_inside_the_message_is_ignored_said_once_and_no_fault():
+    # JSB with a gripper joint had logged "dropped or skipped input: unknown_joint" every 5 s
+    # for good.
+    values = resolve(dict(read_params_file(None), deflection_source='model'),
+                     MONITOR_PARAMETERS)
+    monitor = StabilityMonitor.from_values(values)
+    messages, stamps = _arm_messages(values['joint_names'], extra=('gripper_finger_joint',))
+    _feed(monitor, messages, stamps)
+    assert monitor.assess(int(stamps[-1])).valid.all()
+    level, _, message, _, _ = input_status(monitor, 'm: input', 'arm', 0.1)
+    assert level == OK
+    assert message == ('all input valid; velocity: not published (NaN); ignored (not in '
+                       'joint_names): gripper_finger_joint')
+
+
+def test_a_second_publisher_of_gripper_joints_only_leaves_the_input_status_ok():
+    # A gripper driver of its own on /joint_states had left the input status WARN
+    # ("450 messages rejected", no_known_joints) for good.
+    values = resolve(dict(read_params_file(None), deflection_source='model'),
+                     MONITOR_PARAMETERS)
+    monitor = StabilityMonitor.from_values(values)
+    arm, stamps = _arm_messages(values['joint_names'])
+    gripper = [(s + 1000, ('left_finger', 'right_finger'), [0.01, 0.01], [0.0, 0.0], [0.0, 0.0])
+               for s, *_ in arm[::5]]
+    merged = sorted(arm + gripper)
+    _feed(monitor, merged, np.array([m[0] for m in merged], dtype=np.int64))
+    assert monitor.assess(int(stamps[-1])).valid.all()
+    assert monitor.rejected['no_known_joints'] == len(gripper)       # counted all the same
+    level, _, message, _, values_ = input_status(monitor, 'm: input', 'arm', 0.1)
+    assert level == OK
+    assert message.endswith('ignored (not in joint_names): left_finger, right_finger')
+    assert ('rejected_no_known_joints', str(len(gripper))) in values_
+
+
+def test_a_wrong_joint_names_still_shows_every_joint_never_named():
+    values = resolve(dict(read_params_file(None), deflection_source='model'),
+                     MONITOR_PARAMETERS)
+    monitor = StabilityMonitor.from_values(values)
+    messages, stamps = _arm_messages([f'arm_joint_{j}' for j in range(1, 7)])
+    _feed(monitor, messages, stamps)
+    assert not monitor.assess(int(stamps[-1])).valid.any()
+    assert monitor.stale_hints() == ('unnamed',) * 6
+    level, _, message, _, _ = input_status(monitor, 'm: input', 'arm', 0.1)
+    assert 'arm_joint_1, arm_joint_2, arm_joint_3, arm_joint_4 and 2 more' in message
+
+
+def test_without_motor_states_or_effort_the_stale_message_names_what_is_missing():
+    # The default dual_encoder on an arm without motor_states had read "no joint state has
+    # named this joint yet: check joint_names", though the names matched.
+    from crb_stability.monitor import joint_statuses
+    for source, hint in (('dual_encoder', 'waiting for motor_states'),
+                         ('torque_sensor', 'waiting for effort')):
+        values = resolve(dict(read_params_file(None), deflection_source=source),
+                         MONITOR_PARAMETERS)
+        monitor = StabilityMonitor.from_values(values)
+        messages, stamps = _arm_messages(values['joint_names'], effort=NAN)
+        _feed(monitor, messages, stamps)
+        statuses = joint_statuses(monitor.assess(int(stamps[-1]) + 10 ** 9), 0,
+                                  values['joint_names'], 'arm', hints=monitor.stale_hints())
+        for _, _, message, _, _ in statuses:
+            assert message.startswith(hint), message
+            assert 'deflection_source' in message and 'joint_names' not in message

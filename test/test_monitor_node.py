@@ -705,3 +705,44 @@ def test_live_deflection_is_that_of_the_joint_states_own_stamp(start_node, liste
     while check_all() < target and time.monotonic() < end:
         listener.spin_until(lambda: False, 1.0)
     assert checked >= target
+
+
+def test_a_jsb_with_a_gripper_and_a_gripper_driver_are_said_once_and_no_fault(
+        start_node, listener):
+    # A gripper joint inside JSB's message had logged "dropped or skipped input: unknown_joint"
+    # every 5 s without end; a gripper driver on the same topic left the input status WARN.
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+    diagnostics = listener.subscribe(DiagnosticArray, '/diagnostics')
+    arrays = listener.subscribe(DiagnosticArray, 'stability')
+    publisher = listener.node.create_publisher(JointState, 'joint_states', 10)
+    monitor = start_node('monitor_node', '--ros-args', '-p', 'deflection_source:=model',
+                         '-p', 'diagnostics_period:=0.5')
+    assert listener.wait_for_subscribers(publisher)
+    names = list(load_robot_params().joint_names)
+    nan = float('nan')
+    started = time.monotonic()
+    k = 0
+    while time.monotonic() - started < 8.0:
+        now = listener.node.get_clock().now().to_msg()
+        arm = JointState(name=names + ['gripper_finger_joint'],
+                         position=[0.1 * math.sin(0.01 * k + j) for j in range(6)] + [0.01],
+                         velocity=[nan] * 7, effort=[nan] * 7)
+        arm.header.stamp = now
+        publisher.publish(arm)
+        if k % 5 == 0:
+            gripper = JointState(name=['left_finger', 'right_finger'], position=[0.0, 0.0])
+            gripper.header.stamp = now
+            publisher.publish(gripper)
+        k += 1
+        listener.spin_for(0.01)
+    assert arrays and _graded(arrays[-1][1])
+    status = [s for _, array in diagnostics for s in array.status
+              if s.name == 'monitor_node: input'][-1]
+    assert status.level == b'\x00', status.message
+    assert status.message.endswith('ignored (not in joint_names): gripper_finger_joint, '
+                                   'left_finger, right_finger')
+    assert monitor.stop() == 0
+    assert 'dropped or skipped input' not in monitor.stderr
+    said = [line for line in monitor.stderr.splitlines() if 'ignored (not in joint_names)' in line]
+    assert 1 <= len(said) <= 2, said                  # as the names first come, once each

@@ -53,6 +53,9 @@ def test_stale_statuses_carry_only_the_grade_and_say_why():
     assert (level, values) == (STALE, [('grade', 'stale')])
     assert message == 'no valid data for 1.50 s'
     assert stale_reason(math.inf, math.nan) == 'no valid data yet'
+    assert stale_reason(math.inf, math.nan, hint='unnamed') == 'never named by a joint state'
+    assert stale_reason(math.inf, math.nan, hint='motor_states').startswith(
+        'waiting for motor_states: deflection_source dual_encoder reads the motor-side encoders')
     assert stale_reason(0.2, 2.04) == 'values frozen for 2.0 s while stamps advance'
     advice = WindowAdvice(5.0, 1, 5, 0.9)
     assert stale_reason(0.1, math.nan, advice, 0.1) == (

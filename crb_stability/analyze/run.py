@@ -216,7 +216,8 @@ def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_stat
                 for k in range(len(result)):
                     when = int(result.now_ns[k])
                     entries.append((when, bag.stability, stability_array(
-                        result, k, names, robot, monitor.window_advice, window_s)))
+                        result, k, names, robot, monitor.window_advice, window_s,
+                        monitor.stale_hints())))
                     entries.append((when, bag.scores, stability_scores(result, k)))
                 for k in range(0 if estimates is None else len(estimates)):
                     when = int(estimates.now_ns[k])

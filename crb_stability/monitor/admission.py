@@ -69,6 +69,12 @@ class JointStateAdmission:
             never[field] = ~seen
         return never
 
+    def never_finite(self, field):
+        """Return (n,) whether each joint's ``field`` was carried and never finite, or None."""
+        if self._finite_seen is None or not self._carried[field]:
+            return None
+        return ~self._finite_seen[field]
+
     def unpublished(self):
         """
         Return the fields messages carry as NaN only, on every joint so far, in words.

@@ -172,6 +172,24 @@ class StabilityMonitor:
         return (self._dual_encoder and self._motor_states.first_arrival is None
                 and self.accepted['joint_states'] > 0)
 
+    def stale_hints(self):
+        """
+        Return, per joint, what its input lacks, as a key of ``statuses.STALE_HINTS``.
+
+        ``'unnamed'``: no joint state named it; ``'motor_states'``: dual encoders, and no motor
+        state came; ``'effort'``: a torque sensor, and its effort was never finite; ``''``:
+        nothing known missing.
+        """
+        n = self.arm.n_joints
+        out = np.where(self.layouts.seen, '', 'unnamed').astype(object)
+        named = self.layouts.seen
+        if self.awaiting_motor_states:
+            out[named] = 'motor_states'
+        effort = self._admission.never_finite('effort')
+        if effort is not None:
+            out[named & effort[:n]] = 'effort'
+        return tuple(out.tolist())
+
     @property
     def pending(self):
         """Return the number of joint states waiting for their motor state."""

@@ -12,43 +12,77 @@ only ``grade`` = ``stale`` and says why in its message. No rclpy import here.
 import math
 
 from .rules import PAIRINGS, REJECTION_REASONS
+from ..errors import shortened
 from ..serde import (encode_diagnostic_array, encode_float64_multi_array, encode_keyed_statuses,
                      ERROR, OK, STALE, WARN)
 
 LEVEL_OF_GRADE = {'high': OK, 'medium': WARN, 'low': ERROR}
 VALUE_KEYS = ('grade', 'score', 'index', 'acceleration', 'deflection', 'moment_of_inertia')
-#: Reasons whose count makes the input status WARN (ignored unknown names do not).
-COUNTED_REJECTIONS = tuple(r for r in REJECTION_REASONS if r != 'unknown_joint')
+#: Reasons whose count makes the input status WARN. Names joint_names leaves out do not: a
+#: gripper inside joint_state_broadcaster's message, or a gripper driver of its own on the
+#: topic (``no_known_joints``: a message of no configured joint; a wrong joint_names shows as
+#: every joint STALE "never named"). They are counted, and the input status names them.
+IGNORED = ('unknown_joint', 'no_known_joints')
+COUNTED_REJECTIONS = tuple(r for r in REJECTION_REASONS if r not in IGNORED)
+#: Most ignored names the input status lists.
+SHOWN_NAMES = 4
 
 
 #: Why a joint is STALE (how its status message starts), and what to do about it.
-FROZEN, NO_ESTIMATE, NEVER_VALID, NOT_VALID_FOR = (
-    'values frozen', 'no acceleration estimate', 'no valid data yet', 'no valid data for')
+FROZEN, NO_ESTIMATE, NEVER_NAMED, WAITING, NEVER_VALID, NOT_VALID_FOR = (
+    'values frozen', 'no acceleration estimate', 'never named', 'waiting for',
+    'no valid data yet', 'no valid data for')
 STALE_ACTIONS = {
     FROZEN: 'the driver repeats old values while its stamps advance: check the driver and its '
             'link to the arm',
     NO_ESTIMATE: 'set estimation_window as the message says',
-    NEVER_VALID: 'no joint state has named this joint yet: check joint_names against the names '
+    NEVER_NAMED: 'no joint state has named this joint yet: check joint_names against the names '
                  'on the joint states topic, and that something publishes there',
+    WAITING: 'publish what it waits for, or set deflection_source as the message says',
+    NEVER_VALID: "its joint states are rejected: the monitor's input status on /diagnostics "
+                 '(monitor_node: input) counts why',
     NOT_VALID_FOR: "its joint states stopped or are rejected: the monitor's input status on "
                    '/diagnostics (monitor_node: input) counts why',
 }
+#: What a never-valid joint's input lacks (StabilityMonitor.stale_hints), in words: the
+#: default dual_encoder on an arm without motor_states read "check joint_names".
+STALE_HINTS = {
+    'unnamed': f'{NEVER_NAMED} by a joint state',
+    'motor_states': f'{WAITING} motor_states: deflection_source dual_encoder reads the '
+                    'motor-side encoders; without them set deflection_source to torque_sensor '
+                    '(effort is the joint torque) or model (positions only)',
+    'effort': f'{WAITING} effort: deflection_source torque_sensor reads the joint torque, and '
+              "this joint's effort is empty or NaN; set deflection_source to model (positions "
+              'only) or dual_encoder (with motor_states)',
+}
 
 
-def stale_reason(age, frozen_for, advice=None, window_s=None):
+def stale_reason(age, frozen_for, advice=None, window_s=None, hint=''):
     """
     Return why a joint is STALE, in words (it starts with a key of :data:`STALE_ACTIONS`).
 
     ``age`` [s] since its last valid sample (inf: never), ``frozen_for`` [s] (NaN: not
-    frozen), ``advice`` a :class:`~crb_stability.monitor.WindowAdvice` or None.
+    frozen), ``advice`` a :class:`~crb_stability.monitor.WindowAdvice` or None, ``hint`` a key
+    of :data:`STALE_HINTS` (what a joint never valid lacks) or ''.
     """
     if not math.isnan(frozen_for):
         return f'{FROZEN} for {frozen_for:.1f} s while stamps advance'
+    if age == math.inf and hint:
+        return STALE_HINTS[hint]
     if advice is not None:
         return f'{NO_ESTIMATE}: ' + advice.message(window_s)
     if age == math.inf:
         return NEVER_VALID
     return f'{NOT_VALID_FOR} {age:.2f} s'
+
+
+def ignored_names_note(names):
+    """Return what the input status says of the names joint_names leaves out ('' none)."""
+    names = [shortened(name) for name in names]
+    if not names:
+        return ''
+    more = f' and {len(names) - SHOWN_NAMES} more' if len(names) > SHOWN_NAMES else ''
+    return f'ignored (not in joint_names): {", ".join(names[:SHOWN_NAMES])}{more}'
 
 
 def stale_action(message):
@@ -63,20 +97,23 @@ def graded_message(grade, score):
 
 
 def joint_statuses(assessments, k, joint_names, hardware_id, prefix='', advice=None,
-                   window_s=None):
+                   window_s=None, hints=None):
     """
     Return the statuses of assessment ``k``.
 
     One ``(level, name, message, hardware_id, values)`` per joint, ``values`` a list of
-    (key, value) strings; names are ``prefix`` + joint name.
+    (key, value) strings; names are ``prefix`` + joint name; ``hints`` per joint
+    (:meth:`~crb_stability.monitor.StabilityMonitor.stale_hints`) or None.
     """
+    hints = hints if hints is not None else ('',) * len(joint_names)
     rows = zip(joint_names, assessments.valid[k].tolist(), assessments.grade[k].tolist(),
                assessments.score[k].tolist(), assessments.index[k].tolist(),
                assessments.acceleration[k].tolist(), assessments.deflection[k].tolist(),
                assessments.moment_of_inertia[k].tolist(), assessments.age[k].tolist(),
                assessments.frozen_for[k].tolist())
     out = []
-    for name, valid, grade, score, index, acceleration, deflection, inertia, age, frozen in rows:
+    for (name, valid, grade, score, index, acceleration, deflection, inertia, age,
+         frozen), hint in zip(rows, hints):
         if valid:
             out.append((LEVEL_OF_GRADE[grade], prefix + name, graded_message(grade, score),
                         hardware_id,
@@ -84,7 +121,7 @@ def joint_statuses(assessments, k, joint_names, hardware_id, prefix='', advice=N
                          ('acceleration', repr(acceleration)),
                          ('deflection', repr(deflection)), ('moment_of_inertia', repr(inertia))]))
         else:
-            out.append((STALE, prefix + name, stale_reason(age, frozen, advice, window_s),
+            out.append((STALE, prefix + name, stale_reason(age, frozen, advice, window_s, hint),
                         hardware_id, [('grade', 'stale')]))
     return out
 
@@ -123,7 +160,8 @@ def array_stamp(assessments, k):
     return stamp if stamp >= 0 else int(assessments.now_ns[k])
 
 
-def stability_array(assessments, k, joint_names, hardware_id, advice=None, window_s=None):
+def stability_array(assessments, k, joint_names, hardware_id, advice=None, window_s=None,
+                    hints=None):
     """
     Return ``/stability`` for assessment ``k`` as CDR bytes (stamped: :func:`array_stamp`).
 
@@ -133,7 +171,7 @@ def stability_array(assessments, k, joint_names, hardware_id, advice=None, windo
     stamp = array_stamp(assessments, k)
     if False in assessments.valid[k].tolist():
         return encode_diagnostic_array(stamp, joint_statuses(
-            assessments, k, joint_names, hardware_id, '', advice, window_s))
+            assessments, k, joint_names, hardware_id, '', advice, window_s, hints))
     grades = assessments.grade[k].tolist()
     scores = assessments.score[k].tolist()
     columns = (grades, list(map(repr, scores)),
@@ -199,6 +237,9 @@ def input_status(monitor, name, hardware_id, window_s, rate_hz=None):
     # A field the driver fills with NaN (joint_state_broadcaster) is no fault either: said.
     for field in monitor.unpublished_fields:
         message = f'{message}; {field}'
+    ignored = ignored_names_note(monitor.layouts.other_names)
+    if ignored:
+        message = f'{message}; {ignored}'
     # A line above the band is no fault of the input: said, the level unchanged.
     above = vibration.above_note(monitor.arm.joint_names) if vibration is not None else None
     if above:

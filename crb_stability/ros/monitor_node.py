@@ -30,9 +30,9 @@ from .lean_executor import batched, unbatched
 from .node_support import declare_parameters, main_for, ValidatedParameters
 from ..fuzzy import design_provenance
 from ..model import analyze_values
-from ..monitor import (input_status, joint_scale, joint_statuses, Messages, MONITOR_PARAMETERS,
-                       stability_array, stability_scores, StabilityMonitor, watchdog_period_ns,
-                       with_modal_analysis)
+from ..monitor import (IGNORED, ignored_names_note, input_status, joint_scale, joint_statuses,
+                       Messages, MONITOR_PARAMETERS, stability_array, stability_scores,
+                       StabilityMonitor, watchdog_period_ns, with_modal_analysis)
 from ..params import seconds_to_ns
 from ..serde import encode_diagnostic_array, JointStateDecoder, STALE
 from ..vibration import vibration_array, vibration_frequencies, vibration_statuses
@@ -81,6 +81,7 @@ class MonitorNode(Node):
         self._input_rate_hz = 0.0                 # as of the last input status [Hz]
         self._last_publish = None
         self._advised = False
+        self._ignored_said = 0          # names not in joint_names logged so far
         self._sensor_qos = QoSProfile(depth=INPUT_QUEUE_DEPTH, history=HistoryPolicy.KEEP_LAST,
                                       reliability=ReliabilityPolicy.BEST_EFFORT)
         self._joint_subscription = self.create_subscription(
@@ -188,10 +189,16 @@ class MonitorNode(Node):
 
     def _warn_rejected(self, before):
         for reason, count in self._monitor.rejected.items():
-            if count > before[reason] and reason != 'no_motor_state':
+            if count > before[reason] and reason not in ('no_motor_state',) + IGNORED:
                 self.get_logger().warn(
                     f'dropped or skipped input: {reason} ({count} so far)',
                     throttle_duration_sec=WARN_THROTTLE_S)
+        # Names joint_names leaves out (a gripper): said once each, as they first come.
+        other = list(self._monitor.layouts.other_names)
+        if len(other) > self._ignored_said:
+            self.get_logger().info(ignored_names_note(other[self._ignored_said:]) + ' (the '
+                                   'input status counts their messages)')
+            self._ignored_said = len(other)
 
     def _take(self, joint_states=(), motor_states=(), command_states=()):
         """Feed serialized messages to the core as one block; publish what it assesses."""
@@ -276,7 +283,7 @@ class MonitorNode(Node):
         values = self._params.values
         self._stability_pub.publish(stability_array(
             assessments, k, self._names, values['robot_model'], self._monitor.window_advice,
-            values['estimation_window']))
+            values['estimation_window'], self._monitor.stale_hints()))
         if self._scores_pub.get_subscription_count():      # nobody listening: not encoded
             self._scores_pub.publish(stability_scores(assessments, k))
         self._last_publish = now
@@ -290,7 +297,8 @@ class MonitorNode(Node):
 
     def _stale_reasons(self, now):
         """Return per joint why its grade is STALE at ``now`` ('' where it is not)."""
-        statuses = joint_statuses(self._monitor.assess(now), 0, self._names, '')
+        statuses = joint_statuses(self._monitor.assess(now), 0, self._names, '',
+                                  hints=self._monitor.stale_hints())
         return [message if level == STALE else '' for level, _, message, _, _ in statuses]
 
     def _publish_now(self):
@@ -314,7 +322,7 @@ class MonitorNode(Node):
         assessments = self._monitor.assess(now)
         statuses = joint_statuses(assessments, 0, self._names, values['robot_model'],
                                   self._prefix, self._monitor.window_advice,
-                                  values['estimation_window'])
+                                  values['estimation_window'], self._monitor.stale_hints())
         if self._modes is not None:
             statuses = with_modal_analysis(statuses, self._modes)
         vibration = self._monitor.vibration
