@@ -20,11 +20,23 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <!-- rosbags and mcap (stability_analyze) have no rosdep key: pip, see doc/deployment.md. -->
+  <!-- The installed launch file imports them. -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <!-- pip-exec: rosbags mcap dask distributed lz4 backports.zstd -->
+  <!-- No rosdep key known for these (stability_analyze's readers, stability_fleet and
+       its jobs option, an MCAP's lz4 or zstd chunks): pip, pinned by requirements.txt and
+       constraints.txt (rosbags brings lz4 and backports.zstd)
+       (doc/deployment.md). test/test_layout.py checks this list against the imports. -->
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
+  <test_depend>std_srvs</test_depend>
+  <test_depend>rosgraph_msgs</test_depend>
+  <test_depend>launch_ros</test_depend>
+  <!-- pip-test: skfuzzy -->
   <!-- scikit-fuzzy, the inference's test reference: no rosdep key, pip (doc/deployment.md). -->
 
   <export>

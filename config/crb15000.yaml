@@ -70,6 +70,8 @@
 
     # ---- both nodes ------------------------------------------------------------------------
     diagnostics_period: 1.0        # period of each node's statuses on /diagnostics [s]
+    diagnostic_updater.use_fqn: false   # status names 'node: item' (true: '/ns/node: item')
+    hardware_id: ""                # the arm's statuses' hardware_id; empty: robot_model
 
     # ---- sim_node ----------------------------------------------------------------------------
     rate_hz: 100.0                 # integration and publish rate [Hz]; sustains 1000
@@ -111,6 +113,12 @@
     # republishing its last values) [s]; 0 disables. A robot at rest with coarse encoders can
     # trip it: set 0 for such a driver.
     frozen_timeout: 2.0
+    # How the grades become the joints' /diagnostics levels (doc/topics.md): auto = grades with
+    # a design fitted to the arm (calibrated, .fis, fuzzy.* of one's own), faults with the
+    # paper's Table 6 as packaged [ASSUMED: its grades on an arm it was not fitted to would hold
+    # a diagnostic_aggregator tree at WARN/ERROR for good]; grades; faults. /stability keeps
+    # the grades as levels.
+    diagnostics_levels: "auto"
 
     # ---- monitor_node: vibration monitoring (doc/vibration.md) -----------------------------
     # Each joint's dominant oscillation in the deflection beta (the link acceleration with the

@@ -60,6 +60,14 @@
     stale_timeout: 1.0
     # Period of the node's statuses on /diagnostics [s].
     diagnostics_period: 1.0
+    # How grades become /diagnostics levels: auto (grades once the design is fitted to your
+    # arm: --calibrate; the paper's packaged design keeps graded joints OK, their grade in the
+    # message), grades, or faults. /stability always carries the grades as levels.
+    diagnostics_levels: "auto"
+    # Status names 'monitor_node: joint_1' (true: the fully qualified '/ns/monitor_node: ...').
+    diagnostic_updater.use_fqn: false
+    # hardware_id of the arm's statuses; empty: robot_model.
+    hardware_id: ""
     # A stamp gap (or jump back) longer than this restarts the estimator [s]: above the
     # driver's message period, so that a dropped message or two are bridged.
     max_sample_gap: 0.5

@@ -7,7 +7,7 @@ absent, said once in the input status, and no rejection; a NaN among finite valu
 """
 
 from crb_stability.monitor import (batch_of, input_status, Messages, MONITOR_PARAMETERS,
-                                   StabilityMonitor)
+                                   StabilityMonitor, stale_hints)
 from crb_stability.params import read_params_file, resolve
 from crb_stability.serde import OK
 import numpy as np
@@ -143,7 +143,7 @@ def test_a_wrong_joint_names_still_shows_every_joint_never_named():
     messages, stamps = _arm_messages([f'arm_joint_{j}' for j in range(1, 7)])
     _feed(monitor, messages, stamps)
     assert not monitor.assess(int(stamps[-1])).valid.any()
-    assert monitor.stale_hints() == ('unnamed',) * 6
+    assert stale_hints(monitor) == ('unnamed',) * 6
     level, _, message, _, _ = input_status(monitor, 'm: input', 'arm', 0.1)
     assert 'arm_joint_1, arm_joint_2, arm_joint_3, arm_joint_4 and 2 more' in message
 
@@ -160,7 +160,7 @@ def test_without_motor_states_or_effort_the_stale_message_names_what_is_missing(
         messages, stamps = _arm_messages(values['joint_names'], effort=NAN)
         _feed(monitor, messages, stamps)
         statuses = joint_statuses(monitor.assess(int(stamps[-1]) + 10 ** 9), 0,
-                                  values['joint_names'], 'arm', hints=monitor.stale_hints())
+                                  values['joint_names'], 'arm', hints=stale_hints(monitor))
         for _, _, message, _, _ in statuses:
             assert message.startswith(hint), message
             assert 'deflection_source' in message and 'joint_names' not in message

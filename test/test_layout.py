@@ -138,3 +138,58 @@ def test_the_version_is_the_one_of_setup_and_package_xml():
     assert re.search(r"version='([^']+)'", setup).group(1) == crb_stability.__version__
     assert re.search(r'<version>([^<]+)</version>', package_xml).group(1) == \
         crb_stability.__version__
+
+
+#: The rosdep key of each third-party module imported (the rest are pip-only: package.xml's
+#: "pip-exec:" and "pip-test:" lists).
+ROSDEP_KEY = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml',
+              'matplotlib': 'python3-matplotlib', 'pytest': 'python3-pytest',
+              'hypothesis': 'python3-hypothesis'}
+
+
+def _third_party(*roots):
+    """Return the top-level third-party modules imported by the .py files under ``roots``."""
+    local = {'crb_stability', 'bench', 'conftest'} | {p.stem for p in (ROOT / 'test').glob('*.py')}
+    found = set()
+    for root in roots:
+        for path in (ROOT / root).rglob('*.py'):
+            for node in ast.walk(ast.parse(path.read_text(encoding='utf-8'))):
+                if isinstance(node, ast.Import):
+                    found |= {alias.name for alias in node.names}
+                elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+                    found.add(node.module)
+                    if node.module == 'backports':          # a namespace: its modules count
+                        found |= {f'backports.{alias.name}' for alias in node.names}
+    tops = {name.split('.')[0] for name in found} | {name for name in found
+                                                     if name.startswith('backports.')}
+    return {m for m in tops - local - {'backports'}
+            if m not in sys.stdlib_module_names and m != 'compression'}
+
+
+def test_package_xml_declares_every_dependency_the_code_imports():
+    # package.xml had no launch/launch_ros (the installed launch file imports them), nothing
+    # for dask/distributed (stability_fleet died with a traceback), and lacked hypothesis,
+    # std_srvs, rosgraph_msgs and launch_ros that the tests import.
+    import xml.etree.ElementTree as ElementTree
+    text = (ROOT / 'package.xml').read_text(encoding='utf-8')
+    tree = ElementTree.fromstring(text)
+    exec_keys = {e.text for e in tree.findall('exec_depend')}
+    test_keys = {e.text for e in tree.findall('test_depend')} | exec_keys
+    pip = {kind: set(re.search(rf'<!-- pip-{kind}: ([^>]*) -->', text).group(1).split())
+           for kind in ('exec', 'test')}
+
+    def missing(modules, keys, pip_only):
+        return sorted(m for m in modules
+                      if ROSDEP_KEY.get(m, m) not in keys and m not in pip_only)
+    runtime = _third_party('crb_stability', 'launch')
+    assert {'dask', 'distributed', 'launch', 'launch_ros', 'rosbags'} <= runtime
+    assert missing(runtime, exec_keys, pip['exec']) == []
+    assert missing(_third_party('test'), test_keys, pip['exec'] | pip['test']) == []
+    # And nothing declared that no code imports (ament_* are the linters' test entry points).
+    used = {ROSDEP_KEY.get(m, m) for m in _third_party('crb_stability', 'launch', 'test')}
+    assert sorted(exec_keys - used) == [] and sorted(pip['exec'] - runtime) == []
+    # Every pip-only one is pinned where CI installs from.
+    pinned = (ROOT / 'requirements.txt').read_text() + (ROOT / 'constraints.txt').read_text()
+    names = {'skfuzzy': 'scikit-fuzzy', 'distributed': 'dask[distributed]'}
+    for module in pip['exec'] | pip['test']:
+        assert re.search(rf'^{re.escape(names.get(module, module))}==', pinned, re.M), module

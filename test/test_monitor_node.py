@@ -272,7 +272,8 @@ def test_diagnostics_carry_the_modes_of_the_inertia_case_in_force(
             return False
         for j, name in enumerate(robot.joint_names):
             values = {kv.key: kv.value for kv in latest[name].values}
-            if values.get('natural_frequency') != repr(float(expected.natural_frequency[j])):
+            hz = float(expected.natural_frequency[j]) / (2 * math.pi)
+            if values.get('natural_frequency_hz') != repr(hz):
                 return False
             assert values['damping_ratio'] == repr(float(expected.damping_ratio[j]))
             assert values['certified_decay_rate'] == repr(
@@ -287,6 +288,47 @@ def test_diagnostics_carry_the_modes_of_the_inertia_case_in_force(
     assert listener.spin_until(lambda: arrays, 5.0)
     assert all(list({kv.key: kv.value for kv in s.values}) == ['grade']
                for s in arrays[-1][1].status)
+
+
+@pytest.mark.parametrize('levels', ['auto', 'grades'])
+def test_grades_are_diagnostics_levels_only_with_a_design_fitted_to_the_arm(
+        start_node, listener, levels):
+    # The paper's design grades an arm mostly medium or low in normal motion: as WARN/ERROR on
+    # /diagnostics they held a diagnostic_aggregator tree red for good. /stability keeps them.
+    from diagnostic_msgs.msg import DiagnosticArray
+    diagnostics = listener.subscribe(DiagnosticArray, '/diagnostics')
+    arrays = listener.subscribe(DiagnosticArray, 'stability')
+    robot = load_robot_params()
+    start_node('sim_node')
+    start_node('monitor_node', '--ros-args', '-p', 'diagnostics_period:=0.2',
+               '-p', f'diagnostics_levels:={levels}')
+
+    def compare():
+        latest = _joint_diagnostics(diagnostics, robot)
+        if not arrays or len(latest) != robot.n_joints or not _graded(arrays[-1][1]):
+            return None
+        grades = {s.name: {kv.key: kv.value for kv in s.values}['grade']
+                  for s in arrays[-1][1].status}
+        if 'stale' in grades.values():
+            return None
+        return grades, latest
+
+    assert listener.spin_until(lambda: compare() is not None, STARTUP_TIMEOUT_S)
+    grades, latest = compare()
+    for name, status in latest.items():
+        values = {kv.key: kv.value for kv in status.values}
+        if levels == 'auto':             # the packaged design: faults, the grade said
+            assert status.level == b'\x00' and values['diagnostics_levels'] == 'faults'
+            assert status.message.startswith(values['grade'] + ' stability')
+        else:
+            assert status.level == LEVELS[values['grade']]
+            assert 'diagnostics_levels' not in values
+    # /stability: its levels are the grades whatever diagnostics_levels says.
+    for _, array in arrays[-5:]:
+        for status in array.status:
+            grade = {kv.key: kv.value for kv in status.values}['grade']
+            if grade != 'stale':
+                assert status.level == LEVELS[grade]
 
 
 def test_an_unstable_model_is_an_error_on_diagnostics(start_node, listener, tmp_path):
@@ -746,3 +788,22 @@ def test_a_jsb_with_a_gripper_and_a_gripper_driver_are_said_once_and_no_fault(
     assert 'dropped or skipped input' not in monitor.stderr
     said = [line for line in monitor.stderr.splitlines() if 'ignored (not in joint_names)' in line]
     assert 1 <= len(said) <= 2, said                  # as the names first come, once each
+
+
+def test_a_whole_number_set_where_a_float_is_declared_stays_a_float(start_node, listener,
+                                                                    tmp_path):
+    # dynamic_typing let "5" turn stability_rate_hz into an INTEGER parameter (and a file's
+    # "1000" did the same at start).
+    from rcl_interfaces.msg import ParameterType
+    from rcl_interfaces.srv import GetParameters
+    start_node('monitor_node', '--ros-args', '--params-file',
+               _params_file(tmp_path, stale_timeout=2, link_length=[1, 1, 1, 1, 1, 1]))
+    result, = listener.set_parameters('/monitor_node', stability_rate_hz=5)
+    assert result.successful
+    request = GetParameters.Request(names=['stability_rate_hz', 'stale_timeout', 'link_length'])
+    rate, stale, length = listener.call(GetParameters, '/monitor_node/get_parameters',
+                                        request).values
+    assert (rate.type, rate.double_value) == (ParameterType.PARAMETER_DOUBLE, 5.0)
+    assert (stale.type, stale.double_value) == (ParameterType.PARAMETER_DOUBLE, 2.0)
+    assert length.type == ParameterType.PARAMETER_DOUBLE_ARRAY
+    assert list(length.double_array_value) == [1.0] * 6

@@ -224,10 +224,23 @@ def test_both_nodes_move_into_a_namespace(start_node, listener):
     start_node('monitor_node', '--ros-args', '-r', '__ns:=/arm3')
     assert listener.spin_until(lambda: _graded(arrays), STARTUP_TIMEOUT_S)
     assert not root
-    # /diagnostics stays absolute; the statuses name the node with its namespace.
-    names = {'arm3/monitor_node: input', 'arm3/monitor_node: joint_1', 'arm3/sim_node: input'}
+    # /diagnostics stays absolute; the statuses are named as diagnostic_updater names them:
+    # 'node: item' (they had read 'arm3/monitor_node: input', neither of its forms), the
+    # fully qualified name with diagnostic_updater.use_fqn.
+    names = {'monitor_node: input', 'monitor_node: joint_1', 'sim_node: input'}
     assert listener.spin_until(
         lambda: names <= {s.name for _, a in diagnostics for s in a.status}, 10.0)
     assert not moved
+    inputs = [s for _, a in diagnostics for s in a.status if s.name.endswith(': input')]
+    assert {s.hardware_id for s in inputs} == {'monitor_node', 'sim_node'}
+    joint = next(s for _, a in diagnostics for s in a.status if s.name.endswith('joint_1'))
+    assert joint.hardware_id == load_robot_params().robot_model
+    for node in ('monitor_node', 'sim_node'):
+        result, = listener.set_parameters(f'/arm3/{node}', **{'diagnostic_updater.use_fqn': True})
+        assert result.successful
+    diagnostics.clear()
+    names = {'/arm3/monitor_node: input', '/arm3/monitor_node: joint_1', '/arm3/sim_node: input'}
+    assert listener.spin_until(
+        lambda: names <= {s.name for _, a in diagnostics for s in a.status}, 10.0)
     result, = listener.set_parameters('/arm3/monitor_node', payload_attached=True)
     assert result.successful

@@ -255,7 +255,7 @@ def test_parameters_are_described_with_units_and_ranges(start_node, listener):
     rate = described['rate_hz']
     assert '[Hz]' in rate.description
     assert (rate.floating_point_range[0].from_value, rate.floating_point_range[0].to_value) \
-        == (0.0, 10000.0)
+        == (0.001, 10000.0)        # a rate of 1e-300 Hz: a period beyond any timer
     assert described['motor_efficiency'].floating_point_range[0].to_value == 1.0
     assert 'one per joint' in described['link_mass'].additional_constraints
     assert '[kg]' in described['link_mass'].description

@@ -145,12 +145,12 @@ def test_input_status_is_ok_for_clean_input_and_warns_with_rejections(classifier
     assert input_status(monitor, 'm: input', 'arm', 0.1)[0] == OK
     monitor.process(joint_states=one((end + 1, NAMES, [0.0] * 5, [], []), end), now_ns=end)
     level, _, message, _, values = input_status(monitor, 'm: input', 'arm', 0.1)
-    assert (level, message) == (WARN, '1 message rejected')
+    assert (level, message) == (WARN, '1 message rejected; ignored (not in joint_names): extra')
     assert dict(values)['rejected_length_mismatch'] == '1'
     assert 'input_rate_hz' not in dict(values)
     monitor.process(joint_states=one((end + 2, NAMES, [0.0] * 5, [], []), end), now_ns=end)
-    assert input_status(monitor, 'm: input', 'arm', 0.1)[1:3] == ('m: input',
-                                                                  '2 messages rejected')
+    assert input_status(monitor, 'm: input', 'arm', 0.1)[1:3] == (
+        'm: input', '2 messages rejected; ignored (not in joint_names): extra')
 
 
 @pytest.mark.parametrize('source', ['dual_encoder', 'model'])
@@ -201,7 +201,9 @@ def test_modes_are_added_to_each_status_and_an_unstable_joint_is_an_error():
     for j, (level, name, message, _, values) in enumerate(out):
         assert (level, name, message) == statuses[j][:3]
         assert values[:6] == statuses[j][4]
-        assert values[6:] == [('natural_frequency', repr(float(modes.natural_frequency[j]))),
+        # In Hz, as every frequency published (it was rad/s beside the vibration status's Hz).
+        hz = float(modes.natural_frequency[j]) / (2 * math.pi)
+        assert values[6:] == [('natural_frequency_hz', repr(hz)),
                               ('damping_ratio', repr(float(modes.damping_ratio[j]))),
                               ('decay_rate', repr(float(modes.decay_rate[j]))),
                               ('certified_decay_rate',
@@ -213,3 +215,120 @@ def test_modes_are_added_to_each_status_and_an_unstable_joint_is_an_error():
     assert [level for level, *_ in out] == [OK, OK, ERROR, OK, OK, OK]
     assert out[2][2] == f'model {unstable.reason[2]}; high stability (score 0.900)'
     assert out[2][2].startswith('model not asymptotically stable: damping Ct + k_e = ')
+
+
+def _published_statuses(classifier):
+    """Return every status monitor_node publishes on /diagnostics, built as it builds them."""
+    from crb_stability.vibration import VibrationMonitor, VibrationSettings, vibration_statuses
+    robot = load_robot_params()
+    names = list(robot.joint_names)
+    monitor = make_monitor(classifier)
+    end, _ = feed(monitor, 50)
+    statuses = with_modal_analysis(joint_statuses(monitor.assess(end), 0, names, 'arm',
+                                                  'monitor_node: '), analyze(robot))
+    # A sustained 10 Hz oscillation on every joint: a vibration status with all its keys.
+    t = np.arange(12_000) / 1000.0
+    x = 3e-3 * np.sin(2 * np.pi * 10.0 * t)[:, None] * np.ones(6)
+    vibration = VibrationMonitor(VibrationSettings(rate_hz=1.0), np.ones(6), 'deflection')
+    vibration.add(T0 + np.round(t * 1e9).astype(np.int64), x, np.zeros(t.size, dtype=bool))
+    estimates = vibration.take()
+    statuses += vibration_statuses(estimates, len(estimates) - 1, names, 'arm', 'monitor_node: ',
+                                   ' vibration', analyze(robot))
+    statuses.append(input_status(monitor, 'monitor_node: input', 'monitor_node', 0.1, 100.0))
+    return statuses
+
+
+def test_every_diagnostics_key_is_documented_with_its_unit(classifier):
+    # The joint status carried natural_frequency in rad/s beside the vibration status's
+    # model_natural_frequency in Hz, and no key said its unit.
+    from pathlib import Path
+    text = (Path(__file__).resolve().parent.parent / 'doc' / 'topics.md').read_text()
+    table = text.split('**Keys and units**', 1)[1].split('\n## ', 1)[0]
+    documented = set()
+    for row in table.splitlines()[4:]:
+        documented.update(part.strip('` ') for part in row.split('|')[1].split(','))
+    keys = {key for *_, values in _published_statuses(classifier) for key, _ in values}
+    keys.add('diagnostics_levels')
+    assert 'natural_frequency' not in keys and 'natural_frequency_hz' in keys
+    assert 'frequency_low' in keys and 'model_natural_frequency' in keys
+
+    def covered(key):
+        generic = {'received_<topic>': 'received_', 'accepted_<topic>': 'accepted_',
+                   'rejected_<reason>': 'rejected_', '*_low': '_low', '*_high': '_high'}
+        return key in documented or any(key.startswith(p) if p.endswith('_') else
+                                        key.endswith(p) for d, p in generic.items()
+                                        if d in documented)
+    assert [key for key in sorted(keys) if not covered(key)] == []
+
+
+def _generic_analyzer_name(analyzer, path, name):
+    """
+    Return the name diagnostic_aggregator's GenericAnalyzer gives ``name``, or None.
+
+    Its rules (diagnostic_aggregator/src/generic_analyzer.cpp, status_item.hpp): a match by
+    regex (std::regex_match: the whole name), expected, name, startswith or contains
+    (find_and_remove_prefix both matches as startswith and is chaff); the output is the path,
+    '/', the name with '/' turned into spaces, its leading chaff removed, then one ':' and
+    every leading space.
+    """
+    import re
+    starts = analyzer.get('startswith', []) + analyzer.get('find_and_remove_prefix', [])
+    matched = (any(re.fullmatch(r, name) for r in analyzer.get('regex', []))
+               or name in analyzer.get('expected', []) + analyzer.get('name', [])
+               or any(name.startswith(s) for s in starts)
+               or any(c in name for c in analyzer.get('contains', [])))
+    if not matched:
+        return None
+    item = name.replace('/', ' ')
+    for chaff in analyzer.get('remove_prefix', []) + analyzer.get('find_and_remove_prefix', []):
+        chaff = chaff.replace('/', ' ')
+        item = item[len(chaff):] if item.startswith(chaff) else item
+        item = item[1:] if item.startswith(':') else item
+        item = item.lstrip(' ')
+    return f'/{path}/{analyzer["path"]}/{item}'
+
+
+def test_the_example_aggregator_files_every_status_once_under_a_clean_name(classifier):
+    from pathlib import Path
+    import yaml
+    config = yaml.safe_load((Path(__file__).resolve().parent.parent / 'config'
+                             / 'diagnostic_aggregator.yaml').read_text())['analyzers']
+    params = config['ros__parameters']
+    analyzers = {k: v for k, v in params.items() if isinstance(v, dict)}
+    assert all(a['type'] == 'diagnostic_aggregator/GenericAnalyzer' for a in analyzers.values())
+    names = [name for _, name, *_ in _published_statuses(classifier)] + ['sim_node: input']
+    placed = {}
+    for name in names:
+        found = [out for a in analyzers.values()
+                 if (out := _generic_analyzer_name(a, params['path'], name))]
+        assert len(found) == 1, (name, found)
+        placed[name] = found[0]
+    assert placed['monitor_node: joint_1'] == '/Arm/Stability/joint_1'
+    assert placed['monitor_node: joint_6 vibration'] == '/Arm/Vibration/joint_6 vibration'
+    assert placed['monitor_node: input'] == '/Arm/Monitor input/input'
+    assert placed['sim_node: input'] == '/Arm/Simulator/input'
+
+
+def test_graded_joints_are_ok_as_faults_and_the_paper_design_defaults_to_faults():
+    from crb_stability.monitor import as_faults, levels_in_force
+    statuses = joint_statuses(_assessments([True, True, False], 'low', 0.1), 0,
+                              ['a', 'b', 'c'], 'arm')
+    assert [s[0] for s in statuses] == [ERROR, ERROR, STALE]
+    faults = as_faults(statuses)
+    assert [s[0] for s in faults] == [OK, OK, STALE]
+    assert faults[0][2] == statuses[0][2] == 'low stability (score 0.100)'
+    assert ('grade', 'low') in faults[0][4] and ('diagnostics_levels', 'faults') in faults[0][4]
+    assert faults[2][4] == [('grade', 'stale')]
+    # A model not certified stable stays ERROR under faults (applied after as_faults).
+    robot = load_robot_params()
+    import dataclasses
+    damping = robot.joint_damping.copy()
+    damping[0] = -50.0
+    unstable = analyze(dataclasses.replace(robot, joint_damping=damping))
+    out = with_modal_analysis(as_faults(joint_statuses(
+        _assessments([True] * 6, 'medium'), 0, list(robot.joint_names), 'arm')), unstable)
+    assert out[0][0] == ERROR and [s[0] for s in out[1:]] == [OK] * 5
+    assert [levels_in_force('auto', kind) for kind in ('paper', 'calibrated', 'fis', 'custom')] \
+        == ['faults', 'grades', 'grades', 'grades']
+    assert levels_in_force('grades', 'paper') == 'grades'
+    assert levels_in_force('faults', 'calibrated') == 'faults'

@@ -22,7 +22,8 @@ from ..errors import AnalysisError
 from ..fuzzy import design_provenance
 from ..model import analyze_values
 from ..monitor import (check_declared, input_counts, Messages, MONITOR_PARAMETERS, seconds_to_ns,
-                       stability_array, stability_scores, StabilityMonitor, watchdog_period_ns)
+                       stability_array, stability_scores, StabilityMonitor, stale_hints,
+                       watchdog_period_ns)
 from ..params import read_params_files, resolve
 from ..recording import BagOutput, open_recording, select_connections
 from ..serde import JointStateDecoder
@@ -157,6 +158,7 @@ def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_stat
         max_age = seconds_to_ns(values['motor_state_max_age']) if dual else 0
         meter = Progress(total) if progress else None
         names, robot = values['joint_names'], values['robot_model']
+        hardware_id = values['hardware_id'] or robot
         modes, _ = analyze_values(values)
         window_s = values['estimation_window']
         done = 0
@@ -216,13 +218,13 @@ def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_stat
                 for k in range(len(result)):
                     when = int(result.now_ns[k])
                     entries.append((when, bag.stability, stability_array(
-                        result, k, names, robot, monitor.window_advice, window_s,
-                        monitor.stale_hints())))
+                        result, k, names, hardware_id, monitor.window_advice, window_s,
+                        stale_hints(monitor))))
                     entries.append((when, bag.scores, stability_scores(result, k)))
                 for k in range(0 if estimates is None else len(estimates)):
                     when = int(estimates.now_ns[k])
                     entries.append((when, bag.vibration, vibration_array(
-                        estimates, k, names, robot, modes)))
+                        estimates, k, names, hardware_id, modes)))
                     entries.append((when, bag.frequencies, vibration_frequencies(estimates, k)))
                 bag.write(entries)
             if meter is not None:

@@ -23,18 +23,18 @@ from .rules import InputCounts, PAIRINGS, REJECTION_REASONS
 from .settings import (check_declared, DECLARED_PARAMETERS, joint_scale, MONITOR_PARAMETERS,
                        MonitorSettings, seconds_to_ns, VIEW_PERIOD, VIEW_SHOW_STAMP,
                        watchdog_period_ns)
-from .statuses import (array_stamp, ERROR, IGNORED, ignored_names_note, input_counts,
-                       input_status, joint_statuses, OK, stability_array, stability_scores, STALE,
-                       stale_action, STALE_ACTIONS, STALE_HINTS, stale_reason, WARN,
-                       with_modal_analysis)
+from .statuses import (array_stamp, as_faults, ERROR, IGNORED, ignored_names_note,
+                       input_counts, input_status, joint_statuses, levels_in_force, OK,
+                       stability_array, stability_scores, STALE, stale_action, STALE_ACTIONS,
+                       STALE_HINTS, stale_hints, stale_reason, WARN, with_modal_analysis)
 
 __all__ = [
     'Assessments', 'DECLARED_PARAMETERS', 'ERROR', 'IGNORED', 'InputCounts', 'Layouts',
-    'LocalPolynomial', 'STALE_HINTS', 'ignored_names_note',
-    'MONITOR_PARAMETERS', 'Messages', 'MonitorSettings', 'OK', 'PAIRINGS', 'REJECTION_REASONS',
-    'STALE', 'STALE_ACTIONS', 'SampleHistory', 'SlidingPolynomialFit', 'StabilityMonitor',
-    'VIEW_PERIOD', 'VIEW_SHOW_STAMP', 'WARN', 'WindowAdvice', 'accept_stamps', 'array_stamp',
-    'batch_of', 'check_declared', 'input_counts', 'input_status', 'joint_scale', 'joint_statuses',
-    'seconds_to_ns', 'stability_array', 'stability_scores', 'stale_action', 'stale_reason',
-    'watchdog_period_ns', 'with_modal_analysis',
+    'LocalPolynomial', 'MONITOR_PARAMETERS', 'Messages', 'MonitorSettings', 'OK', 'PAIRINGS',
+    'REJECTION_REASONS', 'STALE', 'STALE_ACTIONS', 'STALE_HINTS', 'SampleHistory',
+    'SlidingPolynomialFit', 'StabilityMonitor', 'VIEW_PERIOD', 'VIEW_SHOW_STAMP', 'WARN',
+    'WindowAdvice', 'accept_stamps', 'array_stamp', 'as_faults', 'batch_of', 'check_declared',
+    'ignored_names_note', 'input_counts', 'input_status', 'joint_scale', 'joint_statuses',
+    'levels_in_force', 'seconds_to_ns', 'stability_array', 'stability_scores', 'stale_action',
+    'stale_hints', 'stale_reason', 'watchdog_period_ns', 'with_modal_analysis',
 ]

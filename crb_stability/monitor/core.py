@@ -64,6 +64,8 @@ class StabilityMonitor:
         Messages received, accepted, rejected per reason, and the pairings.
     layouts : crb_stability.monitor.layouts.Layouts
         The name lists seen.
+    admission : crb_stability.monitor.admission.JointStateAdmission
+        The input rules of joint states, and the fields seen (``never_finite``).
 
     """
 
@@ -80,7 +82,7 @@ class StabilityMonitor:
         self.layouts = Layouts(arm.joint_names, self.counts)
         max_gap_ns = seconds_to_ns(settings.max_sample_gap)
         self._dual_encoder = settings.deflection_source == 'dual_encoder'
-        self._admission = JointStateAdmission(
+        self.admission = JointStateAdmission(
             self.layouts, self.counts, max_gap_ns, seconds_to_ns(settings.frozen_timeout),
             settings.deflection_source == 'torque_sensor')
         self._motor_states = MotorStateHistory(n, self.layouts, self.counts, max_gap_ns,
@@ -149,7 +151,7 @@ class StabilityMonitor:
     @property
     def unpublished_fields(self):
         """Return the joint-state fields carried as NaN only, in words (see admission)."""
-        return self._admission.unpublished()
+        return self.admission.unpublished()
 
     @property
     def window_advice(self):
@@ -171,24 +173,6 @@ class StabilityMonitor:
         """Return whether dual-encoder joint states were accepted and no motor state yet."""
         return (self._dual_encoder and self._motor_states.first_arrival is None
                 and self.accepted['joint_states'] > 0)
-
-    def stale_hints(self):
-        """
-        Return, per joint, what its input lacks, as a key of ``statuses.STALE_HINTS``.
-
-        ``'unnamed'``: no joint state named it; ``'motor_states'``: dual encoders, and no motor
-        state came; ``'effort'``: a torque sensor, and its effort was never finite; ``''``:
-        nothing known missing.
-        """
-        n = self.arm.n_joints
-        out = np.where(self.layouts.seen, '', 'unnamed').astype(object)
-        named = self.layouts.seen
-        if self.awaiting_motor_states:
-            out[named] = 'motor_states'
-        effort = self._admission.never_finite('effort')
-        if effort is not None:
-            out[named & effort[:n]] = 'effort'
-        return tuple(out.tolist())
 
     @property
     def pending(self):
@@ -247,7 +231,7 @@ class StabilityMonitor:
         if command_states is not None:
             self._vibration.add_commands(self.layouts, self.counts, command_states)
         if joint_states is not None:
-            block = self._admission.admit(joint_states)
+            block = self.admission.admit(joint_states)
             if block is not None:
                 self._pending = (block if not self._pending.stamp.size
                                  else JointStateRows.concat([self._pending, block]))
@@ -328,7 +312,7 @@ class StabilityMonitor:
                                  *instants[1:])
         self._state.move_to(*(v[-1] for v in states))
         if normal.any():
-            self._estimator.update_advice(self._admission.newest_has_velocity)
+            self._estimator.update_advice(self.admission.newest_has_velocity)
         return result
 
     def _grade(self, states, newest, nows, requested):

@@ -38,7 +38,8 @@ def check_declared(paths, overrides=()):
     sections, then ``NAME:=VALUE`` overrides); the nodes warn instead (they ignore it).
     """
     for path in paths:
-        found = unknown_parameters(read_params_file(path, 'monitor_node'), DECLARED_PARAMETERS)
+        found = unknown_parameters(read_params_file(path, 'monitor_node', any_namespace=True),
+                                   DECLARED_PARAMETERS)
         if found:
             raise ParameterFileError(path, unknown_parameter_text(*found[0]))
     found = unknown_parameters([text.partition(':=')[0] for text in overrides],

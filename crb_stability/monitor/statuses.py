@@ -11,6 +11,8 @@ only ``grade`` = ``stale`` and says why in its message. No rclpy import here.
 
 import math
 
+import numpy as np
+
 from .rules import PAIRINGS, REJECTION_REASONS
 from ..errors import shortened
 from ..serde import (encode_diagnostic_array, encode_float64_multi_array, encode_keyed_statuses,
@@ -44,7 +46,7 @@ STALE_ACTIONS = {
     NOT_VALID_FOR: "its joint states stopped or are rejected: the monitor's input status on "
                    '/diagnostics (monitor_node: input) counts why',
 }
-#: What a never-valid joint's input lacks (StabilityMonitor.stale_hints), in words: the
+#: What a never-valid joint's input lacks (stale_hints), in words: the
 #: default dual_encoder on an arm without motor_states read "check joint_names".
 STALE_HINTS = {
     'unnamed': f'{NEVER_NAMED} by a joint state',
@@ -55,6 +57,23 @@ STALE_HINTS = {
               "this joint's effort is empty or NaN; set deflection_source to model (positions "
               'only) or dual_encoder (with motor_states)',
 }
+
+
+def stale_hints(monitor):
+    """
+    Return, per joint, what its input lacks, as a key of :data:`STALE_HINTS` ('' nothing known).
+
+    ``'unnamed'``: no joint state named it; ``'motor_states'``: dual encoders, and no motor
+    state came; ``'effort'``: a torque sensor, and its effort was never finite.
+    """
+    named = monitor.layouts.seen
+    out = np.where(named, '', 'unnamed').astype(object)
+    if monitor.awaiting_motor_states:
+        out[named] = 'motor_states'
+    effort = monitor.admission.never_finite('effort')
+    if effort is not None:
+        out[named & effort] = 'effort'
+    return tuple(out.tolist())
 
 
 def stale_reason(age, frozen_for, advice=None, window_s=None, hint=''):
@@ -103,7 +122,7 @@ def joint_statuses(assessments, k, joint_names, hardware_id, prefix='', advice=N
 
     One ``(level, name, message, hardware_id, values)`` per joint, ``values`` a list of
     (key, value) strings; names are ``prefix`` + joint name; ``hints`` per joint
-    (:meth:`~crb_stability.monitor.StabilityMonitor.stale_hints`) or None.
+    (:func:`stale_hints`) or None.
     """
     hints = hints if hints is not None else ('',) * len(joint_names)
     rows = zip(joint_names, assessments.valid[k].tolist(), assessments.grade[k].tolist(),
@@ -126,19 +145,47 @@ def joint_statuses(assessments, k, joint_names, hardware_id, prefix='', advice=N
     return out
 
 
+def levels_in_force(setting, design_kind):
+    """
+    Return how grades become /diagnostics levels: ``'grades'`` or ``'faults'``.
+
+    ``setting`` is ``diagnostics_levels``; ``auto`` is faults for the paper's design as
+    packaged (``design_kind`` ``'paper'``, :func:`~crb_stability.fuzzy.design_provenance`),
+    grades for any design fitted to the arm.
+    """
+    if setting != 'auto':
+        return setting
+    return 'faults' if design_kind == 'paper' else 'grades'
+
+
+def as_faults(statuses):
+    """
+    Return joint statuses with each graded joint OK: a grade is no fault of the arm.
+
+    Its grade stays in the message and ``values`` (``diagnostics_levels`` = faults said
+    there); a STALE joint stays STALE. Apply before :func:`with_modal_analysis` (a model not
+    certified stable stays ERROR).
+    """
+    return [(level if level == STALE else OK, name, message, hardware_id,
+             values if level == STALE else values + [('diagnostics_levels', 'faults')])
+            for level, name, message, hardware_id, values in statuses]
+
+
 def with_modal_analysis(statuses, analysis):
     """
     Add each joint's modes to its status (``/diagnostics`` only: ``/stability`` keeps its keys).
 
     ``statuses`` from :func:`joint_statuses`, ``analysis`` a
     :class:`~crb_stability.model.lyapunov.ModalAnalysis` of the inertia case in force. Adds
-    ``natural_frequency`` [rad/s], ``damping_ratio``, ``decay_rate`` and
+    ``natural_frequency_hz`` [Hz] (the unit of every frequency the package publishes; it was
+    rad/s beside the vibration status's Hz), ``damping_ratio``, ``decay_rate`` and
     ``certified_decay_rate`` [1/s]; a joint whose model is not certified asymptotically stable is
     ERROR (whatever its data), its message led by the reason.
     """
     out = []
     for j, (level, name, message, hardware_id, values) in enumerate(statuses):
-        values = values + [('natural_frequency', repr(float(analysis.natural_frequency[j]))),
+        hz = float(analysis.natural_frequency[j]) / (2.0 * math.pi)
+        values = values + [('natural_frequency_hz', repr(hz)),
                            ('damping_ratio', repr(float(analysis.damping_ratio[j]))),
                            ('decay_rate', repr(float(analysis.decay_rate[j]))),
                            ('certified_decay_rate',

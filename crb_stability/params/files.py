@@ -115,12 +115,14 @@ def _rcl_value(node, path):
     return rcl_scalar(node.value, quoted=node.style in ("'", '"'))
 
 
-def read_params_file(path=None, node_name=None):
+def read_params_file(path=None, node_name=None, any_namespace=False):
     """
     Read a ROS 2 parameters YAML file into a flat ``{name: value}`` dict.
 
     The ``/**`` section is read first, then the section of ``node_name`` (with or without a
-    leading slash) on top of it, as rcl does. Nested mappings become dotted names, as ROS
+    leading slash) on top of it, as rcl does; with ``any_namespace`` also every section rcl
+    could give that node in some namespace (``/arm3/monitor_node``, ``/**/monitor_node``,
+    ``/arm3/*``), in file order: what a typo check reads. Nested mappings become dotted names, as ROS
     flattens them (``fuzzy: {acceleration: {low: ...}}`` -> ``fuzzy.acceleration.low``).
     Scalars are typed as rcl types them (:func:`rcl_scalar`), so a file reads as the nodes
     read it. ``None`` reads the packaged defaults.
@@ -145,6 +147,9 @@ def read_params_file(path=None, node_name=None):
                 key_node.start_mark.line + 1)
     document = _rcl_value(root, path) if root is not None else {}
     sections = ['/**'] + ([node_name, '/' + node_name.lstrip('/')] if node_name else [])
+    if any_namespace and node_name:
+        sections += [key for key in document if isinstance(key, str) and key not in sections
+                     and key.rpartition('/')[2] in (node_name.lstrip('/'), '*', '**')]
     flat = {}
     for key in sections:
         body = document.get(key) or {}

@@ -195,6 +195,13 @@ MONITOR_SPECS = (
     ParamSpec('motor_state_max_age', 'float', 's', 'A joint state waits this long for the '
               'motor state of its own stamp, then takes the nearest one within this stamp '
               'difference.', low=1e-6, high=10.0),
+    ParamSpec('diagnostics_levels', 'string', '', "How the grades become the joints' "
+              '/diagnostics levels: grades (low ERROR, medium WARN, high OK); faults (a graded '
+              'joint OK, its grade in the message and values: only STALE, a model not '
+              'certified stable and vibration raise a level); auto: grades with a design '
+              "fitted to the arm (calibrated, a .fis file, fuzzy.* of one's own), faults with "
+              "the paper's Table 6 as packaged. /stability always carries the grades as levels.",
+              choices=('auto', 'grades', 'faults')),
     ParamSpec('frozen_timeout', 'float', 's', 'Values bit-identical on every joint this long '
               'while stamps advance: the joints are STALE (a source republishing old data); '
               '0 disables.', low=0.0, high=3600.0, nonzero_low=1e-3),
@@ -210,6 +217,12 @@ MONITOR_SPECS = (
 NODE_SPECS = (
     ParamSpec('diagnostics_period', 'float', 's', "Period of the node's statuses on "
               '/diagnostics.', low=1e-2, high=3600.0),
+    ParamSpec('diagnostic_updater.use_fqn', 'bool', '', "Status names start with the node's "
+              'fully qualified name (/ns/node: item), as diagnostic_updater does with it; '
+              "false: the node's name (node: item), diagnostic_updater's default."),
+    ParamSpec('hardware_id', 'string', '', "hardware_id of the arm's statuses on /diagnostics "
+              "(joints, vibration); empty: robot_model. The node's own input status carries "
+              "the node's name."),
 )
 
 

@@ -27,12 +27,13 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from .lean_executor import batched, unbatched
-from .node_support import declare_parameters, main_for, ValidatedParameters
+from .node_support import declare_parameters, main_for, status_prefix, ValidatedParameters
 from ..fuzzy import design_provenance
 from ..model import analyze_values
-from ..monitor import (IGNORED, ignored_names_note, input_status, joint_scale, joint_statuses,
-                       Messages, MONITOR_PARAMETERS, stability_array, stability_scores,
-                       StabilityMonitor, watchdog_period_ns, with_modal_analysis)
+from ..monitor import (as_faults, IGNORED, ignored_names_note, input_status, joint_scale,
+                       joint_statuses, levels_in_force, Messages, MONITOR_PARAMETERS,
+                       stability_array, stability_scores, StabilityMonitor, stale_hints,
+                       watchdog_period_ns, with_modal_analysis)
 from ..params import seconds_to_ns
 from ..serde import encode_diagnostic_array, JointStateDecoder, STALE
 from ..vibration import vibration_array, vibration_frequencies, vibration_statuses
@@ -73,7 +74,7 @@ class MonitorNode(Node):
         self._params = ValidatedParameters(self, MONITOR_PARAMETERS, values, self._apply,
                                            check=StabilityMonitor.from_values)
         self._names = tuple(values['joint_names'])
-        self._prefix = self.get_fully_qualified_name().lstrip('/') + ': '
+        self._prefix = None                       # 'node: ' (diagnostic_updater.use_fqn)
         self._monitor = None
         self._decoders = {topic: JointStateDecoder()
                           for topic in ('joint_states', 'motor_states', 'command_states')}
@@ -105,6 +106,7 @@ class MonitorNode(Node):
         self._diagnostics_timer = None
         self._modes, self._modes_missing = None, None
         self._apply(values)
+        self._params.retype_declared(self)
         self.get_logger().info(
             f'monitoring {len(self._names)} joints of {values["robot_model"]}, '
             '/stability ' + (f'at {values["stability_rate_hz"]:g} Hz'
@@ -119,6 +121,9 @@ class MonitorNode(Node):
         """Take validated parameter values into effect (at start and after set_parameters)."""
         #: where the fuzzy design in use comes from (crb_stability.fuzzy.design_provenance)
         self.design = design_provenance(values)
+        self._prefix = status_prefix(self, values['diagnostic_updater.use_fqn'])
+        self._hardware_id = values['hardware_id'] or values['robot_model']
+        self._levels = levels_in_force(values['diagnostics_levels'], self.design['kind'])
         if self._monitor is not None:
             self._drain()                             # what waits, under the settings it came in
         self._report_modes(values)
@@ -282,15 +287,14 @@ class MonitorNode(Node):
     def _publish(self, assessments, k, now):
         values = self._params.values
         self._stability_pub.publish(stability_array(
-            assessments, k, self._names, values['robot_model'], self._monitor.window_advice,
-            values['estimation_window'], self._monitor.stale_hints()))
+            assessments, k, self._names, self._hardware_id, self._monitor.window_advice,
+            values['estimation_window'], stale_hints(self._monitor)))
         if self._scores_pub.get_subscription_count():      # nobody listening: not encoded
             self._scores_pub.publish(stability_scores(assessments, k))
         self._last_publish = now
 
     def _publish_vibration(self, estimates, k, now, stale=None):
-        hardware_id = self._params.values['robot_model']
-        self._vibration_pub.publish(vibration_array(estimates, k, self._names, hardware_id,
+        self._vibration_pub.publish(vibration_array(estimates, k, self._names, self._hardware_id,
                                                     self._modes, stale))
         self._frequencies_pub.publish(vibration_frequencies(estimates, k, stale))
         self._last_vibration = now
@@ -298,7 +302,7 @@ class MonitorNode(Node):
     def _stale_reasons(self, now):
         """Return per joint why its grade is STALE at ``now`` ('' where it is not)."""
         statuses = joint_statuses(self._monitor.assess(now), 0, self._names, '',
-                                  hints=self._monitor.stale_hints())
+                                  hints=stale_hints(self._monitor))
         return [message if level == STALE else '' for level, _, message, _, _ in statuses]
 
     def _publish_now(self):
@@ -320,15 +324,17 @@ class MonitorNode(Node):
         values = self._params.values
         now = self._now_ns()
         assessments = self._monitor.assess(now)
-        statuses = joint_statuses(assessments, 0, self._names, values['robot_model'],
+        statuses = joint_statuses(assessments, 0, self._names, self._hardware_id,
                                   self._prefix, self._monitor.window_advice,
-                                  values['estimation_window'], self._monitor.stale_hints())
+                                  values['estimation_window'], stale_hints(self._monitor))
+        if self._levels == 'faults':
+            statuses = as_faults(statuses)
         if self._modes is not None:
             statuses = with_modal_analysis(statuses, self._modes)
         vibration = self._monitor.vibration
         if vibration is not None and vibration.latest is not None:
             statuses += vibration_statuses(vibration.latest, 0, self._names,
-                                           values['robot_model'], self._prefix, ' vibration',
+                                           self._hardware_id, self._prefix, ' vibration',
                                            self._modes, self._stale_reasons(now))
         # Accepted joint states per second since the previous input status.
         accepted = self._monitor.accepted['joint_states']
@@ -340,8 +346,8 @@ class MonitorNode(Node):
         if rate is not None:
             self._input_rate_hz = rate
             self._set_drain(self._hold_s())
-        statuses.append(input_status(self._monitor, self._prefix + 'input',
-                                     values['robot_model'], values['estimation_window'], rate))
+        statuses.append(input_status(self._monitor, self._prefix + 'input', self.get_name(),
+                                     values['estimation_window'], rate))
         self._diagnostics_pub.publish(encode_diagnostic_array(now, statuses))
 
 

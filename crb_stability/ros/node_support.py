@@ -9,6 +9,7 @@ import rclpy
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
                               ParameterImmutableException)
 from rclpy.executors import ExternalShutdownException
+from rclpy.parameter import Parameter
 
 from .lean_executor import LeanExecutor
 from ..errors import excerpt, ParameterError
@@ -78,8 +79,40 @@ class ValidatedParameters:
         self._check = check
         self._pending = None
         self._logger = node.get_logger()
+        self._floats = {spec.name for spec in self._specs
+                        if spec.kind == 'float' and not spec.read_only}
+        self._float_arrays = {spec.name for spec in self._specs if not spec.read_only
+                              and spec.kind in ('joint_array', 'float_array')}
+        node.add_pre_set_parameters_callback(self._as_declared_type)
         node.add_on_set_parameters_callback(self._on_set)
         node.add_post_set_parameters_callback(self._on_post_set)
+
+    def _as_declared_type(self, parameters):
+        """Take a whole number set where a float is declared as a float, not a retyping."""
+        out = []
+        for parameter in parameters:
+            kind = parameter.type_
+            if parameter.name in self._floats and kind == Parameter.Type.INTEGER:
+                parameter = Parameter(parameter.name, Parameter.Type.DOUBLE,
+                                      float(parameter.value))
+            elif (parameter.name in self._float_arrays
+                  and kind == Parameter.Type.INTEGER_ARRAY):
+                parameter = Parameter(parameter.name, Parameter.Type.DOUBLE_ARRAY,
+                                      [float(v) for v in parameter.value])
+            out.append(parameter)
+        return out
+
+    def retype_declared(self, node):
+        """
+        Set again as floats the float parameters a file gave as whole numbers.
+
+        Call it once the node is built (its apply runs again with the same values).
+        """
+        whole = [node.get_parameter(name) for name in sorted(self._floats | self._float_arrays)
+                 if node.get_parameter(name).type_ in (Parameter.Type.INTEGER,
+                                                       Parameter.Type.INTEGER_ARRAY)]
+        if whole:
+            node.set_parameters(whole)
 
     def _on_set(self, parameters):
         candidate = dict(self.values)
@@ -108,6 +141,11 @@ class ValidatedParameters:
                 self._apply(self.values)
                 return
             self.values = values
+
+
+def status_prefix(node, use_fqn):
+    """Return ``'node: '`` (``'/ns/node: '`` with ``use_fqn``), as diagnostic_updater names."""
+    return f'{node.get_fully_qualified_name() if use_fqn else node.get_name()}: '
 
 
 def _unexpected(parameters, err):
@@ -142,7 +180,8 @@ def check_params_files(node_names, args):
         said = set()
         for name in node_names:
             try:
-                found = unknown_parameters(read_params_file(path, name), DECLARED_PARAMETERS)
+                found = unknown_parameters(read_params_file(path, name, any_namespace=True),
+                                           DECLARED_PARAMETERS)
             except (ParameterError, OSError) as err:
                 logger.error(str(err))
                 return False

@@ -25,7 +25,7 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from .node_support import declare_parameters, main_for, ValidatedParameters
+from .node_support import declare_parameters, main_for, status_prefix, ValidatedParameters
 from ..model import FlexibleJointArm, voltage_profile
 from ..params import default_params_path, NODE_SPECS, ROBOT_SPECS, RobotParams, SIM_SPECS
 
@@ -71,6 +71,7 @@ class SimNode(Node):
         self._dt = None
         self._model_time_offset = 0.0
         self._apply(values)
+        self._params.retype_declared(self)
         self.get_logger().info(
             f"simulating {n} joints of {values['robot_model']} at {values['rate_hz']:g} Hz, "
             f"profile '{values['voltage_profile']}'; defaults from {defaults_path}")
@@ -185,8 +186,8 @@ class SimNode(Node):
         """Publish the node's own status: commands received, rejected by reason, stalls."""
         rejected = sum(self.rejected_commands.values())
         status = DiagnosticStatus(
-            name=self.get_fully_qualified_name().lstrip('/') + ': input',
-            hardware_id=self._robot.robot_model,
+            name=status_prefix(self, self._params.values['diagnostic_updater.use_fqn'])
+            + 'input', hardware_id=self.get_name(),
             level=DiagnosticStatus.WARN if rejected else DiagnosticStatus.OK,
             message=f'{rejected} motor_voltages commands rejected' if rejected
             else 'all commands valid')

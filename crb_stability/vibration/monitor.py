@@ -259,11 +259,11 @@ class VibrationMonitor:
         for plan in plans.values():
             mine = [i for i, s in enumerate(snapshots) if s.plan is plan]
             index = np.concatenate([np.arange(i * n, (i + 1) * n) for i in mine])
-            inputs = [self._band_input(plan, k, [snapshots[i].bands[k] for i in mine],
-                                       len(mine)) for k in range(len(plan.bands))]
+            inputs = [_band_input(n, plan, k, [snapshots[i].bands[k] for i in mine], len(mine))
+                      for k in range(len(plan.bands))]
             found = candidates_of_bands([BandWindows(
                 x, lengths, band.rate, band, (lambda f, k=k: plan.gain(k, f)),
-                self._above_limit(plan, k)) for k, (band, x, _, lengths, _) in
+                _above_limit(plan, k)) for k, (band, x, _, lengths, _) in
                 enumerate(inputs)])
             for k, (band_input, band_found) in enumerate(zip(inputs, found)):
                 _merge(out, index, self._estimate_band(plan, k, band_input, band_found))
@@ -285,35 +285,8 @@ class VibrationMonitor:
         self.latest = VibrationAssessments(*(field[-1:] for field in assessments))
         return assessments
 
-    def _band_input(self, plan, k, windows, count):
-        """
-        Return band ``k``'s rows of ``count`` snapshots' windows (signal, level, valid, command).
-
-        ``(band, x, level, lengths, command)``: each (count n, N), lengths (count n,).
-        """
-        n = self.n
-        band = plan.bands[k]
-        size = max(values.shape[0] for values, _, _, _ in windows)
-        x = np.zeros((count * n, size))
-        level_x = np.zeros((count * n, size))
-        lengths = np.zeros(count * n, dtype=np.intp)
-        command = None if windows[0][3] is None else np.full((count * n, size), np.nan)
-        for i, (values, level, valid, joint_command) in enumerate(windows):
-            rows = slice(i * n, (i + 1) * n)
-            x[rows, size - values.shape[0]:] = values.T
-            level_x[rows, size - values.shape[0]:] = level.T
-            lengths[rows] = valid
-            if command is not None:
-                command[rows, size - values.shape[0]:] = joint_command.T
-        return band, x, level_x, lengths, command
-
-    @staticmethod
-    def _above_limit(plan, k):
-        """Return how far above the band the top octave looks [Hz] (None: the others)."""
-        return min(2.0 * plan.top, 0.4 * plan.bands[0].rate) if k == 0 else None
-
     def _estimate_band(self, plan, k, band_input, found):
-        """Estimate band ``k`` from its :meth:`_band_input` and its candidates ``found``."""
+        """Estimate band ``k`` from its :func:`_band_input` and its candidates ``found``."""
         band, x, level_x, lengths, command = band_input
         joints = np.tile(np.arange(self.n), x.shape[0] // self.n)
         model = None if self.model_frequency is None else np.asarray(self.model_frequency)[
@@ -324,7 +297,7 @@ class VibrationMonitor:
             x, level_x, lengths, 1.0 / band.rate, band, self.settings, self.scale[joints],
             (self.settings.min_frequency, plan.top), self._power,
             (lambda f: plan.gain(k, f), lambda f: plan.gain(k, f, highpass=False)),
-            model, command, response, above_limit=self._above_limit(plan, k), found=found)
+            model, command, response, above_limit=_above_limit(plan, k), found=found)
 
     def _rate_check(self, out, snapshots):
         """Flag a rate too low for the band asked for (or the model's mode): WARN."""
@@ -350,6 +323,33 @@ class VibrationMonitor:
             if have.sum() >= 2 and times[-1] - stamps[have][-1] <= self._stale_ns:
                 out[:, j] = np.interp(times, stamps[have], values[have, j])
         return out
+
+
+def _band_input(n, plan, k, windows, count):
+    """
+    Return band ``k``'s rows of ``count`` snapshots' windows (signal, level, valid, command).
+
+    ``(band, x, level, lengths, command)``: each (count n, N), lengths (count n,).
+    """
+    band = plan.bands[k]
+    size = max(values.shape[0] for values, _, _, _ in windows)
+    x = np.zeros((count * n, size))
+    level_x = np.zeros((count * n, size))
+    lengths = np.zeros(count * n, dtype=np.intp)
+    command = None if windows[0][3] is None else np.full((count * n, size), np.nan)
+    for i, (values, level, valid, joint_command) in enumerate(windows):
+        rows = slice(i * n, (i + 1) * n)
+        x[rows, size - values.shape[0]:] = values.T
+        level_x[rows, size - values.shape[0]:] = level.T
+        lengths[rows] = valid
+        if command is not None:
+            command[rows, size - values.shape[0]:] = joint_command.T
+    return band, x, level_x, lengths, command
+
+
+def _above_limit(plan, k):
+    """Return how far above the band the top octave looks [Hz] (None: the others)."""
+    return min(2.0 * plan.top, 0.4 * plan.bands[0].rate) if k == 0 else None
 
 
 class _Snapshot(NamedTuple):
