@@ -520,7 +520,7 @@ def test_a_typo_is_found_in_every_section_form_rcl_gives_the_node(tmp_path, sect
     from crb_stability.params import ParameterFileError
     path = tmp_path / 'p.yaml'
     path.write_text(f"'{section}':\n  ros__parameters:\n    stale_timeoutt: 1.0\n"
-                    "robot_state_publisher:\n  ros__parameters:\n    robot_description: x\n")
+                    'robot_state_publisher:\n  ros__parameters:\n    robot_description: x\n')
     with pytest.raises(ParameterFileError, match="unknown parameter 'stale_timeoutt' "
                                                  r"\(did you mean 'stale_timeout'\?\)"):
         check_declared([path])
@@ -529,6 +529,6 @@ def test_a_typo_is_found_in_every_section_form_rcl_gives_the_node(tmp_path, sect
 def test_another_nodes_section_is_not_checked(tmp_path):
     from crb_stability.monitor import check_declared
     path = tmp_path / 'p.yaml'
-    path.write_text("/arm3/robot_state_publisher:\n  ros__parameters:\n    publish_frequency: 5\n"
-                    "/arm3/monitor_node:\n  ros__parameters:\n    stale_timeout: 1.0\n")
+    path.write_text('/arm3/robot_state_publisher:\n  ros__parameters:\n    publish_frequency: 5\n'
+                    '/arm3/monitor_node:\n  ros__parameters:\n    stale_timeout: 1.0\n')
     check_declared([path])

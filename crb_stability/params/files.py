@@ -122,8 +122,8 @@ def read_params_file(path=None, node_name=None, any_namespace=False):
     The ``/**`` section is read first, then the section of ``node_name`` (with or without a
     leading slash) on top of it, as rcl does; with ``any_namespace`` also every section rcl
     could give that node in some namespace (``/arm3/monitor_node``, ``/**/monitor_node``,
-    ``/arm3/*``), in file order: what a typo check reads. Nested mappings become dotted names, as ROS
-    flattens them (``fuzzy: {acceleration: {low: ...}}`` -> ``fuzzy.acceleration.low``).
+    ``/arm3/*``), in file order: what a typo check reads. Nested mappings become dotted names,
+    as ROS flattens them (``fuzzy: {acceleration: {low: ...}}`` -> ``fuzzy.acceleration.low``).
     Scalars are typed as rcl types them (:func:`rcl_scalar`), so a file reads as the nodes
     read it. ``None`` reads the packaged defaults.
     """
