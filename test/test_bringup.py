@@ -67,3 +67,36 @@ def test_the_table_says_why_a_joint_is_stale_and_what_to_do():
     assert text[0].startswith('joint')
     assert text[-1] == ('t 12.3 s since the first array (stamp 1700000012.345000000); '
                         'Ctrl-C stops')
+
+
+def test_a_forged_array_stays_text_and_a_bad_number_is_one_line():
+    # A forged score="abc" ended stability_view with a traceback; escape sequences in a name or
+    # message reached the terminal raw (the window title was set, the screen cleared).
+    from crb_stability.ros.view import format_table
+    title, clear = '\x1b]0;pwned\x07', '\x1b[2J\x1b[H'
+    array = _array(10 ** 18, [
+        ('joint_1' + title, 0, 'high stability', [('grade', 'high'), ('score', 'abc')]),
+        ('joint_2', 3, 'no valid data for 1.00 s' + clear + 'x' * 10_000,
+         [('grade', 'stale' + clear)]),
+        ('joint_3', 0, 'high stability', [('grade', 'high'), ('score', '0.9'),
+                                          ('acceleration', 'nan'), ('index', '1e400')])])
+    text = format_table(array)
+    assert not any(ord(c) < 32 and c != '\n' or c == '\x7f' for c in text)
+    lines = text.splitlines()
+    assert lines[2].startswith('joint_1\\x1b]0;pwned\\x07')
+    assert lines[2].split()[3] == '?'                           # the score column
+    assert "joint_1\\x1b]0;pwned\\x07: score 'abc' is not a number" in lines
+    assert sum('is not a number' in line for line in lines) == 1
+    stale = next(line for line in lines if line.startswith('joint_2 STALE:'))
+    assert '\\x1b[2J' in stale and len(stale) < 400
+    assert lines[4].split()[3] == '0.9'
+
+
+def test_a_view_period_that_would_stop_its_timer_is_one_error_line(start_node):
+    node = start_node('view', '--ros-args', '-p', 'period:=1e-300')
+    code, _, err = node.wait(30.0)
+    assert code == 1
+    assert err.strip().splitlines()[-1].endswith(
+        "invalid parameter 'period': got 1e-300; expected a finite number [s], >= 0.01 and "
+        '<= 3600')
+    assert 'Traceback' not in err

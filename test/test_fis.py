@@ -302,7 +302,7 @@ def test_names_and_order_are_matched_case_insensitively():
      ':17: Range: not a list of numbers'),
     (('Range=[0 0.05]', 'Range=[0]'),
      ': [Input1] fuzzy.deflection.universe: got [0.0]; expected [lower, upper] with finite '
-     'lower < upper'),
+     'lower < upper, within [-1e+12, 1e+12]'),
     (('[0 0 0.00139 0.025]', '[0 0 0.03 0.025]'),
      ': [Input1] fuzzy.deflection.low: got [0.0, 0.0, 0.03, 0.025]; expected 3 (triangle) or 4 '
      '(trapezoid) finite, non-decreasing values, not all equal'),
@@ -313,7 +313,7 @@ def test_names_and_order_are_matched_case_insensitively():
       "MF1='Low':'trimf',[0 0 0.5]", "MF1='Low':'constant',[nan]",
       "MF2='Medium':'trimf',[0 0.5 1]", "MF2='Medium':'constant',[0.5]",
       "MF3='High':'trimf',[0.5 1 1]", "MF3='High':'constant',[1]"),
-     ': fuzzy.sugeno.low: got nan; expected a finite number'),
+     ': fuzzy.sugeno.low: got nan; expected a finite number in [0, 1] (a score)'),
 ])
 def test_what_is_not_supported_is_named(change, message):
     text = MATLAB_STYLE

@@ -223,6 +223,11 @@ def _values(**changes):
     ('fuzzy.moment_of_inertia.universe', [0.0, float('inf')], 'finite'),
     ('fuzzy.stability.low', [0.5, 0.0, 0.2], 'non-decreasing'),
     ('fuzzy.acceleration.medium', [1.0, 2.0], r'3 \(triangle\) or 4'),
+    # A score is in [0, 1]: an output universe of +-1e308 had given scores of +-2e292, every
+    # joint low; an input's is a physical magnitude, at most 1e12.
+    ('fuzzy.stability.universe', [-1e308, 1e308], r'within \[0, 1\]'),
+    ('fuzzy.stability.universe', [0.0, 1.5], r'within \[0, 1\]'),
+    ('fuzzy.acceleration.universe', [0.0, 1e13], r'within \[-1e\+12, 1e\+12\]'),
 ])
 def test_invalid_designs_raise_naming_the_parameter(name, value, message):
     with pytest.raises(ParameterError, match=message) as caught:

@@ -176,7 +176,7 @@ def test_the_exact_centroid_of_any_output_design_is_the_integral(output):
 RULE_FORM = ('expected "<acceleration> <moment_of_inertia> <deflection> -> <stability>", e.g. '
              '"low low high -> low"')
 POINTS = 'expected 3 (triangle) or 4 (trapezoid) finite, non-decreasing values, not all equal'
-UNIVERSE = 'expected [lower, upper] with finite lower < upper'
+UNIVERSE = 'expected [lower, upper] with finite lower < upper, within [-1e+12, 1e+12]'
 
 
 @pytest.mark.parametrize('name, value, message', [
@@ -258,7 +258,11 @@ def test_the_classifier_defaults_and_its_argument_errors():
         ({'and_method': 'max'}, "invalid parameter 'fuzzy.and_method': got 'max'; expected "
                                 'one of min, product'),
         ({'sugeno_constants': [0.1, float('nan'), 0.9]},
-         "invalid parameter 'fuzzy.sugeno.medium': got nan; expected a finite number"),
+         "invalid parameter 'fuzzy.sugeno.medium': got nan; expected a finite number in [0, 1] "
+         '(a score)'),
+        ({'sugeno_constants': [0.1, 0.5, 1e308]},
+         "invalid parameter 'fuzzy.sugeno.high': got 1e+308; expected a finite number in [0, 1] "
+         '(a score)'),
         ({'sugeno_constants': [0.1, 0.9]}, "invalid parameter 'fuzzy.sugeno': got [0.1, 0.9]; "
                                            'expected one constant per stability term (low, '
                                            'medium, high)'),
@@ -300,21 +304,27 @@ def test_mamdani_with_terms_no_rule_concludes():
 @pytest.mark.parametrize('shift', [-1.0, 1.0])
 @pytest.mark.parametrize('method', METHODS)
 def test_moving_a_universe_moves_nothing_but_the_values(method, shift):
-    # Acceleration's design 2000 m/s^2 lower and the output's 1 lower (both now negative), or
-    # both higher (the output's universe then starts at 1): the same inputs, moved as well,
-    # give the same grades and the score moved by the output's shift.
+    # Acceleration's design 2000 m/s^2 lower, or higher, and the output's half of [0, 1] moved
+    # to its other half (a score stays in [0, 1]): the same inputs, moved as well, give the
+    # same grades and the score moved by the output's shift.
     values = dict(DEFAULTS, **INTERIOR_EDGES, **{'fuzzy.method': method})
+    offset = 0.5 if shift < 0 else 0.0
+    for term in ('universe',) + TERMS:
+        values[f'fuzzy.stability.{term}'] = [0.5 * v + offset
+                                             for v in values[f'fuzzy.stability.{term}']]
+    constants = [0.5 * c + offset for c in (0.1, 1.4 / 3, 0.8)]
+    values.update({f'fuzzy.sugeno.{t}': c for t, c in zip(TERMS, constants)})
     moved = dict(values)
     for term in ('universe',) + TERMS:
         moved[f'fuzzy.acceleration.{term}'] = [v + 2000.0 * shift for v in
                                                values[f'fuzzy.acceleration.{term}']]
-        moved[f'fuzzy.stability.{term}'] = [v + shift for v in values[f'fuzzy.stability.{term}']]
-    if method == 'sugeno':
-        moved.update({f'fuzzy.sugeno.{t}': c + shift for t, c in zip(TERMS, (0.1, 1.4 / 3, 0.8))})
+        moved[f'fuzzy.stability.{term}'] = [v + 0.5 * shift
+                                            for v in values[f'fuzzy.stability.{term}']]
+    moved.update({f'fuzzy.sugeno.{t}': c + 0.5 * shift for t, c in zip(TERMS, constants)})
     acc, mi, deflection = _random_inputs(np.random.default_rng(13), 2000)
     before = StabilityClassifier.from_params(values).evaluate(acc, mi, deflection)
     after = StabilityClassifier.from_params(moved).evaluate(acc + 2000.0 * shift, mi, deflection)
-    np.testing.assert_allclose(after.score, before.score + shift, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(after.score, before.score + 0.5 * shift, rtol=0, atol=1e-9)
     assert list(after.grade) == list(before.grade)
 
 

@@ -807,3 +807,25 @@ def test_a_whole_number_set_where_a_float_is_declared_stays_a_float(start_node, 
     assert (stale.type, stale.double_value) == (ParameterType.PARAMETER_DOUBLE, 2.0)
     assert length.type == ParameterType.PARAMETER_DOUBLE_ARRAY
     assert list(length.double_array_value) == [1.0] * 6
+
+
+def test_a_reliable_subscription_override_takes_effect(start_node, listener):
+    # No publisher or subscription passed qos_overriding_options: the override was ignored,
+    # and the typo check whitelists qos_overrides.* (it said nothing).
+    from rclpy.qos import ReliabilityPolicy
+    start_node('monitor_node', '--ros-args', '-p',
+               'qos_overrides./joint_states.subscription.reliability:=reliable',
+               '-p', 'qos_overrides./stability.publisher.reliability:=best_effort')
+
+    def endpoint(kind, topic):
+        infos = (listener.node.get_subscriptions_info_by_topic(topic) if kind == 'subscription'
+                 else listener.node.get_publishers_info_by_topic(topic))
+        return next((info for info in infos if info.node_name == 'monitor_node'), None)
+
+    assert listener.spin_until(lambda: endpoint('subscription', '/joint_states')
+                               and endpoint('publisher', '/stability'), 20.0)
+    assert (endpoint('subscription', '/joint_states').qos_profile.reliability
+            == ReliabilityPolicy.RELIABLE)
+    # The publisher's too (reliable by default).
+    assert (endpoint('publisher', '/stability').qos_profile.reliability
+            == ReliabilityPolicy.BEST_EFFORT)

@@ -22,6 +22,12 @@ INPUTS = ('acceleration', 'moment_of_inertia', 'deflection')
 OUTPUT = 'stability'
 METHODS = ('mamdani', 'sugeno')
 AND_METHODS = ('min', 'product')
+#: The largest |bound| of an input's universe [SI units], as any physical magnitude the package
+#: takes (params.spec.MAGNITUDE_HIGH): a universe of +-1e308 overflowed the centroid.
+UNIVERSE_LIMIT = 1e12
+#: The output's universe lies in [0, 1]: the score is documented as such, and it is its
+#: centroid (or, Sugeno, a weighted mean of constants that lie in it too).
+SCORE_RANGE = (0.0, 1.0)
 
 
 @dataclass(frozen=True)
@@ -40,10 +46,12 @@ class FuzzyVariable:
     def __post_init__(self):
         """Check the universe and the membership functions."""
         universe = np.asarray(self.universe, dtype=float)
-        if universe.shape != (2,) or not np.isfinite(universe).all() or universe[0] >= universe[1]:
+        low, high = SCORE_RANGE if self.name == OUTPUT else (-UNIVERSE_LIMIT, UNIVERSE_LIMIT)
+        if (universe.shape != (2,) or not np.isfinite(universe).all()
+                or universe[0] >= universe[1] or universe[0] < low or universe[1] > high):
             raise ParameterError(f'fuzzy.{self.name}.universe',
                                  f'got {excerpt(list(self.universe))}; expected [lower, upper] '
-                                 'with finite lower < upper')
+                                 f'with finite lower < upper, within [{low:g}, {high:g}]')
         if set(self.breakpoints) != set(TERMS):
             raise ParameterError(f'fuzzy.{self.name}', f'terms {sorted(self.breakpoints)}; '
                                  f'expected exactly {", ".join(TERMS)}')
@@ -162,9 +170,9 @@ class FuzzyDesign:
             constants = [term_centroid(points) for points in self.output.trapezoids()]
         constants = np.asarray(constants, dtype=float)
         for term, value in zip(TERMS, np.atleast_1d(constants).tolist()):
-            if not math.isfinite(value):
+            if not (math.isfinite(value) and SCORE_RANGE[0] <= value <= SCORE_RANGE[1]):
                 raise ParameterError(f'fuzzy.sugeno.{term}', f'got {excerpt(value)}; expected a '
-                                     'finite number')
+                                     'finite number in [0, 1] (a score)')
         if constants.shape != (len(TERMS),):
             raise ParameterError('fuzzy.sugeno', f'got {excerpt(constants.tolist())}; expected '
                                  'one constant per stability term (low, medium, high)')

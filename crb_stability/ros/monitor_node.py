@@ -27,7 +27,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from .lean_executor import batched, unbatched
-from .node_support import declare_parameters, main_for, status_prefix, ValidatedParameters
+from .node_support import (declare_parameters, main_for, QOS_OVERRIDES, status_prefix,
+                           ValidatedParameters)
 from ..fuzzy import design_provenance
 from ..model import analyze_values
 from ..monitor import (as_faults, IGNORED, ignored_names_note, input_status, joint_scale,
@@ -86,18 +87,19 @@ class MonitorNode(Node):
         self._sensor_qos = QoSProfile(depth=INPUT_QUEUE_DEPTH, history=HistoryPolicy.KEEP_LAST,
                                       reliability=ReliabilityPolicy.BEST_EFFORT)
         self._joint_subscription = self.create_subscription(
-            JointState, 'joint_states', self._on_joint_state, self._sensor_qos, raw=True)
+            JointState, 'joint_states', self._on_joint_state, self._sensor_qos, raw=True,
+            qos_overriding_options=QOS_OVERRIDES)
         self._motor_subscription = None
         # The command (command_topic, read-only): for the cause of an oscillation.
         self._command_subscription = None
         self._last_vibration = None
-        self._stability_pub = self.create_publisher(DiagnosticArray, 'stability', QUEUE_DEPTH)
-        self._vibration_pub = self.create_publisher(DiagnosticArray, 'vibration', QUEUE_DEPTH)
-        self._frequencies_pub = self.create_publisher(Float64MultiArray, 'vibration_frequencies',
-                                                      QUEUE_DEPTH)
-        self._scores_pub = self.create_publisher(Float64MultiArray, 'stability_scores',
-                                                 QUEUE_DEPTH)
-        self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        publish = (lambda kind, topic, depth: self.create_publisher(
+            kind, topic, depth, qos_overriding_options=QOS_OVERRIDES))
+        self._stability_pub = publish(DiagnosticArray, 'stability', QUEUE_DEPTH)
+        self._vibration_pub = publish(DiagnosticArray, 'vibration', QUEUE_DEPTH)
+        self._frequencies_pub = publish(Float64MultiArray, 'vibration_frequencies', QUEUE_DEPTH)
+        self._scores_pub = publish(Float64MultiArray, 'stability_scores', QUEUE_DEPTH)
+        self._diagnostics_pub = publish(DiagnosticArray, '/diagnostics', 10)
         # Messages from an executor other than the lean one (callbacks), waiting for _drain.
         self._pending = {'joint_states': [], 'motor_states': [], 'command_states': []}
         self._drain_timer, self._drain_ns = None, None
@@ -137,7 +139,8 @@ class MonitorNode(Node):
         dual_encoder, wants_command = optional_inputs(values)
         if dual_encoder and self._motor_subscription is None:
             self._motor_subscription = self.create_subscription(
-                JointState, 'motor_states', self._on_motor_state, self._sensor_qos, raw=True)
+                JointState, 'motor_states', self._on_motor_state, self._sensor_qos, raw=True,
+                qos_overriding_options=QOS_OVERRIDES)
         elif not dual_encoder and self._motor_subscription is not None:
             unbatched(self, [self._motor_subscription])
             self.destroy_subscription(self._motor_subscription)
@@ -145,7 +148,7 @@ class MonitorNode(Node):
         if wants_command and self._command_subscription is None:
             self._command_subscription = self.create_subscription(
                 JointState, values['command_topic'], self._on_command_state, self._sensor_qos,
-                raw=True)
+                raw=True, qos_overriding_options=QOS_OVERRIDES)
         elif not wants_command and self._command_subscription is not None:
             unbatched(self, [self._command_subscription])
             self.destroy_subscription(self._command_subscription)

@@ -10,12 +10,18 @@ from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterVal
                               ParameterImmutableException)
 from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
+from rclpy.qos_overriding_options import QoSOverridingOptions
 
 from .lean_executor import LeanExecutor
 from ..errors import excerpt, ParameterError
 from ..monitor import DECLARED_PARAMETERS
 from ..params import (defaults_for, read_params_file, unknown_parameter_text,
                       unknown_parameters, validate)
+
+
+#: Every publisher and subscription takes ``qos_overrides.<topic>.<publisher|subscription>.
+#: <history|depth|reliability>`` parameters (read-only, at start), as rclcpp's nodes do.
+QOS_OVERRIDES = QoSOverridingOptions.with_default_policies()
 
 
 def descriptor_for(spec):
@@ -115,6 +121,8 @@ class ValidatedParameters:
             node.set_parameters(whole)
 
     def _on_set(self, parameters):
+        if not any(parameter.name in self._names for parameter in parameters):
+            return SetParametersResult(successful=True)     # rclpy's own (qos_overrides.*)
         candidate = dict(self.values)
         for parameter in parameters:
             if parameter.name in self._names:

@@ -25,7 +25,8 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from .node_support import declare_parameters, main_for, status_prefix, ValidatedParameters
+from .node_support import (declare_parameters, main_for, QOS_OVERRIDES, status_prefix,
+                           ValidatedParameters)
 from ..model import FlexibleJointArm, voltage_profile
 from ..params import default_params_path, NODE_SPECS, ROBOT_SPECS, RobotParams, SIM_SPECS
 
@@ -59,13 +60,15 @@ class SimNode(Node):
         self.published_states = 0
         self._rng = np.random.default_rng(None if values['noise_seed'] < 0
                                           else values['noise_seed'])
-        self._joint_pub = self.create_publisher(JointState, 'joint_states', 10)
-        self._motor_pub = self.create_publisher(JointState, 'motor_states', 10)
-        self._voltage_pub = self.create_publisher(JointState, 'applied_voltages', 10)
+        publish = (lambda kind, topic: self.create_publisher(
+            kind, topic, 10, qos_overriding_options=QOS_OVERRIDES))
+        self._joint_pub = publish(JointState, 'joint_states')
+        self._motor_pub = publish(JointState, 'motor_states')
+        self._voltage_pub = publish(JointState, 'applied_voltages')
         # Raw, converted in the callback: a Ctrl-C during rclpy's own conversion is lost (view.py).
         self.create_subscription(Float64MultiArray, 'motor_voltages', self._on_voltages, 10,
-                                 raw=True)
-        self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+                                 raw=True, qos_overriding_options=QOS_OVERRIDES)
+        self._diagnostics_pub = publish(DiagnosticArray, '/diagnostics')
         self._diagnostics_timer = None
         self._timer = None
         self._dt = None

@@ -14,6 +14,7 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
 from .node_support import main_for
+from ..errors import excerpt, ParameterError
 from ..monitor import stale_action, VIEW_PERIOD, VIEW_SHOW_STAMP
 
 LEVEL_NAMES = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}
@@ -30,6 +31,12 @@ def _stamp_ns(array):
     return array.header.stamp.sec * 1_000_000_000 + array.header.stamp.nanosec
 
 
+def terminal_text(text, limit=160):
+    """Return ``text`` for a terminal: control characters shown escaped, at most ``limit``."""
+    shown = ''.join(c if c.isprintable() else repr(c)[1:-1] for c in str(text))
+    return shown if len(shown) <= limit else shown[:limit - 3] + '...'
+
+
 def format_table(array, first_stamp_ns=None, show_stamp=False, banner=()):
     """
     Return the text of one DiagnosticArray: the banner, the table, then what it means.
@@ -38,23 +45,34 @@ def format_table(array, first_stamp_ns=None, show_stamp=False, banner=()):
     ``show_stamp``: also print the array's header stamp. ``banner``: lines printed first.
     """
     widths = (10, 6, 7, 7, 13, 11, 18, 12)
-    header = ''.join(f'{c:<{w}}' for c, w in zip(COLUMNS, widths))
-    units = ''.join(f'{u:<{w}}' for u, w in zip(UNITS, widths))
+    # A space between cells whatever their length (a long joint name ran into its level).
+    row = (lambda cells: ' '.join(f'{c:<{w - 1}}' for c, w in zip(cells, widths)))
+    header, units = row(COLUMNS), row(UNITS)
     lines = [*banner, *([''] if banner else []), header, units]
-    stale = []
+    stale, bad = [], []
     for status in array.status:
+        # Anyone on the domain may publish /stability: its strings are text for a terminal
+        # (an escape sequence had set the window title and cleared the screen), its numbers
+        # may be anything (a score "abc" had ended the view with a traceback).
+        name = terminal_text(status.name)
         values = {kv.key: kv.value for kv in status.values}
         level = LEVEL_NAMES.get(status.level[0] if isinstance(status.level, bytes)
                                 else status.level, '?')
-        cells = [status.name, level, values.get('grade', '')]
+        cells = [name, level, terminal_text(values.get('grade', ''))]
         for key in COLUMNS[3:]:
-            cells.append(f'{float(values[key]):.4g}' if key in values else '-')
-        lines.append(''.join(f'{c:<{w}}' for c, w in zip(cells, widths)))
+            try:
+                cells.append(f'{float(values[key]):.4g}' if key in values else '-')
+            except ValueError:
+                cells.append('?')
+                bad.append(f'{name}: {key} {terminal_text(repr(values[key]))} is not a number')
+        lines.append(row(cells))
         if level == 'STALE':
-            stale.append((status.name, status.message))
+            stale.append((name, status.message))
+    lines += bad
     for name, message in stale:
         action = stale_action(message)
-        lines.append(f'{name} STALE: {message}' + (f' -> {action}' if action else ''))
+        lines.append(f'{name} STALE: {terminal_text(message)}'
+                     + (f' -> {action}' if action else ''))
     stamp_ns = _stamp_ns(array)
     elapsed = (stamp_ns - (stamp_ns if first_stamp_ns is None else first_stamp_ns)) * 1e-9
     when = f't {elapsed:.1f} s since the first array'
@@ -77,6 +95,10 @@ class StabilityView(Node):
     def __init__(self, banner=()):
         super().__init__(self.NODE_NAME)
         self._period = self.declare_parameter(VIEW_PERIOD, 0.5).value
+        if (isinstance(self._period, bool) or not isinstance(self._period, (int, float))
+                or not 0.01 <= self._period <= 3600.0):
+            raise ParameterError(VIEW_PERIOD, f'got {excerpt(self._period)}; expected a finite '
+                                 'number [s], >= 0.01 and <= 3600')
         self._show_stamp = self.declare_parameter(VIEW_SHOW_STAMP, False).value
         self._banner = tuple(banner)
         self._latest = None
