@@ -8,6 +8,7 @@ from crb_stability.monitor import MONITOR_PARAMETERS
 from crb_stability.params import read_params_file, resolve
 from crb_stability.recording import (open_recording, serializer, write_messages,
                                      write_stream)
+from crb_stability.recording.mcap_chunks import McapChunks
 from mcap.writer import CompressionType, Writer as McapWriter
 import pytest
 from rosbags.rosbag2 import Reader
@@ -305,3 +306,77 @@ def test_the_analysis_of_an_mcap_recording_equals_that_of_its_sqlite3_twin(tmp_p
     assert open_recording([tmp_path / 'mcap']).chunks is not None
     assert open_recording([tmp_path / 'sqlite3']).chunks is None
     assert outputs['mcap'] == outputs['sqlite3']
+
+
+def _zeros_mcap(path, megabytes):
+    """Write an MCAP (zstd, the mcap library's Writer) whose chunk inflates ``megabytes`` MB."""
+    messages = _stream_messages(0.1)
+    messages.insert(1, ('/joint_states', messages[0][1] + 1, bytes(megabytes << 20)))
+    return _mcap_file(path, messages, CompressionType.ZSTD, chunk_size=1 << 30)
+
+
+def _chunk_size_field(data):
+    return _first_chunk(data) + 16              # start, end time, then the uncompressed size
+
+
+def test_a_chunk_that_inflates_past_its_header_stops_there(tmp_path):
+    # A 406 KB file whose chunk decompressed to 3 GB reached 3.26 GB RSS: the size a chunk
+    # claims is now checked before, and decompression stops one byte past it.
+    path = _zeros_mcap(tmp_path / 'bomb.mcap', 16)
+    assert path.stat().st_size < 100_000
+    data = bytearray(path.read_bytes())
+    at = _chunk_size_field(data)
+    data[at:at + 8] = (300_000).to_bytes(8, 'little')      # the header lies: 300 KB
+    path.write_bytes(bytes(data))
+    with pytest.raises(AnalysisError, match='McapChunkError: chunk at byte [0-9]+: 300001 '
+                                            'bytes or more, its header says 300000'):
+        analyze([path], _values(), progress=False)
+
+
+def test_a_chunk_that_claims_more_than_the_cap_is_corrupt_before_any_decompression(
+        tmp_path, monkeypatch):
+    import crb_stability.recording.decompression as decompression
+    monkeypatch.setattr(decompression, 'MAX_CHUNK_BYTES', 1 << 20)   # 1 MiB here, 256 MiB
+    path = _zeros_mcap(tmp_path / 'big.mcap', 4)
+    with pytest.raises(AnalysisError, match=r'McapChunkError: chunk at byte [0-9]+: claims '
+                                            r'[0-9]+ bytes, more than the 1048576 a chunk '
+                                            'may hold'):
+        analyze([path], _values(), progress=False)
+    # Decompressed, it would not have held even its own header's 4 MiB: refused unread.
+    with pytest.raises(decompression.McapChunkError, match='claims 3000000000 bytes'):
+        decompression.decompress_chunk(b'\x28\xb5\x2f\xfd', 'zstd', 3_000_000_000, 'x')
+
+
+def test_a_file_rosbags_reads_has_its_chunks_checked_first(tmp_path):
+    # Chunks that overlap in time go to rosbags, which decompresses without a limit.
+    messages = _stream_messages(1.0)
+    messages = messages[1::2] + messages[0::2]                # two runs: chunks overlap
+    messages.insert(3, ('/joint_states', messages[2][1], bytes(16 << 20)))
+    path = _mcap_file(tmp_path / 'overlap.mcap', messages, CompressionType.ZSTD)
+    assert McapChunks.scan(path) is None                     # rosbags reads it
+    data = bytearray(path.read_bytes())
+    at = _chunk_size_field(data)
+    data[at:at + 8] = (300_000).to_bytes(8, 'little')
+    path.write_bytes(bytes(data))
+    with pytest.raises(AnalysisError, match=r'corrupt recording \(.*overlap.mcap: chunk at '
+                                            'byte [0-9]+: 300001 bytes or more, its header '
+                                            'says 300000\\)'):
+        analyze([path], _values(), progress=False)
+
+
+def test_a_cut_off_file_with_a_bomb_ends_at_the_bomb(tmp_path):
+    # Cut off before its footer (salvage), the same file had run 7.5 minutes at 3.26 GB.
+    from crb_stability.recording import SalvagedRecording
+    path = _zeros_mcap(tmp_path / 'cut.mcap', 16)
+    data = bytearray(path.read_bytes())
+    at = _chunk_size_field(data)
+    data[at:at + 8] = (300_000).to_bytes(8, 'little')
+    chunk = _first_chunk(data)
+    end = chunk + int.from_bytes(data[chunk - 8:chunk], 'little')
+    path.write_bytes(bytes(data[:end + 20]))                  # the footer gone
+    recording = SalvagedRecording([path])
+    try:
+        assert any('300001 bytes or more, its header says 300000' in note['message']
+                   for note in recording.notes), recording.notes
+    finally:
+        recording.close()

@@ -23,6 +23,7 @@ import struct
 import numpy as np
 
 from .batches import Batch
+from .decompression import COMPRESSIONS, decompress_chunk, MAX_CHUNK_BYTES
 from .salvage import MCAP_MAGIC
 from ..errors import McapChunkError
 
@@ -41,21 +42,43 @@ def _string(buffer, at):
     return bytes(buffer[at + 4:at + 4 + length]).decode(), at + 4 + length
 
 
-#: The chunk compressions read (as rosbags reads them).
-COMPRESSIONS = ('', 'zstd', 'lz4')
+def check_chunks(path):
+    """
+    Decompress every chunk of an MCAP file once, within its header's size, or raise.
 
-
-def _decompress(data, compression):
-    if compression == '':
-        return data
-    if compression == 'zstd':
-        try:
-            from compression import zstd               # Python 3.14
-        except ImportError:
-            from backports import zstd                  # before it: as rosbags reads zstd
-        return zstd.decompress(data)
-    import lz4.frame
-    return lz4.frame.decompress(data)
+    For the files ``rosbags`` reads (it decompresses without a limit): a chunk at a time, so
+    memory stays within :data:`MAX_CHUNK_BYTES`; a file cut short ends the check quietly (its
+    reader reports it).
+    """
+    with open(path, 'rb') as f:
+        if f.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+            return
+        while True:
+            head = f.read(_RECORD.size)
+            if len(head) < _RECORD.size:
+                return
+            opcode, length = _RECORD.unpack(head)
+            start = f.tell()
+            if opcode in (DATA_END, FOOTER):
+                return
+            if opcode == CHUNK:
+                header = f.read(min(length, _CHUNK.size + 4 + 64))
+                if len(header) < _CHUNK.size + 4:
+                    return
+                _, _, size, _ = _CHUNK.unpack_from(header, 0)
+                (name_length,) = _U32.unpack_from(header, _CHUNK.size)
+                compression = header[_CHUNK.size + 4:_CHUNK.size + 4 + name_length].decode(
+                    errors='replace')
+                f.seek(start + _CHUNK.size + 4 + name_length)
+                (compressed_size,) = _U64.unpack(f.read(_U64.size) or bytes(8))
+                where = f'{path}: chunk at byte {start}'
+                if compression not in COMPRESSIONS:
+                    raise McapChunkError(f'{where}: unsupported chunk compression')
+                if compressed_size > MAX_CHUNK_BYTES:
+                    raise McapChunkError(f'{where}: claims {compressed_size} bytes, more than '
+                                         f'the {MAX_CHUNK_BYTES} a chunk may hold')
+                decompress_chunk(f.read(compressed_size), compression, size, where)
+            f.seek(start + length)
 
 
 class McapChunks:
@@ -187,10 +210,8 @@ class McapChunks:
         at += _U64.size
         if at + compressed_size > len(content):
             raise McapChunkError(f'chunk at byte {offset}: its records run past its end')
-        records = _decompress(content[at:at + compressed_size], compression)
-        if len(records) != size:
-            raise McapChunkError(f'chunk at byte {offset}: {len(records)} bytes, its header '
-                                 f'says {size}')
+        records = decompress_chunk(content[at:at + compressed_size], compression, size,
+                                   f'chunk at byte {offset}')
         if crc and crc32(records) != crc:
             raise McapChunkError(f'chunk at byte {offset}: checksum mismatch')
         return records

@@ -9,9 +9,9 @@ whole MCAP file is read for them by :mod:`.mcap_chunks`, chunk by chunk.
 from pathlib import Path
 
 from .batches import batches_of
-from .mcap_chunks import McapChunks
+from .mcap_chunks import check_chunks, McapChunks
 from .salvage import needs_salvage, SalvagedRecording, storage_files
-from ..errors import AnalysisError
+from ..errors import AnalysisError, McapChunkError
 
 JOINT_STATE = 'sensor_msgs/msg/JointState'
 
@@ -81,7 +81,17 @@ def open_recording(paths):
     try:
         reader = Reader(paths[0]) if len(paths) == 1 and not ros1 else AnyReader(paths)
         reader.open()
-        return Recording(reader, ros1, _chunks(paths, reader))
+        chunks = _chunks(paths, reader)
+        if chunks is None and not ros1:
+            # rosbags decompresses a chunk without a limit: each is checked within its
+            # header's size first (a decompression bomb ends here, in one line).
+            for path in paths:
+                for file in (storage_files(path) if path.is_dir() else [path]):
+                    if file.suffix == '.mcap':
+                        check_chunks(file)
+        return Recording(reader, ros1, chunks)
+    except McapChunkError as err:
+        raise AnalysisError(f'corrupt recording ({err})') from None
     except Exception as err:          # rosbags, sqlite, mcap and yaml errors: all bad input
         raise AnalysisError(f'{", ".join(map(str, paths))}: cannot read the recording '
                             f'({type(err).__name__}: {err})') from None

@@ -18,11 +18,13 @@ recorder writes in receive order.
 """
 
 from dataclasses import dataclass
+import io
 from pathlib import Path
 import re
 
 from .batches import batches_of
-from ..errors import AnalysisError
+from .decompression import decompress_chunk, MAX_CHUNK_BYTES
+from ..errors import AnalysisError, McapChunkError
 
 #: The storage files of a rosbag2 folder.
 STORAGE_SUFFIXES = ('.mcap', '.db3')
@@ -111,31 +113,51 @@ class _StreamedMcap:
         self.size = path.stat().st_size
         self.read_bytes = 0
         self.stopped = None                      # why the stream ended early, in words
+        self.refused = None                      # a chunk refused (a bomb, a lying header)
 
     def _records(self):
         from mcap.exceptions import McapError
-        from mcap.records import Channel, Message, Schema
+        from mcap.records import Chunk
         from mcap.stream_reader import StreamReader
         schemas, channels = {}, {}
         with open(self.path, 'rb') as f:
-            reader = StreamReader(f, skip_magic=False)
+            # Chunks come whole and are decompressed here, within their header's size (the
+            # reader's own decompression has no limit: a bomb ran 7.5 minutes at 3.26 GB).
+            reader = StreamReader(f, skip_magic=False, emit_chunks=True,
+                                  record_size_limit=MAX_CHUNK_BYTES)
             try:
                 for record in reader.records:
-                    if isinstance(record, Message):
-                        channel = channels.get(record.channel_id)
-                        if channel is not None:
-                            yield channel, record.log_time, record.data
-                    elif isinstance(record, Channel):
-                        schema = schemas.get(record.schema_id)
-                        channels[record.id] = (record.topic, schema.name if schema else '')
-                    elif isinstance(record, Schema):
-                        schemas[record.id] = record
+                    if isinstance(record, Chunk):
+                        inner = StreamReader(io.BytesIO(decompress_chunk(
+                            record.data, record.compression, record.uncompressed_size,
+                            f'{self.path}: a chunk')), skip_magic=True,
+                            record_size_limit=MAX_CHUNK_BYTES).records
+                    else:
+                        inner = (record,)
+                    yield from self._of(inner, schemas, channels)
                     self.read_bytes = f.tell()
+            except McapChunkError as err:          # a bomb, or a chunk that lies: said
+                self.stopped = self.refused = str(err)
             except (McapError, EOFError, ValueError) as err:
                 # The end of a cut-off file: a record or chunk that was never finished.
                 self.stopped = type(err).__name__
             except Exception as err:     # zstd / lz4 on a half-written chunk: the same end
                 self.stopped = f'{type(err).__name__}: {err}'
+
+    @staticmethod
+    def _of(records, schemas, channels):
+        """Yield ``((topic, msgtype), log time, data)`` of the messages among ``records``."""
+        from mcap.records import Channel, Message, Schema
+        for record in records:
+            if isinstance(record, Message):
+                channel = channels.get(record.channel_id)
+                if channel is not None:
+                    yield channel, record.log_time, record.data
+            elif isinstance(record, Channel):
+                schema = schemas.get(record.schema_id)
+                channels[record.id] = (record.topic, schema.name if schema else '')
+            elif isinstance(record, Schema):
+                schemas[record.id] = record
 
     def scan(self):
         """Return {(topic, msgtype): [count, first time, last time]}."""
@@ -234,6 +256,8 @@ class SalvagedRecording:
         if streamed:
             what.append(f'{", ".join(f.path.name for f in streamed)} without its index '
                         '(footer)')
+        what += [f'read no further than a chunk it refused: {f.refused}'
+                 for f in streamed if f.refused]
         return {'code': 'cut_off', 'joints': [], 'message': (
             f'{path} was cut off ({"; ".join(what)}): read up to where it ends, {messages} '
             f'messages over {max(last - first, 0) * 1e-9:.1f} s, {read:,} of {total:,} bytes; '
