@@ -137,3 +137,18 @@ def test_no_parameter_call_kills_starves_or_answers_with_a_file(
     received.clear()
     assert listener.spin_until(lambda: len(received) >= 5, 10.0)
     assert process.alive()
+
+
+@pytest.mark.ros
+def test_a_yaml_bomb_never_reaches_rcl(start_node, tmp_path):
+    # monitor_node had spent 63 s and 2.6 GB on a 510-byte file before rcl saw it.
+    laughs = 'a: &a ["x", "x", "x", "x", "x", "x", "x", "x", "x", "x"]\n' + ''.join(
+        f'{chr(98 + k)}: &{chr(98 + k)} [' + ', '.join([f'*{chr(97 + k)}'] * 10) + ']\n'
+        for k in range(8)) + '/**:\n  ros__parameters:\n    x: *i\n'
+    path = tmp_path / 'laughs.yaml'
+    path.write_text(laughs)
+    code, _, err = start_node('monitor_node', '--ros-args', '--params-file', str(path)).wait(60)
+    assert code == 1
+    assert 'Traceback' not in err
+    errors = [line for line in err.splitlines() if '[ERROR]' in line]
+    assert len(errors) == 1 and 'more than 100000 values' in errors[0], err

@@ -532,3 +532,34 @@ def test_another_nodes_section_is_not_checked(tmp_path):
     path.write_text('/arm3/robot_state_publisher:\n  ros__parameters:\n    publish_frequency: 5\n'
                     '/arm3/monitor_node:\n  ros__parameters:\n    stale_timeout: 1.0\n')
     check_declared([path])
+
+
+@pytest.mark.parametrize('text, error', [
+    # A 510-byte "billion laughs" file had run stability_analyze 68 s to 2.7 GB and a
+    # MemoryError, monitor_node 63 s before rcl saw it.
+    ('a: &a ["x", "x", "x", "x", "x", "x", "x", "x", "x", "x"]\n'
+     + ''.join(f'{chr(98 + k)}: &{chr(98 + k)} [*{chr(97 + k)}, *{chr(97 + k)}, *{chr(97 + k)}, '
+               f'*{chr(97 + k)}, *{chr(97 + k)}, *{chr(97 + k)}, *{chr(97 + k)}, '
+               f'*{chr(97 + k)}, *{chr(97 + k)}, *{chr(97 + k)}]\n' for k in range(8))
+     + '/**:\n  ros__parameters:\n    x: *i\n', 'more than 100000 values'),
+    ('/**:\n  ros__parameters:\n    x: ' + '[' * 20_000 + ']' * 20_000 + '\n',
+     'nested too deep|nested deeper than 32'),
+    ('/**:\n  ros__parameters:\n    x: [1\n  y: 2\n', 'not a YAML file: '),
+])
+def test_a_yaml_bomb_or_a_broken_file_is_one_line(tmp_path, text, error):
+    from crb_stability.params import ParameterFileError
+    path = tmp_path / 'bomb.yaml'
+    path.write_text(text)
+    with pytest.raises(ParameterFileError, match=error) as raised:
+        read_params_file(path)
+    assert '\n' not in str(raised.value) and len(str(raised.value)) < 300
+
+
+def test_a_params_file_that_is_no_regular_file_is_refused_unread(tmp_path):
+    import os
+    from crb_stability.params import ParameterFileError
+    fifo = tmp_path / 'fifo.yaml'
+    os.mkfifo(fifo)
+    for path in ('/dev/zero', fifo, tmp_path):
+        with pytest.raises(ParameterFileError, match='not a regular file of at most'):
+            read_params_file(path)
