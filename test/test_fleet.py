@@ -164,6 +164,15 @@ def test_the_local_cluster_runs_without_the_profiler_and_dasks_malloc_trim(monke
     monkeypatch.delenv('MALLOC_TRIM_THRESHOLD_', raising=False)
     cluster = local_cluster(1)
     try:
+        # Whoever reaches a scheduler runs code on its workers: the local one, its workers
+        # and its dashboard listen on 127.0.0.1 only (the dashboard had answered on every
+        # interface).
+        assert cluster.scheduler_address.startswith('tcp://127.0.0.1:')
+        sockets = cluster.scheduler.http_server._sockets.values()
+        bound = {sock.getsockname()[0] for sock in sockets}
+        assert bound == {'127.0.0.1'}                       # the dashboard's own socket
+        assert all(w['host'] == '127.0.0.1'
+                   for w in cluster.scheduler_info['workers'].values())
         with Client(cluster) as client:
             seen = client.run(lambda: (os.environ.get('MALLOC_TRIM_THRESHOLD_'),
                                        os.environ.get('OMP_NUM_THREADS'),

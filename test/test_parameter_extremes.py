@@ -152,3 +152,16 @@ def test_a_yaml_bomb_never_reaches_rcl(start_node, tmp_path):
     assert 'Traceback' not in err
     errors = [line for line in err.splitlines() if '[ERROR]' in line]
     assert len(errors) == 1 and 'more than 100000 values' in errors[0], err
+
+
+@pytest.mark.ros
+def test_security_asked_of_wheels_without_it_is_one_line(start_node, monkeypatch):
+    # ROS_SECURITY_ENABLE=true with Enforce had ended in an RCLError traceback: the PyPI
+    # wheels' Fast DDS has no security libraries.
+    monkeypatch.setenv('ROS_SECURITY_ENABLE', 'true')
+    monkeypatch.setenv('ROS_SECURITY_STRATEGY', 'Enforce')
+    code, _, err = start_node('sim_node').wait(60)
+    assert code == 1 and 'Traceback' not in err
+    errors = [line for line in err.splitlines() if '[ERROR]' in line]
+    assert len(errors) == 1 and 'ROS_SECURITY_ENABLE=true' in errors[0]
+    assert 'no security libraries' in errors[0] and 'Security' in errors[0]

@@ -182,7 +182,9 @@ def local_cluster(workers):
     Start a ``distributed.LocalCluster`` of ``workers`` processes of one thread each.
 
     Its workers run with :data:`LOCAL_CLUSTER_CONFIG`, forked from this process
-    (:data:`LOCAL_START_METHOD`).
+    (:data:`LOCAL_START_METHOD`). The scheduler, the workers and the dashboard listen on
+    127.0.0.1 only: a scheduler runs the code sent to it (the dashboard had answered on every
+    interface).
     """
     import dask.config
     from distributed import LocalCluster
@@ -191,7 +193,8 @@ def local_cluster(workers):
     with dask.config.set({**LOCAL_CLUSTER_CONFIG,
                           'distributed.worker.multiprocessing-method': LOCAL_START_METHOD}):
         return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                            dashboard_address=':0', silence_logs=logging.ERROR)
+                            host='127.0.0.1', dashboard_address='127.0.0.1:0',
+                            silence_logs=logging.ERROR)
 
 
 def run_fleet(client, paths, out_dir, names, progress=True, **options):

@@ -1,6 +1,7 @@
 """ROS 2 glue shared by the nodes: parameters from specs, runtime validation, the main loop."""
 
 import math
+import os
 import sys
 
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
@@ -162,6 +163,15 @@ def _unexpected(parameters, err):
     return f'cannot apply {names}: {type(err).__name__}: {excerpt(str(err))}'
 
 
+def _init_failure(err):
+    """Return the one line for rclpy.init failing: security asked of wheels without it."""
+    if os.environ.get('ROS_SECURITY_ENABLE', '').lower() == 'true':
+        return ('ROS_SECURITY_ENABLE=true, but these ROS 2 wheels (Fast DDS from PyPI) have no '
+                'security libraries: SROS2 needs a ROS 2 install built with security '
+                '(doc/deployment.md, "Security"); unset ROS_SECURITY_ENABLE to run without')
+    return f'cannot start ROS 2 ({excerpt(str(err))})'
+
+
 def params_file_arguments(args):
     """Return the ``--params-file`` paths of ``--ros-args`` sections in ``args``, in order."""
     paths, in_ros, tokens = [], False, list(args)
@@ -212,7 +222,11 @@ def run_nodes(node_factories, args=None, executor_class=LeanExecutor):
     names = [getattr(f, 'NODE_NAME', 'crb_stability') for f in node_factories]
     if not check_params_files(names, sys.argv if args is None else args):
         return 1
-    rclpy.init(args=args)
+    try:
+        rclpy.init(args=args)
+    except RuntimeError as err:        # rclpy's RCLError (pybind11, no public name)
+        rclpy.logging.get_logger(names[0]).error(_init_failure(err))
+        return 1
     nodes = []
     executor = executor_class()
     try:
