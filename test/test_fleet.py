@@ -231,7 +231,8 @@ def test_the_worker_configuration_in_the_docs_is_the_local_clusters():
     import re
     import yaml
     text = (Path(__file__).parents[1] / 'doc' / 'fleet.md').read_text(encoding='utf-8')
-    block, = re.findall(r'```yaml\n(.*?)```', text, re.S)
+    # The file for `dask worker` (the other block is TLS, for a real cluster).
+    block, = [b for b in re.findall(r'```yaml\n(.*?)```', text, re.S) if 'tls:' not in b]
 
     def flat(tree, prefix=''):
         for key, value in tree.items():

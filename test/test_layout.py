@@ -12,7 +12,7 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGE = ROOT / 'crb_stability'
 #: Each subpackage (or top-level module) imports only from layers before its own.
-LAYERS = (('errors',), ('params', 'targets'), ('model', 'fuzzy', 'serde'), ('vibration',),
+LAYERS = (('errors', 'lazy'), ('params', 'targets'), ('model', 'fuzzy', 'serde'), ('vibration',),
           ('monitor', 'recording'), ('analyze', 'design_report'), ('ros',))
 LAYER_OF = {name: k for k, names in enumerate(LAYERS) for name in names}
 #: Where a class or a module asks to be split (the developers' guide).
@@ -193,3 +193,20 @@ def test_package_xml_declares_every_dependency_the_code_imports():
     names = {'skfuzzy': 'scikit-fuzzy', 'distributed': 'dask[distributed]'}
     for module in pip['exec'] | pip['test']:
         assert re.search(rf'^{re.escape(names.get(module, module))}==', pinned, re.M), module
+
+
+@pytest.mark.parametrize('module, absent', [
+    ('crb_stability.ros.sim_node', ('crb_stability.monitor.core', 'crb_stability.vibration.bands',
+                                    'scipy.signal', 'scipy.stats', 'matplotlib')),
+    ('crb_stability.ros.view', ('crb_stability.monitor.core', 'scipy.signal', 'matplotlib')),
+    ('crb_stability.ros.monitor_node', ('matplotlib', 'rosbags', 'dask')),
+])
+def test_each_executable_imports_what_it_runs(module, absent):
+    # crb_stability.ros's __init__ imported monitor_node, so sim_node paid for the monitor,
+    # the vibration estimator and scipy.signal (1.1 s of its 1.1 s start here), and
+    # "python -m crb_stability.ros.sim_node" warned that the module was already imported.
+    code = (f'import sys, warnings; warnings.simplefilter("error"); import {module}; '
+            f'print(sorted(m for m in {absent!r} if m in sys.modules))')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         cwd=ROOT, check=True)
+    assert out.stdout.strip() == '[]', out.stdout

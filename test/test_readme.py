@@ -17,7 +17,8 @@ PAGES = ('parameters', 'topics', 'input-rules', 'deployment', 'own-robot', 'anal
          'fuzzy', 'vibration', 'fleet', 'api', 'performance', 'claims', 'mutation')
 DOC = {name: (ROOT / 'doc' / f'{name}.md').read_text(encoding='utf-8') for name in PAGES}
 #: The subpackages whose API doc/api.md lists.
-API = ('crb_stability', 'crb_stability.errors', 'crb_stability.targets', 'crb_stability.params',
+API = ('crb_stability', 'crb_stability.errors', 'crb_stability.lazy', 'crb_stability.targets',
+       'crb_stability.params',
        'crb_stability.model',
        'crb_stability.fuzzy', 'crb_stability.serde', 'crb_stability.vibration',
        'crb_stability.monitor', 'crb_stability.recording', 'crb_stability.analyze',

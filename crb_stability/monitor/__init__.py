@@ -14,19 +14,24 @@ The monitor's core: joint states in, per-joint stability grades out (no rclpy).
 The input rules, once, in words: ``doc/input-rules.md``.
 """
 
-from .assessments import Assessments, WindowAdvice
-from .core import StabilityMonitor
-from .estimation import accept_stamps, LocalPolynomial, SampleHistory, SlidingPolynomialFit
-from .layouts import Layouts
-from .messages import batch_of, Messages
-from .rules import InputCounts, PAIRINGS, REJECTION_REASONS
-from .settings import (check_declared, DECLARED_PARAMETERS, joint_scale, MONITOR_PARAMETERS,
-                       MonitorSettings, seconds_to_ns, VIEW_PERIOD, VIEW_SHOW_STAMP,
-                       watchdog_period_ns)
-from .statuses import (array_stamp, as_faults, ERROR, IGNORED, ignored_names_note,
-                       input_counts, input_status, joint_statuses, levels_in_force, OK,
-                       stability_array, stability_scores, STALE, stale_action, STALE_ACTIONS,
-                       STALE_HINTS, stale_hints, stale_reason, WARN, with_modal_analysis)
+from ..lazy import exports
+
+#: The names of each submodule (imported on first use: :mod:`crb_stability.lazy`).
+_EXPORTS = {
+    'assessments': ('Assessments', 'WindowAdvice'),
+    'core': ('StabilityMonitor',),
+    'estimation': ('accept_stamps', 'LocalPolynomial', 'SampleHistory', 'SlidingPolynomialFit'),
+    'layouts': ('Layouts',),
+    'messages': ('batch_of', 'Messages'),
+    'rules': ('InputCounts', 'PAIRINGS', 'REJECTION_REASONS'),
+    'settings': ('check_declared', 'DECLARED_PARAMETERS', 'joint_scale', 'MONITOR_PARAMETERS',
+                 'MonitorSettings', 'seconds_to_ns', 'VIEW_PERIOD', 'VIEW_SHOW_STAMP',
+                 'watchdog_period_ns'),
+    'statuses': ('array_stamp', 'as_faults', 'ERROR', 'IGNORED', 'ignored_names_note',
+                 'input_counts', 'input_status', 'joint_statuses', 'levels_in_force', 'OK',
+                 'stability_array', 'stability_scores', 'STALE', 'stale_action', 'STALE_ACTIONS',
+                 'STALE_HINTS', 'stale_hints', 'stale_reason', 'WARN', 'with_modal_analysis'),
+}
 
 __all__ = [
     'Assessments', 'DECLARED_PARAMETERS', 'ERROR', 'IGNORED', 'InputCounts', 'Layouts',
@@ -38,3 +43,5 @@ __all__ = [
     'levels_in_force', 'seconds_to_ns', 'stability_array', 'stability_scores', 'stale_action',
     'stale_hints', 'stale_reason', 'watchdog_period_ns', 'with_modal_analysis',
 ]
+
+__getattr__, __dir__ = exports(__name__, _EXPORTS)

@@ -12,7 +12,7 @@ from ..fuzzy import FUZZY_METHOD_SPECS, FUZZY_SPECS
 from ..params import (ARM_SPECS, MODEL_ONLY_SPECS, MONITOR_SPECS, NODE_SPECS,
                       ParameterFileError, read_params_file, ROBOT_SPECS, seconds_to_ns, SIM_SPECS,
                       unknown_parameter_text, unknown_parameters)
-from ..vibration import VIBRATION_SPECS
+from ..vibration.settings import VIBRATION_SPECS
 
 #: Every parameter of the monitor (monitor_node declares them; stability_analyze takes them).
 #: The model's own parameters are optional: without them there is no modal analysis.

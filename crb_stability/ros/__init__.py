@@ -15,15 +15,22 @@ subpackages, which import no rclpy):
 Topics and their messages: ``doc/topics.md``.
 """
 
-from .lean_executor import batched, LeanExecutor, unbatched
-from .monitor_node import MonitorNode
-from .node_support import declare_parameters, descriptor_for, main_for, run_nodes, \
-    ValidatedParameters
-from .sim_node import SimNode
-from .view import format_table, StabilityView
+from ..lazy import exports
+
+#: The names of each submodule (imported on first use: :mod:`crb_stability.lazy`).
+_EXPORTS = {
+    'lean_executor': ('batched', 'LeanExecutor', 'unbatched'),
+    'monitor_node': ('MonitorNode',),
+    'node_support': ('declare_parameters', 'descriptor_for', 'main_for', 'run_nodes',
+                     'ValidatedParameters'),
+    'sim_node': ('SimNode',),
+    'view': ('format_table', 'StabilityView'),
+}
 
 __all__ = [
     'LeanExecutor', 'MonitorNode', 'SimNode', 'StabilityView', 'ValidatedParameters', 'batched',
     'declare_parameters', 'descriptor_for', 'format_table', 'main_for', 'run_nodes',
     'unbatched',
 ]
+
+__getattr__, __dir__ = exports(__name__, _EXPORTS)

@@ -15,7 +15,7 @@ from rclpy.qos_overriding_options import QoSOverridingOptions
 
 from .lean_executor import LeanExecutor
 from ..errors import excerpt, ParameterError
-from ..monitor import DECLARED_PARAMETERS
+from ..monitor.settings import DECLARED_PARAMETERS
 from ..params import (defaults_for, read_params_file, unknown_parameter_text,
                       unknown_parameters, validate)
 

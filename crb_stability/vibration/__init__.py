@@ -14,20 +14,25 @@ Vibration monitoring: each joint's oscillation frequency, damping, amplitude, ca
 How it works and what was measured: ``doc/vibration.md``. No rclpy import here.
 """
 
-from .assessments import VibrationAssessments
-from .bands import Band, band_top, BandPlan
-from .cause import CAUSES, command_component, resonant_gain
-from .estimate import estimate_band, ESTIMATES, Estimates, NOTES
-from .grid import UniformSignal
-from .identification import (Identified, identify, RingdownEpisodes, ringdowns,
-                             stiffness_and_damping)
-from .monitor import VibrationMonitor
-from .pyramid import Pyramid
-from .ringdown import DampedSine, fit_damped_sine, fit_damped_sines, matrix_pencil
-from .settings import COMMAND_FIELDS, VIBRATION_SPECS, VibrationSettings
-from .spectrum import dominant_peaks, welch
-from .statuses import message_of, vibration_array, vibration_frequencies, vibration_statuses
-from .subspace import ssi_cov, ssi_cov_interval
+from ..lazy import exports
+
+#: The names of each submodule (imported on first use: :mod:`crb_stability.lazy`).
+_EXPORTS = {
+    'assessments': ('VibrationAssessments',),
+    'bands': ('Band', 'band_top', 'BandPlan'),
+    'cause': ('CAUSES', 'command_component', 'resonant_gain'),
+    'estimate': ('estimate_band', 'ESTIMATES', 'Estimates', 'NOTES'),
+    'grid': ('UniformSignal',),
+    'identification': ('Identified', 'identify', 'RingdownEpisodes', 'ringdowns',
+                       'stiffness_and_damping'),
+    'monitor': ('VibrationMonitor',),
+    'pyramid': ('Pyramid',),
+    'ringdown': ('DampedSine', 'fit_damped_sine', 'fit_damped_sines', 'matrix_pencil'),
+    'settings': ('COMMAND_FIELDS', 'VIBRATION_SPECS', 'VibrationSettings'),
+    'spectrum': ('dominant_peaks', 'welch'),
+    'statuses': ('message_of', 'vibration_array', 'vibration_frequencies', 'vibration_statuses'),
+    'subspace': ('ssi_cov', 'ssi_cov_interval'),
+}
 
 __all__ = [
     'Band', 'BandPlan', 'CAUSES', 'COMMAND_FIELDS', 'DampedSine', 'ESTIMATES', 'Estimates',
@@ -38,3 +43,5 @@ __all__ = [
     'ssi_cov_interval', 'stiffness_and_damping', 'vibration_array', 'vibration_frequencies',
     'vibration_statuses', 'welch',
 ]
+
+__getattr__, __dir__ = exports(__name__, _EXPORTS)
