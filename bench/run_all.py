@@ -8,7 +8,8 @@ last, 10 minutes by default; 0 skips it.
 import argparse
 import sys
 
-from . import bench_analyze, bench_fleet, bench_fuzzy, bench_nodes, bench_simulation, soak
+from . import (bench_analyze, bench_fleet, bench_fuzzy, bench_nodes, bench_simulation,
+               bench_start, soak)
 
 
 def main(argv=None):
@@ -16,6 +17,7 @@ def main(argv=None):
     parser.add_argument('--soak-minutes', type=float, default=10.0,
                         help='length of the soak run (0 skips it)')
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    bench_start.main([])
     bench_fuzzy.main()
     bench_simulation.main()
     bench_analyze.main([])

@@ -299,6 +299,25 @@ def test_a_truncated_mcap_gives_the_whole_files_grades_up_to_the_cut(tmp_path):
     assert len(before) > 100 and before == rows('whole')[:len(before)]
 
 
+def test_a_cut_off_mcap_beside_its_metadata_is_salvaged_too(tmp_path):
+    # The folder kept its metadata.yaml (a split recording's earlier metadata, an interrupted
+    # copy, a full disk): the analysis had stopped at "cannot read the recording
+    # (ReaderError: File end magic is invalid.)".
+    recording = tmp_path / 'copied'
+    write_stream(recording, 'mcap', Stream(DEFAULTS, 100.0, 40.0, seed=2), NAMES)
+    storage, = recording.glob('*.mcap')
+    data = storage.read_bytes()
+    storage.write_bytes(data[:len(data) * 6 // 10])
+    assert (recording / 'metadata.yaml').is_file()
+    code, summary, _ = _run(tmp_path, recording, name='copied_report')
+    assert code == 0
+    warning = summary['warnings'][0]
+    assert warning['code'] == 'cut_off'
+    assert warning['message'].startswith(f'{recording} was cut off ({storage.name} without its '
+                                         'index (footer)): read up to where it ends')
+    assert summary['messages']['received_joint_states'] > 1000
+
+
 def test_an_sqlite_recording_without_metadata_reads_as_the_closed_one(stream, tmp_path):
     bag = tmp_path / 'unclosed'
     write_stream(bag, 'sqlite3', stream, NAMES)

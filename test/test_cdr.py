@@ -175,6 +175,30 @@ def test_a_flood_of_layouts_keeps_the_cache_bounded():
     assert sum(len(v) for v in counted._layouts.values()) == 1
 
 
+def test_a_flood_of_distinct_large_layouts_keeps_the_cache_bounded_in_bytes():
+    # 274 messages of 480 KB, each with names of its own, had taken a monitor from 140 MB to
+    # about 1 GB, held afterwards: 64 layouts each about 30 times its message.
+    from crb_stability.monitor import Layouts
+    from crb_stability.monitor.layouts import MAX_LAYOUT_BYTES as NAMES_BYTES
+    from crb_stability.monitor.rules import InputCounts
+    from crb_stability.serde.joint_state import MAX_LAYOUT_BYTES
+    decoder = JointStateDecoder()
+    layouts = Layouts([f'joint_{j}' for j in range(6)], InputCounts())
+    held = []
+    for k in range(24):
+        names = [f'n{k}_{i}' for i in range(20_000)] + ['joint_1']
+        blob = ROS2.serialize_cdr(_rosbags_message(ROS2, k, names, np.zeros(len(names)), [],
+                                                   []), JOINT_STATE)
+        decoded = decoder.decode([blob])
+        group, = decoded.groups
+        assert group.names == tuple(names) and group.position.shape == (1, len(names))
+        layouts.layout(group.names)
+        held.append(decoder.layout_bytes)
+        assert decoder.layout_bytes <= MAX_LAYOUT_BYTES and layouts._held <= NAMES_BYTES
+    assert min(held) < max(held) and max(held) > MAX_LAYOUT_BYTES / 2    # it did start over
+    assert sum(len(v) for v in decoder._layouts.values()) < 24
+
+
 def test_a_known_layout_is_learned_once():
     """Stamps, numbers, the CDR options and ROS 1's seq vary within one layout."""
     blob = _valid_blob()

@@ -11,8 +11,9 @@ import numpy as np
 
 from .rows import Layout
 
-#: Most name lists kept; more are a flood of garbage names (the cache is then cleared).
-MAX_LAYOUTS = 64
+#: Most name lists kept; more are a flood of garbage names (the cache is then cleared), and
+#: the most bytes they may hold (a flood of large distinct name lists).
+MAX_LAYOUTS, MAX_LAYOUT_BYTES = 64, 32 << 20
 #: Most names not configured that are remembered (reports list them beside missing joints).
 MAX_OTHER_NAMES = 32
 
@@ -34,6 +35,7 @@ class Layouts:
         self.joint_names = tuple(joint_names)
         self._index_of = {name: i for i, name in enumerate(self.joint_names)}
         self._layouts = {}
+        self._held = 0                 # bytes of the name lists and layouts kept
         self._counts = counts
         #: (n,) whether each configured joint was named by any message so far
         self.seen = np.zeros(len(self.joint_names), dtype=bool)
@@ -63,9 +65,13 @@ class Layouts:
                 layout = Layout(np.array(columns), np.array([self._index_of[names[c]]
                                                              for c in columns]),
                                 len(columns) != len(names), names == self.joint_names)
-        if len(self._layouts) >= MAX_LAYOUTS:      # many layouts: a flood of garbage names
-            self._layouts.clear()
+        size = sum(len(name) + 56 for name in names) + (
+            0 if isinstance(layout, str) else 16 * layout.columns.size)
+        if len(self._layouts) >= MAX_LAYOUTS or self._held + size > MAX_LAYOUT_BYTES:
+            self._layouts.clear()                  # a flood of garbage names: start over
+            self._held = 0
         self._layouts[names] = layout
+        self._held += size
         return layout
 
     def _remember(self, names, columns):

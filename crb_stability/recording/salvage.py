@@ -62,7 +62,11 @@ def needs_salvage(path):
     """Return whether ``path`` is a recording that was cut off (see the module docstring)."""
     path = Path(path)
     if path.is_dir():
-        return not (path / 'metadata.yaml').is_file() and bool(storage_files(path))
+        # metadata.yaml may be there and its MCAP cut off all the same: the earlier metadata
+        # of a split recording, a copy that was interrupted, a disk that filled up.
+        files = storage_files(path)
+        return bool(files) and (not (path / 'metadata.yaml').is_file() or any(
+            f.suffix == '.mcap' and not _has_footer(f) for f in files))
     return path.suffix == '.mcap' and not _has_footer(path)
 
 
@@ -251,7 +255,7 @@ class SalvagedRecording:
         first = min((span[1] for span in spans.values()), default=0)
         last = max((span[2] for span in spans.values()), default=0)
         what = []
-        if path.is_dir():
+        if path.is_dir() and not (path / 'metadata.yaml').is_file():
             what.append('no metadata.yaml: the recorder writes it when it closes')
         if streamed:
             what.append(f'{", ".join(f.path.name for f in streamed)} without its index '

@@ -23,10 +23,20 @@ from ..errors import MalformedMessage
 
 #: Most layouts kept; more distinct name lists than this are a flood of garbage.
 MAX_LAYOUTS = 64
+#: Most bytes the layouts kept may hold (their index arrays are about 30 times a message):
+#: 274 messages of 480 KB, each of its own names, had taken a monitor from 140 MB to 1 GB.
+MAX_LAYOUT_BYTES = 64 << 20
 
 
 #: Most bytes accepted after the last field of a CDR message.
 MAX_SLACK = 64
+
+
+def _held_bytes(layout):
+    """Return about how many bytes a layout holds (its arrays, names and fixed bytes)."""
+    arrays = [layout.fixed] + list(layout.words or ())
+    return (sum(np.asarray(a).nbytes for a in arrays) + len(layout.fixed_bytes)
+            + sum(len(name) + 56 for name in layout.names) + 64 * len(layout.fixed_ranges))
 
 
 class JointStateLayout(NamedTuple):
@@ -220,6 +230,8 @@ class JointStateDecoder:
     def __init__(self, ros1=False):
         self.ros1 = ros1
         self._layouts = {}          # length -> list of (layout, record dtype)
+        #: bytes the layouts hold (at most MAX_LAYOUT_BYTES)
+        self.layout_bytes = 0
 
     def _record_dtype(self, layout):
         names = ['stamp']
@@ -234,9 +246,12 @@ class JointStateDecoder:
 
     def _learn(self, data):
         layout, _ = _parse(data, self.ros1)
-        if sum(len(v) for v in self._layouts.values()) >= MAX_LAYOUTS:
-            self._layouts = {}
+        size = _held_bytes(layout)
+        if (sum(len(v) for v in self._layouts.values()) >= MAX_LAYOUTS
+                or self.layout_bytes + size > MAX_LAYOUT_BYTES):
+            self._layouts, self.layout_bytes = {}, 0     # a flood: start over
         self._layouts.setdefault(layout.length, []).append((layout, self._record_dtype(layout)))
+        self.layout_bytes += size
 
     def decode(self, messages):
         """
