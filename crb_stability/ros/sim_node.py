@@ -27,6 +27,7 @@ from std_msgs.msg import Float64MultiArray
 
 from .node_support import (declare_parameters, main_for, QOS_OVERRIDES, status_prefix,
                            ValidatedParameters)
+from ..errors import excerpt
 from ..model import FlexibleJointArm, voltage_profile
 from ..params import default_params_path, NODE_SPECS, ROBOT_SPECS, RobotParams, SIM_SPECS
 
@@ -111,7 +112,7 @@ class SimNode(Node):
             self.get_logger().warn(
                 f'rejected motor_voltages command ({reason}, {self.rejected_commands[reason]} so '
                 f'far): expected {n} finite values [V], got {data.size} '
-                f'({data.tolist()[:n + 1]})', throttle_duration_sec=WARN_THROTTLE_S)
+                f'({excerpt(data[:n + 1].tolist())})', throttle_duration_sec=WARN_THROTTLE_S)
             return
         self.commands['accepted'] += 1
         vmax = self._robot.armature_voltage_max
