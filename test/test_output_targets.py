@@ -394,3 +394,21 @@ def test_bag_target_moves_a_whole_bag_in_and_discards_cleanly(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ['bag']
     with pytest.raises(OutputError, match='is a folder: nothing was written'):
         BagTarget('--b', tmp_path / 'bag', lambda p: True, force=True, folder=False)
+
+
+@pytest.mark.parametrize('args, line', [
+    (['--seconds', 'nan'], '--seconds must be > 0 and <= 1e+06, got nan'),
+    (['--seconds', '-5'], '--seconds must be > 0 and <= 1e+06, got -5'),
+    (['--rate-hz', '0'], '--rate-hz must be > 0 and <= 10000, got 0'),
+    # 1e9 s at 1e9 Hz had asked numpy for 6.94 EiB.
+    (['--seconds', '1e6', '--rate-hz', '1e4'],
+     '--seconds x --rate-hz must be at most 2e+07 joint states (got 1e+10)'),
+    (['--params-file', 'missing.yaml'], "[Errno 2] No such file or directory: 'missing.yaml'"),
+])
+def test_the_recording_tool_refuses_bad_values_in_one_line(tmp_path, capsys, monkeypatch,
+                                                             args, line):
+    monkeypatch.chdir(tmp_path)
+    assert recording_main(['out'] + args) == 1
+    err = capsys.readouterr().err
+    assert err == f'crb_stability.recording: {line}\n'
+    assert not (tmp_path / 'out').exists()

@@ -113,3 +113,12 @@ def test_several_params_files_stack_as_the_node_stacks_them(tmp_path, capsys):
     assert main([str(tmp_path / 'out2'), '--params-file', str(typo)]) == 1
     assert "unknown parameter 'fuzy.method' (did you mean 'fuzzy.method'?)" in \
         capsys.readouterr().err
+
+
+def test_an_out_dir_that_is_a_file_is_one_line(tmp_path, capsys):
+    # It had ended in a FileExistsError traceback.
+    taken = tmp_path / 'taken'
+    taken.write_text('mine')
+    assert main([str(taken)]) == 1
+    assert capsys.readouterr().err == f'stability_report: OUT_DIR {taken}: File exists\n'
+    assert taken.read_text() == 'mine'

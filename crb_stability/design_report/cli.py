@@ -53,7 +53,11 @@ def main(argv=None):
         print(f'stability_report: {err}', file=sys.stderr)
         return 1
     out = args.out_dir
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:                   # OUT a file (FileExistsError), no permission
+        print(f'stability_report: OUT_DIR {out}: {err.strerror or err}', file=sys.stderr)
+        return 1
     rows = table6_rows(classifier)
     written = list(write_table(rows, out)) + write_surfaces(classifier, out)
     written.append(write_fis(classifier, out / 'design.fis'))

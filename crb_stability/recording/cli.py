@@ -18,13 +18,28 @@ import sys
 
 from .simulated import write_stream
 from .writer import is_marked_bag, STORAGES
-from ..errors import OutputError
+from ..errors import OutputError, ParameterError
 from ..model import Stream
 from ..params import add_parameter_options, read_params_files
 from ..targets import BagTarget, check_apart
 
 #: The mark of a bag this tool writes (:data:`~crb_stability.recording.writer.MARK_KEY`).
 RECORDING_MARK = 'crb_stability.recording'
+#: The longest recording [s], the highest rate [Hz] (sim_node's) and the most joint states
+#: simulated (about 1 GB of arrays at 6 joints; 1e9 s at 1e9 Hz had asked numpy for 6.94 EiB).
+MAX_SECONDS, MAX_RATE_HZ, MAX_SAMPLES = 1e6, 1e4, 2e7
+
+
+def _wrong_length(seconds, rate_hz):
+    """Return what is wrong with ``--seconds`` and ``--rate-hz``, in one line, or ''."""
+    for option, value, high in (('--seconds', seconds, MAX_SECONDS),
+                                ('--rate-hz', rate_hz, MAX_RATE_HZ)):
+        if not 0 < value <= high:            # NaN too: the comparisons are False
+            return f'{option} must be > 0 and <= {high:g}, got {value:g}'
+    if seconds * rate_hz > MAX_SAMPLES:
+        return (f'--seconds x --rate-hz must be at most {MAX_SAMPLES:g} joint states (got '
+                f'{seconds * rate_hz:g})')
+    return ''
 
 
 def main(argv=None):
@@ -54,6 +69,10 @@ def main(argv=None):
                         help="also sim_node's applied_voltages (the command, for the cause of "
                         'an oscillation)')
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    wrong = _wrong_length(args.seconds, args.rate_hz)
+    if wrong:
+        print(f'crb_stability.recording: {wrong}', file=sys.stderr)
+        return 1
     folder = args.storage != 'ros1'
     try:
         check_apart([('the parameters file', p) for p in args.params_file],
@@ -63,8 +82,13 @@ def main(argv=None):
     except OutputError as err:
         print(f'crb_stability.recording: {err}', file=sys.stderr)
         return 1
-    values = read_params_files([None] + args.params_file, 'sim_node', args.set)
-    stream = Stream(values, args.rate_hz, args.seconds)
+    try:
+        values = read_params_files([None] + args.params_file, 'sim_node', args.set)
+        stream = Stream(values, args.rate_hz, args.seconds)
+    except (ParameterError, OSError) as err:
+        target.discard()
+        print(f'crb_stability.recording: {err}', file=sys.stderr)
+        return 1
     try:
         write_stream(target.temporary, args.storage, stream, stream.robot.joint_names,
                      velocity=not args.no_velocity, motor_states=not args.no_motor_states,
