@@ -405,8 +405,8 @@ def test_bag_target_moves_a_whole_bag_in_and_discards_cleanly(tmp_path):
      '--seconds x --rate-hz must be at most 2e+07 joint states (got 1e+10)'),
     (['--params-file', 'missing.yaml'], "[Errno 2] No such file or directory: 'missing.yaml'"),
 ])
-def test_the_recording_tool_refuses_bad_values_in_one_line(tmp_path, capsys, monkeypatch,
-                                                             args, line):
+def test_the_recording_tool_refuses_bad_values_in_one_line(
+        tmp_path, capsys, monkeypatch, args, line):
     monkeypatch.chdir(tmp_path)
     assert recording_main(['out'] + args) == 1
     err = capsys.readouterr().err
