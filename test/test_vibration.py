@@ -169,6 +169,21 @@ def test_the_octaves_searched_as_one_batch_find_what_each_finds_alone():
         assert np.isnan(found[0][1])
 
 
+def test_a_plans_gain_kept_for_the_next_estimate_is_the_gain_asked_for():
+    plan = BandPlan(dataclasses.replace(SETTINGS, max_frequency=100.0), 1000.0)
+    f = np.linspace(1.0, 90.0, 50)
+    fresh = [BandPlan(dataclasses.replace(SETTINGS, max_frequency=100.0), 1000.0).gain(
+        k, f, highpass=h) for k in (0, 3) for h in (True, False)]
+    for _ in range(2):                      # asked again: the kept one, the same values
+        kept = [plan.gain(k, f, highpass=h) for k in (0, 3) for h in (True, False)]
+        for a, b in zip(kept, fresh):
+            np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(kept[0], kept[1]) and not np.array_equal(kept[0], kept[2])
+    other = plan.gain(0, f[::-1])
+    np.testing.assert_array_equal(other, kept[0][::-1])
+    np.testing.assert_array_equal(plan.gain(0, f[:10]), kept[0][:10])
+
+
 def test_the_butterworth_gain_is_scipys():
     f = np.linspace(0.1, 240.0, 400)
     for cutoff, order, highpass in ((20.0, 6, False), (3.0, 4, True), (100.0, 4, False)):

@@ -37,6 +37,10 @@ class Band(NamedTuple):
     highpass: np.ndarray  #: the high-pass at low / 2 on that level (second-order sections)
 
 
+#: Gains kept per plan (the whitening of each octave's spectrum, asked at every estimate).
+GAIN_CACHE = 256
+
+
 def band_top(settings, input_rate_hz):
     """Return the top of the band [Hz]: ``max_frequency``, or automatic (0) from the rate."""
     if settings.max_frequency > 0:
@@ -118,6 +122,7 @@ class BandPlan:
             high = low
         self.bands = tuple(bands)
         self.levels = 1 + max((b.level for b in bands), default=0)
+        self._gains = {}                 # the same spectra's frequencies come every estimate
 
     def gain(self, k, frequency, highpass=True):
         """
@@ -126,9 +131,14 @@ class BandPlan:
         The anti-alias low-pass, the halvings to its level and (``highpass``) its high-pass:
         what an amplitude there is divided by to give the input's.
         """
+        frequency = np.asarray(frequency, dtype=float)
+        key = (k, highpass, frequency.shape, frequency.tobytes())
+        cached = self._gains.get(key)
+        if cached is not None:
+            return cached
         band = self.bands[k]
         gain = (butterworth_gain(frequency, band.low / 2.0, band.rate, HIGHPASS_ORDER, True)
-                if highpass else np.ones_like(np.asarray(frequency, dtype=float)))
+                if highpass else np.ones_like(frequency))
         for level in range(1, band.level + 1):
             rate = self.grid_rate / 2 ** (level - 1)
             gain = gain * butterworth_gain(frequency, LOWPASS_CUTOFF * rate / (
@@ -137,4 +147,9 @@ class BandPlan:
             gain = gain * butterworth_gain(frequency, min(LOWPASS_CUTOFF * self.top,
                                                           0.45 * self.grid_rate),
                                            self.grid_rate * self.decimation, LOWPASS_ORDER)
+        if len(self._gains) >= GAIN_CACHE:
+            self._gains.clear()
+        gain = np.asarray(gain)
+        gain.setflags(write=False)
+        self._gains[key] = gain
         return gain
