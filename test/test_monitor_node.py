@@ -305,7 +305,8 @@ def test_grades_are_diagnostics_levels_only_with_a_design_fitted_to_the_arm(
 
     def compare():
         latest = _joint_diagnostics(diagnostics, robot)
-        if not arrays or len(latest) != robot.n_joints or not _graded(arrays[-1][1]):
+        if (not arrays or len(latest) != robot.n_joints or not _graded(arrays[-1][1])
+                or any(s.level == STALE for s in latest.values())):
             return None
         grades = {s.name: {kv.key: kv.value for kv in s.values}['grade']
                   for s in arrays[-1][1].status}
@@ -782,8 +783,9 @@ def test_a_jsb_with_a_gripper_and_a_gripper_driver_are_said_once_and_no_fault(
     status = [s for _, array in diagnostics for s in array.status
               if s.name == 'monitor_node: input'][-1]
     assert status.level == b'\x00', status.message
-    assert status.message.endswith('ignored (not in joint_names): gripper_finger_joint, '
-                                   'left_finger, right_finger')
+    # (A spectral line above the vibration band may be said after it: no fault either.)
+    assert ('; ignored (not in joint_names): gripper_finger_joint, left_finger, right_finger'
+            in status.message), status.message
     assert monitor.stop() == 0
     assert 'dropped or skipped input' not in monitor.stderr
     said = [line for line in monitor.stderr.splitlines() if 'ignored (not in joint_names)' in line]
