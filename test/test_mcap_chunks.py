@@ -380,3 +380,35 @@ def test_a_cut_off_file_with_a_bomb_ends_at_the_bomb(tmp_path):
                    for note in recording.notes), recording.notes
     finally:
         recording.close()
+
+
+@pytest.mark.parametrize('compression', ['', 'zstd', 'lz4'])
+def test_a_chunk_decompresses_to_exactly_its_claim_and_stops_one_byte_past_a_lie(compression):
+    from crb_stability.recording.decompression import decompress_chunk, McapChunkError
+    records = bytes(range(256)) * 4096                        # 1 MiB
+    if compression == 'zstd':
+        from backports import zstd
+        data = zstd.compress(records)
+    elif compression == 'lz4':
+        import lz4.frame
+        data = lz4.frame.compress(records)
+    else:
+        data = records
+    assert decompress_chunk(data, compression, len(records), 'x') == records
+    if compression:                      # a lying header: stopped one byte past its claim
+        with pytest.raises(McapChunkError, match='^x: 1001 bytes or more, its header says '
+                                                 '1000$'):
+            decompress_chunk(data, compression, 1000, 'x')
+    with pytest.raises(McapChunkError, match=f'^x: {len(records)} bytes, its header says '
+                                             f'{len(records) + 1}$'):
+        decompress_chunk(data, compression, len(records) + 1, 'x')
+
+
+def test_a_chunk_of_exactly_the_cap_is_read_one_byte_more_is_not(monkeypatch):
+    import crb_stability.recording.decompression as decompression
+    monkeypatch.setattr(decompression, 'MAX_CHUNK_BYTES', 4096)
+    assert decompression.decompress_chunk(bytes(4096), '', 4096, 'x') == bytes(4096)
+    for data, size in ((bytes(4097), 4097), (bytes(4097), 4096), (bytes(4096), 4097)):
+        with pytest.raises(decompression.McapChunkError, match='^x: claims 4097 bytes, more '
+                                                               'than the 4096 a chunk may hold$'):
+            decompression.decompress_chunk(data, '', size, 'x')
