@@ -252,9 +252,13 @@ def test_a_monitor_on_another_host_grades_as_the_core_does(lan):
     probe_b = net.probe('b', 'stability:stability')
     net.node('a', 'sim_node')
     # A motor state may wait up to 0.5 s for its exact partner: on a loaded machine the pairing
-    # stays exact, so the result depends on the stream alone.
+    # stays exact, so the result depends on the stream alone. And the inputs are taken reliable
+    # (a QoS override): best effort, a burst across the link could drop a sample the
+    # reference has, and the fits around it then differ (seen: 4e-5 of a score).
     net.node('b', 'monitor_node', '-p', 'stability_rate_hz:=0.0',
-             '-p', 'motor_state_max_age:=0.5')
+             '-p', 'motor_state_max_age:=0.5',
+             '-p', 'qos_overrides./joint_states.subscription.reliability:=reliable',
+             '-p', 'qos_overrides./motor_states.subscription.reliability:=reliable')
     # Each probe matches the simulator at its own time: compare from 0.6 s (the fit window
     # and the pairing age) after the first joint state probe a heard, when the monitor's
     # windows hold only samples the reference has too.
@@ -272,12 +276,18 @@ def test_a_monitor_on_another_host_grades_as_the_core_does(lan):
 
 
 def _heard_since(probe_a, probe_b, seconds):
-    """Graded arrays on b stamped ``seconds`` or more after the first joint state a heard."""
+    """
+    Graded arrays on b stamped ``seconds`` or more after both began: the first joint state a
+    heard, and the first b graded (sim_node starts in 0.6 s, monitor_node in 1.6 s: the
+    simulator may publish a second before the monitor listens, and the monitor's first
+    windows then lack samples the reference has).
+    """
     stamps = [r['stamp'] for r in probe_a.of('joint_states')]
-    if not stamps:
+    graded = [r for r in probe_b.of('stability') if _graded(r)]
+    if not stamps or not graded:
         return []
-    start = min(stamps) + round(seconds * 1e9)
-    return [r for r in probe_b.of('stability') if _graded(r) and r['stamp'] >= start]
+    start = max(min(stamps), min(r['stamp'] for r in graded)) + round(seconds * 1e9)
+    return [r for r in graded if r['stamp'] >= start]
 
 
 def _relative_rms(live, reference):
