@@ -277,10 +277,11 @@ def test_a_monitor_on_another_host_grades_as_the_core_does(lan):
 
 def _heard_since(probe_a, probe_b, seconds):
     """
-    Graded arrays on b stamped ``seconds`` or more after both began: the first joint state a
-    heard, and the first b graded (sim_node starts in 0.6 s, monitor_node in 1.6 s: the
-    simulator may publish a second before the monitor listens, and the monitor's first
-    windows then lack samples the reference has).
+    Return the graded arrays on b stamped ``seconds`` or more after both began.
+
+    Both: the first joint state a heard, and the first b graded (sim_node starts in 0.6 s,
+    monitor_node in 1.6 s: the simulator may publish a second before the monitor listens,
+    and the monitor's first windows then lack samples the reference has).
     """
     stamps = [r['stamp'] for r in probe_a.of('joint_states')]
     graded = [r for r in probe_b.of('stability') if _graded(r)]
