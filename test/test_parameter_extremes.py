@@ -165,3 +165,33 @@ def test_security_asked_of_wheels_without_it_is_one_line(start_node, monkeypatch
     errors = [line for line in err.splitlines() if '[ERROR]' in line]
     assert len(errors) == 1 and 'ROS_SECURITY_ENABLE=true' in errors[0]
     assert 'no security libraries' in errors[0] and 'Security' in errors[0]
+
+
+@pytest.mark.ros
+def test_new_values_are_in_force_while_they_are_applied_and_a_failed_apply_restores(
+        rclpy_context):
+    # The apply's helpers read the node's values (monitor_node's input hold reads the rate):
+    # they must see the new ones; an apply that fails leaves the former ones, applied again.
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    from crb_stability.params import ParamSpec
+    from crb_stability.ros.node_support import ValidatedParameters
+    specs = (ParamSpec('rate', 'float', 'Hz', 'a rate', low=1.0, high=100.0),)
+    node = Node('validated_parameters_test')
+    try:
+        seen = []
+        holder = {}
+
+        def apply(values):
+            seen.append((values['rate'], holder['params'].values['rate']))
+            if values['rate'] == 66.0:
+                raise RuntimeError('no')
+        node.declare_parameter('rate', 10.0)                 # declared first, as the nodes do
+        holder['params'] = ValidatedParameters(node, specs, {'rate': 10.0}, apply)
+        assert node.set_parameters([Parameter('rate', value=20.0)])[0].successful
+        assert seen == [(20.0, 20.0)]
+        node.set_parameters([Parameter('rate', value=66.0)])
+        assert seen[1:] == [(66.0, 66.0), (20.0, 20.0)]
+        assert holder['params'].values['rate'] == 20.0
+    finally:
+        node.destroy_node()

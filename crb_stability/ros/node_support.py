@@ -115,9 +115,9 @@ class ValidatedParameters:
 
         Call it once the node is built (its apply runs again with the same values).
         """
-        whole = [node.get_parameter(name) for name in sorted(self._floats | self._float_arrays)
-                 if node.get_parameter(name).type_ in (Parameter.Type.INTEGER,
-                                                       Parameter.Type.INTEGER_ARRAY)]
+        declared = [node.get_parameter(name) for name in sorted(self._floats | self._float_arrays)]
+        whole = [parameter for parameter in declared if parameter.type_ in (
+            Parameter.Type.INTEGER, Parameter.Type.INTEGER_ARRAY)]
         if whole:
             node.set_parameters(whole)
 
@@ -141,15 +141,16 @@ class ValidatedParameters:
 
     def _on_post_set(self, parameters):
         if self._pending is not None:
-            values, self._pending = self._pending, None
+            # The new values are in force while they are applied (the apply's helpers read
+            # them); should it fail, the former ones come back.
+            former, self.values, self._pending = self.values, self._pending, None
             try:
-                self._apply(values)
+                self._apply(self.values)
             except Exception as err:   # the node goes back to its former settings
                 self._logger.error(_unexpected(parameters, err) + '; the former values stay '
                                    'in effect')
-                self._apply(self.values)
-                return
-            self.values = values
+                self.values = former
+                self._apply(former)
 
 
 def status_prefix(node, use_fqn):
