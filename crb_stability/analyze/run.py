@@ -215,11 +215,12 @@ def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_stat
                 advice = monitor.window_advice
             if bag is not None:
                 entries = raw_inputs
+                hints = stale_hints(monitor)            # as the advice: after the batch
                 for k in range(len(result)):
                     when = int(result.now_ns[k])
                     entries.append((when, bag.stability, stability_array(
                         result, k, names, hardware_id, monitor.window_advice, window_s,
-                        stale_hints(monitor))))
+                        hints)))
                     entries.append((when, bag.scores, stability_scores(result, k)))
                 for k in range(0 if estimates is None else len(estimates)):
                     when = int(estimates.now_ns[k])

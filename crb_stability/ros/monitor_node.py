@@ -223,8 +223,9 @@ class MonitorNode(Node):
         if self._monitor.rejected != before:
             self._warn_rejected(before)
         self._advise()
+        hints = stale_hints(self._monitor)         # once a block, not once an array
         for k in range(len(result)):
-            self._publish(result, k, now)
+            self._publish(result, k, now, hints)
         vibration = self._monitor.vibration
         if vibration is not None:
             estimates = vibration.take()
@@ -287,11 +288,11 @@ class MonitorNode(Node):
             self.get_logger().warn(advice.message(self._params.values['estimation_window']))
         self._advised = advice is not None
 
-    def _publish(self, assessments, k, now):
+    def _publish(self, assessments, k, now, hints=None):
         values = self._params.values
         self._stability_pub.publish(stability_array(
             assessments, k, self._names, self._hardware_id, self._monitor.window_advice,
-            values['estimation_window'], stale_hints(self._monitor)))
+            values['estimation_window'], stale_hints(self._monitor) if hints is None else hints))
         if self._scores_pub.get_subscription_count():      # nobody listening: not encoded
             self._scores_pub.publish(stability_scores(assessments, k))
         self._last_publish = now
