@@ -16,15 +16,16 @@ import math
 import numpy as np
 
 from ..errors import excerpt, ParameterError
+from ..params.spec import MAGNITUDE_HIGH
 
 TERMS = ('low', 'medium', 'high')
 INPUTS = ('acceleration', 'moment_of_inertia', 'deflection')
 OUTPUT = 'stability'
 METHODS = ('mamdani', 'sugeno')
 AND_METHODS = ('min', 'product')
-#: The largest |bound| of an input's universe [SI units], as any physical magnitude the package
-#: takes (params.spec.MAGNITUDE_HIGH): a universe of +-1e308 overflowed the centroid.
-UNIVERSE_LIMIT = 1e12
+#: The largest |bound| of an input's universe [SI units]: any physical magnitude the package
+#: takes (a universe of +-1e308 overflowed the centroid).
+UNIVERSE_LIMIT = MAGNITUDE_HIGH
 #: The output's universe lies in [0, 1]: the score is documented as such, and it is its
 #: centroid (or, Sugeno, a weighted mean of constants that lie in it too).
 SCORE_RANGE = (0.0, 1.0)
