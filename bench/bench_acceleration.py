@@ -2,17 +2,20 @@
 The acceleration estimate's frequency response: its gain and phase against the true one.
 
 ``python -m bench.bench_acceleration``. monitor_node's acceleration is the first derivative of
-a local polynomial fit of the link velocity (``estimation_polyorder`` 2) over
+a local polynomial fit of the link velocity (degree ``estimation_polyorder``) over
 ``estimation_window``, evaluated at the window's newest sample
 (:class:`crb_stability.monitor.LocalPolynomial`). On a velocity sine of f Hz sampled at the
 rate, the estimate is G(f) times the true acceleration: |G| its gain, arg G its phase
 [degrees, + = leads]. Fitted over 200 windows ending at random phases; the same for
-``numpy.polyfit`` window by window (the reference, same run): the two must agree.
+``numpy.polyfit`` window by window (the reference, same run): the two must agree. The
+frequencies include ``true_up_to_hz`` (gain within 5 %, phase within 10 deg up to it), and the
+last column is the noise gain: the estimate's standard deviation per unit of white velocity
+noise [1/s] (the norm of the fit's weights), the price of a flatter band.
 """
 
 import sys
 
-from crb_stability.monitor import LocalPolynomial
+from crb_stability.monitor import LocalPolynomial, true_up_to_hz
 import numpy as np
 
 from .common import report
@@ -36,8 +39,8 @@ def _response(estimate, f, rate, window_s, rng):
     return complex(real, imag)
 
 
-def _package(window_s):
-    fit = LocalPolynomial(int(window_s * 1e9), 2, 1)
+def _package(window_s, polyorder):
+    fit = LocalPolynomial(int(window_s * 1e9), polyorder, 1)
 
     def estimate(t, v):
         stamps = np.round(t * 1e9).astype(np.int64)
@@ -45,27 +48,45 @@ def _package(window_s):
     return estimate
 
 
-def _polyfit(t, v):
-    coefficients = np.polyfit(t - t[-1], v, 2)
-    return float(coefficients[-2])                 # the slope at the newest sample
+def _polyfit(polyorder):
+    def estimate(t, v):
+        coefficients = np.polyfit(t - t[-1], v, polyorder)
+        return float(coefficients[-2])             # the slope at the newest sample
+    return estimate
+
+
+def _noise_gain(window_s, polyorder, rate):
+    """Return the estimate's standard deviation per unit of white velocity noise [1/s]."""
+    t = -np.arange(int(round(window_s * rate)), -1, -1) / rate
+    weights = np.linalg.pinv(t[:, None] ** np.arange(polyorder + 1))[1]
+    return float(np.linalg.norm(weights))
+
+
+#: (rate [Hz], estimation_window [s], estimation_polyorder): the default first, then shorter
+#: windows, config/stiff_arm.yaml's design (true at its 10-10.9 Hz modes), a slow stream.
+DESIGNS = ((1000.0, 0.1, 2), (1000.0, 0.05, 2), (1000.0, 0.02, 2), (1000.0, 0.05, 4),
+           (250.0, 0.05, 4), (100.0, 0.1, 2))
 
 
 def main(argv=None):
     rng = np.random.default_rng(0)
     rows = []
-    for rate, window_s in ((1000.0, 0.1), (1000.0, 0.05), (1000.0, 0.02), (100.0, 0.1)):
-        package = _package(window_s)
-        for f in FREQUENCIES:
+    for rate, window_s, polyorder in DESIGNS:
+        package = _package(window_s, polyorder)
+        top = true_up_to_hz(window_s, polyorder, 1)
+        noise = _noise_gain(window_s, polyorder, rate)
+        for f in sorted(set(FREQUENCIES) | {top}):
             if f * 4 > rate:
                 continue
             g = _response(package, f, rate, window_s, rng)
-            ref = _response(_polyfit, f, rate, window_s, np.random.default_rng(1))
-            rows.append([f'{rate:g} Hz, window {window_s:g} s', f, abs(g),
-                         np.degrees(np.angle(g)), abs(g - ref)])
+            ref = _response(_polyfit(polyorder), f, rate, window_s, np.random.default_rng(1))
+            rows.append([f'{rate:g} Hz, {window_s:g} s, degree {polyorder}',
+                         f'{f:.3g}' + (' (true up to)' if f == top else ''), abs(g),
+                         np.degrees(np.angle(g)), abs(g - ref), noise])
     report('acceleration_response', 'Acceleration estimate: gain and phase against the true '
-           'acceleration (velocity given, polyorder 2)',
-           ['joint states, estimation_window', 'f [Hz]', 'gain', 'phase [deg]',
-            '|G - G(numpy.polyfit)|'], rows)
+           'acceleration (velocity given)',
+           ['joint states, estimation_window, estimation_polyorder', 'f [Hz]', 'gain',
+            'phase [deg]', '|G - G(numpy.polyfit)|', 'noise gain [1/s]'], rows)
     return 0
 
 

@@ -924,12 +924,27 @@ def test_a_slow_position_only_stream_says_which_window_to_use(tmp_path, capsys):
     assert err.count('stability_analyze: warning:') == 2
     assert ('estimation_window 0.1 s holds 1 sample(s) at the observed 5 Hz, the fit needs 5: '
             'set estimation_window to at least 0.9 s') in err
+    # The window is short: the acceleration is true to 11 Hz, above the modes (0.26-0.43 Hz).
+    assert 'acceleration is true' not in err
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['window_advice'].startswith('estimation_window 0.1 s holds 1 sample(s)')
     assert all(joint['stale'] == 1.0 for joint in summary['joints'].values())
     assert [w['code'] for w in summary['warnings']] == ['window_advice', 'never_graded']
     assert main([str(path), '--out', str(out), '-p', 'deflection_source:=model', '-p',
                  'estimation_window:=0.9']) == 0
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['window_advice'] is None
+    # A fit over 0.9 s is true only to 0.12 Hz (doc/model.md), below the modes; at 5 Hz only
+    # degree 4 fits them (a window that holds 7 samples).
+    assert [w['code'] for w in summary['warnings']] == ['acceleration_band']
+    assert summary['acceleration_advice'] == (
+        'the acceleration is true (gain within 5 %, phase within 10 deg) up to 0.122 Hz, below '
+        "the model's mode of joint_1 0.299 Hz, joint_2 0.265 Hz, joint_3 0.376 Hz, joint_4 "
+        '0.261 Hz, joint_5 0.409 Hz, joint_6 0.432 Hz: set estimation_polyorder 4 and '
+        'estimation_window to at most 1.3 s (at degree 2 the window would be too short to hold '
+        "the fit's samples at the observed rate) (doc/model.md)")
+    assert main([str(path), '--out', str(out), '-p', 'deflection_source:=model', '-p',
+                 'estimation_window:=1.3', '-p', 'estimation_polyorder:=4']) == 0
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['window_advice'] is None and summary['warnings'] == []
     assert all(joint['stale'] < 0.05 for joint in summary['joints'].values())

@@ -39,7 +39,7 @@ def test_a_stiff_arm_rings_down_on_vibration_and_diagnostics(start_node, listene
     frequencies = listener.subscribe(Float64MultiArray, 'vibration_frequencies', qos=100)
     diagnostics = listener.subscribe(DiagnosticArray, '/diagnostics')
     start_node('sim_node', '--ros-args', '--params-file', str(params), '-p', 'rate_hz:=250.0')
-    start_node('monitor_node', '--ros-args', '--params-file', str(params))
+    monitor = start_node('monitor_node', '--ros-args', '--params-file', str(params))
     robot = RobotParams.from_values(dict(read_params_file(None), **values))
     model = analyze(robot)
     truth = model.natural_frequency / (2 * math.pi)
@@ -82,6 +82,13 @@ def test_a_stiff_arm_rings_down_on_vibration_and_diagnostics(start_node, listene
     assert listener.spin_until(vibration_statuses, 5.0)
     assert [s.name for s in vibration_statuses()] == [f'monitor_node: {j} vibration'
                                                       for j in robot.joint_names]
+    # The default estimation window (0.1 s) leaves the 10 Hz modes outside the band where the
+    # acceleration is true (config/stiff_arm.yaml sets 0.05 s, degree 4): said once.
+    assert monitor.stop() == 0
+    said = [line for line in monitor.stderr.splitlines() if 'the acceleration is true' in line]
+    assert len(said) == 1 and 'up to 1.15 Hz' in said[0] and 'joint_1 10' in said[0], said
+    # At 250 Hz the window of degree 2 for joint_4's 10.9 Hz (0.0105 s) cannot hold 4 samples.
+    assert 'set estimation_polyorder 4 and estimation_window to at most 0.055 s' in said[0]
 
 
 def test_sim_node_publishes_the_voltage_it_applies_stamped_as_the_states(start_node, listener):

@@ -12,8 +12,8 @@ from ..vibration.settings import MIN_WINDOW_CYCLES
 
 #: Every warning's code, in the order they are listed.
 WARNING_CODES = ('cut_off', 'messages_unread', 'missing_joints', 'stamps_not_advancing',
-                 'mostly_rejected', 'window_advice', 'never_graded', 'mostly_stale',
-                 'one_grade', 'vibration_short', 'vibration_above_band')
+                 'mostly_rejected', 'window_advice', 'acceleration_band', 'never_graded',
+                 'mostly_stale', 'one_grade', 'vibration_short', 'vibration_above_band')
 #: A joint STALE more than this fraction of the assessments is said.
 STALE_FRACTION = 0.5
 #: More than this fraction of the joint states rejected is said.
@@ -40,7 +40,7 @@ def find_warnings(summary, monitor, notes=()):
     summary : dict
         The analysis's summary so far: ``messages`` (the input counts), ``joints`` (the grade
         fractions), ``design`` (:func:`~crb_stability.fuzzy.design_provenance`),
-        ``window_advice``, ``messages_listed`` and ``messages_unread``.
+        ``window_advice``, ``acceleration_advice``, ``messages_listed`` and ``messages_unread``.
     monitor : crb_stability.monitor.StabilityMonitor
         The monitor after the recording: which joints were named, which stamps were used.
     notes : sequence of dict
@@ -81,6 +81,8 @@ def find_warnings(summary, monitor, notes=()):
                            f'rejected ({reasons}); the input rules: doc/input-rules.md'))
     if summary['window_advice']:
         out.append(warning('window_advice', summary['window_advice']))
+    if summary['acceleration_advice']:
+        out.append(warning('acceleration_band', summary['acceleration_advice']))
     joints = summary['joints']
     graded = [name for name in names if joints[name]['stale'] < 1.0]
     if not graded:

@@ -21,9 +21,9 @@ from .. import __version__
 from ..errors import AnalysisError
 from ..fuzzy import design_provenance
 from ..model import analyze_values
-from ..monitor import (check_declared, input_counts, Messages, MONITOR_PARAMETERS, seconds_to_ns,
-                       stability_array, stability_scores, StabilityMonitor, stale_hints,
-                       watchdog_period_ns)
+from ..monitor import (acceleration_note, check_declared, input_counts, Messages,
+                       MONITOR_PARAMETERS, seconds_to_ns, stability_array, stability_scores,
+                       StabilityMonitor, stale_hints, watchdog_period_ns)
 from ..params import read_params_files, resolve
 from ..recording import BagOutput, open_recording, select_connections
 from ..serde import JointStateDecoder
@@ -252,6 +252,9 @@ def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_stat
             'stability_rate_hz': values['stability_rate_hz'],
             'messages': dict(input_counts(monitor)),
             'window_advice': advice.message(window_s) if advice is not None else None,
+            'acceleration_advice': acceleration_note(
+                monitor, None if modes is None else modes.natural_frequency / (2 * np.pi),
+                window_s, values['estimation_polyorder']),
             # rosbags skips a damaged MCAP chunk without an error: the index says what is lost.
             'messages_listed': total,
             'messages_unread': max(total - done, 0),

@@ -18,9 +18,10 @@ from ..lazy import exports
 
 #: The names of each submodule (imported on first use: :mod:`crb_stability.lazy`).
 _EXPORTS = {
-    'assessments': ('Assessments', 'WindowAdvice'),
-    'core': ('StabilityMonitor',),
-    'estimation': ('accept_stamps', 'LocalPolynomial', 'SampleHistory', 'SlidingPolynomialFit'),
+    'assessments': ('acceleration_band_note', 'Assessments', 'WindowAdvice'),
+    'core': ('acceleration_note', 'StabilityMonitor'),
+    'estimation': ('accept_stamps', 'LocalPolynomial', 'SampleHistory', 'SlidingPolynomialFit',
+                   'true_up_to_hz'),
     'layouts': ('Layouts',),
     'messages': ('batch_of', 'Messages'),
     'rules': ('InputCounts', 'PAIRINGS', 'REJECTION_REASONS'),
@@ -38,10 +39,11 @@ __all__ = [
     'LocalPolynomial', 'MONITOR_PARAMETERS', 'Messages', 'MonitorSettings', 'OK', 'PAIRINGS',
     'REJECTION_REASONS', 'STALE', 'STALE_ACTIONS', 'STALE_HINTS', 'SampleHistory',
     'SlidingPolynomialFit', 'StabilityMonitor', 'VIEW_PERIOD', 'VIEW_SHOW_STAMP', 'WARN',
-    'WindowAdvice', 'accept_stamps', 'array_stamp', 'as_faults', 'batch_of', 'check_declared',
-    'ignored_names_note', 'input_counts', 'input_status', 'joint_scale', 'joint_statuses',
-    'levels_in_force', 'seconds_to_ns', 'stability_array', 'stability_scores', 'stale_action',
-    'stale_hints', 'stale_reason', 'watchdog_period_ns', 'with_modal_analysis',
+    'WindowAdvice', 'acceleration_band_note', 'acceleration_note', 'accept_stamps',
+    'array_stamp', 'as_faults', 'batch_of', 'check_declared', 'ignored_names_note',
+    'input_counts', 'input_status', 'joint_scale', 'joint_statuses', 'levels_in_force',
+    'seconds_to_ns', 'stability_array', 'stability_scores', 'stale_action', 'stale_hints',
+    'stale_reason', 'true_up_to_hz', 'watchdog_period_ns', 'with_modal_analysis',
 ]
 
 __getattr__, __dir__ = exports(__name__, _EXPORTS)

@@ -5,6 +5,12 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .estimation import TRUE_GAIN, TRUE_PHASE_DEG, true_up_to_hz
+from ..params.spec import spec_by_name
+
+#: The highest ``estimation_polyorder`` (its parameter range): the flattest band per window.
+MAX_POLYORDER = spec_by_name('estimation_polyorder').high
+
 
 class Assessments(NamedTuple):
     """The monitor's grading at K instants; per-joint arrays have shape (K, n)."""
@@ -56,3 +62,78 @@ def round_up(value, digits=2):
     """Return ``value`` > 0 rounded up to ``digits`` significant digits."""
     scale = 10.0 ** (math.floor(math.log10(value)) - digits + 1)
     return round(math.ceil(round(value / scale, 9)) * scale, 12)
+
+
+def round_down(value, digits=2):
+    """Return ``value`` > 0 rounded down to ``digits`` significant digits."""
+    scale = 10.0 ** (math.floor(math.log10(value)) - digits + 1)
+    return round(math.floor(round(value / scale, 9)) * scale, 12)
+
+
+def shortest_window(needed, interval_s):
+    """
+    Return the shortest window [s] that holds ``needed`` samples ``interval_s`` [s] apart.
+
+    With half an interval to spare for jitter; a longer window only adds bias (the fit is
+    evaluated at the newest sample).
+    """
+    return round_up((needed - 0.5) * interval_s)
+
+
+def acceleration_band_note(joint_names, mode_hz, window_s, polyorder, has_velocity,
+                           interval_s=0.0):
+    """
+    Say where a joint's model mode lies above the band in which its acceleration is true.
+
+    Parameters
+    ----------
+    joint_names : sequence of str
+        The n joints.
+    mode_hz : array_like, shape (n,)
+        The model's flexible mode per joint [Hz].
+    window_s, polyorder : float, int
+        ``estimation_window`` [s] and ``estimation_polyorder``.
+    has_velocity : bool
+        The stream has velocities (the fit of the velocity), or not (of the position).
+    interval_s : float
+        The joint states' sample interval [s] (``AccelerationEstimator.sample_interval_s``; 0:
+        not known): a window advised must hold the fit's samples
+        (:class:`~crb_stability.monitor.LocalPolynomial`, ``min_samples``).
+
+    Returns
+    -------
+    str or None
+        The advice: the ``estimation_window`` (and ``estimation_polyorder``) that make the
+        acceleration true at the highest such mode (the band scales as 1 / window), or that
+        the stream is too slow for it; None where every mode is inside the band.
+
+    """
+    degree, order = (polyorder, 1) if has_velocity else (polyorder + 1, 2)
+    top = true_up_to_hz(window_s, degree, order)
+    above = [(name, float(f)) for name, f in zip(joint_names, mode_hz) if f > top]
+    if not above:
+        return None
+    highest = max(f for _, f in above)
+    listed = ', '.join(f'{name} {f:.3g} Hz' for name, f in above)
+    options = []                             # (polyorder, window [s]) that hold the samples
+    for choice in sorted({polyorder, MAX_POLYORDER}):
+        fit_degree = degree + choice - polyorder
+        window = round_down(true_up_to_hz(1.0, fit_degree, order) / highest)
+        if not interval_s or window >= shortest_window(fit_degree + 2, interval_s):
+            options.append((choice, window))
+    if not options:
+        action = (f'even estimation_polyorder {MAX_POLYORDER} needs a window too short to hold '
+                  "the fit's samples at the observed rate: the joint states are too slow to "
+                  'show the acceleration at that mode')
+    elif options[0][0] == polyorder:
+        action = f'set estimation_window to at most {options[0][1]:g} s'
+        if len(options) > 1:
+            action += (f' (or estimation_polyorder {MAX_POLYORDER} and at most '
+                       f'{options[1][1]:g} s: less noise)')
+    else:
+        action = (f'set estimation_polyorder {MAX_POLYORDER} and estimation_window to at most '
+                  f'{options[0][1]:g} s (at degree {polyorder} the window would be too short '
+                  "to hold the fit's samples at the observed rate)")
+    return (f'the acceleration is true (gain within {100 * TRUE_GAIN:g} %, phase within '
+            f"{TRUE_PHASE_DEG:g} deg) up to {top:.3g} Hz, below the model's mode of {listed}: "
+            f'{action} (doc/model.md)')

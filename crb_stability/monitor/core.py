@@ -18,7 +18,7 @@ input rules, once, in words: ``doc/input-rules.md``.
 import numpy as np
 
 from .admission import JointStateAdmission
-from .assessments import no_assessments
+from .assessments import acceleration_band_note, no_assessments
 from .estimator import AccelerationEstimator
 from .grading import Grader
 from .layouts import Layouts
@@ -87,8 +87,9 @@ class StabilityMonitor:
             settings.deflection_source == 'torque_sensor')
         self._motor_states = MotorStateHistory(n, self.layouts, self.counts, max_gap_ns,
                                                seconds_to_ns(settings.motor_state_max_age))
-        self._estimator = AccelerationEstimator(n, seconds_to_ns(settings.estimation_window),
-                                                settings.estimation_polyorder)
+        #: the AccelerationEstimator (``sample_interval_s``: the joint states' typical interval)
+        self.estimator = AccelerationEstimator(n, seconds_to_ns(settings.estimation_window),
+                                               settings.estimation_polyorder)
         self._state = PerJointState(n)
         self._pending = NO_ROWS                  # admitted joint states not used yet
         self._last_ready = NEVER
@@ -156,7 +157,7 @@ class StabilityMonitor:
     @property
     def window_advice(self):
         """Return a WindowAdvice while the window holds too few samples for the fit, or None."""
-        return self._estimator.advice
+        return self.estimator.advice
 
     @property
     def newest_stamp_ns(self):
@@ -166,7 +167,7 @@ class StabilityMonitor:
     @property
     def estimator_restarts(self):
         """Return how often the estimator restarted (gaps, stamps jumping back)."""
-        return self._estimator.restarts
+        return self.estimator.restarts
 
     @property
     def awaiting_motor_states(self):
@@ -249,7 +250,7 @@ class StabilityMonitor:
             self._pending = self._pending.take(slice(used, None))
             result = self._use(rows, ready, partner, exact, assess_each, assess_at)
         elif assess_at.size:
-            result = self._grade(None, np.full(assess_at.size, len(self._estimator) - 1),
+            result = self._grade(None, np.full(assess_at.size, len(self.estimator) - 1),
                                  assess_at, np.ones(assess_at.size, dtype=bool))
         else:
             result = self._nothing
@@ -290,15 +291,15 @@ class StabilityMonitor:
         if beta is not None:
             graded &= np.isfinite(beta)
         # Estimation: the used, unfrozen joint states, in order.
-        first_new = len(self._estimator)
+        first_new = len(self.estimator)
         if normal.any():
             samples = normal if not normal.all() else slice(None)
             if self.first_stamp_ns is None:
                 first = np.argmax(normal)
                 self.first_stamp_ns = int(rows.stamp[first])
                 self.first_arrival_ns = int(rows.arrival[first])
-            first_new = self._estimator.append(rows.stamp[samples], rows.velocity[samples],
-                                               rows.position[samples], rows.restart[samples])
+            first_new = self.estimator.append(rows.stamp[samples], rows.velocity[samples],
+                                              rows.position[samples], rows.restart[samples])
             self._vibration.feed(rows, beta, samples, ready)
         self._last_ready = int(ready[-1])
         block = BlockState.of(rows, beta, graded, first_new)
@@ -312,7 +313,7 @@ class StabilityMonitor:
                                  *instants[1:])
         self._state.move_to(*(v[-1] for v in states))
         if normal.any():
-            self._estimator.update_advice(self.admission.newest_has_velocity)
+            self.estimator.update_advice(self.admission.newest_has_velocity)
         return result
 
     def _grade(self, states, newest, nows, requested):
@@ -332,6 +333,20 @@ class StabilityMonitor:
             sample_arrival = np.full(K, state.newest_arrival)
         else:
             last_arrival, angle, frozen_for, stamp_rows, sample_arrival = states
-        alpha, estimated_at = self._estimator.at(newest, sample_arrival)
+        alpha, estimated_at = self.estimator.at(newest, sample_arrival)
         return self._grader.grade(nows, last_arrival, angle, frozen_for, stamp_rows, alpha,
                                   estimated_at, requested)
+
+
+def acceleration_note(monitor, mode_hz, window_s, polyorder):
+    """
+    Return :func:`~.assessments.acceleration_band_note` for a monitor's stream, or None.
+
+    ``mode_hz`` (n,) the model's modes [Hz] (None: no model); ``window_s``, ``polyorder`` the
+    ``estimation_*`` in force. None too before the rate is seen: the advice depends on it.
+    """
+    interval_s = monitor.estimator.sample_interval_s
+    if mode_hz is None or not interval_s:
+        return None
+    return acceleration_band_note(monitor.arm.joint_names, mode_hz, window_s, polyorder,
+                                  monitor.admission.newest_has_velocity, interval_s)

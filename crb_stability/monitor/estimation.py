@@ -18,6 +18,7 @@ at any of its samples, one at a time (the live node) or a whole block at once (t
 analyser): the same function in both cases. No rclpy import here.
 """
 
+import functools
 import math
 
 import numpy as np
@@ -78,6 +79,45 @@ def accept_stamps(stamps_ns, previous_ns, max_gap_ns):
         restart[i] = newest is not None and abs(stamp - newest) > max_gap_ns
         newest = stamp
     return accepted, restart, newest
+
+
+#: A derivative is true where its gain is within this fraction of 1 ...
+TRUE_GAIN = 0.05
+#: ... and its phase within this many degrees of the exact derivative's.
+TRUE_PHASE_DEG = 10.0
+
+
+@functools.lru_cache(maxsize=64)
+def true_up_to_hz(window_s, polyorder, derivative_order):
+    """
+    Return the frequency [Hz] up to which a fit's derivative at its newest sample is true.
+
+    True: the gain within :data:`TRUE_GAIN` of 1 and the phase within :data:`TRUE_PHASE_DEG`
+    of the exact derivative's, at every frequency from 0 up to the one returned. The response
+    of :class:`LocalPolynomial` on uniform stamps is a function of f x ``window_s`` alone; it is
+    computed here on 256 samples a window (the limit of fine sampling: a coarser one, down to
+    6 samples a window, moves the limit by at most +8 %, never down). Searched in steps of
+    0.001 / ``window_s`` up to 1.5 / ``window_s`` (``polyorder`` 1-5 are true to
+    0.055-0.63 / ``window_s``).
+
+    Parameters
+    ----------
+    window_s : float
+        ``estimation_window`` [s].
+    polyorder, derivative_order : int
+        As :class:`LocalPolynomial` (the monitor: 1 of the velocity fit, 2 of the position fit
+        one degree higher).
+
+    """
+    relative = np.linspace(-1.0, 0.0, 256)                  # stamps / window_s
+    basis = relative[:, None] ** np.arange(polyorder + 1)
+    weights = np.linalg.pinv(basis)[derivative_order] * math.factorial(derivative_order)
+    frequency_times_window = np.arange(1, 1501) * 1e-3
+    w = 2 * np.pi * frequency_times_window
+    gain = (np.exp(1j * np.outer(w, relative)) @ weights) / (1j * w) ** derivative_order
+    false = ((np.abs(np.abs(gain) - 1.0) > TRUE_GAIN)
+             | (np.abs(np.angle(gain, deg=True)) > TRUE_PHASE_DEG))
+    return float(frequency_times_window[np.argmax(false) - 1]) / window_s
 
 
 class LocalPolynomial:
@@ -296,6 +336,19 @@ class SampleHistory:
                                       side='left') + segment
             starts[rows] = np.maximum(starts[rows], by_time)
         return starts
+
+    def cut_short(self, starts, ends, min_span_ns):
+        """
+        Return, per window, whether its segment began less than ``min_span_ns`` before its end.
+
+        ``starts``, ``ends`` (K,) as from :meth:`windows`. Such a window (after a start or a
+        restart) spans less than a full one, and a derivative fitted over it is noisier; a
+        window cut by ``capacity`` or by ``window_ns`` is not cut short.
+        """
+        starts = np.asarray(starts, dtype=np.intp)
+        ends = np.asarray(ends, dtype=np.intp)
+        return ((starts == self.segment_start[ends]) & (ends - starts + 1 < self.capacity)
+                & (self.stamps_ns[ends] - self.stamps_ns[starts] < min_span_ns))
 
     def count_in_window(self, end):
         """Return the number of samples in the window that ends at sample ``end``."""

@@ -4,7 +4,8 @@ Each link's angular acceleration, estimated from the joint states used so far.
 A local polynomial fit of the link velocity over the last ``estimation_window`` seconds,
 differentiated at the newest stamp (no lag); for a stream without velocities, the second
 derivative of a position fit one degree higher (:mod:`~crb_stability.monitor.estimation`). An
-estimate is held through an estimator restart while it is recent; and when the window cannot
+estimate is withheld until the samples since a (re)start span :data:`MIN_SPAN` of the window,
+and the last one is held through the restart while it is recent; and when the window cannot
 hold the samples the fit needs at the observed rate, :attr:`AccelerationEstimator.advice` says
 which window would.
 """
@@ -13,10 +14,15 @@ import statistics
 
 import numpy as np
 
-from .assessments import round_up, WindowAdvice
+from .assessments import shortest_window, WindowAdvice
 from .estimation import LocalPolynomial, SampleHistory
 from .settings import WINDOW_CAPACITY
 from ..params import NEVER
+
+#: A fit is used once its segment spans this fraction of the window: the first 5-sample fits
+#: after a (re)start are 10-1000x noisier than a full window's; over 2/3 of it the noise is at
+#: most (3/2)^2.5 = 2.8x (positions, second derivative) or (3/2)^1.5 = 1.8x (velocities).
+MIN_SPAN = 2 / 3
 
 
 class AccelerationEstimator:
@@ -36,6 +42,7 @@ class AccelerationEstimator:
 
     def __init__(self, n, window_ns, polyorder):
         self._window_ns = window_ns
+        self._min_span_ns = int(window_ns * MIN_SPAN)
         self.history = SampleHistory(n, ('velocity', 'position'), window_ns, WINDOW_CAPACITY)
         self._velocity_fit = LocalPolynomial(window_ns, polyorder, 1)
         self._position_fit = LocalPolynomial(window_ns, polyorder + 1, 2)
@@ -43,6 +50,8 @@ class AccelerationEstimator:
         self._estimated_at = np.full(n, NEVER)          # arrival of its newest sample [ns]
         #: WindowAdvice while the window holds too few samples for the fit, else None
         self.advice = None
+        #: the typical sample interval [s] observed (0 before it is seen)
+        self.sample_interval_s = 0.0
 
     def __len__(self):
         """Return the number of samples held."""
@@ -64,8 +73,9 @@ class AccelerationEstimator:
 
         ``newest`` (K,) is the history index of the newest sample as of each instant (-1:
         none), ``sample_arrival`` (K,) [ns] its arrival. Returns ``alpha`` (K, n) [rad/s^2]
-        and ``estimated_at`` (K, n) [ns]: where a fit fails (an estimator restart), the last
-        estimate is held, with the arrival it was made at, so that it ages.
+        and ``estimated_at`` (K, n) [ns]: where a fit fails or is withheld (an estimator
+        restart less than :data:`MIN_SPAN` of the window ago), the last estimate is held, with
+        the arrival it was made at, so that it ages.
         """
         K = newest.size
         n = self._held_acceleration.size
@@ -74,17 +84,10 @@ class AccelerationEstimator:
         have = newest >= 0
         if have.any():
             ends = newest[have]
-            history = self.history
-            starts = history.windows(ends)
-            fits = self._velocity_fit.evaluate(history.stamps_ns, history.values['velocity'],
-                                               starts, ends)
-            missing = np.isnan(fits).any(axis=1)
-            if missing.any():
-                by_position = self._position_fit.evaluate(
-                    history.stamps_ns, history.values['position'], starts[missing],
-                    ends[missing])
-                fits[missing] = np.where(np.isnan(fits[missing]), by_position, fits[missing])
-            estimate[have] = fits
+            starts = self.history.windows(ends)
+            full = ~self.history.cut_short(starts, ends, self._min_span_ns)
+            if full.any():
+                estimate[np.flatnonzero(have)[full]] = self._fit(starts[full], ends[full])
         if np.isfinite(estimate).all():          # every fit held (the usual case): as below
             self._held_acceleration = estimate[-1].copy()
             self._estimated_at = np.full(n, sample_arrival[-1])
@@ -103,6 +106,18 @@ class AccelerationEstimator:
         self._estimated_at = estimated_at[-1].copy()
         return alpha, estimated_at
 
+    def _fit(self, starts, ends):
+        """Return the fits (K, n) over windows ``starts``-``ends``: velocities, else positions."""
+        history = self.history
+        fits = self._velocity_fit.evaluate(history.stamps_ns, history.values['velocity'],
+                                           starts, ends)
+        missing = np.isnan(fits).any(axis=1)
+        if missing.any():
+            by_position = self._position_fit.evaluate(
+                history.stamps_ns, history.values['position'], starts[missing], ends[missing])
+            fits[missing] = np.where(np.isnan(fits[missing]), by_position, fits[missing])
+        return fits
+
     def update_advice(self, has_velocity):
         """Say when the window cannot hold the samples the fit needs at the observed rate."""
         history = self.history
@@ -117,11 +132,6 @@ class AccelerationEstimator:
         # The typical interval: one missing or late sample does not change it.
         interval_ns = float(statistics.median(np.diff(segment[-16:]).tolist()))
         holds = int(self._window_ns // interval_ns) + 1
-        if holds >= needed:
-            self.advice = None
-            return
-        interval = interval_ns * 1e-9
-        # The shortest window that holds `needed` samples with half an interval to spare for
-        # jitter: a longer one only adds bias (the fit is evaluated at the newest sample).
-        self.advice = WindowAdvice(1.0 / interval, holds, needed,
-                                   round_up((needed - 0.5) * interval))
+        self.sample_interval_s = interval = interval_ns * 1e-9
+        self.advice = (None if holds >= needed else WindowAdvice(
+            1.0 / interval, holds, needed, shortest_window(needed, interval)))

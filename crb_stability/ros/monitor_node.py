@@ -31,10 +31,10 @@ from .node_support import (declare_parameters, main_for, QOS_OVERRIDES, status_p
                            ValidatedParameters)
 from ..fuzzy import design_provenance
 from ..model import analyze_values
-from ..monitor import (as_faults, IGNORED, ignored_names_note, input_status, joint_scale,
-                       joint_statuses, levels_in_force, Messages, MONITOR_PARAMETERS,
-                       stability_array, stability_scores, StabilityMonitor, stale_hints,
-                       watchdog_period_ns, with_modal_analysis)
+from ..monitor import (acceleration_note, as_faults, IGNORED, ignored_names_note, input_status,
+                       joint_scale, joint_statuses, levels_in_force, Messages,
+                       MONITOR_PARAMETERS, stability_array, stability_scores, StabilityMonitor,
+                       stale_hints, watchdog_period_ns, with_modal_analysis)
 from ..params import seconds_to_ns
 from ..serde import encode_diagnostic_array, JointStateDecoder, STALE
 from ..vibration import vibration_array, vibration_frequencies, vibration_statuses
@@ -83,6 +83,7 @@ class MonitorNode(Node):
         self._input_rate_hz = 0.0                 # as of the last input status [Hz]
         self._last_publish = None
         self._advised = False
+        self._acceleration_note = None      # the acceleration band advice last logged
         self._ignored_said = 0          # names not in joint_names logged so far
         self._sensor_qos = QoSProfile(depth=INPUT_QUEUE_DEPTH, history=HistoryPolicy.KEEP_LAST,
                                       reliability=ReliabilityPolicy.BEST_EFFORT)
@@ -282,11 +283,17 @@ class MonitorNode(Node):
         self._batches.hold_ns = hold_ns
 
     def _advise(self):
-        """Say once, as a warning, when the estimation window is too short for the input."""
+        """Say once, as a warning, when the estimation window does not fit the input or modes."""
         advice = self._monitor.window_advice
         if advice is not None and not self._advised:
             self.get_logger().warn(advice.message(self._params.values['estimation_window']))
         self._advised = advice is not None
+        values = self._params.values
+        note = acceleration_note(self._monitor, self._model_frequency(),
+                                 values['estimation_window'], values['estimation_polyorder'])
+        if note is not None and note != self._acceleration_note:
+            self.get_logger().warn(note)
+        self._acceleration_note = note
 
     def _publish(self, assessments, k, now, hints=None):
         values = self._params.values
