@@ -145,6 +145,22 @@ def test_the_first_estimates_after_a_restart_are_no_worse_than_three_times_stead
 
 
 @pytest.mark.parametrize('value, down', [(0.0115, 0.011), (0.0092, 0.0092), (12.99, 12.0),
-                                         (1.0, 1.0), (0.0999999, 0.099), (250.0, 250.0)])
+                                         (1.0, 1.0), (0.0999999, 0.099), (250.0, 250.0),
+                                         # float error below 1e-9 of a digit is not a digit
+                                         (0.0119999999996, 0.012)])
 def test_round_down_keeps_two_significant_digits(value, down):
     assert round_down(value) == down
+
+
+def test_a_joint_without_velocity_takes_the_position_fit_and_the_others_keep_theirs():
+    # As JSB publishes a joint without a velocity interface: NaN velocity on joint 1 only.
+    # Link 0: velocity 2 t (alpha 2) and a position that says otherwise (alpha 0): the velocity
+    # fit is used. Link 1: position 1.5 t^2 (alpha 3).
+    t = np.arange(200) * 1e-3
+    stamps = (t * 1e9).astype(np.int64)
+    velocity = np.stack([2 * t, np.full(t.size, np.nan)], axis=1)
+    position = np.stack([np.zeros(t.size), 1.5 * t ** 2], axis=1)
+    estimator = AccelerationEstimator(2, 100 * MS, 2)
+    first = estimator.append(stamps, velocity, position, np.zeros(t.size, dtype=bool))
+    alpha, _ = estimator.at(first + np.arange(150, 200), stamps[150:])
+    np.testing.assert_allclose(alpha, np.tile([2.0, 3.0], (50, 1)), rtol=1e-6)

@@ -341,12 +341,11 @@ class SampleHistory:
         """
         Return, per window, whether its segment began less than ``min_span_ns`` before its end.
 
-        ``starts``, ``ends`` (K,) as from :meth:`windows`. Such a window (after a start or a
-        restart) spans less than a full one, and a derivative fitted over it is noisier; a
-        window cut by ``capacity`` or by ``window_ns`` is not cut short.
+        ``starts``, ``ends``: index arrays (K,), as :meth:`windows` takes and gives them. Such a
+        window (after a start or a restart) spans less than a full one, and a derivative
+        fitted over it is noisier; a window cut by ``capacity`` or by ``window_ns`` is not cut
+        short.
         """
-        starts = np.asarray(starts, dtype=np.intp)
-        ends = np.asarray(ends, dtype=np.intp)
         return ((starts == self.segment_start[ends]) & (ends - starts + 1 < self.capacity)
                 & (self.stamps_ns[ends] - self.stamps_ns[starts] < min_span_ns))
 
