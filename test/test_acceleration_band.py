@@ -2,13 +2,19 @@
 
 import math
 
-from crb_stability.monitor import acceleration_band_note, SampleHistory, true_up_to_hz
+from crb_stability.monitor import acceleration_band_note, estimation, SampleHistory, true_up_to_hz
 from crb_stability.monitor.assessments import round_down
 from crb_stability.monitor.estimator import AccelerationEstimator
 import numpy as np
 import pytest
 
 MS = 1_000_000
+
+
+@pytest.fixture(autouse=True)
+def computed_afresh():
+    """Compute each band in the test itself, not in an earlier one (true_up_to_hz keeps them)."""
+    estimation._TRUE_BANDS.clear()
 
 
 def _polyfit_gain(window_s, polyorder, derivative_order, f, samples=256):

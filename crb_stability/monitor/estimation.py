@@ -18,7 +18,6 @@ at any of its samples, one at a time (the live node) or a whole block at once (t
 analyser): the same function in both cases. No rclpy import here.
 """
 
-import functools
 import math
 
 import numpy as np
@@ -87,7 +86,9 @@ TRUE_GAIN = 0.05
 TRUE_PHASE_DEG = 10.0
 
 
-@functools.lru_cache(maxsize=64)
+_TRUE_BANDS = {}     # (polyorder, derivative_order) -> f x window up to which a fit is true
+
+
 def true_up_to_hz(window_s, polyorder, derivative_order):
     """
     Return the frequency [Hz] up to which a fit's derivative at its newest sample is true.
@@ -109,15 +110,18 @@ def true_up_to_hz(window_s, polyorder, derivative_order):
         one degree higher).
 
     """
-    relative = np.linspace(-1.0, 0.0, 256)                  # stamps / window_s
-    basis = relative[:, None] ** np.arange(polyorder + 1)
-    weights = np.linalg.pinv(basis)[derivative_order] * math.factorial(derivative_order)
-    frequency_times_window = np.arange(1, 1501) * 1e-3
-    w = 2 * np.pi * frequency_times_window
-    gain = (np.exp(1j * np.outer(w, relative)) @ weights) / (1j * w) ** derivative_order
-    false = ((np.abs(np.abs(gain) - 1.0) > TRUE_GAIN)
-             | (np.abs(np.angle(gain, deg=True)) > TRUE_PHASE_DEG))
-    return float(frequency_times_window[np.argmax(false) - 1]) / window_s
+    key = (polyorder, derivative_order)
+    if key not in _TRUE_BANDS:          # a function of f x window: computed once per fit
+        relative = np.linspace(-1.0, 0.0, 256)                  # stamps / window_s
+        basis = relative[:, None] ** np.arange(polyorder + 1)
+        weights = np.linalg.pinv(basis)[derivative_order] * math.factorial(derivative_order)
+        frequency_times_window = np.arange(1, 1501) * 1e-3
+        w = 2 * np.pi * frequency_times_window
+        gain = (np.exp(1j * np.outer(w, relative)) @ weights) / (1j * w) ** derivative_order
+        false = ((np.abs(np.abs(gain) - 1.0) > TRUE_GAIN)
+                 | (np.abs(np.angle(gain, deg=True)) > TRUE_PHASE_DEG))
+        _TRUE_BANDS[key] = float(frequency_times_window[np.argmax(false) - 1])
+    return _TRUE_BANDS[key] / window_s
 
 
 class LocalPolynomial:
