@@ -170,3 +170,12 @@ def test_a_joint_without_velocity_takes_the_position_fit_and_the_others_keep_the
     first = estimator.append(stamps, velocity, position, np.zeros(t.size, dtype=bool))
     alpha, _ = estimator.at(first + np.arange(150, 200), stamps[150:])
     np.testing.assert_allclose(alpha, np.tile([2.0, 3.0], (50, 1)), rtol=1e-6)
+
+
+def test_the_sample_interval_is_unknown_until_the_rate_is_seen():
+    estimator = AccelerationEstimator(1, 100 * MS, 2)
+    assert estimator.sample_interval_s == 0.0          # not known: no advice rests on it
+    stamps = np.arange(20, dtype=np.int64) * 2 * MS
+    estimator.append(stamps, np.zeros((20, 1)), np.zeros((20, 1)), np.zeros(20, dtype=bool))
+    estimator.update_advice(True)
+    assert estimator.sample_interval_s == pytest.approx(0.002, rel=1e-12)
