@@ -7,9 +7,10 @@ from crb_stability.params import (load_robot_params, ParameterError, read_params
                                   RobotParams)
 from crb_stability.serde import OK, STALE, WARN
 from crb_stability.vibration import (band_top, BandPlan, CAUSES, command_component,
-                                     dominant_peaks, ESTIMATES, fit_damped_sine, matrix_pencil,
-                                     resonant_gain, ssi_cov_interval, stiffness_and_damping,
-                                     UniformSignal, VibrationMonitor, VibrationSettings, welch)
+                                     dominant_peaks, ESTIMATES, fit_damped_sine, fit_damped_sines,
+                                     matrix_pencil, resonant_gain, ssi_cov_interval,
+                                     stiffness_and_damping, UniformSignal, VibrationMonitor,
+                                     VibrationSettings, welch)
 from crb_stability.vibration.bands import butterworth_gain
 import numpy as np
 import pytest
@@ -75,6 +76,42 @@ def test_ringdown_intervals_hold_the_truth_about_90_percent_of_the_time():
         held_z += abs(fit.damping_ratio[0] - 0.03) <= fit.damping_half[0]
     assert 0.84 <= held_f / trials <= 0.96
     assert 0.84 <= held_z / trials <= 0.96
+
+
+def _filtered_ringdowns(rng, trials, sos, fs, grid_rate, f=12.0, zeta=0.03):
+    """Yield (record on the grid, its start [s]) of noisy ringdowns low-passed, then gridded."""
+    w = 2 * np.pi * f
+    t = np.arange(int(0.6 * fs)) / fs
+    for _ in range(trials):
+        phase = rng.uniform(0, 2 * np.pi)
+        x = 1e-4 * np.exp(-zeta * w * t) * np.sin(w * np.sqrt(1 - zeta ** 2) * t + phase)
+        noisy = np.concatenate([rng.normal(0, 1e-5, 1000), x + rng.normal(0, 1e-5, t.size)])
+        filtered = scipy.signal.sosfilt(sos, noisy)[1000:]
+        grid = np.arange(0.02, 0.02 + 5 / f, 1 / grid_rate)
+        yield np.interp(grid, t, filtered)
+
+
+def test_intervals_of_fits_to_low_passed_noise_hold_with_the_noise_colour():
+    # White noise low-passed to half the grid's Nyquist frequency before it is gridded, as the
+    # octaves' filters do: the residuals hold the noise's mean power, the fit feels its power
+    # at 12 Hz, twice that. Without the colour the intervals held the truth 76 % of the time.
+    fs, grid_rate, f, zeta = 1000.0, 160.0, 12.0, 0.03
+    sos = scipy.signal.butter(4, 0.25 * grid_rate, fs=fs, output='sos')
+    # The colour from scipy's response: |H(f)|^2 over its mean on [0, grid Nyquist].
+    _, response = scipy.signal.sosfreqz(sos, worN=np.linspace(0, grid_rate / 2, 4001), fs=fs)
+    _, at_mode = scipy.signal.sosfreqz(sos, worN=[f], fs=fs)
+    colour = abs(at_mode[0]) ** 2 / np.mean(np.abs(response) ** 2)
+    held = {None: [0, 0], colour: [0, 0]}
+    for record in _filtered_ringdowns(np.random.default_rng(1), 300, sos, fs, grid_rate):
+        for choice in held:
+            fit = fit_damped_sines(record[None, :], np.ones((1, record.size)), 1 / grid_rate,
+                                   np.zeros(1), np.array([2 * np.pi * f]),
+                                   trend=0, noise_colour=None if choice is None else [choice])
+            held[choice][0] += abs(fit.frequency[0] - f) <= fit.frequency_half[0]
+            held[choice][1] += abs(fit.damping_ratio[0] - zeta) <= fit.damping_half[0]
+    assert 1.8 <= colour <= 2.2
+    assert max(held[None]) / 300 <= 0.80                     # white: too narrow
+    assert 0.84 * 300 <= min(held[colour]) and max(held[colour]) <= 0.96 * 300
 
 
 def test_ssi_cov_identifies_a_randomly_excited_mode_and_its_interval():

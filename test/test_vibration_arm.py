@@ -258,3 +258,45 @@ def test_a_coherent_command_is_the_cause_only_if_it_could_produce_the_amplitude(
         shown = np.isfinite(out.frequency[:, 0])
         causes = [CAUSES[c] for c in out.cause[shown, 0]]
         assert shown.sum() >= 30 and causes.count(expected) >= 0.95 * len(causes)
+
+
+def _still_ringdowns(seed, quantum=0.0, f=12.0, zeta=0.03, joints=3):
+    """Return (estimates, onsets, first stamp): a still arm struck every 3 s, at 1 kHz."""
+    rng = np.random.default_rng(seed)
+    ns, t = stamps(rng, 40.0, 1000.0)
+    mode = Mode(f, zeta)
+    signal, onsets = [], []
+    for _ in range(joints):
+        starts = np.arange(1.0 + rng.uniform(0, 0.5), t[-1] - 6 / f, 3.0)
+        ringing = sum(mode.impulse(t, o, 1e-4) for o in starts)
+        if quantum:                  # dual encoders: each side rounded, with 0.3 counts of noise
+            link = np.round((ringing + 0.123 + rng.normal(0, 0.3 * quantum, t.size)) / quantum)
+            motor = np.round((0.123 + rng.normal(0, 0.3 * quantum, t.size)) / quantum)
+            signal.append((link - motor) * quantum)
+        else:
+            signal.append(ringing + rng.normal(0, 1e-5, t.size))
+        onsets.append(starts)
+    monitor = VibrationMonitor(VibrationSettings(rate_hz=10.0), np.ones(joints), 'deflection')
+    return feed(monitor, ns, np.array(signal).T), onsets, ns[0]
+
+
+@pytest.mark.parametrize('quantum, seeds', [(0.0, range(6)), (1e-5, range(3))])
+def test_ringdown_intervals_end_to_end_hold_the_truth_85_to_95_percent_of_the_time(
+        quantum, seeds):
+    # 1 kHz, 20 dB; or a dual encoder of 1e-5 rad a count, a ringdown of 10 counts. The fits
+    # read the octaves' low-passed samples: intervals from white-noise residuals held the
+    # frequency 77 % and the damping ratio 80-84 % of the time.
+    held = []
+    for seed in seeds:
+        estimates, onsets, first_ns = _still_ringdowns(seed, quantum)
+        times = (estimates.stamp_ns - first_ns) * 1e-9
+        for j, starts in enumerate(onsets):
+            for onset in starts:
+                k = int(np.searchsorted(times, onset + 5 / 12.0 - 1e-9))
+                assert estimates.estimate[k, j] == RINGDOWN
+                row = {name: getattr(estimates, name)[k, j] for name in (
+                    'frequency_low', 'frequency_high', 'damping_low', 'damping_high')}
+                held.append((row['frequency_low'] <= 12.0 <= row['frequency_high'],
+                             row['damping_low'] <= 0.03 <= row['damping_high']))
+    held = np.mean(held, axis=0)
+    assert np.all((0.85 <= held) & (held <= 0.95)), held

@@ -76,6 +76,8 @@ TREND_DEGREE = 2
 #: from this many cycles after its onset (measured, 12 Hz, zeta 0.02, a still arm: the damping
 #: ratio's spread 2.2 % without, 0.3 % with).
 ONSET_SKIP_CYCLES = 0.25
+#: Frequencies the noise's mean spectral density on the fits' samples is taken over.
+COLOUR_POINTS = 64
 #: What an estimate rests on.
 ESTIMATES = ('', 'ringdown', 'running', 'transient')
 #: Why there is no oscillation, or what else is to be said (the status message).
@@ -140,12 +142,12 @@ def _pole(fit):
     return ratio * natural, natural * np.sqrt(np.maximum(1.0 - ratio ** 2, 1e-12))
 
 
-def _fit(x, dt, lengths, sigma, omega):
+def _fit(x, dt, lengths, sigma, omega, colour):
     """Fit the last ``lengths`` samples of rows ``x`` (B, N) (a DampedSine)."""
     longest = int(np.max(lengths))
     records = x[:, x.shape[1] - longest:]
     return fit_damped_sines(records, _right_aligned(longest, lengths), dt, sigma, omega,
-                            trend=TREND_DEGREE)
+                            trend=TREND_DEGREE, noise_colour=colour)
 
 
 def _masked(fit, keep):
@@ -153,7 +155,7 @@ def _masked(fit, keep):
 
 
 def _ringdowns(band_x, x, lengths, dt, settings, recent, trend, fitted, growing, decaying,
-               tip_low, skip, band_per_fit):
+               tip_low, skip, band_per_fit, colour):
     """
     Fit the ringdowns from their onsets; return (fit, spans, straddles, rose).
 
@@ -186,7 +188,7 @@ def _ringdowns(band_x, x, lengths, dt, settings, recent, trend, fitted, growing,
                     & (spans[wanted] * dt * trend.frequency[wanted] >= MIN_WINDOW_CYCLES)]
     if wanted.size:
         sigma, omega = _pole(DampedSine(*(v[wanted] for v in trend)))
-        refit = _fit(x[wanted], dt, spans[wanted], sigma, omega)
+        refit = _fit(x[wanted], dt, spans[wanted], sigma, omega, colour[wanted])
         for field, value in zip(ringdown, refit):
             field[wanted] = value
     return ringdown, spans, straddles, rose
@@ -200,14 +202,16 @@ def _oscillations(band_x, x, lengths, dt, settings, limits, candidates, context)
     shape on the level's samples, before the high-pass (the fits read it), valid on its last
     ``lengths``.
     """
-    scale, (tip_gain, band_per_fit), model_frequency, command, response, skip = context
+    scale, (tip_gain, band_per_fit, noise_colour), model_frequency, command, response, skip = \
+        context
     rows, length = x.shape
     fs = 1.0 / dt
     # The band's signal on the fits' samples: each central difference drops one at either end.
     shift = (band_x.shape[1] - length) // 2
     band_x = band_x[:, shift:shift + length]
     recent = np.minimum(lengths, np.round(settings.min_cycles * fs / candidates)).astype(int)
-    trend = _fit(x, dt, recent, np.zeros(rows), 2 * np.pi * candidates)
+    colour = noise_colour(candidates)
+    trend = _fit(x, dt, recent, np.zeros(rows), 2 * np.pi * candidates, colour)
     # In the band: a line on its edge itself is fitted either side of it, within its interval.
     fitted = (_near(trend.frequency, candidates)
               & (trend.frequency + trend.frequency_half >= limits[0])
@@ -237,7 +241,7 @@ def _oscillations(band_x, x, lengths, dt, settings, limits, candidates, context)
         growing[rising] = ~(z_ssi - z_ssi_half > STABLE_DAMPING)
     ringdown, spans, straddles, rose = _ringdowns(
         band_x, x, lengths, dt, settings, recent, trend, fitted, growing, decaying, tip_low,
-        skip, band_per_fit(np.where(fitted, trend.frequency, candidates)))
+        skip, band_per_fit(np.where(fitted, trend.frequency, candidates)), colour)
     good_ringdown = (_near(ringdown.frequency, candidates) & rose
                      & (ringdown.damping_ratio - ringdown.damping_half > 0)
                      & (ringdown.r2 >= RINGDOWN_MIN_R2)
@@ -424,7 +428,18 @@ def estimate_band(x, level, lengths, dt, band, settings, scale, limits, power=0,
                 return gain(frequency) / level_gain(frequency) / (
                     np.sin(2 * np.pi * frequency * dt) / dt) ** power
 
-            context = (np.asarray(scale)[chosen], (tip_gain, band_per_fit), model[chosen],
+            def noise_colour(frequency):
+                # White input noise through the filters and differences to the fits' samples:
+                # its spectral density at `frequency` over its mean on [0, fs / 2], which the
+                # fits' residuals measure.
+                grid = (np.arange(COLOUR_POINTS) + 0.5) * (0.5 * fs / COLOUR_POINTS)
+                return fit_power(frequency) / np.mean(fit_power(grid))
+
+            def fit_power(frequency):
+                return (level_gain(frequency) * np.sin(2 * np.pi * frequency * dt) ** power) ** 2
+
+            context = (np.asarray(scale)[chosen], (tip_gain, band_per_fit, noise_colour),
+                       model[chosen],
                        None if command is None else command[chosen],
                        None if response is None else _rows(response, chosen),
                        ONSET_SKIP_CYCLES * power)

@@ -85,7 +85,7 @@ def _model(t, powers, p):
     return oscillation + np.einsum('bnk,bk->bn', powers, p[:, 4:]), jacobian
 
 
-def fit_damped_sines(x, weight, dt, sigma, omega, residuals=False, trend=0):
+def fit_damped_sines(x, weight, dt, sigma, omega, residuals=False, trend=0, noise_colour=None):
     """
     Fit one damped oscillation to each record of a batch.
 
@@ -105,6 +105,10 @@ def fit_damped_sines(x, weight, dt, sigma, omega, residuals=False, trend=0):
         Also return the residuals (B, N), 0 where a record has no sample.
     trend : int
         Degree of the polynomial under the oscillation (0: a constant).
+    noise_colour : ndarray, shape (B,), optional
+        The noise's spectral density at the oscillation's frequency over its mean (1, the
+        default: white). The residuals measure the noise's mean power, the parameters feel its
+        power near the frequency: the covariance is scaled by it.
 
     Returns
     -------
@@ -177,11 +181,12 @@ def fit_damped_sines(x, weight, dt, sigma, omega, residuals=False, trend=0):
         moved = np.abs(step[:, 0]) + np.abs(step[:, 1])
         active &= (better & (moved > TOLERANCE * np.abs(p[:, 1]))
                    & (gain > TOLERANCE * TOLERANCE * cost))
-    fit = _statistics(x, weight, t, p, jacobian, cost, counts, powers)
+    colour = np.ones(rows) if noise_colour is None else np.asarray(noise_colour, dtype=float)
+    fit = _statistics(x, weight, t, p, jacobian, cost, counts, powers, colour)
     return (fit, residual) if residuals else fit
 
 
-def _statistics(x, weight, t, p, jacobian, cost, counts, powers):
+def _statistics(x, weight, t, p, jacobian, cost, counts, powers, colour):
     """Return the DampedSine of converged parameters, with their intervals."""
     sigma, omega, a, b = p.T[:4]
     size = p.shape[1]
@@ -190,7 +195,7 @@ def _statistics(x, weight, t, p, jacobian, cost, counts, powers):
     good = np.isfinite(p).all(axis=1) & (omega > 0) & (counts >= 8)
     normal[~good] = np.eye(size)
     try:
-        covariance = (cost / dof)[:, None, None] * np.linalg.inv(normal)
+        covariance = (cost * colour / dof)[:, None, None] * np.linalg.inv(normal)
     except np.linalg.LinAlgError:
         good[:] = False
         covariance = np.zeros_like(normal)
