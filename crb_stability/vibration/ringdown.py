@@ -7,8 +7,9 @@ over a few cycles), fitted to short records by
 weighted nonlinear least squares (Gauss-Newton with step halving), all records of a batch at
 once, from a starting pole: the spectral peak (sigma 0), an earlier fit, or the matrix pencil's
 pole (Hua and Sarkar: the Hankel matrix of the record, its signal subspace and the shift between
-its rows). The covariance of each fit, s^2 (J^T J)^-1, gives the 90 % intervals of the natural
-frequency, the damping ratio and the amplitude at the record's end (t quantiles, delta method).
+its rows). The covariance of each fit, s^2 (J^T J)^-1 (times the noise's colour, where the
+noise is not white), gives the 90 % intervals of the natural frequency, the damping ratio and
+the amplitude at the record's end (t quantiles, delta method).
 Only a free decay gives the mode's damping this way; on a forced or a random response the
 fitted sigma is the trend of the envelope: positive decaying, 0 sustained, negative growing.
 """
