@@ -429,14 +429,7 @@ def estimate_band(x, level, lengths, dt, band, settings, scale, limits, power=0,
                     np.sin(2 * np.pi * frequency * dt) / dt) ** power
 
             def noise_colour(frequency):
-                # White input noise through the filters and differences to the fits' samples:
-                # its spectral density at `frequency` over its mean on [0, fs / 2], which the
-                # fits' residuals measure.
-                grid = (np.arange(COLOUR_POINTS) + 0.5) * (0.5 * fs / COLOUR_POINTS)
-                return fit_power(frequency) / np.mean(fit_power(grid))
-
-            def fit_power(frequency):
-                return (level_gain(frequency) * np.sin(2 * np.pi * frequency * dt) ** power) ** 2
+                return _noise_colour(frequency, level_gain, dt, power)
 
             context = (np.asarray(scale)[chosen], (tip_gain, band_per_fit, noise_colour),
                        model[chosen],
@@ -448,6 +441,20 @@ def estimate_band(x, level, lengths, dt, band, settings, scale, limits, power=0,
             put(out, chosen, part._replace(observed_low=observed_low[chosen],
                                            above_band=above[chosen]))
     return out
+
+
+def _noise_colour(frequency, level_gain, dt, power):
+    """
+    Return the noise's colour on the fits' samples at ``frequency`` [Hz] (R,).
+
+    White input noise through the filters (``level_gain``) and ``power`` central differences:
+    its spectral density at the frequency over its mean on [0, fs / 2], which is what the fits'
+    residuals measure.
+    """
+    def fit_power(f):
+        return (level_gain(f) * np.sin(2 * np.pi * f * dt) ** power) ** 2
+    grid = (np.arange(COLOUR_POINTS) + 0.5) * (0.5 / dt / COLOUR_POINTS)
+    return fit_power(frequency) / np.mean(fit_power(grid))
 
 
 def _rows(response, rows):
