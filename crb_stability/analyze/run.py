@@ -9,6 +9,8 @@ Header stamps drive estimation, the bag's receive times are the arrival times, a
 fall when monitor_node would publish (:class:`~crb_stability.analyze.schedule.Schedule`).
 """
 
+from typing import NamedTuple
+
 import numpy as np
 
 from .csv_output import ns_text
@@ -118,166 +120,242 @@ def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_stat
     """
     origin = origin or {}
     monitor = StabilityMonitor.from_values(values)
-    dual = values['deflection_source'] == 'dual_encoder'
-    vibration = monitor.vibration_settings
     reader = open_recording(paths)
-    report = bag = vibration_report = None
+    analysis = _Analysis(monitor, values)
     keep = False
     try:
-        joint_connections = select_connections(reader, joint_topic)
-        try:
-            motor_connections = select_connections(reader, motor_topic) if dual else []
-        except AnalysisError as err:
-            # Motor states are needed only by dual encoders: say how to do without them.
-            raise AnalysisError(f'{err} (deflection_source: dual_encoder reads the motor '
-                                'states; without them use -p deflection_source:=torque_sensor, '
-                                'where effort is the joint torque, or model; or --motor-states '
-                                'TOPIC)') from None
-        if dual and motor_topic == joint_topic:
-            raise AnalysisError('--joint-states and --motor-states name the same topic')
-        command_topic = command_topic_of(vibration)
-        command_connections = ([c for c in reader.connections if c.topic == command_topic]
-                               if command_topic else [])
-        if command_connections:
-            select_connections(reader, command_topic)          # a JointState, or an error
-        connections = joint_connections + motor_connections + command_connections
-        total = sum(c.msgcount for c in connections)
-        ros1 = reader.ros1
-        decoders = [JointStateDecoder(ros1) for _ in KINDS]
-        start, end = reader.start_time, reader.end_time
-        report = Report(out_dir, values['joint_names'], start, end, keep_values)
-        if vibration is not None:
-            vibration_report = report.vibration = VibrationReport(
-                out_dir, values['joint_names'], start, end, vibration)
-            if figures:
-                monitor.keep_vibration_signal()
-        if write_bag is not None:
-            bag = BagOutput(write_bag, connections, ros1)
-        schedule = Schedule(start, values['stability_rate_hz'],
-                            watchdog_period_ns(values['stale_timeout']))
-        max_age = seconds_to_ns(values['motor_state_max_age']) if dual else 0
-        meter = Progress(total) if progress else None
-        names, robot = values['joint_names'], values['robot_model']
-        hardware_id = values['hardware_id'] or robot
-        modes, _ = analyze_values(values)
-        window_s = values['estimation_window']
-        done = 0
-        previous_now = start - 1
-        advice = None
-        batches = _with_last(reader.batches(
-            [joint_connections, motor_connections, command_connections], CHUNK,
-            keep_order=bag is not None), paths)
-        for batch, finished in batches:
-            raw_inputs = []
-            if bag is not None:
-                raw_inputs = [(t, bag.inputs[c.topic], bag.input_bytes(raw))
-                              for c, t, raw in batch.ordered]
-            done += batch.count
-            if batch.last_time is None:
-                now = previous_now + max_age + 1
-            else:
-                # Up to just before the batch's last receive time: a message of the next batch
-                # may share it. The last batch settles every joint state still waiting.
-                now = batch.last_time + max_age if finished else batch.last_time - 1
-            # A batch whose messages all came when the last one ended does not advance time,
-            # but its messages count all the same.
-            now = max(now, previous_now)
-            blocks = {}
-            for kind in KINDS:
-                data, times = batch.raws[kind], batch.times[kind]
-                if data:
-                    blocks[kind] = Messages(decoders[kind].decode(data),
-                                            np.array(times, dtype=np.int64))
-            # Ticks while the recording lasts; the last batch's joint states still waiting for
-            # a motor state are settled after it (and assessed with rate 0).
-            ticks, watchdog = schedule.ticks(previous_now, min(now, end))
-            result = monitor.process(joint_states=blocks.get(JOINTS),
-                                     motor_states=blocks.get(MOTORS), now_ns=now,
-                                     assess_each=values['stability_rate_hz'] == 0,
-                                     assess_at=ticks, command_states=blocks.get(COMMANDS))
-            estimates = None
-            if monitor.vibration is not None:
-                estimates = monitor.vibration.take()
-                vibration_report.add(estimates)
-                if figures:
-                    times, signal = monitor.vibration.drain_signal()
-                    if times.size:
-                        # The grid is on the stamps' clock; the figure on the receive clock.
-                        vibration_report.add_signal(
-                            times, signal, monitor.first_arrival_ns - monitor.first_stamp_ns,
-                            monitor.vibration.top)
-            previous_now = now
-            kept = schedule.keep(result, ticks[watchdog])
-            if not kept.all():
-                result = type(result)(*(field[kept] for field in result))
-            report.add(result)
-            if advice is None and monitor.window_advice is not None:
-                advice = monitor.window_advice
-            if bag is not None:
-                entries = raw_inputs
-                hints = stale_hints(monitor)            # as the advice: after the batch
-                for k in range(len(result)):
-                    when = int(result.now_ns[k])
-                    entries.append((when, bag.stability, stability_array(
-                        result, k, names, hardware_id, monitor.window_advice, window_s,
-                        hints)))
-                    entries.append((when, bag.scores, stability_scores(result, k)))
-                for k in range(0 if estimates is None else len(estimates)):
-                    when = int(estimates.now_ns[k])
-                    entries.append((when, bag.vibration, vibration_array(
-                        estimates, k, names, hardware_id, modes)))
-                    entries.append((when, bag.frequencies, vibration_frequencies(estimates, k)))
-                bag.write(entries)
-            if meter is not None:
-                meter.update(done, final=finished)
+        inputs = open_inputs(reader, values, joint_topic, motor_topic,
+                             monitor.vibration_settings)
+        analysis.open_outputs(reader, inputs, out_dir, write_bag, keep_values, progress,
+                              figures)
+        for batch, finished in _with_last(reader.batches(
+                inputs.by_kind, CHUNK, keep_order=analysis.bag is not None), paths):
+            analysis.step(batch, finished)
         if monitor.accepted['joint_states'] == 0:
             counts = ', '.join(f'{key} {count}' for key, count in input_counts(monitor)
                                if count)
             cut = ''.join(f'; {note["message"]}' for note in reader.notes)
             raise AnalysisError(f'no usable joint state on {joint_topic} ({counts or "empty"})'
                                 + cut)
+        summary = analysis.summary(paths, origin, reader.notes)
+        keep = True
+        return analysis.report, monitor, summary
+    finally:
+        analysis.close(keep)
+        reader.close()
+
+
+class Inputs(NamedTuple):
+    """The connections an analysis reads, per kind (:data:`KINDS`), and the command's topic."""
+
+    joints: list
+    motors: list
+    commands: list
+    command_topic: str
+
+    @property
+    def by_kind(self):
+        """Return the connections of each kind, in the order of :data:`KINDS`."""
+        return [self.joints, self.motors, self.commands]
+
+    @property
+    def every(self):
+        """Return every connection read."""
+        return self.joints + self.motors + self.commands
+
+
+def open_inputs(reader, values, joint_topic, motor_topic, vibration):
+    """Return the :class:`Inputs` of a recording; raise AnalysisError for a missing topic."""
+    dual = values['deflection_source'] == 'dual_encoder'
+    joints = select_connections(reader, joint_topic)
+    try:
+        motors = select_connections(reader, motor_topic) if dual else []
+    except AnalysisError as err:
+        # Motor states are needed only by dual encoders: say how to do without them.
+        raise AnalysisError(f'{err} (deflection_source: dual_encoder reads the motor '
+                            'states; without them use -p deflection_source:=torque_sensor, '
+                            'where effort is the joint torque, or model; or --motor-states '
+                            'TOPIC)') from None
+    if dual and motor_topic == joint_topic:
+        raise AnalysisError('--joint-states and --motor-states name the same topic')
+    command_topic = command_topic_of(vibration)
+    commands = ([c for c in reader.connections if c.topic == command_topic]
+                if command_topic else [])
+    if commands:
+        select_connections(reader, command_topic)          # a JointState, or an error
+    return Inputs(joints, motors, commands, command_topic)
+
+
+class _Analysis:
+    """One analysis through its batches: the monitor, its schedule, and what it writes."""
+
+    def __init__(self, monitor, values):
+        self.monitor, self.values = monitor, values
+        self.report = self.bag = self.vibration_report = None
+        self.modes, _ = analyze_values(values)
+        self.names = values['joint_names']
+        self.hardware_id = values['hardware_id'] or values['robot_model']
+        self.done = 0                   # messages read
+        self.advice = None              # the first window advice of the recording
+
+    def open_outputs(self, reader, inputs, out_dir, write_bag, keep_values, progress, figures):
+        """Open the outputs; the schedule of assessments and the decoders."""
+        values, monitor = self.values, self.monitor
+        self.inputs, self.figures = inputs, figures
+        self.start, self.end = reader.start_time, reader.end_time
+        self.total = sum(c.msgcount for c in inputs.every)
+        self.decoders = [JointStateDecoder(reader.ros1) for _ in KINDS]
+        self.report = Report(out_dir, self.names, self.start, self.end, keep_values)
+        vibration = monitor.vibration_settings
+        if vibration is not None:
+            self.vibration_report = self.report.vibration = VibrationReport(
+                out_dir, self.names, self.start, self.end, vibration)
+            if figures:
+                monitor.keep_vibration_signal()
+        if write_bag is not None:
+            self.bag = BagOutput(write_bag, inputs.every, reader.ros1)
+        self.schedule = Schedule(self.start, values['stability_rate_hz'],
+                                 watchdog_period_ns(values['stale_timeout']))
+        self.max_age = (seconds_to_ns(values['motor_state_max_age'])
+                        if values['deflection_source'] == 'dual_encoder' else 0)
+        self.meter = Progress(self.total) if progress else None
+        self.previous_now = self.start - 1
+
+    def step(self, batch, finished):
+        """Process one batch (``finished``: the last) and write what it gives."""
+        monitor = self.monitor
+        raw_inputs = []
+        if self.bag is not None:
+            raw_inputs = [(t, self.bag.inputs[c.topic], self.bag.input_bytes(raw))
+                          for c, t, raw in batch.ordered]
+        self.done += batch.count
+        now = self._now(batch, finished)
+        blocks = self._blocks(batch)
+        # Ticks while the recording lasts; the last batch's joint states still waiting for a
+        # motor state are settled after it (and assessed with rate 0).
+        ticks, watchdog = self.schedule.ticks(self.previous_now, min(now, self.end))
+        result = monitor.process(joint_states=blocks.get(JOINTS),
+                                 motor_states=blocks.get(MOTORS), now_ns=now,
+                                 assess_each=self.values['stability_rate_hz'] == 0,
+                                 assess_at=ticks, command_states=blocks.get(COMMANDS))
+        estimates = self._vibration()
+        self.previous_now = now
+        kept = self.schedule.keep(result, ticks[watchdog])
+        if not kept.all():
+            result = type(result)(*(field[kept] for field in result))
+        self.report.add(result)
+        if self.advice is None and monitor.window_advice is not None:
+            self.advice = monitor.window_advice
+        if self.bag is not None:
+            self._write_bag(raw_inputs, result, estimates)
+        if self.meter is not None:
+            self.meter.update(self.done, final=finished)
+
+    def _now(self, batch, finished):
+        """Return the instant [ns] a batch is processed at, on the receive clock."""
+        if batch.last_time is None:
+            now = self.previous_now + self.max_age + 1
+        else:
+            # Up to just before the batch's last receive time: a message of the next batch may
+            # share it. The last batch settles every joint state still waiting.
+            now = batch.last_time + self.max_age if finished else batch.last_time - 1
+        # A batch whose messages all came when the last one ended does not advance time, but
+        # its messages count all the same.
+        return max(now, self.previous_now)
+
+    def _blocks(self, batch):
+        """Return the batch's messages per kind, decoded (kinds without any left out)."""
+        blocks = {}
+        for kind in KINDS:
+            data, times = batch.raws[kind], batch.times[kind]
+            if data:
+                blocks[kind] = Messages(self.decoders[kind].decode(data),
+                                        np.array(times, dtype=np.int64))
+        return blocks
+
+    def _vibration(self):
+        """Take the vibration estimates (None without) and the figure's signal into the report."""
+        vibration = self.monitor.vibration
+        if vibration is None:
+            return None
+        estimates = vibration.take()
+        self.vibration_report.add(estimates)
+        if self.figures:
+            times, signal = vibration.drain_signal()
+            if times.size:
+                # The grid is on the stamps' clock; the figure on the receive clock.
+                monitor = self.monitor
+                self.vibration_report.add_signal(
+                    times, signal, monitor.first_arrival_ns - monitor.first_stamp_ns,
+                    vibration.top)
+        return estimates
+
+    def _write_bag(self, entries, result, estimates):
+        """Write the batch's inputs (``entries``) and what monitor_node would publish."""
+        bag, monitor, names = self.bag, self.monitor, self.names
+        window_s = self.values['estimation_window']
+        hints = stale_hints(monitor)            # as the advice: after the batch
+        for k in range(len(result)):
+            when = int(result.now_ns[k])
+            entries.append((when, bag.stability, stability_array(
+                result, k, names, self.hardware_id, monitor.window_advice, window_s, hints)))
+            entries.append((when, bag.scores, stability_scores(result, k)))
+        for k in range(0 if estimates is None else len(estimates)):
+            when = int(estimates.now_ns[k])
+            entries.append((when, bag.vibration, vibration_array(
+                estimates, k, names, self.hardware_id, self.modes)))
+            entries.append((when, bag.frequencies, vibration_frequencies(estimates, k)))
+        bag.write(entries)
+
+    def summary(self, paths, origin, notes):
+        """Return the summary of the analysis (``notes``: the reader's, as ``cut_off``)."""
+        values, monitor, modes = self.values, self.monitor, self.modes
+        window_s = values['estimation_window']
         summary = {
             'version': __version__,
             'bags': [str(p) for p in paths],
-            'robot_model': robot,
+            'robot_model': values['robot_model'],
             'params_files': [str(p) for p in origin.get('params_files', ())],
             'overrides': list(origin.get('overrides', ())),
             'design': design_provenance(values),
             'deflection_source': values['deflection_source'],
             'time_base': TIME_BASE,
-            'first_stamp': float(ns_text(start)),
-            'last_stamp': float(ns_text(end - 1)),           # readers' end: the last + 1
-            'duration_s': (end - start) * 1e-9,
-            'assessments': report.count,
+            'first_stamp': float(ns_text(self.start)),
+            'last_stamp': float(ns_text(self.end - 1)),      # readers' end: the last + 1
+            'duration_s': (self.end - self.start) * 1e-9,
+            'assessments': self.report.count,
             'stability_rate_hz': values['stability_rate_hz'],
             'messages': dict(input_counts(monitor)),
-            'window_advice': advice.message(window_s) if advice is not None else None,
+            'window_advice': (self.advice.message(window_s) if self.advice is not None
+                              else None),
             'acceleration_advice': acceleration_note(
                 monitor, None if modes is None else modes.natural_frequency / (2 * np.pi),
                 window_s, values['estimation_polyorder']),
             # rosbags skips a damaged MCAP chunk without an error: the index says what is lost.
-            'messages_listed': total,
-            'messages_unread': max(total - done, 0),
-            'joints': report.joints(),
+            'messages_listed': self.total,
+            'messages_unread': max(self.total - self.done, 0),
+            'joints': self.report.joints(),
         }
-        if vibration_report is not None:
-            vibration_report.close(True)
-            summary['vibration'] = {
-                'rate_hz': vibration.rate_hz,
-                'command_topic': command_topic if command_connections else None,
-                'restarts': monitor.vibration.signal.restarts if monitor.vibration else 0,
-                'bridged': monitor.vibration.signal.bridged if monitor.vibration else 0,
-                'band_top_hz': monitor.vibration.top if monitor.vibration else None}
-            for name, entry in vibration_report.joints().items():
-                summary['joints'][name]['vibration'] = entry
-        summary['warnings'] = find_warnings(summary, monitor, reader.notes)
-        keep = True
-        return report, monitor, summary
-    finally:
-        if vibration_report is not None:
-            vibration_report.close(keep)
-        if report is not None:
-            report.close(keep)
-        if bag is not None:
-            bag.close(keep)
-        reader.close()
+        if self.vibration_report is not None:
+            self._vibration_summary(summary)
+        summary['warnings'] = find_warnings(summary, monitor, notes)
+        return summary
+
+    def _vibration_summary(self, summary):
+        """Add the vibration monitor's counts and each joint's entry to ``summary``."""
+        self.vibration_report.close(True)
+        vibration = self.monitor.vibration
+        summary['vibration'] = {
+            'rate_hz': self.monitor.vibration_settings.rate_hz,
+            'command_topic': self.inputs.command_topic if self.inputs.commands else None,
+            'restarts': vibration.signal.restarts if vibration else 0,
+            'bridged': vibration.signal.bridged if vibration else 0,
+            'band_top_hz': vibration.top if vibration else None}
+        for name, entry in self.vibration_report.joints().items():
+            summary['joints'][name]['vibration'] = entry
+
+    def close(self, keep):
+        """Close the outputs (``keep``: the analysis finished; else what was written goes)."""
+        for output in (self.vibration_report, self.report, self.bag):
+            if output is not None:
+                output.close(keep)
