@@ -27,6 +27,35 @@ from ..vibration import identify
 
 def main(argv=None):
     """Command line entry point; returns the exit code."""
+    parser = _parser()
+    args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    if args.jobs is not None:
+        return _fleet(parser, args)
+    args.joint_states = args.joint_states or '/joint_states'
+    args.motor_states = args.motor_states or '/motor_states'
+    # The folders this run makes for --out: removed again when it fails (if still empty).
+    made = [p for p in (args.out, *args.out.parents) if not p.exists()]
+    try:
+        written, summary = _run(args)
+    except (AnalysisError, OutputError, ParameterError, OSError) as err:
+        print(f'stability_analyze: {err}', file=sys.stderr)
+        for folder in made:                       # deepest first
+            try:
+                folder.rmdir()
+            except OSError:
+                break                             # not empty (or not ours): kept
+        return 1
+    for path in written:
+        print(path)
+    if args.strict and summary['warnings']:
+        print(f'stability_analyze: --strict: {len(summary["warnings"])} warning(s)',
+              file=sys.stderr)
+        return 1
+    return 0
+
+
+def _parser():
+    """Return the argument parser of stability_analyze."""
     parser = argparse.ArgumentParser(
         prog='stability_analyze', description='Grade the stability of every joint in a '
         'recording (rosbag2 or ROS 1 bag) as monitor_node would, and write a report.')
@@ -62,79 +91,75 @@ def main(argv=None):
                         help='analyse each BAG as a recording of its own, N at a time on local '
                         'processes: DIR/<recording>/ each, and the fleet report (as '
                         'stability_fleet --workers N)')
-    args = parser.parse_args(sys.argv[1:] if argv is None else argv)
-    if args.jobs is not None:
-        if args.jobs < 1:
-            parser.error('--jobs must be at least 1')
-        taken = [option for option, value in (('--write-bag', args.write_bag),
-                                              ('--calibrate', args.calibrate),
-                                              ('--identify', args.identify),
-                                              ('--strict', args.strict)) if value]
-        if taken:
-            parser.error(f'--jobs analyses each recording on its own: not with {taken[0]}')
-        return analyze_fleet(args.bags, args.out, args.params_file, args.set, None, args.jobs,
-                             args.joint_states or 'joint_states',
-                             args.motor_states or 'motor_states', prog='stability_analyze',
-                             force=args.force)
-    args.joint_states = args.joint_states or '/joint_states'
-    args.motor_states = args.motor_states or '/motor_states'
-    # The folders this run makes for --out: removed again when it fails (if still empty).
-    made = [p for p in (args.out, *args.out.parents) if not p.exists()]
-    try:
-        values = monitor_values(args.params_file, args.set)
-        own, bag = claim_analysis(args.bags, args.params_file, args.out, args.write_bag,
-                                  args.calibrate, args.identify, args.force)
-        args.out.mkdir(parents=True, exist_ok=True)
-        model = None
-        if args.identify:
-            model = identification_model(values)
-        report, _, summary = analyze(args.bags, values, args.joint_states, args.motor_states,
-                                     args.out, bag, keep_values=bool(args.calibrate),
-                                     origin={'params_files': args.params_file,
-                                             'overrides': args.set})
-        written = write_outputs(report, summary, values, args.out)
-        if own:
-            remove_stale(args.out, written)
-        for warning in summary['warnings']:
-            print(f'stability_analyze: warning: {warning["message"]}', file=sys.stderr)
-        if args.calibrate:
-            acceleration = np.concatenate([v[0] for v in report.values]) if report.values \
-                else np.zeros((0, len(values['joint_names'])))
-            deflection = np.concatenate([v[1] for v in report.values]) if report.values \
-                else acceleration
-            design = calibrate(ArmParams.from_values(values), acceleration, deflection)
-            design['fuzzy.calibrated_from'] = ', '.join(map(str, args.bags))
-            calibrated = resolve(dict(values) | design, MONITOR_PARAMETERS)
-            _, _, after = analyze(args.bags, calibrated, args.joint_states, args.motor_states,
-                                  progress=False)
-            write_calibration(args.calibrate, design, args.bags, overall_grades(summary),
-                              overall_grades(after))
-            written.append(args.calibrate)
-        if args.identify:
-            identified = identify(model, report.vibration.ringdowns,
-                                  report.vibration.settings.min_cycles)
-            for name, reason in zip(values['joint_names'], identified.reason):
-                if reason:
-                    print(f'stability_analyze: {name} not identified: {reason}', file=sys.stderr)
-            write_identification(args.identify, identified, model, args.bags)
-            written.append(args.identify)
-        if args.write_bag:
-            written.append(args.write_bag)
-    except (AnalysisError, OutputError, ParameterError, OSError) as err:
-        print(f'stability_analyze: {err}', file=sys.stderr)
-        for folder in made:                       # deepest first
-            try:
-                folder.rmdir()
-            except OSError:
-                break                             # not empty (or not ours): kept
-        return 1
-    for path in written:
-        print(path)
-    if args.strict and summary['warnings']:
-        print(f'stability_analyze: --strict: {len(summary["warnings"])} warning(s)',
-              file=sys.stderr)
-        return 1
-    return 0
+    return parser
+
+
+def _fleet(parser, args):
+    """Analyse each recording on its own (``--jobs``); return the exit code."""
+    if args.jobs < 1:
+        parser.error('--jobs must be at least 1')
+    taken = [option for option, value in (('--write-bag', args.write_bag),
+                                          ('--calibrate', args.calibrate),
+                                          ('--identify', args.identify),
+                                          ('--strict', args.strict)) if value]
+    if taken:
+        parser.error(f'--jobs analyses each recording on its own: not with {taken[0]}')
+    return analyze_fleet(args.bags, args.out, args.params_file, args.set, None, args.jobs,
+                         args.joint_states or 'joint_states',
+                         args.motor_states or 'motor_states', prog='stability_analyze',
+                         force=args.force)
+
+
+def _run(args):
+    """Analyse, write every output asked for; return (the paths written, the summary)."""
+    values = monitor_values(args.params_file, args.set)
+    own, bag = claim_analysis(args.bags, args.params_file, args.out, args.write_bag,
+                              args.calibrate, args.identify, args.force)
+    args.out.mkdir(parents=True, exist_ok=True)
+    model = identification_model(values) if args.identify else None
+    report, _, summary = analyze(args.bags, values, args.joint_states, args.motor_states,
+                                 args.out, bag, keep_values=bool(args.calibrate),
+                                 origin={'params_files': args.params_file,
+                                         'overrides': args.set})
+    written = write_outputs(report, summary, values, args.out)
+    if own:
+        remove_stale(args.out, written)
+    for warning in summary['warnings']:
+        print(f'stability_analyze: warning: {warning["message"]}', file=sys.stderr)
+    if args.calibrate:
+        _calibrate(args, values, report, summary)
+        written.append(args.calibrate)
+    if args.identify:
+        _identify(args, values, report, model)
+        written.append(args.identify)
+    if args.write_bag:
+        written.append(args.write_bag)
+    return written, summary
+
+
+def _calibrate(args, values, report, summary):
+    """Fit a design to the recording and write it with the grades before and after."""
+    acceleration = np.concatenate([v[0] for v in report.values]) if report.values \
+        else np.zeros((0, len(values['joint_names'])))
+    deflection = np.concatenate([v[1] for v in report.values]) if report.values \
+        else acceleration
+    design = calibrate(ArmParams.from_values(values), acceleration, deflection)
+    design['fuzzy.calibrated_from'] = ', '.join(map(str, args.bags))
+    calibrated = resolve(dict(values) | design, MONITOR_PARAMETERS)
+    _, _, after = analyze(args.bags, calibrated, args.joint_states, args.motor_states,
+                          progress=False)
+    write_calibration(args.calibrate, design, args.bags, overall_grades(summary),
+                      overall_grades(after))
+
+
+def _identify(args, values, report, model):
+    """Identify the model's stiffness and damping from the ringdowns and write them."""
+    identified = identify(model, report.vibration.ringdowns,
+                          report.vibration.settings.min_cycles)
+    for name, reason in zip(values['joint_names'], identified.reason):
+        if reason:
+            print(f'stability_analyze: {name} not identified: {reason}', file=sys.stderr)
+    write_identification(args.identify, identified, model, args.bags)
 
 
 def identification_model(values):
