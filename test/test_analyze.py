@@ -14,6 +14,7 @@ import sys
 
 from crb_stability.analyze import analyze
 from crb_stability.analyze.cli import main
+from crb_stability.errors import AnalysisError
 from crb_stability.model import Stream
 from crb_stability.monitor import batch_of, Messages, MONITOR_PARAMETERS, StabilityMonitor
 from crb_stability.params import ParameterError, read_params_file, resolve
@@ -872,6 +873,21 @@ def test_progress_goes_to_the_stderr_of_the_moment(recordings, tmp_path, monkeyp
     assert analyze_module.Progress(4).stream is terminal
     assert main([str(recordings['sqlite3']), '--out', str(tmp_path / 'o')]) == 0
     assert '1600/1600 messages (100 %)' in terminal.getvalue()
+
+
+def test_relative_topics_are_read_from_the_root_as_the_recording_names_them(tmp_path):
+    # As command_topic: `--joint-states arm/joint_states` is /arm/joint_states.
+    bag = tmp_path / 'arm'
+    write_stream(bag, 'mcap', Stream(DEFAULTS, 100.0, 2.0, seed=9), NAMES,
+                 topics=('/arm/joint_states', '/arm/motor_states'))
+    relative = analyze([bag], _values(), 'arm/joint_states', 'arm/motor_states',
+                       progress=False)[2]
+    absolute = analyze([bag], _values(), '/arm/joint_states', '/arm/motor_states',
+                       progress=False)[2]
+    assert relative['messages']['accepted_joint_states'] == 200
+    assert relative['joints'] == absolute['joints']
+    with pytest.raises(AnalysisError, match='no topic /joint_states in the recording'):
+        analyze([bag], _values(), 'joint_states', 'arm/motor_states', progress=False)
 
 
 def test_a_calibration_on_other_topics_reads_them_twice_and_shows_progress_once(

@@ -53,12 +53,16 @@ def _with_last(batches, paths):
         batch = upcoming
 
 
+def absolute(topic):
+    """Return ``topic`` as a recording names it: absolute (``joint_states``: ``/joint_states``)."""
+    return topic if topic.startswith('/') else '/' + topic
+
+
 def command_topic_of(vibration):
     """Return the recording's topic of ``command_topic`` ('' for none), absolute as recorded."""
     if vibration is None or not vibration.command_topic:
         return ''
-    topic = vibration.command_topic
-    return topic if topic.startswith('/') else '/' + topic
+    return absolute(vibration.command_topic)
 
 
 def monitor_values(params_files=(), overrides=()):
@@ -88,7 +92,8 @@ def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_stat
     values : mapping
         Validated monitor parameters (:func:`~crb_stability.params.resolve`).
     joint_topic, motor_topic : str
-        Topics of the link-side and (dual encoders) motor-side joint states.
+        Topics of the link-side and (dual encoders) motor-side joint states (relative ones
+        taken from the root, as a recording names them).
     out_dir : Path, optional
         Where to write ``stability.csv`` (nothing written when None).
     write_bag : path-like or BagTarget, optional
@@ -119,6 +124,7 @@ def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_stat
 
     """
     origin = origin or {}
+    joint_topic, motor_topic = absolute(joint_topic), absolute(motor_topic)
     monitor = StabilityMonitor.from_values(values)
     reader = open_recording(paths)
     analysis = _Analysis(monitor, values)
