@@ -128,6 +128,21 @@ def test_ssi_cov_identifies_a_randomly_excited_mode_and_its_interval():
     assert held >= 0.8 * 40
 
 
+def test_ssi_cov_without_a_candidate_gives_nan_for_that_row_only():
+    # A spectral stage that found no peak gives NaN (it raised ValueError: "Maximum allowed
+    # size exceeded" from the lags of a NaN spacing).
+    rng = np.random.default_rng(4)
+    f, fs = 11.0, 220.0
+    y = resonator(f, 0.02, int(100 * fs / f), fs, rng)
+    rows = np.stack([y, y, y])
+    frequency, ratio, f_half, z_half = ssi_cov_interval(rows, fs, np.array([np.nan, f, 0.0]))
+    alone = ssi_cov_interval(y[None, :], fs, np.array([f]))
+    assert np.isnan([frequency[0], ratio[0], f_half[0], z_half[0]]).all()
+    assert np.isnan([frequency[2], ratio[2], f_half[2], z_half[2]]).all()
+    assert (frequency[1], ratio[1], f_half[1], z_half[1]) == tuple(v[0] for v in alone)
+    assert frequency[1] == pytest.approx(f, rel=0.02)
+
+
 def test_the_welch_estimate_is_scipys_up_to_its_scaling():
     x = np.random.default_rng(0).normal(size=(3, 1000))
     freqs, power = welch(x, 100.0, 500)

@@ -62,10 +62,18 @@ def ssi_cov(x, fs, candidate):
     -------
     frequency, damping_ratio : ndarray, shape (B,)
         Natural frequency |lambda| / 2 pi [Hz] and damping ratio -Re(lambda) / |lambda| of
-        the identified pole; NaN where none has a positive imaginary part.
+        the identified pole; NaN where none has a positive imaginary part, or where the
+        candidate is no frequency (NaN, not positive: no spectral peak).
 
     """
     rows = x.shape[0]
+    candidate = np.asarray(candidate, dtype=float)
+    usable = candidate > 0                     # False for NaN too
+    if not usable.all():
+        frequency, ratio = np.full(rows, np.nan), np.full(rows, np.nan)
+        if usable.any():
+            frequency[usable], ratio[usable] = ssi_cov(x[usable], fs, candidate[usable])
+        return frequency, ratio
     spacing = np.maximum(1, np.round(fs / (candidate * LAGS_PER_CYCLE))).astype(np.int64)
     if x.shape[1] <= 2 * BLOCK_ROWS * int(spacing.max()):
         return np.full(rows, np.nan), np.full(rows, np.nan)
