@@ -31,7 +31,8 @@ import argparse
 import sys
 import time
 
-from crb_stability.model import analyze, Stream
+from crb_stability.model import analyze, FlexibleJointArm, Stream
+from crb_stability.monitor.vibration_feed import command_response
 from crb_stability.params import ModelParams, read_params_file
 from crb_stability.serde import ERROR, WARN
 from crb_stability.vibration import (CAUSES, dominant_peaks, ESTIMATES, fit_damped_sine, identify,
@@ -189,8 +190,11 @@ def _simulated(values, seconds, seed, rate=500.0):
                                  max_frequency=20.0, amplitude_warn=0.001, min_cycles=5.0,
                                  command_field='effort', command_topic='applied_voltages')
     modes = analyze(stream.robot)
+    # The voltage's response through the model, as monitor_node has it: a coherent command is
+    # the cause only where it could produce the amplitude.
+    response = command_response('effort', stream.robot, (FlexibleJointArm(stream.robot),) * 2)
     monitor = VibrationMonitor(settings, stream.robot.link_length, 'deflection', 10 ** 9,
-                               modes.natural_frequency / (2 * np.pi))
+                               modes.natural_frequency / (2 * np.pi), response)
     beta = stream.joint_states()[0] - stream.motor_states()[0]
     step = 50
     for a in range(0, beta.shape[0], step):
