@@ -54,7 +54,7 @@ def _with_last(batches, paths):
 
 
 def absolute(topic):
-    """Return a topic as a recording names it: absolute (``joint_states``: ``/joint_states``)."""
+    """Return a topic as a recording names it, rooted: ``joint_states`` is ``/joint_states``."""
     return topic if topic.startswith('/') else '/' + topic
 
 
