@@ -8,8 +8,8 @@ last, 10 minutes by default; 0 skips it.
 import argparse
 import sys
 
-from . import (bench_analyze, bench_fleet, bench_fuzzy, bench_nodes, bench_simulation,
-               bench_start, soak)
+from . import (bench_analyze, bench_fleet, bench_fuzzy, bench_nodes, bench_remap,
+               bench_simulation, bench_start, soak)
 
 
 def main(argv=None):
@@ -20,6 +20,7 @@ def main(argv=None):
     bench_start.main([])
     bench_fuzzy.main()
     bench_simulation.main()
+    bench_remap.main([])
     bench_analyze.main([])
     bench_nodes.main([])
     bench_fleet.main([])
