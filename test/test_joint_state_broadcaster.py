@@ -69,9 +69,9 @@ def test_a_nan_among_finite_velocities_is_still_bad_data():
 
 
 def test_values_rejected_as_nan_are_never_called_frozen():
-    # A torque sensor's effort NaN on every joint (JSB without an effort interface): every
-    # joint state is non_finite, its values replaced by NaN, and identical NaNs had then been
-    # counted as frozen too, the STALE message saying "values frozen" for a missing field.
+    # A torque sensor's effort NaN on every joint (JSB without an effort interface): a missing
+    # field, no rejection (it was counted non_finite, its values replaced by NaN, and the
+    # identical NaNs had then been counted as frozen too: "values frozen" for a missing field).
     values = resolve(dict(read_params_file(None), deflection_source='torque_sensor',
                           frozen_timeout=0.5), MONITOR_PARAMETERS)
     monitor = StabilityMonitor.from_values(values)
@@ -80,9 +80,10 @@ def test_values_rejected_as_nan_are_never_called_frozen():
     messages = [(int(s), names, [1e-3 * k] * 6, [0.1] * 6, [NAN] * 6)
                 for k, s in enumerate(stamps)]
     monitor.process(joint_states=Messages(batch_of(messages), stamps), now_ns=int(stamps[-1]))
-    assert monitor.rejected['non_finite'] == 500
+    assert monitor.rejected['non_finite'] == 0
     assert monitor.rejected['frozen'] == 0
     assert monitor.unpublished_fields == ['effort: not published (NaN)']
+    assert not monitor.assess(int(stamps[-1])).valid.any()        # no torque: no deflection
 
 
 def _feed(monitor, messages, stamps):
@@ -164,3 +165,27 @@ def test_without_motor_states_or_effort_the_stale_message_names_what_is_missing(
         for _, _, message, _, _ in statuses:
             assert message.startswith(hint), message
             assert 'deflection_source' in message and 'joint_names' not in message
+
+
+def test_effort_on_some_joints_only_grades_those_and_names_the_others():
+    # A torque sensor on three joints: JSB fills the others' effort with NaN in every message.
+    # Before: every message counted rejected non_finite, the input status WARN.
+    values = resolve(dict(read_params_file(None), deflection_source='torque_sensor'),
+                     MONITOR_PARAMETERS)
+    monitor = StabilityMonitor.from_values(values)
+    names = tuple(values['joint_names'])
+    stamps = T0 + np.arange(750, dtype=np.int64) * 4 * MS
+    messages = [(int(s), names, [0.1 * np.sin(k * 0.004 + j) for j in range(6)],
+                 [0.1 * np.cos(k * 0.004 + j) for j in range(6)], [1.0] * 3 + [NAN] * 3)
+                for k, s in enumerate(stamps)]
+    for block in range(0, 750, 50):
+        monitor.process(joint_states=Messages(batch_of(messages[block:block + 50]),
+                                              stamps[block:block + 50]),
+                        now_ns=int(stamps[block + 49]))
+    assert monitor.assess(int(stamps[-1])).valid[0].tolist() == [True] * 3 + [False] * 3
+    assert sum(monitor.rejected.values()) == 0
+    level, _, message, _, _ = input_status(monitor, 'm: input', 'arm', 0.1)
+    assert level == OK
+    assert message == ('all input valid; effort: not published (NaN) on joint_4, joint_5, '
+                       'joint_6')
+    assert stale_hints(monitor) == ('', '', '', 'effort', 'effort', 'effort')

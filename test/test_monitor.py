@@ -248,9 +248,12 @@ def test_with_the_torque_sensor_a_non_finite_velocity_or_effort_skips_the_joint(
         # its acceleration comes from its positions.
         assert monitor.rejected['non_finite'] == 0
         assert monitor.assess(T0 + 29 * DT).valid[0].all()
-    else:                           # the torque sensor's effort is the deflection: needed
-        assert monitor.rejected['non_finite'] == 30
+    else:
+        # The torque sensor's effort is the deflection: joint_4 has none (NaN in every
+        # message, JSB's fill), so it is not graded; a missing field, no rejection.
+        assert monitor.rejected['non_finite'] == 0
         assert monitor.assess(T0 + 29 * DT).valid[0].tolist() == [True] * 3 + [False] + [True] * 2
+        assert monitor.unpublished_fields == ['effort: not published (NaN) on joint_4']
 
 
 def test_motor_states_are_counted_but_not_used_without_dual_encoders(classifier):

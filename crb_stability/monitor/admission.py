@@ -77,15 +77,24 @@ class JointStateAdmission:
 
     def unpublished(self):
         """
-        Return the fields messages carry as NaN only, on every joint so far, in words.
+        Return the fields messages carry as NaN only so far, in words.
 
-        ``['velocity: not published (NaN)']``: joint_state_broadcaster's fill for an interface
-        the hardware does not have (an empty field is not listed).
+        ``['velocity: not published (NaN)']`` (every joint named so far), ``['effort: not
+        published (NaN) on joint_5, joint_6']`` (some): joint_state_broadcaster's fill for an
+        interface the hardware does not have (an empty field is not listed).
         """
         if self._finite_seen is None:
             return []
-        return [f'{field}: not published (NaN)' for field, seen in self._finite_seen.items()
-                if self._carried[field] and not seen.any()]
+        named = self._layouts.seen
+        out = []
+        for field, seen in self._finite_seen.items():
+            never = named & ~seen
+            if not self._carried[field] or not never.any():
+                continue
+            joints = '' if never.sum() == named.sum() else ' on ' + ', '.join(
+                name for name, missing in zip(self._layouts.joint_names, never) if missing)
+            out.append(f'{field}: not published (NaN){joints}')
+        return out
 
     def admit(self, messages):
         """
@@ -119,8 +128,8 @@ class JointStateAdmission:
         # an empty one is (its NaN is no bad data); a NaN among finite ones still is.
         finite = np.isfinite(position) & (np.isfinite(velocity) | ~has_velocity[:, None]
                                           | unpublished['velocity'])
-        if torque:
-            finite &= np.isfinite(effort)
+        if torque:                 # the same for a joint without a torque sensor (JSB's NaN)
+            finite &= np.isfinite(effort) | unpublished['effort']
         kinematic = present & finite
         if not kinematic.all():
             counts.reject('non_finite', (present & ~finite).any(axis=1).sum())
