@@ -283,11 +283,14 @@ class MonitorNode(Node):
         self._batches.hold_ns = hold_ns
 
     def _advise(self):
-        """Say once, as a warning, when the estimation window does not fit the input or modes."""
+        """Say once, as a warning, when the estimation window is too short for the input."""
         advice = self._monitor.window_advice
         if advice is not None and not self._advised:
             self.get_logger().warn(advice.message(self._params.values['estimation_window']))
         self._advised = advice is not None
+
+    def _advise_band(self):
+        """Say once (when it changes) that a model mode lies above the acceleration's band."""
         values = self._params.values
         note = acceleration_note(self._monitor, self._model_frequency(),
                                  values['estimation_window'], values['estimation_polyorder'])
@@ -360,6 +363,7 @@ class MonitorNode(Node):
         statuses.append(input_status(self._monitor, self._prefix + 'input', self.get_name(),
                                      values['estimation_window'], rate))
         self._diagnostics_pub.publish(encode_diagnostic_array(now, statuses))
+        self._advise_band()          # at the diagnostics' pace: not on each block's path
 
 
 main = main_for(MonitorNode)
