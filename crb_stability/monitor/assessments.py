@@ -5,7 +5,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .estimation import TRUE_GAIN, TRUE_PHASE_DEG, true_up_to_hz
+from .estimation import LocalPolynomial, TRUE_GAIN, TRUE_PHASE_DEG, true_up_to_hz
 from ..params.spec import spec_by_name
 
 #: The highest ``estimation_polyorder`` (its parameter range): the flattest band per window.
@@ -60,14 +60,18 @@ class WindowAdvice(NamedTuple):
 
 def round_up(value, digits=2):
     """Return ``value`` > 0 rounded up to ``digits`` significant digits."""
-    scale = 10.0 ** (math.floor(math.log10(value)) - digits + 1)
-    return round(math.ceil(round(value / scale, 9)) * scale, 12)
+    return _to_digits(value, digits, math.ceil)
 
 
 def round_down(value, digits=2):
     """Return ``value`` > 0 rounded down to ``digits`` significant digits."""
+    return _to_digits(value, digits, math.floor)
+
+
+def _to_digits(value, digits, rounding):
     scale = 10.0 ** (math.floor(math.log10(value)) - digits + 1)
-    return round(math.floor(round(value / scale, 9)) * scale, 12)
+    # Float error below 1e-9 of the last digit is no digit (0.0115 / 1e-3 = 11.4999...).
+    return round(rounding(round(value / scale, 9)) * scale, 12)
 
 
 def shortest_window(needed, interval_s):
@@ -119,7 +123,8 @@ def acceleration_band_note(joint_names, mode_hz, window_s, polyorder, has_veloci
     for choice in sorted({polyorder, MAX_POLYORDER}):
         fit_degree = degree + choice - polyorder
         window = round_down(true_up_to_hz(1.0, fit_degree, order) / highest)
-        if not interval_s or window >= shortest_window(fit_degree + 2, interval_s):
+        needed = LocalPolynomial.samples_needed(fit_degree)
+        if not interval_s or window >= shortest_window(needed, interval_s):
             options.append((choice, window))
     if not options:
         action = (f'even estimation_polyorder {MAX_POLYORDER} needs a window too short to hold '

@@ -148,12 +148,21 @@ class LocalPolynomial:
         self.window_ns = int(window_ns)
         self.polyorder = int(polyorder)
         self.derivative_order = int(derivative_order)
-        #: fewest valid samples a fit needs (one more than the coefficients: noise is averaged)
-        self.min_samples = self.polyorder + 2
+        #: fewest valid samples a fit needs (:meth:`samples_needed`)
+        self.min_samples = self.samples_needed(self.polyorder)
         self._factor = (math.factorial(self.derivative_order)
                         / (self.window_ns * 1e-9) ** self.derivative_order)
         self._cache = {}
         self._cache_size = cache_size
+
+    @staticmethod
+    def samples_needed(polyorder):
+        """
+        Return the fewest valid samples a fit of degree ``polyorder`` needs.
+
+        One more than its coefficients: noise is averaged.
+        """
+        return polyorder + 2
 
     def _basis(self, relative_ns):
         """Return the Vandermonde basis (..., m, p + 1) of relative stamps (..., m) [ns]."""
