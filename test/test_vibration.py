@@ -7,10 +7,10 @@ from crb_stability.params import (load_robot_params, ParameterError, read_params
                                   RobotParams)
 from crb_stability.serde import OK, STALE, WARN
 from crb_stability.vibration import (band_top, BandPlan, CAUSES, command_component,
-                                     dominant_peaks, ESTIMATES, fit_damped_sine, fit_damped_sines,
+                                     ESTIMATES, fit_damped_sine, fit_damped_sines,
                                      matrix_pencil, resonant_gain, ssi_cov_interval,
                                      stiffness_and_damping, UniformSignal, VibrationMonitor,
-                                     VibrationSettings, welch)
+                                     VibrationSettings)
 from crb_stability.vibration.bands import butterworth_gain
 import numpy as np
 import pytest
@@ -141,55 +141,6 @@ def test_ssi_cov_without_a_candidate_gives_nan_for_that_row_only():
     assert np.isnan([frequency[2], ratio[2], f_half[2], z_half[2]]).all()
     assert (frequency[1], ratio[1], f_half[1], z_half[1]) == tuple(v[0] for v in alone)
     assert frequency[1] == pytest.approx(f, rel=0.02)
-
-
-def test_the_welch_estimate_is_scipys_up_to_its_scaling():
-    x = np.random.default_rng(0).normal(size=(3, 1000))
-    freqs, power = welch(x, 100.0, 500)
-    reference_freqs, reference = scipy.signal.welch(x, 100.0, nperseg=500, axis=-1)
-    np.testing.assert_allclose(freqs, reference_freqs)
-    ratio = power[:, 1:-1] / reference[:, 1:-1]
-    np.testing.assert_allclose(ratio, ratio[0, 0], rtol=1e-9)
-
-
-def test_the_spectral_stage_finds_a_line_anywhere_in_its_band_its_edges_included():
-    # A maximum in the band's first or last bins was dropped: a 3 mm sine at 0.5-0.65 Hz or at
-    # 19.9-20 Hz read "no oscillation".
-    rng = np.random.default_rng(1)
-    fs = 100.0
-    t = np.arange(4000) / fs
-    for f in (0.52, 7.3, 19.9):
-        sine = np.sin(2 * np.pi * f * t) * 0.5 + rng.normal(size=t.size)
-        noise = rng.normal(size=t.size)
-        constant = np.full(t.size, 3.0)
-        peaks = dominant_peaks(np.stack([sine, noise, constant]), fs, 0.5, 20.0)
-        assert peaks.frequency[0] == pytest.approx(f, rel=0.01)
-        assert np.isnan(peaks.frequency[1]) and np.isnan(peaks.frequency[2])
-        assert np.isnan(peaks.prominence_db[2])
-
-
-def test_a_line_above_the_band_is_seen_apart_and_never_taken_for_one_in_it():
-    rng = np.random.default_rng(2)
-    fs = 200.0
-    t = np.arange(4000) / fs
-    x = np.sin(2 * np.pi * 31.0 * t) + rng.normal(size=t.size)
-    peaks = dominant_peaks(x[None, :], fs, 0.5, 20.0, above_limit=40.0)
-    assert np.isnan(peaks.frequency[0])
-    assert peaks.above[0] == pytest.approx(31.0, rel=0.01)
-
-
-def test_a_strong_line_beside_the_band_gives_no_line_in_it():
-    # A taper's sidelobes are local maxima above a median of their neighbours: a 3 mm line at
-    # 10 Hz, 50 dB above the noise, had given "lines" at 4.6 Hz (and 41 Hz) in the octaves
-    # beside its own.
-    rng = np.random.default_rng(3)
-    fs = 62.5
-    t = np.arange(int(5.12 * fs)) / fs
-    x = 3e-3 * np.sin(2 * np.pi * 10.0 * t) + 1e-6 * rng.normal(size=(4, t.size))
-    # Welch, and the recent spans (the last eighth: 40 samples, its main lobe 3 Hz wide).
-    assert np.isnan(dominant_peaks(x, fs, 3.125, 6.25, recent=3).frequency).all()
-    np.testing.assert_allclose(dominant_peaks(x, fs, 6.25, 12.5, recent=3).frequency, 10.0,
-                               rtol=0.01)
 
 
 def test_the_octaves_searched_as_one_batch_find_what_each_finds_alone():
@@ -384,21 +335,6 @@ def test_the_grid_is_scipys_butterworth_then_linear_interpolation():
     for j in range(2):
         expected = np.interp(times.astype(float), stamps.astype(float), filtered[:, j])
         np.testing.assert_allclose(grid[:, j], expected, rtol=0, atol=1e-12)
-
-
-def test_the_history_keeps_earlier_views_as_they_were():
-    from crb_stability.vibration.history import TimedRows
-    rows = TimedRows(2, capacity=4)
-    rows.append(np.arange(3), np.ones((3, 2)))
-    view = rows.values
-    rows.append(np.arange(3, 9), np.full((6, 2), 2.0))        # grows: a new storage
-    rows.forget_before(5)
-    rows.append(np.arange(9, 30), np.full((21, 2), 3.0))
-    np.testing.assert_array_equal(view, np.ones((3, 2)))
-    assert rows.times.tolist() == list(range(5, 30)) and len(rows) == 25
-    assert rows.values[:4].tolist() == [[2.0, 2.0]] * 4
-    rows.replace(np.array([1, 2]), np.zeros((2, 2)))
-    assert rows.times.tolist() == [1, 2]
 
 
 def test_a_short_gap_is_bridged_a_long_one_or_a_change_of_rate_restarts():

@@ -102,6 +102,28 @@ def test_a_growing_oscillation_during_motion_is_error_within_five_cycles(rate, s
         assert_consistent(out)
 
 
+@pytest.mark.parametrize('max_frequency', [0.0, 20.0])
+def test_a_sustained_oscillation_that_starts_to_grow_is_error_within_five_cycles(
+        max_frequency):
+    # Before: ERROR only once the newest cycle stood 3.5 times above the envelope before
+    # (about 11 cycles), or never: SSI-COV over a window holding the growth read it stable.
+    f, zeta, fs = 10.0, -0.02, 500.0
+    w = 2 * np.pi * f
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        ns, t = stamps(rng, 20.0, fs)
+        onset = rng.uniform(11.0, 13.0)
+        growth = np.exp(-zeta * w * np.maximum(t - onset, 0.0))
+        x = 2e-4 * growth * np.sin(w * t + rng.uniform(0, 6.3)) + rng.normal(0, 1e-5, t.size)
+        settings = VibrationSettings(rate_hz=10.0, max_frequency=max_frequency)
+        out = feed(VibrationMonitor(settings, np.ones(1)), ns, x[:, None], 10)
+        times = (out.stamp_ns - ns[0]) * 1e-9
+        assert not (out.level[times < onset] == ERROR).any()
+        first = times[(out.level[:, 0] == ERROR) & (times >= onset)][0]
+        assert (first - onset) * f <= 5.0 + f / 10.0          # 5 cycles, and one tick
+        assert_consistent(out)
+
+
 def test_an_arm_that_only_moves_raises_no_alarm():
     rng = np.random.default_rng(3)
     ns, t = stamps(rng, 120.0, 1000.0)

@@ -45,7 +45,7 @@ def resonant_gain(damping_ratio):
     frequency does more. Without a model, a position command of amplitude u moves the tip by
     at most Q u L. ``damping_ratio`` below :data:`BOUND_DAMPING` (or NaN) is taken as it.
     """
-    ratio = np.asarray(damping_ratio, dtype=float)
+    ratio = np.asarray(damping_ratio)
     return 1.0 / (2.0 * np.where(ratio > BOUND_DAMPING, ratio, BOUND_DAMPING))
 
 
@@ -59,7 +59,7 @@ def command_component(signal, command, fs, frequency):
     out). Coherence 0 when the command has no component there.
     """
     period = fs / frequency
-    size = int(max(BLOCK_CYCLES * period, signal.size // COHERENCE_BLOCKS))
+    size = max(int(BLOCK_CYCLES * period), signal.size // COHERENCE_BLOCKS)
     if size < 4 or signal.size < 3 * size:
         return np.nan, np.nan, np.nan
     blocks = signal.size // size

@@ -8,13 +8,15 @@ Per window (a row), in one octave of the band (:mod:`.bands`), on its high-passe
 2. a fit of one damped oscillation to the last ``min_cycles`` cycles (:mod:`.ringdown`)
    tells growing, decaying and sustained apart: **decaying** when its envelope falls
    significantly and by :data:`~.settings.DECAY_MIN_FALL` at least; **growing** when the
-   damping ratio's whole 90 % interval is below 0, the swing rises steadily (not a sudden
-   onset), the record is a free response (below) and the band's running window does not show
-   the mode stable (SSI-COV: a randomly excited stable mode's envelope rises now and then);
+   damping ratio's whole 90 % interval is below 0, the amplitude rises steadily cycle by cycle
+   (not a sudden onset), its newest cycle stands out of the window's past (out of a random
+   past by 4 RMS envelopes, out of a steady one by 1.3 times: :func:`~.shapes.stands_out`),
+   and SSI-COV over that past does not show the mode stable (a randomly excited stable mode's
+   envelope rises now and then);
 3. a decaying oscillation, or one below ``amplitude_warn``, is fitted again from its onset
-   (the envelope's last rise); it is a ``ringdown`` only when that record is a **free decay**:
-   the fit's residual is no narrowband response at the frequency (the lag-one-period
-   correlation test, :func:`free_response`); a random response is not;
+   (the envelope's last rise); it is a ``ringdown`` only when the oscillation **rose** there
+   (:func:`~.shapes.rose_at`: a free decay starts on a quieter joint; a randomly excited
+   mode's envelope has no such start);
 4. a sustained oscillation is identified over the band's running window by SSI-COV
    (:mod:`.subspace`, ``running``);
 5. otherwise it is a ``transient`` (a growth, a start, a forced response, a decay too young).
@@ -62,7 +64,8 @@ CANDIDATE_TOLERANCE = 0.2
 #: ringing after reads -0.13 to -0.18), not an instability, which grows a few % a cycle.
 GROWTH_MAX_RATE = 0.1
 #: A mode whose damping ratio SSI-COV's 90 % interval puts above this over the band's running
-#: window is stable: a rise of its envelope is not growth.
+#: window before the recent record is stable: a rise of its envelope is not growth. (Noise
+#: alone there gives a pole away from the mode, or none: no verdict.)
 STABLE_DAMPING = 0.0
 #: The fits' trend under the oscillation: a quadratic in the record's time. Over a few cycles
 #: the arm's motion is smooth (a minimum-jerk move's inertial deflection is a cubic in time: a
@@ -232,13 +235,15 @@ def _oscillations(band_x, x, lengths, dt, settings, limits, candidates, context)
     fall = 1.0 - trend.amplitude_end / np.where(trend.amplitude_start > 0,
                                                 trend.amplitude_start, np.inf)
     decaying = (trend.damping_ratio - trend.damping_half > 0) & (fall >= DECAY_MIN_FALL)
-    # A mode the band's running window shows stable does not grow: a randomly excited one's
-    # envelope rises now and then, as steadily as a growth's over a few cycles.
-    rising = np.flatnonzero(growing)
-    if rising.size:
-        _, z_ssi, _, z_ssi_half = _ssi(band_x[rising], lengths[rising], fs,
-                                       trend.frequency[rising])
-        growing[rising] = ~(z_ssi - z_ssi_half > STABLE_DAMPING)
+    # A mode the band's running window showed stable before the recent record does not grow:
+    # a randomly excited one's envelope rises now and then, as steadily as a growth's over a
+    # few cycles. (Before it: a growth's own autocorrelation decays at its rate of growth,
+    # and over a window that holds it SSI-COV reads it as stable.)
+    for k in np.flatnonzero(growing):
+        past = band_x[k:k + 1, length - lengths[k]:length - recent[k]]
+        f_ssi, z_ssi, _, z_ssi_half = ssi_cov_interval(past, fs, trend.frequency[k:k + 1])
+        growing[k] = not (_near(f_ssi, trend.frequency[k:k + 1])[0]
+                          and z_ssi[0] - z_ssi_half[0] > STABLE_DAMPING)
     ringdown, spans, straddles, rose = _ringdowns(
         band_x, x, lengths, dt, settings, recent, trend, fitted, growing, decaying, tip_low,
         skip, band_per_fit(np.where(fitted, trend.frequency, candidates)), colour)

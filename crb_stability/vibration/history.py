@@ -9,6 +9,10 @@ copied), where concatenating onto an array each block costs the whole history ev
 import numpy as np
 
 
+#: The least storage [rows]: a few kB a joint, so that short blocks do not copy at first.
+MIN_CAPACITY = 256
+
+
 class TimedRows:
     """
     Rows of ``n`` values, each with an int64 time [ns], in the order appended.
@@ -17,10 +21,13 @@ class TimedRows:
     (rows are never moved in place: a full storage is replaced by a new one).
     """
 
-    def __init__(self, n, capacity=256):
+    def __init__(self, n):
         self.n = n
-        self._times = np.zeros(capacity, dtype=np.int64)
-        self._values = np.zeros((capacity, n))
+        self._empty()
+
+    def _empty(self):
+        self._times = np.zeros(0, dtype=np.int64)
+        self._values = np.zeros((0, self.n))
         self._start = self._end = 0
 
     @property
@@ -41,7 +48,7 @@ class TimedRows:
         k = times.size
         if self._end + k > self._times.size:
             kept = self._end - self._start
-            capacity = max(2 * (kept + k), 256)
+            capacity = max(2 * (kept + k), MIN_CAPACITY)
             grown_times = np.zeros(capacity, dtype=np.int64)
             grown_values = np.zeros((capacity, self.n))
             grown_times[:kept] = self._times[self._start:self._end]
@@ -54,11 +61,9 @@ class TimedRows:
 
     def forget_before(self, time_ns):
         """Forget the rows older than ``time_ns`` (times must be sorted)."""
-        self._start += int(np.searchsorted(self.times, time_ns, side='left'))
+        self._start += int(np.searchsorted(self.times, time_ns))
 
     def replace(self, times, values):
         """Keep exactly these rows instead (a re-sorted history), in a new storage."""
-        self._times = np.zeros(max(2 * times.size, 256), dtype=np.int64)
-        self._values = np.zeros((self._times.size, self.n))
-        self._start = self._end = 0
+        self._empty()
         self.append(times, values)

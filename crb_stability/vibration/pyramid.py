@@ -55,7 +55,7 @@ class Pyramid:
 
     def __init__(self, plan, first, start_ns):
         self.plan = plan
-        first = np.asarray(first, dtype=float)
+        first = np.asarray(first)
         self.n = n = first.size
         self._lowpass = [at_rest(plan.lowpass, first) for _ in range(plan.levels - 1)]
         self._phase = [0] * plan.levels                # samples of each level so far, mod 2
@@ -64,7 +64,7 @@ class Pyramid:
         self.levels = [TimedRows(n) for _ in plan.bands]
         self._keep_ns = [int((band.run_s + KEEP_MARGIN_S) * 1e9) for band in plan.bands]
         #: per band (n,): where each joint's window may start [ns]
-        self.valid_from = [np.full(n, int(start_ns), dtype=np.int64) for _ in plan.bands]
+        self.valid_from = [np.full(n, int(start_ns)) for _ in plan.bands]
 
     def append(self, times_ns, values):
         """Add level-0 points ``times_ns`` (m,) [ns], ``values`` (m, n), in time order."""
@@ -116,7 +116,7 @@ class Pyramid:
         times = signal.times
         if not times.size:
             return times, signal.values, level.values, np.zeros(self.n, dtype=np.intp)
-        begin = int(np.searchsorted(times, times[-1] - length_ns, side='left'))
+        begin = int(np.searchsorted(times, times[-1] - length_ns))
         times = times[begin:]
-        starts = np.searchsorted(times, self.valid_from[k], side='left')
+        starts = np.searchsorted(times, self.valid_from[k])
         return times, signal.values[begin:], level.values[begin:], starts

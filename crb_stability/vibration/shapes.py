@@ -26,8 +26,24 @@ GROWTH_STEADY, GROWTH_FACTOR, GROWTH_MAX_STEP = 0.6, 1.3, 0.5
 RISE_CYCLES, RISE_FACTOR = 3, 1.0 / 3.0
 
 #: A growth's newest cycle stands this many times above the window's RMS envelope over the
-#: cycles before the recent record, of which there must be this many at least.
-GROWTH_NOVELTY, GROWTH_PAST_CYCLES = 3.5, 5
+#: cycles before the recent record, of which there must be this many at least: the RMS of a
+#: randomly excited mode's past is its own only over several of its envelope's correlation
+#: times, 1 / (2 pi zeta) cycles (16 at zeta 0.01). Measured on such modes (zeta
+#: 0.005-0.05): over an hour of 10 Hz ticks the ratio reached 3.5 in 3-12 ticks, 4 in 0-3
+#: (zeta 0.05, whose quick swings are no steady rise); 200 starts (zeta 0.005-0.03, 2-12 Hz,
+#: 20 s each) gave an ERROR in 2 with 3.5 and 5 cycles, in 1 with 30, in none with 4 and 30.
+GROWTH_NOVELTY, GROWTH_PAST_CYCLES = 4.0, 30
+
+#: A steady oscillation: over this many cycles at least, its per-cycle amplitude (a least-
+#: squares sine per cycle) spreads by at most this in log (1.4826 times the median absolute
+#: deviation: the few cycles of a growth that has reached the past, or of a filter's start,
+#: do not count). Sensor noise of a tenth of a sustained sine's amplitude spreads it by
+#: 0.041-0.045 (20-8.4 samples a cycle); a randomly excited mode's envelope over 50 cycles by
+#: 0.43-0.55 in the mean (zeta 0.005-0.05), and in none of 5 000 stretches of its slowest
+#: (zeta 0.005) by 0.05 or less (its least: 0.089; measured, and ``test_vibration_shapes.py``).
+STEADY_SPREAD, STEADY_CYCLES = 0.05, 50
+#: The median absolute deviation of a normal sample times this is its standard deviation.
+MAD_TO_SIGMA = 1.4826
 
 #: An oscillation that is no free decay crosses zero regularly over its newest cycles: this
 #: many of them, each half cycle within this share of half a period (noise's crossings spread
@@ -39,6 +55,8 @@ def half_cycle_peaks(x, fs, frequency):
     """Return the peak |x - mean| of each half cycle of ``x`` (oldest first) and its length."""
     half = max(1, int(round(fs / (2.0 * frequency))))
     blocks = x.size // half
+    if blocks == 0:
+        return np.zeros(0), half
     tail = x[x.size - blocks * half:]
     return np.abs(tail - tail.mean()).reshape(blocks, half).max(axis=1), half
 
@@ -64,10 +82,11 @@ def ringdown_onset(x, fs, frequency, sigma, amplitude_end, follows):
         return x.size - (blocks - k - 1) * half
     # Half-cycle peaks of a decaying sine sit between the envelope and a cos(pi / 2) below
     # it: compare with the curve at each block's middle.
+    # In log: no rate and age overflow the curve.
     age = (blocks - np.arange(blocks) - 0.5) * half / fs
-    predicted = amplitude_end * np.exp(np.clip(sigma * age, -40.0, 40.0))
-    ratio = envelope / np.maximum(predicted, 1e-300)
-    off = (ratio < 1.0 / ONSET_TOLERANCE) | (ratio > ONSET_TOLERANCE)
+    log_ratio = (np.log(np.maximum(envelope, 1e-300)) - np.log(max(amplitude_end, 1e-300))
+                 - sigma * age)
+    off = np.abs(log_ratio) > np.log(ONSET_TOLERANCE)
     # The newest block k whose two before it are off the curve (one, for k = 1).
     leaves = off[:-1].copy()
     leaves[1:] &= off[:-2]
@@ -81,19 +100,18 @@ def grows_steadily(x, fs, frequency):
     """
     Return whether the oscillation in ``x`` grows steadily (not a sudden onset).
 
-    Per full cycle its peak-to-peak swing (an offset or a half-cycle asymmetry cancels):
-    growing when the swing rises in :data:`GROWTH_STEADY` of the cycles, by
+    Per full cycle its amplitude (:func:`cycle_amplitudes`: an offset cancels, and at 8
+    samples a cycle the largest sample's swing with the sampling phase, up to 8 %, does not
+    count): growing when it rises in :data:`GROWTH_STEADY` of the cycles, by
     :data:`GROWTH_FACTOR` in all, and no one cycle's rise carries more than
-    :data:`GROWTH_MAX_STEP` of it (a stop's new ringdown jumps once, then decays).
+    :data:`GROWTH_MAX_STEP` of it (a stop's new ringdown jumps once, then decays): over 4
+    cycles at least (of 2 rises, one carries half the whole).
     """
-    period = max(2, int(round(fs / frequency)))
-    blocks = x.size // period
-    if blocks < 3:
+    level = np.log(np.maximum(cycle_amplitudes(x, fs, frequency), 1e-300))
+    if level.size < 4:
         return False
-    cycles = x[x.size - blocks * period:].reshape(blocks, period)
-    swing = np.log(np.maximum(cycles.max(axis=1) - cycles.min(axis=1), 1e-300))
-    steps = np.diff(swing)
-    rise = swing[-1] - swing[0]
+    steps = np.diff(level)
+    rise = level[-1] - level[0]
     return bool(np.mean(steps > 0) >= GROWTH_STEADY and rise >= np.log(GROWTH_FACTOR)
                 and steps.max() <= GROWTH_MAX_STEP * rise)
 
@@ -121,23 +139,69 @@ def rose_at(band_x, onset, fs, frequency):
     return bool(pre <= RISE_FACTOR * post)
 
 
+def cycle_amplitudes(x, fs, frequency):
+    """
+    Return the amplitude of a sine at ``frequency`` fitted to each whole cycle of ``x``.
+
+    Per cycle (the newest ``round(fs / frequency)`` samples, and so on back) a least-squares
+    fit of a sin, a cos and a constant: exact for a sine, whatever its phase and however the
+    period falls on the samples (a block's largest sample, or its projection on a sine, swings
+    with the sampling phase by up to 1 - cos(pi / samples per half cycle)). Oldest first.
+    """
+    period = max(3, int(round(fs / frequency)))
+    blocks = x.size // period
+    tail = x[x.size - blocks * period:].reshape(blocks, period)
+    phase = 2 * np.pi * frequency / fs * np.arange(blocks * period).reshape(blocks, period)
+    basis = np.stack([np.sin(phase), np.cos(phase), np.ones_like(phase)], axis=2)
+    normal = np.einsum('bpi,bpj->bij', basis, basis)
+    right = np.einsum('bpi,bp->bi', basis, tail)
+    solved = np.linalg.solve(normal, right[:, :, None])[:, :, 0]
+    return np.hypot(solved[:, 0], solved[:, 1])
+
+
+def steady_amplitude(x, fs, frequency):
+    """
+    Return the median cycle amplitude of ``x`` where it is a steady oscillation, else NaN.
+
+    Steady: :data:`STEADY_CYCLES` whole cycles at least, whose amplitudes
+    (:func:`cycle_amplitudes`) spread by :data:`STEADY_SPREAD` at most in log. A sustained
+    line is; a randomly excited mode, or noise, is not.
+    """
+    amplitudes = cycle_amplitudes(x, fs, frequency)
+    if amplitudes.size < STEADY_CYCLES or not np.all(amplitudes > 0):
+        return np.nan
+    level = np.log(amplitudes)
+    middle = np.median(level)
+    if MAD_TO_SIGMA * np.median(np.abs(level - middle)) > STEADY_SPREAD:
+        return np.nan
+    return float(np.exp(middle))
+
+
 def stands_out(band_x, recent, fs, frequency):
     """
     Return whether an oscillation's newest cycle stands above what the window held before it.
 
-    Its peak over the last cycle is :data:`GROWTH_NOVELTY` times the RMS envelope
-    (sqrt 2 x RMS) of the band's signal before the recent record at least. A randomly
-    excited stable mode's envelope reaches that with a probability of exp(-N^2) (Rayleigh):
-    4.8e-6 at 3.5; a growth out of the noise reaches it at once. Without
-    :data:`GROWTH_PAST_CYCLES` cycles before the recent record (the window's start), it cannot
-    be told from a random rise: no.
+    Before the recent record (the past), the oscillation was either random or steady:
+
+    - its newest cycle's peak is :data:`GROWTH_NOVELTY` times the past's RMS envelope
+      (sqrt 2 x RMS) at least. A randomly excited stable mode's envelope reaches that with a
+      probability of exp(-N^2) (Rayleigh): 1.1e-7 at 4; a growth out of the noise reaches it
+      at once. Without :data:`GROWTH_PAST_CYCLES` cycles of past (the window's start), it
+      cannot be told from a random rise: no;
+    - or the past is a steady oscillation (:func:`steady_amplitude`) and the newest cycle's
+      amplitude is :data:`GROWTH_FACTOR` times the past's median: a sustained oscillation
+      that starts to grow (at zeta -0.02, 1.3 times in 2.1 cycles), where 4 times its own
+      envelope would take 11 cycles.
     """
     period = fs / frequency
     past = band_x[:band_x.size - recent]
     if past.size < GROWTH_PAST_CYCLES * period:
         return False
     newest = np.abs(band_x[band_x.size - max(2, int(round(period))):]).max()
-    return bool(newest >= GROWTH_NOVELTY * np.sqrt(2.0) * np.sqrt(np.mean(past ** 2)))
+    if newest >= GROWTH_NOVELTY * np.sqrt(2.0) * np.sqrt(np.mean(past ** 2)):
+        return True
+    steady = steady_amplitude(past, fs, frequency)
+    return bool(cycle_amplitudes(band_x, fs, frequency)[-1] >= GROWTH_FACTOR * steady)
 
 
 def crosses_regularly(x, fs, frequency):
@@ -150,12 +214,12 @@ def crosses_regularly(x, fs, frequency):
     """
     period = fs / frequency
     span = int(round(REGULAR_CYCLES * period))
-    if span > x.size or span < 4:
+    if span > x.size:
         return False
     tail = x[x.size - span:]
     sign = np.signbit(tail - tail.mean())
     crossings = np.flatnonzero(sign[1:] != sign[:-1])
-    if abs(crossings.size - 2 * REGULAR_CYCLES) > 1 or crossings.size < 3:
+    if abs(crossings.size - 2 * REGULAR_CYCLES) > 1:
         return False
     halves = np.diff(crossings)
     return bool(np.all(np.abs(halves - period / 2) <= REGULAR_TOLERANCE * period / 2))

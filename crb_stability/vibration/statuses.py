@@ -74,8 +74,7 @@ def message_of(row, settings, input_rate_hz, model_frequency=None, plan=None):
     else:
         low = settings.min_frequency
         waiting = math.isfinite(row.observed_low) and row.observed_low > low * (1 + 1e-9)
-        wait = (f'{MIN_WINDOW_CYCLES} cycles of {low:g} Hz need {MIN_WINDOW_CYCLES / low:g} s'
-                if waiting else '')
+        wait = f'{MIN_WINDOW_CYCLES} cycles of {low:g} Hz need {MIN_WINDOW_CYCLES / low:g} s'
         if note in ('no oscillation', 'no fit'):
             text = ('no oscillation' if note == 'no oscillation'
                     else 'a spectral peak that no damped oscillation fits')

@@ -38,10 +38,10 @@ def _autocorrelation(x, max_lag):
     tapers the correlations by (1 - k / N), which SSI-COV reads as extra damping, about
     1 / (2 pi f T) (2 Hz, zeta 0.01, over 10 s: 0.0207 instead of 0.01).
     """
-    samples = x.shape[-1]
+    samples = x.shape[1]
     size = 1 << int(np.ceil(np.log2(2 * samples)))
-    spectrum = np.fft.rfft(x - x.mean(axis=-1, keepdims=True), size)
-    return (np.fft.irfft(spectrum * spectrum.conj(), size)[..., :max_lag + 1]
+    spectrum = np.fft.rfft(x - x.mean(axis=1, keepdims=True), size)
+    return (np.fft.irfft(spectrum * spectrum.conj())[:, :max_lag + 1]
             / (samples - np.arange(max_lag + 1)))
 
 
@@ -67,7 +67,7 @@ def ssi_cov(x, fs, candidate):
 
     """
     rows = x.shape[0]
-    candidate = np.asarray(candidate, dtype=float)
+    candidate = np.asarray(candidate)
     usable = candidate > 0                     # False for NaN too
     if not usable.all():
         frequency, ratio = np.full(rows, np.nan), np.full(rows, np.nan)
@@ -79,7 +79,7 @@ def ssi_cov(x, fs, candidate):
         return np.full(rows, np.nan), np.full(rows, np.nan)
     correlation = _autocorrelation(x, 2 * BLOCK_ROWS * int(spacing.max()))
     lags = (np.arange(BLOCK_ROWS)[:, None] + np.arange(BLOCK_ROWS)[None, :] + 1).ravel()
-    hankel = np.take_along_axis(correlation, lags[None, :] * spacing[:, None], axis=1)
+    hankel = correlation[np.arange(rows)[:, None], lags[None, :] * spacing[:, None]]
     hankel = hankel.reshape(rows, BLOCK_ROWS, BLOCK_ROWS)
     u, s, _ = np.linalg.svd(hankel)
     # Two modes where the second carries energy, else one (the rest is noise: its poles are
@@ -95,12 +95,11 @@ def ssi_cov(x, fs, candidate):
                                         * (fs / spacing[these, None]))
     natural = np.abs(poles) / (2.0 * np.pi)
     distance = np.where(poles.imag > 0, np.abs(natural - candidate[:, None]), np.inf)
-    distance = np.where(np.isnan(distance), np.inf, distance)
     pick = np.argmin(distance, axis=1)
     chosen = poles[np.arange(rows), pick]
     none = ~np.isfinite(distance[np.arange(rows), pick])
     frequency = np.where(none, np.nan, np.abs(chosen) / (2.0 * np.pi))
-    with np.errstate(divide='ignore', invalid='ignore'):
+    with np.errstate(invalid='ignore'):
         ratio = np.where(none, np.nan, -chosen.real / np.abs(chosen))
     return frequency, ratio
 

@@ -1,0 +1,156 @@
+"""
+False alarms on a working arm's stable modes, and growth against them: the vibration monitor.
+
+``python -m bench.bench_false_alarms [--hours H] [--seeds S] [--workers W]`` (the defaults,
+an hour per joint and 3 seeds, take about 15 minutes on 2 cores; the progress is printed).
+
+- **excited stable modes**: per seed, 6 joints, each a stable mode driven by white forcing (as
+  a working arm's joint is): natural frequency 2-20 Hz (each joint in its own sixth of the
+  band) and damping ratio 0.005-0.05 (both log-uniform), RMS 0.1-0.5 of ``amplitude_warn``
+  (1 mm), sensor noise 1e-5, 500 Hz, ``vibration.rate_hz`` 10 and ``max_frequency`` 25 Hz.
+  Counted per hour per joint: ERROR
+  rows, and WARN rows where the tip stayed below ``amplitude_warn`` over the recent 5 cycles
+  (a WARN above it is right); and the rows labelled ``ringdown`` (a random forcing leaves a
+  free decay now and then), with how many damping intervals hold the mode's;
+- **growth**, on the same monitor settings: a sustained 0.2 mm, 10 Hz oscillation (SNR 26 dB)
+  that starts to grow at damping ratio -0.02 at 11-13 s; cycles from the start to ERROR.
+"""
+
+import argparse
+from multiprocessing import Pool
+import sys
+import time
+
+from crb_stability.serde import ERROR, WARN
+from crb_stability.vibration import ESTIMATES, VibrationMonitor, VibrationSettings
+import numpy as np
+
+from .arm_streams import Mode, stamps
+from .common import percentile, report
+
+SETTINGS = VibrationSettings(rate_hz=10.0, max_frequency=25.0)
+RATE_HZ, JOINTS, NOISE_RAD = 500.0, 6, 1e-5
+#: A stream is fed in parts of this many seconds (the progress is printed per part).
+PART_S = 600.0
+#: Each seed's hours are this many recordings of the same modes (the forcing and the noise of
+#: each its own), so that 2 workers share 3 seeds evenly.
+PIECES = 2
+
+
+def _feed(monitor, ns, x, step=10):
+    for a in range(0, ns.size, step):
+        b = min(a + step, ns.size)
+        monitor.add(ns[a:b], x[a:b], np.zeros(b - a, dtype=bool))
+    return monitor.take()
+
+
+def seed_modes(seed):
+    """
+    Return one seed's modes and their RMS tip amplitudes [m].
+
+    Joint j's frequency is log-uniform in the j-th of ``JOINTS`` equal parts of [2, 20] Hz in
+    log (so that every seed spans the band), its damping ratio log-uniform in [0.005, 0.05].
+    """
+    rng = np.random.default_rng(seed)
+    edges = np.linspace(np.log(2.0), np.log(20.0), JOINTS + 1)
+    modes = [Mode(float(np.exp(rng.uniform(edges[j], edges[j + 1]))),
+                  float(np.exp(rng.uniform(np.log(0.005), np.log(0.05))))) for j in range(JOINTS)]
+    return modes, rng.uniform(0.1, 0.5, JOINTS) * SETTINGS.amplitude_warn
+
+
+RINGDOWN = ESTIMATES.index('ringdown')
+
+
+def excited_modes(job):
+    """
+    Return one seed's recording's counts.
+
+    (ERROR rows, WARN rows below amplitude_warn, rows, ``ringdown`` rows, of which the
+    damping ratio's 90 % interval holds the mode's).
+    """
+    seed, piece, hours = job
+    modes, rms = seed_modes(seed)
+    rng = np.random.default_rng([seed, piece])
+    ns, t = stamps(rng, hours * 3600.0, RATE_HZ)
+    tip = np.stack([m.random(rng, t, r) for m, r in zip(modes, rms)], axis=1)
+    x = tip + rng.normal(0.0, NOISE_RAD, tip.shape)
+    monitor = VibrationMonitor(SETTINGS, np.ones(JOINTS))
+    errors = warns = rows = ringdowns = held = 0
+    part = int(PART_S * RATE_HZ)
+    for a in range(0, ns.size, part):
+        out = _feed(monitor, ns[a:a + part], x[a:a + part])
+        index = np.minimum(np.searchsorted(ns, out.stamp_ns), ns.size - 1)
+        for j, mode in enumerate(modes):
+            span = int(5 * RATE_HZ / mode.frequency)
+            peak = np.array([np.abs(tip[max(0, i - span):i + 1, j]).max() for i in index])
+            warns += int(np.sum((out.level[:, j] == WARN) & (peak < SETTINGS.amplitude_warn)))
+            rung = out.estimate[:, j] == RINGDOWN
+            ringdowns += int(rung.sum())
+            held += int(np.sum(rung & (out.damping_low[:, j] <= mode.damping_ratio)
+                               & (mode.damping_ratio <= out.damping_high[:, j])))
+        errors += int(np.sum(out.level == ERROR))
+        rows += out.level.size
+        print(f'  seed {seed}, recording {piece + 1}: {min(ns.size, a + part) / RATE_HZ / 60:.0f}'
+              f' of {hours * 60:.0f} min, {errors} ERROR, {warns} WARN below', flush=True)
+    return errors, warns, rows, ringdowns, held
+
+
+def growth_cycles(seed):
+    """Return the cycles from a sustained oscillation's start of growth to ERROR (inf: none)."""
+    rng = np.random.default_rng(seed)
+    f, zeta = 10.0, -0.02
+    w = 2 * np.pi * f
+    ns, t = stamps(rng, 20.0, RATE_HZ)
+    onset = rng.uniform(11.0, 13.0)
+    envelope = 2e-4 * np.exp(-zeta * w * np.maximum(t - onset, 0.0))
+    x = envelope * np.sin(w * t + rng.uniform(0, 6.3)) + rng.normal(0, NOISE_RAD, t.size)
+    out = _feed(VibrationMonitor(SETTINGS, np.ones(1)), ns, x[:, None])
+    times = (out.stamp_ns - ns[0]) * 1e-9
+    flagged = times[(out.level[:, 0] == ERROR) & (times >= onset)]
+    early = int(np.sum(out.level[times < onset] == ERROR))
+    return ((flagged[0] - onset) * f if flagged.size else np.inf), early
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[1])
+    parser.add_argument('--hours', type=float, default=1.0, help='per joint and seed')
+    parser.add_argument('--seeds', type=int, default=3)
+    parser.add_argument('--workers', type=int, default=2)
+    args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    started = time.perf_counter()
+    jobs = [(seed, piece, args.hours / PIECES) for seed in range(args.seeds)
+            for piece in range(PIECES)]
+    with Pool(args.workers) as pool:
+        pieces = pool.map(excited_modes, jobs)
+        growth = pool.map(growth_cycles, range(20))
+    seconds = time.perf_counter() - started
+    joint_hours = args.hours * JOINTS * args.seeds
+    rows, excited = [], []
+    for seed in range(args.seeds):
+        errors, warns, count, rung, held = np.sum(pieces[seed * PIECES:(seed + 1) * PIECES],
+                                                  axis=0)
+        excited.append((errors, warns, rung, held))
+        span = ', '.join(f'{m.frequency:.1f} Hz/{m.damping_ratio:.3f}'
+                         for m in seed_modes(seed)[0])
+        rows.append([seed, span, errors / (args.hours * JOINTS), warns / (args.hours * JOINTS),
+                     count, rung, held])
+    cycles = [float(c) for c, _ in growth]
+    report('false_alarms', f'Excited stable modes: false alarms per hour per joint '
+           f'({args.hours:g} h x {JOINTS} joints x {args.seeds} seeds)',
+           ['seed', 'modes (frequency/damping ratio)', 'ERROR an hour', 'WARN below an hour',
+            'estimates', 'ringdown rows', 'their damping interval holds the mode'], rows,
+           {'joint-hours': joint_hours,
+            'ERROR in all': int(sum(e[0] for e in excited)),
+            'WARN below amplitude_warn in all': int(sum(e[1] for e in excited)),
+            'ringdown rows in all, their damping interval holding the mode':
+                [int(sum(e[2] for e in excited)), int(sum(e[3] for e in excited))],
+            'growth from a sustained 0.2 mm to ERROR [cycles] median / p90 / worst':
+                [round(float(percentile(cycles, q)), 2) for q in (50, 90)]
+                + [round(max(cycles), 2)],
+            'ERROR before the growth began (20 runs)': sum(e for _, e in growth),
+            'wall [s]': seconds})
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,442 @@
+"""
+The shape of an oscillation in time (vibration.shapes), on signals whose shape is known.
+
+Sines of a known amplitude and phase, growths and decays of a known rate, onsets at a known
+sample, randomly excited modes (bench.arm_streams.Mode) and noise. Every expected value is the
+signal's own construction.
+"""
+
+import warnings
+
+from bench.arm_streams import Mode
+from crb_stability.vibration import shapes
+from crb_stability.vibration.shapes import (crosses_regularly, cycle_amplitudes, grows_steadily,
+                                            half_cycle_peaks, ringdown_onset, rose_at,
+                                            stands_out, steady_amplitude)
+import numpy as np
+import pytest
+
+FS = 200.0
+
+
+def sine(f, cycles, amplitude=1.0, phase=0.3, offset=0.0, fs=FS, rate=0.0):
+    """Return amplitude exp(rate w t) sin(w t + phase) + offset over ``cycles`` cycles."""
+    t = np.arange(int(round(cycles * fs / f))) / fs
+    w = 2 * np.pi * f
+    return amplitude * np.exp(rate * w * t) * np.sin(w * t + phase) + offset
+
+
+# ---- cycle amplitudes and steadiness -----------------------------------------------------
+
+
+@pytest.mark.parametrize('f, phase, offset', [(10.0, 0.3, 0.0), (7.3, 2.0, 0.5),
+                                              (23.0, -1.0, -2.0)])
+def test_cycle_amplitudes_are_exact_for_a_sine_whatever_its_phase_and_period(f, phase, offset):
+    # 7.3 and 23 Hz at 200 Hz: 27.4 and 8.7 samples a cycle, no whole number.
+    x = sine(f, 12.4, 2.5, phase, offset)
+    amplitudes = cycle_amplitudes(x, FS, f)
+    assert amplitudes.size == x.size // int(round(FS / f))
+    assert amplitudes == pytest.approx(2.5, rel=1e-9)
+
+
+def test_cycle_amplitudes_follow_a_growth_cycle_by_cycle_from_the_newest():
+    f, rate = 10.0, 0.02
+    x = sine(f, 10.5, rate=rate)                  # 210 samples: 10 whole cycles of 20
+    amplitudes = cycle_amplitudes(x, FS, f)
+    assert amplitudes.size == 10
+    # The newest cycle ends at the last sample; each cycle's amplitude is the envelope at its
+    # middle within a fraction of the growth over one cycle.
+    ends = x.size - 20 * np.arange(10)[::-1]
+    middle = (ends - 10.5) / FS
+    expected = np.exp(rate * 2 * np.pi * f * middle)
+    assert amplitudes == pytest.approx(expected, rel=3e-3)
+    assert np.all(np.diff(amplitudes) > 0)
+
+
+def test_a_noisy_sustained_sine_over_fifty_cycles_is_steady_at_its_amplitude():
+    rng = np.random.default_rng(0)
+    f = 10.0
+    x = sine(f, 60.0, 2e-4) + rng.normal(0, 2e-5, int(60 * FS / f))
+    assert steady_amplitude(x, FS, f) == pytest.approx(2e-4, rel=0.01)
+    # Its median: the few cycles of a growth that reached the past do not move it.
+    x[-3 * int(FS / f):] *= 1.5
+    assert steady_amplitude(x, FS, f) == pytest.approx(2e-4, rel=0.01)
+
+
+def test_fewer_than_the_steady_cycles_are_no_steady_oscillation():
+    f = 10.0
+    assert np.isnan(steady_amplitude(sine(f, shapes.STEADY_CYCLES - 0.5), FS, f))
+    assert steady_amplitude(sine(f, shapes.STEADY_CYCLES), FS, f) == pytest.approx(1.0)
+
+
+def test_a_sine_whose_amplitude_wanders_beyond_the_spread_is_no_steady_oscillation():
+    f = 10.0
+    t = np.arange(int(60 * FS / f)) / FS
+    # log amplitude w sin(...) over whole periods: its median |deviation| is w sin(pi / 4),
+    # its spread 1.4826 x 0.7071 w = 1.048 w; 0.05 at w = 0.0477 (over 60 cycles, about).
+    for wander, steady in ((0.04, True), (0.06, False)):
+        x = np.exp(wander * np.sin(2 * np.pi * t / 3.0)) * np.sin(2 * np.pi * f * t)
+        assert np.isfinite(steady_amplitude(x, FS, f)) == steady
+
+
+def test_silence_is_no_steady_oscillation():
+    assert np.isnan(steady_amplitude(np.zeros(2000), FS, 10.0))
+
+
+def test_no_stretch_of_a_randomly_excited_slow_mode_is_steady():
+    # The threshold's claim: 50-cycle stretches of a zeta 0.005 mode spread by more than 0.05.
+    rng = np.random.default_rng(7)
+    f, fs, stretches = 1.0, 20.0, 2000
+    t = np.arange(int(stretches * shapes.STEADY_CYCLES * fs)) / fs
+    y = Mode(f, 0.005).random(rng, t, 1.0) + 0.01 * rng.normal(size=t.size)
+    for x in y.reshape(stretches, -1)[:200]:
+        assert np.isnan(steady_amplitude(x, fs, f))
+    spread = np.log(cycle_amplitudes(y, fs, f)).reshape(stretches, -1).std(axis=1)
+    assert spread.min() > shapes.STEADY_SPREAD
+
+
+# ---- a growth stands out -----------------------------------------------------------------
+
+
+def grown(cycles_before, cycles_after, rate, noise=0.0, seed=0, f=10.0):
+    """Return a sustained unit sine that grows at ``rate`` (minus zeta) after its past."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(int(round((cycles_before + cycles_after) * FS / f))) / FS
+    onset = cycles_before / f
+    envelope = np.exp(rate * 2 * np.pi * f * np.maximum(t - onset, 0.0))
+    return envelope * np.sin(2 * np.pi * f * t + 0.4) + noise * rng.normal(size=t.size)
+
+
+def test_a_steady_oscillation_that_grows_by_the_growth_factor_stands_out():
+    f = 10.0
+    recent = int(5 * FS / f)
+    # Growth by 1.3 needs ln 1.3 / (2 pi 0.02) = 2.09 cycles; the newest cycle's middle.
+    assert stands_out(grown(60, 5, 0.02, 0.01), recent, FS, f)
+    assert not stands_out(grown(60, 5, 0.005, 0.01), recent, FS, f)   # x 1.15 in 5 cycles
+
+
+def test_the_newest_cycle_must_reach_the_growth_factor_times_the_steady_past():
+    f = 10.0
+    recent = int(5 * FS / f)
+    # 0.2 mm: the factor multiplies the past's amplitude (at 1, it could divide it).
+    x = 2e-4 * np.concatenate([sine(f, 60.0, phase=0.0), sine(f, 5.0, phase=0.0)])
+    for factor, out in ((shapes.GROWTH_FACTOR * 1.001, True),
+                        (shapes.GROWTH_FACTOR * 0.999, False)):
+        y = x.copy()
+        y[-int(FS / f):] *= factor
+        assert stands_out(y, recent, FS, f) == out
+
+
+def test_a_randomly_excited_mode_that_rises_does_not_stand_out():
+    # Its past is no steady oscillation, and a rise of 1.87 is far from 4 RMS envelopes.
+    rng = np.random.default_rng(3)
+    f = 10.0
+    t = np.arange(int(65 * FS / f)) / FS
+    past = Mode(f, 0.01).random(rng, t, 1.0)[:int(60 * FS / f)]
+    level = np.sqrt(2) * past.std()
+    rise = level * grown(0, 5, 0.02, f=f)
+    assert not stands_out(np.concatenate([past, rise]), rise.size, FS, f)
+
+
+def test_a_growth_out_of_noise_stands_out_at_the_novelty_factor():
+    rng = np.random.default_rng(4)
+    f = 10.0
+    period = int(FS / f)
+    noise = rng.normal(0, 1.0, int(40 * FS / f))
+    envelope = np.sqrt(2) * np.sqrt(np.mean(noise[:-5 * period] ** 2))
+    for factor, out in ((shapes.GROWTH_NOVELTY * 1.001, True),
+                        (shapes.GROWTH_NOVELTY * 0.999, False)):
+        x = noise.copy()
+        x[-period:] = 0.0
+        x[-period // 2] = factor * envelope
+        assert stands_out(x, 5 * period, FS, f) == out
+
+
+def test_without_the_past_cycles_nothing_stands_out():
+    f = 10.0
+    period = int(FS / f)
+    for past_cycles, out in ((shapes.GROWTH_PAST_CYCLES, True),
+                             (shapes.GROWTH_PAST_CYCLES - 0.5, False)):
+        x = np.concatenate([0.01 * np.random.default_rng(5).normal(
+            size=int(past_cycles * period)), grown(0, 5, 0.02, f=f)])
+        assert stands_out(x, 5 * period, FS, f) == out
+
+
+def test_at_fewer_than_three_samples_a_cycle_the_newest_cycle_is_two_samples():
+    rng = np.random.default_rng(8)
+    f = FS / 2.2
+    x = rng.normal(0, 1.0, 200)
+    envelope = np.sqrt(2) * np.sqrt(np.mean(x[:-10] ** 2))
+    x[-10:] = 0.0
+    x[-3] = 10.0 * envelope                # before the newest two samples
+    assert not stands_out(x, 10, FS, f)
+    x[-2] = 10.0 * envelope
+    assert stands_out(x, 10, FS, f)
+
+
+# ---- a growth rises steadily -------------------------------------------------------------
+
+
+def test_a_small_growth_rises_steadily_as_a_large_one():
+    f = 10.0
+    assert grows_steadily(1e-4 * sine(f, 5.0, rate=0.02), FS, f)
+
+
+def test_a_growth_at_three_samples_a_cycle_rises_steadily():
+    f = FS / 3.0
+    x = sine(f, 4.0, rate=0.05)
+    assert x.size == 12
+    assert cycle_amplitudes(x, FS, f).size == 4
+    assert grows_steadily(x, FS, f)
+
+
+def test_a_growth_that_rises_in_every_cycle_but_mostly_in_one_is_no_steady_growth():
+    f = 10.0
+    for levels, steady in (([1.0, 1.05, 1.1, 1.15, 1.2, 1.9], False),
+                           ([1.0, 1.1, 1.2, 1.3, 1.45, 1.6], True)):
+        x = np.concatenate([a * sine(f, 1.0, phase=0.0) for a in levels])
+        assert grows_steadily(x, FS, f) == steady
+
+
+def test_a_growth_rises_steadily_and_a_sudden_onset_does_not():
+    f = 10.0
+    assert grows_steadily(sine(f, 5.0, rate=0.02), FS, f)
+    assert not grows_steadily(sine(f, 5.0), FS, f)
+    assert not grows_steadily(sine(f, 5.0, rate=-0.02), FS, f)
+    # A stop's ringdown: quiet, then a jump and a decay.
+    onset = np.concatenate([0.01 * sine(f, 2.0), sine(f, 3.0, rate=-0.005)])
+    assert not grows_steadily(onset, FS, f)
+
+
+def test_steady_growth_needs_four_cycles_and_the_growth_factor_in_all():
+    f = 10.0
+    assert not grows_steadily(sine(f, 3.9, rate=0.05), FS, f)
+    assert grows_steadily(sine(f, 4.0, rate=0.05), FS, f)
+    # Over 5 whole cycles the swing rises by exp(4 x 2 pi zeta) from the first to the last.
+    limit = np.log(shapes.GROWTH_FACTOR) / (4 * 2 * np.pi)
+    assert grows_steadily(sine(f, 5.0, rate=limit * 1.01), FS, f)
+    assert not grows_steadily(sine(f, 5.0, rate=limit * 0.99), FS, f)
+
+
+def test_steady_growth_rises_in_most_cycles_and_no_one_cycle_carries_half_of_it():
+    f, period = 10.0, int(FS / 10.0)
+    swing = {True: [1.0, 1.1, 1.2, 1.3, 1.45, 1.6], False: [1.0, 1.0, 1.0, 1.0, 1.1, 1.6]}
+    for steady, levels in swing.items():
+        x = np.concatenate([a * sine(f, 1.0, phase=0.0) for a in levels])
+        assert grows_steadily(x, FS, f) == steady
+    # Three rises of five (0.6): steady; two of five: not.
+    for levels, steady in (([1.0, 1.2, 1.2, 1.45, 1.45, 1.75], True),
+                           ([1.0, 1.0, 1.0, 1.0, 1.45, 1.75], False)):
+        x = np.concatenate([a * sine(f, 1.0, phase=0.0) for a in levels])
+        assert x.size == 6 * period
+        assert grows_steadily(x, FS, f) == steady
+
+
+# ---- ringdowns: their onset, their rise --------------------------------------------------
+
+
+def ringdown_after(quiet_cycles, f=10.0, zeta=0.03, cycles=10.0, level=1e-3, seed=0):
+    """Return noise of ``level`` then a unit ringdown, and the onset's index."""
+    rng = np.random.default_rng(seed)
+    quiet = level * rng.normal(size=int(round(quiet_cycles * FS / f)))
+    ring = sine(f, cycles, rate=-zeta, phase=0.0) + level * rng.normal(
+        size=int(round(cycles * FS / f)))
+    return np.concatenate([quiet, ring]), quiet.size
+
+
+@pytest.mark.parametrize('quiet_cycles', [4.0, 6.3, 9.5])
+def test_a_ringdown_that_the_fit_follows_starts_within_a_half_cycle_after_its_onset(
+        quiet_cycles):
+    f, zeta = 10.0, 0.03
+    x, onset = ringdown_after(quiet_cycles)
+    sigma = zeta * 2 * np.pi * f                   # the decay rate [1/s]
+    end = np.exp(-sigma * (x.size - onset) / FS)
+    start = ringdown_onset(x, FS, f, sigma, end, follows=True)
+    half = int(FS / (2 * f))
+    assert onset <= start <= onset + 2 * half
+
+
+def test_a_ringdown_the_fit_does_not_follow_starts_after_its_largest_half_cycle():
+    f = 10.0
+    x, onset = ringdown_after(6.0, zeta=0.2, cycles=20.0)     # died into the noise
+    half = int(FS / (2 * f))
+    start = ringdown_onset(x, FS, f, 0.0, 1e-3, follows=False)
+    # The largest half cycle is the first or second after the onset; the decay is taken
+    # from the block after it.
+    assert onset + half <= start <= onset + 3 * half
+    assert (x.size - start) % half == 0
+
+
+def record_of_peaks(peaks, half=10):
+    """Return a record whose half-cycle peaks about its mean are ``peaks`` exactly."""
+    blocks = np.zeros((len(peaks), half))
+    blocks[:, 0], blocks[:, 1] = peaks, -np.asarray(peaks)      # each block's mean is 0
+    return blocks.ravel()
+
+
+def on_curve(ratios, sigma, amplitude_end=1e-3, half=10):
+    """Return half-cycle peaks at ``ratios`` times the fit's envelope at each block's middle."""
+    blocks = len(ratios)
+    age = (blocks - np.arange(blocks) - 0.5) * half / FS
+    return amplitude_end * np.exp(sigma * age) * np.asarray(ratios)
+
+
+def test_the_fits_envelope_is_compared_at_each_half_cycles_middle():
+    half = 10
+    # Over half a block (0.025 s) the curve moves by 1.3 times; each block within 1.5 of it,
+    # but off it by 1.4 or 1 / 1.4 in pairs: half a block earlier or later puts pairs off.
+    sigma = np.log(1.3) / (0.5 * half / FS)
+    ratios = [1.4, 1.4, 0.7, 0.7] * 4
+    x = record_of_peaks(on_curve(ratios, sigma))
+    assert ringdown_onset(x, FS, 10.0, sigma, 1e-3, follows=True) == half
+
+
+@pytest.mark.parametrize('ratios, start_block', [
+    ([1.0, 2.0] + [1.0] * 10, 1),           # one block off the curve is no onset
+    ([2.0, 2.0, 2.0] + [1.0] * 9, 4),       # the newest block with two off before it, + 1
+    ([0.5, 0.5] + [1.0] * 10, 3),
+])
+def test_a_ringdown_begins_after_the_newest_two_blocks_off_its_curve(ratios, start_block):
+    half, sigma = 10, 3.0
+    x = record_of_peaks(on_curve(ratios, sigma))
+    assert ringdown_onset(x, FS, 10.0, sigma, 1e-3, follows=True) == start_block * half
+
+
+def test_a_record_shorter_than_a_half_cycle_has_its_onset_at_its_end():
+    x = np.ones(7)
+    assert ringdown_onset(x, FS, 10.0, 1.0, 1.0, follows=True) == x.size
+
+
+@pytest.mark.parametrize('peaks, start_block', [
+    ([5.0, 1.0, 2.0, 1.0], 1),                             # the largest, the oldest block
+    ([1.0] * 30 + [9.0] + [1.0] * 19 + [3.0] + [1.0] * 49, 51),   # the largest is 69 old
+])
+def test_a_ringdown_that_died_begins_after_its_largest_half_cycle_in_reach(
+        peaks, start_block):
+    # Within reach: the newest 2 x RINGDOWN_MAX_CYCLES half cycles.
+    half = 10
+    x = record_of_peaks(peaks)
+    assert ringdown_onset(x, FS, 10.0, 0.0, 1.0, follows=False) == start_block * half
+
+
+def test_an_envelope_that_follows_the_fit_throughout_starts_at_the_first_block():
+    f, zeta = 10.0, 0.03
+    x = sine(f, 10.0, rate=-zeta, phase=0.0)
+    sigma = zeta * 2 * np.pi * f
+    start = ringdown_onset(x, FS, f, sigma, np.exp(-sigma * x.size / FS), follows=True)
+    assert start == int(FS / (2 * f))
+
+
+def test_a_ringdown_rose_at_its_onset_and_a_wander_did_not():
+    f = 10.0
+    x, onset = ringdown_after(6.0, level=1e-3)
+    assert rose_at(x, onset, FS, f)
+    # The same decay after a swing of a third of its first cycle, and of more.
+    period = int(FS / f)
+    for before, rose in ((0.99 / 3, True), (1.01 / 3, False)):
+        y = x.copy()
+        y[onset - 2 * period] = before * np.abs(x[onset:onset + period]).max()
+        assert rose_at(y, onset, FS, f) == rose
+
+
+def test_an_onset_without_the_cycles_before_it_cannot_be_told():
+    f, period = 10.0, int(FS / 10.0)
+    x, onset = ringdown_after(shapes.RISE_CYCLES + 1)
+    assert rose_at(x, (shapes.RISE_CYCLES + 1) * period, FS, f)
+    assert not rose_at(x, (shapes.RISE_CYCLES + 1) * period - 1, FS, f)
+    # The first cycle after the onset must be in the record: up to its last sample.
+    y = x.copy()
+    y[-period:] *= 100.0
+    assert rose_at(y, x.size - period, FS, f)
+    assert not rose_at(y, x.size - period + 1, FS, f)
+
+
+def test_the_cycles_before_an_onset_reach_back_from_a_cycle_before_it():
+    f, period = 10.0, int(FS / 10.0)
+    x, onset = ringdown_after(6.0, level=1e-3)
+    before = shapes.RISE_CYCLES * period
+    y = x.copy()
+    y[onset - period - before] = np.abs(x[onset:onset + period]).max()   # its oldest sample
+    assert not rose_at(y, onset, FS, f)
+    y = x.copy()
+    y[onset - period - before - 1] = np.abs(x[onset:onset + period]).max()   # one older
+    assert rose_at(y, onset, FS, f)
+
+
+def test_a_rise_of_exactly_the_rise_factor_is_a_rise():
+    f, period = 10.0, int(FS / 10.0)
+    x = np.zeros(10 * period)
+    onset = 6 * period
+    x[onset + 3] = 3.0
+    x[onset - 2 * period] = 1.0            # 1/3 of 3.0 (exactly, in floating point)
+    assert rose_at(x, onset, FS, f)
+    x[onset - 2 * period] = np.nextafter(1.0, 2.0)
+    assert not rose_at(x, onset, FS, f)
+
+
+def test_at_fewer_than_three_samples_a_cycle_the_cycle_after_an_onset_is_two_samples():
+    f = FS / 2.2
+    x = np.zeros(40)
+    onset = 20
+    x[onset - 5] = 1.0                     # within the 3 cycles (7 samples) before
+    x[onset + 2] = 30.0                    # the third sample after the onset: not in it
+    assert not rose_at(x, onset, FS, f)
+    x[onset + 1] = 30.0
+    assert rose_at(x, onset, FS, f)
+
+
+# ---- a sine crosses zero regularly -------------------------------------------------------
+
+
+def test_a_sine_crosses_zero_regularly_and_noise_and_pulses_do_not():
+    rng = np.random.default_rng(6)
+    f = 10.0
+    assert crosses_regularly(sine(f, 4.0, offset=3.0), FS, f)
+    assert not crosses_regularly(rng.normal(size=400), FS, f)
+    pulses = np.zeros(400)
+    pulses[::60] = 1.0
+    assert not crosses_regularly(pulses, FS, f)
+    assert not crosses_regularly(sine(f, 2.5), FS, f)           # fewer than 3 cycles
+
+
+def lobes(lengths):
+    """Return half-sine lobes of alternating sign, of these lengths [samples]: zero mean."""
+    return np.concatenate([(-1) ** i * np.sin(np.pi * (np.arange(n) + 0.5) / n)
+                           for i, n in enumerate(lengths)])
+
+
+def test_a_record_shorter_than_the_cycles_does_not_cross_regularly():
+    # 30 samples of an 18 Hz sine cross 5 times, 5.6 samples apart: within the tolerance of
+    # a 10 Hz half cycle, but 1.5 cycles of 10 Hz are fewer than the 3 needed.
+    x = sine(18.0, 2.7)
+    assert x.size == 30
+    crossings = np.flatnonzero(np.diff(np.signbit(x - x.mean())))
+    assert crossings.size == 5 and np.all(np.abs(np.diff(crossings) - 10) <= 5)
+    assert not crosses_regularly(x, FS, 10.0)
+
+
+def test_regular_crossings_are_twice_a_cycle_within_the_tolerance():
+    f = 10.0                 # 20 samples a cycle: half cycles of 10, within 5 of it
+    assert crosses_regularly(lobes([15, 15, 5, 5, 10, 10]), FS, f)
+    assert not crosses_regularly(lobes([16, 16, 4, 4, 10, 10]), FS, f)
+    # 6 half cycles in the newest 3 cycles, within one: 8 lobes (7 crossings) are, 9 are not.
+    assert crosses_regularly(lobes([8, 7] * 4), FS, f)
+    assert not crosses_regularly(lobes([7, 6] * 4 + [8]), FS, f)
+
+
+def test_half_cycle_peaks_are_the_amplitude_about_the_mean_from_the_newest():
+    f = 10.0
+    x = sine(f, 6.25, 2.0, phase=np.pi / 2, offset=1.0)     # peaks on samples
+    peaks, half = half_cycle_peaks(x, FS, f)
+    assert half == 10
+    assert peaks.size == x.size // 10
+    assert peaks == pytest.approx(2.0, rel=0.02)
+    assert half_cycle_peaks(x, FS, 1000.0)[1] == 1
+    assert half_cycle_peaks(record_of_peaks([2.0]), FS, f)[0] == pytest.approx([2.0])
+
+
+def test_a_record_shorter_than_a_half_cycle_has_no_half_cycle_peak():
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        peaks, half = half_cycle_peaks(np.ones(9), FS, 10.0)
+    assert peaks.shape == (0,) and half == 10

@@ -1,0 +1,314 @@
+"""
+The spectral stage (vibration.spectrum), against scipy and chi-squared laws.
+
+Welch's estimate and the periodogram against scipy's, the noise floor against scipy.ndimage's
+median filter, the threshold against scipy.stats' chi-squared, the degrees of freedom of a
+bin measured on white noise, and the candidates on lines of known frequency in noise.
+"""
+
+from crb_stability.vibration import spectrum
+from crb_stability.vibration.spectrum import (dominant_peaks, local_floor, periodogram,
+                                              threshold, welch)
+import numpy as np
+import pytest
+import scipy.ndimage
+import scipy.signal
+import scipy.stats
+
+pytestmark = pytest.mark.filterwarnings('error')
+
+
+def line(f, seconds, fs, amplitude=1.0, noise=1.0, seed=0, rows=1):
+    """Return ``rows`` of amplitude sin(2 pi f t) plus unit-variance noise times ``noise``."""
+    t = np.arange(int(round(seconds * fs))) / fs
+    rng = np.random.default_rng(seed)
+    return amplitude * np.sin(2 * np.pi * f * t + 0.3) + noise * rng.normal(size=(rows, t.size))
+
+
+def test_the_welch_estimate_is_scipys_up_to_its_scaling():
+    x = np.random.default_rng(0).normal(size=(3, 1000))
+    freqs, power = welch(x, 100.0, 500)
+    reference_freqs, reference = scipy.signal.welch(x, 100.0, nperseg=500, axis=-1)
+    np.testing.assert_allclose(freqs, reference_freqs)
+    ratio = power[:, 1:-1] / reference[:, 1:-1]
+    np.testing.assert_allclose(ratio, ratio[0, 0], rtol=1e-9)
+
+
+def test_the_spectral_stage_finds_a_line_anywhere_in_its_band_its_edges_included():
+    # A maximum in the band's first or last bins was dropped: a 3 mm sine at 0.5-0.65 Hz or at
+    # 19.9-20 Hz read "no oscillation".
+    rng = np.random.default_rng(1)
+    fs = 100.0
+    t = np.arange(4000) / fs
+    for f in (0.52, 7.3, 19.9):
+        sine = np.sin(2 * np.pi * f * t) * 0.5 + rng.normal(size=t.size)
+        noise = rng.normal(size=t.size)
+        constant = np.full(t.size, 3.0)
+        peaks = dominant_peaks(np.stack([sine, noise, constant]), fs, 0.5, 20.0)
+        assert peaks.frequency[0] == pytest.approx(f, rel=0.01)
+        assert np.isnan(peaks.frequency[1]) and np.isnan(peaks.frequency[2])
+        assert np.isnan(peaks.prominence_db[2])
+
+
+def test_a_line_above_the_band_is_seen_apart_and_never_taken_for_one_in_it():
+    rng = np.random.default_rng(2)
+    fs = 200.0
+    t = np.arange(4000) / fs
+    x = np.sin(2 * np.pi * 31.0 * t) + rng.normal(size=t.size)
+    peaks = dominant_peaks(x[None, :], fs, 0.5, 20.0, above_limit=40.0)
+    assert np.isnan(peaks.frequency[0])
+    assert peaks.above[0] == pytest.approx(31.0, rel=0.01)
+
+
+def test_a_strong_line_beside_the_band_gives_no_line_in_it():
+    # A taper's sidelobes are local maxima above a median of their neighbours: a 3 mm line at
+    # 10 Hz, 50 dB above the noise, had given "lines" at 4.6 Hz (and 41 Hz) in the octaves
+    # beside its own.
+    rng = np.random.default_rng(3)
+    fs = 62.5
+    t = np.arange(int(5.12 * fs)) / fs
+    x = 3e-3 * np.sin(2 * np.pi * 10.0 * t) + 1e-6 * rng.normal(size=(4, t.size))
+    # Welch, and the recent spans (the last eighth: 40 samples, its main lobe 3 Hz wide).
+    assert np.isnan(dominant_peaks(x, fs, 3.125, 6.25, recent=3).frequency).all()
+    np.testing.assert_allclose(dominant_peaks(x, fs, 6.25, 12.5, recent=3).frequency, 10.0,
+                               rtol=0.01)
+
+
+def test_welch_reads_the_newest_samples_and_drops_the_oldest_that_do_not_fill_a_hop():
+    x = np.random.default_rng(5).normal(size=(2, 1037))
+    freqs, power = welch(x, 100.0, 200)
+    # 1037 = 37 + 200 + 8 x 100: nine segments from sample 37 on.
+    reference = scipy.signal.welch(x[:, 37:], 100.0, nperseg=200, axis=-1)[1]
+    ratio = power[:, 1:-1] / reference[:, 1:-1]
+    np.testing.assert_allclose(ratio, ratio[0, 0], rtol=1e-9)
+    assert freqs.size == 101
+
+
+def test_the_periodogram_is_scipys_hann_periodogram_zero_padded_to_twice_the_window():
+    x = np.random.default_rng(6).normal(size=(2, 300)) + 4.0
+    freqs, power = periodogram(x, 50.0)
+    reference_freqs, reference = scipy.signal.periodogram(x, 50.0, window='hann', nfft=600,
+                                                          axis=-1)
+    np.testing.assert_allclose(freqs, reference_freqs)
+    ratio = power[:, 1:-1] / reference[:, 1:-1]
+    np.testing.assert_allclose(ratio, ratio[0, 0], rtol=1e-9)
+
+
+def test_a_bins_degrees_of_freedom_are_welchs_over_three_half_overlapping_segments():
+    # White noise: a bin's power is chi2(dof) / dof times its mean, so dof = 2 mean^2 / var.
+    x = np.random.default_rng(7).normal(size=(4000, 512))
+    _, power = welch(x, 1.0, 256)
+    bins = power[:, 10:118]
+    measured = 2 * bins.mean() ** 2 / bins.var()
+    assert measured == pytest.approx(spectrum.WELCH_DOF, rel=0.03)
+    assert spectrum.WELCH_DOF == pytest.approx(18 / (3 + 4 * 0.167 ** 2))
+    _, single = periodogram(x[:, :256], 1.0)
+    bins = single[:, 20:236:2]
+    assert 2 * bins.mean() ** 2 / bins.var() == pytest.approx(spectrum.PERIODOGRAM_DOF,
+                                                              rel=0.05)
+
+
+@pytest.mark.parametrize('dof', [2.0, spectrum.WELCH_DOF, 11.0])
+def test_the_threshold_is_the_chi_squared_quantile_over_its_median(dof):
+    limit = threshold(dof, 1e-6)
+    median = scipy.stats.chi2.median(dof)
+    assert scipy.stats.chi2.sf(limit * median, dof) == pytest.approx(1e-6, rel=1e-6)
+    assert threshold(2.0, 0.01) == pytest.approx(np.log(100) / np.log(2))   # exponential
+
+
+def test_the_floor_is_a_running_median_mirrored_at_the_ends():
+    power = np.random.default_rng(8).exponential(size=(3, 60))
+    for width in (1, 6):
+        expected = scipy.ndimage.median_filter(power, size=(1, 2 * width + 1), mode='mirror')
+        np.testing.assert_allclose(local_floor(power, width), expected)
+
+
+def test_the_strongest_of_two_lines_in_the_band_is_its_candidate():
+    fs = 100.0
+    t = np.arange(4000) / fs
+    noise = 0.1 * np.random.default_rng(9).normal(size=t.size)
+    for strong, weak in ((6.0, 14.0), (14.0, 6.0)):
+        x = np.sin(2 * np.pi * strong * t) + 0.5 * np.sin(2 * np.pi * weak * t) + noise
+        peaks = dominant_peaks(x[None, :], fs, 0.5, 20.0)
+        assert peaks.frequency[0] == pytest.approx(strong, rel=0.005)
+        # Prominence: the line over its floor, in dB (a unit sine over noise of 0.01).
+        assert 25.0 < peaks.prominence_db[0] < 60.0
+
+
+def test_a_line_between_bins_is_refined_to_its_frequency():
+    # 7.27 Hz over 20 s halves (bins of 0.1 Hz): between bins 72 and 73.
+    peaks = dominant_peaks(line(7.27, 40.0, 100.0, noise=0.01), 100.0, 0.5, 20.0)
+    assert peaks.frequency[0] == pytest.approx(7.27, abs=0.01)
+
+
+def test_no_line_is_searched_below_search_low_or_outside_the_band():
+    x = line(3.0, 40.0, 100.0, noise=0.1)
+    assert dominant_peaks(x, 100.0, 0.5, 20.0).frequency[0] == pytest.approx(3.0, rel=0.01)
+    assert np.isnan(dominant_peaks(x, 100.0, 0.5, 20.0, search_low=4.0).frequency[0])
+    assert np.isnan(dominant_peaks(x, 100.0, 4.0, 20.0).frequency[0])
+    assert np.isnan(dominant_peaks(x, 100.0, 0.5, 2.5).frequency[0])
+
+
+def test_a_window_too_short_for_a_spectrum_gives_no_line():
+    assert np.isnan(dominant_peaks(line(10.0, 0.15, 100.0), 100.0, 0.5, 20.0).frequency).all()
+    assert np.isnan(dominant_peaks(line(10.0, 0.16, 100.0), 100.0, 9.0, 10.0,
+                                   single=True).frequency).all()
+
+
+def test_a_single_periodogram_finds_a_line_in_a_short_window():
+    x = line(10.0, 2.0, 100.0, noise=0.05)
+    peaks = dominant_peaks(x, 100.0, 0.5, 20.0, single=True)
+    assert peaks.frequency[0] == pytest.approx(10.0, rel=0.01)
+
+
+def test_the_filters_gain_is_divided_out_before_the_floor_is_taken():
+    # Noise through a steep low-pass at 8 Hz: its spectrum's knee is no line once whitened;
+    # a line at 12 Hz, 30 dB under the passband noise but above the stopband floor, is.
+    fs = 100.0
+    rng = np.random.default_rng(10)
+    sos = scipy.signal.butter(8, 8.0, fs=fs, output='sos')
+    t = np.arange(8000) / fs
+    x = scipy.signal.sosfilt(sos, rng.normal(size=t.size)) + 0.01 * np.sin(2 * np.pi * 12 * t)
+
+    def gain(f):
+        return np.abs(scipy.signal.sosfreqz(sos, worN=f, fs=fs)[1])
+
+    whitened = dominant_peaks(x[None, :], fs, 9.0, 18.0, whitening=gain)
+    assert whitened.frequency[0] == pytest.approx(12.0, rel=0.01)
+
+
+def test_a_ringdown_at_the_windows_end_is_found_in_its_recent_spans():
+    # 10 s of noise, then a 10 Hz ringdown over the last 0.6 s: too little of the window for
+    # Welch's segments, a line in the last eighth's periodogram.
+    fs = 100.0
+    rng = np.random.default_rng(11)
+    t = np.arange(1000) / fs
+    x = 0.01 * rng.normal(size=t.size)
+    tau = np.maximum(t - 9.4, 0.0)
+    x = x + np.where(t >= 9.4, np.exp(-0.3 * tau) * np.sin(2 * np.pi * 10.0 * tau), 0.0)
+    assert np.isnan(dominant_peaks(x[None, :], fs, 5.0, 20.0).frequency[0])
+    recent = dominant_peaks(x[None, :], fs, 5.0, 20.0, recent=3)
+    assert recent.frequency[0] == pytest.approx(10.0, rel=0.03)
+
+
+def on_bin(f, samples=2000, fs=100.0, noise=1e-6):
+    """Return a near noise-free sine at ``f`` [Hz], one row."""
+    return line(f, samples / fs, fs, noise=noise)
+
+
+def test_a_line_on_a_bin_of_welchs_half_window_segments_is_read_exactly():
+    # Segments of N / 2 = 1000 samples: bins of 0.1 Hz, 7.3 Hz on one (a symmetric main lobe:
+    # the parabola's shift is 0). Any other segment puts it between bins.
+    peaks = dominant_peaks(on_bin(7.3), 100.0, 0.5, 20.0)
+    assert peaks.frequency[0] == pytest.approx(7.3, abs=1e-7)
+
+
+def test_a_single_periodogram_is_zero_padded_to_twice_the_window():
+    # Its bins are fs / 2N = 0.025 Hz: 7.325 Hz is on one (not on Welch's 0.1 Hz grid).
+    single = dominant_peaks(on_bin(7.325), 100.0, 0.5, 20.0, single=True)
+    assert single.frequency[0] == pytest.approx(7.325, abs=1e-7)
+    welch_read = dominant_peaks(on_bin(7.325), 100.0, 0.5, 20.0)
+    assert abs(welch_read.frequency[0] - 7.325) > 1e-4
+
+
+def test_a_line_between_welchs_and_one_periodograms_threshold_is_welchs_candidate():
+    # 12.6 dB over its floor: above the threshold of 5.6 degrees of freedom (8.7 dB), below
+    # that of 2 (13.0 dB).
+    x = line(7.3, 20.0, 100.0, amplitude=0.3, seed=0)
+    peaks = dominant_peaks(x, 100.0, 0.5, 20.0)
+    assert peaks.frequency[0] == pytest.approx(7.3, rel=0.005)
+    assert 10 * np.log10(threshold(spectrum.WELCH_DOF)) < peaks.prominence_db[0] < \
+        10 * np.log10(threshold(spectrum.PERIODOGRAM_DOF))
+
+
+def test_a_periodogram_of_sixteen_samples_is_searched_and_of_fifteen_is_not():
+    x = on_bin(25.0, samples=16)
+    assert dominant_peaks(x, 100.0, 10.0, 40.0, single=True).frequency[0] == \
+        pytest.approx(25.0, rel=0.02)
+    peaks = dominant_peaks(x[:, :15], 100.0, 10.0, 40.0, single=True)
+    for values in (peaks.frequency, peaks.prominence_db, peaks.above):
+        assert values.shape == (1,) and np.isnan(values).all()
+
+
+def test_too_few_bins_around_the_band_give_no_line_and_nan_everywhere():
+    # 16 samples at 100 Hz, one periodogram: bins of 3.125 Hz; a band of 0.5-1 Hz reaches
+    # two bins (2 x top), fewer than 5.
+    peaks = dominant_peaks(on_bin(0.8, samples=16), 100.0, 0.5, 1.0, single=True)
+    for values in (peaks.frequency, peaks.prominence_db, peaks.above):
+        assert values.shape == (1,) and np.isnan(values).all()
+
+
+def resonance(f, q, fs):
+    """Return a resonant filter's (b, a) and its gain as a callable of frequency [Hz]."""
+    b, a = scipy.signal.iirpeak(f, q, fs=fs)
+
+    def gain(freqs):
+        return np.abs(scipy.signal.freqz(b, a, worN=freqs, fs=fs)[1])
+    return (b, a), gain
+
+
+def test_the_filters_own_resonance_is_divided_out_and_is_no_line():
+    # Noise through a narrow resonant filter at 12 Hz (Q 400: 0.03 Hz wide, a line to the
+    # floor's 13 bins of 0.05 Hz): whitened by the filter's gain, flat; unwhitened, a line.
+    fs = 100.0
+    (b, a), gain = resonance(12.0, 400.0, fs)
+    rng = np.random.default_rng(12)
+    x = 1e-3 * scipy.signal.lfilter(b, a, rng.normal(size=(40, 4000)), axis=1)
+    raw = dominant_peaks(x, fs, 9.0, 18.0)
+    assert np.isfinite(raw.frequency).mean() >= 0.9
+    assert np.nanmedian(raw.frequency) == pytest.approx(12.0, rel=0.02)
+    assert np.isnan(dominant_peaks(x, fs, 9.0, 18.0, whitening=gain).frequency).mean() >= 0.95
+    # A gain per row (n, F): the same.
+    per_row = dominant_peaks(x, fs, 9.0, 18.0, whitening=lambda f: np.tile(gain(f), (40, 1)))
+    assert np.isnan(per_row.frequency).mean() >= 0.95
+
+
+def test_noise_alone_gives_few_lines_and_the_recent_spans_few_more():
+    # Measured: 10 of 4 000 windows of white noise (0.25 %) give Welch a candidate in a band
+    # of 5-20 Hz, 21 (0.53 %) with the recent spans; the threshold's chi-squared law leaves
+    # out the floor's own scatter (13 bins' median), so 1e-6 a bin reads about 2.5e-5. The
+    # fits after it reject noise (doc/vibration.md); this bounds the stage's share.
+    rng = np.random.default_rng(13)
+    x = rng.normal(size=(4000, 1000))
+    welch_only = np.isfinite(dominant_peaks(x, 100.0, 5.0, 20.0).frequency).mean()
+    peaks = dominant_peaks(x, 100.0, 5.0, 20.0, recent=3)
+    assert welch_only <= 0.005
+    assert np.isfinite(peaks.frequency).mean() <= 2.5 * welch_only
+    assert (np.isfinite(peaks.prominence_db) == np.isfinite(peaks.frequency)).all()
+
+
+def test_a_recent_span_is_searched_only_over_three_cycles_of_the_band_top():
+    # 1000 samples: segment 500, spans 500, 250, 125; at 100 Hz a span holds 3 cycles of 20 Hz
+    # from 15 samples, of 1 Hz only from 300: the last 0.6 s holds 0.6 cycles of 1 Hz.
+    fs = 100.0
+    t = np.arange(1000) / fs
+    rng = np.random.default_rng(14)
+    tau = np.maximum(t - 9.4, 0.0)
+    x = 0.01 * rng.normal(size=t.size) + np.where(
+        t >= 9.4, np.exp(-0.5 * tau) * np.sin(2 * np.pi * 0.8 * tau), 0.0)
+    assert np.isnan(dominant_peaks(x[None, :], fs, 0.5, 1.0, recent=3).frequency[0])
+
+
+def test_each_rows_strongest_line_is_its_own():
+    fs = 100.0
+    t = np.arange(4000) / fs
+    rng = np.random.default_rng(15)
+    rows = np.stack([np.sin(2 * np.pi * 6 * t) + 0.5 * np.sin(2 * np.pi * 14 * t),
+                     0.5 * np.sin(2 * np.pi * 6 * t) + np.sin(2 * np.pi * 14 * t),
+                     np.zeros(t.size),
+                     np.sin(2 * np.pi * 9 * t) + np.sin(2 * np.pi * 31 * t)]) + \
+        0.01 * rng.normal(size=(4, t.size))
+    peaks = dominant_peaks(rows, fs, 0.5, 20.0, above_limit=40.0)
+    assert peaks.frequency[[0, 1, 3]] == pytest.approx([6.0, 14.0, 9.0], rel=0.005)
+    assert np.isnan(peaks.frequency[2])
+    assert np.isnan(peaks.above[:3]).all() and peaks.above[3] == pytest.approx(31.0, rel=0.005)
+
+
+def test_a_line_at_the_band_top_is_in_the_band_and_just_above_it_is_above():
+    # On bins of 0.1 Hz: 20.0 exactly (on a bin), and 20.2.
+    at_top = dominant_peaks(on_bin(20.0), 100.0, 10.0, 20.0, above_limit=30.0)
+    assert at_top.frequency[0] == pytest.approx(20.0, abs=1e-6) and np.isnan(at_top.above[0])
+    over = dominant_peaks(on_bin(20.2), 100.0, 10.0, 20.0, above_limit=30.0)
+    assert np.isnan(over.frequency[0]) and over.above[0] == pytest.approx(20.2, abs=1e-6)
+    at_bottom = dominant_peaks(on_bin(10.0), 100.0, 10.0, 20.0)
+    assert at_bottom.frequency[0] == pytest.approx(10.0, abs=1e-6)
