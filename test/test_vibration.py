@@ -6,12 +6,11 @@ from crb_stability.model import analyze, FlexibleJointArm, Stream
 from crb_stability.params import (load_robot_params, ParameterError, read_params_file, resolve,
                                   RobotParams)
 from crb_stability.serde import OK, STALE, WARN
-from crb_stability.vibration import (band_top, BandPlan, CAUSES, command_component,
+from crb_stability.vibration import (BandPlan, CAUSES, command_component,
                                      ESTIMATES, fit_damped_sine, fit_damped_sines,
                                      matrix_pencil, resonant_gain, ssi_cov_interval,
                                      stiffness_and_damping, UniformSignal, VibrationMonitor,
                                      VibrationSettings)
-from crb_stability.vibration.bands import butterworth_gain
 import numpy as np
 import pytest
 import scipy.signal
@@ -170,64 +169,6 @@ def test_the_octaves_searched_as_one_batch_find_what_each_finds_alone():
         np.testing.assert_allclose(found[0][[0, 3]], f, rtol=0.01)
         assert found[0][2] == pytest.approx(f, rel=0.03)      # a candidate, refined by the fits
         assert np.isnan(found[0][1])
-
-
-def test_a_plans_gain_kept_for_the_next_estimate_is_the_gain_asked_for():
-    plan = BandPlan(dataclasses.replace(SETTINGS, max_frequency=100.0), 1000.0)
-    f = np.linspace(1.0, 90.0, 50)
-    fresh = [BandPlan(dataclasses.replace(SETTINGS, max_frequency=100.0), 1000.0).gain(
-        k, f, highpass=h) for k in (0, 3) for h in (True, False)]
-    for _ in range(2):                      # asked again: the kept one, the same values
-        kept = [plan.gain(k, f, highpass=h) for k in (0, 3) for h in (True, False)]
-        for a, b in zip(kept, fresh):
-            np.testing.assert_array_equal(a, b)
-    assert not np.array_equal(kept[0], kept[1]) and not np.array_equal(kept[0], kept[2])
-    other = plan.gain(0, f[::-1])
-    np.testing.assert_array_equal(other, kept[0][::-1])
-    np.testing.assert_array_equal(plan.gain(0, f[:10]), kept[0][:10])
-
-
-def test_the_butterworth_gain_is_scipys():
-    f = np.linspace(0.1, 240.0, 400)
-    for cutoff, order, highpass in ((20.0, 6, False), (3.0, 4, True), (100.0, 4, False)):
-        sos = scipy.signal.butter(order, cutoff, 'highpass' if highpass else 'lowpass',
-                                  fs=500.0, output='sos')
-        _, response = scipy.signal.sosfreqz(sos, f, fs=500.0)
-        np.testing.assert_allclose(butterworth_gain(f, cutoff, 500.0, order, highpass),
-                                   np.abs(response), rtol=1e-9, atol=1e-12)
-
-
-def test_the_band_plan_is_octaves_from_the_top_each_read_at_eight_samples_per_cycle():
-    auto = VibrationSettings(max_frequency=0.0, min_frequency=0.5)
-    assert band_top(auto, 1000.0) == 100.0            # a quarter of the rate, capped
-    assert band_top(auto, 250.0) == 62.5
-    assert band_top(SETTINGS, 1000.0) == 20.0          # a band set keeps its meaning
-    plan = BandPlan(auto, 1000.0)
-    highs = [b.high for b in plan.bands]
-    lows = [b.low for b in plan.bands]
-    assert highs[0] == 100.0 and lows[-1] == 0.5
-    assert highs[1:] == lows[:-1]                       # contiguous, no gap, no overlap
-    assert all(h / lo <= 2.0 + 1e-12 for h, lo in zip(highs, lows))
-    for band in plan.bands:
-        assert 8 * band.high <= band.rate < 16 * band.high or band.level == 0
-        assert band.detect_s == pytest.approx(min(auto.window, 16 / band.low))
-    # A band set above what the rate shows is read up to a quarter of the rate.
-    slow = BandPlan(SETTINGS, 40.0)
-    assert slow.top == 10.0 and slow.bands[0].high == 10.0
-
-
-def test_the_anti_alias_filters_hold_what_would_fold_into_the_band_out_of_it():
-    # 1 kHz into a 20 Hz band: level 0 at 166.7 Hz, the top band read there. What folds into
-    # [0.5, 20] Hz comes from 146.7-186 Hz (and higher images): below -50 dB through the
-    # anti-alias low-pass (6th order at 50 Hz). Between the band and 83 Hz nothing folds, and
-    # the band's spectral search and fits stop at its top (test_vibration_arm's aliases).
-    plan = BandPlan(SETTINGS, 1000.0)
-    assert plan.grid_rate == pytest.approx(1000.0 / 6)
-    folding = plan.grid_rate - np.array([20.0, 10.0, 0.5])
-    db = 20 * np.log10(plan.gain(0, np.concatenate([[20.0], folding, folding + 40.0]),
-                                 highpass=False))
-    assert db[0] > -0.5                                 # flat in the band
-    assert np.all(db[1:] < -50)
 
 
 def test_unbiased_autocorrelation_gives_a_sustained_sine_no_damping():

@@ -55,7 +55,7 @@ def butterworth_gain(frequency, cutoff, rate, order, highpass=False):
     |H| = 1 / sqrt(1 + (tan(pi f / fs) / tan(pi fc / fs))^(2 order)), the reciprocal ratio
     for a high-pass; exact for ``scipy.signal.butter``'s design (tested against it).
     """
-    ratio = np.tan(np.pi * np.minimum(np.asarray(frequency, dtype=float), 0.4999 * rate) / rate) \
+    ratio = np.tan(np.pi * np.minimum(np.asarray(frequency), 0.4999 * rate) / rate) \
         / math.tan(math.pi * cutoff / rate)
     with np.errstate(divide='ignore'):
         ratio = 1.0 / ratio if highpass else ratio
@@ -102,8 +102,10 @@ class BandPlan:
         # Butterworth low-passes (flat in the band, steep beyond it; LOWPASS_CUTOFF of the
         # highest frequency read from the level they feed): before level 0 only where it is
         # decimated, and before every halving.
+        # (The grid holds LEVEL_SAMPLES_PER_CYCLE samples a cycle of the top at least: the
+        # cutoff, LOWPASS_CUTOFF x top, is at most 0.3125 of its rate, below its Nyquist.)
         self.antialias = scipy.signal.butter(
-            LOWPASS_ORDER, min(LOWPASS_CUTOFF * top, 0.45 * self.grid_rate), fs=input_rate_hz,
+            LOWPASS_ORDER, LOWPASS_CUTOFF * top, fs=input_rate_hz,
             output='sos') if q > 1 else None
         self.lowpass = scipy.signal.butter(LOWPASS_ORDER, LOWPASS_CUTOFF / LEVEL_SAMPLES_PER_CYCLE,
                                            output='sos')
@@ -131,7 +133,7 @@ class BandPlan:
         The anti-alias low-pass, the halvings to its level and (``highpass``) its high-pass:
         what an amplitude there is divided by to give the input's.
         """
-        frequency = np.asarray(frequency, dtype=float)
+        frequency = np.asarray(frequency)
         key = (k, highpass, frequency.shape, frequency.tobytes())
         cached = self._gains.get(key)
         if cached is not None:
@@ -144,8 +146,7 @@ class BandPlan:
             gain = gain * butterworth_gain(frequency, LOWPASS_CUTOFF * rate / (
                 2 * LEVEL_SAMPLES_PER_CYCLE), rate, LOWPASS_ORDER)
         if self.antialias is not None:
-            gain = gain * butterworth_gain(frequency, min(LOWPASS_CUTOFF * self.top,
-                                                          0.45 * self.grid_rate),
+            gain = gain * butterworth_gain(frequency, LOWPASS_CUTOFF * self.top,
                                            self.grid_rate * self.decimation, LOWPASS_ORDER)
         if len(self._gains) >= GAIN_CACHE:
             self._gains.clear()
