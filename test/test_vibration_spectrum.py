@@ -204,9 +204,13 @@ def test_a_line_on_a_bin_of_welchs_half_window_segments_is_read_exactly():
 
 
 def test_a_single_periodogram_is_zero_padded_to_twice_the_window():
-    # Its bins are fs / 2N = 0.025 Hz: 7.325 Hz is on one (not on Welch's 0.1 Hz grid).
+    # Its bins are fs / 2N = 0.025 Hz: 7.325 Hz is on one (not on Welch's 0.1 Hz grid), and
+    # 7.3125 Hz halfway between two (a symmetric pair: read exactly too). Unpadded, on bins of
+    # 0.05 Hz, 7.3125 is a quarter bin off and read 0.0008 Hz high.
     single = dominant_peaks(on_bin(7.325), 100.0, 0.5, 20.0, single=True)
     assert single.frequency[0] == pytest.approx(7.325, abs=1e-7)
+    between = dominant_peaks(on_bin(7.3125), 100.0, 0.5, 20.0, single=True)
+    assert between.frequency[0] == pytest.approx(7.3125, abs=1e-7)
     welch_read = dominant_peaks(on_bin(7.325), 100.0, 0.5, 20.0)
     assert abs(welch_read.frequency[0] - 7.325) > 1e-4
 

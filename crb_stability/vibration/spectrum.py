@@ -42,7 +42,7 @@ def welch(x, fs, segment):
     frames = np.lib.stride_tricks.sliding_window_view(x[:, start:], segment, axis=1)[:, ::hop]
     frames = frames - frames.mean(axis=2, keepdims=True)
     taper = _hann(segment)
-    power = (np.abs(np.fft.rfft(frames * taper, axis=2)) ** 2).mean(axis=1)
+    power = (np.abs(np.fft.rfft(frames * taper)) ** 2).mean(axis=1)
     return np.fft.rfftfreq(segment, 1.0 / fs), power
 
 
@@ -51,7 +51,7 @@ def periodogram(x, fs):
     samples = x.shape[1]
     frames = (x - x.mean(axis=1, keepdims=True)) * _hann(samples)
     return (np.fft.rfftfreq(2 * samples, 1.0 / fs),
-            np.abs(np.fft.rfft(frames, 2 * samples, axis=1)) ** 2)
+            np.abs(np.fft.rfft(frames, 2 * samples)) ** 2)
 
 
 @functools.lru_cache(maxsize=16)
@@ -159,7 +159,7 @@ def dominant_peaks(x, fs, f_low, f_high, whitening=None, search_low=None, single
     for i, size in enumerate(spans):
         frames = x[missing, samples - size:]
         frames = (frames - frames.mean(axis=1, keepdims=True)) * _hann(size)
-        white_span = (np.abs(np.fft.rfft(frames, segment, axis=1)) ** 2)[:, band] / \
+        white_span = (np.abs(np.fft.rfft(frames, segment)) ** 2)[:, band] / \
             gain2[missing]
         # Zero-padded to a segment: the span's own bins are segment / size of these wide (a
         # strong line's main lobe and sidelobes reach as far in them).
