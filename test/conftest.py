@@ -197,16 +197,26 @@ class Listener:
         received.clear()
         return self.spin_until(lambda: len(received) >= count, timeout)
 
-    def call(self, srv_type, name, request, timeout=10.0):
-        """Call a service and return its response (fails the test on timeout)."""
+    def call(self, srv_type, name, request, timeout=10.0, attempts=3):
+        """
+        Call a service and return its response (fails the test on timeout).
+
+        A parameter service is idempotent, and a request sent right after the service is seen
+        can lose its response while the client's response reader is not yet matched (Fast
+        DDS: ros2/rmw_fastrtps#418; seen once in CI, 2026-12-24): asked again, up to
+        ``attempts`` times, each waiting ``timeout`` [s].
+        """
         import rclpy
         client = self.node.create_client(srv_type, name)
         try:
             assert client.wait_for_service(timeout_sec=timeout), f'service {name} not available'
-            future = client.call_async(request)
-            rclpy.spin_until_future_complete(self.node, future, timeout_sec=timeout)
-            assert future.done(), f'service {name} did not answer'
-            return future.result()
+            for _ in range(attempts):
+                future = client.call_async(request)
+                rclpy.spin_until_future_complete(self.node, future, timeout_sec=timeout)
+                if future.done():
+                    return future.result()
+                client.remove_pending_request(future)
+            raise AssertionError(f'service {name} did not answer {attempts} requests')
         finally:
             self.node.destroy_client(client)
 
