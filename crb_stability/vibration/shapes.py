@@ -139,16 +139,21 @@ def rose_at(band_x, onset, fs, frequency):
     return bool(pre <= RISE_FACTOR * post)
 
 
+def cycle_samples(fs, frequency):
+    """Return the samples of one cycle as :func:`cycle_amplitudes` cuts them (3 at least)."""
+    return max(3, int(round(fs / frequency)))
+
+
 def cycle_amplitudes(x, fs, frequency):
     """
     Return the amplitude of a sine at ``frequency`` fitted to each whole cycle of ``x``.
 
-    Per cycle (the newest ``round(fs / frequency)`` samples, and so on back) a least-squares
+    Per cycle (the newest :func:`cycle_samples` samples, and so on back) a least-squares
     fit of a sin, a cos and a constant: exact for a sine, whatever its phase and however the
     period falls on the samples (a block's largest sample, or its projection on a sine, swings
     with the sampling phase by up to 1 - cos(pi / samples per half cycle)). Oldest first.
     """
-    period = max(3, int(round(fs / frequency)))
+    period = cycle_samples(fs, frequency)
     blocks = x.size // period
     tail = x[x.size - blocks * period:].reshape(blocks, period)
     phase = 2 * np.pi * frequency / fs * np.arange(blocks * period).reshape(blocks, period)
@@ -201,7 +206,11 @@ def stands_out(band_x, recent, fs, frequency):
     if newest >= GROWTH_NOVELTY * np.sqrt(2.0) * np.sqrt(np.mean(past ** 2)):
         return True
     steady = steady_amplitude(past, fs, frequency)
-    return bool(cycle_amplitudes(band_x, fs, frequency)[-1] >= GROWTH_FACTOR * steady)
+    if np.isnan(steady):
+        return False
+    # The newest cycle alone (the past holds 30 cycles at least, so there is one).
+    last = band_x[band_x.size - cycle_samples(fs, frequency):]
+    return bool(cycle_amplitudes(last, fs, frequency)[0] >= GROWTH_FACTOR * steady)
 
 
 def crosses_regularly(x, fs, frequency):
