@@ -124,6 +124,26 @@ def test_a_sustained_oscillation_that_starts_to_grow_is_error_within_five_cycles
         assert_consistent(out)
 
 
+@pytest.mark.xfail(strict=True, reason='open (issue 29): once the growth is in the window '
+                   'past it no longer stands out of it, and the level falls to WARN "sustained" '
+                   'while the amplitude keeps growing')
+def test_a_growth_stays_error_while_it_grows():
+    # Measured 2026-12-24: ERROR from 3.2 cycles after the start of growth, WARN from about 2 s
+    # on (0.2 mm growing to 2.8 m): 19 % of the ticks after the first ERROR are ERROR.
+    f, zeta, fs = 10.0, -0.02, 500.0
+    w = 2 * np.pi * f
+    rng = np.random.default_rng(0)
+    ns, t = stamps(rng, 20.0, fs)
+    onset = rng.uniform(11.0, 13.0)
+    growth = np.exp(-zeta * w * np.maximum(t - onset, 0.0))
+    x = 2e-4 * growth * np.sin(w * t + rng.uniform(0, 6.3)) + rng.normal(0, 1e-5, t.size)
+    out = feed(VibrationMonitor(VibrationSettings(rate_hz=10.0), np.ones(1)), ns, x[:, None], 10)
+    times = (out.stamp_ns - ns[0]) * 1e-9
+    error = out.level[:, 0] == ERROR
+    first = np.flatnonzero(error & (times >= onset))[0]
+    assert error[first:].all()
+
+
 def test_an_arm_that_only_moves_raises_no_alarm():
     rng = np.random.default_rng(3)
     ns, t = stamps(rng, 120.0, 1000.0)
