@@ -70,15 +70,38 @@ class Mode(NamedTuple):
         envelope = amplitude * (1.0 + wander * np.sin(2 * np.pi * t / wander_s))
         return envelope * np.sin(2 * np.pi * self.frequency * t + phase)
 
+    def _poles(self, fs, damping_ratio):
+        """Return the denominator of the mode's response per sample at ``fs`` [Hz]."""
+        r = np.exp(-damping_ratio * 2 * np.pi * self.frequency / fs)
+        theta = 2 * np.pi * self.frequency * np.sqrt(1 - damping_ratio ** 2) / fs
+        return [1.0, -2 * r * np.cos(theta), r * r]
+
     def random(self, rng, t, rms):
         """Return the mode's response to white forcing, scaled to ``rms`` (stationary)."""
         fs = 1.0 / (t[1] - t[0])
-        r = np.exp(-self.damping_ratio * 2 * np.pi * self.frequency / fs)
-        theta = 2 * np.pi * self.frequency * np.sqrt(1 - self.damping_ratio ** 2) / fs
         settle = int(20 * fs / (self.damping_ratio * 2 * np.pi * self.frequency)) + 1
-        y = scipy.signal.lfilter([1.0], [1.0, -2 * r * np.cos(theta), r * r],
+        y = scipy.signal.lfilter([1.0], self._poles(fs, self.damping_ratio),
                                  rng.normal(size=settle + t.size))[settle:]
         return y * rms / y.std()
+
+    def turning(self, rng, t, rms, onset, damping_after):
+        """
+        Return the mode's response to white forcing, its damping ratio changed at ``onset``.
+
+        From ``onset`` [s] on, ``damping_after`` (below 0: it turns unstable), the state
+        carried across; scaled to ``rms`` before the onset.
+        """
+        fs = 1.0 / (t[1] - t[0])
+        settle = int(20 * fs / (self.damping_ratio * 2 * np.pi * self.frequency)) + 1
+        forcing = rng.normal(size=settle + t.size)
+        split = settle + int(np.searchsorted(t, onset))
+        before = scipy.signal.lfilter([1.0], self._poles(fs, self.damping_ratio),
+                                      forcing[:split])
+        after_poles = self._poles(fs, damping_after)
+        state = scipy.signal.lfiltic([1.0], after_poles, before[::-1][:2])
+        after = scipy.signal.lfilter([1.0], after_poles, forcing[split:], zi=state)[0]
+        y = np.concatenate([before, after])[settle:]
+        return y * rms / y[:split - settle].std()
 
 
 def stamps(rng, seconds, rate_hz, jitter=0.02, drop_every=0, drop=0, start_s=1_800_000_000.0):

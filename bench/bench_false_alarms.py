@@ -12,8 +12,11 @@ an hour per joint and 3 seeds, take about 15 minutes on 2 cores; the progress is
   rows, and WARN rows where the tip stayed below ``amplitude_warn`` over the recent 5 cycles
   (a WARN above it is right); and the rows labelled ``ringdown`` (a random forcing leaves a
   free decay now and then), with how many damping intervals hold the mode's;
-- **growth**, on the same monitor settings: a sustained 0.2 mm, 10 Hz oscillation (SNR 26 dB)
-  that starts to grow at damping ratio -0.02 at 11-13 s; cycles from the start to ERROR.
+- **growth**, on the same monitor settings, 20 runs each, 20 s: a sustained 0.2 mm, 10 Hz
+  oscillation (SNR 26 dB) that starts to grow at damping ratio -0.02 (and, slowly, -0.005) at
+  11-13 s; and a randomly excited stable 10 Hz mode (zeta 0.02, RMS 0.3 mm) that turns
+  unstable there (zeta -0.02). Cycles from the start to ERROR, and the share of the ticks from
+  the first ERROR on that are ERROR (the growth goes on to the end: all should be).
 """
 
 import argparse
@@ -35,6 +38,11 @@ PART_S = 600.0
 #: Each seed's hours are this many recordings of the same modes (the forcing and the noise of
 #: each its own), so that 2 workers share 3 seeds evenly.
 PIECES = 2
+#: The growths: out of what, at which damping ratio (13 % a cycle; a slow one, 3 %).
+GROWTHS = (('sustained', -0.02), ('sustained', -0.005), ('random', -0.02))
+#: How each is named in the report.
+GROWTH_NAMES = ('from a sustained 0.2 mm at zeta -0.02', 'from a sustained 0.2 mm at zeta '
+                '-0.005', 'of a randomly excited stable mode (zeta 0.02) turning to -0.02')
 
 
 def _feed(monitor, ns, x, step=10):
@@ -95,20 +103,42 @@ def excited_modes(job):
     return errors, warns, rows, ringdowns, held
 
 
-def growth_cycles(seed):
-    """Return the cycles from a sustained oscillation's start of growth to ERROR (inf: none)."""
+def growth_cycles(job):
+    """
+    Return ``(cycles, early, held)`` of an oscillation that starts to grow.
+
+    ``job``: (seed, case), a case of :data:`GROWTHS`. Cycles from the start of growth to
+    ERROR (inf: none); ERROR rows before it; the share of the rows from the first ERROR on
+    that are ERROR.
+    """
+    seed, (start, zeta) = job
     rng = np.random.default_rng(seed)
-    f, zeta = 10.0, -0.02
+    f = 10.0
     w = 2 * np.pi * f
     ns, t = stamps(rng, 20.0, RATE_HZ)
     onset = rng.uniform(11.0, 13.0)
-    envelope = 2e-4 * np.exp(-zeta * w * np.maximum(t - onset, 0.0))
-    x = envelope * np.sin(w * t + rng.uniform(0, 6.3)) + rng.normal(0, NOISE_RAD, t.size)
+    if start == 'sustained':
+        envelope = 2e-4 * np.exp(-zeta * w * np.maximum(t - onset, 0.0))
+        tip = envelope * np.sin(w * t + rng.uniform(0, 6.3))
+    else:
+        tip = Mode(f, 0.02).turning(rng, t, 3e-4, onset, zeta)
+    x = tip + rng.normal(0, NOISE_RAD, t.size)
     out = _feed(VibrationMonitor(SETTINGS, np.ones(1)), ns, x[:, None])
     times = (out.stamp_ns - ns[0]) * 1e-9
-    flagged = times[(out.level[:, 0] == ERROR) & (times >= onset)]
-    early = int(np.sum(out.level[times < onset] == ERROR))
-    return ((flagged[0] - onset) * f if flagged.size else np.inf), early
+    error = out.level[:, 0] == ERROR
+    flagged = np.flatnonzero(error & (times >= onset))
+    early = int(np.sum(error[times < onset]))
+    if not flagged.size:
+        return np.inf, early, 0.0
+    return (times[flagged[0]] - onset) * f, early, float(error[flagged[0]:].mean())
+
+
+def _growth_summary(growth):
+    """Return cycles median / p90 / worst, ERROR before, held mean / least of (c, e, h) runs."""
+    cycles = [float(c) for c, _, _ in growth]
+    held = [h for _, _, h in growth]
+    return ([round(float(percentile(cycles, q)), 2) for q in (50, 90)] + [round(max(cycles), 2)],
+            sum(e for _, e, _ in growth), [round(float(np.mean(held)), 4), round(min(held), 4)])
 
 
 def main(argv=None):
@@ -122,7 +152,8 @@ def main(argv=None):
             for piece in range(PIECES)]
     with Pool(args.workers) as pool:
         pieces = pool.map(excited_modes, jobs)
-        growth = pool.map(growth_cycles, range(20))
+        growth = [pool.map(growth_cycles, [(seed, case) for seed in range(20)])
+                  for case in GROWTHS]
     seconds = time.perf_counter() - started
     joint_hours = args.hours * JOINTS * args.seeds
     rows, excited = [], []
@@ -134,7 +165,7 @@ def main(argv=None):
                          for m in seed_modes(seed)[0])
         rows.append([seed, span, errors / (args.hours * JOINTS), warns / (args.hours * JOINTS),
                      count, rung, held])
-    cycles = [float(c) for c, _ in growth]
+    grown = [_growth_summary(runs) for runs in growth]
     report('false_alarms', f'Excited stable modes: false alarms per hour per joint '
            f'({args.hours:g} h x {JOINTS} joints x {args.seeds} seeds)',
            ['seed', 'modes (frequency/damping ratio)', 'ERROR an hour', 'WARN below an hour',
@@ -144,10 +175,10 @@ def main(argv=None):
             'WARN below amplitude_warn in all': int(sum(e[1] for e in excited)),
             'ringdown rows in all, their damping interval holding the mode':
                 [int(sum(e[2] for e in excited)), int(sum(e[3] for e in excited))],
-            'growth from a sustained 0.2 mm to ERROR [cycles] median / p90 / worst':
-                [round(float(percentile(cycles, q)), 2) for q in (50, 90)]
-                + [round(max(cycles), 2)],
-            'ERROR before the growth began (20 runs)': sum(e for _, e in growth),
+            **{f'growth {name} (20 runs): ' + key: value
+               for name, summary in zip(GROWTH_NAMES, grown) for key, value in zip(
+                   ('to ERROR [cycles] median / p90 / worst', 'ERROR before it',
+                    'share of ticks ERROR from the first on, mean / least'), summary)},
             'wall [s]': seconds})
     return 0
 

@@ -194,7 +194,7 @@ def test_command_component_weighs_amplitude_and_coherence():
     assert command_amplitude == pytest.approx(1.0, rel=0.02)
     assert command_component(forced, noise, fs, f)[0] < 0.5
     assert command_component(forced, np.zeros(t.size), fs, f)[0] == 0.0    # a stopped command
-    assert np.isnan(command_component(forced[:40], command[:40], fs, f)[0])   # under 6 cycles
+    assert np.isnan(command_component(forced[:40], command[:40], fs, f)[0])   # 2 cycles
     np.testing.assert_allclose(resonant_gain(np.array([0.05, 0.001, np.nan])), [10, 50, 50])
 
 
@@ -441,6 +441,21 @@ def test_a_free_ringdown_is_mechanical_and_the_applied_voltage_is_the_command(st
     settings = dataclasses.replace(SETTINGS, command_topic='applied_voltages')
     estimates, _ = run_monitor(stiff_stream, settings, command=stiff_stream.voltages)
     rows = estimates.estimate[:, 0] == ESTIMATES.index('ringdown')
+    assert {CAUSES[c] for c in estimates.cause[rows, 0]} == {'mechanical'}
+
+
+@pytest.mark.parametrize('phase_s', [0.2, 0.45])
+def test_a_ringdown_shorter_than_six_cycles_is_judged_after_its_stop(phase_s):
+    # At these phases of the 2 Hz ticks, an estimate falls 0.55 s (5.5 cycles) after a stop
+    # or a start: three coherence blocks of two cycles reached back to the command's step
+    # and called the ringdown the command's (sim_node at 250 Hz, CI).
+    settings = VibrationSettings(rate_hz=2.0, window=4.0, min_frequency=1.0,
+                                 command_topic='applied_voltages')
+    stream = Stream(stiff_values(), 250.0, 12.0, start_ns=T0 + int(phase_s * 1e9), seed=7)
+    estimates, _ = run_monitor(stream, settings, command=stream.voltages)
+    rows = estimates.estimate[:, 0] == ESTIMATES.index('ringdown')
+    short = rows & (estimates.cycles[:, 0] < 6)
+    assert short.sum() >= 3
     assert {CAUSES[c] for c in estimates.cause[rows, 0]} == {'mechanical'}
 
 

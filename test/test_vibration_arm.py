@@ -124,13 +124,14 @@ def test_a_sustained_oscillation_that_starts_to_grow_is_error_within_five_cycles
         assert_consistent(out)
 
 
-@pytest.mark.xfail(strict=True, reason='open (issue 29): once the growth is in the window '
-                   'past it no longer stands out of it, and the level falls to WARN "sustained" '
-                   'while the amplitude keeps growing')
-def test_a_growth_stays_error_while_it_grows():
-    # Measured 2026-12-24: ERROR from 3.2 cycles after the start of growth, WARN from about 2 s
-    # on (0.2 mm growing to 2.8 m): 19 % of the ticks after the first ERROR are ERROR.
-    f, zeta, fs = 10.0, -0.02, 500.0
+@pytest.mark.parametrize('zeta, within_cycles', [(-0.02, 5.0), (-0.005, 13.0)])
+def test_a_growth_stays_error_while_it_grows(zeta, within_cycles):
+    # Before 2026-12-24: ERROR from 3.2 cycles after the start of growth, WARN from about 2 s
+    # on (0.2 mm growing to 2.8 m): 19 % of the ticks after the first ERROR were ERROR; once
+    # the growth filled the window's past, its newest cycle stood out of nothing. A slow
+    # growth (3 % a cycle: 1.17 times over min_cycles) was never ERROR; it rises by 1.3
+    # times in 8.4 cycles (measured: ERROR after 9.3-10.8).
+    f, fs = 10.0, 500.0
     w = 2 * np.pi * f
     rng = np.random.default_rng(0)
     ns, t = stamps(rng, 20.0, fs)
@@ -140,7 +141,9 @@ def test_a_growth_stays_error_while_it_grows():
     out = feed(VibrationMonitor(VibrationSettings(rate_hz=10.0), np.ones(1)), ns, x[:, None], 10)
     times = (out.stamp_ns - ns[0]) * 1e-9
     error = out.level[:, 0] == ERROR
-    first = np.flatnonzero(error & (times >= onset))[0]
+    assert not error[times < onset].any()
+    first = np.flatnonzero(error)[0]
+    assert (times[first] - onset) * f <= within_cycles
     assert error[first:].all()
 
 

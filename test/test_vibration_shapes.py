@@ -11,12 +11,13 @@ import warnings
 from bench.arm_streams import Mode
 from crb_stability.vibration import shapes
 from crb_stability.vibration.shapes import (crosses_regularly, cycle_amplitudes, grows_steadily,
-                                            half_cycle_peaks, ringdown_onset, rose_at,
-                                            stands_out, steady_amplitude)
+                                            growth_onset, half_cycle_peaks, ringdown_onset,
+                                            rose_at, stands_out, steady_amplitude)
 import numpy as np
 import pytest
 
 FS = 200.0
+NOVELTY = shapes.GROWTH_NOVELTY
 
 
 def sine(f, cycles, amplitude=1.0, phase=0.3, offset=0.0, fs=FS, rate=0.0):
@@ -111,8 +112,9 @@ def test_a_steady_oscillation_that_grows_by_the_growth_factor_stands_out():
     f = 10.0
     recent = int(5 * FS / f)
     # Growth by 1.3 needs ln 1.3 / (2 pi 0.02) = 2.09 cycles; the newest cycle's middle.
-    assert stands_out(grown(60, 5, 0.02, 0.01), recent, FS, f)
-    assert not stands_out(grown(60, 5, 0.005, 0.01), recent, FS, f)   # x 1.15 in 5 cycles
+    assert stands_out(grown(60, 5, 0.02, 0.01), recent, FS, f, NOVELTY)
+    # x 1.15 in 5 cycles:
+    assert not stands_out(grown(60, 5, 0.005, 0.01), recent, FS, f, NOVELTY)
 
 
 def test_the_newest_cycle_must_reach_the_growth_factor_times_the_steady_past():
@@ -124,7 +126,7 @@ def test_the_newest_cycle_must_reach_the_growth_factor_times_the_steady_past():
                         (shapes.GROWTH_FACTOR * 0.999, False)):
         y = x.copy()
         y[-int(FS / f):] *= factor
-        assert stands_out(y, recent, FS, f) == out
+        assert stands_out(y, recent, FS, f, NOVELTY) == out
 
 
 def test_a_randomly_excited_mode_that_rises_does_not_stand_out():
@@ -135,7 +137,7 @@ def test_a_randomly_excited_mode_that_rises_does_not_stand_out():
     past = Mode(f, 0.01).random(rng, t, 1.0)[:int(60 * FS / f)]
     level = np.sqrt(2) * past.std()
     rise = level * grown(0, 5, 0.02, f=f)
-    assert not stands_out(np.concatenate([past, rise]), rise.size, FS, f)
+    assert not stands_out(np.concatenate([past, rise]), rise.size, FS, f, NOVELTY)
 
 
 def test_a_growth_out_of_noise_stands_out_at_the_novelty_factor():
@@ -144,12 +146,13 @@ def test_a_growth_out_of_noise_stands_out_at_the_novelty_factor():
     period = int(FS / f)
     noise = rng.normal(0, 1.0, int(40 * FS / f))
     envelope = np.sqrt(2) * np.sqrt(np.mean(noise[:-5 * period] ** 2))
-    for factor, out in ((shapes.GROWTH_NOVELTY * 1.001, True),
-                        (shapes.GROWTH_NOVELTY * 0.999, False)):
-        x = noise.copy()
-        x[-period:] = 0.0
-        x[-period // 2] = factor * envelope
-        assert stands_out(x, 5 * period, FS, f) == out
+    for novelty in (shapes.GROWTH_NOVELTY, shapes.GROWTH_NOVELTY_SEEN):
+        for factor, out in ((novelty * 1.001, True), (novelty * 0.999, False)):
+            x = noise.copy()
+            x[-period:] = 0.0
+            x[-period // 2] = factor * envelope
+            assert stands_out(x, 5 * period, FS, f, novelty) == out
+    assert (shapes.GROWTH_NOVELTY, shapes.GROWTH_NOVELTY_SEEN) == (4.0, 6.0)
 
 
 def test_without_the_past_cycles_nothing_stands_out():
@@ -159,7 +162,7 @@ def test_without_the_past_cycles_nothing_stands_out():
                              (shapes.GROWTH_PAST_CYCLES - 0.5, False)):
         x = np.concatenate([0.01 * np.random.default_rng(5).normal(
             size=int(past_cycles * period)), grown(0, 5, 0.02, f=f)])
-        assert stands_out(x, 5 * period, FS, f) == out
+        assert stands_out(x, 5 * period, FS, f, NOVELTY) == out
 
 
 def test_at_fewer_than_three_samples_a_cycle_the_newest_cycle_is_two_samples():
@@ -169,9 +172,9 @@ def test_at_fewer_than_three_samples_a_cycle_the_newest_cycle_is_two_samples():
     envelope = np.sqrt(2) * np.sqrt(np.mean(x[:-10] ** 2))
     x[-10:] = 0.0
     x[-3] = 10.0 * envelope                # before the newest two samples
-    assert not stands_out(x, 10, FS, f)
+    assert not stands_out(x, 10, FS, f, NOVELTY)
     x[-2] = 10.0 * envelope
-    assert stands_out(x, 10, FS, f)
+    assert stands_out(x, 10, FS, f, NOVELTY)
 
 
 # ---- a growth rises steadily -------------------------------------------------------------
@@ -305,6 +308,103 @@ def test_a_ringdown_begins_after_the_newest_two_blocks_off_its_curve(ratios, sta
 def test_a_record_shorter_than_a_half_cycle_has_its_onset_at_its_end():
     x = np.ones(7)
     assert ringdown_onset(x, FS, 10.0, 1.0, 1.0, follows=True) == x.size
+
+
+# ---- where a growth began ----------------------------------------------------------------
+
+
+def steady_then_growing(steady_blocks, growth_blocks, sigma, half=10, level=1e-4):
+    """
+    Return half-cycle peaks (steady, then growing) and the envelope at the record's end.
+
+    ``level`` for ``steady_blocks``, then growing at ``sigma`` [1/s] (< 0); the end is half a
+    block after the newest block's middle.
+    """
+    age = (growth_blocks - np.arange(growth_blocks) - 0.5) * half / FS
+    growth = level * np.exp(sigma * (age - age[0]))
+    return np.concatenate([np.full(steady_blocks, level), growth]), level * np.exp(-sigma * age[0])
+
+
+def test_a_long_growth_begins_where_it_left_the_steady_past_though_the_fits_rate_is_off():
+    # 120 half cycles (60 cycles at 10 Hz) of growth at zeta -0.02 after 40 steady ones; the
+    # recent fit's rate 10 % low: its curve leaves the envelope by 1.5 after ln 1.5 / (0.1
+    # |sigma| half / FS) = 64.5 half cycles, 55 into the growth.
+    half, sigma, steady = 10, -0.02 * 2 * np.pi * 10.0, 40
+    peaks, end = steady_then_growing(steady, 120, sigma)
+    x = record_of_peaks(peaks)
+    early = ringdown_onset(x, FS, 10.0, 0.9 * sigma, end, follows=True)
+    assert (steady + 120 - 66) * half <= early <= (steady + 120 - 64) * half
+    start = growth_onset(x, FS, 10.0, 0.9 * sigma, end)
+    # Going back past the growth's start, the curve falls below the steady level by 1.5 in
+    # ln 1.5 / (|sigma| half / FS) = 5.1 half cycles: the onset within 7 blocks before it.
+    blocks_off = np.log(1.5) / (abs(sigma) * half / FS)
+    assert (steady - np.ceil(blocks_off) - 1) * half <= start <= steady * half
+    assert start == growth_onset(x, FS, 10.0, sigma, end)      # the exact rate: the same
+
+
+def test_a_young_growth_on_a_steady_past_goes_back_a_few_half_cycles_at_most():
+    # 10 half cycles of growth after 100 steady: the first onset 4 blocks before it (the
+    # curve 1.5 below the steady level after 5.1 half cycles). A line over steady blocks and
+    # the growth reads a lower rate the more steady blocks it holds: within a quarter of the
+    # growth's over 4, not over 10 (least squares over 14 and 20 points: 0.84 and 0.54 of it),
+    # so the onset goes back a few blocks at most, never 10.
+    sigma = -0.02 * 2 * np.pi * 10.0
+    peaks, end = steady_then_growing(100, 10, sigma)
+    x = record_of_peaks(peaks)
+    # Steady blocks more than ln(1.5 end / level) / |sigma| = 0.797 s old are off: 93 and
+    # older; the decay is taken from the block two after the newest of them.
+    assert ringdown_onset(x, FS, 10.0, sigma, end, follows=True) == 95 * 10
+    start = growth_onset(x, FS, 10.0, sigma, end)
+    assert 90 * 10 < start <= 95 * 10
+    for steady, share in ((4, 0.84), (10, 0.54)):
+        level = np.log(np.concatenate([np.full(steady, 1.0), np.exp(0.0628 * np.arange(1, 11))]))
+        assert np.polyfit(np.arange(level.size), level, 1)[0] / 0.0628 == pytest.approx(
+            share, abs=0.01)
+
+
+@pytest.mark.parametrize('share, moves', [(0.24, True), (0.26, False)])
+def test_a_refit_is_taken_only_within_a_quarter_of_the_recent_fits_rate(share, moves):
+    # A pure growth from the record's start at the recent fit's rate times 1 + share: the
+    # refit reads that rate, and goes back further only when it is close enough.
+    assert shapes.GROWTH_RATE_TOLERANCE == 0.25
+    sigma = -0.02 * 2 * np.pi * 10.0
+    peaks, end = steady_then_growing(0, 200, sigma * (1 + share))
+    x = record_of_peaks(peaks)
+    first = ringdown_onset(x, FS, 10.0, sigma, end, follows=True)
+    assert first > 0
+    assert (growth_onset(x, FS, 10.0, sigma, end) < first) == moves
+
+
+def test_a_growth_onset_refits_from_four_half_cycles_on_and_at_the_right_age():
+    # A pure growth at sigma -11 /s over 30 half cycles, the recent fit's rate 15 % low: its
+    # curve is off by ln 1.5 from 5.5 half cycles back (0.15 x 11 x 5.5 x 0.05 = 0.45; at
+    # 4.5: 0.37), so the first onset leaves 4 blocks; a line over them reads the growth
+    # exactly (its level half a block past the newest block's middle; a block further, 1.73
+    # times off, it would follow nothing) and the whole record follows it. Fewer blocks:
+    sigma = -11.0
+    peaks, end = steady_then_growing(0, 30, sigma)
+    x = record_of_peaks(peaks)
+    assert ringdown_onset(x, FS, 10.0, 0.85 * sigma, end, follows=True) == (30 - 4) * 10
+    assert growth_onset(x, FS, 10.0, 0.85 * sigma, end) == 10
+    # At -13 /s the curve is off from 4.5 half cycles back (0.44; at 3.5: 0.34): 3 blocks,
+    # too few for a line; the first onset stays.
+    peaks, end = steady_then_growing(0, 30, -13.0)
+    x = record_of_peaks(peaks)
+    assert ringdown_onset(x, FS, 10.0, 0.85 * -13.0, end, follows=True) == (30 - 3) * 10
+    assert growth_onset(x, FS, 10.0, 0.85 * -13.0, end) == (30 - 3) * 10
+
+
+def test_a_zero_half_cycle_in_a_growth_is_fitted_by_no_line():
+    # A half cycle at its mean (a dropout bridged flat) has no log: the first onset stays.
+    sigma = -0.02 * 2 * np.pi * 10.0
+    peaks, end = steady_then_growing(20, 60, 0.8 * sigma)
+    peaks[50] = 0.0
+    x = record_of_peaks(peaks)
+    first = ringdown_onset(x, FS, 10.0, sigma, end, follows=True)
+    assert 10 < first < 50 * 10
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')            # and no log of 0 is taken
+        assert growth_onset(x, FS, 10.0, sigma, end) == first
 
 
 @pytest.mark.parametrize('peaks, start_block', [

@@ -5,8 +5,9 @@ The command carries an oscillation when two things hold at its frequency f:
 
 - **coherence**: the magnitude-squared coherence |sum X_b U_b*|^2 / (sum |X_b|^2 sum |U_b|^2)
   of the signal's and the command's Fourier coefficients at f over consecutive blocks of the
-  estimate's own record (each block :data:`BLOCK_CYCLES` cycles or more, Hann-tapered, its
-  linear trend removed: a move's ramp is not a component at f) is at least
+  estimate's own record (each block :data:`BLOCK_CYCLES` cycles or more where the record holds
+  three such blocks, a third of it otherwise, :data:`MIN_BLOCK_CYCLES` at least;
+  Hann-tapered, its linear trend removed: a move's ramp is not a component at f) is at least
   :data:`~.settings.COMMAND_COHERENCE`;
 - **amplitude**: the command's component at f could produce the oscillation measured: the
   tip amplitude is at most :data:`RESPONSE_MARGIN` times the command's amplitude there times
@@ -23,9 +24,16 @@ import numpy as np
 from .settings import COMMAND_COHERENCE, MODEL_TOLERANCE
 
 CAUSES = ('none', 'mechanical', 'command', 'unknown')
-#: Cycles of a coherence block at least (more where the record is long: three blocks at least;
-#: a longer block resolves f better: 2 cycles resolve it to about f / 2).
+#: Cycles of a coherence block where the record holds three such blocks (more where it is long;
+#: a longer block resolves f better: 2 cycles resolve it to about f / 2). A shorter record (a
+#: ringdown's, which must not reach back to the stop that excited it) is cut into three blocks
+#: of a third of it, down to :data:`MIN_BLOCK_CYCLES`.
 BLOCK_CYCLES = 2
+#: Cycles of a coherence block at least (a shorter record: NaN). Over blocks of 1.2 cycles a
+#: signal that is the command through a gain and a lag is coherent by 0.87 at worst (phases,
+#: 100-500 Hz; 0.86 at 1.1 cycles, 0.50 at 0.6), its amplitude read within 8 %: the taper's
+#: leakage from -f, which differs from block to block, grows as the block shortens.
+MIN_BLOCK_CYCLES = 1.2
 #: Blocks a long record is cut into: a noise command's coherence over K blocks exceeds 0.5
 #: with a probability of 0.5^(K - 1) (0.8 % at 8; at 3 blocks it was 25 %).
 COHERENCE_BLOCKS = 8
@@ -54,13 +62,15 @@ def command_component(signal, command, fs, frequency):
     Return ``(coherence, signal_amplitude, command_amplitude)`` at ``frequency`` [Hz].
 
     Over :data:`COHERENCE_BLOCKS` blocks of ``signal`` and ``command`` (N,), each
-    :data:`BLOCK_CYCLES` cycles at least (three blocks at least; fewer: NaN). Amplitudes are
+    :data:`BLOCK_CYCLES` cycles at least, or three blocks of a third of a shorter record
+    (blocks under :data:`MIN_BLOCK_CYCLES` cycles or 4 samples: NaN). Amplitudes are
     of the component at the frequency, in each signal's unit (the Hann taper's gain divided
     out). Coherence 0 when the command has no component there.
     """
     period = fs / frequency
-    size = max(int(BLOCK_CYCLES * period), signal.size // COHERENCE_BLOCKS)
-    if size < 4 or signal.size < 3 * size:
+    size = max(min(int(BLOCK_CYCLES * period), signal.size // 3),
+               signal.size // COHERENCE_BLOCKS)
+    if size < max(4, MIN_BLOCK_CYCLES * period):
         return np.nan, np.nan, np.nan
     blocks = signal.size // size
     span = blocks * size
@@ -109,3 +119,30 @@ def _mechanical(frequency, model_frequency):
             abs(frequency - model_frequency) > MODEL_TOLERANCE * model_frequency:
         return 'unknown'
     return 'mechanical'
+
+
+def row_causes(x, fs, fitted, frequency, ratio, judged, tip_per_unit, model_frequency, command,
+               response):
+    """
+    Return the cause of each row (R,): an index into :data:`CAUSES` (0 where not ``fitted``).
+
+    ``x`` (R, N): the signal the fits read, ``command`` (R, N) or None, each row judged on its
+    last ``judged`` samples; ``frequency`` [Hz] and ``ratio`` the estimate's, ``tip_per_unit``
+    the tip displacement [m] per unit of ``x`` at the frequency, ``model_frequency`` [Hz]
+    (NaN: no model). ``response(frequency, ratio)`` (R,): the largest tip amplitude per unit of
+    command [m] (None: no bound). A command with a NaN in the record is none.
+    """
+    rows, length = x.shape
+    cause = np.zeros(rows, dtype=np.int8)
+    bound = None if response is None else response(frequency, ratio)
+    for k in np.flatnonzero(fitted):
+        coherence = plausible = None
+        start = length - judged[k]
+        if command is not None and np.all(np.isfinite(command[k, start:])):
+            coherence, signal_amplitude, command_amplitude = command_component(
+                x[k, start:], command[k, start:], fs, frequency[k])
+            if bound is not None and np.isfinite(bound[k]):
+                tip = signal_amplitude * tip_per_unit[k]
+                plausible = bool(tip <= RESPONSE_MARGIN * bound[k] * command_amplitude)
+        cause[k] = CAUSES.index(cause_of(frequency[k], coherence, plausible, model_frequency[k]))
+    return cause

@@ -9,10 +9,10 @@ Per window (a row), in one octave of the band (:mod:`.bands`), on its high-passe
    tells growing, decaying and sustained apart: **decaying** when its envelope falls
    significantly and by :data:`~.settings.DECAY_MIN_FALL` at least; **growing** when the
    damping ratio's whole 90 % interval is below 0, the amplitude rises steadily cycle by cycle
-   (not a sudden onset), its newest cycle stands out of the window's past (out of a random
-   past by 4 RMS envelopes, out of a steady one by 1.3 times: :func:`~.shapes.stands_out`),
-   and SSI-COV over that past does not show the mode stable (a randomly excited stable mode's
-   envelope rises now and then);
+   (not a sudden onset) over the recent cycles or since the growth began, and its newest
+   cycle stands out of the window's past (out of a random past by 4 RMS envelopes, 6 where
+   SSI-COV shows the mode itself stable before the growth: a randomly excited stable mode's
+   envelope rises now and then; out of a steady one by 1.3 times: :func:`_growing`);
 3. a decaying oscillation, or one below ``amplitude_warn``, is fitted again from its onset
    (the envelope's last rise); it is a ``ringdown`` only when the oscillation **rose** there
    (:func:`~.shapes.rose_at`: a free decay starts on a quieter joint; a randomly excited
@@ -40,12 +40,13 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .cause import BLOCK_CYCLES, cause_of, CAUSES, command_component, RESPONSE_MARGIN
+from .cause import BLOCK_CYCLES, row_causes
 from .detect import candidates_of
 from .ringdown import DampedSine, fit_damped_sines
 from .settings import DECAY_MIN_FALL, GROWTH_MIN_R2, MIN_WINDOW_CYCLES
-from .shapes import (crosses_regularly, grows_steadily, RINGDOWN_MAX_CYCLES, ringdown_onset,
-                     rose_at, stands_out)
+from .shapes import (crosses_regularly, grows_steadily, GROWTH_NOVELTY, GROWTH_NOVELTY_SEEN,
+                     growth_onset, RINGDOWN_MAX_CYCLES, ringdown_onset, rose_at, stands_out,
+                     steady_amplitude)
 from .subspace import ssi_cov_interval
 from ..serde import ERROR, OK, STALE, WARN
 
@@ -63,10 +64,12 @@ CANDIDATE_TOLERANCE = 0.2
 #: an onset inside the recent record (a stop, a bump: a fit over the quiet before and the
 #: ringing after reads -0.13 to -0.18), not an instability, which grows a few % a cycle.
 GROWTH_MAX_RATE = 0.1
-#: A mode whose damping ratio SSI-COV's 90 % interval puts above this over the band's running
-#: window before the recent record is stable: a rise of its envelope is not growth. (Noise
-#: alone there gives a pole away from the mode, or none: no verdict.)
-STABLE_DAMPING = 0.0
+#: A mode SSI-COV finds over the past before a growth with a damping ratio between these is
+#: the mode itself, randomly excited and stable (:func:`_seen_stable`): a rise of its envelope
+#: must stand out further to be growth. A growth's past is read before the growth began: over a
+#: window that holds it SSI-COV reads the growth as stable (its autocorrelation decays at its
+#: rate of growth: zeta +0.018 for -0.02).
+STABLE_DAMPING, SEEN_MODE_DAMPING = 0.0, 0.1
 #: The fits' trend under the oscillation: a quadratic in the record's time. Over a few cycles
 #: the arm's motion is smooth (a minimum-jerk move's inertial deflection is a cubic in time: a
 #: quadratic leaves 2 % of a 1 mm ringdown over 5 cycles at 12 Hz); fitted on the level's
@@ -197,6 +200,53 @@ def _ringdowns(band_x, x, lengths, dt, settings, recent, trend, fitted, growing,
     return ringdown, spans, straddles, rose
 
 
+def _growing(band_x, lengths, fs, recent, trend, band_gain):
+    """
+    Return which rows grow (B,): the recent fit grows, steadily, out of what came before.
+
+    The growth's record runs from where it began (going back from the end, where its envelope
+    leaves the growth's curve: :func:`~.shapes.growth_onset`), ``recent`` at least. Steadily:
+    over the recent cycles or over that record (a slow growth, zeta -0.005, rises by
+    GROWTH_FACTOR in 9 cycles, not in min_cycles). Out of what came before: the newest cycle
+    stands out of the window before the recent record (:func:`~.shapes.stands_out`) by
+    :data:`~.shapes.GROWTH_NOVELTY`, or by :data:`~.shapes.GROWTH_NOVELTY_SEEN` where the
+    past before the growth shows the mode itself, randomly excited and stable (SSI-COV finds
+    it lightly damped: :func:`_seen_stable`).
+    """
+    length = band_x.shape[1]
+    growing = ((trend.damping_ratio + trend.damping_half < 0) & (trend.r2 >= GROWTH_MIN_R2)
+               & (trend.damping_ratio >= -GROWTH_MAX_RATE))
+    for k in np.flatnonzero(growing):
+        valid = band_x[k, length - lengths[k]:]
+        f = trend.frequency[k]
+        onset = growth_onset(valid, fs, f, trend.damping_ratio[k] * 2 * np.pi * f,
+                             trend.amplitude_end[k] * band_gain[k])
+        grown = max(int(recent[k]), valid.size - onset)
+        growing[k] = (grows_steadily(valid[valid.size - recent[k]:], fs, f)
+                      or grows_steadily(valid[valid.size - grown:], fs, f))
+        if growing[k]:
+            seen = _seen_stable(valid[:valid.size - grown], fs, trend.frequency[k:k + 1])
+            growing[k] = stands_out(valid, recent[k], fs, f,
+                                    GROWTH_NOVELTY_SEEN if seen else GROWTH_NOVELTY)
+    return growing
+
+
+def _seen_stable(past, fs, frequency):
+    """
+    Return whether the ``past`` before a growth shows its mode stable (randomly excited).
+
+    SSI-COV finds a pole near ``frequency`` (1,) [Hz] whose damping ratio is in
+    (:data:`STABLE_DAMPING`, :data:`SEEN_MODE_DAMPING`): the mode itself, lightly damped
+    (noise gives a pole away from it, or a heavily damped one: the band's filters). A steady
+    past is a sustained oscillation, no random one (its damping ratio, 0, SSI-COV reads above
+    0 half the time): no.
+    """
+    if np.isfinite(steady_amplitude(past, fs, frequency[0])):
+        return False
+    f_ssi, z_ssi, _, _ = ssi_cov_interval(past[None, :], fs, frequency)
+    return bool(_near(f_ssi, frequency)[0] and STABLE_DAMPING < z_ssi[0] < SEEN_MODE_DAMPING)
+
+
 def _oscillations(band_x, x, lengths, dt, settings, limits, candidates, context):
     """
     Estimate rows that have a spectral candidate at ``candidates`` (B,).
@@ -226,27 +276,14 @@ def _oscillations(band_x, x, lengths, dt, settings, limits, candidates, context)
     tip_per_unit = scale / tip_gain(np.where(fitted, trend.frequency, candidates))
     tip_end = trend.amplitude_end * tip_per_unit
     tip_low = np.minimum(trend.amplitude_start, trend.amplitude_end) * tip_per_unit
-    growing = ((trend.damping_ratio + trend.damping_half < 0) & (trend.r2 >= GROWTH_MIN_R2)
-               & (trend.damping_ratio >= -GROWTH_MAX_RATE))
-    for k in np.flatnonzero(growing):
-        growing[k] = (grows_steadily(band_x[k, length - recent[k]:], fs, trend.frequency[k])
-                      and stands_out(band_x[k, length - lengths[k]:], recent[k], fs,
-                                     trend.frequency[k]))
+    band_gain = band_per_fit(np.where(fitted, trend.frequency, candidates))
+    growing = _growing(band_x, lengths, fs, recent, trend, band_gain)
     fall = 1.0 - trend.amplitude_end / np.where(trend.amplitude_start > 0,
                                                 trend.amplitude_start, np.inf)
     decaying = (trend.damping_ratio - trend.damping_half > 0) & (fall >= DECAY_MIN_FALL)
-    # A mode the band's running window showed stable before the recent record does not grow:
-    # a randomly excited one's envelope rises now and then, as steadily as a growth's over a
-    # few cycles. (Before it: a growth's own autocorrelation decays at its rate of growth,
-    # and over a window that holds it SSI-COV reads it as stable.)
-    for k in np.flatnonzero(growing):
-        past = band_x[k:k + 1, length - lengths[k]:length - recent[k]]
-        f_ssi, z_ssi, _, z_ssi_half = ssi_cov_interval(past, fs, trend.frequency[k:k + 1])
-        growing[k] = not (_near(f_ssi, trend.frequency[k:k + 1])[0]
-                          and z_ssi[0] - z_ssi_half[0] > STABLE_DAMPING)
     ringdown, spans, straddles, rose = _ringdowns(
         band_x, x, lengths, dt, settings, recent, trend, fitted, growing, decaying, tip_low,
-        skip, band_per_fit(np.where(fitted, trend.frequency, candidates)), colour)
+        skip, band_gain, colour)
     good_ringdown = (_near(ringdown.frequency, candidates) & rose
                      & (ringdown.damping_ratio - ringdown.damping_half > 0)
                      & (ringdown.r2 >= RINGDOWN_MIN_R2)
@@ -281,12 +318,14 @@ def _oscillations(band_x, x, lengths, dt, settings, limits, candidates, context)
         frequency[chosen], f_half[chosen] = f_ssi[ok], f_ssi_half[ok]
         ratio[chosen], z_half[chosen] = z_ssi[ok], z_ssi_half[ok]
         record[chosen], estimate[chosen] = lengths[chosen], 2
-    # The cause is judged on the record the estimate rests on, and on three coherence blocks
-    # at least (a 5-cycle record holds fewer), within the window.
+    # The cause is judged on the record the estimate rests on: a ringdown's span alone (before
+    # it is the stop that excited it: a step in the command, not a command at f); a trend's
+    # recent record, or three coherence blocks of BLOCK_CYCLES where it is shorter, within the
+    # window (the oscillation was there before).
     blocks = np.ceil(3 * BLOCK_CYCLES * fs / np.where(fitted, frequency, np.inf)).astype(int)
-    judged = np.minimum(np.maximum(np.where(use_ringdown, spans, recent), blocks), lengths)
-    cause = _causes(x, fs, fitted, frequency, ratio, judged, tip_end, tip_per_unit,
-                    model_frequency, command, response)
+    judged = np.minimum(np.where(use_ringdown, spans, np.maximum(recent, blocks)), lengths)
+    cause = row_causes(x, fs, fitted, frequency, ratio, judged, tip_per_unit, model_frequency,
+                       command, response)
     # Above amplitude_warn with 90 % confidence: the fit's lowest envelope, less its interval.
     above_warn = steady & (tip_low - trend.amplitude_half * tip_per_unit
                            >= settings.amplitude_warn)
@@ -313,27 +352,6 @@ def _ssi(x, lengths, fs, candidates):
                                                       candidates[group])):
             field[group] = value
     return out
-
-
-def _causes(x, fs, fitted, frequency, ratio, judged, tip_end, tip_per_unit, model_frequency,
-            command, response):
-    """Return the cause of each row: coherence with the command, and its amplitude."""
-    rows, length = x.shape
-    cause = np.zeros(rows, dtype=np.int8)
-    bound = None
-    if response is not None:
-        bound = response(frequency, ratio)
-    for k in np.flatnonzero(fitted):
-        coherence = plausible = None
-        start = length - judged[k]
-        if command is not None and np.all(np.isfinite(command[k, start:])):
-            coherence, signal_amplitude, command_amplitude = command_component(
-                x[k, start:], command[k, start:], fs, frequency[k])
-            if bound is not None and np.isfinite(bound[k]):
-                tip = signal_amplitude * tip_per_unit[k]
-                plausible = bool(tip <= RESPONSE_MARGIN * bound[k] * command_amplitude)
-        cause[k] = CAUSES.index(cause_of(frequency[k], coherence, plausible, model_frequency[k]))
-    return cause
 
 
 def _consistent(out):

@@ -1,8 +1,8 @@
 """
 The shape of an oscillation in time, one row at a time.
 
-Where a ringdown began, whether a swing grows steadily, rose at its onset, stands out of what
-came before, or crosses zero as a sine does.
+Where a ringdown or a growth began, whether a swing grows steadily, rose at its onset, stands
+out of what came before, or crosses zero as a sine does.
 
 Plain tests on one row (oldest sample first) at a candidate frequency; :mod:`.estimate`
 combines them into what an estimate rests on.
@@ -16,6 +16,9 @@ RINGDOWN_MAX_CYCLES = 30
 #: factor (two in a row) is before the onset of the decay.
 ONSET_TOLERANCE = 1.5
 
+#: Passes of :func:`growth_onset` at most (each refits the growth's rate over its record), and
+#: how far the refit's rate may be from the recent fit's (a share of it).
+GROWTH_ONSET_PASSES, GROWTH_RATE_TOLERANCE = 4, 0.25
 #: A growing oscillation rises in this share of its cycles, by this factor in all, no one cycle
 #: by more than this share of the whole rise (a sudden onset, the step response of a move or a
 #: stop, rises once and decays).
@@ -33,6 +36,12 @@ RISE_CYCLES, RISE_FACTOR = 3, 1.0 / 3.0
 #: (zeta 0.05, whose quick swings are no steady rise); 200 starts (zeta 0.005-0.03, 2-12 Hz,
 #: 20 s each) gave an ERROR in 2 with 3.5 and 5 cycles, in 1 with 30, in none with 4 and 30.
 GROWTH_NOVELTY, GROWTH_PAST_CYCLES = 4.0, 30
+#: The novelty asked where the past shows the mode itself, randomly excited and stable (see
+#: :mod:`.estimate`): over a past of a few of its envelope's correlation times (270 cycles of
+#: a zeta 0.005 mode: 8.5) the RMS is its own within some 25-35 %, and a random rise reached
+#: 4.05 such RMS envelopes (once in 18 joint-hours, 18.6 Hz, zeta 0.005). Rayleigh: exp(-36)
+#: at 6, exp(-16) with the RMS a third low.
+GROWTH_NOVELTY_SEEN = 6.0
 
 #: A steady oscillation: over this many cycles at least, its per-cycle amplitude (a least-
 #: squares sine per cycle) spreads by at most this in log (1.4826 times the median absolute
@@ -94,6 +103,35 @@ def ringdown_onset(x, fs, frequency, sigma, amplitude_end, follows):
     k = int(after[-1]) + 1 if after.size else min(0, blocks - 1)
     # Block k is the first that follows the curve; it may straddle the onset: start after it.
     return x.size - (blocks - k - 1) * half
+
+
+def growth_onset(x, fs, frequency, sigma, amplitude_end):
+    """
+    Return where the growth that ends the record began (an index of ``x``).
+
+    As :func:`ringdown_onset` with the recent fit's rate ``sigma`` [1/s] (below 0: a growth)
+    and ``amplitude_end``; then again with the rate and level of a line fitted to the log
+    half-cycle envelope from there to the end, while that rate stays within
+    :data:`GROWTH_RATE_TOLERANCE` of the recent fit's (one growth) and the onset moves back: a
+    fit over the newest few cycles has its rate within some % only, and going back over tens
+    of cycles of growth its curve leaves the envelope before the growth began (at zeta -0.02,
+    10 Hz, after 65-70 cycles). A line over a steady past and a young growth has a lower rate:
+    the first onset stays.
+    """
+    onset = ringdown_onset(x, fs, frequency, sigma, amplitude_end, True)
+    for _ in range(GROWTH_ONSET_PASSES):
+        envelope, half = half_cycle_peaks(x[onset:], fs, frequency)
+        if envelope.size < 4 or not np.all(envelope > 0):
+            break
+        age = (envelope.size - np.arange(envelope.size) - 0.5) * half / fs
+        slope, level = np.polyfit(age, np.log(envelope), 1)
+        if abs(slope - sigma) > GROWTH_RATE_TOLERANCE * abs(sigma):
+            break
+        again = ringdown_onset(x, fs, frequency, slope, np.exp(level), True)
+        if again >= onset:
+            break
+        onset = again
+    return onset
 
 
 def grows_steadily(x, fs, frequency):
@@ -182,17 +220,18 @@ def steady_amplitude(x, fs, frequency):
     return float(np.exp(middle))
 
 
-def stands_out(band_x, recent, fs, frequency):
+def stands_out(band_x, recent, fs, frequency, novelty):
     """
     Return whether an oscillation's newest cycle stands above what the window held before it.
 
     Before the recent record (the past), the oscillation was either random or steady:
 
-    - its newest cycle's peak is :data:`GROWTH_NOVELTY` times the past's RMS envelope
-      (sqrt 2 x RMS) at least. A randomly excited stable mode's envelope reaches that with a
-      probability of exp(-N^2) (Rayleigh): 1.1e-7 at 4; a growth out of the noise reaches it
-      at once. Without :data:`GROWTH_PAST_CYCLES` cycles of past (the window's start), it
-      cannot be told from a random rise: no;
+    - its newest cycle's peak is ``novelty`` (:data:`GROWTH_NOVELTY`, or
+      :data:`GROWTH_NOVELTY_SEEN`) times the past's RMS envelope (sqrt 2 x RMS) at least. A
+      randomly excited stable mode's envelope reaches N of them with a probability of
+      exp(-N^2) (Rayleigh): 1.1e-7 at 4; a growth out of the noise reaches it at once.
+      Without :data:`GROWTH_PAST_CYCLES` cycles of past (the window's start), it cannot be
+      told from a random rise: no;
     - or the past is a steady oscillation (:func:`steady_amplitude`) and the newest cycle's
       amplitude is :data:`GROWTH_FACTOR` times the past's median: a sustained oscillation
       that starts to grow (at zeta -0.02, 1.3 times in 2.1 cycles), where 4 times its own
@@ -203,7 +242,7 @@ def stands_out(band_x, recent, fs, frequency):
     if past.size < GROWTH_PAST_CYCLES * period:
         return False
     newest = np.abs(band_x[band_x.size - max(2, int(round(period))):]).max()
-    if newest >= GROWTH_NOVELTY * np.sqrt(2.0) * np.sqrt(np.mean(past ** 2)):
+    if newest >= novelty * np.sqrt(2.0) * np.sqrt(np.mean(past ** 2)):
         return True
     steady = steady_amplitude(past, fs, frequency)
     if np.isnan(steady):

@@ -1,0 +1,67 @@
+"""
+What a growth must stand out of (vibration.estimate): the past before it, and what it shows.
+
+A growth's newest cycle stands 4 RMS envelopes above the past, or 6 where SSI-COV finds the
+mode itself in the past before the growth, lightly damped: a randomly excited stable mode.
+The pasts are built with a known mode (bench.arm_streams.Mode), noise, or a steady sine.
+"""
+
+from bench.arm_streams import Mode, stamps
+from crb_stability.serde import ERROR
+from crb_stability.vibration import VibrationMonitor, VibrationSettings
+from crb_stability.vibration.estimate import _seen_stable, SEEN_MODE_DAMPING, STABLE_DAMPING
+import numpy as np
+import pytest
+
+FS, F = 100.0, 10.0
+T = np.arange(int(30 * FS)) / FS
+
+
+@pytest.mark.parametrize('zeta', [0.005, 0.02, 0.05])
+def test_a_randomly_excited_stable_mode_is_seen_stable(zeta):
+    past = Mode(F, zeta).random(np.random.default_rng(1), T, 1.0)
+    assert _seen_stable(past, FS, np.array([F]))
+
+
+def test_noise_a_steady_sine_and_a_mode_elsewhere_are_not_seen():
+    rng = np.random.default_rng(2)
+    assert not _seen_stable(rng.normal(size=T.size), FS, np.array([F]))
+    steady = np.sin(2 * np.pi * F * T) + 0.01 * rng.normal(size=T.size)
+    assert not _seen_stable(steady, FS, np.array([F]))
+    elsewhere = Mode(1.5 * F, 0.01).random(rng, T, 1.0)      # 50 % away: not this mode
+    assert not _seen_stable(elsewhere, FS, np.array([F]))
+
+
+def test_a_heavily_damped_pole_is_no_mode():
+    assert (STABLE_DAMPING, SEEN_MODE_DAMPING) == (0.0, 0.1)
+    rng = np.random.default_rng(3)
+    assert not _seen_stable(Mode(F, 0.3).random(rng, T, 1.0), FS, np.array([F]))
+    assert not _seen_stable(Mode(F, 0.2).random(rng, T, 1.0), FS, np.array([F]))
+
+
+def test_over_a_record_that_holds_a_growth_the_growth_reads_stable():
+    # Why the past is cut where the growth began: a growth's autocorrelation decays at its
+    # rate of growth (zeta -0.02 reads +0.019 here).
+    rng = np.random.default_rng(3)
+    growth = np.exp(0.02 * 2 * np.pi * F * (T - T[-1])) * np.sin(2 * np.pi * F * T)
+    assert _seen_stable(growth + 1e-3 * rng.normal(size=T.size), FS, np.array([F]))
+
+
+@pytest.mark.parametrize('seed', [0, 1, 2])
+def test_a_randomly_excited_stable_mode_that_turns_unstable_is_error_and_stays_so(seed):
+    # Measured 2026-12-24: ERROR after 7.8-16.3 cycles (6 seeds), held to the end; before,
+    # never in 3 of 6 and 25-33 cycles in the others, held in 16-51 % of the ticks after.
+    rng = np.random.default_rng(seed)
+    ns, t = stamps(rng, 20.0, 500.0)
+    onset = rng.uniform(11.0, 13.0)
+    x = Mode(F, 0.02).turning(rng, t, 3e-4, onset, -0.02) + rng.normal(0, 1e-5, t.size)
+    monitor = VibrationMonitor(VibrationSettings(rate_hz=10.0, max_frequency=25.0), np.ones(1))
+    for a in range(0, ns.size, 10):
+        monitor.add(ns[a:a + 10], x[a:a + 10, None], np.zeros(ns[a:a + 10].size, dtype=bool))
+    out = monitor.take()
+    times = (out.stamp_ns - ns[0]) * 1e-9
+    error = out.level[:, 0] == ERROR
+    assert not error[times < onset].any()
+    first = np.flatnonzero(error)[0]
+    assert (times[first] - onset) * F <= 30.0
+    assert error[first:].all()
