@@ -7,7 +7,7 @@ that do not move at the frequency, and the decision table of the cause.
 """
 
 from crb_stability.vibration import cause
-from crb_stability.vibration.cause import (CAUSES, cause_of, command_component, resonant_gain,
+from crb_stability.vibration.cause import (cause_of, CAUSES, command_component, resonant_gain,
                                            row_causes)
 from crb_stability.vibration.settings import COMMAND_COHERENCE, MODEL_TOLERANCE
 import numpy as np
