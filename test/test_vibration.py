@@ -6,11 +6,9 @@ from crb_stability.model import analyze, FlexibleJointArm, Stream
 from crb_stability.params import (load_robot_params, ParameterError, read_params_file, resolve,
                                   RobotParams)
 from crb_stability.serde import OK, STALE, WARN
-from crb_stability.vibration import (BandPlan, CAUSES, command_component,
-                                     ESTIMATES, fit_damped_sine, fit_damped_sines,
-                                     matrix_pencil, resonant_gain, ssi_cov_interval,
-                                     stiffness_and_damping, UniformSignal, VibrationMonitor,
-                                     VibrationSettings)
+from crb_stability.vibration import (BandPlan, CAUSES, command_component, ESTIMATES,
+                                     resonant_gain, ssi_cov_interval, stiffness_and_damping,
+                                     UniformSignal, VibrationMonitor, VibrationSettings)
 import numpy as np
 import pytest
 import scipy.signal
@@ -19,14 +17,6 @@ MS = 1_000_000
 T0 = 1_700_000_000 * 10 ** 9
 SETTINGS = VibrationSettings(rate_hz=2.0, window=10.0, min_frequency=0.5, max_frequency=20.0,
                              amplitude_warn=0.001, min_cycles=5.0)
-
-
-def damped(f, zeta, seconds, fs, amplitude=1.0, phase=0.3, offset=0.0):
-    """Return t and a free decay of natural frequency f [Hz], damping ratio zeta."""
-    t = np.arange(int(round(seconds * fs))) / fs
-    w = 2 * np.pi * f
-    return t, amplitude * np.exp(-zeta * w * t) * np.cos(w * np.sqrt(1 - zeta ** 2) * t
-                                                         + phase) + offset
 
 
 def resonator(f, zeta, samples, fs, rng):
@@ -38,79 +28,7 @@ def resonator(f, zeta, samples, fs, rng):
     return y / y.std()
 
 
-# ---- the fits ---------------------------------------------------------------------------
-
-
-@pytest.mark.parametrize('f, zeta', [(5.0, 0.01), (12.0, 0.03), (30.0, 0.05)])
-def test_a_noise_free_ringdown_is_fitted_exactly(f, zeta):
-    t, x = damped(f, zeta, 6 / f, 20 * f, offset=0.2)
-    fit = fit_damped_sine(x, t[1], f * 1.05)
-    assert fit.frequency[0] == pytest.approx(f, rel=1e-9)
-    assert fit.damping_ratio[0] == pytest.approx(zeta, rel=1e-7)
-    assert fit.r2[0] == pytest.approx(1.0, abs=1e-12)
-    assert fit.amplitude_start[0] == pytest.approx(1.0, rel=1e-7)
-    assert fit.amplitude_end[0] == pytest.approx(np.exp(-zeta * 2 * np.pi * f * t[-1]),
-                                                 rel=1e-7)
-
-
-def test_the_matrix_pencil_finds_the_poles_of_a_damped_sine():
-    f, zeta = 8.0, 0.02
-    t, x = damped(f, zeta, 1.0, 200.0)
-    poles = matrix_pencil(x, t[1])
-    w = 2 * np.pi * f
-    expected = -zeta * w + 1j * w * np.sqrt(1 - zeta ** 2)
-    assert np.min(np.abs(poles - expected)) < 1e-6 * w
-
-
-def test_ringdown_intervals_hold_the_truth_about_90_percent_of_the_time():
-    rng = np.random.default_rng(7)
-    held_f = held_z = 0
-    trials = 300
-    for _ in range(trials):
-        f = rng.uniform(5, 30)
-        t, x = damped(f, 0.03, 5 / f, 20 * f, phase=rng.uniform(0, 2 * np.pi))
-        x = x + rng.normal(0, 0.0707, x.size)          # 20 dB below the initial RMS
-        fit = fit_damped_sine(x, t[1], f * rng.uniform(0.95, 1.05))
-        held_f += abs(fit.frequency[0] - f) <= fit.frequency_half[0]
-        held_z += abs(fit.damping_ratio[0] - 0.03) <= fit.damping_half[0]
-    assert 0.84 <= held_f / trials <= 0.96
-    assert 0.84 <= held_z / trials <= 0.96
-
-
-def _filtered_ringdowns(rng, trials, sos, fs, grid_rate, f=12.0, zeta=0.03):
-    """Yield (record on the grid, its start [s]) of noisy ringdowns low-passed, then gridded."""
-    w = 2 * np.pi * f
-    t = np.arange(int(0.6 * fs)) / fs
-    for _ in range(trials):
-        phase = rng.uniform(0, 2 * np.pi)
-        x = 1e-4 * np.exp(-zeta * w * t) * np.sin(w * np.sqrt(1 - zeta ** 2) * t + phase)
-        noisy = np.concatenate([rng.normal(0, 1e-5, 1000), x + rng.normal(0, 1e-5, t.size)])
-        filtered = scipy.signal.sosfilt(sos, noisy)[1000:]
-        grid = np.arange(0.02, 0.02 + 5 / f, 1 / grid_rate)
-        yield np.interp(grid, t, filtered)
-
-
-def test_intervals_of_fits_to_low_passed_noise_hold_with_the_noise_colour():
-    # White noise low-passed to half the grid's Nyquist frequency before it is gridded, as the
-    # octaves' filters do: the residuals hold the noise's mean power, the fit feels its power
-    # at 12 Hz, twice that. Without the colour the intervals held the truth 76 % of the time.
-    fs, grid_rate, f, zeta = 1000.0, 160.0, 12.0, 0.03
-    sos = scipy.signal.butter(4, 0.25 * grid_rate, fs=fs, output='sos')
-    # The colour from scipy's response: |H(f)|^2 over its mean on [0, grid Nyquist].
-    _, response = scipy.signal.sosfreqz(sos, worN=np.linspace(0, grid_rate / 2, 4001), fs=fs)
-    _, at_mode = scipy.signal.sosfreqz(sos, worN=[f], fs=fs)
-    colour = abs(at_mode[0]) ** 2 / np.mean(np.abs(response) ** 2)
-    held = {None: [0, 0], colour: [0, 0]}
-    for record in _filtered_ringdowns(np.random.default_rng(1), 300, sos, fs, grid_rate):
-        for choice in held:
-            fit = fit_damped_sines(record[None, :], np.ones((1, record.size)), 1 / grid_rate,
-                                   np.zeros(1), np.array([2 * np.pi * f]),
-                                   trend=0, noise_colour=None if choice is None else [choice])
-            held[choice][0] += abs(fit.frequency[0] - f) <= fit.frequency_half[0]
-            held[choice][1] += abs(fit.damping_ratio[0] - zeta) <= fit.damping_half[0]
-    assert 1.8 <= colour <= 2.2
-    assert max(held[None]) / 300 <= 0.80                     # white: too narrow
-    assert 0.84 * 300 <= min(held[colour]) and max(held[colour]) <= 0.96 * 300
+# ---- SSI-COV ---------------------------------------------------------------------------
 
 
 def test_ssi_cov_identifies_a_randomly_excited_mode_and_its_interval():

@@ -157,7 +157,7 @@ def fit_damped_sines(x, weight, dt, sigma, omega, residuals=False, trend=0, nois
         try:
             step = np.linalg.solve(normal, gradient[..., None])[..., 0]
         except np.linalg.LinAlgError:
-            break
+            step = _solve_each(normal, gradient, active)     # a singular row stops alone
         step[~active] = 0.0
         trial = p + step
         trial_residual, trial_jacobian, trial_cost = evaluate(trial)
@@ -187,6 +187,23 @@ def fit_damped_sines(x, weight, dt, sigma, omega, residuals=False, trend=0, nois
     return (fit, residual) if residuals else fit
 
 
+def _solve_each(matrices, right, usable):
+    """
+    Solve ``matrices`` (B, P, P) for ``right`` (B, P) or (B, P, P), row by row.
+
+    Where the batch's solve failed: a row whose matrix is singular (a record without an
+    oscillation: its pole has no gradient) is left 0 and marked not ``usable`` (in place),
+    and the other rows are solved as alone.
+    """
+    out = np.zeros(right.shape)
+    for k in np.flatnonzero(usable):
+        try:
+            out[k] = np.linalg.solve(matrices[k], right[k])
+        except np.linalg.LinAlgError:
+            usable[k] = False
+    return out
+
+
 def _statistics(x, weight, t, p, jacobian, cost, counts, powers, colour):
     """Return the DampedSine of converged parameters, with their intervals."""
     sigma, omega, a, b = p.T[:4]
@@ -196,10 +213,10 @@ def _statistics(x, weight, t, p, jacobian, cost, counts, powers, colour):
     good = np.isfinite(p).all(axis=1) & (omega > 0) & (counts >= 8)
     normal[~good] = np.eye(size)
     try:
-        covariance = (cost * colour / dof)[:, None, None] * np.linalg.inv(normal)
+        inverse = np.linalg.inv(normal)
     except np.linalg.LinAlgError:
-        good[:] = False
-        covariance = np.zeros_like(normal)
+        inverse = _solve_each(normal, np.broadcast_to(np.eye(size), normal.shape), good)
+    covariance = (cost * colour / dof)[:, None, None] * inverse
     natural = np.hypot(sigma, omega)
     duration = t.max(axis=1)
     magnitude = np.hypot(a, b)
@@ -241,7 +258,8 @@ def fit_damped_sine(x, dt, candidate, pole=None):
     Fit one damped oscillation to one record ``x`` (N,) near ``candidate`` [Hz].
 
     Starts from ``pole`` (sigma [1/s], omega [rad/s]) if given, else from the matrix pencil's
-    pole nearest the candidate. Returns a DampedSine of shape (1,).
+    pole nearest the candidate (of the record less its mean), or, with none within half the
+    candidate's frequency of it, from (0, 2 pi candidate). Returns a DampedSine of shape (1,).
     """
     if pole is None:
         poles = matrix_pencil(x - x.mean(), dt)
