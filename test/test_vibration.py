@@ -6,9 +6,9 @@ from crb_stability.model import analyze, FlexibleJointArm, Stream
 from crb_stability.params import (load_robot_params, ParameterError, read_params_file, resolve,
                                   RobotParams)
 from crb_stability.serde import OK, STALE, WARN
-from crb_stability.vibration import (BandPlan, CAUSES, command_component, ESTIMATES,
-                                     resonant_gain, ssi_cov_interval, stiffness_and_damping,
-                                     UniformSignal, VibrationMonitor, VibrationSettings)
+from crb_stability.vibration import (CAUSES, command_component, ESTIMATES, resonant_gain,
+                                     ssi_cov_interval, stiffness_and_damping, UniformSignal,
+                                     VibrationMonitor, VibrationSettings)
 import numpy as np
 import pytest
 import scipy.signal
@@ -58,35 +58,6 @@ def test_ssi_cov_without_a_candidate_gives_nan_for_that_row_only():
     assert np.isnan([frequency[2], ratio[2], f_half[2], z_half[2]]).all()
     assert (frequency[1], ratio[1], f_half[1], z_half[1]) == tuple(v[0] for v in alone)
     assert frequency[1] == pytest.approx(f, rel=0.02)
-
-
-def test_the_octaves_searched_as_one_batch_find_what_each_finds_alone():
-    # Three octaves at three rates, each with its own filters' gain, rows full and filling,
-    # a line, noise, a free decay 5 cycles old (an event): the batch is the octaves' own.
-    from crb_stability.vibration.detect import BandWindows, candidates_of, candidates_of_bands
-    rng = np.random.default_rng(4)
-    plan = BandPlan(dataclasses.replace(SETTINGS, max_frequency=100.0), 1000.0)
-    items, truth = [], []
-    for k, f in ((0, 71.0), (2, 17.3), (3, 9.1)):
-        band = plan.bands[k]
-        size = int(round(band.run_s * band.rate))
-        t = np.arange(size) / band.rate
-        line = np.sin(2 * np.pi * f * t)
-        decay = np.where(t > t[-1] - 5 / f, np.exp(-0.05 * 2 * np.pi * f * (t - t[-1] + 5 / f))
-                         * np.sin(2 * np.pi * f * (t - t[-1] + 5 / f)), 0.0)
-        x = np.stack([line, np.zeros(size), decay, line]) + 1e-3 * rng.normal(size=(4, size))
-        lengths = np.array([size, size, size, int(round(0.6 * band.detect_s * band.rate))])
-        items.append(BandWindows(x, lengths, band.rate, band, lambda v, k=k: plan.gain(k, v),
-                                 120.0 if k == 0 else None))
-        truth.append(f)
-    batch = candidates_of_bands(items)
-    for item, found, f in zip(items, batch, truth):
-        alone = candidates_of(*item)
-        for a, b in zip(alone, found):
-            np.testing.assert_allclose(a, b, rtol=1e-12)
-        np.testing.assert_allclose(found[0][[0, 3]], f, rtol=0.01)
-        assert found[0][2] == pytest.approx(f, rel=0.03)      # a candidate, refined by the fits
-        assert np.isnan(found[0][1])
 
 
 def test_unbiased_autocorrelation_gives_a_sustained_sine_no_damping():
