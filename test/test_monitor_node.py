@@ -783,9 +783,12 @@ def test_a_jsb_with_a_gripper_and_a_gripper_driver_are_said_once_and_no_fault(
     status = [s for _, array in diagnostics for s in array.status
               if s.name == 'monitor_node: input'][-1]
     assert status.level == b'\x00', status.message
-    # (A spectral line above the vibration band may be said after it: no fault either.)
-    assert ('; ignored (not in joint_names): gripper_finger_joint, left_finger, right_finger'
-            in status.message), status.message
+    # (A spectral line above the vibration band may be said after it: no fault either.) The
+    # names in order of appearance: the gripper driver's may come first where the monitor
+    # matched the topic after the arm's first message (CI saw it once).
+    said_names = status.message.split('; ignored (not in joint_names): ')[1].split(';')[0]
+    assert sorted(said_names.split(', ')) == ['gripper_finger_joint', 'left_finger',
+                                              'right_finger'], status.message
     assert monitor.stop() == 0
     assert 'dropped or skipped input' not in monitor.stderr
     said = [line for line in monitor.stderr.splitlines() if 'ignored (not in joint_names)' in line]
