@@ -104,6 +104,21 @@ class Mode(NamedTuple):
         return y * rms / y[:split - settle].std()
 
 
+def feed(monitor, ns, x, step=20, command=None):
+    """
+    Feed a VibrationMonitor in blocks of ``step``; return what it estimated.
+
+    Stamps ``ns`` (N,) [ns], signal ``x`` (N, n), and commands (N, n) with their states if
+    given, as a node gets them.
+    """
+    for a in range(0, ns.size, step):
+        b = min(a + step, ns.size)
+        if command is not None:
+            monitor.add_commands(ns[a:b], command[a:b])
+        monitor.add(ns[a:b], x[a:b], np.zeros(b - a, dtype=bool))
+    return monitor.take()
+
+
 def stamps(rng, seconds, rate_hz, jitter=0.02, drop_every=0, drop=0, start_s=1_800_000_000.0):
     """
     Return joint-state stamps [ns] (int64) and their times [s] from the first.

@@ -28,7 +28,7 @@ from crb_stability.serde import ERROR, WARN
 from crb_stability.vibration import ESTIMATES, VibrationMonitor, VibrationSettings
 import numpy as np
 
-from .arm_streams import Mode, stamps
+from .arm_streams import feed, Mode, stamps
 from .common import percentile, report
 
 SETTINGS = VibrationSettings(rate_hz=10.0, max_frequency=25.0)
@@ -43,13 +43,6 @@ GROWTHS = (('sustained', -0.02), ('sustained', -0.005), ('random', -0.02))
 #: How each is named in the report.
 GROWTH_NAMES = ('from a sustained 0.2 mm at zeta -0.02', 'from a sustained 0.2 mm at zeta '
                 '-0.005', 'of a randomly excited stable mode (zeta 0.02) turning to -0.02')
-
-
-def _feed(monitor, ns, x, step=10):
-    for a in range(0, ns.size, step):
-        b = min(a + step, ns.size)
-        monitor.add(ns[a:b], x[a:b], np.zeros(b - a, dtype=bool))
-    return monitor.take()
 
 
 def seed_modes(seed):
@@ -86,7 +79,7 @@ def excited_modes(job):
     errors = warns = rows = ringdowns = held = 0
     part = int(PART_S * RATE_HZ)
     for a in range(0, ns.size, part):
-        out = _feed(monitor, ns[a:a + part], x[a:a + part])
+        out = feed(monitor, ns[a:a + part], x[a:a + part], 10)
         index = np.minimum(np.searchsorted(ns, out.stamp_ns), ns.size - 1)
         for j, mode in enumerate(modes):
             span = int(5 * RATE_HZ / mode.frequency)
@@ -123,7 +116,7 @@ def growth_cycles(job):
     else:
         tip = Mode(f, 0.02).turning(rng, t, 3e-4, onset, zeta)
     x = tip + rng.normal(0, NOISE_RAD, t.size)
-    out = _feed(VibrationMonitor(SETTINGS, np.ones(1)), ns, x[:, None])
+    out = feed(VibrationMonitor(SETTINGS, np.ones(1)), ns, x[:, None], 10)
     times = (out.stamp_ns - ns[0]) * 1e-9
     error = out.level[:, 0] == ERROR
     flagged = np.flatnonzero(error & (times >= onset))

@@ -6,7 +6,7 @@ struck at the end of a move or mid-move, noisy, jittered, with dropouts, short; 
 modes; lines at and beyond the band's edges. Every expected value is the stream's own truth.
 """
 
-from bench.arm_streams import Mode, point_to_point, stamps, struck_while_moving
+from bench.arm_streams import feed, Mode, point_to_point, stamps, struck_while_moving
 from crb_stability.serde import ERROR, OK, WARN
 from crb_stability.vibration import (CAUSES, ESTIMATES, resonant_gain, VibrationMonitor,
                                      VibrationSettings)
@@ -14,15 +14,6 @@ import numpy as np
 import pytest
 
 RINGDOWN = ESTIMATES.index('ringdown')
-
-
-def feed(monitor, ns, x, step=20, command=None):
-    for a in range(0, ns.size, step):
-        b = min(a + step, ns.size)
-        if command is not None:
-            monitor.add_commands(ns[a:b], command[a:b])
-        monitor.add(ns[a:b], x[a:b], np.zeros(b - a, dtype=bool))
-    return monitor.take()
 
 
 def moving_ringdowns(seed, rate, source, zeta, f=12.0):

@@ -6,7 +6,7 @@ mode itself in the past before the growth, lightly damped: a randomly excited st
 The pasts are built with a known mode (bench.arm_streams.Mode), noise, or a steady sine.
 """
 
-from bench.arm_streams import Mode, stamps
+from bench.arm_streams import feed, Mode, stamps
 from crb_stability.serde import ERROR
 from crb_stability.vibration import VibrationMonitor, VibrationSettings
 from crb_stability.vibration.estimate import _seen_stable, SEEN_MODE_DAMPING, STABLE_DAMPING
@@ -55,10 +55,8 @@ def test_a_randomly_excited_stable_mode_that_turns_unstable_is_error_and_stays_s
     ns, t = stamps(rng, 20.0, 500.0)
     onset = rng.uniform(11.0, 13.0)
     x = Mode(F, 0.02).turning(rng, t, 3e-4, onset, -0.02) + rng.normal(0, 1e-5, t.size)
-    monitor = VibrationMonitor(VibrationSettings(rate_hz=10.0, max_frequency=25.0), np.ones(1))
-    for a in range(0, ns.size, 10):
-        monitor.add(ns[a:a + 10], x[a:a + 10, None], np.zeros(ns[a:a + 10].size, dtype=bool))
-    out = monitor.take()
+    out = feed(VibrationMonitor(VibrationSettings(rate_hz=10.0, max_frequency=25.0), np.ones(1)),
+               ns, x[:, None], 10)
     times = (out.stamp_ns - ns[0]) * 1e-9
     error = out.level[:, 0] == ERROR
     assert not error[times < onset].any()
