@@ -63,3 +63,26 @@ def test_a_randomly_excited_stable_mode_that_turns_unstable_is_error_and_stays_s
     first = np.flatnonzero(error)[0]
     assert (times[first] - onset) * F <= 30.0
     assert error[first:].all()
+
+
+def test_a_random_rise_of_a_stable_mode_past_four_rms_envelopes_is_no_growth(monkeypatch):
+    # bench_false_alarms' seed 0, second recording, joint_6 (18.6 Hz, zeta 0.005): at 1067 s
+    # its envelope rose to 4.05 RMS envelopes of its past, steadily over 20 cycles, and
+    # SSI-COV (0.017 +- 0.020) could not show it stable: ERROR with 4 envelopes asked, none
+    # with the 6 asked where the past shows the mode itself.
+    from bench.bench_false_alarms import NOISE_RAD, RATE_HZ, seed_modes, SETTINGS
+    from crb_stability.vibration import estimate
+    modes, rms = seed_modes(0)
+    rng = np.random.default_rng([0, 1])
+    ns, t = stamps(rng, 1800.0, RATE_HZ)
+    tip = [m.random(rng, t, r) for m, r in zip(modes, rms)][5]
+    x = tip + rng.normal(0.0, NOISE_RAD, (t.size, 6))[:, 5]
+    near = (t >= 1030.0) & (t < 1070.0)
+
+    def errors():
+        out = feed(VibrationMonitor(SETTINGS, np.ones(1)), ns[near], x[near, None], 10)
+        return int(np.sum(out.level == ERROR))
+
+    assert errors() == 0
+    monkeypatch.setattr(estimate, 'GROWTH_NOVELTY_SEEN', estimate.GROWTH_NOVELTY)
+    assert errors() >= 1
