@@ -173,6 +173,34 @@ def test_a_randomly_excited_stable_mode_is_never_an_error_nor_a_warn_below_ampli
         assert_consistent(out)
 
 
+def test_a_randomly_excited_modes_decaying_stretch_is_no_ringdown_and_a_strike_on_it_is(
+        monkeypatch):
+    # bench_false_alarms' seed 0, first recording, joint_4 (8.0 Hz, zeta 0.027): from 345 to
+    # 370 s, 6 rows were labelled ringdown where the forcing went on through a decay (their
+    # damping intervals held the mode's in 1 of 6). The forcing leaves an oscillation in the
+    # fit's residual; a free decay does not.
+    from bench.bench_false_alarms import NOISE_RAD, RATE_HZ, seed_modes, SETTINGS
+    from crb_stability.vibration import shapes
+    modes, rms = seed_modes(0)
+    rng = np.random.default_rng([0, 0])
+    ns, t = stamps(rng, 1800.0, RATE_HZ)
+    tip = [m.random(rng, t, r) for m, r in zip(modes, rms)][3]
+    x = tip + rng.normal(0.0, NOISE_RAD, (t.size, 6))[:, 3]
+    near = (t >= 345.0) & (t < 370.0)
+
+    def ringdowns(y):
+        out = feed(VibrationMonitor(SETTINGS, np.ones(1)), ns[near], y[near, None], 10)
+        return (out.stamp_ns[out.estimate[:, 0] == RINGDOWN] - ns[0]) * 1e-9
+
+    assert ringdowns(x).size == 0
+    # Struck at 360 s (5 RMS envelopes of the mode's response): a ringdown from 5 cycles on.
+    struck = ringdowns(x + modes[3].impulse(t, 360.0, 5 * np.sqrt(2) * rms[3]))
+    assert struck.size >= 1 and np.all((struck > 360.0 + 5 / modes[3].frequency)
+                                       & (struck < 362.0))
+    monkeypatch.setattr(shapes, 'FORCED_SHARE', np.inf)
+    assert ringdowns(x).size >= 1
+
+
 @pytest.mark.parametrize('f', [0.52, 5.0, 19.9, 20.0])
 def test_a_sustained_oscillation_anywhere_in_the_band_is_estimated(f):
     # Before: 3 mm at 0.50-0.65 Hz or 19.9-20.0 Hz read OK "no oscillation".

@@ -10,9 +10,10 @@ import warnings
 
 from bench.arm_streams import Mode
 from crb_stability.vibration import shapes
-from crb_stability.vibration.shapes import (crosses_regularly, cycle_amplitudes, grows_steadily,
-                                            growth_onset, half_cycle_peaks, ringdown_onset,
-                                            rose_at, stands_out, steady_amplitude)
+from crb_stability.vibration.shapes import (crosses_regularly, cycle_amplitudes, free_decay,
+                                            grows_steadily, growth_onset, half_cycle_peaks,
+                                            residual_oscillation, ringdown_onset, rose_at,
+                                            stands_out, steady_amplitude)
 import numpy as np
 import pytest
 
@@ -483,6 +484,61 @@ def test_at_fewer_than_three_samples_a_cycle_the_cycle_after_an_onset_is_two_sam
     assert not rose_at(x, onset, FS, f)
     x[onset + 1] = 30.0
     assert rose_at(x, onset, FS, f)
+
+
+# ---- a free decay leaves no oscillation in its residual ----------------------------------
+
+@pytest.mark.parametrize('phase', [0.0, 1.0, np.pi / 2])
+def test_the_oscillation_left_in_a_residual_is_its_amplitude_at_any_phase(phase):
+    f = 10.0
+    rng = np.random.default_rng(4)
+    left = sine(f, 50.0, amplitude=0.5, phase=phase) + 0.1 * rng.normal(size=1000)
+    assert residual_oscillation(left, FS, f) == pytest.approx(0.5, rel=0.02)
+    # Exactly, without noise: an offset and a slope in each cycle do not count.
+    t = np.arange(1000) / FS
+    clean = sine(f, 50.0, amplitude=0.5, phase=phase) + 3.0 + 2.0 * t
+    assert residual_oscillation(clean, FS, f) == pytest.approx(0.5, rel=1e-9)
+    assert residual_oscillation(3.0 + 2.0 * t, FS, f) < 1e-6
+
+
+def test_noise_alone_leaves_next_to_no_oscillation_and_its_colour_is_taken_out():
+    f = 10.0
+    noise = np.random.default_rng(5).normal(size=1000)
+    # Per cycle of 20 samples, noise alone gives sines of about 0.5 (their square's mean, 4.4
+    # / 20 with the slope); less that expectation, what a mean of 50 cycles spreads by.
+    assert residual_oscillation(noise, FS, f) < 0.3
+    left = sine(f, 50.0, amplitude=0.5) + 0.3 * noise
+    white, coloured = residual_oscillation(left, FS, f), residual_oscillation(left, FS, f, 2.0)
+    # Colour 2 takes the noise's share of the squared amplitudes out twice: that share, by
+    # least squares on cycles of the noise alone (offset, slope, cosine, sine).
+    t = np.arange(20) / FS
+    design = np.stack([np.ones(20), t, np.cos(2 * np.pi * f * t), np.sin(2 * np.pi * f * t)], 1)
+    cycles = 0.3 * np.random.default_rng(6).normal(size=(20, 4000))
+    coefficients = np.linalg.lstsq(design, cycles, rcond=None)[0]
+    share = np.mean(coefficients[2] ** 2 + coefficients[3] ** 2)
+    assert white ** 2 - coloured ** 2 == pytest.approx(share, rel=0.1)
+
+
+def test_fewer_than_two_cycles_leave_nothing_to_measure():
+    f = 10.0
+    assert residual_oscillation(sine(f, 1.95), FS, f) == 0.0
+    assert residual_oscillation(sine(f, 2.0), FS, f) == pytest.approx(1.0, rel=1e-9)
+    # At fewer than 5 samples a cycle, a cycle is taken as 5 samples.
+    f = FS / 3.0
+    x = np.sin(2 * np.pi * f * np.arange(10) / FS)
+    assert residual_oscillation(x[:9], FS, f) == 0.0
+    assert residual_oscillation(x, FS, f) > 0.5
+
+
+@pytest.mark.parametrize('zeta', [0.0, 0.03])
+def test_a_decay_is_free_unless_its_residual_oscillates_by_the_forced_share(zeta):
+    f, n = 10.0, 400
+    sigma_t = zeta * 2 * np.pi * f * n / FS
+    rms = np.sqrt((1 - np.exp(-2 * sigma_t)) / (2 * sigma_t)) if zeta else 1.0
+    for share, free in ((0.99, True), (1.01, False)):
+        left = sine(f, 20.0, amplitude=share * shapes.FORCED_SHARE * 2.0 * rms)
+        assert free_decay(left, FS, f, zeta, 2.0) == free
+    assert free_decay(np.zeros(n), FS, f, zeta, 2.0)
 
 
 # ---- a sine crosses zero regularly -------------------------------------------------------

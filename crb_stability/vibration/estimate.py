@@ -16,7 +16,8 @@ Per window (a row), in one octave of the band (:mod:`.bands`), on its high-passe
 3. a decaying oscillation, or one below ``amplitude_warn``, is fitted again from its onset
    (the envelope's last rise); it is a ``ringdown`` only when the oscillation **rose** there
    (:func:`~.shapes.rose_at`: a free decay starts on a quieter joint; a randomly excited
-   mode's envelope has no such start);
+   mode's envelope has no such start) and nothing drives it on (:func:`~.shapes.free_decay`:
+   its fit leaves no oscillation at its frequency in the residual);
 4. a sustained oscillation is identified over the band's running window by SSI-COV
    (:mod:`.subspace`, ``running``);
 5. otherwise it is a ``transient`` (a growth, a start, a forced response, a decay too young).
@@ -44,9 +45,9 @@ from .cause import BLOCK_CYCLES, row_causes
 from .detect import candidates_of
 from .ringdown import DampedSine, fit_damped_sines
 from .settings import DECAY_MIN_FALL, GROWTH_MIN_R2, MIN_WINDOW_CYCLES
-from .shapes import (crosses_regularly, grows_steadily, GROWTH_NOVELTY, GROWTH_NOVELTY_SEEN,
-                     growth_onset, RINGDOWN_MAX_CYCLES, ringdown_onset, rose_at, stands_out,
-                     steady_amplitude)
+from .shapes import (crosses_regularly, free_decay, grows_steadily, GROWTH_NOVELTY,
+                     GROWTH_NOVELTY_SEEN, growth_onset, RINGDOWN_MAX_CYCLES, ringdown_onset,
+                     rose_at, stands_out, steady_amplitude)
 from .subspace import ssi_cov_interval
 from ..serde import ERROR, OK, STALE, WARN
 
@@ -149,11 +150,21 @@ def _pole(fit):
 
 
 def _fit(x, dt, lengths, sigma, omega, colour):
-    """Fit the last ``lengths`` samples of rows ``x`` (B, N) (a DampedSine)."""
+    """Fit the last ``lengths`` samples of rows ``x`` (B, N): a DampedSine, its residuals."""
     longest = int(np.max(lengths))
     records = x[:, x.shape[1] - longest:]
     return fit_damped_sines(records, _right_aligned(longest, lengths), dt, sigma, omega,
-                            trend=TREND_DEGREE, noise_colour=colour)
+                            residuals=True, trend=TREND_DEGREE, noise_colour=colour)
+
+
+def _free(asked, fit, residuals, lengths, fs, colour):
+    """Return which ``asked`` fits (B,) are of free decays (:func:`~.shapes.free_decay`)."""
+    free = np.zeros(lengths.size, dtype=bool)
+    for k in np.flatnonzero(asked & np.isfinite(fit.frequency)):
+        free[k] = free_decay(residuals[k, residuals.shape[1] - lengths[k]:], fs,
+                             fit.frequency[k], fit.damping_ratio[k], fit.amplitude_start[k],
+                             colour[k])
+    return free
 
 
 def _masked(fit, keep):
@@ -163,7 +174,7 @@ def _masked(fit, keep):
 def _ringdowns(band_x, x, lengths, dt, settings, recent, trend, fitted, growing, decaying,
                tip_low, skip, band_per_fit, colour):
     """
-    Fit the ringdowns from their onsets; return (fit, spans, straddles, rose).
+    Fit the ringdowns from their onsets; return (fit, spans, straddles, rose, free).
 
     Onsets are found on the band's signal ``band_x`` (its amplitude ``band_per_fit`` times the
     fits'), the fits on ``x``.
@@ -171,7 +182,7 @@ def _ringdowns(band_x, x, lengths, dt, settings, recent, trend, fitted, growing,
     rows, length = x.shape
     fs = 1.0 / dt
     ringdown = DampedSine(*(np.full(rows, np.nan) for _ in DampedSine._fields))
-    rose = np.zeros(rows, dtype=bool)
+    rose, free = np.zeros(rows, dtype=bool), np.zeros(rows, dtype=bool)
     spans = np.zeros(rows, dtype=int)
     for k in np.flatnonzero(fitted & ~growing):
         # On the band's signal: the motion under the fits' signal is no envelope.
@@ -194,10 +205,11 @@ def _ringdowns(band_x, x, lengths, dt, settings, recent, trend, fitted, growing,
                     & (spans[wanted] * dt * trend.frequency[wanted] >= MIN_WINDOW_CYCLES)]
     if wanted.size:
         sigma, omega = _pole(DampedSine(*(v[wanted] for v in trend)))
-        refit = _fit(x[wanted], dt, spans[wanted], sigma, omega, colour[wanted])
+        refit, residuals = _fit(x[wanted], dt, spans[wanted], sigma, omega, colour[wanted])
         for field, value in zip(ringdown, refit):
             field[wanted] = value
-    return ringdown, spans, straddles, rose
+        free[wanted] = _free(rose[wanted], refit, residuals, spans[wanted], fs, colour[wanted])
+    return ringdown, spans, straddles, rose, free
 
 
 def _growing(band_x, lengths, fs, recent, trend, band_gain):
@@ -264,7 +276,7 @@ def _oscillations(band_x, x, lengths, dt, settings, limits, candidates, context)
     band_x = band_x[:, shift:shift + length]
     recent = np.minimum(lengths, np.round(settings.min_cycles * fs / candidates)).astype(int)
     colour = noise_colour(candidates)
-    trend = _fit(x, dt, recent, np.zeros(rows), 2 * np.pi * candidates, colour)
+    trend, residuals = _fit(x, dt, recent, np.zeros(rows), 2 * np.pi * candidates, colour)
     # In the band: a line on its edge itself is fitted either side of it, within its interval.
     fitted = (_near(trend.frequency, candidates)
               & (trend.frequency + trend.frequency_half >= limits[0])
@@ -281,16 +293,18 @@ def _oscillations(band_x, x, lengths, dt, settings, limits, candidates, context)
     fall = 1.0 - trend.amplitude_end / np.where(trend.amplitude_start > 0,
                                                 trend.amplitude_start, np.inf)
     decaying = (trend.damping_ratio - trend.damping_half > 0) & (fall >= DECAY_MIN_FALL)
-    ringdown, spans, straddles, rose = _ringdowns(
+    ringdown, spans, straddles, rose, free = _ringdowns(
         band_x, x, lengths, dt, settings, recent, trend, fitted, growing, decaying, tip_low,
         skip, band_gain, colour)
-    good_ringdown = (_near(ringdown.frequency, candidates) & rose
+    good_ringdown = (_near(ringdown.frequency, candidates) & rose & free
                      & (ringdown.damping_ratio - ringdown.damping_half > 0)
                      & (ringdown.r2 >= RINGDOWN_MIN_R2)
                      & (decaying | (tip_low < settings.amplitude_warn)))
     # Without a good ringdown fit, a decaying recent fit is the ringdown only if it is of one
-    # free decay: it explains its record, started with a rise, and no onset lies inside it.
+    # free decay: it explains its record, started with a rise, no onset lies inside it, and
+    # nothing drives it on.
     clean_decay = decaying & ~straddles & (trend.r2 >= RINGDOWN_MIN_R2) & rose
+    clean_decay &= _free(clean_decay, trend, residuals, recent, fs, colour)
     # What is no free decay must be an oscillation in its newest cycles: the motion's pulses in
     # the band's low end, or noise, are not.
     for k in np.flatnonzero(fitted & ~((good_ringdown | clean_decay) & ~growing)):

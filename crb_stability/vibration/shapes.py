@@ -54,6 +54,18 @@ STEADY_SPREAD, STEADY_CYCLES = 0.05, 50
 #: The median absolute deviation of a normal sample times this is its standard deviation.
 MAD_TO_SIGMA = 1.4826
 
+#: A free decay leaves no oscillation at its frequency in its fit's residual beyond the noise
+#: (:func:`free_decay`) of this share of its RMS envelope or more. Measured with every fit
+#: asked (ringdown refits and decaying recent fits, before the other rules): a randomly excited
+#: mode's decaying stretches, which the forcing goes on driving, left 0.02-0.03 at the least,
+#: 5 % below 0.074-0.080, median 0.18-0.21 (3 x 15 minutes of ``bench_false_alarms``' 6
+#: modes); the simulator's stop-and-go ringdowns 0.002 (p95), 0.054 at most; arms struck
+#: while moving (``bench.arm_streams.struck_while_moving``, 3 seeds) 0.03-0.06 (p95) with the
+#: model source, and with a torque sensor, whose noise is 20 dB below and the moves' inertial
+#: deflection under the fit, 0.066-0.10 (p90-p95; at zeta 0.1, whose ringdown is short,
+#: 0.098-0.15).
+FORCED_SHARE = 0.08
+
 #: An oscillation that is no free decay crosses zero regularly over its newest cycles: this
 #: many of them, each half cycle within this share of half a period (noise's crossings spread
 #: far wider; a randomly excited mode's do not).
@@ -175,6 +187,49 @@ def rose_at(band_x, onset, fs, frequency):
     pre = np.abs(band_x[onset - after - before:onset - after]).max()
     post = np.abs(band_x[onset:onset + after]).max()
     return bool(pre <= RISE_FACTOR * post)
+
+
+def residual_oscillation(residual, fs, frequency, colour=1.0):
+    """
+    Return the amplitude of the oscillation at ``frequency`` left in a fit's ``residual`` (N,).
+
+    Each whole cycle (the newest last; :func:`cycle_samples`, 5 at least) is fitted with an
+    offset, a slope and a sine at ``frequency``: the mean of the sines' squared amplitudes,
+    less what the noise alone gives them (the cycles' residual variance, times the noise's
+    ``colour`` at the frequency: its spectral density there over its mean, through the fit's
+    covariance). 0 where none is left, or with fewer than 2 cycles.
+    """
+    period = max(5, cycle_samples(fs, frequency))
+    cycles = residual.size // period
+    if cycles < 2:
+        return 0.0
+    blocks = residual[residual.size - cycles * period:].reshape(cycles, period)
+    t = np.arange(period) / fs
+    phase = 2 * np.pi * frequency * t
+    design = np.stack([np.ones(period), t, np.cos(phase), np.sin(phase)], axis=1)
+    unscaled = np.linalg.inv(design.T @ design)
+    coefficients = blocks @ (unscaled @ design.T).T
+    left = blocks - coefficients @ design.T
+    variance = np.sum(left ** 2) / (cycles * (period - design.shape[1]))
+    squared = np.mean(coefficients[:, 2] ** 2 + coefficients[:, 3] ** 2)
+    noise = colour * variance * (unscaled[2, 2] + unscaled[3, 3])
+    return float(np.sqrt(max(squared - noise, 0.0)))
+
+
+def free_decay(residual, fs, frequency, damping_ratio, amplitude_start, colour=1.0):
+    """
+    Return whether a ringdown fit's record is a free decay: nothing goes on driving it.
+
+    Its ``residual`` (N,) holds no oscillation at ``frequency`` [Hz] (:func:`residual_
+    oscillation`) of :data:`FORCED_SHARE` of the fit's RMS envelope over the record (from
+    ``amplitude_start`` at ``damping_ratio``) or more. A random forcing goes on through a
+    decaying stretch of its mode's response, whose damping then is no longer the mode's.
+    """
+    sigma_t = damping_ratio * 2 * np.pi * frequency * residual.size / fs
+    decay = (1.0 - np.exp(-2 * sigma_t)) / (2 * sigma_t) if sigma_t > 0 else 1.0
+    envelope_rms = amplitude_start * np.sqrt(decay)
+    left = residual_oscillation(residual, fs, frequency, colour)
+    return bool(left < FORCED_SHARE * envelope_rms)
 
 
 def cycle_samples(fs, frequency):
