@@ -530,15 +530,29 @@ def test_fewer_than_two_cycles_leave_nothing_to_measure():
     assert residual_oscillation(x, FS, f) > 0.5
 
 
-@pytest.mark.parametrize('zeta', [0.0, 0.03])
+@pytest.mark.parametrize('zeta', [0.0, 0.003, 0.03])
 def test_a_decay_is_free_unless_its_residual_oscillates_by_the_forced_share(zeta):
     f, n = 10.0, 400
+    # The decay's RMS envelope over the record, from 2.0 at the start: 2 sqrt((1 - e^-2st) /
+    # 2st) (0.75 of 2.0 at zeta 0.003, over 20 cycles).
     sigma_t = zeta * 2 * np.pi * f * n / FS
     rms = np.sqrt((1 - np.exp(-2 * sigma_t)) / (2 * sigma_t)) if zeta else 1.0
     for share, free in ((0.99, True), (1.01, False)):
         left = sine(f, 20.0, amplitude=share * shapes.FORCED_SHARE * 2.0 * rms)
-        assert free_decay(left, FS, f, zeta, 2.0) == free
-    assert free_decay(np.zeros(n), FS, f, zeta, 2.0)
+        assert free_decay(left, FS, f, zeta, 2.0, 1.0) == free
+    assert free_decay(np.zeros(n), FS, f, zeta, 2.0, 1.0)
+
+
+def test_a_free_decays_residual_noise_counts_through_its_colour():
+    f = 10.0
+    noise = sine(f, 20.0, amplitude=0.3) + np.random.default_rng(7).normal(size=400)
+    left = residual_oscillation(noise, FS, f, 1.0)
+    assert left > 0.1
+    # Against a decay whose 8 % is half what the white noise leaves: forced; not where the
+    # noise's colour at f (its density there over its mean) explains it.
+    start = 0.5 * left / shapes.FORCED_SHARE
+    assert not free_decay(noise, FS, f, 0.0, start, 1.0)
+    assert free_decay(noise, FS, f, 0.0, start, 100.0)
 
 
 # ---- a sine crosses zero regularly -------------------------------------------------------

@@ -216,13 +216,13 @@ def residual_oscillation(residual, fs, frequency, colour=1.0):
     return float(np.sqrt(max(squared - noise, 0.0)))
 
 
-def free_decay(residual, fs, frequency, damping_ratio, amplitude_start, colour=1.0):
+def free_decay(residual, fs, frequency, damping_ratio, amplitude_start, colour):
     """
     Return whether a ringdown fit's record is a free decay: nothing goes on driving it.
 
     Its ``residual`` (N,) holds no oscillation at ``frequency`` [Hz] (:func:`residual_
-    oscillation`) of :data:`FORCED_SHARE` of the fit's RMS envelope over the record (from
-    ``amplitude_start`` at ``damping_ratio``) or more. A random forcing goes on through a
+    oscillation`, the noise's ``colour`` taken out) of :data:`FORCED_SHARE` of the fit's RMS
+    envelope over the record (from ``amplitude_start`` at ``damping_ratio``) or more. A random forcing goes on through a
     decaying stretch of its mode's response, whose damping then is no longer the mode's.
     """
     sigma_t = damping_ratio * 2 * np.pi * frequency * residual.size / fs
