@@ -222,8 +222,9 @@ def free_decay(residual, fs, frequency, damping_ratio, amplitude_start, colour):
 
     Its ``residual`` (N,) holds no oscillation at ``frequency`` [Hz] (:func:`residual_
     oscillation`, the noise's ``colour`` taken out) of :data:`FORCED_SHARE` of the fit's RMS
-    envelope over the record (from ``amplitude_start`` at ``damping_ratio``) or more. A random forcing goes on through a
-    decaying stretch of its mode's response, whose damping then is no longer the mode's.
+    envelope over the record (from ``amplitude_start`` at ``damping_ratio``) or more. A random
+    forcing goes on through a decaying stretch of its mode's response, whose damping then is
+    no longer the mode's.
     """
     sigma_t = damping_ratio * 2 * np.pi * frequency * residual.size / fs
     decay = (1.0 - np.exp(-2 * sigma_t)) / (2 * sigma_t) if sigma_t > 0 else 1.0
