@@ -16,7 +16,11 @@ an hour per joint and 3 seeds, take about 15 minutes on 2 cores; the progress is
   oscillation (SNR 26 dB) that starts to grow at damping ratio -0.02 (and, slowly, -0.005) at
   11-13 s; and a randomly excited stable 10 Hz mode (zeta 0.02, RMS 0.3 mm) that turns
   unstable there (zeta -0.02). Cycles from the start to ERROR, and the share of the ticks from
-  the first ERROR on that are ERROR (the growth goes on to the end: all should be).
+  the first ERROR on that are ERROR (the growth goes on to the end: all should be);
+- **strikes on excited modes**: a randomly excited stable mode (RMS 0.3 mm) struck every 7-8 s
+  (40 strikes, 300 s), each a ringdown of k RMS envelopes; five cases of frequency, damping
+  ratio and k. Per case: the strikes whose first tick 5 cycles on reads ``ringdown``, and of
+  those (and of all ``ringdown`` rows) how many damping intervals hold the mode's.
 """
 
 import argparse
@@ -41,6 +45,9 @@ PIECES = 2
 #: The growths: out of what, at which damping ratio (13 % a cycle; a slow one, 3 %).
 GROWTHS = (('sustained', -0.02), ('sustained', -0.005), ('random', -0.02))
 #: How each is named in the report.
+#: The strikes: (frequency [Hz], damping ratio, strike in RMS envelopes of the response).
+STRIKES = ((8.0, 0.027, 5.0), (5.0, 0.01, 5.0), (12.0, 0.04, 5.0), (8.0, 0.027, 10.0),
+           (15.0, 0.005, 8.0))
 GROWTH_NAMES = ('from a sustained 0.2 mm at zeta -0.02', 'from a sustained 0.2 mm at zeta '
                 '-0.005', 'of a randomly excited stable mode (zeta 0.02) turning to -0.02')
 
@@ -62,6 +69,19 @@ def seed_modes(seed):
 RINGDOWN = ESTIMATES.index('ringdown')
 
 
+def recording(seed, piece, hours):
+    """
+    Return one of a seed's recordings: stamps [ns] (N,), the tips [m] and the input (N, 6).
+
+    Each joint's mode (:func:`seed_modes`) driven by its own white forcing, and sensor noise.
+    """
+    modes, rms = seed_modes(seed)
+    rng = np.random.default_rng([seed, piece])
+    ns, t = stamps(rng, hours * 3600.0, RATE_HZ)
+    tip = np.stack([m.random(rng, t, r) for m, r in zip(modes, rms)], axis=1)
+    return ns, tip, tip + rng.normal(0.0, NOISE_RAD, tip.shape)
+
+
 def excited_modes(job):
     """
     Return one seed's recording's counts.
@@ -70,11 +90,8 @@ def excited_modes(job):
     damping ratio's 90 % interval holds the mode's).
     """
     seed, piece, hours = job
-    modes, rms = seed_modes(seed)
-    rng = np.random.default_rng([seed, piece])
-    ns, t = stamps(rng, hours * 3600.0, RATE_HZ)
-    tip = np.stack([m.random(rng, t, r) for m, r in zip(modes, rms)], axis=1)
-    x = tip + rng.normal(0.0, NOISE_RAD, tip.shape)
+    modes = seed_modes(seed)[0]
+    ns, tip, x = recording(seed, piece, hours)
     monitor = VibrationMonitor(SETTINGS, np.ones(JOINTS))
     errors = warns = rows = ringdowns = held = 0
     part = int(PART_S * RATE_HZ)
@@ -126,6 +143,31 @@ def growth_cycles(job):
     return (times[flagged[0]] - onset) * f, early, float(error[flagged[0]:].mean())
 
 
+def struck_modes(case):
+    """
+    Return one case of :data:`STRIKES`' counts.
+
+    (strikes, of which ``ringdown`` at their first tick 5 cycles on, of which the damping
+    ratio's 90 % interval holds the mode's; ``ringdown`` rows, of which it holds).
+    """
+    f, zeta, strength = STRIKES[case]
+    rng = np.random.default_rng(case)
+    ns, t = stamps(rng, 300.0, RATE_HZ)
+    mode, rms = Mode(f, zeta), 3e-4
+    onsets = np.arange(15.0, 295.0, 7.0) + rng.uniform(0.0, 1.0, 40)
+    y = mode.random(rng, t, rms) + sum(mode.impulse(t, o, strength * np.sqrt(2) * rms)
+                                       for o in onsets)
+    out = feed(VibrationMonitor(SETTINGS, np.ones(1)), ns,
+               (y + rng.normal(0.0, NOISE_RAD, t.size))[:, None], 10)
+    times = (out.stamp_ns - ns[0]) * 1e-9
+    rung = out.estimate[:, 0] == RINGDOWN
+    holds = rung & (out.damping_low[:, 0] <= zeta) & (zeta <= out.damping_high[:, 0])
+    firsts = np.searchsorted(times, onsets + 5.0 / f)
+    firsts = firsts[firsts < times.size]
+    return (firsts.size, int(rung[firsts].sum()), int(holds[firsts].sum()), int(rung.sum()),
+            int(holds.sum()))
+
+
 def _growth_summary(growth):
     """Return cycles median / p90 / worst, ERROR before, held mean / least of (c, e, h) runs."""
     cycles = [float(c) for c, _, _ in growth]
@@ -147,6 +189,7 @@ def main(argv=None):
         pieces = pool.map(excited_modes, jobs)
         growth = [pool.map(growth_cycles, [(seed, case) for seed in range(20)])
                   for case in GROWTHS]
+        struck = pool.map(struck_modes, range(len(STRIKES)))
     seconds = time.perf_counter() - started
     joint_hours = args.hours * JOINTS * args.seeds
     rows, excited = [], []
@@ -172,6 +215,9 @@ def main(argv=None):
                for name, summary in zip(GROWTH_NAMES, grown) for key, value in zip(
                    ('to ERROR [cycles] median / p90 / worst', 'ERROR before it',
                     'share of ticks ERROR from the first on, mean / least'), summary)},
+            **{f'strikes on a {f:g} Hz mode at zeta {z:g}, {k:g} RMS envelopes: strikes, '
+               'ringdown 5 cycles on, its interval holding; ringdown rows, holding': list(c)
+               for (f, z, k), c in zip(STRIKES, struck)},
             'wall [s]': seconds})
     return 0
 

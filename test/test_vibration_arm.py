@@ -179,13 +179,11 @@ def test_a_randomly_excited_modes_decaying_stretch_is_no_ringdown_and_a_strike_o
     # 370 s, 6 rows were labelled ringdown where the forcing went on through a decay (their
     # damping intervals held the mode's in 1 of 6). The forcing leaves an oscillation in the
     # fit's residual; a free decay does not.
-    from bench.bench_false_alarms import NOISE_RAD, RATE_HZ, seed_modes, SETTINGS
+    from bench.bench_false_alarms import recording, seed_modes, SETTINGS
     from crb_stability.vibration import shapes
     modes, rms = seed_modes(0)
-    rng = np.random.default_rng([0, 0])
-    ns, t = stamps(rng, 1800.0, RATE_HZ)
-    tip = [m.random(rng, t, r) for m, r in zip(modes, rms)][3]
-    x = tip + rng.normal(0.0, NOISE_RAD, (t.size, 6))[:, 3]
+    ns, _, inputs = recording(0, 0, 0.5)
+    x, t = inputs[:, 3], (ns - ns[0]) * 1e-9
     near = (t >= 345.0) & (t < 370.0)
 
     def ringdowns(y):

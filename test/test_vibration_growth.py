@@ -70,13 +70,10 @@ def test_a_random_rise_of_a_stable_mode_past_four_rms_envelopes_is_no_growth(mon
     # its envelope rose to 4.05 RMS envelopes of its past, steadily over 20 cycles, and
     # SSI-COV (0.017 +- 0.020) could not show it stable: ERROR with 4 envelopes asked, none
     # with the 6 asked where the past shows the mode itself.
-    from bench.bench_false_alarms import NOISE_RAD, RATE_HZ, seed_modes, SETTINGS
+    from bench.bench_false_alarms import recording, SETTINGS
     from crb_stability.vibration import estimate
-    modes, rms = seed_modes(0)
-    rng = np.random.default_rng([0, 1])
-    ns, t = stamps(rng, 1800.0, RATE_HZ)
-    tip = [m.random(rng, t, r) for m, r in zip(modes, rms)][5]
-    x = tip + rng.normal(0.0, NOISE_RAD, (t.size, 6))[:, 5]
+    ns, _, inputs = recording(0, 1, 0.5)
+    x, t = inputs[:, 5], (ns - ns[0]) * 1e-9
     near = (t >= 1030.0) & (t < 1070.0)
 
     def errors():
