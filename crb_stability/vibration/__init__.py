@@ -5,8 +5,9 @@ Vibration monitoring: each joint's oscillation frequency, damping, amplitude, ca
   states' stamps, from its signal kept on a uniform grid (:mod:`.grid`) and cut into octaves
   (:mod:`.bands`), each read at its own rate through a decimation pyramid (:mod:`.pyramid`);
 - the estimate of a band (:mod:`.estimate`): a spectral stage against the local noise floor
-  (:mod:`.spectrum`), ringdown and trend fits (:mod:`.ringdown`), SSI-COV on running data
-  (:mod:`.subspace`), the cause (:mod:`.cause`);
+  (:mod:`.spectrum`), ringdown and trend fits (:mod:`.ringdown`; a batch's, and its
+  ringdowns from their onsets: :mod:`.decays`), the oscillation's shape in time
+  (:mod:`.shapes`), SSI-COV on running data (:mod:`.subspace`), the cause (:mod:`.cause`);
 - :mod:`.identification`: the model's stiffness and damping from the ringdowns;
 - :mod:`.statuses`: the estimates as diagnostic statuses, in words;
 - :mod:`.settings`: ``vibration.*`` parameters and the fixed choices behind them.

@@ -14,10 +14,11 @@ Per window (a row), in one octave of the band (:mod:`.bands`), on its high-passe
    SSI-COV shows the mode itself stable before the growth: a randomly excited stable mode's
    envelope rises now and then; out of a steady one by 1.3 times: :func:`_growing`);
 3. a decaying oscillation, or one below ``amplitude_warn``, is fitted again from its onset
-   (the envelope's last rise); it is a ``ringdown`` only when the oscillation **rose** there
-   (:func:`~.shapes.rose_at`: a free decay starts on a quieter joint; a randomly excited
-   mode's envelope has no such start) and nothing drives it on (:func:`~.shapes.free_decay`:
-   its fit leaves no oscillation at its frequency in the residual);
+   (the envelope's last rise: :mod:`.decays`); it is a ``ringdown`` only when the
+   oscillation **rose** there (:func:`~.shapes.rose_at`: a free decay starts on a quieter
+   joint; a randomly excited mode's envelope has no such start) and nothing drives it on
+   (:func:`~.shapes.free_decay`: its fit leaves no oscillation at its frequency in the
+   residual);
 4. a sustained oscillation is identified over the band's running window by SSI-COV
    (:mod:`.subspace`, ``running``);
 5. otherwise it is a ``transient`` (a growth, a start, a forced response, a decay too young).
@@ -42,12 +43,11 @@ from typing import NamedTuple
 import numpy as np
 
 from .cause import BLOCK_CYCLES, row_causes
+from .decays import fit_newest, fit_ringdowns, free_decays, masked, near, RINGDOWN_MIN_R2
 from .detect import candidates_of
-from .ringdown import DampedSine, fit_damped_sines
-from .settings import DECAY_MIN_FALL, GROWTH_MIN_R2, MIN_WINDOW_CYCLES
-from .shapes import (crosses_regularly, free_decay, grows_steadily, GROWTH_NOVELTY,
-                     GROWTH_NOVELTY_SEEN, growth_onset, RINGDOWN_MAX_CYCLES, ringdown_onset,
-                     rose_at, stands_out, steady_amplitude)
+from .settings import DECAY_MIN_FALL, GROWTH_MIN_R2
+from .shapes import (crosses_regularly, grows_steadily, GROWTH_NOVELTY, GROWTH_NOVELTY_SEEN,
+                     growth_onset, stands_out, steady_amplitude)
 from .subspace import ssi_cov_interval
 from ..serde import ERROR, OK, STALE, WARN
 
@@ -55,12 +55,6 @@ from ..serde import ERROR, OK, STALE, WARN
 #: least (about the trend): the arm's own motion in the band's low end, a train of pulses,
 #: gave 0.13 (median; 90 % below 0.66), a spectral line of noise less.
 OSCILLATION_MIN_R2 = 0.5
-#: A ringdown found after the recent fit saw none must explain this share of its record.
-RINGDOWN_MIN_R2 = 0.8
-#: A fit or an SSI-COV mode is of the spectral peak it started from if its frequency lies within
-#: this share of the peak's; farther, it found something else (after an oscillation ended, the
-#: noise of the recent cycles fitted at another frequency): no estimate of that peak.
-CANDIDATE_TOLERANCE = 0.2
 #: A growth's damping ratio is above minus this: a faster "growth" (x 1.87 a cycle at 0.1) is
 #: an onset inside the recent record (a stop, a bump: a fit over the quiet before and the
 #: ringing after reads -0.13 to -0.18), not an instability, which grows a few % a cycle.
@@ -71,12 +65,6 @@ GROWTH_MAX_RATE = 0.1
 #: window that holds it SSI-COV reads the growth as stable (its autocorrelation decays at its
 #: rate of growth: zeta +0.018 for -0.02).
 STABLE_DAMPING, SEEN_MODE_DAMPING = 0.0, 0.1
-#: The fits' trend under the oscillation: a quadratic in the record's time. Over a few cycles
-#: the arm's motion is smooth (a minimum-jerk move's inertial deflection is a cubic in time: a
-#: quadratic leaves 2 % of a 1 mm ringdown over 5 cycles at 12 Hz); fitted on the level's
-#: signal, not the band's high-passed one, whose response to a ringdown's own low-frequency
-#: content at its onset biased the damping ratio by +6 to +8 % (5 cycles, noise-free).
-TREND_DEGREE = 2
 #: A derivative of the signal given (the model source's acceleration from a position) has a
 #: step or an impulse where a ringdown starts (the link's speed jumps at a bump), which the
 #: pyramid's low-passes spread over a fraction of a cycle: per derivative, the decay is fitted
@@ -132,86 +120,6 @@ def put(out, rows, part):
         field[rows] = value
 
 
-def _near(frequency, candidates):
-    """Return where ``frequency`` [Hz] is within :data:`CANDIDATE_TOLERANCE` of ``candidates``."""
-    return np.abs(frequency - candidates) <= CANDIDATE_TOLERANCE * candidates
-
-
-def _right_aligned(length, lengths):
-    """Return weights (B, length): 1 on each record's last ``lengths`` samples."""
-    return (np.arange(length)[None, :] >= length - np.asarray(lengths)[:, None]).astype(float)
-
-
-def _pole(fit):
-    """Return (sigma, omega) of fits (DampedSine), to start other fits from."""
-    natural = 2 * np.pi * fit.frequency
-    ratio = fit.damping_ratio
-    return ratio * natural, natural * np.sqrt(np.maximum(1.0 - ratio ** 2, 1e-12))
-
-
-def _fit(x, dt, lengths, sigma, omega, colour):
-    """Fit the last ``lengths`` samples of rows ``x`` (B, N): a DampedSine, its residuals."""
-    longest = int(np.max(lengths))
-    records = x[:, x.shape[1] - longest:]
-    return fit_damped_sines(records, _right_aligned(longest, lengths), dt, sigma, omega,
-                            residuals=True, trend=TREND_DEGREE, noise_colour=colour)
-
-
-def _free(asked, fit, residuals, lengths, fs, colour):
-    """Return which ``asked`` fits (B,) are of free decays (:func:`~.shapes.free_decay`)."""
-    free = np.zeros(lengths.size, dtype=bool)
-    for k in np.flatnonzero(asked & np.isfinite(fit.frequency)):
-        free[k] = free_decay(residuals[k, residuals.shape[1] - lengths[k]:], fs,
-                             fit.frequency[k], fit.damping_ratio[k], fit.amplitude_start[k],
-                             colour[k])
-    return free
-
-
-def _masked(fit, keep):
-    return DampedSine(*(np.where(keep, v, np.nan) for v in fit))
-
-
-def _ringdowns(band_x, x, lengths, dt, settings, recent, trend, fitted, growing, decaying,
-               tip_low, skip, band_per_fit, colour):
-    """
-    Fit the ringdowns from their onsets; return (fit, spans, straddles, rose, free).
-
-    Onsets are found on the band's signal ``band_x`` (its amplitude ``band_per_fit`` times the
-    fits'), the fits on ``x``.
-    """
-    rows, length = x.shape
-    fs = 1.0 / dt
-    ringdown = DampedSine(*(np.full(rows, np.nan) for _ in DampedSine._fields))
-    rose, free = np.zeros(rows, dtype=bool), np.zeros(rows, dtype=bool)
-    spans = np.zeros(rows, dtype=int)
-    for k in np.flatnonzero(fitted & ~growing):
-        # On the band's signal: the motion under the fits' signal is no envelope.
-        valid = band_x[k, length - lengths[k]:]
-        onset = ringdown_onset(valid, fs, trend.frequency[k],
-                               trend.damping_ratio[k] * 2 * np.pi * trend.frequency[k],
-                               trend.amplitude_end[k] * band_per_fit[k],
-                               trend.r2[k] >= RINGDOWN_MIN_R2)
-        rose[k] = rose_at(valid, onset, fs, trend.frequency[k])
-        onset += int(round(skip * fs / trend.frequency[k]))
-        spans[k] = max(0, min(valid.size - onset,
-                              int(RINGDOWN_MAX_CYCLES * fs / trend.frequency[k])))
-    # An onset inside the recent record (a move, a stop or a bump less than min_cycles ago)
-    # leaves the recent fit straddling two responses, biased (1.2 % in frequency at 4 cycles of
-    # 5): the decay is fitted from its onset then too, however short; and what started there
-    # is no sustained oscillation (yet).
-    straddles = fitted & ~growing & (spans < recent)
-    wanted = np.flatnonzero(fitted & ~growing & (decaying | (tip_low < settings.amplitude_warn)))
-    wanted = wanted[(spans[wanted] != recent[wanted])
-                    & (spans[wanted] * dt * trend.frequency[wanted] >= MIN_WINDOW_CYCLES)]
-    if wanted.size:
-        sigma, omega = _pole(DampedSine(*(v[wanted] for v in trend)))
-        refit, residuals = _fit(x[wanted], dt, spans[wanted], sigma, omega, colour[wanted])
-        for field, value in zip(ringdown, refit):
-            field[wanted] = value
-        free[wanted] = _free(rose[wanted], refit, residuals, spans[wanted], fs, colour[wanted])
-    return ringdown, spans, straddles, rose, free
-
-
 def _growing(band_x, lengths, fs, recent, trend, band_gain):
     """
     Return which rows grow (B,): the recent fit grows, steadily, out of what came before.
@@ -256,7 +164,7 @@ def _seen_stable(past, fs, frequency):
     if np.isfinite(steady_amplitude(past, fs, frequency[0])):
         return False
     f_ssi, z_ssi, _, _ = ssi_cov_interval(past[None, :], fs, frequency)
-    return bool(_near(f_ssi, frequency)[0] and STABLE_DAMPING < z_ssi[0] < SEEN_MODE_DAMPING)
+    return bool(near(f_ssi, frequency)[0] and STABLE_DAMPING < z_ssi[0] < SEEN_MODE_DAMPING)
 
 
 def _oscillations(band_x, x, lengths, dt, settings, limits, candidates, context):
@@ -276,13 +184,13 @@ def _oscillations(band_x, x, lengths, dt, settings, limits, candidates, context)
     band_x = band_x[:, shift:shift + length]
     recent = np.minimum(lengths, np.round(settings.min_cycles * fs / candidates)).astype(int)
     colour = noise_colour(candidates)
-    trend, residuals = _fit(x, dt, recent, np.zeros(rows), 2 * np.pi * candidates, colour)
+    trend, residuals = fit_newest(x, dt, recent, np.zeros(rows), 2 * np.pi * candidates, colour)
     # In the band: a line on its edge itself is fitted either side of it, within its interval.
-    fitted = (_near(trend.frequency, candidates)
+    fitted = (near(trend.frequency, candidates)
               & (trend.frequency + trend.frequency_half >= limits[0])
               & (trend.frequency - trend.frequency_half <= limits[1])
               & (trend.r2 >= OSCILLATION_MIN_R2))
-    trend = _masked(trend, fitted)
+    trend = masked(trend, fitted)
     # The tip amplitude per unit of the fitted amplitude: the filters' (and derivatives') gain
     # at the frequency divided out.
     tip_per_unit = scale / tip_gain(np.where(fitted, trend.frequency, candidates))
@@ -293,10 +201,10 @@ def _oscillations(band_x, x, lengths, dt, settings, limits, candidates, context)
     fall = 1.0 - trend.amplitude_end / np.where(trend.amplitude_start > 0,
                                                 trend.amplitude_start, np.inf)
     decaying = (trend.damping_ratio - trend.damping_half > 0) & (fall >= DECAY_MIN_FALL)
-    ringdown, spans, straddles, rose, free = _ringdowns(
+    ringdown, spans, straddles, rose, free = fit_ringdowns(
         band_x, x, lengths, dt, settings, recent, trend, fitted, growing, decaying, tip_low,
         skip, band_gain, colour)
-    good_ringdown = (_near(ringdown.frequency, candidates) & rose & free
+    good_ringdown = (near(ringdown.frequency, candidates) & rose & free
                      & (ringdown.damping_ratio - ringdown.damping_half > 0)
                      & (ringdown.r2 >= RINGDOWN_MIN_R2)
                      & (decaying | (tip_low < settings.amplitude_warn)))
@@ -304,7 +212,7 @@ def _oscillations(band_x, x, lengths, dt, settings, limits, candidates, context)
     # free decay: it explains its record, started with a rise, no onset lies inside it, and
     # nothing drives it on.
     clean_decay = decaying & ~straddles & (trend.r2 >= RINGDOWN_MIN_R2) & rose
-    clean_decay &= _free(clean_decay, trend, residuals, recent, fs, colour)
+    clean_decay &= free_decays(clean_decay, trend, residuals, recent, fs, colour)
     # What is no free decay must be an oscillation in its newest cycles: the motion's pulses in
     # the band's low end, or noise, are not.
     for k in np.flatnonzero(fitted & ~((good_ringdown | clean_decay) & ~growing)):
@@ -312,7 +220,7 @@ def _oscillations(band_x, x, lengths, dt, settings, limits, candidates, context)
             fitted[k] = growing[k] = False
     good_ringdown &= fitted
     clean_decay &= fitted
-    trend = _masked(trend, fitted)
+    trend = masked(trend, fitted)
     estimate = np.where(~fitted, 0, np.where(growing, 3, np.where(
         good_ringdown | clean_decay, 1, 3))).astype(np.int8)
     use_ringdown = good_ringdown & ~growing
@@ -327,7 +235,7 @@ def _oscillations(band_x, x, lengths, dt, settings, limits, candidates, context)
     if sustained.size:
         f_ssi, z_ssi, f_ssi_half, z_ssi_half = _ssi(band_x[sustained], lengths[sustained], fs,
                                                     candidates[sustained])
-        ok = _near(f_ssi, candidates[sustained]) & np.isfinite(f_ssi_half)
+        ok = near(f_ssi, candidates[sustained]) & np.isfinite(f_ssi_half)
         chosen = sustained[ok]
         frequency[chosen], f_half[chosen] = f_ssi[ok], f_ssi_half[ok]
         ratio[chosen], z_half[chosen] = z_ssi[ok], z_ssi_half[ok]
