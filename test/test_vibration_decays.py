@@ -77,3 +77,85 @@ def test_free_decays_asks_only_the_asked_fitted_rows_over_their_own_records():
                        np.ones(4))
     np.testing.assert_array_equal(free, [False, True, False, False])
     assert shapes.residual_oscillation(forced, FS, f) == pytest.approx(1.0)
+
+
+def test_fit_newest_scales_its_intervals_by_the_noises_colour():
+    t = np.arange(200) / FS
+    x = np.sin(2 * np.pi * 10.0 * t) + 0.01 * np.random.default_rng(1).normal(size=200)
+    rows = np.stack([x, x])
+    fit, _ = fit_newest(rows, 1 / FS, np.array([200, 200]), np.zeros(2),
+                        np.full(2, 2 * np.pi * 10.0), np.array([1.0, 4.0]))
+    np.testing.assert_allclose(fit.damping_half[1], 2 * fit.damping_half[0], rtol=1e-9)
+
+
+F, ZETA = 10.0, 0.03
+QUIET, RINGING = 200, 240                      # 10 cycles of noise, then 12 of a ringdown
+
+
+def struck_rows(rows=3, ringing=RINGING, zeta=ZETA, gain=1.0):
+    """Return the band's rows, the fits' rows and their recent (5-cycle) trend fit."""
+    rng = np.random.default_rng(2)
+    t = np.arange(ringing) / FS
+    ring = np.exp(-zeta * 2 * np.pi * F * t) * np.sin(2 * np.pi * F * t)
+    x = np.tile(np.concatenate([1e-3 * rng.normal(size=QUIET), ring]), (rows, 1))
+    trend, _ = fit_newest(x, 1 / FS, np.full(rows, 100), np.zeros(rows),
+                          np.full(rows, 2 * np.pi * F), np.ones(rows))
+    return gain * x, x, trend
+
+
+def ringdowns_of(band_x, x, trend, recent=100, skip=0.0, decaying=True, tip_low=0.0,
+                 growing=False, fitted=True, gain=1.0, colour=1.0):
+    """Return fit_ringdowns' (fit, spans, straddles, rose, free) of rows alike but as given."""
+    from crb_stability.vibration import VibrationSettings
+    rows = x.shape[0]
+    full = (lambda value, dtype=float: np.broadcast_to(np.asarray(value, dtype), rows).copy())
+    return decays.fit_ringdowns(
+        band_x, x, full(x.shape[1], int), 1 / FS, VibrationSettings(), full(recent, int), trend,
+        full(fitted, bool), full(growing, bool), full(decaying, bool), full(tip_low), skip,
+        full(gain), full(colour))
+
+
+def test_a_ringdown_is_fitted_from_its_onset_and_its_skip():
+    band_x, x, trend = struck_rows()
+    fit, spans, _, rose, free = ringdowns_of(band_x, x, trend)
+    # The onset within half a cycle of the ringdown's start (the block after it is taken).
+    assert RINGING - 10 <= spans[0] <= RINGING
+    assert rose[0] and free[0]
+    np.testing.assert_allclose(fit.damping_ratio[0], ZETA, rtol=1e-3)
+    # Skipping one cycle (20 samples) after the onset; skipping past the end leaves nothing.
+    assert ringdowns_of(band_x, x, trend, skip=1.0)[1][0] == spans[0] - 20
+    assert ringdowns_of(band_x, x, trend, skip=30.0)[1][0] == 0
+    # The band's signal at twice the fits' amplitude, said so: the same onset.
+    assert ringdowns_of(2 * x, x, trend, gain=2.0)[1][0] == spans[0]
+
+
+def test_a_long_ringdown_is_fitted_over_thirty_cycles_at_most():
+    band_x, x, trend = struck_rows(ringing=800, zeta=0.002)
+    spans = ringdowns_of(band_x, x, trend)[1]
+    assert spans[0] == int(30 * FS / trend.frequency[0])
+
+
+def test_an_onset_inside_the_recent_record_straddles_it_for_fitted_rows_only():
+    band_x, x, trend = struck_rows()
+    _, spans, straddles, _, _ = ringdowns_of(band_x, x, trend, recent=300)
+    assert spans[0] < 300 and straddles[0]
+    assert not ringdowns_of(band_x, x, trend, recent=int(spans[0]))[2][0]
+    assert not ringdowns_of(band_x, x, trend, recent=300, growing=True)[2][0]
+    assert not ringdowns_of(band_x, x, trend, recent=300, fitted=False)[2][0]
+
+
+def test_a_ringdown_is_refitted_where_it_decays_or_stays_below_amplitude_warn():
+    band_x, x, trend = struck_rows()
+    warn = 0.001                                   # VibrationSettings().amplitude_warn [m]
+    cases = ((True, 1.0, True), (False, 0.5 * warn, True), (False, warn, False),
+             (True, 0.0, True))
+    for decaying, tip_low, refitted in cases:
+        fit = ringdowns_of(band_x, x, trend, decaying=decaying, tip_low=tip_low)[0]
+        assert np.isfinite(fit.frequency[0]) == refitted
+    for growing, fitted in ((True, True), (False, False)):
+        fit = ringdowns_of(band_x, x, trend, growing=growing, fitted=fitted)[0]
+        assert np.isnan(fit.frequency).all()
+    # Its intervals with the noise's colour.
+    white = ringdowns_of(band_x, x, trend)[0].damping_half[0]
+    coloured = ringdowns_of(band_x, x, trend, colour=4.0)[0].damping_half[0]
+    assert coloured == pytest.approx(2 * white, rel=1e-6)
