@@ -97,7 +97,8 @@ def struck_rows(rows=3, ringing=RINGING, zeta=ZETA, gain=1.0):
     rng = np.random.default_rng(2)
     t = np.arange(ringing) / FS
     ring = np.exp(-zeta * 2 * np.pi * F * t) * np.sin(2 * np.pi * F * t)
-    x = np.tile(np.concatenate([1e-3 * rng.normal(size=QUIET), ring]), (rows, 1))
+    x = np.tile(np.concatenate([np.zeros(QUIET), ring]) + 1e-3 * rng.normal(size=QUIET + ringing),
+                (rows, 1))
     trend, _ = fit_newest(x, 1 / FS, np.full(rows, 100), np.zeros(rows),
                           np.full(rows, 2 * np.pi * F), np.ones(rows))
     return gain * x, x, trend
