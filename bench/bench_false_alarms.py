@@ -45,11 +45,11 @@ PIECES = 2
 #: The growths: out of what, at which damping ratio (13 % a cycle; a slow one, 3 %).
 GROWTHS = (('sustained', -0.02), ('sustained', -0.005), ('random', -0.02))
 #: How each is named in the report.
+GROWTH_NAMES = ('from a sustained 0.2 mm at zeta -0.02', 'from a sustained 0.2 mm at zeta '
+                '-0.005', 'of a randomly excited stable mode (zeta 0.02) turning to -0.02')
 #: The strikes: (frequency [Hz], damping ratio, strike in RMS envelopes of the response).
 STRIKES = ((8.0, 0.027, 5.0), (5.0, 0.01, 5.0), (12.0, 0.04, 5.0), (8.0, 0.027, 10.0),
            (15.0, 0.005, 8.0))
-GROWTH_NAMES = ('from a sustained 0.2 mm at zeta -0.02', 'from a sustained 0.2 mm at zeta '
-                '-0.005', 'of a randomly excited stable mode (zeta 0.02) turning to -0.02')
 
 
 def seed_modes(seed):

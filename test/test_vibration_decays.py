@@ -92,21 +92,21 @@ F, ZETA = 10.0, 0.03
 QUIET, RINGING = 200, 240                      # 10 cycles of noise, then 12 of a ringdown
 
 
-def struck_rows(rows=3, ringing=RINGING, zeta=ZETA, gain=1.0):
-    """Return the band's rows, the fits' rows and their recent (5-cycle) trend fit."""
+def struck_rows(ringing=RINGING, zeta=ZETA):
+    """Return the band's row, the fits' row (1, N) and their recent (5-cycle) trend fit."""
     rng = np.random.default_rng(2)
     t = np.arange(ringing) / FS
     ring = np.exp(-zeta * 2 * np.pi * F * t) * np.sin(2 * np.pi * F * t)
-    x = np.tile(np.concatenate([np.zeros(QUIET), ring]) + 1e-3 * rng.normal(size=QUIET + ringing),
-                (rows, 1))
-    trend, _ = fit_newest(x, 1 / FS, np.full(rows, 100), np.zeros(rows),
-                          np.full(rows, 2 * np.pi * F), np.ones(rows))
-    return gain * x, x, trend
+    x = (np.concatenate([np.zeros(QUIET), ring]) + 1e-3 * rng.normal(size=QUIET + ringing))
+    x = x[None, :]
+    trend, _ = fit_newest(x, 1 / FS, np.array([100]), np.zeros(1), np.array([2 * np.pi * F]),
+                          np.ones(1))
+    return x, x, trend
 
 
 def ringdowns_of(band_x, x, trend, recent=100, skip=0.0, decaying=True, tip_low=0.0,
                  growing=False, fitted=True, gain=1.0, colour=1.0):
-    """Return fit_ringdowns' (fit, spans, straddles, rose, free) of rows alike but as given."""
+    """Return fit_ringdowns' (fit, spans, straddles, rose, free) of the rows, as given."""
     from crb_stability.vibration import VibrationSettings
     rows = x.shape[0]
     full = (lambda value, dtype=float: np.broadcast_to(np.asarray(value, dtype), rows).copy())
