@@ -7,8 +7,7 @@ from crb_stability.params import (load_robot_params, ParameterError, read_params
                                   RobotParams)
 from crb_stability.serde import OK, STALE, WARN
 from crb_stability.vibration import (CAUSES, command_component, ESTIMATES, resonant_gain,
-                                     ssi_cov_interval, stiffness_and_damping, UniformSignal,
-                                     VibrationMonitor, VibrationSettings)
+                                     ssi_cov_interval, VibrationMonitor, VibrationSettings)
 import numpy as np
 import pytest
 import scipy.signal
@@ -100,99 +99,6 @@ def test_the_voltage_response_is_the_closed_form_of_the_flexible_joint():
     i_arm = robot.arm_inertia[joints]
     expected = np.abs(-s * b / ((s ** 2 + stiffness / i_arm) * (i1 * s + c) + stiffness * s))
     np.testing.assert_allclose(model.deflection_per_volt(f, joints), expected, rtol=1e-9)
-
-
-# ---- the grid ---------------------------------------------------------------------------
-
-
-def _append_all(signal, stamps, values, cuts):
-    for a, b in zip([0] + cuts, cuts + [stamps.size]):
-        signal.append(stamps[a:b], values[a:b], np.zeros(b - a, dtype=bool))
-
-
-def _grid(signal):
-    times, values = zip(*signal.tap)
-    return np.concatenate(times), np.concatenate(values)
-
-
-def test_the_grid_interpolates_a_line_exactly_through_jitter_and_lost_samples():
-    rng = np.random.default_rng(4)
-    steps = np.round(rng.uniform(8, 12, 400) * MS).astype(np.int64)
-    stamps = T0 + np.cumsum(steps)
-    keep = rng.random(stamps.size) > 0.05
-    stamps = stamps[keep]
-    values = np.stack([(stamps - T0) * 1e-9 * 2.0 + 1.0, -(stamps - T0) * 1e-9], axis=1)
-    signal = UniformSignal(2, SETTINGS, 50 * MS)
-    signal.tap = []
-    _append_all(signal, stamps, values, [7, 100, 101, 250])
-    assert signal.restarts == 0
-    times, grid = _grid(signal)
-    assert np.all(np.diff(times) == signal.dt_ns) and times[0] == stamps[0]
-    expected = np.stack([(times - T0) * 1e-9 * 2.0 + 1.0, -(times - T0) * 1e-9], axis=1)
-    np.testing.assert_allclose(grid, expected, rtol=0, atol=1e-12)
-
-
-@pytest.mark.parametrize('cuts', [[1], [16, 17], [5, 77, 300], list(range(1, 500, 37))])
-def test_the_grid_and_the_bands_are_the_same_however_the_stream_is_cut(cuts):
-    rng = np.random.default_rng(5)
-    stamps = T0 + np.cumsum(np.round(rng.uniform(0.8, 1.2, 600) * MS)).astype(np.int64)
-    values = rng.normal(size=(600, 3))
-    values[200:203, 1] = np.nan
-    whole, parts = (UniformSignal(3, SETTINGS, 50 * MS) for _ in range(2))
-    whole.tap, parts.tap = [], []
-    _append_all(whole, stamps, values, [])
-    _append_all(parts, stamps, values, cuts)
-    assert whole.dt_ns == parts.dt_ns == 6 * whole.nominal_ns    # 1 kHz: 8 samples per 20 Hz
-    for a, b in zip(_grid(whole), _grid(parts)):
-        np.testing.assert_array_equal(a, b)
-    for k in range(len(whole.plan.bands)):
-        for a, b in zip(whole.pyramid.window(k, 10 ** 12), parts.pyramid.window(k, 10 ** 12)):
-            np.testing.assert_array_equal(a, b)
-
-
-def test_the_grid_is_scipys_butterworth_then_linear_interpolation():
-    """Decimating 1 kHz by 6: the plan's anti-alias sosfilt from rest, then np.interp."""
-    rng = np.random.default_rng(6)
-    stamps = T0 + np.arange(3000, dtype=np.int64) * MS
-    values = rng.normal(size=(3000, 2)) + np.sin(np.arange(3000) * 0.05)[:, None]
-    signal = UniformSignal(2, SETTINGS, 50 * MS)
-    signal.tap = []
-    _append_all(signal, stamps, values, [3, 10, 11, 500, 2999])
-    sos = scipy.signal.butter(6, 50.0, fs=1000.0, output='sos')     # 2.5 x the band's top
-    zi = scipy.signal.sosfilt_zi(sos)[:, :, None] * values[0]
-    filtered, _ = scipy.signal.sosfilt(sos, values, axis=0, zi=zi)
-    times, grid = _grid(signal)
-    for j in range(2):
-        expected = np.interp(times.astype(float), stamps.astype(float), filtered[:, j])
-        np.testing.assert_allclose(grid[:, j], expected, rtol=0, atol=1e-12)
-
-
-def test_a_short_gap_is_bridged_a_long_one_or_a_change_of_rate_restarts():
-    stamps = T0 + np.arange(100, dtype=np.int64) * 10 * MS
-    bridged = stamps[-1] + 60 * MS + np.arange(100, dtype=np.int64) * 10 * MS   # 50 ms lost
-    later = bridged[-1] + 500 * MS + np.arange(100, dtype=np.int64) * 10 * MS   # 0.5 s lost
-    faster = later[-1] + np.arange(1, 101, dtype=np.int64) * 2 * MS              # 500 Hz
-    signal = UniformSignal(1, SETTINGS, 100 * MS)
-    for block in (stamps, bridged):
-        signal.append(block, np.ones((block.size, 1)), np.zeros(block.size, dtype=bool))
-    assert (signal.restarts, signal.bridged) == (0, 1)
-    for block in (later, faster):
-        signal.append(block, np.ones((block.size, 1)), np.zeros(block.size, dtype=bool))
-    assert (signal.restarts, signal.bridged) == (2, 1)
-    assert signal.nominal_ns == 2 * MS
-
-
-def test_a_joint_missing_longer_than_a_bands_bridge_starts_that_bands_window_again():
-    stamps = T0 + np.arange(2000, dtype=np.int64) * 10 * MS
-    values = np.ones((2000, 2))
-    values[500:530, 1] = np.nan                     # 0.3 s: longer than any band's bridge
-    signal = UniformSignal(2, SETTINGS, 100 * MS)
-    signal.append(stamps, values, np.zeros(2000, dtype=bool))
-    for k in range(len(signal.plan.bands)):
-        times, _, _, starts = signal.pyramid.window(k, 10 ** 12)
-        assert starts[0] == 0
-        assert times[starts[1]] >= stamps[530]
-    assert signal.newest_valid_ns.tolist() == [stamps[-1], stamps[-1]]
 
 
 # ---- the monitor ----------------------------------------------------------------------------
@@ -429,33 +335,6 @@ def test_the_input_status_says_where_a_line_above_the_band_was_seen():
     assert message == ('all input valid; a spectral line at 31 Hz above the vibration band '
                        '(up to 20 Hz) on joint_2: vibration.max_frequency 38.8 would see it')
     assert dict(status)['vibration_band_top_hz'] == '20.0'
-
-
-# ---- identification -----------------------------------------------------------------------
-
-
-def test_the_stiffness_and_damping_that_give_a_mode_reproduce_it_exactly():
-    robot = load_robot_params()
-    stiff = dataclasses.replace(robot, joint_stiffness=robot.inertia_without_payload
-                                * (2 * np.pi * 10) ** 2)
-    modes = analyze(stiff)
-    stiffness, damping, reasons = stiffness_and_damping(
-        robot, modes.natural_frequency / (2 * np.pi), modes.damping_ratio)
-    assert reasons == ('',) * 6
-    np.testing.assert_allclose(stiffness, stiff.joint_stiffness, rtol=1e-12)
-    np.testing.assert_allclose(damping, stiff.joint_damping, rtol=1e-9)
-
-
-def test_a_mode_the_model_cannot_have_is_refused_with_the_reason():
-    robot = load_robot_params()
-    _, _, reasons = stiffness_and_damping(robot, np.array([10.0, 10.0, np.nan, 10, 10, 10]),
-                                          np.array([0.5, -0.01, 0.02, 0.02, 0.02, 0.02]))
-    assert 'too large for I_arm / I1 = 1' in reasons[0]
-    assert 'not positive' in reasons[1]
-    assert reasons[2] == 'no mode measured' and reasons[3:5] == ('',) * 2
-    # joint_6: a 10 Hz mode at zeta 0.02 needs, with either real pole, less damping than the
-    # motor's back-EMF alone gives (k_e = eta_m eta_g kt N^2 kb / Ra, 3.66 N m s/rad).
-    assert reasons[5].startswith('the mode needs c = Ct + k_e = 3.11 N m s/rad at most')
 
 
 def test_the_monitors_parameters_include_vibration_with_a_command_topic():

@@ -149,9 +149,10 @@ class Layouts:
         """
         Lay out one field of a block (the command's) on the configured joints.
 
-        Returns (rows ok, stamps, values (k, n), present); a message whose ``field`` has not
-        one value per name is ``length_mismatch`` (the other fields may be empty), the name
-        rules are those of :meth:`scatter`; rows not ok are counted under their reason.
+        Returns (rows ok, stamps, values (k, n), NaN where a joint is absent); a message whose
+        ``field`` has not one value per name is ``length_mismatch`` (the other fields may be
+        empty), the name rules are those of :meth:`scatter`; rows not ok are counted under
+        their reason.
         """
         batch = messages.batch
         k = batch.stamp_ns.size
@@ -160,7 +161,6 @@ class Layouts:
             self._counts.reject('malformed', len(batch.errors))
         ok = np.zeros(k, dtype=bool)
         values = np.full((k, n), np.nan)
-        present = np.zeros((k, n), dtype=bool)
         for group in batch.groups:
             layout = self.layout(group.names)
             data = getattr(group, field)
@@ -172,5 +172,4 @@ class Layouts:
             ok[group.index] = True
             target = (group.index[:, None], layout.joints)
             values[target] = data[:, layout.columns]
-            present[target] = True
-        return ok, batch.stamp_ns, values, present
+        return ok, batch.stamp_ns, values

@@ -116,7 +116,7 @@ class VibrationFeed:
         if not messages.arrival_ns.size:
             return
         field = self.settings.command_field if self.settings is not None else 'position'
-        ok, stamps, values, present = layouts.scatter_field(messages, field)
+        ok, stamps, values = layouts.scatter_field(messages, field)
         counts.accepted['command_states'] += int(ok.sum())
         if self.monitor is not None and ok.any():
-            self.monitor.add_commands(stamps[ok], np.where(present[ok], values[ok], np.nan))
+            self.monitor.add_commands(stamps[ok], values[ok])

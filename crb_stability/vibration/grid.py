@@ -90,6 +90,7 @@ class UniformSignal:
         self._last_finite_ns = np.full(n, NEVER, dtype=np.int64)
         self._off_rate = 0                  # off-rate intervals in a row so far
         self._first_finite_ns = np.full(n, NEVER, dtype=np.int64)
+        self._early_holes = []              # holes found before the bands exist
 
     @property
     def rate_hz(self):
@@ -179,16 +180,15 @@ class UniformSignal:
     def _bridge(self, stamp, value):
         """Feed samples at the nominal rate from the last one up to ``stamp`` (a hole)."""
         last, held = self._previous[0], self._held
+        # At least 3: a bridged step is longer than GAP_INTERVALS (4) nominal intervals.
         count = int(round((stamp - last) / self.nominal_ns)) - 1
-        if count > 0:
-            fraction = np.arange(1, count + 1) / (count + 1)
-            target = np.where(np.isfinite(value), value, held)
-            filled = held + fraction[:, None] * (target - held)
-            times = last + np.round(fraction * (stamp - last)).astype(np.int64)
-            self._feed(times, filled, synthetic=True)
+        fraction = np.arange(1, count + 1) / (count + 1)
+        target = np.where(np.isfinite(value), value, held)
+        filled = held + fraction[:, None] * (target - held)
+        times = last + np.round(fraction * (stamp - last)).astype(np.int64)
+        self._feed(times, filled, synthetic=True)
         self.bridged += 1
-        if self.pyramid is not None:
-            self.pyramid.hole(stamp, stamp - last, np.ones(self.n, dtype=bool))
+        self._hole(stamp, stamp - last, np.ones(self.n, dtype=bool))
 
     def _start(self, stamps):
         """Set the segment's nominal rate and its band plan."""
@@ -235,11 +235,13 @@ class UniformSignal:
             self.tap.append((times, grid))
 
     def _holes_before_start(self):
-        """Joints valid only from their first finite sample, later than the segment's start."""
+        """Joints valid from their first finite sample, and the holes before the bands."""
         first = self._first_finite_ns
         for stamp in np.unique(first[first > self._origin]):
             self.pyramid.valid_from_now_on(int(stamp), first == stamp)
         self.pyramid.valid_from_now_on(np.iinfo(np.int64).max, first == NEVER)
+        for hole in self._early_holes:
+            self.pyramid.hole(*hole)
 
     def _track_missing(self, stamps, values):
         """Track each joint's missing runs in a block; return it with missing samples held."""
@@ -247,7 +249,7 @@ class UniformSignal:
         if finite.all():
             last = self._last_finite_ns
             # Within a block only the first sample can end a joint's absence.
-            self._end_holes(stamps[0], last, np.ones(self.n, dtype=bool))
+            self._end_holes(stamps[0], last, self._returned(stamps[0], last))
             self._first_seen(stamps[0], last == NEVER)
             last[:] = stamps[-1]
             return values
@@ -255,8 +257,7 @@ class UniformSignal:
         # Per row and joint, the stamp of the joint's previous finite sample.
         before = np.maximum.accumulate(np.concatenate([self._last_finite_ns[None, :],
                                                        marks[:-1]]), axis=0)
-        returned = finite & (before != NEVER) & (stamps[:, None] - before
-                                                 > GAP_INTERVALS * self.nominal_ns)
+        returned = finite & self._returned(stamps[:, None], before)
         for row in np.flatnonzero(returned.any(axis=1)):
             self._end_holes(stamps[row], before[row], returned[row])
         first = finite & (before == NEVER)
@@ -277,10 +278,18 @@ class UniformSignal:
         if self.pyramid is not None:
             self.pyramid.valid_from_now_on(int(stamp), joints)
 
-    def _end_holes(self, stamp, last, joints):
-        """Joints back at ``stamp`` after their finite sample at ``last`` (n,): holes."""
-        if self.pyramid is None:
-            return
-        back = joints & (last != NEVER) & (stamp - last > GAP_INTERVALS * self.nominal_ns)
+    def _returned(self, stamp, last):
+        """Whether a joint's sample at ``stamp`` ends a hole after its finite one at ``last``."""
+        return (last != NEVER) & (stamp - last > GAP_INTERVALS * self.nominal_ns)
+
+    def _end_holes(self, stamp, last, back):
+        """Joints ``back`` (n,) at ``stamp`` after their last finite samples ``last``: holes."""
         for duration in np.unique(stamp - last[back]):
-            self.pyramid.hole(int(stamp), int(duration), back & (stamp - last == duration))
+            self._hole(int(stamp), int(duration), back & (stamp - last == duration))
+
+    def _hole(self, end_ns, duration_ns, joints):
+        """Take a hole in ``joints``; kept until the bands exist (a first block may hold one)."""
+        if self.pyramid is None:
+            self._early_holes.append((end_ns, duration_ns, joints))
+        else:
+            self.pyramid.hole(end_ns, duration_ns, joints)
