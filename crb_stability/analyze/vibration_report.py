@@ -25,6 +25,8 @@ LEVEL_NAMES = {OK: 'ok', WARN: 'warn', ERROR: 'error', STALE: 'stale'}
 SPECTROGRAM_COLUMNS, SPECTROGRAM_BINS = 600, 128
 #: Length of the spectrogram's segments [s] at most (a quarter of the window otherwise).
 SEGMENT_S = 1.0
+#: Samples of a segment at least.
+MIN_SEGMENT = 16
 
 
 class VibrationReport:
@@ -148,21 +150,21 @@ class VibrationReport:
         if self._carry is not None:
             times = np.concatenate([self._carry[0], times])
             values = np.concatenate([self._carry[1], values])
-        if times.size < 2:
+        if times.size < MIN_SEGMENT:
             self._carry = (times, values)
             return
-        dt = (times[-1] - times[0]) / max(times.size - 1, 1) * 1e-9
-        segment = max(16, int(round(min(SEGMENT_S, self.settings.window / 4) / dt)))
+        dt = (times[-1] - times[0]) / (times.size - 1) * 1e-9
+        segment = max(MIN_SEGMENT, int(round(min(SEGMENT_S, self.settings.window / 4) / dt)))
         hop = segment // 2
         count = (times.size - segment) // hop + 1 if times.size >= segment else 0
         if not count:
             self._carry = (times, values)
             return
-        used = (count - 1) * hop + segment
-        frames = np.lib.stride_tricks.sliding_window_view(values[:used], segment, axis=0)[::hop]
+        frames = np.lib.stride_tricks.sliding_window_view(values, segment, axis=0)[::hop]
         frames = frames - frames.mean(axis=2, keepdims=True)           # (count, n, segment)
         taper = np.hanning(segment)
         power = np.abs(np.fft.rfft(frames * taper, axis=2)) ** 2 / np.sum(taper ** 2) * dt
+        power[..., 1:(segment + 1) // 2] *= 2          # one-sided [m^2/Hz]: as scipy's welch
         freqs = np.fft.rfftfreq(segment, dt)
         centres = (np.arange(SPECTROGRAM_BINS) + 0.5) * self.top / SPECTROGRAM_BINS
         binned = np.empty((count, SPECTROGRAM_BINS, power.shape[1]))
