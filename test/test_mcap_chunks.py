@@ -376,8 +376,9 @@ def test_a_cut_off_file_with_a_bomb_ends_at_the_bomb(tmp_path):
     path.write_bytes(bytes(data[:end + 20]))                  # the footer gone
     recording = SalvagedRecording([path])
     try:
-        assert any('300001 bytes or more, its header says 300000' in note['message']
-                   for note in recording.notes), recording.notes
+        note, = recording.notes
+        assert (f'read no further than a chunk it refused: {path}: a chunk: 300001 bytes or '
+                'more, its header says 300000') in note['message']
     finally:
         recording.close()
 

@@ -114,13 +114,10 @@ class _StreamedMcap:
 
     def __init__(self, path):
         self.path = path
-        self.size = path.stat().st_size
         self.read_bytes = 0
-        self.stopped = None                      # why the stream ended early, in words
         self.refused = None                      # a chunk refused (a bomb, a lying header)
 
     def _records(self):
-        from mcap.exceptions import McapError
         from mcap.records import Chunk
         from mcap.stream_reader import StreamReader
         schemas, channels = {}, {}
@@ -132,21 +129,20 @@ class _StreamedMcap:
             try:
                 for record in reader.records:
                     if isinstance(record, Chunk):
-                        inner = StreamReader(io.BytesIO(decompress_chunk(
+                        inner = _chunk_records(decompress_chunk(
                             record.data, record.compression, record.uncompressed_size,
-                            f'{self.path}: a chunk')), skip_magic=True,
-                            record_size_limit=MAX_CHUNK_BYTES).records
+                            f'{self.path}: a chunk'))
                     else:
                         inner = (record,)
                     yield from self._of(inner, schemas, channels)
                     self.read_bytes = f.tell()
             except McapChunkError as err:          # a bomb, or a chunk that lies: said
-                self.stopped = self.refused = str(err)
-            except (McapError, EOFError, ValueError) as err:
-                # The end of a cut-off file: a record or chunk that was never finished.
-                self.stopped = type(err).__name__
-            except Exception as err:     # zstd / lz4 on a half-written chunk: the same end
-                self.stopped = f'{type(err).__name__}: {err}'
+                self.refused = str(err)
+            except Exception:
+                # The end of a cut-off file: a record or chunk that was never finished (the
+                # mcap library's errors, EOFError, ValueError; zstd / lz4 on a half-written
+                # chunk). The note says how far the file was read.
+                return
 
     @staticmethod
     def _of(records, schemas, channels):
@@ -184,6 +180,23 @@ class _StreamedMcap:
 
     def close(self):
         """Nothing stays open between passes."""
+
+
+def _chunk_records(data):
+    """
+    Yield the records of a chunk's decompressed ``data`` up to its end.
+
+    A stream reader raises EndOfFile when asked for a record past the end; at a chunk's end
+    that is no cut, and reading on would end the whole file at its first chunk.
+    """
+    from mcap.stream_reader import StreamReader
+    stream = io.BytesIO(data)
+    if not data:
+        return
+    for record in StreamReader(stream, skip_magic=True, record_size_limit=MAX_CHUNK_BYTES).records:
+        yield record
+        if stream.tell() >= len(data):
+            return
 
 
 def _merge(spans, more):

@@ -1,0 +1,275 @@
+"""Cut-off recordings read as far as they go (recording.salvage), written by real writers."""
+
+import shutil
+
+from crb_stability.errors import AnalysisError
+from crb_stability.recording import write_messages
+from crb_stability.recording.salvage import (MCAP_MAGIC, needs_salvage, SalvagedRecording,
+                                             storage_files)
+from mcap.writer import Writer as McapWriter
+import pytest
+from test_mcap_chunks import _mcap_file, _stream_messages
+
+LOST = 'the messages being written when it stopped are lost'
+
+
+@pytest.fixture(scope='module')
+def written():
+    """1 200 messages of two topics, 3 s at 200 Hz, in receive order."""
+    return _stream_messages()
+
+
+def cut_mcap(path, messages, fraction=0.6, chunk_size=4096):
+    """Write an MCAP with the mcap library's Writer and keep ``fraction`` of its bytes."""
+    _mcap_file(path, messages, '', chunk_size=chunk_size)
+    data = path.read_bytes()
+    path.write_bytes(data[:int(len(data) * fraction)])
+    return path
+
+
+def read_all(recording, connections=None):
+    try:
+        return [(c.topic, when, data)
+                for c, when, data in recording.messages(connections or recording.connections)]
+    finally:
+        recording.close()
+
+
+# ---- which recordings need salvage ----------------------------------------------------------
+
+
+def test_storage_files_come_in_split_order_and_nothing_else_is_one(tmp_path):
+    for name in ('run_10.mcap', 'run_2.mcap', 'run_0.db3', 'a.mcap', 'notes.txt',
+                 'metadata.yaml', 'run_1.db3-wal'):
+        (tmp_path / name).write_bytes(b'')
+    assert [p.name for p in storage_files(tmp_path)] == ['a.mcap', 'run_0.db3', 'run_2.mcap',
+                                                         'run_10.mcap']
+
+
+def test_a_folder_with_its_metadata_and_cut_files_names_each_of_them(tmp_path, written):
+    bag = tmp_path / 'copy'
+    write_messages(bag, 'mcap', written[:10])
+    (bag / 'copy.mcap').unlink()
+    cut_mcap(bag / 'copy_0.mcap', written[:600])
+    cut_mcap(bag / 'copy_1.mcap', written[600:])
+    recording = SalvagedRecording([bag])
+    note, = recording.notes
+    recording.close()
+    assert note['message'].startswith(f'{bag} was cut off (copy_0.mcap, copy_1.mcap without its '
+                                      'index (footer)): read up to where it ends, ')
+
+
+def test_a_recording_needs_salvage_where_an_mcap_has_no_footer_or_metadata_is_missing(
+        tmp_path, written):
+    whole = _mcap_file(tmp_path / 'whole.mcap', written[:100], '')
+    cut = cut_mcap(tmp_path / 'cut.mcap', written[:400])
+    tiny = tmp_path / 'tiny.mcap'
+    tiny.write_bytes(b'\0' * 7 + MCAP_MAGIC)                  # ends with it, but 15 bytes
+    assert not needs_salvage(whole) and needs_salvage(cut) and needs_salvage(tiny)
+    # Two magics are a whole file by its end: what is in it is rosbags' to judge.
+    tiny.write_bytes(MCAP_MAGIC * 2)
+    assert not needs_salvage(tiny)
+    tiny.write_bytes(MCAP_MAGIC + b'\0' * 4 + MCAP_MAGIC)
+    assert not needs_salvage(tiny)
+    bag = tmp_path / 'bag'
+    write_messages(bag, 'mcap', written[:100])
+    assert not needs_salvage(bag)
+    storage, = bag.glob('*.mcap')
+    storage.write_bytes(storage.read_bytes()[:-1])              # its metadata is no help
+    assert needs_salvage(bag)
+    sqlite = tmp_path / 'sqlite'
+    write_messages(sqlite, 'sqlite3', written[:100])
+    database, = sqlite.glob('*.db3')
+    assert not needs_salvage(sqlite) and not needs_salvage(database)
+    (sqlite / 'metadata.yaml').unlink()
+    assert needs_salvage(sqlite)
+    empty = tmp_path / 'empty'
+    empty.mkdir()
+    assert not needs_salvage(empty)                             # no recording to salvage
+
+
+# ---- reading what is there ------------------------------------------------------------------
+
+
+def test_a_cut_mcap_gives_the_messages_of_its_whole_chunks_in_order(tmp_path, written):
+    cut = cut_mcap(tmp_path / 'cut.mcap', written)
+    recording = SalvagedRecording([cut])
+    counts = {c.topic: c.msgcount for c in recording.connections}
+    assert {c.msgtype for c in recording.connections} == {'sensor_msgs/msg/JointState'}
+    assert recording.topics['/joint_states'].msgtype == 'sensor_msgs/msg/JointState'
+    start, end = recording.start_time, recording.end_time
+    note, = recording.notes
+    got = read_all(recording)
+    assert 300 < len(got) < 1000 and got == written[:len(got)]     # a prefix, in order
+    assert counts == {t: sum(1 for m in got if m[0] == t) for t in counts}
+    assert (start, end) == (got[0][1], got[-1][1] + 1)
+    total = cut.stat().st_size
+    assert note['code'] == 'cut_off' and note['joints'] == []
+    head = (f'{cut} was cut off (cut.mcap without its index (footer)): read up to where it '
+            f'ends, {len(got)} messages over {(got[-1][1] - got[0][1]) * 1e-9:.1f} s, ')
+    assert note['message'].startswith(head) and note['message'].endswith(
+        f' of {total:,} bytes; {LOST}')
+    read = int(note['message'][len(head):].split(' of ')[0].replace(',', ''))
+    assert 0 < read < total
+
+
+def test_the_wanted_connections_only_and_in_batches(tmp_path, written):
+    cut = cut_mcap(tmp_path / 'cut.mcap', written)
+    recording = SalvagedRecording([cut])
+    joint = [c for c in recording.connections if c.topic == '/joint_states']
+    got = read_all(recording, joint)
+    assert got and {m[0] for m in got} == {'/joint_states'}
+    again = SalvagedRecording([cut])
+    try:
+        joint = [c for c in again.connections if c.topic == '/joint_states']
+        batches = list(again.batches([joint], 100))
+    finally:
+        again.close()
+    assert [b.count for b in batches[:-1]] == [100] * (len(batches) - 1)
+    assert [raw for b in batches for raw in b.raws[0]] == [m[2] for m in got]
+
+
+def test_a_folder_without_metadata_reads_every_file_in_split_order(tmp_path, written):
+    # rosbag2 splits: run_0 closed whole, run_1 cut while being written.
+    bag = tmp_path / 'run'
+    bag.mkdir()
+    _mcap_file(bag / 'run_0.mcap', written[:500], '')
+    cut_mcap(bag / 'run_1.mcap', written[500:])
+    recording = SalvagedRecording([bag])
+    note, = recording.notes
+    got = read_all(recording)
+    assert 700 < len(got) < 1200 and got == written[:len(got)]
+    assert note['message'].startswith(
+        f'{bag} was cut off (no metadata.yaml: the recorder writes it when it closes; '
+        f'run_1.mcap without its index (footer)): read up to where it ends, {len(got)} '
+        'messages')
+    total = sum(p.stat().st_size for p in bag.iterdir())
+    assert f' of {total:,} bytes' in note['message']
+
+
+def test_a_sqlite_recording_without_metadata_is_read_whole_by_rosbags(tmp_path, written):
+    bag = tmp_path / 'sqlite'
+    write_messages(bag, 'sqlite3', written[:300])
+    (bag / 'metadata.yaml').unlink()
+    recording = SalvagedRecording([bag])
+    note, = recording.notes
+    got = read_all(recording)
+    assert got == written[:300]
+    database, = bag.glob('*.db3')
+    size = database.stat().st_size
+    assert note['message'] == (
+        f'{bag} was cut off (no metadata.yaml: the recorder writes it when it closes): read up '
+        f'to where it ends, 300 messages over {(written[299][1] - written[0][1]) * 1e-9:.1f} s, '
+        f'{size:,} of {size:,} bytes; {LOST}')
+
+
+def test_several_recordings_are_one_with_a_note_each(tmp_path, written):
+    first = cut_mcap(tmp_path / 'first.mcap', written[:600])
+    second = tmp_path / 'second'
+    second.mkdir()
+    _mcap_file(second / 'second_0.mcap', written[600:], '')
+    recording = SalvagedRecording([first, second])
+    paths = [n['message'].split(' was cut off')[0] for n in recording.notes]
+    assert paths == [str(first), str(second)]
+    got = read_all(recording)
+    counts = sum(c.msgcount for c in recording.connections)
+    assert counts == len(got)
+    assert got[-1] == written[-1] and got == [m for m in written if m in got]
+    assert recording.start_time == written[0][1] and recording.end_time == written[-1][1] + 1
+
+
+def test_a_file_with_no_message_gives_no_topics_and_an_empty_span(tmp_path):
+    bare = cut_mcap(tmp_path / 'bare.mcap', [], fraction=0.9)
+    recording = SalvagedRecording([bare])
+    assert recording.connections == [] and recording.topics == {}
+    assert (recording.start_time, recording.end_time) == (0, 1)
+    assert ', 0 messages over 0.0 s, ' in recording.notes[0]['message']
+    recording.close()
+
+
+def test_a_file_past_saving_is_refused_by_name(tmp_path, written):
+    garbage = tmp_path / 'garbage.mcap'
+    garbage.write_bytes(b'not a recording at all, no magic here')
+    with pytest.raises(AnalysisError, match=f'^{garbage}: cannot read the recording '
+                       r'\(not an MCAP file: it does not start with the MCAP magic\)$'):
+        SalvagedRecording([garbage])
+    bag = tmp_path / 'broken'
+    write_messages(bag, 'sqlite3', written[:10])
+    database, = bag.glob('*.db3')
+    database.write_bytes(b'this is no sqlite database' * 10)
+    (bag / 'metadata.yaml').unlink()
+    with pytest.raises(AnalysisError, match=rf'^{database}: cannot read the recording '
+                       rf'\(ReaderError: Cannot open database {database}: file is not a '
+                       r'database\)$'):
+        SalvagedRecording([bag])
+
+
+def test_a_good_file_opened_before_a_bad_one_is_closed(tmp_path, written):
+    bag = tmp_path / 'mixed'
+    write_messages(bag, 'sqlite3', written[:10])
+    (bag / 'metadata.yaml').unlink()
+    database, = bag.glob('*.db3')
+    shutil.copy(database, bag / 'mixed_1.db3')
+    (bag / 'mixed_2.mcap').write_bytes(b'garbage')
+    with pytest.raises(AnalysisError):
+        SalvagedRecording([bag])
+    shutil.rmtree(bag)                   # nothing holds the files open (they can go)
+    assert not bag.exists()
+
+
+def test_messages_received_out_of_order_span_from_the_earliest_to_the_latest(tmp_path, written):
+    shuffled = list(written[:600])
+    shuffled[0], shuffled[5] = shuffled[5], shuffled[0]     # a callback order step back
+    early = cut_mcap(tmp_path / 'early.mcap', shuffled, fraction=0.95)
+    late = cut_mcap(tmp_path / 'late.mcap', written[600:], fraction=0.95)
+    recording = SalvagedRecording([late, early])            # given latest first
+    got = read_all(recording)
+    times = [m[1] for m in got]
+    assert times != sorted(times)
+    assert (recording.start_time, recording.end_time) == (min(times), max(times) + 1)
+    solo = SalvagedRecording([early])
+    one = read_all(solo)
+    assert solo.start_time == min(m[1] for m in one) == written[0][1]
+
+
+def test_a_channel_without_a_schema_is_a_topic_without_a_type(tmp_path, written):
+    path = tmp_path / 'bare.mcap'
+    with open(path, 'wb') as f:
+        writer = McapWriter(f, chunk_size=1024)
+        writer.start(profile='ros2', library='test')
+        channel = writer.register_channel('/joint_states', 'cdr', 0)   # schema 0: none
+        for topic, when, data in written[:200]:
+            writer.add_message(channel, log_time=when, data=data, publish_time=when)
+        writer.finish()
+    path.write_bytes(path.read_bytes()[:-100])
+    recording = SalvagedRecording([path])
+    assert [(c.topic, c.msgtype) for c in recording.connections] == [('/joint_states', '')]
+    recording.close()
+
+
+def test_a_sqlite_recordings_wanted_connections_and_batches_in_read_order(tmp_path, written):
+    bag = tmp_path / 'sqlite'
+    write_messages(bag, 'sqlite3', written[:300])
+    (bag / 'metadata.yaml').unlink()
+    recording = SalvagedRecording([bag])
+    motor = [c for c in recording.connections if c.topic == '/motor_states']
+    got = read_all(recording, motor)
+    assert got == [m for m in written[:300] if m[0] == '/motor_states']
+    again = SalvagedRecording([bag])
+    try:
+        plain = list(again.batches([motor], 1000))
+        ordered = list(again.batches([motor], 1000, keep_order=True))
+    finally:
+        again.close()
+    assert plain[0].ordered is None
+    assert [(c.topic, when, data) for c, when, data in ordered[0].ordered] == got
+
+
+def test_a_file_cut_inside_its_header_is_read_to_nothing_and_says_so(tmp_path):
+    stub = tmp_path / 'stub.mcap'
+    stub.write_bytes(MCAP_MAGIC + b'\x01\x10')         # the header record's first bytes
+    recording = SalvagedRecording([stub])
+    assert recording.connections == []
+    assert recording.notes[0]['message'].endswith(
+        f'0 messages over 0.0 s, 0 of 10 bytes; {LOST}')
+    recording.close()
