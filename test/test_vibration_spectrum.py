@@ -316,3 +316,148 @@ def test_a_line_at_the_band_top_is_in_the_band_and_just_above_it_is_above():
     assert np.isnan(over.frequency[0]) and over.above[0] == pytest.approx(20.2, abs=1e-6)
     at_bottom = dominant_peaks(on_bin(10.0), 100.0, 10.0, 20.0)
     assert at_bottom.frequency[0] == pytest.approx(10.0, abs=1e-6)
+
+
+# ---- the line search on spectra made by hand ------------------------------------------------
+
+STEP = 0.5
+FREQS = np.arange(60) * STEP
+WIDTH = spectrum.FLOOR_BINS
+
+
+def hand_made(peaks, floor=1.0):
+    """Return a flat white spectrum (1, 60) of ones with ``{bin: power}``, and its floor."""
+    white = np.ones((1, FREQS.size))
+    for b, power in peaks.items():
+        white[0, b] = power
+    return white, np.full_like(white, floor)
+
+
+def strongest(white, floor, lowest=0.0, f_high=29.5, top=29.5, limit=4.0):
+    frequency, prominence, above = spectrum._lines(white, floor, FREQS, STEP, limit, lowest,
+                                                   f_high, top, WIDTH)
+    return frequency[0], prominence[0], above[0]
+
+
+@pytest.mark.parametrize('distance, found', [(WIDTH, False), (WIDTH + 1, True)])
+def test_a_maximum_within_width_bins_of_a_higher_one_is_no_line(distance, found):
+    # The higher one, at bin 20, is below the band: only the other could be its line.
+    white, floor = hand_made({20: 10.0, 20 + distance: 5.0})
+    frequency, _, _ = strongest(white, floor, lowest=FREQS[20 + 1])
+    assert (frequency == FREQS[20 + distance]) if found else np.isnan(frequency)
+
+
+def test_a_plateau_of_two_bins_is_one_line_between_them():
+    white, floor = hand_made({30: 8.0, 31: 8.0})
+    frequency, prominence, _ = strongest(white, floor)
+    # The right bin is the maximum; the parabola through log 8, log 8, log 1 puts the peak
+    # half a bin to its left.
+    assert frequency == pytest.approx(FREQS[31] - 0.5 * STEP)
+    assert prominence == pytest.approx(10 * np.log10(8.0))
+
+
+def test_a_line_at_the_threshold_counts():
+    white, floor = hand_made({40: 4.0})
+    assert strongest(white, floor, limit=4.0)[0] == FREQS[40]
+    assert np.isnan(strongest(white, floor, limit=4.0 * (1 + 1e-12))[0])
+
+
+def test_a_line_beside_an_empty_bin_is_read_on_its_bin_without_a_warning():
+    # log 0 on one side: no parabola (its vertex is NaN), the bin itself; a floor of 0 is
+    # no ratio at all. filterwarnings('error') makes any numpy warning fail the test.
+    white, floor = hand_made({9: 0.0, 10: 9.0})
+    floor[0, 50] = 0.0
+    white[0, 50] = 5.0
+    assert strongest(white, floor)[0] == FREQS[10]
+
+
+def test_the_parabola_through_the_log_power_gives_the_vertex():
+    k = np.arange(FREQS.size)
+    white = np.exp(-0.5 * (k - 46.2) ** 2)[None, :] * 100.0 + 1.0
+    floor = np.ones_like(white)
+    log = np.log(white[0, 45:48])
+    shift = 0.5 * (log[0] - log[2]) / (log[0] - 2 * log[1] + log[2])
+    assert 0.1 < shift < 0.3
+    assert strongest(white, floor)[0] == pytest.approx(FREQS[46] + shift * STEP, abs=1e-12)
+
+
+@pytest.mark.parametrize('lowest, f_high, top, inside, above', [
+    (FREQS[25], 29.5, 29.5, True, False),           # on the band's bottom: in it
+    (0.0, FREQS[25], 29.5, True, False),            # on its top: in it, not above it
+    (0.0, FREQS[24], FREQS[25], False, True),       # on the top of the search above it
+    (FREQS[26], 29.5, 29.5, False, False),
+])
+def test_the_bands_edges_belong_to_it_and_the_search_above_ends_at_its_top(
+        lowest, f_high, top, inside, above):
+    white, floor = hand_made({25: 10.0})             # symmetric: exactly on its bin
+    frequency, _, line_above = strongest(white, floor, lowest, f_high, top)
+    assert bool(frequency == FREQS[25]) is inside and bool(np.isnan(frequency)) is not inside
+    assert bool(line_above == FREQS[25]) is above and bool(np.isnan(line_above)) is not above
+
+
+def test_without_recent_the_welch_spectrum_alone_is_searched():
+    # A ringdown over the last 2 s of 10: the last half's periodogram sees it, Welch's
+    # segments do not; recent defaults to none.
+    fs = 100.0
+    rng = np.random.default_rng(11)
+    t = np.arange(1000) / fs
+    tau = np.maximum(t - 8.0, 0.0)
+    x = 0.01 * rng.normal(size=t.size) + np.where(
+        t >= 8.0, np.exp(-0.3 * tau) * np.sin(2 * np.pi * 10.0 * tau), 0.0)
+    assert np.isnan(dominant_peaks(x[None, :], fs, 5.0, 20.0).frequency[0])
+    assert np.isnan(dominant_peaks(x[None, :], fs, 5.0, 20.0, recent=0).frequency[0])
+    assert dominant_peaks(x[None, :], fs, 5.0, 20.0, recent=1).frequency[0] == \
+        pytest.approx(10.0, rel=0.03)
+
+
+def end_ringdown(amplitude, seed, offsets=(0.0,)):
+    """10 s at 100 Hz of 0.01 noise and a 10 Hz ringdown over the last 0.6 s, per row."""
+    t = np.arange(1000) / 100.0
+    tau = np.maximum(t - 9.4, 0.0)
+    ring = np.where(t >= 9.4, np.exp(-0.3 * tau) * np.sin(2 * np.pi * 10.0 * tau), 0.0)
+    rng = np.random.default_rng(seed)
+    return np.stack([offset + 0.01 * rng.normal(size=t.size) + amplitude * ring
+                     for offset in offsets])
+
+
+def test_a_recent_span_is_held_against_the_floor_scaled_to_its_length():
+    # 20 dB over the scaled floor in the last eighth (its threshold 13 dB): found in each
+    # seed. The floor unscaled (8 x higher) or scaled the wrong way would hide it.
+    for seed in range(5):
+        peaks = dominant_peaks(end_ringdown(0.05, seed), 100.0, 5.0, 20.0, recent=3)
+        assert peaks.frequency[0] == pytest.approx(10.0, abs=0.8)      # a 1.25 s span's bin
+        assert 16.0 < peaks.prominence_db[0] < 25.0
+        assert np.isnan(peaks.above[0])
+
+
+def test_each_rows_own_mean_is_removed_in_the_recent_spans():
+    # Two rows with offsets of +-100 (1e4 times the noise): the same lines as without.
+    plain = dominant_peaks(end_ringdown(0.05, 1, (0.0, 0.0)), 100.0, 5.0, 20.0, recent=3)
+    offset = dominant_peaks(end_ringdown(0.05, 1, (100.0, -100.0)), 100.0, 5.0, 20.0,
+                            recent=3)
+    np.testing.assert_allclose(offset.frequency, plain.frequency, rtol=1e-6)
+    np.testing.assert_allclose(offset.prominence_db, plain.prominence_db, rtol=1e-6)
+
+
+def test_a_single_periodogram_has_no_recent_spans():
+    x = end_ringdown(1.0, 0)
+    alone = dominant_peaks(x, 100.0, 5.0, 20.0, single=True)
+    asked = dominant_peaks(x, 100.0, 5.0, 20.0, single=True, recent=3)
+    for a, b in ((alone.frequency, asked.frequency), (alone.prominence_db, asked.prominence_db),
+                 (alone.above, asked.above)):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_with_recent_spans_every_field_comes_back_found_or_not():
+    found = dominant_peaks(line(10.0, 10.0, 100.0, noise=0.01), 100.0, 5.0, 20.0, recent=3)
+    assert np.isfinite(found.prominence_db).all() and found.above.shape == (1,)
+    none = dominant_peaks(line(10.0, 10.0, 100.0, amplitude=0.0), 100.0, 5.0, 20.0, recent=3)
+    assert none.prominence_db.shape == none.above.shape == (1,)
+
+
+def test_no_recent_span_short_of_three_cycles_of_the_band_top_is_searched():
+    # 1 s at 100 Hz: Welch's segments of 50 samples hold 2.5 cycles of 5 Hz, its halves less:
+    # no span, and noise gives no line.
+    x = line(4.0, 1.0, 100.0, amplitude=0.0, seed=3)
+    peaks = dominant_peaks(x, 100.0, 2.5, 5.0, recent=3)
+    assert np.isnan(peaks.frequency).all() and peaks.prominence_db.shape == (1,)

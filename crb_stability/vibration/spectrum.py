@@ -196,10 +196,11 @@ def _lines(white, floor, freqs, step, limit, lowest, f_high, top, width=FLOOR_BI
     inner[:, 1:-1] = ((white[:, 1:-1] >= white[:, :-2]) & (white[:, 1:-1] > white[:, 2:])
                       & (white[:, 1:-1] >= highest[:, 1:-1]))
     rows, bins = np.nonzero(inner & (ratio >= limit) & np.isfinite(ratio))
-    # The peak between bins: a parabola through the log power of the bin and its neighbours.
+    # The peak between bins: a parabola through the log power of the bin and its neighbours;
+    # its vertex lies within half a bin, the bin being a maximum (b >= a, b > c).
     with np.errstate(divide='ignore', invalid='ignore'):
         a, b, c = (np.log(white[rows, bins + d]) for d in (-1, 0, 1))
-        shift = np.clip(0.5 * (a - c) / (a - 2.0 * b + c), -0.5, 0.5)
+        shift = 0.5 * (a - c) / (a - 2.0 * b + c)
     refined = freqs[bins] + np.where(np.isfinite(shift), shift, 0.0) * step
     power, prominence = white[rows, bins], 10.0 * np.log10(ratio[rows, bins])
     count = white.shape[0]
