@@ -100,3 +100,38 @@ def test_a_view_period_that_would_stop_its_timer_is_one_error_line(start_node):
         "invalid parameter 'period': got 1e-300; expected a finite number [s], >= 0.01 and "
         '<= 3600')
     assert 'Traceback' not in err
+
+
+def test_the_arguments_a_node_takes_are_those_inside_ros_args():
+    from crb_stability.ros.node_support import non_ros_arguments
+    assert non_ros_arguments(['sim_node']) == []
+    assert non_ros_arguments(['sim_node', '--ros-args', '--params-file', 'f.yaml']) == []
+    forgotten = non_ros_arguments(['sim_node', '--params-file', 'f.yaml'])
+    assert forgotten == ['--params-file', 'f.yaml']
+    assert non_ros_arguments(['bringup', '--view', '--ros-args', '-p', 'a:=1', '--', 'x',
+                              '--ros-args', '-r', 'b:=c']) == ['--view', 'x']
+    assert non_ros_arguments(['sim_node', '--', 'x']) == ['--', 'x']    # not in a ROS section
+
+
+@pytest.mark.parametrize('module, args', [
+    ('sim_node', ['--params-file', 'config/stiff_arm.yaml']),     # --ros-args forgotten
+    ('monitor_node', ['-p', 'rate_hz:=5.0']),
+    ('view', ['extra', '--ros-args', '-p', 'period:=1.0']),
+])
+def test_arguments_outside_ros_args_are_one_error_line_not_the_defaults(
+        start_node, module, args):
+    code, _, err = start_node(module, *args).wait(30.0)
+    name = {'view': 'stability_view'}.get(module, module)
+    extra = ' '.join(args[:args.index('--ros-args')] if '--ros-args' in args else args)
+    assert code == 1 and 'Traceback' not in err
+    line, = err.strip().splitlines()
+    assert line.endswith(f'[{name}]: unrecognized arguments: {extra} (ROS arguments go after '
+                         f'--ros-args, e.g. {name} --ros-args --params-file FILE)')
+
+
+def test_bringup_with_a_missing_params_file_is_one_line(start_node, tmp_path):
+    missing = tmp_path / 'missing.yaml'
+    code, _, err = start_node('bringup', '--ros-args', '--params-file', str(missing)).wait(30.0)
+    assert code == 1 and 'Traceback' not in err               # rclpy's parser had raised
+    line, = err.strip().splitlines()
+    assert line.endswith(f"[Errno 2] No such file or directory: '{missing}'")

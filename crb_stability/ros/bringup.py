@@ -9,10 +9,8 @@ system as the two executables run separately, in one executor.
 import argparse
 import sys
 
-from rclpy.utilities import remove_ros_args
-
 from .monitor_node import MonitorNode
-from .node_support import run_nodes
+from .node_support import non_ros_arguments, run_nodes
 from .sim_node import SimNode
 from .view import StabilityView
 
@@ -37,7 +35,9 @@ def main(args=None):
     argv = sys.argv if args is None else args
     parser = argparse.ArgumentParser(prog='bringup', description=__doc__.split('\n')[1])
     parser.add_argument('--view', action='store_true', help='print /stability as a live table')
-    options = parser.parse_args(remove_ros_args(argv)[1:])
+    # Not rclpy's remove_ros_args: it opens the params files (a missing one was a traceback);
+    # run_nodes checks them, one line each.
+    options = parser.parse_args(non_ros_arguments(argv))
     made = {}
 
     def monitor():

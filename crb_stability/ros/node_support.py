@@ -186,6 +186,30 @@ def params_file_arguments(args):
     return paths
 
 
+def non_ros_arguments(args):
+    """
+    Return the arguments after the program's name outside ``--ros-args ... [--]`` (rcl's rule).
+
+    The package's nodes take none: ``sim_node --params-file F`` (``--ros-args`` forgotten)
+    would otherwise run on the defaults without a word.
+    """
+    out, in_ros = [], False
+    for token in list(args)[1:]:
+        if token == '--ros-args':
+            in_ros = True
+        elif token == '--' and in_ros:
+            in_ros = False
+        elif not in_ros:
+            out.append(token)
+    return out
+
+
+def unrecognized_arguments_text(name, extra):
+    """Return the one error line for arguments a node does not take."""
+    return (f"unrecognized arguments: {' '.join(extra)} (ROS arguments go after --ros-args, "
+            f'e.g. {name} --ros-args --params-file FILE)')
+
+
 def check_params_files(node_names, args):
     """
     Read each ``--params-file`` as rcl will, before rcl does; return False after an error.
@@ -258,5 +282,10 @@ def run_nodes(node_factories, args=None, executor_class=LeanExecutor):
 def main_for(node_class, executor_class=LeanExecutor):
     """Return a console-script ``main()`` running ``node_class``."""
     def main(args=None):
+        extra = non_ros_arguments(sys.argv if args is None else args)
+        if extra:
+            rclpy.logging.get_logger(node_class.NODE_NAME).error(
+                unrecognized_arguments_text(node_class.NODE_NAME, extra))
+            sys.exit(1)
         sys.exit(run_nodes([node_class], args, executor_class))
     return main
