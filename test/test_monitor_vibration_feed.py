@@ -45,6 +45,15 @@ def stream(monitor, count, position=None, velocity=None, effort=None):
     return stamps
 
 
+def assert_unloaded_response(vibration, values):
+    """Assert that the command response is the model's without payload: |beta / V| L."""
+    arm, robot = ArmParams.from_values(values), ModelParams.from_values(values)
+    f, ratio, joints = np.array([5.0]), np.array([0.03]), np.array([2])
+    expected = FlexibleJointArm(with_payload(robot, False)).deflection_per_volt(f, joints)
+    np.testing.assert_allclose(vibration.response(f, ratio, joints),
+                               expected * arm.link_length[joints], rtol=1e-12)
+
+
 def test_an_effort_command_goes_through_the_model_of_the_payload_in_force():
     values = values_with()
     robot = ModelParams.from_values(values)
@@ -80,12 +89,7 @@ def test_a_measured_deflection_is_monitored_from_the_start_scaled_by_the_link_le
     np.testing.assert_allclose(vibration.model_frequency,
                                analyze(ModelParams.from_values(values)).natural_frequency
                                / (2 * np.pi), rtol=1e-12)
-    arm = ArmParams.from_values(values)
-    robot = ModelParams.from_values(values)
-    f, ratio, joints = np.array([5.0]), np.array([0.03]), np.array([2])
-    expected = FlexibleJointArm(with_payload(robot, False)).deflection_per_volt(f, joints)
-    np.testing.assert_allclose(vibration.response(f, ratio, joints),
-                               expected * arm.link_length[joints], rtol=1e-12)
+    assert_unloaded_response(vibration, values)
 
 
 def test_a_new_payload_reaches_the_vibration_monitor():
@@ -132,11 +136,7 @@ def test_with_the_model_the_signal_is_the_velocity_or_else_the_position(with_vel
     np.testing.assert_array_equal(vibration.model_frequency,
                                   analyze(ModelParams.from_values(values)).natural_frequency
                                   / (2 * np.pi))
-    robot = ModelParams.from_values(values)
-    f, ratio, joints = np.array([5.0]), np.array([0.03]), np.array([2])
-    expected = FlexibleJointArm(with_payload(robot, False)).deflection_per_volt(f, joints)
-    np.testing.assert_allclose(vibration.response(f, ratio, joints),
-                               expected * arm.link_length[joints], rtol=1e-12)
+    assert_unloaded_response(vibration, values)
 
 
 def test_with_the_model_the_signal_is_kept_only_when_asked():

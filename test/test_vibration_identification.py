@@ -44,15 +44,21 @@ def stiff_robot(**changes):
                                **changes)
 
 
+def configured_modes(robot):
+    """Return each joint's flexible mode (f [Hz], zeta) (n,) with the configured S and Ct."""
+    k_e = FlexibleJointArm(robot).back_emf_damping
+    modes = [mode_of(robot.motor_side_inertia[j], robot.arm_inertia[j], robot.joint_stiffness[j],
+                     robot.joint_damping[j] + k_e[j]) for j in range(robot.n_joints)]
+    frequency, zeta, _ = (np.array(v) for v in zip(*modes))
+    return frequency, zeta
+
+
 # ---- stiffness and damping from a mode ------------------------------------------------------
 
 
 def test_the_stiffness_and_damping_that_give_a_mode_reproduce_it_exactly():
     robot = stiff_robot()
-    k_e = FlexibleJointArm(robot).back_emf_damping
-    modes = [mode_of(robot.motor_side_inertia[j], robot.arm_inertia[j],
-                     robot.joint_stiffness[j], robot.joint_damping[j] + k_e[j]) for j in range(6)]
-    frequency, zeta, _ = (np.array(v) for v in zip(*modes))
+    frequency, zeta = configured_modes(robot)
     stiffness, damping, reasons = stiffness_and_damping(robot, frequency, zeta)
     assert reasons == ('',) * 6
     np.testing.assert_allclose(stiffness, robot.joint_stiffness, rtol=1e-9)
@@ -206,10 +212,7 @@ def test_ringdowns_combine_by_inverse_variance_over_those_on_enough_cycles():
 
 def test_identify_gives_the_model_of_each_joints_ringdowns_and_why_not_elsewhere():
     robot = stiff_robot()
-    k_e = FlexibleJointArm(robot).back_emf_damping
-    modes = [mode_of(robot.motor_side_inertia[j], robot.arm_inertia[j],
-                     robot.joint_stiffness[j], robot.joint_damping[j] + k_e[j]) for j in range(6)]
-    frequency, zeta, _ = (np.array(v) for v in zip(*modes))
+    frequency, zeta = configured_modes(robot)
     estimate = np.full((3, 6), RINGDOWN)
     estimate[:, 5] = RUNNING
     cycles = np.array([[6.0] * 6, [8.0] * 6, [5.0, 5.0, 5.0, 5.0, 9.0, 9.0]])
