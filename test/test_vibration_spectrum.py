@@ -117,9 +117,17 @@ def test_the_threshold_is_the_chi_squared_quantile_over_its_median(dof):
 
 
 def test_the_floor_is_a_running_median_mirrored_at_the_ends():
+    # Bin by bin, the median of the 2 w + 1 bins around it, those past an end mirrored about
+    # the end bin (d c b | a b c d ...), also for windows longer than the spectrum.
     power = np.random.default_rng(8).exponential(size=(3, 60))
-    for width in (1, 6):
-        expected = scipy.ndimage.median_filter(power, size=(1, 2 * width + 1), mode='mirror')
+    for width in (1, 6, 70):
+        mirrored = np.concatenate([power[:, ::-1][:, :-1], power, power[:, ::-1][:, 1:]], axis=1)
+        while mirrored.shape[1] < power.shape[1] + 2 * width:
+            mirrored = np.concatenate([mirrored[:, ::-1][:, :-1], mirrored,
+                                       mirrored[:, ::-1][:, 1:]], axis=1)
+        centre = (mirrored.shape[1] - power.shape[1]) // 2
+        expected = np.stack([np.median(mirrored[:, centre + k - width:centre + k + width + 1],
+                                       axis=1) for k in range(power.shape[1])], axis=1)
         np.testing.assert_allclose(local_floor(power, width), expected)
 
 

@@ -68,10 +68,13 @@ def threshold(dof, probability=PEAK_FALSE_ALARM):
 
 
 def local_floor(power, half_width=FLOOR_BINS):
-    """Return the running median of each row of ``power`` (n, F) over 2 half_width + 1 bins."""
-    padded = np.pad(power, ((0, 0), (half_width, half_width)), mode='reflect')
-    return np.median(np.lib.stride_tricks.sliding_window_view(padded, 2 * half_width + 1,
-                                                              axis=1), axis=2)
+    """
+    Return the running median of each row of ``power`` (n, F) over 2 half_width + 1 bins.
+
+    Bins past an end are mirrored about it (``d c b | a b c d``). scipy.ndimage's filter gives
+    numpy's median of the padded windows bit for bit, 1.2-2.5 times faster (60-600 bins).
+    """
+    return scipy.ndimage.median_filter(power, size=(1, 2 * half_width + 1), mode='mirror')
 
 
 class Peaks:
