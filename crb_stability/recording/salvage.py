@@ -190,9 +190,9 @@ def _chunk_records(data):
     that is no cut, and reading on would end the whole file at its first chunk.
     """
     from mcap.stream_reader import StreamReader
-    stream = io.BytesIO(data)
     if not data:
         return
+    stream = io.BytesIO(data)
     for record in StreamReader(stream, skip_magic=True, record_size_limit=MAX_CHUNK_BYTES).records:
         yield record
         if stream.tell() >= len(data):

@@ -173,35 +173,39 @@ def _init_failure(err):
     return f'cannot start ROS 2 ({excerpt(str(err))})'
 
 
+def _argument_roles(tokens):
+    """
+    Return per token its part in rcl's rule: ``'marker'``, ``'ros'`` or ``'other'``.
+
+    ``--ros-args`` starts a ROS section and a ``--`` inside one ends it (both markers); the
+    tokens between are ROS arguments, the rest are the program's.
+    """
+    roles, in_ros = [], False
+    for token in tokens:
+        if token == '--ros-args' or (token == '--' and in_ros):
+            roles.append('marker')
+            in_ros = token == '--ros-args'
+        else:
+            roles.append('ros' if in_ros else 'other')
+    return roles
+
+
 def params_file_arguments(args):
     """Return the ``--params-file`` paths of ``--ros-args`` sections in ``args``, in order."""
-    paths, in_ros, tokens = [], False, list(args)
-    for k, token in enumerate(tokens):
-        if token == '--ros-args':
-            in_ros = True
-        elif token == '--':
-            in_ros = False
-        elif in_ros and token == '--params-file' and k + 1 < len(tokens):
-            paths.append(tokens[k + 1])
-    return paths
+    tokens = list(args)
+    return [tokens[k + 1] for k, role in enumerate(_argument_roles(tokens)[:-1])
+            if role == 'ros' and tokens[k] == '--params-file']
 
 
 def non_ros_arguments(args):
     """
-    Return the arguments after the program's name outside ``--ros-args ... [--]`` (rcl's rule).
+    Return the arguments after the program's name outside ``--ros-args ... [--]``.
 
     The package's nodes take none: ``sim_node --params-file F`` (``--ros-args`` forgotten)
     would otherwise run on the defaults without a word.
     """
-    out, in_ros = [], False
-    for token in list(args)[1:]:
-        if token == '--ros-args':
-            in_ros = True
-        elif token == '--' and in_ros:
-            in_ros = False
-        elif not in_ros:
-            out.append(token)
-    return out
+    tokens = list(args)[1:]
+    return [t for t, role in zip(tokens, _argument_roles(tokens)) if role == 'other']
 
 
 def unrecognized_arguments_text(name, extra):
