@@ -31,6 +31,29 @@ if UNDER_MUTMUT:
     settings.load_profile('mutation')
 
 
+def vibration_assessments(now_ns, **fields):
+    """
+    Return VibrationAssessments of K instants ``now_ns`` (K,) [ns] and n joints.
+
+    ``fields`` are (K, n) arrays by name; the others NaN (0 where integer), every level OK,
+    each stamp 5 ms before its instant.
+    """
+    import numpy as np
+    from crb_stability.serde import OK
+    from crb_stability.vibration import VibrationAssessments
+    now_ns = np.asarray(now_ns, dtype=np.int64)
+    k = now_ns.size
+    n = np.asarray(next(iter(fields.values()))).shape[1]
+    empty = VibrationAssessments.empty(n)
+    values = {name: np.full((k, n), np.nan if getattr(empty, name).dtype.kind == 'f' else 0,
+                            dtype=getattr(empty, name).dtype)
+              for name in empty._fields if getattr(empty, name).ndim == 2}
+    values['level'][:] = OK
+    for name, value in fields.items():
+        values[name] = np.asarray(value, dtype=values[name].dtype)
+    return VibrationAssessments(**values, stamp_ns=now_ns - 5_000_000, now_ns=now_ns)
+
+
 def stamp_ns(msg):
     """Return ``msg.header.stamp`` as integer nanoseconds."""
     return msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec

@@ -3,10 +3,11 @@
 import csv
 import dataclasses
 
+from conftest import vibration_assessments
 from crb_stability.analyze.vibration_report import (SPECTROGRAM_BINS, SPECTROGRAM_COLUMNS,
                                                     VibrationReport)
 from crb_stability.serde import ERROR, OK, STALE, WARN
-from crb_stability.vibration import CAUSES, ESTIMATES, VibrationAssessments, VibrationSettings
+from crb_stability.vibration import CAUSES, ESTIMATES, VibrationSettings
 import numpy as np
 import pytest
 
@@ -20,17 +21,8 @@ MECHANICAL, COMMAND = CAUSES.index('mechanical'), CAUSES.index('command')
 
 def assessments(now_s, **fields):
     """K instants (``now_s`` after START) of n joints: (K, n) fields, the rest empty."""
-    now_ns = START + np.round(np.asarray(now_s) * S).astype(np.int64)
-    k = now_ns.size
-    n = np.asarray(next(iter(fields.values()))).shape[1]
-    empty = VibrationAssessments.empty(n)
-    values = {name: np.full((k, n), np.nan if getattr(empty, name).dtype.kind == 'f' else 0,
-                            dtype=getattr(empty, name).dtype)
-              for name in empty._fields if getattr(empty, name).ndim == 2}
-    values['level'][:] = OK
-    for name, value in fields.items():
-        values[name] = np.asarray(value, dtype=values[name].dtype)
-    return VibrationAssessments(**values, stamp_ns=now_ns - 5_000_000, now_ns=now_ns)
+    return vibration_assessments(START + np.round(np.asarray(now_s) * S).astype(np.int64),
+                                 **fields)
 
 
 def report(tmp_path=None, names=('a', 'b'), end_s=100.0, settings=SETTINGS):

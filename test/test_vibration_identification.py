@@ -2,9 +2,10 @@
 
 import dataclasses
 
+from conftest import vibration_assessments
 from crb_stability.model import FlexibleJointArm
 from crb_stability.params import load_robot_params
-from crb_stability.vibration import ESTIMATES, stiffness_and_damping, VibrationAssessments
+from crb_stability.vibration import ESTIMATES, stiffness_and_damping
 from crb_stability.vibration.identification import (combine, identify, RingdownEpisodes,
                                                     ringdowns)
 import numpy as np
@@ -151,18 +152,14 @@ def test_an_undamped_mode_and_a_frequency_without_a_damping_are_refused():
 def assessments(estimate, frequency, cycles, f_half=0.1, z_half=0.01, zeta=0.03):
     """K instants of n joints (arrays (K, n)) with only what identification reads."""
     estimate = np.asarray(estimate, dtype=np.int8)
-    shape = estimate.shape
-    full = [np.broadcast_to(np.asarray(v, dtype=float), shape).copy()
-            for v in (frequency, f_half, zeta, z_half, cycles)]
-    frequency, f_half, zeta, z_half, cycles = full
-    empty = VibrationAssessments.empty(shape[1])
-    values = {name: np.zeros(shape, dtype=getattr(empty, name).dtype) for name in empty._fields
-              if getattr(empty, name).ndim == 2}
-    values.update(stamp_ns=np.arange(shape[0], dtype=np.int64), now_ns=np.arange(shape[0]))
-    values.update(estimate=estimate, frequency=frequency, frequency_low=frequency - f_half,
-                  frequency_high=frequency + f_half, damping_ratio=zeta,
-                  damping_low=zeta - z_half, damping_high=zeta + z_half, cycles=cycles)
-    return VibrationAssessments(**values)
+    frequency, f_half, zeta, z_half, cycles = (
+        np.broadcast_to(np.asarray(v, dtype=float), estimate.shape)
+        for v in (frequency, f_half, zeta, z_half, cycles))
+    return vibration_assessments(np.arange(estimate.shape[0]), estimate=estimate,
+                                 frequency=frequency, frequency_low=frequency - f_half,
+                                 frequency_high=frequency + f_half, damping_ratio=zeta,
+                                 damping_low=zeta - z_half, damping_high=zeta + z_half,
+                                 cycles=cycles)
 
 
 def test_an_episode_is_a_run_of_ringdown_rows_and_keeps_the_one_on_most_cycles():

@@ -185,17 +185,22 @@ def test_the_filters_gain_is_divided_out_before_the_floor_is_taken():
     assert whitened.frequency[0] == pytest.approx(12.0, rel=0.01)
 
 
+def end_ringdown(amplitude, seed, offsets=(0.0,), onset_s=9.4):
+    """10 s at 100 Hz of 0.01 noise and a 10 Hz ringdown from ``onset_s`` on, per row."""
+    t = np.arange(1000) / 100.0
+    tau = np.maximum(t - onset_s, 0.0)
+    ring = np.where(t >= onset_s, np.exp(-0.3 * tau) * np.sin(2 * np.pi * 10.0 * tau), 0.0)
+    rng = np.random.default_rng(seed)
+    return np.stack([offset + 0.01 * rng.normal(size=t.size) + amplitude * ring
+                     for offset in offsets])
+
+
 def test_a_ringdown_at_the_windows_end_is_found_in_its_recent_spans():
     # 10 s of noise, then a 10 Hz ringdown over the last 0.6 s: too little of the window for
     # Welch's segments, a line in the last eighth's periodogram.
-    fs = 100.0
-    rng = np.random.default_rng(11)
-    t = np.arange(1000) / fs
-    x = 0.01 * rng.normal(size=t.size)
-    tau = np.maximum(t - 9.4, 0.0)
-    x = x + np.where(t >= 9.4, np.exp(-0.3 * tau) * np.sin(2 * np.pi * 10.0 * tau), 0.0)
-    assert np.isnan(dominant_peaks(x[None, :], fs, 5.0, 20.0).frequency[0])
-    recent = dominant_peaks(x[None, :], fs, 5.0, 20.0, recent=3)
+    x = end_ringdown(1.0, 11)
+    assert np.isnan(dominant_peaks(x, 100.0, 5.0, 20.0).frequency[0])
+    recent = dominant_peaks(x, 100.0, 5.0, 20.0, recent=3)
     assert recent.frequency[0] == pytest.approx(10.0, rel=0.03)
 
 
@@ -406,26 +411,11 @@ def test_the_bands_edges_belong_to_it_and_the_search_above_ends_at_its_top(
 def test_without_recent_the_welch_spectrum_alone_is_searched():
     # A ringdown over the last 2 s of 10: the last half's periodogram sees it, Welch's
     # segments do not; recent defaults to none.
-    fs = 100.0
-    rng = np.random.default_rng(11)
-    t = np.arange(1000) / fs
-    tau = np.maximum(t - 8.0, 0.0)
-    x = 0.01 * rng.normal(size=t.size) + np.where(
-        t >= 8.0, np.exp(-0.3 * tau) * np.sin(2 * np.pi * 10.0 * tau), 0.0)
-    assert np.isnan(dominant_peaks(x[None, :], fs, 5.0, 20.0).frequency[0])
-    assert np.isnan(dominant_peaks(x[None, :], fs, 5.0, 20.0, recent=0).frequency[0])
-    assert dominant_peaks(x[None, :], fs, 5.0, 20.0, recent=1).frequency[0] == \
+    x = end_ringdown(1.0, 11, onset_s=8.0)
+    assert np.isnan(dominant_peaks(x, 100.0, 5.0, 20.0).frequency[0])
+    assert np.isnan(dominant_peaks(x, 100.0, 5.0, 20.0, recent=0).frequency[0])
+    assert dominant_peaks(x, 100.0, 5.0, 20.0, recent=1).frequency[0] == \
         pytest.approx(10.0, rel=0.03)
-
-
-def end_ringdown(amplitude, seed, offsets=(0.0,)):
-    """10 s at 100 Hz of 0.01 noise and a 10 Hz ringdown over the last 0.6 s, per row."""
-    t = np.arange(1000) / 100.0
-    tau = np.maximum(t - 9.4, 0.0)
-    ring = np.where(t >= 9.4, np.exp(-0.3 * tau) * np.sin(2 * np.pi * 10.0 * tau), 0.0)
-    rng = np.random.default_rng(seed)
-    return np.stack([offset + 0.01 * rng.normal(size=t.size) + amplitude * ring
-                     for offset in offsets])
 
 
 def test_a_recent_span_is_held_against_the_floor_scaled_to_its_length():
