@@ -20,6 +20,8 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <!-- crb_stability.model.description (an arm from its URDF); PyPI's wheel is "pin". -->
+  <exec_depend>pinocchio</exec_depend>
   <!-- The installed launch file imports them. -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>

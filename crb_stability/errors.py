@@ -5,6 +5,8 @@ The package's errors, in one place: what a user gets told, and by which exceptio
   line or Python) is missing or invalid; its ``name`` names it.
 - :class:`ParameterFileError`: a parameters file cannot be read as rcl reads it, or names a
   parameter no node of the package declares; the message starts with the file (and line).
+- :class:`UrdfError`: a robot description (URDF) that cannot be the arm: it does not parse, lacks
+  a joint the parameters name, ...; the message starts with where it came from (and line).
 - :class:`MalformedMessage`: bytes that are not a serialized message of the expected type.
 - :class:`McapChunkError`: an MCAP file whose chunks' records do not add up (the analysis
   reports it as a corrupt recording).
@@ -20,7 +22,7 @@ A message quotes what it got through :func:`excerpt`: a bounded excerpt, never a
 import reprlib
 
 __all__ = ['AnalysisError', 'MalformedMessage', 'McapChunkError', 'OutputError',
-           'ParameterError', 'ParameterFileError', 'excerpt', 'shortened']
+           'ParameterError', 'ParameterFileError', 'UrdfError', 'excerpt', 'shortened']
 
 #: At most this many characters of any value a message quotes.
 EXCERPT_CHARS = 80
@@ -57,6 +59,14 @@ class ParameterFileError(ParameterError):
     def __init__(self, path, message, line=None):
         ValueError.__init__(self, f'{path}{"" if line is None else f":{line}"}: {message}')
         self.name, self.reason, self.line = str(path), message, line
+
+
+class UrdfError(ValueError):
+    """A robot description is wrong: ``SOURCE[:LINE]: what``; ``source`` says where it is from."""
+
+    def __init__(self, source, message, line=None):
+        super().__init__(f'{source}{"" if line is None else f":{line}"}: {message}')
+        self.source, self.reason, self.line = str(source), message, line
 
 
 class MalformedMessage(ValueError):

@@ -56,6 +56,7 @@ def test_install_layout(workspace):
     assert (share / 'package.xml').is_file()
     assert (share / 'config' / 'crb15000.yaml').is_file()
     assert (share / 'config' / 'my_robot.yaml').is_file()
+    assert (share / 'config' / 'crb15000.urdf').is_file()
     index = workspace / 'install' / 'crb_stability' / 'share' / 'ament_index'
     assert (index / 'resource_index' / 'packages' / 'crb_stability').is_file()
 

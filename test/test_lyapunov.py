@@ -4,6 +4,7 @@ import dataclasses
 
 from crb_stability.model import (analyze, analyze_values, energy_rate, FlexibleJointArm,
                                  reduced_matrix, stored_energy, voltage_profile)
+from crb_stability.model.lyapunov import flexible_poles, modes_of
 from crb_stability.monitor import MONITOR_PARAMETERS
 from crb_stability.params import load_robot_params, read_params_file, resolve
 import numpy as np
@@ -220,3 +221,19 @@ def test_a_monitor_configuration_without_the_model_has_no_analysis():
 def _config(name):
     from pathlib import Path
     return Path(__file__).resolve().parent.parent / 'config' / name
+
+
+def test_poles_are_ordered_real_pole_first_then_the_pair_positive_imaginary_part_first():
+    poles = np.array([[-1 - 2j, -3, -1 + 2j],          # a complex pair: the real one first
+                      [-3.0, -0.5, -1.0],               # all real: the slowest first
+                      [-7.0, -2 + 1j, -2 - 1j]])
+    ordered = flexible_poles(poles)
+    np.testing.assert_array_equal(ordered, [[-3, -1 + 2j, -1 - 2j], [-0.5, -3, -1],
+                                            [-7, -2 + 1j, -2 - 1j]])
+    # Real input (numpy's eigvals of three real poles) comes back complex, batched.
+    real = flexible_poles(np.array([[[-0.5, -3.0, -1.0]]]))
+    assert real.dtype == complex and real.shape == (1, 1, 3)
+    np.testing.assert_array_equal(real[0, 0], [-0.5, -3, -1])
+    natural, ratio = modes_of(ordered)
+    np.testing.assert_allclose(natural, [np.sqrt(5), np.sqrt(3), np.sqrt(5)])
+    np.testing.assert_allclose(ratio, [1 / np.sqrt(5), 4 / (2 * np.sqrt(3)), 2 / np.sqrt(5)])

@@ -1,23 +1,36 @@
 """
 The flexible-joint arm of Mustary et al. (2023): dynamics, modes, voltage profiles, streams.
 
-- :mod:`.dynamics`: :class:`FlexibleJointArm` (A, B per joint; exact zero-order-hold steps);
+- :mod:`.dynamics`: :class:`FlexibleJointArm` (A, B per joint; exact zero-order-hold steps),
+  :func:`state_matrix`;
 - :mod:`.lyapunov`: :func:`analyze` (modes and Lyapunov certificate per joint),
-  :func:`analyze_values`, :func:`stored_energy`, :func:`energy_rate`, :func:`reduced_matrix`;
+  :func:`analyze_values`, :func:`pose_modes` (the modes against a pose's inertia),
+  :func:`stored_energy`, :func:`energy_rate`, :func:`reduced_matrix`;
 - :mod:`.profiles`: :func:`voltage_profile`, the simulator's built-in armature voltages;
-- :mod:`.stream`: :class:`Stream`, a simulated run of sim_node's topics.
+- :mod:`.stream`: :class:`Stream`, a simulated run of sim_node's topics;
+- :mod:`.description`: :class:`ArmDescription`, an arm's rigid-body dynamics from its URDF
+  (Pinocchio, imported on first use), with :mod:`.urdf`'s checks of the file.
 
 Derivations and assumptions: ``doc/model.md``. No rclpy import here.
 """
 
-from .dynamics import FlexibleJointArm, JointOutputs
-from .lyapunov import (analyze, analyze_values, energy_matrix, energy_rate, ModalAnalysis,
-                       reduced_matrix, stored_energy, with_payload)
-from .profiles import voltage_profile
-from .stream import Stream
+from ..lazy import exports
+
+#: The names of each submodule (imported on first use: :mod:`crb_stability.lazy`).
+_EXPORTS = {
+    'description': ('ArmDescription', 'Payload'),
+    'dynamics': ('FlexibleJointArm', 'JointOutputs', 'state_matrix'),
+    'lyapunov': ('analyze', 'analyze_values', 'energy_matrix', 'energy_rate', 'ModalAnalysis',
+                 'pose_modes', 'reduced_matrix', 'stored_energy', 'with_payload'),
+    'profiles': ('voltage_profile',),
+    'stream': ('Stream',),
+    'urdf': ('read_tree',),
+}
 
 __all__ = [
-    'FlexibleJointArm', 'JointOutputs', 'ModalAnalysis', 'Stream', 'analyze', 'analyze_values',
-    'energy_matrix', 'energy_rate', 'reduced_matrix', 'stored_energy', 'voltage_profile',
-    'with_payload',
+    'ArmDescription', 'FlexibleJointArm', 'JointOutputs', 'ModalAnalysis', 'Payload', 'Stream',
+    'analyze', 'analyze_values', 'energy_matrix', 'energy_rate', 'pose_modes', 'read_tree',
+    'reduced_matrix', 'state_matrix', 'stored_energy', 'voltage_profile', 'with_payload',
 ]
+
+__getattr__, __dir__ = exports(__name__, _EXPORTS)

@@ -54,6 +54,34 @@ class JointOutputs(NamedTuple):
     motor_torque: np.ndarray     #: T of eq. 11 [N m]
 
 
+def state_matrix(motor_side_inertia, arm_inertia, stiffness, damping):
+    """
+    Return the continuous-time A of ``[gamma, beta, gamma_dot, beta_dot]`` (module docstring).
+
+    Parameters
+    ----------
+    motor_side_inertia, arm_inertia : array_like
+        I1 and I_arm [kg m^2].
+    stiffness : array_like
+        S [N m/rad].
+    damping : array_like
+        c = Ct + k_e [N m s/rad].
+
+    All broadcast together to a shape (...,); the result has shape (..., 4, 4).
+
+    """
+    i1, i_arm, stiffness, damping = np.broadcast_arrays(motor_side_inertia, arm_inertia,
+                                                        stiffness, damping)
+    a = np.zeros(i1.shape + (4, 4))
+    a[..., 0, 2] = 1.0
+    a[..., 1, 3] = 1.0
+    a[..., 2, 1] = stiffness / i1
+    a[..., 2, 2] = -damping / i1
+    a[..., 3, 1] = -stiffness * (1.0 / i1 + 1.0 / i_arm)
+    a[..., 3, 2] = damping / i1
+    return a
+
+
 class FlexibleJointArm:
     """
     Linear flexible-joint model of n independent joints.
@@ -87,13 +115,7 @@ class FlexibleJointArm:
         self.back_emf_damping = self.torque_per_volt * params.gear_ratio * params.back_emf_constant
         damping = self.back_emf_damping + params.joint_damping
         n = params.n_joints
-        self.A = np.zeros((n, 4, 4))
-        self.A[:, 0, 2] = 1.0
-        self.A[:, 1, 3] = 1.0
-        self.A[:, 2, 1] = stiffness / i1
-        self.A[:, 2, 2] = -damping / i1
-        self.A[:, 3, 1] = -stiffness * (1.0 / i1 + 1.0 / i_arm)
-        self.A[:, 3, 2] = damping / i1
+        self.A = state_matrix(i1, i_arm, stiffness, damping)
         self.B = np.zeros((n, 4))
         self.B[:, 2] = self.torque_per_volt / i1
         self.B[:, 3] = -self.torque_per_volt / i1

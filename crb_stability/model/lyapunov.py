@@ -47,7 +47,7 @@ import warnings
 import numpy as np
 import scipy.linalg
 
-from .dynamics import FlexibleJointArm
+from .dynamics import FlexibleJointArm, state_matrix
 from ..params import MODEL_SPECS, ModelParams
 
 #: A certificate whose Lyapunov residual ||A_r^T P + P A_r + Q|| / ||Q|| exceeds this is refused.
@@ -131,19 +131,59 @@ def reduced_matrix(robot):
     return FlexibleJointArm(robot).A[:, 1:, 1:].copy()
 
 
-def _flexible_pair(poles):
+def flexible_poles(poles):
     """
-    Order one joint's three poles: the real (rigid-speed) pole, then the flexible pair.
+    Order each joint's three poles, shape (..., 3): the real (rigid-speed) pole, then the pair.
 
     A complex pair (positive imaginary part first) is the flexible mode; of three real poles,
     the slowest is the rigid-speed pole (module docstring).
     """
-    if np.any(poles.imag != 0):
-        k = int(np.argmin(np.abs(poles.imag)))
-        pair = np.delete(poles, k)
-        return np.array([poles[k].real, *pair[np.argsort(-pair.imag)]])
-    k = int(np.argmin(np.abs(poles)))
-    return np.array([poles[k], *np.delete(poles, k)])
+    poles = np.asarray(poles, dtype=complex)
+    real = np.all(poles.imag == 0, axis=-1, keepdims=True)
+    rigid = np.argmin(np.where(real, np.abs(poles), np.abs(poles.imag)), axis=-1)[..., None]
+    index = np.broadcast_to(np.arange(3), poles.shape)
+    pair = np.take_along_axis(poles, index[index != rigid].reshape(rigid.shape[:-1] + (2,)))
+    pair = np.where(pair.imag[..., :1] < pair.imag[..., 1:], pair[..., ::-1], pair)
+    return np.concatenate([np.take_along_axis(poles, rigid), pair], axis=-1)
+
+
+def modes_of(poles):
+    """
+    Return the flexible mode (natural frequency [rad/s], damping ratio) of ordered poles.
+
+    omega_n^2 = lambda_1 lambda_2 of the pair (|lambda|^2 for a complex pair), and
+    2 zeta omega_n = -(lambda_1 + lambda_2): zeta >= 1 for a real pair. ``poles`` (..., 3) as
+    :func:`flexible_poles` orders them; both results have shape (...,).
+    """
+    natural = np.sqrt(np.abs((poles[..., 1] * poles[..., 2]).real))
+    return natural, -0.5 * (poles[..., 1] + poles[..., 2]).real / natural
+
+
+def pose_modes(robot, arm_inertia):
+    """
+    Return each joint's flexible mode against an arm inertia that changes with the pose.
+
+    The reduced per-joint model of :mod:`~crb_stability.model.dynamics` with I_arm =
+    ``arm_inertia`` (the diagonal M_ii(q) of a URDF arm's mass matrix: the joint with the
+    others held), the robot's I1, S, Ct and k_e.
+
+    Parameters
+    ----------
+    robot : crb_stability.params.ModelParams or RobotParams
+        Its motor_side_inertia, joint_stiffness, joint_damping and motor constants.
+    arm_inertia : array_like, shape (..., n)
+        I_arm [kg m^2] at each pose.
+
+    Returns
+    -------
+    natural_frequency : ndarray, shape (..., n)
+        [rad/s]
+    damping_ratio : ndarray, shape (..., n)
+
+    """
+    damping = FlexibleJointArm(robot).back_emf_damping + robot.joint_damping
+    a = state_matrix(robot.motor_side_inertia, arm_inertia, robot.joint_stiffness, damping)
+    return modes_of(flexible_poles(np.linalg.eigvals(a[..., 1:, 1:])))
 
 
 def analyze(robot, payload_attached=None):
@@ -169,13 +209,12 @@ def analyze(robot, payload_attached=None):
     q = energy_matrix(robot)
     n = robot.n_joints
     damping = FlexibleJointArm(robot).back_emf_damping + robot.joint_damping
-    poles = np.empty((n, 3), dtype=complex)
     p = np.empty((n, 3, 3))
     residual, p_min, certified_rate = np.empty(n), np.empty(n), np.zeros(n)
     certified = np.zeros(n, dtype=bool)
     reasons = []
+    poles = flexible_poles(np.linalg.eigvals(a_r))
     for j in range(n):
-        poles[j] = _flexible_pair(np.linalg.eigvals(a_r[j]).astype(complex))
         with warnings.catch_warnings():
             # c = 0 puts eigenvalues 0 and +/-j omega on the axis: scipy perturbs and warns;
             # the certificate below then fails, and the reason says so.
@@ -198,10 +237,7 @@ def analyze(robot, payload_attached=None):
                     if damping[j] <= 0 else 'Lyapunov certificate not verified')
             reasons.append(f'{what}; P smallest eigenvalue {p_min[j]:.3g}, residual '
                            f'{residual[j]:.3g} (needs > 0 and <= {RESIDUAL_TOLERANCE:g})')
-    # omega_n^2 = lambda_1 lambda_2 of the pair (|lambda|^2 for a complex pair), and
-    # 2 zeta omega_n = -(lambda_1 + lambda_2): zeta >= 1 for a real pair.
-    natural = np.sqrt(np.abs((poles[:, 1] * poles[:, 2]).real))
-    ratio = -0.5 * (poles[:, 1] + poles[:, 2]).real / natural
+    natural, ratio = modes_of(poles)
     return ModalAnalysis(
         natural_frequency=natural, damping_ratio=ratio,
         decay_rate=-poles.real.max(axis=1), certified_decay_rate=certified_rate,
