@@ -9,7 +9,7 @@ import argparse
 import sys
 
 from . import (bench_analyze, bench_fleet, bench_fuzzy, bench_nodes, bench_remap,
-               bench_simulation, bench_start, soak)
+               bench_simulation, bench_start, bench_urdf, soak)
 
 
 def main(argv=None):
@@ -24,6 +24,7 @@ def main(argv=None):
     bench_analyze.main([])
     bench_nodes.main([])
     bench_fleet.main([])
+    bench_urdf.main([])
     if args.soak_minutes > 0:
         soak.main(['--minutes', str(args.soak_minutes)])
     return 0

@@ -101,6 +101,19 @@
     # alpha / S (eq. 10), joint_states alone [ASSUMED for a real arm: no gravity, no coupling
     # between links, as the model].
     deflection_source: "dual_encoder"
+    # ---- The arm from its URDF (doc/model.md, "The arm from its URDF") -------------------
+    # The URDF's XML; empty: the constant columns above. With it, the moment of inertia is
+    # M_ii(q) at each assessment's pose (Pinocchio), link_length and the two inertia columns
+    # come from it (given here, they are not used), and the deflection is split into its
+    # static part g(q)/S and the dynamic rest: torque_sensor (tau - g)/S, model the rigid-body
+    # torque without gravity over S, dual_encoder beta - g/S. The packaged CRB 15000 URDF:
+    # share/crb_stability/config/crb15000.urdf (its stiffnesses here cannot hold it up).
+    robot_description: ""
+    tool_frame: ""                 # the payload's link or frame; empty: the chain's last link
+    payload_mass: 0.0              # on tool_frame while payload_attached [kg]; 0: none
+    payload_center_of_mass: [0.0, 0.0, 0.0]              # in tool_frame [m]
+    payload_inertia: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]      # ixx ixy ixz iyy iyz izz about it [kg m^2]
+    deflection_includes_gravity: false   # grade the whole deflection, the sag under gravity too
     # Local polynomial fit of the link velocity (degree estimation_polyorder), or of the link
     # position (one degree more, second derivative) for messages without velocities [s].
     estimation_window: 0.1

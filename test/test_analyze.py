@@ -990,8 +990,8 @@ def test_help_describes_every_option(capsys, monkeypatch):
         main(['--help'])
     assert caught.value.code == 0
     assert capsys.readouterr().out == (
-        'usage: stability_analyze [-h] --out DIR [--params-file F] [-p NAME:=VALUE] '
-        '[--joint-states TOPIC]\n'
+        'usage: stability_analyze [-h] --out DIR [--params-file F] [-p NAME:=VALUE]\n'
+        '                         [--robot-description FILE.urdf] [--joint-states TOPIC]\n'
         '                         [--motor-states TOPIC] [--write-bag OUT] [--calibrate '
         'OUT.yaml]\n'
         '                         [--identify OUT.yaml] [--force] [--strict] [--jobs N]\n'
@@ -1014,6 +1014,12 @@ def test_help_describes_every_option(capsys, monkeypatch):
         '(repeatable; later files\n'
         '                        override earlier ones)\n'
         '  -p NAME:=VALUE        override one parameter, as ros2 run ... -p does\n'
+        '  --robot-description FILE.urdf\n'
+        "                        the arm's URDF (as robot_state_publisher takes it): each "
+        "joint's moment of\n"
+        '                        inertia M_ii(q) at its pose and the deflection less gravity '
+        '(parameter\n'
+        '                        robot_description; doc/model.md)\n'
         '  --joint-states TOPIC  JointState topic of the link side (default: /joint_states; '
         'with --jobs:\n'
         "                        joint_states in each recording's namespace)\n"

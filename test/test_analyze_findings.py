@@ -47,11 +47,13 @@ class Band:
         return self.note
 
 
-def monitor(seen=(True, True, True), first=5 * S, newest=65 * S, vibration=None, others=()):
+def monitor(seen=(True, True, True), first=5 * S, newest=65 * S, vibration=None, others=(),
+            light_links=None):
     """Return the monitor's facts: joints seen, first and newest stamps [ns], the band."""
+    description = None if light_links is None else SimpleNamespace(light_links=light_links)
     return SimpleNamespace(layouts=SimpleNamespace(seen=list(seen), other_names=list(others)),
                            first_stamp_ns=first, newest_stamp_ns=newest, vibration=vibration,
-                           arm=SimpleNamespace(joint_names=NAMES))
+                           arm=SimpleNamespace(joint_names=NAMES), description=description)
 
 
 def codes(found):
@@ -89,6 +91,15 @@ def test_joints_never_seen_are_named_with_the_names_seen_instead():
     assert two[0]['message'].startswith('j1, j2 never appear in the recording, which names '
                                         'instead: no other names;')
     assert two[0]['joints'] == ['j1', 'j2']
+
+
+def test_a_urdfs_links_without_mass_are_named_after_the_joints_never_seen():
+    assert find_warnings(summary(), monitor(light_links=())) == []
+    found = find_warnings(summary(), monitor(seen=(True, False, True), light_links=('l2', 'l3')))
+    assert codes(found) == ['missing_joints', 'light_links']
+    assert found[1] == warning('light_links', "the URDF's l2, l3 in the moving chain have no "
+                               '<inertial>, or less than 1 g: their share of the moment of '
+                               'inertia is nil; give them their masses and inertias')
 
 
 @pytest.mark.parametrize('first, said', [(0, 'all zero'), (5 * S + 1, 'all 5.000000001 s')])
@@ -201,7 +212,7 @@ def test_a_line_above_the_band_is_passed_on():
 
 
 def test_every_code_is_listed_once_in_the_order_found():
-    assert len(set(WARNING_CODES)) == len(WARNING_CODES) == 12
+    assert len(set(WARNING_CODES)) == len(WARNING_CODES) == 13
     s = summary({n: grades(low=1.0, high=0.0, stale=0.0) for n in NAMES}, received=100,
                 accepted=10, rejected_non_finite=90)
     s['messages_unread'], s['window_advice'], s['acceleration_advice'] = 1, 'w', 'a'

@@ -144,6 +144,9 @@ def test_no_assessment_has_the_fields_of_an_assessment_with_none_of_its_instants
     assert len(empty) == 0 and len(one_instant) == 1
     for field in one_instant._fields:
         x, y = getattr(empty, field), getattr(one_instant, field)
+        if field in ('gravity_torque', 'static_deflection'):      # without a URDF: none
+            assert x is None and y is None
+            continue
         assert (x.shape, x.dtype) == ((0,) + y.shape[1:], y.dtype), field
 
 

@@ -66,6 +66,10 @@ def _parser():
                         'timeline.png, vibration.png')
     add_parameter_options(parser, 'ROS 2 parameters file, as monitor_node takes it '
                           '(repeatable; later files override earlier ones)')
+    parser.add_argument('--robot-description', type=Path, metavar='FILE.urdf',
+                        help="the arm's URDF (as robot_state_publisher takes it): each joint's "
+                        'moment of inertia M_ii(q) at its pose and the deflection less '
+                        'gravity (parameter robot_description; doc/model.md)')
     parser.add_argument('--joint-states', metavar='TOPIC',
                         help='JointState topic of the link side (default: /joint_states; with '
                         "--jobs: joint_states in each recording's namespace)")
@@ -101,7 +105,9 @@ def _fleet(parser, args):
     taken = [option for option, value in (('--write-bag', args.write_bag),
                                           ('--calibrate', args.calibrate),
                                           ('--identify', args.identify),
-                                          ('--strict', args.strict)) if value]
+                                          ('--strict', args.strict),
+                                          ('--robot-description', args.robot_description))
+             if value]
     if taken:
         parser.error(f'--jobs analyses each recording on its own: not with {taken[0]}')
     return analyze_fleet(args.bags, args.out, args.params_file, args.set, None, args.jobs,
@@ -112,7 +118,7 @@ def _fleet(parser, args):
 
 def _run(args):
     """Analyse, write every output asked for; return (the paths written, the summary)."""
-    values = monitor_values(args.params_file, args.set)
+    values = monitor_values(args.params_file, args.set, _robot_description(args))
     own, bag = claim_analysis(args.bags, args.params_file, args.out, args.write_bag,
                               args.calibrate, args.identify, args.force)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -135,6 +141,18 @@ def _run(args):
     if args.write_bag:
         written.append(args.write_bag)
     return written, summary
+
+
+def _robot_description(args):
+    """Return the text of ``--robot-description``, None without it (AnalysisError: unread)."""
+    path = args.robot_description
+    if path is None:
+        return None
+    try:
+        return path.read_text(encoding='utf-8')
+    except (OSError, UnicodeDecodeError) as error:
+        raise AnalysisError(f'--robot-description {path}: cannot read it '
+                            f'({type(error).__name__}: {error})') from None
 
 
 def _calibrate(args, values, report, summary):

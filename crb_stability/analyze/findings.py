@@ -11,7 +11,8 @@ from ..fuzzy import TERMS
 from ..vibration.settings import MIN_WINDOW_CYCLES
 
 #: Every warning's code, in the order they are listed.
-WARNING_CODES = ('cut_off', 'messages_unread', 'missing_joints', 'stamps_not_advancing',
+WARNING_CODES = ('cut_off', 'messages_unread', 'missing_joints', 'light_links',
+                 'stamps_not_advancing',
                  'mostly_rejected', 'window_advice', 'acceleration_band', 'never_graded',
                  'mostly_stale', 'one_grade', 'vibration_short', 'vibration_above_band')
 #: A joint STALE more than this fraction of the assessments is said.
@@ -61,6 +62,11 @@ def find_warnings(summary, monitor, notes=()):
                            f'{"appears" if len(missing) == 1 else "appear"} in the recording, '
                            f'which names instead: {others}; set joint_names to the '
                            'names the driver publishes', missing))
+    light = () if monitor.description is None else monitor.description.light_links
+    if light:
+        out.append(warning('light_links', f"the URDF's {_listed(list(light))} in the moving "
+                           'chain have no <inertial>, or less than 1 g: their share of the '
+                           'moment of inertia is nil; give them their masses and inertias'))
     counts = summary['messages']
     received, accepted = counts['received_joint_states'], counts['accepted_joint_states']
     still = (received >= 2 and counts['rejected_stamp_not_increasing'] > 0

@@ -14,6 +14,8 @@ from ..monitor import array_stamp
 
 CSV_COLUMNS = ('stamp', 'time', 'joint', 'grade', 'score', 'index', 'acceleration', 'deflection',
                'moment_of_inertia')
+#: With the arm's URDF (robot_description), after CSV_COLUMNS: g(q) [N m], |g / S| L [m].
+DESCRIBED_COLUMNS = ('gravity_torque', 'static_deflection')
 
 
 #: Time bins of timeline.png.
@@ -41,10 +43,13 @@ def track_minimum(values, minimum, tracked):
 class Report:
     """Accumulates what the analysis writes: CSV rows, per-joint statistics, the timeline."""
 
-    def __init__(self, out_dir, joint_names, start_ns, end_ns, keep_values=False):
+    def __init__(self, out_dir, joint_names, start_ns, end_ns, keep_values=False,
+                 described=False):
         self.names = joint_names
         n = len(joint_names)
-        self._csv = PartialCsv(out_dir, 'stability.csv', CSV_COLUMNS) if out_dir else None
+        columns = CSV_COLUMNS + (DESCRIBED_COLUMNS if described else ())
+        self._csv = PartialCsv(out_dir, 'stability.csv', columns) if out_dir else None
+        self._stale_tail = ',' * (len(columns) - 4)    # after stamp, time, joint, 'stale'
         self._csv_names = csv_fields(joint_names)
         self.count = 0
         self.grades = {term: np.zeros(n, dtype=np.int64) for term in TERMS + ('stale',)}
@@ -103,14 +108,17 @@ class Report:
         # time: the assessment's own instant, on the time base of every output.
         heads = [head for head in (f'{ns_text(array_stamp(a, k))},{self.time(int(a.now_ns[k]))!r}'
                                    for k in range(len(a))) for _ in range(n)]
-        numbers = [map(repr, values.ravel().tolist()) for values in (
-            a.score, a.index, a.acceleration, a.deflection, a.moment_of_inertia)]
+        fields = (a.score, a.index, a.acceleration, a.deflection, a.moment_of_inertia)
+        if a.gravity_torque is not None:
+            fields += (a.gravity_torque, a.static_deflection)
+        numbers = zip(*(map(repr, values.ravel().tolist()) for values in fields))
+        stale = self._stale_tail
         self._csv.write(''.join([
-            f'{head},{name},{grade},{score},{index},{acc},{defl},{mi}\r\n' if valid
-            else f'{head},{name},stale,,,,,\r\n'
-            for head, name, valid, grade, score, index, acc, defl, mi in zip(
+            f'{head},{name},{grade},{",".join(row)}\r\n' if valid
+            else f'{head},{name},stale{stale}\r\n'
+            for head, name, valid, grade, row in zip(
                 heads, self._csv_names * len(a), a.valid.ravel().tolist(),
-                a.grade.ravel().tolist(), *numbers)]))
+                a.grade.ravel().tolist(), numbers)]))
 
     def time(self, now_ns):
         """Return an instant of the receive clock [ns] on :data:`TIME_BASE` [s]."""

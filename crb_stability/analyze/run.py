@@ -23,9 +23,9 @@ from .. import __version__
 from ..errors import AnalysisError
 from ..fuzzy import design_provenance
 from ..model import analyze_values
-from ..monitor import (acceleration_note, check_declared, input_counts, Messages,
-                       MONITOR_PARAMETERS, seconds_to_ns, stability_array, stability_scores,
-                       StabilityMonitor, stale_hints, watchdog_period_ns)
+from ..monitor import (acceleration_note, check_declared, described_values, input_counts,
+                       Messages, MONITOR_PARAMETERS, seconds_to_ns, stability_array,
+                       stability_scores, StabilityMonitor, stale_hints, watchdog_period_ns)
 from ..params import read_params_files, resolve
 from ..recording import BagOutput, open_recording, select_connections
 from ..serde import JointStateDecoder
@@ -65,18 +65,22 @@ def command_topic_of(vibration):
     return absolute(vibration.command_topic)
 
 
-def monitor_values(params_files=(), overrides=()):
+def monitor_values(params_files=(), overrides=(), robot_description=None):
     """
     Return monitor_node's values from parameters files and ``NAME:=VALUE`` overrides, checked.
 
     As the node takes them: names no node declares refused, the files in order, the overrides
-    on top, validated, and the monitor's cross-checks made. Raises ParameterError.
+    on top, ``robot_description`` (a URDF's text; None: as they give it) over them,
+    validated, and the monitor's cross-checks made. With a URDF, what it gives
+    (``link_length``, the inertia columns) is in the values. Raises ParameterError.
     """
     check_declared(params_files, overrides)
-    values = resolve(read_params_files(params_files, 'monitor_node', overrides),
-                     MONITOR_PARAMETERS)
-    StabilityMonitor.from_values(values)
-    return values
+    given = read_params_files(params_files, 'monitor_node', overrides)
+    if robot_description is not None:
+        given['robot_description'] = robot_description
+    values = resolve(given, MONITOR_PARAMETERS)
+    description = StabilityMonitor.from_values(values).description
+    return values if description is None else described_values(values, description)
 
 
 def analyze(paths, values, joint_topic='/joint_states', motor_topic='/motor_states',
@@ -192,6 +196,18 @@ def open_inputs(reader, values, joint_topic, motor_topic, vibration):
     return Inputs(joints, motors, commands, command_topic)
 
 
+def _description_summary(description):
+    """Return what the summary says of the arm's URDF (None without one)."""
+    if description is None:
+        return None
+    payload = description.payload
+    return {'tool_frame': description.tool_frame,
+            'link_length_m': description.link_length.tolist(),
+            'locked_joints': list(description.locked_joints),
+            'light_links': list(description.light_links),
+            'payload_mass_kg': None if payload is None else float(payload.mass)}
+
+
 class _Analysis:
     """One analysis through its batches: the monitor, its schedule, and what it writes."""
 
@@ -211,7 +227,8 @@ class _Analysis:
         self.start, self.end = reader.start_time, reader.end_time
         self.total = sum(c.msgcount for c in inputs.every)
         self.decoders = [JointStateDecoder(reader.ros1) for _ in KINDS]
-        self.report = Report(out_dir, self.names, self.start, self.end, keep_values)
+        self.report = Report(out_dir, self.names, self.start, self.end, keep_values,
+                             monitor.description is not None)
         vibration = monitor.vibration_settings
         if vibration is not None:
             self.vibration_report = self.report.vibration = VibrationReport(
@@ -248,7 +265,8 @@ class _Analysis:
         self.previous_now = now
         kept = self.schedule.keep(result, ticks[watchdog])
         if not kept.all():
-            result = type(result)(*(field[kept] for field in result))
+            result = type(result)(*(field if field is None else field[kept]
+                                    for field in result))
         self.report.add(result)
         if self.advice is None and monitor.window_advice is not None:
             self.advice = monitor.window_advice
@@ -341,6 +359,7 @@ class _Analysis:
             'messages_listed': self.total,
             'messages_unread': max(self.total - self.done, 0),
             'joints': self.report.joints(),
+            'arm_description': _description_summary(monitor.description),
         }
         if self.vibration_report is not None:
             self._vibration_summary(summary)

@@ -88,6 +88,10 @@ class ArmDescription:
         self._v_index = np.array([joint.idx_v for joint in joints])
         #: continuous joints are (cos q, sin q) in Pinocchio's configuration
         self._unit_circle = np.array([joint.nq == 2 for joint in joints])
+        #: every joint revolute, in the model's own order: q is Pinocchio's configuration
+        self._direct = (model.nq == model.nv == len(joints) and not self._unit_circle.any()
+                        and np.array_equal(self._q_index, np.arange(len(joints)))
+                        and np.array_equal(self._v_index, self._q_index))
         self.link_length = self._link_lengths() if link_length is None else link_length
 
     @classmethod
@@ -156,6 +160,20 @@ class ArmDescription:
         """
         return self._each(q, lambda model, data, c: pinocchio.crba(model, data, c).diagonal())
 
+    def inertia_and_gravity(self, q):
+        """Return :meth:`moment_of_inertia` and :meth:`gravity_torque` of ``q`` in one pass."""
+        configurations, shape = self._configurations(q)
+        model, data = self._model, self._data
+        # the diagonal and g of the model's joints, the monitored ones picked after the loop
+        every = np.empty((len(configurations), model.nv))
+        forces = np.empty_like(every)
+        for k, configuration in enumerate(configurations):
+            every[k] = pinocchio.crba(model, data, configuration).diagonal()
+            forces[k] = pinocchio.computeGeneralizedGravity(model, data, configuration)
+        inertia, gravity = every[:, self._v_index], forces[:, self._v_index]
+        shape += (self.n_joints,)
+        return inertia.reshape(shape), gravity.reshape(shape)
+
     def gravity_torque(self, q):
         """Return g(q) [N m], shape (..., n), of joint positions ``q`` [rad], shape (..., n)."""
         return self._each(q, pinocchio.computeGeneralizedGravity)
@@ -183,6 +201,8 @@ class ArmDescription:
             raise ValueError(f'joint positions of shape {q.shape}: the last axis must hold the '
                              f'{self.n_joints} joints of joint_names')
         flat = q.reshape(-1, self.n_joints)
+        if self._direct:
+            return np.ascontiguousarray(flat), q.shape[:-1]
         out = np.zeros((len(flat), self._model.nq))
         circle = self._unit_circle
         out[:, self._q_index[~circle]] = flat[:, ~circle]

@@ -9,7 +9,8 @@ The monitor's core: joint states in, per-joint stability grades out (no rclpy).
 - what it takes and gives: :mod:`.messages` (:class:`Messages`, :func:`batch_of`),
   :mod:`.assessments` (:class:`Assessments`, :class:`WindowAdvice`), :mod:`.statuses` (as
   ``diagnostic_msgs/DiagnosticStatus`` fields);
-- :mod:`.rules` and :mod:`.settings`: the rules' names and counts, settings and parameters.
+- :mod:`.rules` and :mod:`.settings`: the rules' names and counts, settings and parameters;
+- :mod:`.urdf_arm`: the arm from its URDF as the parameters give it (``robot_description``).
 
 The input rules, once, in words: ``doc/input-rules.md``.
 """
@@ -28,6 +29,7 @@ _EXPORTS = {
     'settings': ('check_declared', 'DECLARED_PARAMETERS', 'joint_scale', 'MONITOR_PARAMETERS',
                  'MonitorSettings', 'seconds_to_ns', 'VIEW_PERIOD', 'VIEW_SHOW_STAMP',
                  'watchdog_period_ns'),
+    'urdf_arm': ('arm_description', 'described_values'),
     'statuses': ('array_stamp', 'as_faults', 'ERROR', 'IGNORED', 'ignored_names_note',
                  'input_counts', 'input_status', 'joint_statuses', 'levels_in_force', 'OK',
                  'stability_array', 'stability_scores', 'STALE', 'stale_action', 'STALE_ACTIONS',
@@ -40,6 +42,7 @@ __all__ = [
     'REJECTION_REASONS', 'STALE', 'STALE_ACTIONS', 'STALE_HINTS', 'SampleHistory',
     'SlidingPolynomialFit', 'StabilityMonitor', 'VIEW_PERIOD', 'VIEW_SHOW_STAMP', 'WARN',
     'WindowAdvice', 'acceleration_band_note', 'acceleration_note', 'accept_stamps',
+    'arm_description', 'described_values',
     'array_stamp', 'as_faults', 'batch_of', 'check_declared', 'ignored_names_note',
     'input_counts', 'input_status', 'joint_scale', 'joint_statuses', 'levels_in_force',
     'seconds_to_ns', 'stability_array', 'stability_scores', 'stale_action', 'stale_hints',

@@ -27,6 +27,10 @@ class Assessments(NamedTuple):
     stamp_ns: np.ndarray           #: (K,) stamp of the newest joint state used [ns]; -1: none
     now_ns: np.ndarray             #: (K,) when each assessment holds [ns], caller's clock
     requested: np.ndarray          #: (K,) bool: at an ``assess_at`` instant (else: per state)
+    #: with the arm's URDF: g(q) [N m] at each assessment's pose; None without one
+    gravity_torque: np.ndarray = None
+    #: with the arm's URDF: the static tip deflection |g(q) / S| L [m]; None without one
+    static_deflection: np.ndarray = None
 
     def __len__(self):
         """Return the number of instants K."""

@@ -27,6 +27,7 @@ from .rows import JointStateRows, NO_ROWS
 from .rules import InputCounts
 from .settings import joint_scale, MonitorSettings
 from .state import assessment_instants, BlockState, PerJointState
+from .urdf_arm import pose_of, with_description
 from .vibration_feed import VibrationFeed
 from ..errors import ParameterError
 from ..fuzzy import StabilityClassifier
@@ -57,6 +58,8 @@ class StabilityMonitor:
     models : (FlexibleJointArm, FlexibleJointArm), optional
         The model without and with the payload: a voltage command's response, for the
         vibration's cause (:func:`~crb_stability.monitor.vibration_feed.command_response`).
+    description : crb_stability.model.description.ArmDescription, optional
+        The arm from its URDF, its payload in force (:mod:`.grading`); None: the constants.
 
     Attributes
     ----------
@@ -70,14 +73,17 @@ class StabilityMonitor:
     """
 
     def __init__(self, arm, classifier, settings=MonitorSettings(), joint_scale=None,
-                 vibration=None, model_frequency=None, models=None):
+                 vibration=None, model_frequency=None, models=None, description=None):
         if settings.deflection_source not in DEFLECTION_SOURCES:
             raise ValueError(f'deflection_source must be one of {DEFLECTION_SOURCES}')
         n = arm.n_joints
         self.arm = arm                           # reconfigure compares the joint names
         self.settings = settings
         self._stale_ns = seconds_to_ns(settings.stale_timeout)
-        self.reconfigure(arm, classifier, joint_scale)
+        self.description = description
+        #: each joint's last finite position [rad]: the pose where a sample has none
+        self._held_pose = np.zeros(n)
+        self.reconfigure(arm, classifier, joint_scale, description=description)
         self.counts = InputCounts()
         self.layouts = Layouts(arm.joint_names, self.counts)
         max_gap_ns = seconds_to_ns(settings.max_sample_gap)
@@ -103,6 +109,7 @@ class StabilityMonitor:
     @classmethod
     def from_values(cls, values):
         """Build a monitor from validated parameter values (raises ParameterError)."""
+        values, description = with_description(values)
         vibration = VibrationSettings.from_values(values)
         modes, _ = analyze_values(values) if vibration.enabled else (None, ())
         models = None
@@ -113,7 +120,8 @@ class StabilityMonitor:
         return cls(ArmParams.from_values(values), StabilityClassifier.from_params(values),
                    MonitorSettings.from_values(values), joint_scale(values),
                    vibration if vibration.enabled else None,
-                   None if modes is None else modes.natural_frequency / (2 * np.pi), models)
+                   None if modes is None else modes.natural_frequency / (2 * np.pi), models,
+                   description)
 
     def keep_vibration_signal(self):
         """Keep the vibration signal for ``vibration.drain_signal()`` (the analyser's figure)."""
@@ -180,19 +188,21 @@ class StabilityMonitor:
         """Return the number of joint states waiting for their motor state."""
         return self._pending.stamp.size
 
-    def reconfigure(self, arm, classifier, joint_scale=None, model_frequency=None):
-        """Swap parameters that need no new estimator state (payload, fuzzy design, ...)."""
+    def reconfigure(self, arm, classifier, joint_scale=None, model_frequency=None,
+                    description=None):
+        """Swap what needs no new estimator state (payload, fuzzy design; None: as before)."""
         if arm.joint_names != self.arm.joint_names:
             raise ValueError('joint_names cannot change at runtime')
         source = self.settings.deflection_source
         if source in STIFFNESS_SOURCES and arm.joint_stiffness is None:
             raise ParameterError('joint_stiffness', f'missing; deflection_source {source} '
                                  'needs it (one positive value per joint [N m/rad])')
-        n = arm.n_joints
-        self.arm = arm
-        self.classifier = classifier
-        scale = joint_scale if joint_scale is not None else (np.ones(n),) * 3
-        self._grader = Grader(arm, classifier, scale, self._stale_ns, source == 'model')
+        self.arm, self.classifier = arm, classifier
+        scale = joint_scale if joint_scale is not None else (np.ones(arm.n_joints),) * 3
+        if description is not None:
+            self.description = description
+        self._grader = Grader(arm, classifier, scale, self._stale_ns, source == 'model',
+                              self.description, self.settings.deflection_includes_gravity)
         if hasattr(self, '_vibration'):
             self._vibration.reconfigure(arm, model_frequency)
 
@@ -269,20 +279,7 @@ class StabilityMonitor:
             return rows.effort / self.arm.joint_stiffness
         if source == 'model':
             return None                            # from the acceleration, per assessment
-        beta = np.full(rows.position.shape, np.nan)
-        paired = partner >= 0
-        beta[paired] = rows.position[paired] - self._motor_states.positions(partner[paired])
-        unpaired = normal & ~paired
-        pairings = self.pairings
-        if unpaired.any():                 # (rare: the usual path stays as cheap)
-            first = self._motor_states.first_arrival
-            early = unpaired if first is None else unpaired & (rows.arrival <= first)
-            before = int(early.sum())
-            self.counts.reject('no_motor_state', int(unpaired.sum()) - before)
-            pairings['unpaired_before_motor_states'] += before
-        pairings['paired_exact'] += int((exact & normal).sum())
-        pairings['paired_approximate'] += int((paired & ~exact & normal).sum())
-        return beta
+        return self._motor_states.deflection_angles(rows, partner, exact, normal)
 
     def _use(self, rows, ready, partner, exact, assess_each, assess_at):
         normal = np.isnan(rows.frozen_for)
@@ -334,8 +331,11 @@ class StabilityMonitor:
         else:
             last_arrival, angle, frozen_for, stamp_rows, sample_arrival = states
         alpha, estimated_at = self.estimator.at(newest, sample_arrival)
+        pose = None
+        if self.description is not None:
+            *pose, self._held_pose = pose_of(self.estimator.history, newest, self._held_pose)
         return self._grader.grade(nows, last_arrival, angle, frozen_for, stamp_rows, alpha,
-                                  estimated_at, requested)
+                                  estimated_at, requested, pose)
 
 
 def acceleration_note(monitor, mode_hz, window_s, polyorder):

@@ -44,6 +44,28 @@ class MotorStateHistory:
         """Return the motor angles (k, n) [rad] of the history entries ``partner`` (k,)."""
         return self._motor_position[partner]
 
+    def deflection_angles(self, rows, partner, exact, normal):
+        """
+        Return beta (u, n) [rad] of used joint-state ``rows``: link less motor position.
+
+        ``partner`` (u,) each row's motor state (-1: none), ``exact`` whether of its own stamp,
+        ``normal`` the rows not frozen; the pairings and the unpaired rows are counted.
+        """
+        beta = np.full(rows.position.shape, np.nan)
+        paired = partner >= 0
+        beta[paired] = rows.position[paired] - self.positions(partner[paired])
+        unpaired = normal & ~paired
+        pairings = self._counts.pairings
+        if unpaired.any():                 # (rare: the usual path stays as cheap)
+            first = self.first_arrival
+            early = unpaired if first is None else unpaired & (rows.arrival <= first)
+            before = int(early.sum())
+            self._counts.reject('no_motor_state', int(unpaired.sum()) - before)
+            pairings['unpaired_before_motor_states'] += before
+        pairings['paired_exact'] += int((exact & normal).sum())
+        pairings['paired_approximate'] += int((paired & ~exact & normal).sum())
+        return beta
+
     def add(self, messages):
         """Admit a block of motor states (``doc/input-rules.md``) and keep those accepted."""
         k = messages.arrival_ns.size

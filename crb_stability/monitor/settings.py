@@ -6,20 +6,24 @@ seconds. :data:`MONITOR_PARAMETERS` is every parameter monitor_node declares and
 ``stability_analyze`` takes: one table for both (``doc/parameters.md``).
 """
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
+from .urdf_arm import DESCRIBED
 from ..fuzzy import FUZZY_METHOD_SPECS, FUZZY_SPECS
-from ..params import (ARM_SPECS, MODEL_ONLY_SPECS, MONITOR_SPECS, NODE_SPECS,
+from ..params import (ARM_SPECS, DESCRIPTION_SPECS, MODEL_ONLY_SPECS, MONITOR_SPECS, NODE_SPECS,
                       ParameterFileError, read_params_file, ROBOT_SPECS, seconds_to_ns, SIM_SPECS,
                       unknown_parameter_text, unknown_parameters)
 from ..vibration.settings import VIBRATION_SPECS
 
 #: Every parameter of the monitor (monitor_node declares them; stability_analyze takes them).
 #: The model's own parameters are optional: without them there is no modal analysis.
-MONITOR_PARAMETERS = (ARM_SPECS + tuple(replace(spec, required=False)
-                                        for spec in MODEL_ONLY_SPECS)
-                      + MONITOR_SPECS + NODE_SPECS + FUZZY_SPECS + FUZZY_METHOD_SPECS
-                      + VIBRATION_SPECS)
+#: What a URDF gives (robot_description) is optional here: without one, StabilityMonitor asks
+#: for it (:func:`~crb_stability.monitor.urdf_arm.require_undescribed`).
+MONITOR_PARAMETERS = (tuple(replace(spec, required=False) if spec.name in DESCRIBED else spec
+                            for spec in ARM_SPECS)
+                      + tuple(replace(spec, required=False) for spec in MODEL_ONLY_SPECS)
+                      + MONITOR_SPECS + DESCRIPTION_SPECS + NODE_SPECS + FUZZY_SPECS
+                      + FUZZY_METHOD_SPECS + VIBRATION_SPECS)
 
 #: stability_view's own parameters: how often it redraws [s]; whether it shows each array's
 #: header stamp beside the time since its first.
@@ -78,6 +82,10 @@ class MonitorSettings:
     max_sample_gap: float = 0.5
     motor_state_max_age: float = 0.05
     frozen_timeout: float = 2.0
+    #: the URDF (empty: none) and its tool frame: a change restarts the windows
+    robot_description: str = field(default='', repr=False)
+    tool_frame: str = ''
+    deflection_includes_gravity: bool = False
 
     @classmethod
     def from_values(cls, values):

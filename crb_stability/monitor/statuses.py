@@ -5,8 +5,9 @@ One function turns an assessment into ``diagnostic_msgs/DiagnosticStatus`` field
 live node's ``/stability`` and the ``/stability`` the offline analyser writes into a bag are the
 same bytes for the same assessment. A status: level OK / WARN / ERROR for high / medium / low
 stability, STALE without valid data; ``values`` grade, score, index, acceleration [m/s^2],
-deflection [m], moment_of_inertia [kg m^2] as Python ``repr`` strings; a STALE status carries
-only ``grade`` = ``stale`` and says why in its message. No rclpy import here.
+deflection [m], moment_of_inertia [kg m^2] as Python ``repr`` strings (with the arm's URDF,
+then gravity_torque [N m] and static_deflection [m]); a STALE status carries only ``grade`` =
+``stale`` and says why in its message. No rclpy import here.
 """
 
 import math
@@ -20,6 +21,8 @@ from ..serde import (encode_diagnostic_array, encode_float64_multi_array, encode
 
 LEVEL_OF_GRADE = {'high': OK, 'medium': WARN, 'low': ERROR}
 VALUE_KEYS = ('grade', 'score', 'index', 'acceleration', 'deflection', 'moment_of_inertia')
+#: With the arm's URDF, after VALUE_KEYS: g(q) [N m] and the static deflection [m].
+DESCRIBED_KEYS = ('gravity_torque', 'static_deflection')
 #: Reasons whose count makes the input status WARN. Names joint_names leaves out do not: a
 #: gripper inside joint_state_broadcaster's message, or a gripper driver of its own on the
 #: topic (``no_known_joints``: a message of no configured joint; a wrong joint_names shows as
@@ -130,15 +133,17 @@ def joint_statuses(assessments, k, joint_names, hardware_id, prefix='', advice=N
                assessments.acceleration[k].tolist(), assessments.deflection[k].tolist(),
                assessments.moment_of_inertia[k].tolist(), assessments.age[k].tolist(),
                assessments.frozen_for[k].tolist())
+    described = _described_columns(assessments, k)
     out = []
-    for (name, valid, grade, score, index, acceleration, deflection, inertia, age,
-         frozen), hint in zip(rows, hints):
+    for j, ((name, valid, grade, score, index, acceleration, deflection, inertia, age,
+             frozen), hint) in enumerate(zip(rows, hints)):
         if valid:
             out.append((LEVEL_OF_GRADE[grade], prefix + name, graded_message(grade, score),
                         hardware_id,
                         [('grade', grade), ('score', repr(score)), ('index', repr(index)),
                          ('acceleration', repr(acceleration)),
-                         ('deflection', repr(deflection)), ('moment_of_inertia', repr(inertia))]))
+                         ('deflection', repr(deflection)), ('moment_of_inertia', repr(inertia))]
+                        + [(key, column[j]) for key, column in zip(DESCRIBED_KEYS, described)]))
         else:
             out.append((STALE, prefix + name, stale_reason(age, frozen, advice, window_s, hint),
                         hardware_id, [('grade', 'stale')]))
@@ -224,10 +229,19 @@ def stability_array(assessments, k, joint_names, hardware_id, advice=None, windo
     columns = (grades, list(map(repr, scores)),
                *(list(map(repr, field[k].tolist())) for field in (
                    assessments.index, assessments.acceleration, assessments.deflection,
-                   assessments.moment_of_inertia)))
+                   assessments.moment_of_inertia)), *_described_columns(assessments, k))
+    keys = VALUE_KEYS + (DESCRIBED_KEYS if assessments.gravity_torque is not None else ())
     return encode_keyed_statuses(stamp, [LEVEL_OF_GRADE[grade] for grade in grades],
                                  joint_names, list(map(graded_message, grades, scores)),
-                                 hardware_id, VALUE_KEYS, columns)
+                                 hardware_id, keys, columns)
+
+
+def _described_columns(assessments, k):
+    """Return the values of DESCRIBED_KEYS at ``k`` as strings per joint (none: no URDF)."""
+    if assessments.gravity_torque is None:
+        return ()
+    return tuple(list(map(repr, field[k].tolist()))
+                 for field in (assessments.gravity_torque, assessments.static_deflection))
 
 
 def stability_scores(assessments, k):

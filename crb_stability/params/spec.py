@@ -213,6 +213,27 @@ MONITOR_SPECS = (
                        ('deflection', 'm')))
 
 
+#: The arm from its URDF (the monitor's; crb_stability.model.description, doc/model.md).
+DESCRIPTION_SPECS = (
+    ParamSpec('robot_description', 'string', '', "The arm's URDF (its XML, as "
+              'robot_state_publisher takes it); empty: none. With it the moment of inertia '
+              "is each joint's M_ii(q) at the assessment's pose, link_length and the inertia "
+              'columns come from it, and the static deflection under gravity is apart.'),
+    ParamSpec('tool_frame', 'string', '', 'With robot_description: the link or frame the '
+              "payload is on; empty: the chain's last link."),
+    ParamSpec('payload_mass', 'float', 'kg', 'With robot_description: the payload on '
+              'tool_frame while payload_attached; 0: none.', low=0.0, high=1e4),
+    ParamSpec('payload_center_of_mass', 'float_array', 'm', "The payload's centre of mass in "
+              'tool_frame: x, y, z.', low=-1e3, high=1e3),
+    ParamSpec('payload_inertia', 'float_array', 'kg m^2', "The payload's inertia about its "
+              "centre of mass, in tool_frame's axes: ixx, ixy, ixz, iyy, iyz, izz (URDF's "
+              'order); zeros: a point mass.', low=-1e4, high=1e4),
+    ParamSpec('deflection_includes_gravity', 'bool', '', 'With robot_description: grade the '
+              'whole deflection (true), or its dynamic part only, without the static sag '
+              'under gravity g(q)/S (false).'),
+)
+
+
 #: Declared by both nodes.
 NODE_SPECS = (
     ParamSpec('diagnostics_period', 'float', 's', "Period of the node's statuses on "
@@ -227,7 +248,8 @@ NODE_SPECS = (
 
 
 def spec_by_name(name):
-    for spec in ARM_SPECS + ROBOT_SPECS + SIM_SPECS + MONITOR_SPECS + NODE_SPECS:
+    for spec in (ARM_SPECS + ROBOT_SPECS + SIM_SPECS + MONITOR_SPECS + DESCRIPTION_SPECS
+                 + NODE_SPECS):
         if spec.name == name:
             return spec
     raise KeyError(name)

@@ -64,6 +64,23 @@ def optional_inputs(values):
             bool(values['command_topic']) and values['vibration.enabled'])
 
 
+def report_description(logger, monitor, previous):
+    """Log the arm taken from a new URDF: the joints, what is locked, what weighs nothing."""
+    description = monitor.description
+    if description is None or (previous is not None and previous.settings.robot_description
+                               == monitor.settings.robot_description):
+        return
+    lengths = ', '.join(f'{length:.4g}' for length in description.link_length)
+    logger.info(f'robot_description: {len(description.joint_names)} joints, tool frame '
+                f'{description.tool_frame}, link lengths {lengths} m'
+                + (f'; locked at 0: {", ".join(description.locked_joints)}'
+                   if description.locked_joints else ''))
+    if description.light_links:
+        logger.warning(f'robot_description: {", ".join(description.light_links)} in the '
+                       'moving chain have no <inertial>, or less than 1 g: their share of '
+                       'the moment of inertia is nil')
+
+
 class MonitorNode(Node):
     """Stability monitor; see the module docstring for its interface."""
 
@@ -133,10 +150,11 @@ class MonitorNode(Node):
         monitor = StabilityMonitor.from_values(values)
         if (self._monitor is None or monitor.settings != self._monitor.settings
                 or monitor.vibration_settings != self._monitor.vibration_settings):
+            report_description(self.get_logger(), monitor, self._monitor)
             self._monitor = monitor                   # new estimator windows: start afresh
         else:
             self._monitor.reconfigure(monitor.arm, monitor.classifier, joint_scale(values),
-                                      self._model_frequency())
+                                      self._model_frequency(), monitor.description)
         dual_encoder, wants_command = optional_inputs(values)
         if dual_encoder and self._motor_subscription is None:
             self._motor_subscription = self.create_subscription(
@@ -154,11 +172,10 @@ class MonitorNode(Node):
             unbatched(self, [self._command_subscription])
             self.destroy_subscription(self._command_subscription)
             self._command_subscription = None
-        # With the lean executor, every waiting message is taken at each wake-up; with a rate,
-        # messages coalesce for HOLD_S first (one wake-up for many), at 0 each is answered.
-        inputs = ([self._joint_subscription] + ([self._motor_subscription] if dual_encoder
-                                                else [])
-                  + ([self._command_subscription] if self._command_subscription else []))
+        # Each wake-up takes every waiting message (coalesced over HOLD_S with a rate).
+        inputs = [subscription for subscription in (
+            self._joint_subscription, self._motor_subscription, self._command_subscription)
+            if subscription is not None]
         hold_s = self._hold_s()
         self._batches = batched(self, inputs, self._on_batch, hold_s)
         self._set_drain(hold_s)
