@@ -834,3 +834,33 @@ def test_a_reliable_subscription_override_takes_effect(start_node, listener):
     # The publisher's too (reliable by default).
     assert (endpoint('publisher', '/stability').qos_profile.reliability
             == ReliabilityPolicy.BEST_EFFORT)
+
+
+def test_a_urdf_given_as_robot_description_grades_each_pose(start_node, listener, tmp_path):
+    # The packaged CRB 15000 URDF in a parameters file (a YAML string, as robot_state_publisher
+    # takes it). What holds at every pose, by the URDF's geometry: axis 1 is vertical and axis
+    # 6 turns its coaxial tube (Table 1's link 6), so g_1 = g_6 = 0 and M_66 = 1/2 m (r1^2 +
+    # r2^2) = 0.00198012 kg m^2 (Table 5); M_11 changes as the arm moves.
+    from diagnostic_msgs.msg import DiagnosticArray
+    urdf = (Path(__file__).resolve().parents[1] / 'config' / 'crb15000.urdf').read_text()
+    arrays = listener.subscribe(DiagnosticArray, 'stability', qos=1000)
+    start_node('sim_node')
+    monitor = start_node('monitor_node', '--ros-args', '--params-file', _params_file(
+        tmp_path, robot_description=urdf, deflection_source='torque_sensor'))
+    assert listener.spin_until(lambda: arrays and _graded(arrays[-1][1]), STARTUP_TIMEOUT_S)
+    assert listener.collect(arrays, 30)
+    inertia_1 = set()
+    for _, array in arrays:
+        if not _graded(array):
+            continue
+        values = [{kv.key: kv.value for kv in s.values} for s in array.status]
+        assert all(list(v) == KEYS + ['gravity_torque', 'static_deflection'] for v in values)
+        assert abs(float(values[0]['gravity_torque'])) < 1e-9
+        assert abs(float(values[5]['gravity_torque'])) < 1e-9
+        assert float(values[5]['moment_of_inertia']) == pytest.approx(0.00198012, rel=1e-5)
+        assert float(values[1]['static_deflection']) > 0
+        inertia_1.add(values[0]['moment_of_inertia'])
+    assert len(inertia_1) > 5
+    assert monitor.stop() == 0
+    assert ('robot_description: 6 joints, tool frame tool0, link lengths 0.47, 0.444, 0.11, '
+            '0.08, 0.1288, 0.04542 m') in monitor.stderr
