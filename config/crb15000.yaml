@@ -109,6 +109,9 @@
     # torque without gravity over S, dual_encoder beta - g/S. The packaged CRB 15000 URDF:
     # share/crb_stability/config/crb15000.urdf (its stiffnesses here cannot hold it up).
     robot_description: ""
+    # A std_msgs/String topic to take it from (robot_state_publisher's robot_description:
+    # reliable, transient local); until its first message every joint is STALE. Read-only.
+    robot_description_topic: ""
     tool_frame: ""                 # the payload's link or frame; empty: the chain's last link
     payload_mass: 0.0              # on tool_frame while payload_attached [kg]; 0: none
     payload_center_of_mass: [0.0, 0.0, 0.0]              # in tool_frame [m]

@@ -864,3 +864,70 @@ def test_a_urdf_given_as_robot_description_grades_each_pose(start_node, listener
     assert monitor.stop() == 0
     assert ('robot_description: 6 joints, tool frame tool0, link lengths 0.47, 0.444, 0.11, '
             '0.08, 0.1288, 0.04542 m') in monitor.stderr
+
+
+def _urdf():
+    return (Path(__file__).resolve().parents[1] / 'config' / 'crb15000.urdf').read_text()
+
+
+def _with_urdf(array):
+    values = {kv.key for s in array.status for kv in s.values}
+    return _graded(array) and 'gravity_torque' in values
+
+
+def test_the_urdf_from_a_transient_local_topic_published_before_the_node(
+        start_node, listener, tmp_path):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from std_msgs.msg import String
+    from crb_stability.ros.description_source import DESCRIPTION_QOS
+    # As robot_state_publisher: published once, before the monitor exists.
+    publisher = listener.node.create_publisher(String, 'robot_description', DESCRIPTION_QOS)
+    publisher.publish(String(data=_urdf()))
+    arrays = listener.subscribe(DiagnosticArray, 'stability', qos=1000)
+    start_node('sim_node')
+    monitor = start_node('monitor_node', '--ros-args', '--params-file', _params_file(
+        tmp_path, robot_description_topic='robot_description',
+        deflection_source='torque_sensor'))
+    assert listener.spin_until(lambda: arrays and _with_urdf(arrays[-1][1]), STARTUP_TIMEOUT_S)
+    assert monitor.stop() == 0
+    assert 'robot_description taken from robot_description (' in monitor.stderr
+    assert 'robot_description: 6 joints, tool frame tool0' in monitor.stderr
+
+
+def test_the_urdf_from_a_late_topic_stale_until_then_and_a_changed_one_taken(
+        start_node, listener, tmp_path):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from std_msgs.msg import String
+    from crb_stability.ros.description_source import DESCRIPTION_QOS
+    arrays = listener.subscribe(DiagnosticArray, 'stability', qos=1000)
+    start_node('sim_node')
+    monitor = start_node('monitor_node', '--ros-args', '--params-file', _params_file(
+        tmp_path, robot_description_topic='robot_description',
+        deflection_source='torque_sensor'))
+    waiting = 'waiting for the robot description on robot_description'
+    assert listener.spin_until(lambda: arrays and arrays[-1][1].status[0].message == waiting,
+                               STARTUP_TIMEOUT_S)
+    assert all(s.level == STALE and s.message == waiting for s in arrays[-1][1].status)
+    publisher = listener.node.create_publisher(String, 'robot_description', DESCRIPTION_QOS)
+    # A URDF that cannot be the arm is refused, and the joints keep waiting.
+    publisher.publish(String(data='<robot name="broken">'))
+    publisher.publish(String(data=_urdf()))
+    assert listener.spin_until(lambda: _with_urdf(arrays[-1][1]), STARTUP_TIMEOUT_S)
+    # Another description (link 6 of 2 kg, not 0.96): taken. Axis 5 turns links 5 and 6 with
+    # the pose of neither changing its inertia (link 6's centre lies on axis 6, its tube is
+    # symmetric about it): M_55 is a constant, and grows by the added 1.04 kg times the
+    # square of its centre's distance from axis 5, 0.061^2 + 0.080^2 m^2.
+
+    def inertia_5():
+        values = {kv.key: kv.value for kv in arrays[-1][1].status[4].values}
+        return float(values.get('moment_of_inertia', 'nan'))
+    before = inertia_5()
+    publisher.publish(String(data=_urdf().replace('<mass value="0.96"/>', '<mass value="2.0"/>')))
+
+    def heavier_graded():
+        return abs(inertia_5() - before - 1.04 * (0.061 ** 2 + 0.080 ** 2)) < 1e-9
+    assert listener.spin_until(heavier_graded, STARTUP_TIMEOUT_S)
+    assert monitor.stop() == 0
+    assert monitor.stderr.count('robot_description taken from robot_description (') == 2
+    assert ('robot_description from robot_description refused: invalid parameter '
+            "'robot_description': not XML") in monitor.stderr

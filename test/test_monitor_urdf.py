@@ -358,3 +358,29 @@ def test_the_arms_dynamics_take_any_batch_shape_and_integer_positions():
     one = arm.inertia_and_gravity(np.array([0, 1]))
     np.testing.assert_allclose(one[0], closed_form(np.array([0.0, 1.0]), (0, 0), (0, 0))[0],
                                rtol=1e-14)
+
+
+def test_while_the_urdf_is_awaited_on_its_topic_every_joint_is_stale_saying_so():
+    from crb_stability.monitor import stale_action, stale_hints, stale_reason
+    stamps, q, dq, torque = stream()
+    waiting = values(robot_description='', robot_description_topic='/robot_description')
+    monitor = StabilityMonitor.from_values(waiting)         # no link_length needed meanwhile
+    assert monitor.awaiting_description == '/robot_description'
+    np.testing.assert_array_equal(monitor.arm.link_length, [1.0, 1.0])   # unused placeholders
+    with_vibration = dict(waiting, **{'vibration.enabled': True}, link_length=[2.0, 2.0])
+    awaiting = StabilityMonitor.from_values(with_vibration)
+    assert awaiting.vibration_settings is None
+    np.testing.assert_array_equal(awaiting.arm.link_length, [1.0, 1.0])
+    out = run(monitor, stamps, q, dq, torque)
+    assert not out.valid.any()
+    hints = stale_hints(monitor)
+    assert hints == ('waiting for the robot description on /robot_description',) * 2
+    message = stale_reason(0.01, np.nan, None, 0.1, hints[0])
+    assert message == hints[0]
+    assert stale_action(message) == ('publish the URDF there (robot_state_publisher does), or '
+                                     'set robot_description')
+    statuses = _statuses(stability_array(out, 0, NAMES, 'arm', hints=hints))
+    assert [s.message for s in statuses] == list(hints)
+    # Once it is there, the topic waits for nothing.
+    taken = StabilityMonitor.from_values(dict(waiting, robot_description=planar()))
+    assert taken.awaiting_description == '' and run(taken, stamps, q, dq, torque).valid.all()

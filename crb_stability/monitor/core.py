@@ -77,12 +77,12 @@ class StabilityMonitor:
         if settings.deflection_source not in DEFLECTION_SOURCES:
             raise ValueError(f'deflection_source must be one of {DEFLECTION_SOURCES}')
         n = arm.n_joints
-        self.arm = arm                           # reconfigure compares the joint names
-        self.settings = settings
+        self.arm, self.settings = arm, settings  # reconfigure compares the joint names
         self._stale_ns = seconds_to_ns(settings.stale_timeout)
-        self.description = description
-        #: each joint's last finite position [rad]: the pose where a sample has none
-        self._held_pose = np.zeros(n)
+        self.description, self._held_pose = description, np.zeros(n)   # (the last finite pose)
+        #: the topic the URDF is awaited on ('' none): every joint STALE until it comes
+        self.awaiting_description = settings.robot_description_topic * (
+            not settings.robot_description)
         self.reconfigure(arm, classifier, joint_scale, description=description)
         self.counts = InputCounts()
         self.layouts = Layouts(arm.joint_names, self.counts)
@@ -202,7 +202,8 @@ class StabilityMonitor:
         if description is not None:
             self.description = description
         self._grader = Grader(arm, classifier, scale, self._stale_ns, source == 'model',
-                              self.description, self.settings.deflection_includes_gravity)
+                              self.description, self.settings.deflection_includes_gravity,
+                              bool(self.awaiting_description))
         if hasattr(self, '_vibration'):
             self._vibration.reconfigure(arm, model_frequency)
 

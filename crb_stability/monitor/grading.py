@@ -40,16 +40,19 @@ class Grader:
         The arm from its URDF, its payload in force; None: the constant inertia of ``arm``.
     includes_gravity : bool
         With ``description``: grade the whole deflection (static part included).
+    awaiting : bool
+        The arm's URDF is awaited on its topic: no joint is valid until it comes.
 
     """
 
     def __init__(self, arm, classifier, joint_scale, stale_ns, model_deflection, description,
-                 includes_gravity):
+                 includes_gravity, awaiting):
         self.arm, self.classifier = arm, classifier
         self._scale = tuple(np.asarray(s, dtype=float) for s in joint_scale)
         self._stale_ns = stale_ns
         self._model_deflection = model_deflection
         self.description, self._includes_gravity = description, includes_gravity
+        self._awaiting = awaiting
 
     def grade(self, nows, last_arrival, angle, frozen_for, stamp_ns, alpha, estimated_at,
               requested, pose=None):
@@ -97,7 +100,7 @@ class Grader:
                                                        inertia / scale_mi, deflection / scale_def)
         never = last_arrival == NEVER
         age_ns = nows[:, None] - last_arrival
-        valid = ((age_ns <= self._stale_ns) & np.isfinite(acceleration)
+        valid = ((age_ns <= self._stale_ns) & np.isfinite(acceleration) & (not self._awaiting)
                  & np.isfinite(deflection) & np.isfinite(inertia) & np.isnan(frozen_for)
                  & ~never & (nows[:, None] - estimated_at <= self._stale_ns))
         return Assessments(valid=valid, acceleration=acceleration, deflection=deflection,

@@ -84,6 +84,7 @@ class MonitorSettings:
     frozen_timeout: float = 2.0
     #: the URDF (empty: none) and its tool frame: a change restarts the windows
     robot_description: str = field(default='', repr=False)
+    robot_description_topic: str = ''
     tool_frame: str = ''
     deflection_includes_gravity: bool = False
 

@@ -37,7 +37,11 @@ SHOWN_NAMES = 4
 FROZEN, NO_ESTIMATE, NEVER_NAMED, WAITING, NEVER_VALID, NOT_VALID_FOR = (
     'values frozen', 'no acceleration estimate', 'never named', 'waiting for',
     'no valid data yet', 'no valid data for')
+#: A joint STALE while the arm's URDF is awaited on robot_description_topic.
+AWAITING_DESCRIPTION = 'waiting for the robot description on'
 STALE_ACTIONS = {
+    AWAITING_DESCRIPTION: 'publish the URDF there (robot_state_publisher does), or set '
+                          'robot_description',
     FROZEN: 'the driver repeats old values while its stamps advance: check the driver and its '
             'link to the arm',
     NO_ESTIMATE: 'set estimation_window as the message says',
@@ -66,9 +70,14 @@ def stale_hints(monitor):
     """
     Return, per joint, what its input lacks, as a key of :data:`STALE_HINTS` ('' nothing known).
 
+    While the arm's URDF is awaited, every joint's is the whole message: ``waiting for the robot
+    description on <topic>``.
     ``'unnamed'``: no joint state named it; ``'motor_states'``: dual encoders, and no motor
     state came; ``'effort'``: a torque sensor, and its effort was never finite.
     """
+    if monitor.awaiting_description:
+        return (f'{AWAITING_DESCRIPTION} {monitor.awaiting_description}',) * len(
+            monitor.layouts.seen)
     named = monitor.layouts.seen
     out = np.where(named, '', 'unnamed').astype(object)
     if monitor.awaiting_motor_states:
@@ -87,6 +96,8 @@ def stale_reason(age, frozen_for, advice=None, window_s=None, hint=''):
     frozen), ``advice`` a :class:`~crb_stability.monitor.WindowAdvice` or None, ``hint`` a key
     of :data:`STALE_HINTS` (what a joint never valid lacks) or ''.
     """
+    if hint.startswith(AWAITING_DESCRIPTION):
+        return hint
     if not math.isnan(frozen_for):
         return f'{FROZEN} for {frozen_for:.1f} s while stamps advance'
     if age == math.inf and hint:

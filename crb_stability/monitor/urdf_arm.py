@@ -76,9 +76,16 @@ def with_description(values):
     """
     Return ``(values, description)``: with a URDF what it gives in the values and its arm.
 
-    Without one, ``(values, None)`` once the constants it would give are checked present.
+    Without one, ``(values, None)`` once the constants it would give are checked present;
+    while one is awaited on ``robot_description_topic``, with ones in their place and vibration
+    monitoring off (the monitor grades nothing until it comes).
     """
     description = arm_description(values)
+    if description is None and values.get('robot_description_topic'):
+        # Awaited on its topic: every joint STALE until it comes (what it would give is not
+        # read meanwhile), no vibration estimated (its tip amplitudes need the link lengths).
+        waiting = {name: np.ones(len(values['joint_names'])) for name in DESCRIBED}
+        return dict(values, **waiting, **{'vibration.enabled': False}), None
     if description is None:
         require_undescribed(values)
         return values, None

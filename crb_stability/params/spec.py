@@ -219,6 +219,10 @@ DESCRIPTION_SPECS = (
               'robot_state_publisher takes it); empty: none. With it the moment of inertia '
               "is each joint's M_ii(q) at the assessment's pose, link_length and the inertia "
               'columns come from it, and the static deflection under gravity is apart.'),
+    ParamSpec('robot_description_topic', 'string', '', 'A std_msgs/String topic to take '
+              'robot_description from (reliable, transient local, as robot_state_publisher '
+              'publishes it: the last one however late); empty: none. Until it comes every '
+              'joint is STALE.', read_only=True),
     ParamSpec('tool_frame', 'string', '', 'With robot_description: the link or frame the '
               "payload is on; empty: the chain's last link."),
     ParamSpec('payload_mass', 'float', 'kg', 'With robot_description: the payload on '

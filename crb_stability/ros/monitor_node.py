@@ -15,6 +15,9 @@ diagnostic_updater does), with each joint's modes (:mod:`crb_stability.model.lya
 frequency, damping ratio, decay rates; ERROR where the model is not asymptotically stable) when
 the model's parameters are set, and a status of the node's own input go to ``/diagnostics``.
 
+With ``robot_description_topic`` it takes the arm's URDF from that topic
+(:mod:`.description_source`): every joint is STALE until it comes.
+
 The node only translates: messages, parameters and timers in, :class:`StabilityMonitor` (the
 same core the offline analyser runs) does the rest.
 """
@@ -26,6 +29,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from .description_source import DescriptionSource
 from .lean_executor import batched, unbatched
 from .node_support import (declare_parameters, main_for, QOS_OVERRIDES, status_prefix,
                            ValidatedParameters)
@@ -121,12 +125,12 @@ class MonitorNode(Node):
         # Messages from an executor other than the lean one (callbacks), waiting for _drain.
         self._pending = {'joint_states': [], 'motor_states': [], 'command_states': []}
         self._drain_timer, self._drain_ns = None, None
-        self._rate_timer = None
-        self._watchdog = None
-        self._diagnostics_timer = None
+        self._rate_timer = self._watchdog = self._diagnostics_timer = None
         self._modes, self._modes_missing = None, None
         self._apply(values)
         self._params.retype_declared(self)
+        if values['robot_description_topic']:        # the subscription keeps the source alive
+            DescriptionSource(self, values['robot_description_topic'])
         self.get_logger().info(
             f'monitoring {len(self._names)} joints of {values["robot_model"]}, '
             '/stability ' + (f'at {values["stability_rate_hz"]:g} Hz'
