@@ -384,3 +384,67 @@ def test_while_the_urdf_is_awaited_on_its_topic_every_joint_is_stale_saying_so()
     # Once it is there, the topic waits for nothing.
     taken = StabilityMonitor.from_values(dict(waiting, robot_description=planar()))
     assert taken.awaiting_description == '' and run(taken, stamps, q, dq, torque).valid.all()
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_stability_analyze_takes_the_description_the_recording_holds(tmp_path, capsys, storage):
+    from crb_stability.recording import open_writer
+    from rosbags.typesys import get_typestore, Stores
+    store = get_typestore(Stores.ROS2_JAZZY)
+    String = store.types['std_msgs/msg/String']
+    stamps, q, dq, torque = stream()
+    _, serialize = serializer(storage)
+    bag = tmp_path / 'recorded'
+    writer, add = open_writer(bag, storage)
+    joints, described = add('/joint_states'), add('/robot_description', 'std_msgs/msg/String')
+    # Recorded as ros2 bag record keeps a transient-local topic: first; an older one before it.
+    writer.write(described, int(stamps[0]), store.serialize_cdr(String(data='<robot/>'),
+                                                                'std_msgs/msg/String'))
+    writer.write(described, int(stamps[0]) + 1, store.serialize_cdr(
+        String(data=planar()), 'std_msgs/msg/String'))
+    for s, p, v, e in zip(stamps, q, dq, torque):
+        writer.write(joints, int(s) + 10 ** 6, serialize(int(s), NAMES, p, v, e))
+    writer.close()
+    params = tmp_path / 'arm.yaml'
+    params.write_text('/**:\n  ros__parameters:\n    joint_names: [j1, j2]\n'
+                      '    joint_stiffness: [2000.0, 1000.0]\n'
+                      '    deflection_source: torque_sensor\n    vibration.enabled: false\n'
+                      '    robot_description_topic: robot_description\n')
+    out = tmp_path / 'out'
+    assert main([str(bag), '--out', str(out), '--params-file', str(params)]) == 0
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['arm_description']['link_length_m'] == [L1, TOOL]
+    with open(out / 'stability.csv', newline='') as handle:
+        rows = [row for row in csv.DictReader(handle) if row['grade'] != 'stale']
+    assert rows and all(row['gravity_torque'] for row in rows)
+    # A recording without it: one error line saying what to give.
+    params.write_text(params.read_text().replace('robot_description_topic: robot_description',
+                                                 'robot_description_topic: /arm/description'))
+    assert main([str(bag), '--out', str(tmp_path / 'none'), '--params-file', str(params)]) == 1
+    assert capsys.readouterr().err.endswith(
+        'stability_analyze: robot_description_topic /arm/description: the recording has no '
+        'message there; give the URDF with --robot-description FILE\n')
+
+
+def test_a_recorded_string_is_read_from_its_bytes_in_either_format(tmp_path):
+    from crb_stability.errors import AnalysisError
+    from crb_stability.recording.reader import _string, recorded_text
+    header = b'\x00\x01\x00\x00'                              # CDR, little endian
+    assert _string(header + (5).to_bytes(4, 'little') + b'abcd\x00', False, '/t') == 'abcd'
+    assert _string((4).to_bytes(4, 'little') + b'abcd', True, '/t') == 'abcd'       # ROS 1
+    with pytest.raises(AnalysisError, match='^topic /t: a message too short for a '
+                                            'std_msgs/String$'):
+        _string(header + b'\x05\x00', False, '/t')
+    with pytest.raises(AnalysisError, match='^topic /t: a std_msgs/String of 9 bytes in a '
+                                            'message of 13$'):
+        _string(header + (9).to_bytes(4, 'little') + b'abcde', False, '/t')
+    # The topic of another type is named.
+    _, serialize = serializer('mcap')
+    bag = tmp_path / 'typed'
+    write_messages(bag, 'mcap', [('/robot_description', 1, serialize(1, NAMES, [0, 0], [0, 0],
+                                                                     [0, 0]))])
+    with pytest.raises(AnalysisError, match='^topic /robot_description has type '
+                                            'sensor_msgs/msg/JointState; expected '
+                                            'std_msgs/msg/String$'):
+        recorded_text([bag], 'robot_description')
+    assert recorded_text([bag], '/other') is None

@@ -118,7 +118,7 @@ def _fleet(parser, args):
 
 def _run(args):
     """Analyse, write every output asked for; return (the paths written, the summary)."""
-    values = monitor_values(args.params_file, args.set, _robot_description(args))
+    values = monitor_values(args.params_file, args.set, _robot_description(args), args.bags)
     own, bag = claim_analysis(args.bags, args.params_file, args.out, args.write_bag,
                               args.calibrate, args.identify, args.force)
     args.out.mkdir(parents=True, exist_ok=True)

@@ -123,7 +123,7 @@ def analyze_recording(path, out_dir, params_files=(), overrides=(),
     try:
         joint_topic, motor_topic = recording_topics(path, joint_topic, motor_topic)
         result['namespace'] = topic_namespace(joint_topic)
-        values = monitor_values(params_files, overrides)
+        values = monitor_values(params_files, overrides, recording=[path])
         own = is_own_report(out_dir)         # claimed by the client: own, free or forced
         out_dir.mkdir(parents=True, exist_ok=True)
         report, _, summary = analyze([path], values, joint_topic, motor_topic, out_dir,

@@ -27,7 +27,7 @@ from ..monitor import (acceleration_note, check_declared, described_values, inpu
                        Messages, MONITOR_PARAMETERS, seconds_to_ns, stability_array,
                        stability_scores, StabilityMonitor, stale_hints, watchdog_period_ns)
 from ..params import read_params_files, resolve
-from ..recording import BagOutput, open_recording, select_connections
+from ..recording import BagOutput, open_recording, recorded_text, select_connections
 from ..serde import JointStateDecoder
 from ..vibration import vibration_array, vibration_frequencies
 
@@ -65,20 +65,29 @@ def command_topic_of(vibration):
     return absolute(vibration.command_topic)
 
 
-def monitor_values(params_files=(), overrides=(), robot_description=None):
+def monitor_values(params_files=(), overrides=(), robot_description=None, recording=None):
     """
     Return monitor_node's values from parameters files and ``NAME:=VALUE`` overrides, checked.
 
     As the node takes them: names no node declares refused, the files in order, the overrides
     on top, ``robot_description`` (a URDF's text; None: as they give it) over them,
-    validated, and the monitor's cross-checks made. With a URDF, what it gives
-    (``link_length``, the inertia columns) is in the values. Raises ParameterError.
+    validated, and the monitor's cross-checks made. Where the URDF is to come from
+    ``robot_description_topic``, it is the last message of that topic in ``recording`` (bag
+    paths), an error without one. With a URDF, what it gives (``link_length``, the inertia
+    columns) is in the values. Raises ParameterError, AnalysisError.
     """
     check_declared(params_files, overrides)
     given = read_params_files(params_files, 'monitor_node', overrides)
     if robot_description is not None:
         given['robot_description'] = robot_description
     values = resolve(given, MONITOR_PARAMETERS)
+    topic = values['robot_description_topic']
+    if recording is not None and topic and not values['robot_description']:
+        text = recorded_text(recording, topic)
+        if text is None:
+            raise AnalysisError(f'robot_description_topic {topic}: the recording has no '
+                                'message there; give the URDF with --robot-description FILE')
+        values = resolve(dict(given, robot_description=text), MONITOR_PARAMETERS)
     description = StabilityMonitor.from_values(values).description
     return values if description is None else described_values(values, description)
 

@@ -18,7 +18,8 @@ No rclpy import here (rosbags and mcap are pure Python).
 
 from .bag_output import BAG_OUTPUT_MARK, bag_output_target, BagOutput
 from .batches import Batch
-from .reader import JOINT_STATE, open_recording, Recording, select_connections
+from .reader import (JOINT_STATE, open_recording, recorded_text, Recording,
+                     select_connections)
 from .salvage import needs_salvage, SalvagedRecording
 from .simulated import ARRIVAL_DELAY_NS, write_stream
 from .writer import is_marked_bag, MARK_KEY, open_writer, serializer, STORAGES, write_messages
@@ -26,6 +27,7 @@ from .writer import is_marked_bag, MARK_KEY, open_writer, serializer, STORAGES, 
 __all__ = [
     'ARRIVAL_DELAY_NS', 'BAG_OUTPUT_MARK', 'BagOutput', 'Batch', 'JOINT_STATE', 'MARK_KEY',
     'Recording', 'STORAGES', 'SalvagedRecording', 'bag_output_target', 'is_marked_bag',
-    'needs_salvage', 'open_recording', 'open_writer', 'select_connections', 'serializer',
+    'needs_salvage', 'open_recording', 'open_writer', 'recorded_text', 'select_connections',
+    'serializer',
     'write_messages', 'write_stream',
 ]

@@ -14,6 +14,7 @@ from .salvage import needs_salvage, SalvagedRecording, storage_files
 from ..errors import AnalysisError, McapChunkError
 
 JOINT_STATE = 'sensor_msgs/msg/JointState'
+STRING = 'std_msgs/msg/String'
 
 
 class Recording:
@@ -123,3 +124,42 @@ def select_connections(reader, topic):
         raise AnalysisError(f'topic {topic} has type {", ".join(sorted(wrong))}; expected '
                             f'{JOINT_STATE}')
     return connections
+
+
+def recorded_text(paths, topic):
+    """
+    Return the last std_msgs/String on ``topic`` in the recording ``paths``, or None.
+
+    ``ros2 bag record`` keeps a transient-local topic's message (robot_state_publisher's
+    ``/robot_description``) however early it was published. ``topic`` is read from the root
+    (``robot_description`` as ``/robot_description``). Raises AnalysisError: unreadable, or
+    the topic of another type.
+    """
+    name = topic if topic.startswith('/') else '/' + topic
+    recording = open_recording(paths)
+    try:
+        connections = [c for c in recording.connections if c.topic == name]
+        wrong = {c.msgtype for c in connections} - {STRING}
+        if wrong:
+            raise AnalysisError(f'topic {name} has type {", ".join(sorted(wrong))}; expected '
+                                f'{STRING}')
+        last = None
+        for _, _, raw in recording.messages(connections) if connections else ():
+            last = bytes(raw)
+    finally:
+        recording.close()
+    return None if last is None else _string(last, recording.ros1, name)
+
+
+def _string(raw, ros1, topic):
+    """Return the text of a serialized std_msgs/String (CDR: after its 4-byte header)."""
+    start = 0 if ros1 else 4
+    if len(raw) < start + 4:
+        raise AnalysisError(f'topic {topic}: a message too short for a std_msgs/String')
+    size = int.from_bytes(raw[start:start + 4], 'little')
+    text = raw[start + 4:start + 4 + size]
+    if len(text) != size:
+        raise AnalysisError(f'topic {topic}: a std_msgs/String of {size} bytes in a message '
+                            f'of {len(raw)}')
+    return text[:-1].decode('utf-8', 'replace') if not ros1 and text.endswith(b'\0') else \
+        text.decode('utf-8', 'replace')
