@@ -430,11 +430,15 @@ def test_a_recorded_string_is_read_from_its_bytes_in_either_format(tmp_path):
     from crb_stability.errors import AnalysisError
     from crb_stability.recording.reader import _string, recorded_text
     header = b'\x00\x01\x00\x00'                              # CDR, little endian
-    assert _string(header + (5).to_bytes(4, 'little') + b'abcd\x00', False, '/t') == 'abcd'
+    padded = header + (5).to_bytes(4, 'little') + b'abcd\x00' + b'\x00' * 3
+    assert _string(padded, False, '/t') == 'abcd'
     assert _string((4).to_bytes(4, 'little') + b'abcd', True, '/t') == 'abcd'       # ROS 1
+    assert _string(header + (1).to_bytes(4, 'little') + b'\x00', False, '/t') == ''
+    assert _string((0).to_bytes(4, 'little'), True, '/t') == ''
+    assert _string(header + (3).to_bytes(4, 'little') + b'a\xff\x00', False, '/t') == 'a\ufffd'
     with pytest.raises(AnalysisError, match='^topic /t: a message too short for a '
                                             'std_msgs/String$'):
-        _string(header + b'\x05\x00', False, '/t')
+        _string(header + b'\x05\x00\x00', False, '/t')
     with pytest.raises(AnalysisError, match='^topic /t: a std_msgs/String of 9 bytes in a '
                                             'message of 13$'):
         _string(header + (9).to_bytes(4, 'little') + b'abcde', False, '/t')
@@ -446,5 +450,22 @@ def test_a_recorded_string_is_read_from_its_bytes_in_either_format(tmp_path):
     with pytest.raises(AnalysisError, match='^topic /robot_description has type '
                                             'sensor_msgs/msg/JointState; expected '
                                             'std_msgs/msg/String$'):
-        recorded_text([bag], 'robot_description')
+        recorded_text([bag], '/robot_description')
     assert recorded_text([bag], '/other') is None
+    # A ROS 1 bag's String, and a recorded message that is none, named by its topic.
+    from crb_stability.recording import open_writer
+    from rosbags.typesys import get_typestore, Stores
+    store = get_typestore(Stores.ROS1_NOETIC)
+    one = tmp_path / 'one.bag'
+    writer, add = open_writer(one, 'ros1')
+    connection = add('/robot_description', 'std_msgs/msg/String')
+    writer.write(connection, 1, store.serialize_ros1(store.types['std_msgs/msg/String'](
+        data='<robot/>'), 'std_msgs/msg/String'))
+    writer.close()
+    assert recorded_text([one], 'robot_description') == '<robot/>'
+    broken = tmp_path / 'broken'
+    writer, add = open_writer(broken, 'mcap')
+    writer.write(add('/robot_description', 'std_msgs/msg/String'), 1, b'\x00\x01')
+    writer.close()
+    with pytest.raises(AnalysisError, match='^topic /robot_description: a message too short'):
+        recorded_text([broken], 'robot_description')

@@ -115,14 +115,20 @@ def _topics_text(reader):
 
 def select_connections(reader, topic):
     """Return the connections of ``topic`` (a JointState topic), or raise AnalysisError."""
-    connections = [c for c in reader.connections if c.topic == topic]
+    connections = _typed(reader, topic, JOINT_STATE)
     if not connections:
         raise AnalysisError(f'no topic {topic} in the recording; it has: '
                             f'{_topics_text(reader) or "no topics"}')
-    wrong = {c.msgtype for c in connections} - {JOINT_STATE}
+    return connections
+
+
+def _typed(reader, topic, msgtype):
+    """Return the connections of ``topic`` (maybe none); AnalysisError for other types."""
+    connections = [c for c in reader.connections if c.topic == topic]
+    wrong = {c.msgtype for c in connections} - {msgtype}
     if wrong:
         raise AnalysisError(f'topic {topic} has type {", ".join(sorted(wrong))}; expected '
-                            f'{JOINT_STATE}')
+                            f'{msgtype}')
     return connections
 
 
@@ -138,11 +144,7 @@ def recorded_text(paths, topic):
     name = topic if topic.startswith('/') else '/' + topic
     recording = open_recording(paths)
     try:
-        connections = [c for c in recording.connections if c.topic == name]
-        wrong = {c.msgtype for c in connections} - {STRING}
-        if wrong:
-            raise AnalysisError(f'topic {name} has type {", ".join(sorted(wrong))}; expected '
-                                f'{STRING}')
+        connections = _typed(recording, name, STRING)
         last = None
         for _, _, raw in recording.messages(connections) if connections else ():
             last = bytes(raw)
@@ -152,7 +154,11 @@ def recorded_text(paths, topic):
 
 
 def _string(raw, ros1, topic):
-    """Return the text of a serialized std_msgs/String (CDR: after its 4-byte header)."""
+    """
+    Return the text of a serialized std_msgs/String (CDR: after its 4-byte header).
+
+    Bytes that are not UTF-8 become U+FFFD (a URDF is XML: the parser then names the place).
+    """
     start = 0 if ros1 else 4
     if len(raw) < start + 4:
         raise AnalysisError(f'topic {topic}: a message too short for a std_msgs/String')
@@ -161,5 +167,5 @@ def _string(raw, ros1, topic):
     if len(text) != size:
         raise AnalysisError(f'topic {topic}: a std_msgs/String of {size} bytes in a message '
                             f'of {len(raw)}')
-    return text[:-1].decode('utf-8', 'replace') if not ros1 and text.endswith(b'\0') else \
-        text.decode('utf-8', 'replace')
+    # CDR counts the string's terminating NUL, ROS 1 does not
+    return (text if ros1 else text[:-1]).decode('utf-8', 'replace')
