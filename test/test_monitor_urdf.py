@@ -147,9 +147,8 @@ def test_a_joint_without_a_position_holds_its_last_one_for_the_pose():
 def test_the_urdfs_errors_name_the_parameter_and_it_replaces_the_constants():
     with pytest.raises(ParameterError) as raised:
         StabilityMonitor.from_values(values(robot_description='<robot name="x"><link></robot>'))
-    assert str(raised.value).startswith("invalid parameter 'robot_description': not XML: "
-                                        'mismatched tag: line 1, column')
-    assert str(raised.value).endswith('(line 1)')
+    assert str(raised.value) == ("invalid parameter 'robot_description': not XML: mismatched "
+                                 'tag: line 1, column 24')
     with pytest.raises(ParameterError) as raised:
         StabilityMonitor.from_values(values(tool_frame='hand'))
     assert str(raised.value) == ("invalid parameter 'tool_frame': tool_frame 'hand' is no link "

@@ -118,8 +118,9 @@ class Grader:
         # dual_encoder needs no stiffness: without one the static part is unknown (NaN)
         static_angle = gravity / stiffness if stiffness is not None else np.full(q.shape, np.nan)
         if self._model_deflection:
-            torque = description.rigid_torque(q, dq, np.where(np.isfinite(alpha), alpha, 0.0),
-                                              gravity=self._includes_gravity)
+            torque = description.rigid_torque(q, dq, np.where(np.isfinite(alpha), alpha, 0.0))
+            if not self._includes_gravity:
+                torque = torque - gravity                  # g(q) is at hand: no second call
             angle = np.where(np.isfinite(alpha), torque / stiffness, np.nan)
         elif not self._includes_gravity and stiffness is not None:
             angle = angle - static_angle

@@ -49,8 +49,7 @@ def arm_description(values):
         reason = error.reason
         name = next((n for n in ('joint_names', 'tool_frame') if reason.startswith(n)),
                     'robot_description')
-        where = '' if error.line is None else f' (line {error.line})'
-        raise ParameterError(name, reason + where) from None
+        raise ParameterError(name, reason) from None       # an XML error says its line
     if values['payload_attached'] and values['payload_mass'] > 0:
         description = description.with_payload(Payload(
             values['payload_mass'], tuple(values['payload_center_of_mass']),
