@@ -23,6 +23,18 @@ import math
 import numpy as np
 
 
+def last_finite_rows(values):
+    """
+    Return, per entry of ``values`` (m, n), the row of its column's last finite value up to it.
+
+    0 where the column has none yet (its row 0 is then not finite either). Indexing
+    ``values[rows, arange(n)]`` with it fills each column forward from its last finite value:
+    a held estimate, a held position.
+    """
+    return np.maximum.accumulate(np.where(np.isfinite(values), np.arange(len(values))[:, None],
+                                          0))
+
+
 def is_repeat_or_reorder(previous_ns, stamp_ns, max_gap_ns):
     """
     Return True if ``stamp_ns`` is not after ``previous_ns`` but at most ``max_gap_ns`` before.

@@ -15,7 +15,7 @@ import statistics
 import numpy as np
 
 from .assessments import shortest_window, WindowAdvice
-from .estimation import LocalPolynomial, SampleHistory
+from .estimation import last_finite_rows, LocalPolynomial, SampleHistory
 from .settings import WINDOW_CAPACITY
 from ..params import NEVER
 
@@ -97,8 +97,7 @@ class AccelerationEstimator:
         held = np.concatenate([self._held_acceleration[None, :], estimate])
         made = np.concatenate([self._estimated_at[None, :],
                                np.broadcast_to(sample_arrival[:, None], (K, n))])
-        last = np.maximum.accumulate(np.where(np.isfinite(held), np.arange(K + 1)[:, None], 0),
-                                     axis=0)
+        last = last_finite_rows(held)
         joints = np.arange(n)
         alpha = held[last, joints][1:]
         estimated_at = made[last, joints][1:]

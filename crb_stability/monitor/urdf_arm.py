@@ -10,6 +10,7 @@ the modal analysis and a calibration read). Pinocchio is imported on first use.
 
 import numpy as np
 
+from .estimation import last_finite_rows
 from ..errors import ParameterError, UrdfError
 from ..params import ARM_SPECS
 
@@ -119,15 +120,10 @@ def pose_of(history, newest, held):
         q[have] = positions[newest[have]]
         dq[have] = history.values['velocity'][newest[have]]
         if not np.isfinite(q[have]).all():          # (rare: the usual path stays cheap)
-            # per sample and joint, the index of its last finite position up to it; -1 (none)
-            # picks the NaN row padded after them
-            last = np.maximum.accumulate(np.where(np.isfinite(positions),
-                                                  np.arange(len(positions))[:, None], -1))
-            padded = np.vstack([positions, np.full((1, n), np.nan)])
-            q[have] = padded[last[newest[have]], np.arange(n)]
+            # each joint's last finite position up to the sample (NaN where none is)
+            q[have] = positions[last_finite_rows(positions)[newest[have]], np.arange(n)]
     if not np.isfinite(q).all():
         # what the history lacks: each joint's last finite position before, across instants
         filled = np.vstack([held[None, :], q])
-        rows = np.where(np.isfinite(filled), np.arange(filled.shape[0])[:, None], 0)
-        q = filled[np.maximum.accumulate(rows), np.arange(n)][1:]
+        q = filled[last_finite_rows(filled), np.arange(n)][1:]
     return q, np.where(np.isfinite(dq), dq, 0.0), (q[-1].copy() if q.size else held)
