@@ -158,25 +158,15 @@ class ArmDescription:
         ndarray, shape (..., n)
 
         """
-        return self._each(q, lambda model, data, c: pinocchio.crba(model, data, c).diagonal())
+        return self._each(q, _diagonal)[0]
 
     def inertia_and_gravity(self, q):
         """Return :meth:`moment_of_inertia` and :meth:`gravity_torque` of ``q`` in one pass."""
-        configurations, shape = self._configurations(q)
-        model, data = self._model, self._data
-        # the diagonal and g of the model's joints, the monitored ones picked after the loop
-        every = np.empty((len(configurations), model.nv))
-        forces = np.empty_like(every)
-        for k, configuration in enumerate(configurations):
-            every[k] = pinocchio.crba(model, data, configuration).diagonal()
-            forces[k] = pinocchio.computeGeneralizedGravity(model, data, configuration)
-        inertia, gravity = every[:, self._v_index], forces[:, self._v_index]
-        shape += (self.n_joints,)
-        return inertia.reshape(shape), gravity.reshape(shape)
+        return self._each(q, _diagonal, _gravity)
 
     def gravity_torque(self, q):
         """Return g(q) [N m], shape (..., n), of joint positions ``q`` [rad], shape (..., n)."""
-        return self._each(q, pinocchio.computeGeneralizedGravity)
+        return self._each(q, _gravity)[0]
 
     def rigid_torque(self, q, dq, ddq, gravity=True):
         """
@@ -189,10 +179,12 @@ class ArmDescription:
         dq, ddq = (self._velocities(np.broadcast_to(x, q.shape)) for x in (dq, ddq))
 
         def torque(model, data, c, k):
-            tau = pinocchio.rnea(model, data, c, dq[k], ddq[k])
-            return tau if gravity else tau - pinocchio.computeGeneralizedGravity(model, data, c)
+            return pinocchio.rnea(model, data, c, dq[k], ddq[k])
 
-        return self._each(q, torque, indexed=True)
+        if gravity:
+            return self._each(q, torque)[0]
+        tau, g = self._each(q, torque, _gravity)
+        return tau - g
 
     def _configurations(self, q):
         """Return Pinocchio's configurations (K, nq) of ``q`` (..., n), and the batch shape."""
@@ -216,16 +208,21 @@ class ArmDescription:
         out[:, self._v_index] = flat
         return out
 
-    def _each(self, q, call, indexed=False):
-        """Return ``call(model, data, configuration[, k])`` at each instant, monitored joints."""
+    def _each(self, q, *calls):
+        """
+        Return, per ``call(model, data, configuration, k)`` (nv,), its values at each instant.
+
+        One loop over the instants for every call; the monitored joints are picked after it.
+        A tuple of (..., n) arrays, one per call.
+        """
         configurations, shape = self._configurations(q)
-        out = np.empty((len(configurations), self.n_joints))
-        model, data, index = self._model, self._data, self._v_index
+        model, data = self._model, self._data
+        every = [np.empty((len(configurations), model.nv)) for _ in calls]
         for k, configuration in enumerate(configurations):
-            values = (call(model, data, configuration, k) if indexed
-                      else call(model, data, configuration))
-            out[k] = values[index]
-        return out.reshape(shape + (self.n_joints,))
+            for values, call in zip(every, calls):
+                values[k] = call(model, data, configuration, k)
+        shape += (self.n_joints,)
+        return tuple(values[:, self._v_index].reshape(shape) for values in every)
 
     def _link_lengths(self):
         """Return each joint's link length [m] at q = 0 (module docstring)."""
@@ -246,6 +243,16 @@ class ArmDescription:
             gyration = np.sqrt(inertia[i] / _moved_mass(model, joint))
             lengths[i] = off_axis[0] if off_axis else gyration
         return lengths
+
+
+def _diagonal(model, data, configuration, k):
+    """Return the diagonal of the joint-space mass matrix M(q) (crba; the diagonal is read)."""
+    return pinocchio.crba(model, data, configuration).diagonal()
+
+
+def _gravity(model, data, configuration, k):
+    """Return g(q)."""
+    return pinocchio.computeGeneralizedGravity(model, data, configuration)
 
 
 def _points_after(model, data, joint, tool):
