@@ -81,8 +81,7 @@ class StabilityMonitor:
         self._stale_ns = seconds_to_ns(settings.stale_timeout)
         self.description, self._held_pose = description, np.zeros(n)   # (the last finite pose)
         #: the topic the URDF is awaited on ('' none): every joint STALE until it comes
-        self.awaiting_description = settings.robot_description_topic * (
-            not settings.robot_description)
+        self.awaiting_description = settings.awaited_topic
         self.reconfigure(arm, classifier, joint_scale, description=description)
         self.counts = InputCounts()
         self.layouts = Layouts(arm.joint_names, self.counts)

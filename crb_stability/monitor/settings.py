@@ -88,6 +88,11 @@ class MonitorSettings:
     tool_frame: str = ''
     deflection_includes_gravity: bool = False
 
+    @property
+    def awaited_topic(self):
+        """Return the topic the URDF is awaited on ('' none: given, or no topic)."""
+        return '' if self.robot_description else self.robot_description_topic
+
     @classmethod
     def from_values(cls, values):
         """Take the settings from validated parameter values."""
