@@ -908,9 +908,18 @@ def test_the_urdf_from_a_late_topic_stale_until_then_and_a_changed_one_taken(
     assert listener.spin_until(lambda: arrays and arrays[-1][1].status[0].message == waiting,
                                STARTUP_TIMEOUT_S)
     assert all(s.level == STALE and s.message == waiting for s in arrays[-1][1].status)
+    from rcl_interfaces.msg import Log
+    logs = listener.subscribe(Log, '/rosout', qos=DESCRIPTION_QOS)
+    refused = ('robot_description from robot_description refused: invalid parameter '
+               "'robot_description': not XML: no element found: line 1, column 21")
     publisher = listener.node.create_publisher(String, 'robot_description', DESCRIPTION_QOS)
-    # A URDF that cannot be the arm is refused, and the joints keep waiting.
+    assert listener.wait_for_subscribers(publisher)
+    # A URDF that cannot be the arm is refused, and the joints keep waiting. The next is sent
+    # once the refusal is logged: the subscription keeps the last message only (depth 1, as
+    # robot_state_publisher's), and two sent together may reach it as one.
     publisher.publish(String(data='<robot name="broken">'))
+    assert listener.spin_until(lambda: any(m.msg == refused for _, m in logs), STARTUP_TIMEOUT_S)
+    assert arrays[-1][1].status[0].message == waiting
     publisher.publish(String(data=_urdf()))
     assert listener.spin_until(lambda: _with_urdf(arrays[-1][1]), STARTUP_TIMEOUT_S)
     # Another description (link 6 of 2 kg, not 0.96): taken. Axis 5 turns links 5 and 6 with
@@ -929,5 +938,4 @@ def test_the_urdf_from_a_late_topic_stale_until_then_and_a_changed_one_taken(
     assert listener.spin_until(heavier_graded, STARTUP_TIMEOUT_S)
     assert monitor.stop() == 0
     assert monitor.stderr.count('robot_description taken from robot_description (') == 2
-    assert ('robot_description from robot_description refused: invalid parameter '
-            "'robot_description': not XML") in monitor.stderr
+    assert refused in monitor.stderr
