@@ -46,6 +46,16 @@ def point_to_point(rng, t, move_s=(2.0, 4.0), rest_s=(0.5, 1.5), reach_rad=0.6, 
     return q, alpha, moves
 
 
+def _mean_rate(t):
+    """
+    Return the mean sample rate [Hz] of times ``t`` [s].
+
+    A response is computed per sample at this rate: on jittered stamps, the first interval
+    alone (2 % jitter) put a mode 5 % away from its stated frequency.
+    """
+    return (t.size - 1) / (t[-1] - t[0])
+
+
 class Mode(NamedTuple):
     """One flexible mode: natural frequency [Hz] and damping ratio (negative: growing)."""
 
@@ -76,9 +86,14 @@ class Mode(NamedTuple):
         theta = 2 * np.pi * self.frequency * np.sqrt(1 - damping_ratio ** 2) / fs
         return [1.0, -2 * r * np.cos(theta), r * r]
 
+    def response(self, t, forcing):
+        """Return the mode's response to ``forcing`` (N,), one value per sample of ``t`` [s]."""
+        return scipy.signal.lfilter([1.0], self._poles(_mean_rate(t), self.damping_ratio),
+                                    forcing)
+
     def random(self, rng, t, rms):
         """Return the mode's response to white forcing, scaled to ``rms`` (stationary)."""
-        fs = 1.0 / (t[1] - t[0])
+        fs = _mean_rate(t)
         settle = int(20 * fs / (self.damping_ratio * 2 * np.pi * self.frequency)) + 1
         y = scipy.signal.lfilter([1.0], self._poles(fs, self.damping_ratio),
                                  rng.normal(size=settle + t.size))[settle:]
@@ -91,7 +106,7 @@ class Mode(NamedTuple):
         From ``onset`` [s] on, ``damping_after`` (below 0: it turns unstable), the state
         carried across; scaled to ``rms`` before the onset.
         """
-        fs = 1.0 / (t[1] - t[0])
+        fs = _mean_rate(t)
         settle = int(20 * fs / (self.damping_ratio * 2 * np.pi * self.frequency)) + 1
         forcing = rng.normal(size=settle + t.size)
         split = settle + int(np.searchsorted(t, onset))

@@ -65,19 +65,26 @@ def test_a_randomly_excited_stable_mode_that_turns_unstable_is_error_and_stays_s
     assert error[first:].all()
 
 
-def test_a_random_rise_of_a_stable_mode_past_four_rms_envelopes_is_no_growth(monkeypatch):
-    # bench_false_alarms' seed 0, second recording, joint_6 (18.6 Hz, zeta 0.005): at 1067 s
-    # its envelope rose to 4.05 RMS envelopes of its past, steadily over 20 cycles, and
-    # SSI-COV (0.017 +- 0.020) could not show it stable: ERROR with 4 envelopes asked, none
-    # with the 6 asked where the past shows the mode itself.
-    from bench.bench_false_alarms import recording, SETTINGS
+@pytest.mark.parametrize('seed', [0, 1, 2])
+def test_a_stable_modes_rise_to_five_rms_envelopes_is_no_growth(monkeypatch, seed):
+    # bench_false_alarms once found a random rise of an 18.6 Hz, zeta 0.005 mode to 4.05 RMS
+    # envelopes of its past, steady over 20 cycles: ERROR with 4 envelopes asked. Built here:
+    # the mode randomly excited, then pushed at resonance for 20 cycles, its newest cycle 5
+    # RMS envelopes of the past. Measured 2026-12-24: no ERROR with the 6 envelopes asked
+    # where the past shows the mode (seeds 0-2; 4 and 6 envelopes neither), 3-6 with 4.
+    mode, onset = Mode(18.6, 0.005), 30.0
+    rng = np.random.default_rng(seed)
+    ns, t = stamps(rng, 40.0, 500.0)
+    x = mode.random(rng, t, 3e-4) + rng.normal(0, 1e-5, t.size)
+    push = np.where((t >= onset) & (t < onset + 20 / mode.frequency),
+                    np.sin(2 * np.pi * mode.frequency * (t - onset)), 0.0)
+    rise = mode.response(t, push)
+    x += 5.0 * np.sqrt(2) * x[t < onset].std() * rise / np.abs(rise).max()
     from crb_stability.vibration import estimate
-    ns, _, inputs = recording(0, 1, 0.5)
-    x, t = inputs[:, 5], (ns - ns[0]) * 1e-9
-    near = (t >= 1030.0) & (t < 1070.0)
 
     def errors():
-        out = feed(VibrationMonitor(SETTINGS, np.ones(1)), ns[near], x[near, None], 10)
+        out = feed(VibrationMonitor(VibrationSettings(rate_hz=10.0, max_frequency=25.0),
+                                    np.ones(1)), ns, x[:, None], 10)
         return int(np.sum(out.level == ERROR))
 
     assert errors() == 0
