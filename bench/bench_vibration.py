@@ -9,6 +9,9 @@ Vibration monitoring against known truth: accuracy, detection, cause, cost, iden
   (what the monitor uses), SSI-COV, the Welch peak;
 - **running**: a mode driven by white noise, 100 cycles; frequency error (90th percentile) and
   how often the 90 % interval holds the truth, per method;
+- **excited modes through the monitor**: randomly excited stable modes (3-15 Hz, damping ratio
+  0.01-0.05), 300 s each: the rows that show a frequency and a damping ratio, how often their
+  intervals hold the mode's, the rows labelled ``transient``;
 - **detection**, through VibrationMonitor on a 10 Hz mode at ``vibration.rate_hz`` 10: cycles
   from the start of a growth (damping ratio -0.02) to ERROR, from the start of a sustained
   oscillation above ``amplitude_warn`` to WARN; false alarms (WARN or ERROR) per hour per joint
@@ -41,7 +44,7 @@ from crb_stability.vibration import (CAUSES, dominant_peaks, ESTIMATES, fit_damp
 import numpy as np
 import scipy.signal
 
-from .arm_streams import Mode, struck_while_moving
+from .arm_streams import feed, Mode, stamps, struck_while_moving
 from .common import best_time, percentile, report
 
 SETTINGS = VibrationSettings(rate_hz=10.0, window=10.0, min_frequency=0.5, max_frequency=20.0,
@@ -117,6 +120,47 @@ def running_accuracy(trials, rng):
            f'({trials} trials, 5-30 Hz, 20 dB)', ['zeta', 'SSI-COV frequency error p90 [%]',
                                                   'SSI-COV 90 % interval holds [%]',
                                                   'Welch peak frequency error p90 [%]'], rows)
+    return rows
+
+
+#: Randomly excited stable modes through the monitor: (frequency [Hz], damping ratio).
+EXCITED = ((3.0, 0.01), (8.0, 0.01), (8.0, 0.03), (8.0, 0.05), (15.0, 0.02), (15.0, 0.05))
+
+
+def excited_running(seeds):
+    """
+    Randomly excited stable modes through VibrationMonitor: what its rows say of the mode.
+
+    Per case of :data:`EXCITED` and seed, 300 s at 500 Hz (jittered stamps), RMS 0.3 mm,
+    sensor noise 1e-5, ``rate_hz`` 2, ``max_frequency`` 25; rows after the first 40 s. Per
+    case: rows with a frequency, rows labelled ``transient``, how often the shown frequency's
+    and damping ratio's 90 % intervals hold the mode's.
+    """
+    rows = []
+    settings = VibrationSettings(rate_hz=2.0, max_frequency=25.0)
+    for f, zeta in EXCITED:
+        counts = np.zeros(6)
+        for seed in range(seeds):
+            rng = np.random.default_rng([seed, int(f * 100), int(zeta * 1000)])
+            ns, t = stamps(rng, 300.0, 500.0)
+            x = Mode(f, zeta).random(rng, t, 3e-4) + rng.normal(0, 1e-5, t.size)
+            out = feed(VibrationMonitor(settings, np.ones(1)), ns, x[:, None], 50)
+            late = (out.stamp_ns - ns[0]) * 1e-9 > 40.0
+            f_low, f_high, z_low, z_high = (v[late, 0] for v in (
+                out.frequency_low, out.frequency_high, out.damping_low, out.damping_high))
+            counts += [late.sum(), np.isfinite(f_low).sum(),
+                       np.sum(out.estimate[late, 0] == ESTIMATES.index('transient')),
+                       np.sum((f_low <= f) & (f <= f_high)), np.isfinite(z_low).sum(),
+                       np.sum((z_low <= zeta) & (zeta <= z_high))]
+        total, shown, transient, f_held, given, z_held = counts
+        rows.append([f, zeta, int(total), 100 * shown / total, 100 * transient / total,
+                     100 * f_held / max(shown, 1), 100 * given / total,
+                     100 * z_held / max(given, 1)])
+    report('vibration_excited', 'Randomly excited stable modes through the monitor '
+           f'({seeds} seeds of 300 s, 500 Hz, RMS 0.3 mm)',
+           ['f [Hz]', 'zeta', 'rows', 'with a frequency [%]', 'transient [%]',
+            'frequency interval holds [%]', 'with a damping ratio [%]',
+            'damping interval holds [%]'], rows)
     return rows
 
 
@@ -258,12 +302,12 @@ def cost(rounds=3):
             monitor.add(stamps[:30_000], x[:30_000], np.zeros(30_000, dtype=bool))
             monitor.take()
 
-            def feed():
+            def one_at_a_time():
                 # As a node gets them, one joint state at a time: the grid's work per sample
                 # and the estimates at 10 Hz, per estimate.
                 for k in range(30_000, 32_000):
                     monitor.add(stamps[k:k + 1], x[k:k + 1], np.zeros(1, dtype=bool))
-            cpu = _cpu(feed)
+            cpu = _cpu(one_at_a_time)
             per_estimate.append(cpu / len(monitor.take()))
         best = min(per_estimate)
         band = f'{top:g} Hz' if top else f'automatic ({monitor.top:g} Hz)'
@@ -371,6 +415,7 @@ def main(argv=None):
     rng = np.random.default_rng(2026)
     ringdown_accuracy(args.trials, rng)
     running_accuracy(args.trials, rng)
+    excited_running(max(1, min(3, args.trials // 60)))
     detection(rng)
     cause(max(2, args.trials // 50), rng)
     moving_arm(max(1, min(3, args.trials // 60)))

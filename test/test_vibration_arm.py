@@ -173,28 +173,53 @@ def test_a_randomly_excited_stable_mode_is_never_an_error_nor_a_warn_below_ampli
         assert_consistent(out)
 
 
+@pytest.mark.parametrize('f, zeta', [(8.0, 0.01), (8.0, 0.03), (15.0, 0.05)])
+def test_a_randomly_excited_stable_mode_is_estimated_as_running_its_intervals_holding_it(
+        f, zeta):
+    # Before the wandering rule, 41-51 % of the rows were a "transient" (the recent fit of a
+    # stretch whose envelope fell or wandered), the frequency interval holding the mode in
+    # 50-58 % of the rows (bench_vibration's excited_running, 2026-12-24).
+    rng = np.random.default_rng(3)
+    ns, t = stamps(rng, 300.0, 500.0)
+    x = Mode(f, zeta).random(rng, t, 3e-4) + rng.normal(0, 1e-5, t.size)
+    out = feed(VibrationMonitor(VibrationSettings(rate_hz=2.0, max_frequency=25.0), np.ones(1)),
+               ns, x[:, None], 50)
+    late = (out.stamp_ns - ns[0]) * 1e-9 > 40.0
+    estimate, low, high = (v[late, 0]
+                           for v in (out.estimate, out.frequency_low, out.frequency_high))
+    assert set(out.level[late, 0].tolist()) == {OK}
+    assert np.mean(estimate == ESTIMATES.index('transient')) <= 0.02
+    shown = np.isfinite(low)
+    assert shown.mean() >= 0.6
+    assert np.mean((low[shown] <= f) & (f <= high[shown])) >= 0.85
+    z_low, z_high = out.damping_low[late, 0], out.damping_high[late, 0]
+    given = np.isfinite(z_low)
+    assert np.mean((z_low[given] <= zeta) & (zeta <= z_high[given])) >= 0.8
+
+
 def test_a_randomly_excited_modes_decaying_stretch_is_no_ringdown_and_a_strike_on_it_is(
         monkeypatch):
-    # bench_false_alarms' seed 0, first recording, joint_4 (8.0 Hz, zeta 0.027): from 345 to
-    # 370 s, 6 rows were labelled ringdown where the forcing went on through a decay (their
-    # damping intervals held the mode's in 1 of 6). The forcing leaves an oscillation in the
-    # fit's residual; a free decay does not.
+    # bench_false_alarms' seed 0, first recording, joint_4 (8.0 Hz, zeta 0.027), 305 to 330 s:
+    # without the rule, a row at 326.3 s is labelled ringdown where the forcing went on through
+    # a decay (in the recording as it was before its rate was the stamps' mean, 6 rows from
+    # 345 to 370 s, their damping intervals holding the mode's in 1 of 6). The forcing leaves
+    # an oscillation in the fit's residual; a free decay does not.
     from bench.bench_false_alarms import recording, seed_modes, SETTINGS
     from crb_stability.vibration import shapes
     modes, rms = seed_modes(0)
     ns, _, inputs = recording(0, 0, 0.5)
     x, t = inputs[:, 3], (ns - ns[0]) * 1e-9
-    near = (t >= 345.0) & (t < 370.0)
+    near = (t >= 305.0) & (t < 330.0)
 
     def ringdowns(y):
         out = feed(VibrationMonitor(SETTINGS, np.ones(1)), ns[near], y[near, None], 10)
         return (out.stamp_ns[out.estimate[:, 0] == RINGDOWN] - ns[0]) * 1e-9
 
     assert ringdowns(x).size == 0
-    # Struck at 360 s (5 RMS envelopes of the mode's response): a ringdown from 5 cycles on.
-    struck = ringdowns(x + modes[3].impulse(t, 360.0, 5 * np.sqrt(2) * rms[3]))
-    assert struck.size >= 1 and np.all((struck > 360.0 + 5 / modes[3].frequency)
-                                       & (struck < 362.0))
+    # Struck at 320 s (5 RMS envelopes of the mode's response): a ringdown from 5 cycles on.
+    struck = ringdowns(x + modes[3].impulse(t, 320.0, 5 * np.sqrt(2) * rms[3]))
+    assert struck.size >= 1 and np.all((struck > 320.0 + 5 / modes[3].frequency)
+                                       & (struck < 322.0))
     monkeypatch.setattr(shapes, 'FORCED_SHARE', np.inf)
     assert ringdowns(x).size >= 1
 

@@ -20,7 +20,9 @@ Per window (a row), in one octave of the band (:mod:`.bands`), on its high-passe
    (:func:`~.shapes.free_decay`: its fit leaves no oscillation at its frequency in the
    residual);
 4. a sustained oscillation is identified over the band's running window by SSI-COV
-   (:mod:`.subspace`, ``running``);
+   (:mod:`.subspace`, ``running``); so is a stretch of a randomly excited mode, a recent fit
+   that decays or that an onset seems to cut where nothing rose at the onset (its own fit is
+   the stretch's, not the mode's), where SSI-COV finds the mode stable;
 5. otherwise it is a ``transient`` (a growth, a start, a forced response, a decay too young).
 
 The fits read the level's signal before the band's high-pass (differentiated to beta's shape
@@ -167,24 +169,27 @@ def _seen_stable(past, fs, frequency):
     return bool(near(f_ssi, frequency)[0] and STABLE_DAMPING < z_ssi[0] < SEEN_MODE_DAMPING)
 
 
-def _oscillations(band_x, x, lengths, dt, settings, limits, candidates, context):
-    """
-    Estimate rows that have a spectral candidate at ``candidates`` (B,).
+class _Recent(NamedTuple):
+    """The recent fit of B rows, on the last ``recent`` samples, and its tip amplitudes."""
 
-    ``band_x`` (B, N): the band's high-passed signal (SSI-COV reads it); ``x`` (B, N) beta's
-    shape on the level's samples, before the high-pass (the fits read it), valid on its last
-    ``lengths``.
-    """
-    scale, (tip_gain, band_per_fit, noise_colour), model_frequency, command, response, skip = \
-        context
-    rows, length = x.shape
+    trend: object                 #: DampedSine, NaN where no oscillation fits
+    residuals: np.ndarray         #: (B, N) the fit's residuals
+    recent: np.ndarray            #: (B,) samples fitted: min_cycles cycles of the candidate
+    fitted: np.ndarray            #: (B,) an oscillation in the band fits them
+    colour: np.ndarray            #: (B,) the noise's colour at the candidate
+    tip_per_unit: np.ndarray      #: (B,) tip displacement [m] per unit of the fitted signal
+    tip_low: np.ndarray           #: (B,) the fit's lowest envelope at the tip [m]
+    band_gain: np.ndarray         #: (B,) the band's signal per unit of the fitted one
+
+
+def _recent_fit(x, lengths, dt, settings, limits, candidates, context):
+    """Fit one damped oscillation to each row's last ``min_cycles`` cycles (:class:`_Recent`)."""
+    scale, (tip_gain, band_per_fit, noise_colour) = context[:2]
     fs = 1.0 / dt
-    # The band's signal on the fits' samples: each central difference drops one at either end.
-    shift = (band_x.shape[1] - length) // 2
-    band_x = band_x[:, shift:shift + length]
     recent = np.minimum(lengths, np.round(settings.min_cycles * fs / candidates)).astype(int)
     colour = noise_colour(candidates)
-    trend, residuals = fit_newest(x, dt, recent, np.zeros(rows), 2 * np.pi * candidates, colour)
+    trend, residuals = fit_newest(x, dt, recent, np.zeros(x.shape[0]), 2 * np.pi * candidates,
+                                  colour)
     # In the band: a line on its edge itself is fitted either side of it, within its interval.
     fitted = (near(trend.frequency, candidates)
               & (trend.frequency + trend.frequency_half >= limits[0])
@@ -193,66 +198,103 @@ def _oscillations(band_x, x, lengths, dt, settings, limits, candidates, context)
     trend = masked(trend, fitted)
     # The tip amplitude per unit of the fitted amplitude: the filters' (and derivatives') gain
     # at the frequency divided out.
-    tip_per_unit = scale / tip_gain(np.where(fitted, trend.frequency, candidates))
-    tip_end = trend.amplitude_end * tip_per_unit
+    at = np.where(fitted, trend.frequency, candidates)
+    tip_per_unit = scale / tip_gain(at)
     tip_low = np.minimum(trend.amplitude_start, trend.amplitude_end) * tip_per_unit
-    band_gain = band_per_fit(np.where(fitted, trend.frequency, candidates))
-    growing = _growing(band_x, lengths, fs, recent, trend, band_gain)
+    return _Recent(trend, residuals, recent, fitted, colour, tip_per_unit, tip_low,
+                   band_per_fit(at))
+
+
+class _Kinds(NamedTuple):
+    """What each row's recent oscillation is, (B,) each."""
+
+    fitted: np.ndarray            #: an oscillation (that crosses its mean regularly)
+    growing: np.ndarray
+    decaying: np.ndarray
+    ringdown: object              #: DampedSine: the fit from the onset
+    spans: np.ndarray             #: its samples
+    use_ringdown: np.ndarray      #: a free decay, fitted from its onset
+    clean_decay: np.ndarray       #: a free decay, the recent fit its own
+    steady: np.ndarray            #: sustained over the recent record
+    wandering: np.ndarray         #: a stretch of a randomly excited mode (no event in it)
+
+
+def _kinds(band_x, x, lengths, dt, settings, candidates, fit, skip):
+    """Tell growing, decaying, free decays and sustained oscillations apart (:class:`_Kinds`)."""
+    fs = 1.0 / dt
+    trend, recent, fitted = fit.trend, fit.recent, fit.fitted.copy()
+    growing = _growing(band_x, lengths, fs, recent, trend, fit.band_gain)
     fall = 1.0 - trend.amplitude_end / np.where(trend.amplitude_start > 0,
                                                 trend.amplitude_start, np.inf)
     decaying = (trend.damping_ratio - trend.damping_half > 0) & (fall >= DECAY_MIN_FALL)
     ringdown, spans, straddles, rose, free = fit_ringdowns(
-        band_x, x, lengths, dt, settings, recent, trend, fitted, growing, decaying, tip_low,
-        skip, band_gain, colour)
+        band_x, x, lengths, dt, settings, recent, trend, fitted, growing, decaying, fit.tip_low,
+        skip, fit.band_gain, fit.colour)
     good_ringdown = (near(ringdown.frequency, candidates) & rose & free
                      & (ringdown.damping_ratio - ringdown.damping_half > 0)
                      & (ringdown.r2 >= RINGDOWN_MIN_R2)
-                     & (decaying | (tip_low < settings.amplitude_warn)))
+                     & (decaying | (fit.tip_low < settings.amplitude_warn)))
     # Without a good ringdown fit, a decaying recent fit is the ringdown only if it is of one
     # free decay: it explains its record, started with a rise, no onset lies inside it, and
     # nothing drives it on.
     clean_decay = decaying & ~straddles & (trend.r2 >= RINGDOWN_MIN_R2) & rose
-    clean_decay &= free_decays(clean_decay, trend, residuals, recent, fs, colour)
+    clean_decay &= free_decays(clean_decay, trend, fit.residuals, recent, fs, fit.colour)
     # What is no free decay must be an oscillation in its newest cycles: the motion's pulses in
     # the band's low end, or noise, are not.
+    length = x.shape[1]
     for k in np.flatnonzero(fitted & ~((good_ringdown | clean_decay) & ~growing)):
         if not crosses_regularly(band_x[k, length - lengths[k]:], fs, trend.frequency[k]):
             fitted[k] = growing[k] = False
-    good_ringdown &= fitted
-    clean_decay &= fitted
-    trend = masked(trend, fitted)
-    estimate = np.where(~fitted, 0, np.where(growing, 3, np.where(
-        good_ringdown | clean_decay, 1, 3))).astype(np.int8)
-    use_ringdown = good_ringdown & ~growing
-    pick = (lambda field: np.where(use_ringdown, getattr(ringdown, field),
-                                   getattr(trend, field)))
-    frequency, f_half = pick('frequency'), pick('frequency_half')
-    ratio, z_half = pick('damping_ratio'), pick('damping_half')
-    record = np.where(use_ringdown, spans, recent)
-    # Sustained: the mode over the band's running window (running data), by SSI-COV.
-    steady = fitted & ~growing & ~decaying & ~use_ringdown & ~straddles
-    sustained = np.flatnonzero(steady)
-    if sustained.size:
-        f_ssi, z_ssi, f_ssi_half, z_ssi_half = _ssi(band_x[sustained], lengths[sustained], fs,
-                                                    candidates[sustained])
-        ok = near(f_ssi, candidates[sustained]) & np.isfinite(f_ssi_half)
-        chosen = sustained[ok]
-        frequency[chosen], f_half[chosen] = f_ssi[ok], f_ssi_half[ok]
-        ratio[chosen], z_half[chosen] = z_ssi[ok], z_ssi_half[ok]
-        record[chosen], estimate[chosen] = lengths[chosen], 2
+    use_ringdown = good_ringdown & fitted & ~growing
+    # A randomly excited mode's envelope falls, or seems to start, in the recent record
+    # without rising from a quieter joint: a stretch of it, whose own fit is the stretch's
+    # frequency and damping, not the mode's (such rows held its frequency in 18-24 %).
+    unexplained = fitted & ~growing & ~use_ringdown
+    return _Kinds(fitted, growing, decaying, ringdown, spans, use_ringdown,
+                  clean_decay & fitted, unexplained & ~decaying & ~straddles,
+                  unexplained & (decaying | straddles) & ~rose)
+
+
+def _oscillations(band_x, x, lengths, dt, settings, limits, candidates, context):
+    """
+    Estimate rows that have a spectral candidate at ``candidates`` (B,).
+
+    ``band_x`` (B, N): the band's high-passed signal (SSI-COV reads it); ``x`` (B, N) beta's
+    shape on the level's samples, before the high-pass (the fits read it), valid on its last
+    ``lengths``.
+    """
+    model_frequency, command, response, skip = context[2:]
+    rows, length = x.shape
+    fs = 1.0 / dt
+    # The band's signal on the fits' samples: each central difference drops one at either end.
+    shift = (band_x.shape[1] - length) // 2
+    band_x = band_x[:, shift:shift + length]
+    fit = _recent_fit(x, lengths, dt, settings, limits, candidates, context)
+    kinds = _kinds(band_x, x, lengths, dt, settings, candidates, fit, skip)
+    trend, fitted, use_ringdown = masked(fit.trend, kinds.fitted), kinds.fitted, \
+        kinds.use_ringdown
+    estimate = np.where(~fitted, 0, np.where(kinds.growing, 3, np.where(
+        use_ringdown | kinds.clean_decay, 1, 3))).astype(np.int8)
+    values = [np.where(use_ringdown, getattr(kinds.ringdown, field), getattr(trend, field))
+              for field in ('frequency', 'frequency_half', 'damping_ratio', 'damping_half')]
+    record = np.where(use_ringdown, kinds.spans, fit.recent)
+    _running(band_x, lengths, fs, candidates, kinds, values, record, estimate)
+    frequency, f_half, ratio, z_half = values
     # The cause is judged on the record the estimate rests on: a ringdown's span alone (before
     # it is the stop that excited it: a step in the command, not a command at f); a trend's
     # recent record, or three coherence blocks of BLOCK_CYCLES where it is shorter, within the
     # window (the oscillation was there before).
     blocks = np.ceil(3 * BLOCK_CYCLES * fs / np.where(fitted, frequency, np.inf)).astype(int)
-    judged = np.minimum(np.where(use_ringdown, spans, np.maximum(recent, blocks)), lengths)
-    cause = row_causes(x, fs, fitted, frequency, ratio, judged, tip_per_unit, model_frequency,
-                       command, response)
+    judged = np.minimum(np.where(use_ringdown, kinds.spans, np.maximum(fit.recent, blocks)),
+                        lengths)
+    cause = row_causes(x, fs, fitted, frequency, ratio, judged, fit.tip_per_unit,
+                       model_frequency, command, response)
     # Above amplitude_warn with 90 % confidence: the fit's lowest envelope, less its interval.
-    above_warn = steady & (tip_low - trend.amplitude_half * tip_per_unit
-                           >= settings.amplitude_warn)
-    level = np.where(growing & fitted, ERROR, np.where(above_warn, WARN, OK))
-    amplitude_half = trend.amplitude_half * tip_per_unit
+    above_warn = kinds.steady & (fit.tip_low - trend.amplitude_half * fit.tip_per_unit
+                                 >= settings.amplitude_warn)
+    level = np.where(kinds.growing & fitted, ERROR, np.where(above_warn, WARN, OK))
+    tip_end = trend.amplitude_end * fit.tip_per_unit
+    amplitude_half = trend.amplitude_half * fit.tip_per_unit
     out = Estimates(
         level=level.astype(np.int8), frequency=frequency, frequency_low=frequency - f_half,
         frequency_high=frequency + f_half, damping_ratio=ratio, damping_low=ratio - z_half,
@@ -263,6 +305,26 @@ def _oscillations(band_x, x, lengths, dt, settings, limits, candidates, context)
         above_warn=above_warn, observed_low=np.full(rows, np.inf),
         above_band=np.full(rows, np.nan))
     return _consistent(out)
+
+
+def _running(band_x, lengths, fs, candidates, kinds, values, record, estimate):
+    """
+    Put SSI-COV's mode over the running window in the sustained and wandering rows.
+
+    ``values``: frequency, its half-width, damping ratio, its half-width (B,) each, with
+    ``record`` and ``estimate`` (B,) changed in place where SSI-COV finds the mode near the
+    candidate with an interval (and, for a wandering row, stable).
+    """
+    rows = np.flatnonzero(kinds.steady | kinds.wandering)
+    if not rows.size:
+        return
+    found = _ssi(band_x[rows], lengths[rows], fs, candidates[rows])
+    ok = (near(found[0], candidates[rows]) & np.isfinite(found[2])
+          & (kinds.steady[rows] | (found[1] > 0)))
+    chosen = rows[ok]
+    for value, identified in zip(values, (found[0], found[2], found[1], found[3])):
+        value[chosen] = identified[ok]
+    record[chosen], estimate[chosen] = lengths[chosen], ESTIMATES.index('running')
 
 
 def _ssi(x, lengths, fs, candidates):
