@@ -166,12 +166,12 @@ def excited_running(seeds):
 
 def _monitor_run(signal, fs, settings=SETTINGS):
     monitor = VibrationMonitor(settings, np.ones(signal.shape[1]), 'deflection', 10 ** 9)
-    stamps = (10 ** 18 + np.round(np.arange(signal.shape[0]) / fs * 1e9)).astype(np.int64)
+    stamps_ns = (10 ** 18 + np.round(np.arange(signal.shape[0]) / fs * 1e9)).astype(np.int64)
     step = max(1, int(fs / 50))
     for a in range(0, signal.shape[0], step):
-        monitor.add(stamps[a:a + step], signal[a:a + step],
+        monitor.add(stamps_ns[a:a + step], signal[a:a + step],
                     np.zeros(min(step, signal.shape[0] - a), dtype=bool))
-    return monitor.take(), stamps
+    return monitor.take(), stamps_ns
 
 
 def detection(rng, trials=20):
@@ -185,14 +185,14 @@ def detection(rng, trials=20):
         base = 0.0002 * np.sin(w * t + phase)                       # 0.2 mm steady
         grow = np.where(t > start, np.exp(0.02 * w * (t - start)), 1.0)
         x = (base * grow + 1e-5 * rng.normal(size=t.size))[:, None]
-        estimates, stamps = _monitor_run(x, fs)
-        times = (estimates.stamp_ns - stamps[0]) * 1e-9
+        estimates, stamps_ns = _monitor_run(x, fs)
+        times = (estimates.stamp_ns - stamps_ns[0]) * 1e-9
         flagged = times[(estimates.level[:, 0] == ERROR) & (times > start)]
         growth.append((flagged[0] - start) * f if flagged.size else np.inf)
         on = np.where(t > start, 0.003 * np.sin(w * t + phase), 0.0)   # 3 mm from start
         x = (on + 1e-5 * rng.normal(size=t.size))[:, None]
-        estimates, stamps = _monitor_run(x, fs)
-        times = (estimates.stamp_ns - stamps[0]) * 1e-9
+        estimates, stamps_ns = _monitor_run(x, fs)
+        times = (estimates.stamp_ns - stamps_ns[0]) * 1e-9
         flagged = times[(estimates.level[:, 0] == WARN) & (times > start)]
         sustain.append((flagged[0] - start) * f if flagged.size else np.inf)
     # An hour of sensor noise (1e-5 rad) on 6 joints at 100 Hz, and a slow motion's
@@ -289,7 +289,7 @@ def cost(rounds=3):
     w = 2 * np.pi * 10.0
     x = (0.003 * np.sin(w * t)[:, None] * np.ones(6)
          + 1e-5 * np.random.default_rng(0).normal(size=(t.size, 6)))
-    stamps = (10 ** 18 + np.round(t * 1e9)).astype(np.int64)
+    stamps_ns = (10 ** 18 + np.round(t * 1e9)).astype(np.int64)
     # The reference: one scipy.signal.welch of a joint's 30 s window at the input rate, what a
     # single spectrum of the whole band would cost.
     reference = best_time(lambda: scipy.signal.welch(x[:30_000, 0], fs, nperseg=1024))
@@ -299,14 +299,14 @@ def cost(rounds=3):
         per_estimate = []
         for _ in range(rounds):
             monitor = VibrationMonitor(settings, np.ones(6), 'deflection', 10 ** 9)
-            monitor.add(stamps[:30_000], x[:30_000], np.zeros(30_000, dtype=bool))
+            monitor.add(stamps_ns[:30_000], x[:30_000], np.zeros(30_000, dtype=bool))
             monitor.take()
 
             def one_at_a_time():
                 # As a node gets them, one joint state at a time: the grid's work per sample
                 # and the estimates at 10 Hz, per estimate.
                 for k in range(30_000, 32_000):
-                    monitor.add(stamps[k:k + 1], x[k:k + 1], np.zeros(1, dtype=bool))
+                    monitor.add(stamps_ns[k:k + 1], x[k:k + 1], np.zeros(1, dtype=bool))
             cpu = _cpu(one_at_a_time)
             per_estimate.append(cpu / len(monitor.take()))
         best = min(per_estimate)

@@ -8,7 +8,7 @@ The pasts are built with a known mode (bench.arm_streams.Mode), noise, or a stea
 
 from bench.arm_streams import feed, Mode, stamps
 from crb_stability.serde import ERROR
-from crb_stability.vibration import VibrationMonitor, VibrationSettings
+from crb_stability.vibration import ESTIMATES, VibrationMonitor, VibrationSettings
 from crb_stability.vibration.estimate import _seen_stable, SEEN_MODE_DAMPING, STABLE_DAMPING
 import numpy as np
 import pytest
@@ -63,6 +63,9 @@ def test_a_randomly_excited_stable_mode_that_turns_unstable_is_error_and_stays_s
     first = np.flatnonzero(error)[0]
     assert (times[first] - onset) * F <= 30.0
     assert error[first:].all()
+    # A growth is a transient with its own growing fit, never SSI-COV's running mode.
+    assert np.all(out.estimate[error, 0] == ESTIMATES.index('transient'))
+    assert np.all(out.damping_ratio[error, 0] < 0)
 
 
 @pytest.mark.parametrize('seed', [0, 1, 2])

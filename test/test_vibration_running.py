@@ -4,13 +4,15 @@ Which rows SSI-COV estimates over the running window (vibration.estimate._runnin
 A sustained row takes SSI-COV's mode whatever its damping's sign (a sustained oscillation
 reads about 0 either side); a wandering row (a stretch of a randomly excited mode) only where
 SSI-COV finds it stable. Either only where SSI-COV's mode is near the candidate and has an
-interval. The rows are built with known modes (bench.arm_streams.Mode).
+interval. A free decay, however large, is none of them: a ringdown. The rows are built with
+known modes (bench.arm_streams.Mode).
 """
 
 from types import SimpleNamespace
 
-from bench.arm_streams import Mode
-from crb_stability.vibration import ESTIMATES
+from bench.arm_streams import feed, Mode, stamps
+from crb_stability.serde import OK
+from crb_stability.vibration import ESTIMATES, VibrationMonitor, VibrationSettings
 from crb_stability.vibration.estimate import _running
 from crb_stability.vibration.subspace import ssi_cov_interval
 import numpy as np
@@ -76,3 +78,20 @@ def test_no_row_of_either_kind_changes_nothing():
     _, values, record, estimate = _run([False] * 5, [False] * 5)
     assert all(np.all(v == -1.0) for v in values)
     assert np.all(record == 0) and np.all(estimate == TRANSIENT)
+
+
+def test_a_free_decay_above_amplitude_warn_is_a_ringdown_at_ok_not_a_sustained_warn():
+    # Its fit decays (by DECAY_MIN_FALL at least, significantly): no sustained oscillation to
+    # estimate over the running window, whatever its size.
+    settings = VibrationSettings(rate_hz=10.0, max_frequency=25.0)
+    rng = np.random.default_rng(5)
+    ns, t = stamps(rng, 20.0, 500.0)
+    onset, mode = 12.0, Mode(F, 0.02)
+    x = mode.impulse(t, onset, 10 * settings.amplitude_warn) + rng.normal(0, 1e-5, t.size)
+    out = feed(VibrationMonitor(settings, np.ones(1)), ns, x[:, None], 10)
+    times = (out.stamp_ns - ns[0]) * 1e-9
+    ringing = (times > onset + 6 / F) & (times < onset + 15 / F)
+    assert ringing.sum() >= 5
+    assert np.all(out.estimate[ringing, 0] == ESTIMATES.index('ringdown'))
+    assert np.all(out.level[ringing, 0] == OK)
+    assert np.all(out.amplitude[ringing, 0] > settings.amplitude_warn)

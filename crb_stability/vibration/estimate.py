@@ -210,7 +210,6 @@ class _Kinds(NamedTuple):
 
     fitted: np.ndarray            #: an oscillation (that crosses its mean regularly)
     growing: np.ndarray
-    decaying: np.ndarray
     ringdown: object              #: DampedSine: the fit from the onset
     spans: np.ndarray             #: its samples
     use_ringdown: np.ndarray      #: a free decay, fitted from its onset
@@ -250,7 +249,7 @@ def _kinds(band_x, x, lengths, dt, settings, candidates, fit, skip):
     # without rising from a quieter joint: a stretch of it, whose own fit is the stretch's
     # frequency and damping, not the mode's (such rows held its frequency in 18-24 %).
     unexplained = fitted & ~growing & ~use_ringdown
-    return _Kinds(fitted, growing, decaying, ringdown, spans, use_ringdown,
+    return _Kinds(fitted, growing, ringdown, spans, use_ringdown,
                   clean_decay & fitted, unexplained & ~decaying & ~straddles,
                   unexplained & (decaying | straddles) & ~rose)
 
