@@ -95,8 +95,7 @@ class Mode(NamedTuple):
         """Return the mode's response to white forcing, scaled to ``rms`` (stationary)."""
         fs = _mean_rate(t)
         settle = int(20 * fs / (self.damping_ratio * 2 * np.pi * self.frequency)) + 1
-        y = scipy.signal.lfilter([1.0], self._poles(fs, self.damping_ratio),
-                                 rng.normal(size=settle + t.size))[settle:]
+        y = self.response(t, rng.normal(size=settle + t.size))[settle:]
         return y * rms / y.std()
 
     def turning(self, rng, t, rms, onset, damping_after):

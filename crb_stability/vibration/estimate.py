@@ -77,6 +77,7 @@ ONSET_SKIP_CYCLES = 0.25
 COLOUR_POINTS = 64
 #: What an estimate rests on.
 ESTIMATES = ('', 'ringdown', 'running', 'transient')
+NO_ESTIMATE, RINGDOWN, RUNNING, TRANSIENT = range(len(ESTIMATES))
 #: Why there is no oscillation, or what else is to be said (the status message).
 NOTES = ('', 'no oscillation', 'no fit', 'collecting', 'stale')
 
@@ -182,9 +183,13 @@ class _Recent(NamedTuple):
     band_gain: np.ndarray         #: (B,) the band's signal per unit of the fitted one
 
 
-def _recent_fit(x, lengths, dt, settings, limits, candidates, context):
-    """Fit one damped oscillation to each row's last ``min_cycles`` cycles (:class:`_Recent`)."""
-    scale, (tip_gain, band_per_fit, noise_colour) = context[:2]
+def _recent_fit(x, lengths, dt, settings, limits, candidates, scale, gains):
+    """
+    Fit one damped oscillation to each row's last ``min_cycles`` cycles (:class:`_Recent`).
+
+    ``gains``: the band's tip gain, its band-per-fit gain and the noise's colour, per frequency.
+    """
+    tip_gain, band_per_fit, noise_colour = gains
     fs = 1.0 / dt
     recent = np.minimum(lengths, np.round(settings.min_cycles * fs / candidates)).astype(int)
     colour = noise_colour(candidates)
@@ -262,18 +267,18 @@ def _oscillations(band_x, x, lengths, dt, settings, limits, candidates, context)
     shape on the level's samples, before the high-pass (the fits read it), valid on its last
     ``lengths``.
     """
-    model_frequency, command, response, skip = context[2:]
+    scale, gains, model_frequency, command, response, skip = context
     rows, length = x.shape
     fs = 1.0 / dt
     # The band's signal on the fits' samples: each central difference drops one at either end.
     shift = (band_x.shape[1] - length) // 2
     band_x = band_x[:, shift:shift + length]
-    fit = _recent_fit(x, lengths, dt, settings, limits, candidates, context)
+    fit = _recent_fit(x, lengths, dt, settings, limits, candidates, scale, gains)
     kinds = _kinds(band_x, x, lengths, dt, settings, candidates, fit, skip)
     trend, fitted, use_ringdown = masked(fit.trend, kinds.fitted), kinds.fitted, \
         kinds.use_ringdown
-    estimate = np.where(~fitted, 0, np.where(kinds.growing, 3, np.where(
-        use_ringdown | kinds.clean_decay, 1, 3))).astype(np.int8)
+    estimate = np.where(~fitted, NO_ESTIMATE, np.where(kinds.growing, TRANSIENT, np.where(
+        use_ringdown | kinds.clean_decay, RINGDOWN, TRANSIENT))).astype(np.int8)
     values = [np.where(use_ringdown, getattr(kinds.ringdown, field), getattr(trend, field))
               for field in ('frequency', 'frequency_half', 'damping_ratio', 'damping_half')]
     record = np.where(use_ringdown, kinds.spans, fit.recent)
@@ -317,13 +322,14 @@ def _running(band_x, lengths, fs, candidates, kinds, values, record, estimate):
     rows = np.flatnonzero(kinds.steady | kinds.wandering)
     if not rows.size:
         return
-    found = _ssi(band_x[rows], lengths[rows], fs, candidates[rows])
-    ok = (near(found[0], candidates[rows]) & np.isfinite(found[2])
-          & (kinds.steady[rows] | (found[1] > 0)))
+    f_ssi, z_ssi, f_ssi_half, z_ssi_half = _ssi(band_x[rows], lengths[rows], fs,
+                                                candidates[rows])
+    ok = (near(f_ssi, candidates[rows]) & np.isfinite(f_ssi_half)
+          & (kinds.steady[rows] | (z_ssi > 0)))
     chosen = rows[ok]
-    for value, identified in zip(values, (found[0], found[2], found[1], found[3])):
+    for value, identified in zip(values, (f_ssi, f_ssi_half, z_ssi, z_ssi_half)):
         value[chosen] = identified[ok]
-    record[chosen], estimate[chosen] = lengths[chosen], ESTIMATES.index('running')
+    record[chosen], estimate[chosen] = lengths[chosen], RUNNING
 
 
 def _ssi(x, lengths, fs, candidates):
@@ -345,7 +351,7 @@ def _consistent(out):
         vague = ~(high - low <= np.abs(value))
         for field in (value, low, high):
             field[vague] = np.nan
-    growth = (out.level == ERROR) | (out.estimate == ESTIMATES.index('transient'))
+    growth = (out.level == ERROR) | (out.estimate == TRANSIENT)
     negative = (out.damping_ratio < 0) & ~growth
     for field in (out.damping_ratio, out.damping_low, out.damping_high):
         field[negative] = np.nan

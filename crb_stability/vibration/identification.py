@@ -23,10 +23,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .estimate import ESTIMATES
+from .estimate import RINGDOWN
 from ..model import FlexibleJointArm
 
-RINGDOWN = ESTIMATES.index('ringdown')
 #: A two-sided 90 % interval is this many standard deviations.
 Z90 = 1.6448536269514722
 
