@@ -12,8 +12,19 @@ from crb_stability.vibration import (CAUSES, ESTIMATES, resonant_gain, Vibration
                                      VibrationSettings)
 import numpy as np
 import pytest
+import scipy.signal
 
 RINGDOWN = ESTIMATES.index('ringdown')
+
+
+def test_a_randomly_excited_mode_rings_at_its_frequency_on_jittered_stamps():
+    # The streams' own truth: seed 3's first interval is 5.4 % short of the mean one; a
+    # response computed at that interval's rate rang at 9.52 Hz, not 10.
+    rng = np.random.default_rng(3)
+    _, t = stamps(rng, 200.0, 500.0)
+    x = Mode(10.0, 0.01).random(rng, t, 1.0)
+    f, power = scipy.signal.welch(x, (t.size - 1) / (t[-1] - t[0]), nperseg=2 ** 14)
+    assert f[np.argmax(power)] == pytest.approx(10.0, rel=0.01)
 
 
 def moving_ringdowns(seed, rate, source, zeta, f=12.0):
