@@ -44,18 +44,28 @@ def test_levels_are_counted_and_frequencies_kept_where_an_oscillation_is_not_sta
     assert r.frequencies == [[5.0, 6.0], [9.0]]
 
 
-def test_the_lowest_damping_leaves_out_transients_unless_they_are_errors():
+def damped(ratio, half):
+    """Return the damping_ratio, damping_low and damping_high fields of ``ratio`` +/- ``half``."""
+    ratio, half = np.asarray(ratio, dtype=float), np.asarray(half, dtype=float)
+    return {'damping_ratio': ratio, 'damping_low': ratio - half, 'damping_high': ratio + half}
+
+
+def test_the_lowest_damping_leaves_out_transients_unless_they_are_errors_and_vague_ones():
     r = report()
-    r.add(assessments([0.5, 1.0, 1.5, 2.0],
-                      level=[[OK, OK], [OK, ERROR], [WARN, OK], [STALE, STALE]],
-                      frequency=[[5.0, 5.0]] * 4,
-                      damping_ratio=[[0.03, 0.03], [-0.2, -0.1], [0.01, 0.02], [0.001, 0.001]],
+    r.add(assessments([0.5, 1.0, 1.5, 2.0, 2.5],
+                      level=[[OK, OK], [OK, ERROR], [WARN, OK], [STALE, STALE], [OK, OK]],
+                      frequency=[[5.0, 5.0]] * 5,
+                      **damped([[0.03, 0.03], [-0.2, -0.1], [0.01, 0.02], [0.001, 0.001],
+                                [0.004, 0.019]],
+                               [[0.01, 0.01], [0.01, 0.02], [0.005, 0.01], [0.0, 0.0],
+                                [0.0021, 0.0095]]),
                       estimate=[[RUNNING, RUNNING], [TRANSIENT, TRANSIENT],
-                                [RINGDOWN, RUNNING], [RUNNING, RUNNING]]))
+                                [RINGDOWN, RUNNING], [RUNNING, RUNNING], [RUNNING, RUNNING]]))
+    # 0.004 +/- 0.0021 is vague (its interval wider than itself); 0.019 +/- 0.0095 is not.
     np.testing.assert_array_equal(r.lowest_damping, [0.01, -0.1])
     np.testing.assert_array_equal(r.lowest_damping_now, START + np.array([1.5, 1.0]) * S)
     r.add(assessments([3.0], level=[[OK, OK]], frequency=[[5.0, np.nan]],
-                      damping_ratio=[[0.005, -1.0]], estimate=[[RUNNING, RUNNING]]))
+                      **damped([[0.005, -1.0]], [[0.001, 0.1]]), estimate=[[RUNNING, RUNNING]]))
     np.testing.assert_array_equal(r.lowest_damping, [0.005, -0.1])
     joints = r.joints()
     assert joints['a']['lowest_damping_ratio'] == 0.005

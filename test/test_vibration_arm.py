@@ -49,14 +49,21 @@ def first_ticks(estimates, onsets, first_ns, f):
 
 
 def assert_consistent(estimates):
-    """Assert a row's values agree with its level: no negative damping without growth."""
+    """
+    Assert a row's values agree with its level: no negative damping without growth.
+
+    A frequency is shown only with an interval narrower than itself, a damping ratio only
+    with an interval around it.
+    """
     growth = (estimates.level == ERROR) | (estimates.estimate == ESTIMATES.index('transient'))
     assert not np.any((estimates.damping_ratio < 0) & ~growth)
-    for value, low, high in (('frequency', 'frequency_low', 'frequency_high'),
-                             ('damping_ratio', 'damping_low', 'damping_high')):
-        v, lo, hi = (getattr(estimates, name) for name in (value, low, high))
-        shown = np.isfinite(v)
-        assert np.all(hi[shown] - lo[shown] <= np.abs(v[shown]))
+    f, f_low, f_high = estimates.frequency, estimates.frequency_low, estimates.frequency_high
+    shown = np.isfinite(f)
+    assert np.all(f_high[shown] - f_low[shown] <= np.abs(f[shown]))
+    z, z_low, z_high = estimates.damping_ratio, estimates.damping_low, estimates.damping_high
+    shown = np.isfinite(z)
+    assert np.array_equal(shown, np.isfinite(z_low)) and np.array_equal(shown, np.isfinite(z_high))
+    assert np.all((z_low[shown] <= z[shown]) & (z[shown] <= z_high[shown]))
 
 
 @pytest.mark.parametrize('rate, source, zeta, share', [
@@ -184,12 +191,14 @@ def test_a_randomly_excited_stable_mode_is_never_an_error_nor_a_warn_below_ampli
         assert_consistent(out)
 
 
-@pytest.mark.parametrize('f, zeta', [(8.0, 0.01), (8.0, 0.03), (15.0, 0.05)])
+@pytest.mark.parametrize('f, zeta', [(3.0, 0.01), (8.0, 0.01), (8.0, 0.03), (15.0, 0.05)])
 def test_a_randomly_excited_stable_mode_is_estimated_as_running_its_intervals_holding_it(
         f, zeta):
     # Before the wandering rule, 41-51 % of the rows were a "transient" (the recent fit of a
     # stretch whose envelope fell or wandered), the frequency interval holding the mode in
-    # 50-58 % of the rows (bench_vibration's excited_running, 2026-12-24).
+    # 50-58 % of the rows (bench_vibration's excited_running, 2026-12-24). Before a damping
+    # ratio was shown with any interval, a lightly damped mode's was shown in 16-34 % of the
+    # rows, those that read high: at 3 Hz their intervals held it in 49 %.
     rng = np.random.default_rng(3)
     ns, t = stamps(rng, 300.0, 500.0)
     x = Mode(f, zeta).random(rng, t, 3e-4) + rng.normal(0, 1e-5, t.size)
@@ -205,7 +214,9 @@ def test_a_randomly_excited_stable_mode_is_estimated_as_running_its_intervals_ho
     assert np.mean((low[shown] <= f) & (f <= high[shown])) >= 0.85
     z_low, z_high = out.damping_low[late, 0], out.damping_high[late, 0]
     given = np.isfinite(z_low)
+    assert given.mean() >= 0.6
     assert np.mean((z_low[given] <= zeta) & (zeta <= z_high[given])) >= 0.8
+    assert_consistent(out)
 
 
 def test_a_randomly_excited_modes_decaying_stretch_is_no_ringdown_and_a_strike_on_it_is(

@@ -106,7 +106,7 @@ def struck_rows(ringing=RINGING, zeta=ZETA):
 
 def ringdowns_of(band_x, x, trend, recent=100, skip=0.0, decaying=True, tip_low=0.0,
                  growing=False, fitted=True, gain=1.0, colour=1.0):
-    """Return fit_ringdowns' (fit, spans, straddles, rose, free) of the rows, as given."""
+    """Return fit_ringdowns' (fit, spans, straddles, rose, free, forced) of the rows, as given."""
     from crb_stability.vibration import VibrationSettings
     rows = x.shape[0]
     full = (lambda value, dtype=float: np.broadcast_to(np.asarray(value, dtype), rows).copy())
@@ -118,10 +118,12 @@ def ringdowns_of(band_x, x, trend, recent=100, skip=0.0, decaying=True, tip_low=
 
 def test_a_ringdown_is_fitted_from_its_onset_and_its_skip():
     band_x, x, trend = struck_rows()
-    fit, spans, _, rose, free = ringdowns_of(band_x, x, trend)
+    fit, spans, _, rose, free, forced = ringdowns_of(band_x, x, trend)
     # The onset within half a cycle of the ringdown's start (the block after it is taken).
     assert RINGING - 10 <= spans[0] <= RINGING
     assert rose[0] and free[0]
+    # Before it, noise of 1e-3 only: no forcing read there.
+    assert forced[0] < 2e-3
     np.testing.assert_allclose(fit.damping_ratio[0], ZETA, rtol=1e-3)
     # Skipping one cycle (20 samples) after the onset; skipping past the end leaves nothing.
     assert ringdowns_of(band_x, x, trend, skip=1.0)[1][0] == spans[0] - 20
@@ -138,7 +140,7 @@ def test_a_long_ringdown_is_fitted_over_thirty_cycles_at_most():
 
 def test_an_onset_inside_the_recent_record_straddles_it_for_fitted_rows_only():
     band_x, x, trend = struck_rows()
-    _, spans, straddles, _, _ = ringdowns_of(band_x, x, trend, recent=300)
+    _, spans, straddles, _, _, _ = ringdowns_of(band_x, x, trend, recent=300)
     assert spans[0] < 300 and straddles[0]
     assert not ringdowns_of(band_x, x, trend, recent=int(spans[0]))[2][0]
     assert not ringdowns_of(band_x, x, trend, recent=300, growing=True)[2][0]
@@ -160,3 +162,110 @@ def test_a_ringdown_is_refitted_where_it_decays_or_stays_below_amplitude_warn():
     white = ringdowns_of(band_x, x, trend)[0].damping_half[0]
     coloured = ringdowns_of(band_x, x, trend, colour=4.0)[0].damping_half[0]
     assert coloured == pytest.approx(2 * white, rel=1e-6)
+
+
+# ---- a forcing that goes on through a ringdown ----------------------------------------------
+
+
+def test_the_forcing_spread_of_a_slow_decay_is_the_slope_of_a_brownian_motion():
+    # sigma T << 1: the forced part's in-phase component is a Brownian motion of diffusion
+    # 2 sigma rms**2 (the OU's covariance rms**2 * 2 sigma min(t, s)) against a constant
+    # envelope A, whose least-squares slope over [0, T] has the variance 6 / (5 T) per unit of
+    # diffusion: sd = (rms / A) sqrt(12 sigma / (5 T)).
+    f, zeta, T, A, rms = np.array([10.0, 3.0]), np.array([1e-5, 2e-6]), np.array([0.5, 2.0]), \
+        np.array([1.0, 0.2]), np.array([0.1, 0.05])
+    fit = DampedSine(f, zeta, A, A, *(np.zeros(4)), T)
+    sigma = zeta * 2 * np.pi * f
+    np.testing.assert_allclose(decays.forcing_spread(fit, rms),
+                               rms / A * np.sqrt(12 * sigma / (5 * T)), rtol=2e-3)
+    # No forcing before the onset, none through it; the spread scales with the forcing.
+    np.testing.assert_array_equal(decays.forcing_spread(fit, np.zeros(2)), [0.0, 0.0])
+    np.testing.assert_allclose(decays.forcing_spread(fit, 3 * rms),
+                               3 * decays.forcing_spread(fit, rms))
+
+
+def test_the_forcing_widens_a_fits_intervals_in_quadrature_through_the_pole():
+    f, zeta = np.array([8.0, 8.0]), np.array([0.03, 0.03])
+    fit = DampedSine(f, zeta, np.ones(2), np.ones(2) * 0.5, np.array([0.01, 0.0]),
+                     np.array([0.002, 0.0]), np.ones(2), np.ones(2), np.full(2, 0.6))
+    rms = np.array([0.05, 0.05])
+    assert decays.FORCING_MARGIN == 1.1
+    spread = 1.1 * decays.forcing_spread(fit, rms)
+    wide = decays.with_forcing(fit, rms)
+    w_n = 2 * np.pi * 8.0
+    w_d = w_n * np.sqrt(1 - 0.03 ** 2)
+    np.testing.assert_allclose(wide.frequency_half,
+                               np.hypot([0.01, 0.0], 1.6448536 * spread / (2 * np.pi)))
+    np.testing.assert_allclose(wide.damping_half,
+                               np.hypot([0.002, 0.0], 1.6448536 * spread * w_d / w_n ** 2))
+    assert wide.frequency is fit.frequency and wide.amplitude_half is fit.amplitude_half
+    assert np.all(spread > 0)
+
+
+def test_the_forced_rms_is_a_random_responses_and_no_free_decays_before_the_onset():
+    from bench.arm_streams import Mode
+    rng = np.random.default_rng(0)
+    f, zeta, fs = 8.0, 0.027, 500.0
+    mode = Mode(f, zeta)
+    t = np.arange(int(6.0 * fs)) / fs
+    onset = int(5.0 * fs)
+    # The mode driven by white noise, RMS 1: read over 30 cycles (up to a cycle before the
+    # onset), within 15 % in the median of 20 recordings.
+    assert decays.FORCING_CYCLES == 30
+    read = [decays.forced_rms(mode.random(rng, t, 1.0) + rng.normal(0, 0.03, t.size), onset,
+                              fs, f, zeta, 1.0) for _ in range(20)]
+    assert np.median(read) == pytest.approx(1.0, rel=0.15)
+    # An earlier ringdown's tail, and another starting inside the 30 cycles (a move's start):
+    # free decays of the mode, no forcing; nor is noise.
+    quiet = rng.normal(0, 0.03, t.size)
+    tails = quiet + mode.impulse(t, 0.5, 10.0) + mode.impulse(t, 3.0, 10.0)
+    assert decays.forced_rms(tails, onset, fs, f, zeta, 1.0) < 0.05
+    assert decays.forced_rms(quiet, onset, fs, f, zeta, 1.0) < 0.02
+    # Noise alone reads a forcing only beyond twice the innovations' median's own spread:
+    # without that, in about half of the records (its scatter), and a still arm's ringdowns
+    # read too wide intervals (94-98 % holding in test_vibration_arm's end-to-end test).
+    assert decays.FORCING_SIGNIFICANCE == 2.0
+    noisy = [decays.forced_rms(rng.normal(0, 0.03, t.size), onset, fs, f, zeta, 1.0)
+             for _ in range(100)]
+    assert np.mean(np.array(noisy) > 0) <= 0.1
+    # Read before the onset, not at it.
+    struck = quiet + mode.impulse(t, 5.0 - 0.5 / f, 10.0)
+    assert decays.forced_rms(struck, onset, fs, f, zeta, 1.0) < 0.02
+    # A sustained sine against the damped pole needs a forcing: innovations |c| (1 - rho) each
+    # (their median over ln 2, 3/2 for the cycles' means, over 2 (1 - rho**2)).
+    rho = np.exp(-zeta * 2 * np.pi * f * round(fs / f) / fs)
+    sine = np.sin(2 * np.pi * f * np.sqrt(1 - zeta ** 2) * t)
+    assert decays.forced_rms(sine, onset, fs, f, zeta, 1.0) == pytest.approx(
+        np.sqrt(1.5 * (1 - rho) / (2 * (1 + rho) * np.log(2))), rel=0.02)
+    # Fewer than 3 cycles before the onset, or no decay: nothing to read.
+    assert decays.forced_rms(sine, int(3.9 * fs / f), fs, f, zeta, 1.0) == 0.0
+    assert decays.forced_rms(sine, onset, fs, f, 0.0, 1.0) == 0.0
+    assert decays.forced_rms(sine, onset, fs, f, np.nan, 1.0) == 0.0
+
+
+def test_ringdown_intervals_under_a_forcing_that_goes_on_hold_the_damping():
+    # A randomly excited 8 Hz mode (zeta 0.027) struck to 5 RMS envelopes, fitted from the
+    # onset over 5 cycles: the fit's own interval (white noise) held the damping in 5-13 % of
+    # the trials; with the forcing read before the onset, 85-95 %.
+    from bench.arm_streams import Mode
+    rng = np.random.default_rng(1)
+    mode, fs, f, zeta = Mode(8.0, 0.027), 500.0, 8.0, 0.027
+    onset_s, span = 12.0, int(5 * fs / f)
+    t = np.arange(int(onset_s * fs) + span) / fs
+    rows = []
+    for _ in range(150):
+        x = (mode.random(rng, t, 1.0) + mode.impulse(t, onset_s, 5 * np.sqrt(2))
+             + rng.normal(0, 0.03, t.size))
+        rows.append(x[:int(onset_s * fs) + span])
+    x = np.array(rows)
+    sigma, omega = pole_of(DampedSine(np.full(150, f), np.full(150, zeta),
+                                      *(np.ones(150) for _ in range(7))))
+    fit, _ = fit_newest(x, 1 / fs, np.full(150, span), sigma, omega, np.ones(150))
+    forced = np.array([decays.forced_rms(row, int(onset_s * fs), fs, f, zeta, 1.0)
+                       for row in x])
+    assert np.median(forced) == pytest.approx(1.0, rel=0.15)
+
+    def holds(fits):
+        return np.mean(np.abs(fits.damping_ratio - zeta) <= fits.damping_half)
+    assert holds(fit) < 0.3
+    assert 0.85 <= holds(decays.with_forcing(fit, forced)) <= 0.95

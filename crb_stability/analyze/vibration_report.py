@@ -78,8 +78,10 @@ class VibrationReport:
         oscillating = np.isfinite(v.frequency) & (v.level != STALE)
         for j in range(len(self.names)):
             self.frequencies[j].extend(v.frequency[oscillating[:, j], j].tolist())
-        # The lowest damping of the mode: a transient's (a start, a forced response) is none.
-        judged = oscillating & ((v.estimate != TRANSIENT) | (v.level == ERROR))
+        # The lowest damping of the mode: a transient's (a start, a forced response) is none,
+        # nor one whose 90 % interval is wider than itself (the lowest of those is the noise's).
+        judged = (oscillating & ((v.estimate != TRANSIENT) | (v.level == ERROR))
+                  & (v.damping_high - v.damping_low <= np.abs(v.damping_ratio)))
         track_minimum(np.where(judged, v.damping_ratio, np.inf), self.lowest_damping,
                       ((v.now_ns, self.lowest_damping_now),))
         self._track_episodes(v)

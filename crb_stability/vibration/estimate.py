@@ -36,7 +36,8 @@ gain at the frequency) and the level:
 - ERROR: a growing one.
 
 A row's values agree with its level: a damping ratio below 0 only with ERROR or a transient,
-and a value whose 90 % interval is wider than the value itself is left out (NaN). Every row is
+a damping ratio only with its interval, and a frequency or amplitude whose 90 % interval is
+wider than the value itself is left out (NaN). Every row is
 computed with the same operations, so a window gives the same estimate alone or in a batch.
 """
 
@@ -45,7 +46,8 @@ from typing import NamedTuple
 import numpy as np
 
 from .cause import BLOCK_CYCLES, row_causes
-from .decays import fit_newest, fit_ringdowns, free_decays, masked, near, RINGDOWN_MIN_R2
+from .decays import (fit_newest, fit_ringdowns, free_decays, masked, near, RINGDOWN_MIN_R2,
+                     with_forcing)
 from .detect import candidates_of
 from .settings import DECAY_MIN_FALL, GROWTH_MIN_R2
 from .shapes import (crosses_regularly, grows_steadily, GROWTH_NOVELTY, GROWTH_NOVELTY_SEEN,
@@ -231,13 +233,17 @@ def _kinds(band_x, x, lengths, dt, settings, candidates, fit, skip):
     fall = 1.0 - trend.amplitude_end / np.where(trend.amplitude_start > 0,
                                                 trend.amplitude_start, np.inf)
     decaying = (trend.damping_ratio - trend.damping_half > 0) & (fall >= DECAY_MIN_FALL)
-    ringdown, spans, straddles, rose, free = fit_ringdowns(
+    ringdown, spans, straddles, rose, free, forced = fit_ringdowns(
         band_x, x, lengths, dt, settings, recent, trend, fitted, growing, decaying, fit.tip_low,
         skip, fit.band_gain, fit.colour)
     good_ringdown = (near(ringdown.frequency, candidates) & rose & free
                      & (ringdown.damping_ratio - ringdown.damping_half > 0)
                      & (ringdown.r2 >= RINGDOWN_MIN_R2)
                      & (decaying | (fit.tip_low < settings.amplitude_warn)))
+    # Told by the fit's own interval; shown with the forcing's part too (what went on before
+    # the onset goes on through it: strikes on excited modes held the mode's damping in
+    # 22-37 % of their first rows without it).
+    ringdown = with_forcing(ringdown, forced)
     # Without a good ringdown fit, a decaying recent fit is the ringdown only if it is of one
     # free decay: it explains its record, started with a rise, no onset lies inside it, and
     # nothing drives it on.
@@ -344,17 +350,24 @@ def _ssi(x, lengths, fs, candidates):
 
 
 def _consistent(out):
-    """Leave out what the data cannot support, and a negative damping of no growth."""
+    """
+    Leave out what the data cannot support, and a negative damping of no growth.
+
+    A frequency or an amplitude whose 90 % interval is wider than itself says nothing; a
+    damping ratio is shown with any finite interval: leaving out the wide ones kept the rows
+    that read high (a lightly damped random mode's, median 0.0126 for 0.01 at 3 Hz, their
+    intervals holding it in 49 %; 86 % shown with every interval, bench_vibration).
+    """
     for value, low, high in ((out.frequency, out.frequency_low, out.frequency_high),
-                             (out.damping_ratio, out.damping_low, out.damping_high),
                              (out.amplitude, out.amplitude_low, out.amplitude_high)):
         vague = ~(high - low <= np.abs(value))
         for field in (value, low, high):
             field[vague] = np.nan
     growth = (out.level == ERROR) | (out.estimate == TRANSIENT)
-    negative = (out.damping_ratio < 0) & ~growth
+    unsupported = ~np.isfinite(out.damping_high - out.damping_low) | (
+        (out.damping_ratio < 0) & ~growth)
     for field in (out.damping_ratio, out.damping_low, out.damping_high):
-        field[negative] = np.nan
+        field[unsupported] = np.nan
     return out
 
 
