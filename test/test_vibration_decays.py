@@ -269,3 +269,49 @@ def test_ringdown_intervals_under_a_forcing_that_goes_on_hold_the_damping():
         return np.mean(np.abs(fits.damping_ratio - zeta) <= fits.damping_half)
     assert holds(fit) < 0.3
     assert 0.85 <= holds(decays.with_forcing(fit, forced)) <= 0.95
+
+
+def test_the_forcing_spread_is_its_double_integral_at_any_decay():
+    # sigma T = 0.85 and 3 (5 and 18 cycles at zeta 0.027): the variance of the weighted
+    # log-envelope slope summed on a fine grid by hand (2 000 points, trapezoids), against
+    # forcing_spread's 48 midpoints.
+    f, zeta = np.array([8.0, 8.0]), np.array([0.027, 0.027])
+    T = np.array([5.0, 18.0]) / 8.0
+    fit = DampedSine(f, zeta, np.ones(2), np.ones(2), *(np.zeros(4)), T)
+    sigma = 0.027 * 2 * np.pi * 8.0
+    expected = []
+    for duration in T:
+        t = np.linspace(0.0, duration, 2000)
+        w = np.full(t.size, t[1] - t[0])
+        w[[0, -1]] /= 2
+        envelope = np.exp(-sigma * t)
+        mean_t = np.sum(w * envelope ** 2 * t) / np.sum(w * envelope ** 2)
+        lever = envelope * (t - mean_t)
+        cov = (np.exp(-sigma * np.abs(t[:, None] - t[None, :]))
+               - np.exp(-sigma * (t[:, None] + t[None, :])))
+        numerator = (w * lever) @ cov @ (w * lever)
+        expected.append(np.sqrt(numerator) / np.sum(w * envelope ** 2 * (t - mean_t) ** 2))
+    np.testing.assert_allclose(decays.forcing_spread(fit, np.ones(2)), expected, rtol=2e-3)
+
+
+def test_the_forced_rms_reads_at_its_limits():
+    f, fs, zeta = 3.0, 300.0, 0.01                     # sigma = 0.19 / s, 100 samples a cycle
+    t = np.arange(int(20.0 * fs)) / fs
+    sine = np.sin(2 * np.pi * f * np.sqrt(1 - zeta ** 2) * t)
+    rho = np.exp(-zeta * 2 * np.pi * f * 100 / fs)
+    expected = np.sqrt(1.5 * (1 - rho) / (2 * (1 + rho) * np.log(2)))
+    assert decays.forced_rms(sine, 6000, fs, f, zeta, 1.0) == pytest.approx(expected, rel=0.02)
+    # Three whole cycles before the cycle before the onset at least.
+    assert decays.forced_rms(sine, 400, fs, f, zeta, 1.0) == pytest.approx(expected, rel=0.02)
+    assert decays.forced_rms(sine, 399, fs, f, zeta, 1.0) == 0.0
+    # Over 30 cycles: what came before them is not read.
+    loud = np.where(t < (6000 - 100 - 3000) / fs, 0.0, 1.0) * sine
+    assert decays.forced_rms(loud, 6000, fs, f, zeta, 1.0) == pytest.approx(expected, rel=0.02)
+    loud = sine * (t < 3.0)
+    assert decays.forced_rms(loud, 6000, fs, f, zeta, 1.0) == 0.0
+    # A well-damped mode (zeta 0.2): the sine at its damped frequency (2 % below).
+    zeta = 0.2
+    sine = np.sin(2 * np.pi * f * np.sqrt(1 - zeta ** 2) * t)
+    rho = np.exp(-zeta * 2 * np.pi * f * 100 / fs)
+    assert decays.forced_rms(sine, 6000, fs, f, zeta, 1.0) == pytest.approx(
+        np.sqrt(1.5 * (1 - rho) / (2 * (1 + rho) * np.log(2))), rel=0.01)
