@@ -866,6 +866,40 @@ def test_a_urdf_given_as_robot_description_grades_each_pose(start_node, listener
             '0.08, 0.1288, 0.04542 m') in monitor.stderr
 
 
+def test_with_a_urdf_the_mode_on_diagnostics_is_the_poses(start_node, listener, tmp_path):
+    # Before: the mode of M_ii at q = 0 whatever the pose. Each joint's natural_frequency_hz
+    # on /diagnostics is the reduced model's mode against the moment of inertia graded beside
+    # it (the same newest sample), as pose_modes gives it.
+    from crb_stability.model import pose_modes
+    from crb_stability.params import ModelParams, read_params_file
+    from diagnostic_msgs.msg import DiagnosticArray
+    arrays = listener.subscribe(DiagnosticArray, '/diagnostics', qos=100)
+    start_node('sim_node')
+    monitor = start_node('monitor_node', '--ros-args', '--params-file', _params_file(
+        tmp_path, robot_description=_urdf(), deflection_source='torque_sensor',
+        diagnostics_period=0.2))
+
+    def posed(array):
+        joints = [s for s in array.status if s.name.endswith(tuple(f'joint_{j}'
+                                                                   for j in range(1, 7)))]
+        values = [{kv.key: kv.value for kv in s.values} for s in joints]
+        if len(values) != 6 or any(s.level == STALE or 'natural_frequency_hz' not in v
+                                   for s, v in zip(joints, values)):
+            return None
+        return ([float(v['moment_of_inertia']) for v in values],
+                [float(v['natural_frequency_hz']) for v in values])
+
+    assert listener.spin_until(lambda: sum(posed(a) is not None for _, a in arrays) >= 10,
+                               STARTUP_TIMEOUT_S + 20.0)
+    robot = ModelParams.from_values(read_params_file(None))
+    seen = [posed(a) for _, a in arrays if posed(a) is not None]
+    for inertia, hz in seen:
+        natural, _ = pose_modes(robot, np.array(inertia))
+        np.testing.assert_allclose(hz, natural / (2 * np.pi), rtol=1e-9)
+    assert len({hz[0] for _, hz in seen}) > 3                # joint_1's follows the pose
+    assert monitor.stop() == 0
+
+
 def _urdf():
     return (Path(__file__).resolve().parents[1] / 'config' / 'crb15000.urdf').read_text()
 

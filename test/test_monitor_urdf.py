@@ -468,3 +468,57 @@ def test_a_recorded_string_is_read_from_its_bytes_in_either_format(tmp_path):
     writer.close()
     with pytest.raises(AnalysisError, match='^topic /robot_description: a message too short'):
         recorded_text([broken], 'robot_description')
+
+
+def _with_model(**changes):
+    """Return values() with the paper's model of its first two joints (the mode's constants)."""
+    from crb_stability.params import MODEL_SPECS, read_params_file
+    paper = read_params_file(None)
+    model = {spec.name: (paper[spec.name][:2] if spec.kind == 'joint_array' else paper[spec.name])
+             for spec in MODEL_SPECS if spec.name not in (
+                 'joint_names', 'joint_stiffness', 'link_length', 'inertia_without_payload',
+                 'inertia_at_capacity')}
+    return values(**dict(model, **{'vibration.enabled': True}, **changes))
+
+
+def _modes_by_hand(v, inertia):
+    """Return the natural frequency [rad/s] of lambda^3 + (c/I1) lambda^2 + ... (doc/model.md)."""
+    b = (v['motor_efficiency'] * v['gearbox_efficiency'] * v['torque_constant']
+         * np.array(v['gear_ratio']) / v['armature_resistance'])
+    c = np.array(v['joint_damping']) + b * np.array(v['gear_ratio']) * v['back_emf_constant']
+    i1, s = np.array(v['motor_side_inertia']), STIFFNESS
+    natural = []
+    for j in range(2):
+        roots = np.roots([1.0, c[j] / i1[j], s[j] * (1 / i1[j] + 1 / inertia[j]),
+                          c[j] * s[j] / (i1[j] * inertia[j])])
+        natural.append(np.abs(roots[np.argmax(np.abs(roots.imag))]))
+    return np.array(natural)
+
+
+def test_the_models_mode_is_the_poses_for_the_vibration_and_diagnostics():
+    # Before: the mode at q = 0 (M_ii(0)) whatever the pose. A motor side as heavy as the
+    # arm's (the paper's 0.002-0.024 kg m^2 would make it the motor side's mode, hardly moved).
+    stamps, q, dq, torque = stream()
+    v = _with_model(motor_side_inertia=[5.0, 0.1])
+    monitor = StabilityMonitor.from_values(v)
+    assert monitor.vibration_feed.pose_modes is None         # before any position
+    run(monitor, stamps[:600], q[:600], dq[:600], torque[:600])
+    for end in (600, len(stamps)):
+        if end > 600:
+            run(monitor, stamps[600:], q[600:], dq[600:], torque[600:])
+        inertia = closed_form(q[end - 1], dq[end - 1], 0 * dq[end - 1])[0]
+        natural, ratio = monitor.vibration_feed.pose_modes
+        np.testing.assert_allclose(natural, _modes_by_hand(v, inertia), rtol=1e-9)
+        np.testing.assert_allclose(monitor.vibration.model_frequency, natural / (2 * np.pi))
+    at_zero = _modes_by_hand(v, closed_form(np.zeros(2), np.zeros(2), np.zeros(2))[0])
+    # joint 1's M_11 moves with q2 (M_22 of a planar arm's last link does not).
+    assert abs(natural[0] / at_zero[0] - 1) > 0.005          # 0.8 % here
+    # /diagnostics' analysis takes it; without a URDF (or a pose) it is the analysis as it is.
+    from crb_stability.model import analyze_values, at_pose
+    analysis, _ = analyze_values(dict(v, inertia_without_payload=[1.0, 1.0],
+                                      inertia_at_capacity=[1.0, 1.0], link_length=[1.0, 1.0]))
+    posed = at_pose(analysis, monitor.vibration_feed.pose_modes)
+    np.testing.assert_array_equal(posed.natural_frequency, natural)
+    np.testing.assert_array_equal(posed.damping_ratio, ratio)
+    np.testing.assert_array_equal(posed.poles, analysis.poles)
+    assert at_pose(analysis, None) is analysis and at_pose(None, (natural, ratio)) is None

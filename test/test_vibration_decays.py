@@ -118,12 +118,18 @@ def ringdowns_of(band_x, x, trend, recent=100, skip=0.0, decaying=True, tip_low=
 
 def test_a_ringdown_is_fitted_from_its_onset_and_its_skip():
     band_x, x, trend = struck_rows()
-    fit, spans, _, rose, free, forced = ringdowns_of(band_x, x, trend)
+    fit, spans, _, rose, free, onsets = ringdowns_of(band_x, x, trend)
     # The onset within half a cycle of the ringdown's start (the block after it is taken).
     assert RINGING - 10 <= spans[0] <= RINGING
+    assert x.shape[1] - spans[0] == onsets[0]
     assert rose[0] and free[0]
-    # Before it, noise of 1e-3 only: no forcing read there.
-    assert forced[0] < 2e-3
+    # Before it, noise of 1e-3 only: no forcing read there (forced_levels: the asked rows).
+    length = np.array([x.shape[1]])
+    assert decays.forced_levels(x, length, onsets, np.array([True]), fit, FS, [1.0])[0] < 2e-3
+    hummed = x + 0.01 * np.sin(2 * np.pi * F * np.arange(x.shape[1]) / FS)
+    assert decays.forced_levels(hummed, length, onsets, np.array([True]), fit, FS, [1.0])[0] > 0
+    assert decays.forced_levels(hummed, length, onsets, np.array([False]), fit, FS, [1.0])[0] \
+        == 0.0
     np.testing.assert_allclose(fit.damping_ratio[0], ZETA, rtol=1e-3)
     # Skipping one cycle (20 samples) after the onset; skipping past the end leaves nothing.
     assert ringdowns_of(band_x, x, trend, skip=1.0)[1][0] == spans[0] - 20
@@ -200,6 +206,14 @@ def test_the_forcing_widens_a_fits_intervals_in_quadrature_through_the_pole():
                                np.hypot([0.002, 0.0], 1.6448536 * spread * w_d / w_n ** 2))
     assert wide.frequency is fit.frequency and wide.amplitude_half is fit.amplitude_half
     assert np.all(spread > 0)
+    # No forcing (or a failed fit): the fit's own intervals.
+    none = decays.with_forcing(fit, np.zeros(2))
+    np.testing.assert_array_equal(none.frequency_half, fit.frequency_half)
+    np.testing.assert_array_equal(none.damping_half, fit.damping_half)
+    assert decays.with_forcing(fit, np.zeros(2)) is fit
+    one = decays.with_forcing(fit, np.array([0.0, 0.05]))
+    assert one.damping_half[0] == fit.damping_half[0]
+    assert one.damping_half[1] == pytest.approx(wide.damping_half[1], rel=1e-12)
 
 
 def test_the_forced_rms_is_a_random_responses_and_no_free_decays_before_the_onset():
@@ -225,9 +239,10 @@ def test_the_forced_rms_is_a_random_responses_and_no_free_decays_before_the_onse
     # without that, in about half of the records (its scatter), and a still arm's ringdowns
     # read too wide intervals (94-98 % holding in test_vibration_arm's end-to-end test).
     assert decays.FORCING_SIGNIFICANCE == 2.0
+    # Its share and that spread exact: 3.55 % of 2 000 read one (1 000 here: 1.5-6 %).
     noisy = [decays.forced_rms(rng.normal(0, 0.03, t.size), onset, fs, f, zeta, 1.0)
-             for _ in range(100)]
-    assert np.mean(np.array(noisy) > 0) <= 0.1
+             for _ in range(1000)]
+    assert 0.015 <= np.mean(np.array(noisy) > 0) <= 0.06
     # Read before the onset, not at it.
     struck = quiet + mode.impulse(t, 5.0 - 0.5 / f, 10.0)
     assert decays.forced_rms(struck, onset, fs, f, zeta, 1.0) < 0.02
@@ -304,9 +319,12 @@ def test_the_forced_rms_reads_at_its_limits():
     # Three whole cycles before the cycle before the onset at least.
     assert decays.forced_rms(sine, 400, fs, f, zeta, 1.0) == pytest.approx(expected, rel=0.02)
     assert decays.forced_rms(sine, 399, fs, f, zeta, 1.0) == 0.0
-    # Over 30 cycles: what came before them is not read.
-    loud = np.where(t < (6000 - 100 - 3000) / fs, 0.0, 1.0) * sine
-    assert decays.forced_rms(loud, 6000, fs, f, zeta, 1.0) == pytest.approx(expected, rel=0.02)
+    # Over 30 cycles: what came before them is not read (59 quiet cycles there, 30 of the sine).
+    long_t = np.arange(int(31.0 * fs)) / fs
+    quiet_then_sine = np.where(long_t < (9000 - 100 - 3000) / fs, 0.0, 1.0) * np.sin(
+        2 * np.pi * f * np.sqrt(1 - zeta ** 2) * long_t)
+    assert decays.forced_rms(quiet_then_sine, 9000, fs, f, zeta, 1.0) == pytest.approx(
+        expected, rel=0.02)
     loud = sine * (t < 3.0)
     assert decays.forced_rms(loud, 6000, fs, f, zeta, 1.0) == 0.0
     # A well-damped mode (zeta 0.2): the sine at its damped frequency (2 % below).

@@ -20,8 +20,9 @@ from ..lazy import exports
 _EXPORTS = {
     'description': ('ArmDescription', 'Payload'),
     'dynamics': ('FlexibleJointArm', 'JointOutputs', 'state_matrix'),
-    'lyapunov': ('analyze', 'analyze_values', 'energy_matrix', 'energy_rate', 'ModalAnalysis',
-                 'pose_modes', 'reduced_matrix', 'stored_energy', 'with_payload'),
+    'lyapunov': ('analyze', 'analyze_values', 'at_pose', 'energy_matrix', 'energy_rate',
+                 'ModalAnalysis', 'pose_modes', 'reduced_matrix', 'stored_energy',
+                 'with_payload'),
     'profiles': ('voltage_profile',),
     'stream': ('Stream',),
     'urdf': ('read_tree',),
@@ -29,7 +30,8 @@ _EXPORTS = {
 
 __all__ = [
     'ArmDescription', 'FlexibleJointArm', 'JointOutputs', 'ModalAnalysis', 'Payload', 'Stream',
-    'analyze', 'analyze_values', 'energy_matrix', 'energy_rate', 'pose_modes', 'read_tree',
+    'analyze', 'analyze_values', 'at_pose', 'energy_matrix', 'energy_rate', 'pose_modes',
+    'read_tree',
     'reduced_matrix', 'state_matrix', 'stored_energy', 'voltage_profile', 'with_payload',
 ]
 

@@ -186,6 +186,19 @@ def pose_modes(robot, arm_inertia):
     return modes_of(flexible_poles(np.linalg.eigvals(a[..., 1:, 1:])))
 
 
+def at_pose(analysis, modes):
+    """
+    Return ``analysis`` (ModalAnalysis or None) with the flexible mode of a pose.
+
+    ``modes``: :func:`pose_modes`' (natural frequency [rad/s], damping ratio) (n,) each, or
+    None (``analysis`` as it is). The rest (poles, the Lyapunov certificate) stays the
+    constant inertia's.
+    """
+    if analysis is None or modes is None:
+        return analysis
+    return analysis._replace(natural_frequency=modes[0], damping_ratio=modes[1])
+
+
 def analyze(robot, payload_attached=None):
     """
     Modal analysis and Lyapunov certificate of every joint.

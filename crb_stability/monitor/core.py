@@ -102,8 +102,9 @@ class StabilityMonitor:
         #: stamp and arrival of the first joint state used [ns] (None before): they relate the
         #: stamps' clock to the receive clock
         self.first_stamp_ns = self.first_arrival_ns = None
-        self._vibration = VibrationFeed(vibration, arm, settings.deflection_source,
-                                        self._stale_ns, model_frequency, models)
+        #: the VibrationFeed (its ``pose_modes``: the model's mode at the pose, with a URDF)
+        self.vibration_feed = VibrationFeed(vibration, arm, settings.deflection_source,
+                                            self._stale_ns, model_frequency, models, description)
 
     @classmethod
     def from_values(cls, values):
@@ -124,17 +125,17 @@ class StabilityMonitor:
 
     def keep_vibration_signal(self):
         """Keep the vibration signal for ``vibration.drain_signal()`` (the analyser's figure)."""
-        self._vibration.keep_signal()
+        self.vibration_feed.keep_signal()
 
     @property
     def vibration_settings(self):
         """Return the VibrationSettings, None when vibration monitoring is off."""
-        return self._vibration.settings
+        return self.vibration_feed.settings
 
     @property
     def vibration(self):
         """Return the VibrationMonitor, or None (disabled; ``model``: before the first use)."""
-        return self._vibration.monitor
+        return self.vibration_feed.monitor
 
     @property
     def received(self):
@@ -203,8 +204,8 @@ class StabilityMonitor:
         self._grader = Grader(arm, classifier, scale, self._stale_ns, source == 'model',
                               self.description, self.settings.deflection_includes_gravity,
                               bool(self.awaiting_description))
-        if hasattr(self, '_vibration'):
-            self._vibration.reconfigure(arm, model_frequency)
+        if hasattr(self, 'vibration_feed'):
+            self.vibration_feed.reconfigure(arm, model_frequency, description)
 
     def process(self, joint_states=None, motor_states=None, now_ns=None, assess_each=False,
                 assess_at=(), command_states=None):
@@ -240,7 +241,7 @@ class StabilityMonitor:
         elif motor_states is not None:
             self.received['motor_states'] += motor_states.arrival_ns.size
         if command_states is not None:
-            self._vibration.add_commands(self.layouts, self.counts, command_states)
+            self.vibration_feed.add_commands(self.layouts, self.counts, command_states)
         if joint_states is not None:
             block = self.admission.admit(joint_states)
             if block is not None:
@@ -297,7 +298,7 @@ class StabilityMonitor:
                 self.first_arrival_ns = int(rows.arrival[first])
             first_new = self.estimator.append(rows.stamp[samples], rows.velocity[samples],
                                               rows.position[samples], rows.restart[samples])
-            self._vibration.feed(rows, beta, samples, ready)
+            self.vibration_feed.feed(rows, beta, samples, ready)
         self._last_ready = int(ready[-1])
         block = BlockState.of(rows, beta, graded, first_new)
         instants = assessment_instants(ready, normal, assess_each, assess_at)

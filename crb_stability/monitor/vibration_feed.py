@@ -12,10 +12,17 @@ measured (:func:`command_response`): through the model's voltage-to-deflection r
 the command is an ``effort`` and the model is configured (sim_node's ``applied_voltages``), a
 stated bound for a ``position`` or ``velocity`` command (the mode's resonant gain), none
 otherwise (the cause is then ``unknown``).
+
+With the arm's URDF, the model's mode is the pose's (:func:`~crb_stability.model.pose_modes`
+against M_ii(q) at each block's last finite position, the payload in force): the vibration
+estimates' ``model_natural_frequency`` and their ``mechanical`` cause follow the pose, and
+:attr:`VibrationFeed.pose_modes` gives it to the node's ``/diagnostics``.
 """
 
 import numpy as np
 
+from .estimation import last_finite_rows
+from ..model import pose_modes
 from ..vibration import resonant_gain, VibrationMonitor
 
 
@@ -55,13 +62,22 @@ class VibrationFeed:
         The model's flexible mode [Hz].
     models : (FlexibleJointArm, FlexibleJointArm), optional
         The model without and with the payload (the cause's voltage response).
+    description : crb_stability.model.description.ArmDescription, optional
+        The arm's URDF with the payload in force: the model's mode at the pose (needs
+        ``models``).
 
     """
 
-    def __init__(self, settings, arm, deflection_source, stale_ns, model_frequency, models=None):
+    def __init__(self, settings, arm, deflection_source, stale_ns, model_frequency, models=None,
+                 description=None):
         self.settings = settings
         self._arm = arm
         self._models = models
+        self._description = description
+        #: the model's mode at the last pose fed, (natural frequency [rad/s], damping ratio)
+        #: (n,) each; None without a URDF and the model, or before a position
+        self.pose_modes = None
+        self._pose = np.zeros(arm.n_joints)      # each joint's last finite position [rad]
         self._model_source = deflection_source == 'model'
         self._stale_ns = stale_ns
         self._model_frequency = model_frequency
@@ -82,11 +98,29 @@ class VibrationFeed:
     def _response(self):
         return command_response(self.settings.command_field, self._arm, self._models)
 
-    def reconfigure(self, arm, model_frequency):
-        """Take a new arm (payload) and the model's mode for it."""
+    def reconfigure(self, arm, model_frequency, description=None):
+        """Take a new arm (payload), the model's mode for it and the URDF's (None: as before)."""
         self._arm, self._model_frequency = arm, model_frequency
+        if description is not None:
+            self._description = description
         if self.monitor is not None:
             self.monitor.reconfigure(self._scale(), model_frequency, self._response())
+        if self.pose_modes is not None:
+            self._at_pose()
+
+    def _follow_pose(self, positions):
+        """Hold each joint's last finite position of ``positions`` (u, n); the mode there."""
+        if self._description is None or self._models is None or self.settings is None:
+            return
+        last = positions[last_finite_rows(positions)[-1], np.arange(positions.shape[1])]
+        self._pose = np.where(np.isfinite(last), last, self._pose)
+        self._at_pose()
+
+    def _at_pose(self):
+        inertia = self._description.moment_of_inertia(self._pose[None, :])[0]
+        self.pose_modes = pose_modes(self._models[0].params, inertia)
+        if self.monitor is not None:
+            self.monitor.model_frequency = self.pose_modes[0] / (2 * np.pi)
 
     def keep_signal(self):
         """Keep the vibration signal's grid points for the analyser (now and once created)."""
@@ -107,6 +141,7 @@ class VibrationFeed:
                 if self._keep_signal:
                     self.monitor.keep_signal()
             beta = rows.velocity if self.monitor.kind == 'velocity' else rows.position
+        self._follow_pose(rows.position[samples])
         self.monitor.add(rows.stamp[samples], beta[samples], rows.restart[samples],
                          ready[samples])
 

@@ -34,7 +34,7 @@ from .lean_executor import batched, unbatched
 from .node_support import (declare_parameters, main_for, QOS_OVERRIDES, status_prefix,
                            ValidatedParameters)
 from ..fuzzy import design_provenance
-from ..model import analyze_values
+from ..model import analyze_values, at_pose
 from ..monitor import (acceleration_note, as_faults, IGNORED, ignored_names_note, input_status,
                        joint_scale, joint_statuses, levels_in_force, Messages,
                        MONITOR_PARAMETERS, stability_array, stability_scores, StabilityMonitor,
@@ -111,10 +111,8 @@ class MonitorNode(Node):
         self._joint_subscription = self.create_subscription(
             JointState, 'joint_states', self._on_joint_state, self._sensor_qos, raw=True,
             qos_overriding_options=QOS_OVERRIDES)
-        self._motor_subscription = None
-        # The command (command_topic, read-only): for the cause of an oscillation.
-        self._command_subscription = None
-        self._last_vibration = None
+        # The motor states; the command (command_topic, read-only): an oscillation's cause.
+        self._motor_subscription = self._command_subscription = self._last_vibration = None
         publish = (lambda kind, topic, depth: self.create_publisher(
             kind, topic, depth, qos_overriding_options=QOS_OVERRIDES))
         self._stability_pub = publish(DiagnosticArray, 'stability', QUEUE_DEPTH)
@@ -329,8 +327,9 @@ class MonitorNode(Node):
         self._last_publish = now
 
     def _publish_vibration(self, estimates, k, now, stale=None):
+        modes = at_pose(self._modes, self._monitor.vibration_feed.pose_modes)
         self._vibration_pub.publish(vibration_array(estimates, k, self._names, self._hardware_id,
-                                                    self._modes, stale))
+                                                    modes, stale))
         self._frequencies_pub.publish(vibration_frequencies(estimates, k, stale))
         self._last_vibration = now
 
@@ -364,13 +363,14 @@ class MonitorNode(Node):
                                   values['estimation_window'], stale_hints(self._monitor))
         if self._levels == 'faults':
             statuses = as_faults(statuses)
-        if self._modes is not None:
-            statuses = with_modal_analysis(statuses, self._modes)
+        modes = at_pose(self._modes, self._monitor.vibration_feed.pose_modes)
+        if modes is not None:
+            statuses = with_modal_analysis(statuses, modes)
         vibration = self._monitor.vibration
         if vibration is not None and vibration.latest is not None:
             statuses += vibration_statuses(vibration.latest, 0, self._names,
                                            self._hardware_id, self._prefix, ' vibration',
-                                           self._modes, self._stale_reasons(now))
+                                           modes, self._stale_reasons(now))
         # Accepted joint states per second since the previous input status.
         accepted = self._monitor.accepted['joint_states']
         rate = None

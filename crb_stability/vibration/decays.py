@@ -43,7 +43,8 @@ FORCING_SIGNIFICANCE = 2.0
 FORCING_MARGIN = 1.1
 #: Points of the time grid on which :func:`forcing_spread`'s integrals are summed.
 FORCING_POINTS = 48
-#: The standard normal's 95th percentile: a 90 % interval's half-width in standard deviations.
+#: The standard normal's 95th percentile: a two-sided 90 % interval is this many standard
+#: deviations.
 Z90 = 1.6448536269514722
 
 
@@ -91,9 +92,9 @@ def forcing_spread(fit, forced_rms):
     whose in-phase (and quadrature) part is an Ornstein-Uhlenbeck process of the mode's decay
     rate sigma, covariance ``forced_rms**2 (exp(-sigma |t - s|) - exp(-sigma (t + s)))``. The
     fit reads it against its envelope E(t) as a log-envelope slope weighted by E**2 (a least-
-    squares fit of the signal), whose variance is the form below; the same holds for the
-    damped angular frequency from the quadrature part. The white noise is the fit's own
-    interval already.
+    squares fit of the signal), whose variance is the form below (the second term, along the
+    envelope, drops out); the same holds for the damped angular frequency from the quadrature
+    part. The white noise is the fit's own interval already.
 
     Parameters
     ----------
@@ -115,10 +116,12 @@ def forcing_spread(fit, forced_rms):
     mean_t = np.sum(weight * t, axis=1, keepdims=True) / np.sum(weight, axis=1, keepdims=True)
     centred = t - mean_t
     lever = envelope * centred
-    covariance = (np.exp(-sigma[:, None, None] * np.abs(t[:, :, None] - t[:, None, :]))
-                  - np.exp(-sigma[:, None, None] * (t[:, :, None] + t[:, None, :])))
+    # The covariance's second term, exp(-sigma t) exp(-sigma s), is along the envelope, to
+    # which the lever is orthogonal (the weighted mean time): the fitted amplitude takes it.
+    covariance = np.exp(-sigma[:, None, None] * np.abs(t[:, :, None] - t[:, None, :]))
     spread = np.einsum('bi,bij,bj->b', lever, covariance, lever)
-    return forced_rms * np.sqrt(spread) / np.sum(weight * centred ** 2, axis=1)
+    # (0 less rounding where sigma = 0: the covariance is then along the envelope too)
+    return forced_rms * np.sqrt(np.maximum(spread, 0.0)) / np.sum(weight * centred ** 2, axis=1)
 
 
 def with_forcing(fit, forced_rms):
@@ -126,17 +129,22 @@ def with_forcing(fit, forced_rms):
     Return the fits (DampedSine) with the forcing's part in their 90 % intervals.
 
     :func:`forcing_spread` of ``forced_rms`` (B,) times :data:`FORCING_MARGIN`, added to the
-    fit's own half-widths of frequency and damping ratio in quadrature.
+    fit's own half-widths of frequency and damping ratio in quadrature where ``forced_rms`` > 0
+    (the other rows as they are).
     """
-    spread = FORCING_MARGIN * forcing_spread(fit, forced_rms)
-    natural = 2 * np.pi * fit.frequency
-    damped = natural * np.sqrt(np.maximum(1.0 - fit.damping_ratio ** 2, 0.0))
+    rows = np.flatnonzero(np.asarray(forced_rms) > 0)
+    if not rows.size:
+        return fit
+    part = DampedSine(*(v[rows] for v in fit))
+    spread = FORCING_MARGIN * forcing_spread(part, np.asarray(forced_rms)[rows])
+    natural = 2 * np.pi * part.frequency
+    damped = natural * np.sqrt(np.maximum(1.0 - part.damping_ratio ** 2, 0.0))
     # zeta = sigma / omega_n: d zeta = omega_d (omega_d d sigma - sigma d omega_d) / omega_n**3,
     # with d sigma and d omega_d of equal variance; d omega_n has the variance of either.
-    zeta_sd = spread * damped / natural ** 2
-    return fit._replace(
-        frequency_half=np.hypot(fit.frequency_half, Z90 * spread / (2 * np.pi)),
-        damping_half=np.hypot(fit.damping_half, Z90 * zeta_sd))
+    frequency_half, damping_half = fit.frequency_half.copy(), fit.damping_half.copy()
+    frequency_half[rows] = np.hypot(part.frequency_half, Z90 * spread / (2 * np.pi))
+    damping_half[rows] = np.hypot(part.damping_half, Z90 * spread * damped / natural ** 2)
+    return fit._replace(frequency_half=frequency_half, damping_half=damping_half)
 
 
 def masked(fit, keep):
@@ -147,18 +155,18 @@ def masked(fit, keep):
 def fit_ringdowns(band_x, x, lengths, dt, settings, recent, trend, fitted, growing,
                   decaying, tip_low, skip, band_per_fit, colour):
     """
-    Fit the ringdowns from their onsets; return (fit, spans, straddles, rose, free, forced).
+    Fit the ringdowns from their onsets; return (fit, spans, straddles, rose, free, onsets).
 
     Onsets are found on the band's signal ``band_x`` (its amplitude ``band_per_fit`` times the
-    fits'), the fits on ``x``; ``forced``: the forcing's RMS response before each refitted
-    onset (:func:`forced_rms`; 0 elsewhere).
+    fits'), the fits on ``x``; ``onsets``: each row's onset, in its valid samples (0 where
+    none was looked for).
     """
     rows, length = x.shape
     fs = 1.0 / dt
     ringdown = DampedSine(*(np.full(rows, np.nan) for _ in DampedSine._fields))
     rose, free = np.zeros(rows, dtype=bool), np.zeros(rows, dtype=bool)
     spans = np.zeros(rows, dtype=int)
-    forced, onsets = np.zeros(rows), np.zeros(rows, dtype=int)
+    onsets = np.zeros(rows, dtype=int)
     for k in np.flatnonzero(fitted & ~growing):
         # On the band's signal: the motion under the fits' signal is no envelope.
         valid = band_x[k, length - lengths[k]:]
@@ -186,10 +194,17 @@ def fit_ringdowns(band_x, x, lengths, dt, settings, recent, trend, fitted, growi
             field[wanted] = value
         free[wanted] = free_decays(rose[wanted], refit, residuals, spans[wanted], fs,
                                    colour[wanted])
-        for k in wanted:
-            forced[k] = forced_rms(x[k, length - lengths[k]:], onsets[k], fs,
-                                   ringdown.frequency[k], ringdown.damping_ratio[k], colour[k])
-    return ringdown, spans, straddles, rose, free, forced
+    return ringdown, spans, straddles, rose, free, onsets
+
+
+def forced_levels(x, lengths, onsets, asked, fit, fs, colour):
+    """Return :func:`forced_rms` (B,) of the ``asked`` rows at ``fit``'s pole (0 elsewhere)."""
+    forced = np.zeros(lengths.size)
+    length = x.shape[1]
+    for k in np.flatnonzero(asked):
+        forced[k] = forced_rms(x[k, length - lengths[k]:], onsets[k], fs, fit.frequency[k],
+                               fit.damping_ratio[k], colour[k])
+    return forced
 
 
 def forced_rms(x, onset, fs, frequency, damping_ratio, colour):

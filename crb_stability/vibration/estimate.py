@@ -46,8 +46,8 @@ from typing import NamedTuple
 import numpy as np
 
 from .cause import BLOCK_CYCLES, row_causes
-from .decays import (fit_newest, fit_ringdowns, free_decays, masked, near, RINGDOWN_MIN_R2,
-                     with_forcing)
+from .decays import (fit_newest, fit_ringdowns, forced_levels, free_decays, masked, near,
+                     RINGDOWN_MIN_R2, with_forcing)
 from .detect import candidates_of
 from .settings import DECAY_MIN_FALL, GROWTH_MIN_R2
 from .shapes import (crosses_regularly, grows_steadily, GROWTH_NOVELTY, GROWTH_NOVELTY_SEEN,
@@ -218,6 +218,7 @@ class _Kinds(NamedTuple):
     fitted: np.ndarray            #: an oscillation (that crosses its mean regularly)
     growing: np.ndarray
     ringdown: object              #: DampedSine: the fit from the onset
+    trend: object                 #: DampedSine: the recent fit (a clean decay's with forcing)
     spans: np.ndarray             #: its samples
     use_ringdown: np.ndarray      #: a free decay, fitted from its onset
     clean_decay: np.ndarray       #: a free decay, the recent fit its own
@@ -233,17 +234,13 @@ def _kinds(band_x, x, lengths, dt, settings, candidates, fit, skip):
     fall = 1.0 - trend.amplitude_end / np.where(trend.amplitude_start > 0,
                                                 trend.amplitude_start, np.inf)
     decaying = (trend.damping_ratio - trend.damping_half > 0) & (fall >= DECAY_MIN_FALL)
-    ringdown, spans, straddles, rose, free, forced = fit_ringdowns(
+    ringdown, spans, straddles, rose, free, onsets = fit_ringdowns(
         band_x, x, lengths, dt, settings, recent, trend, fitted, growing, decaying, fit.tip_low,
         skip, fit.band_gain, fit.colour)
     good_ringdown = (near(ringdown.frequency, candidates) & rose & free
                      & (ringdown.damping_ratio - ringdown.damping_half > 0)
                      & (ringdown.r2 >= RINGDOWN_MIN_R2)
                      & (decaying | (fit.tip_low < settings.amplitude_warn)))
-    # Told by the fit's own interval; shown with the forcing's part too (what went on before
-    # the onset goes on through it: strikes on excited modes held the mode's damping in
-    # 22-37 % of their first rows without it).
-    ringdown = with_forcing(ringdown, forced)
     # Without a good ringdown fit, a decaying recent fit is the ringdown only if it is of one
     # free decay: it explains its record, started with a rise, no onset lies inside it, and
     # nothing drives it on.
@@ -256,12 +253,20 @@ def _kinds(band_x, x, lengths, dt, settings, candidates, fit, skip):
         if not crosses_regularly(band_x[k, length - lengths[k]:], fs, trend.frequency[k]):
             fitted[k] = growing[k] = False
     use_ringdown = good_ringdown & fitted & ~growing
+    clean_decay &= fitted
+    # Told by the fits' own intervals; shown with the forcing's part too (what went on before
+    # the onset goes on through it: strikes on excited modes held the mode's damping in
+    # 22-37 % of their ringdown rows without it).
+    ringdown = with_forcing(ringdown, forced_levels(x, lengths, onsets, use_ringdown, ringdown,
+                                                    fs, fit.colour))
+    trend = with_forcing(trend, forced_levels(x, lengths, onsets, clean_decay & ~use_ringdown,
+                                              trend, fs, fit.colour))
     # A randomly excited mode's envelope falls, or seems to start, in the recent record
     # without rising from a quieter joint: a stretch of it, whose own fit is the stretch's
     # frequency and damping, not the mode's (such rows held its frequency in 18-24 %).
     unexplained = fitted & ~growing & ~use_ringdown
-    return _Kinds(fitted, growing, ringdown, spans, use_ringdown,
-                  clean_decay & fitted, unexplained & ~decaying & ~straddles,
+    return _Kinds(fitted, growing, ringdown, trend, spans, use_ringdown, clean_decay,
+                  unexplained & ~decaying & ~straddles,
                   unexplained & (decaying | straddles) & ~rose)
 
 
@@ -281,7 +286,7 @@ def _oscillations(band_x, x, lengths, dt, settings, limits, candidates, context)
     band_x = band_x[:, shift:shift + length]
     fit = _recent_fit(x, lengths, dt, settings, limits, candidates, scale, gains)
     kinds = _kinds(band_x, x, lengths, dt, settings, candidates, fit, skip)
-    trend, fitted, use_ringdown = masked(fit.trend, kinds.fitted), kinds.fitted, \
+    trend, fitted, use_ringdown = masked(kinds.trend, kinds.fitted), kinds.fitted, \
         kinds.use_ringdown
     estimate = np.where(~fitted, NO_ESTIMATE, np.where(kinds.growing, TRANSIENT, np.where(
         use_ringdown | kinds.clean_decay, RINGDOWN, TRANSIENT))).astype(np.int8)

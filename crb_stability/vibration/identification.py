@@ -23,11 +23,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .decays import Z90
 from .estimate import RINGDOWN
 from ..model import FlexibleJointArm
-
-#: A two-sided 90 % interval is this many standard deviations.
-Z90 = 1.6448536269514722
 
 
 class Identified(NamedTuple):
