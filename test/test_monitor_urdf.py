@@ -522,3 +522,20 @@ def test_the_models_mode_is_the_poses_for_the_vibration_and_diagnostics():
     np.testing.assert_array_equal(posed.damping_ratio, ratio)
     np.testing.assert_array_equal(posed.poles, analysis.poles)
     assert at_pose(analysis, None) is analysis and at_pose(None, (natural, ratio)) is None
+
+
+def test_a_payload_attached_at_runtime_moves_the_poses_mode_at_once():
+    stamps, q, dq, torque = stream()
+    payload = {'payload_mass': 3.0, 'payload_center_of_mass': [0.1, 0.0, 0.0]}
+    v = _with_model(motor_side_inertia=[5.0, 0.1], **payload)
+    monitor = StabilityMonitor.from_values(v)
+    run(monitor, stamps, q, dq, torque)
+    carried = StabilityMonitor.from_values(dict(v, payload_attached=True)).description
+    monitor.reconfigure(monitor.arm, monitor.classifier, description=carried)
+    # parallel axis: 3 kg at TOOL + 0.1 from j2, at |r| from j1, at the last pose
+    reach = TOOL + 0.1
+    r2 = L1 ** 2 + reach ** 2 + 2 * L1 * reach * np.cos(q[-1, 1])
+    inertia = closed_form(q[-1], 0 * dq[-1], 0 * dq[-1])[0] + 3.0 * np.array([r2, reach ** 2])
+    natural, _ = monitor.vibration_feed.pose_modes
+    np.testing.assert_allclose(natural, _modes_by_hand(v, inertia), rtol=1e-9)
+    np.testing.assert_allclose(monitor.vibration.model_frequency, natural / (2 * np.pi))

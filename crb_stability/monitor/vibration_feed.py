@@ -110,7 +110,7 @@ class VibrationFeed:
 
     def _follow_pose(self, positions):
         """Hold each joint's last finite position of ``positions`` (u, n); the mode there."""
-        if self._description is None or self._models is None or self.settings is None:
+        if self._description is None or self._models is None:
             return
         last = positions[last_finite_rows(positions)[-1], np.arange(positions.shape[1])]
         self._pose = np.where(np.isfinite(last), last, self._pose)
