@@ -57,13 +57,13 @@ def _batched_messages(path, size):
         recording.close()
 
 
-def _mcap_file(path, messages, compression, chunk_size=4096):
+def _mcap_file(path, messages, compression, chunk_size=4096, profile='ros2'):
     """Write ``(topic, receive time, bytes)`` with the mcap library's own Writer (bare .mcap)."""
     store, _ = serializer('mcap')
     definition = store.generate_msgdef(JOINT_STATE_MSG)[0]
     with open(path, 'wb') as f:
         writer = McapWriter(f, chunk_size=chunk_size, compression=compression)
-        writer.start(profile='ros2', library='test')
+        writer.start(profile=profile, library='test')
         schema = writer.register_schema(JOINT_STATE_MSG, 'ros2msg', definition.encode())
         channels = {topic: writer.register_channel(topic, 'cdr', schema) for topic in TOPICS}
         for sequence, (topic, when, data) in enumerate(messages):

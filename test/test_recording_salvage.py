@@ -273,3 +273,26 @@ def test_a_file_cut_inside_its_header_is_read_to_nothing_and_says_so(tmp_path):
     assert recording.notes[0]['message'].endswith(
         f'0 messages over 0.0 s, 0 of 10 bytes; {LOST}')
     recording.close()
+
+
+def test_a_whole_mcap_of_another_profile_is_read_in_full_without_a_warning(tmp_path, written):
+    # The mcap library's Writer leaves the profile empty by default; rosbags refused such a
+    # file ("Profile is not ros2."). Read here to its end, as the same messages in ros2.
+    from crb_stability.recording.reader import open_recording
+    plain = _mcap_file(tmp_path / 'ros2.mcap', written, 'zstd')
+    for profile in ('', 'x-custom'):
+        other = _mcap_file(tmp_path / f'other{len(profile)}.mcap', written, 'zstd',
+                           profile=profile)
+        assert needs_salvage(other) and not needs_salvage(plain)
+        recording = open_recording([other])
+        assert recording.notes == []
+        assert sorted(read_all(recording), key=lambda m: m[1]) == sorted(
+            read_all(open_recording([plain])), key=lambda m: m[1])
+    # In a folder beside its metadata.yaml, the same.
+    bag = tmp_path / 'bag'
+    write_messages(bag, 'mcap', written[:300])
+    (mcap,) = bag.glob('*.mcap')
+    _mcap_file(mcap, written[:300], '', profile='')
+    assert needs_salvage(bag)
+    recording = open_recording([bag])
+    assert recording.notes == [] and len(read_all(recording)) == 300

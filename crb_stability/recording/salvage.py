@@ -10,7 +10,9 @@ order of its split index:
   rows of the last, unfinished transaction are not in the file), with ``rosbags``;
 - an MCAP file without its footer, with the ``mcap`` library's ``StreamReader``, record by
   record, up to the last whole chunk: the messages of the chunk being written when the
-  recorder stopped are lost.
+  recorder stopped are lost. So too a whole MCAP file whose header's profile is not ``ros2``
+  (the ``mcap`` library's writer leaves it empty by default; rosbags refuses it), read to its
+  end without a warning.
 
 Each file is read twice: once to count the messages and find the time span (which the index
 would have said), once for the analysis. Messages come in the order they were written, which a
@@ -66,8 +68,29 @@ def needs_salvage(path):
         # of a split recording, a copy that was interrupted, a disk that filled up.
         files = storage_files(path)
         return bool(files) and (not (path / 'metadata.yaml').is_file() or any(
-            f.suffix == '.mcap' and not _has_footer(f) for f in files))
-    return path.suffix == '.mcap' and not _has_footer(path)
+            _own_mcap(f) for f in files))
+    return _own_mcap(path)
+
+
+def _own_mcap(path):
+    """Return whether ``path`` is an MCAP file read here: cut off, or not of the ros2 profile."""
+    return path.suffix == '.mcap' and (not _has_footer(path) or not _ros2_profile(path))
+
+
+def _ros2_profile(path):
+    """
+    Return whether an MCAP file's header says the ``ros2`` profile (what rosbags reads).
+
+    The header record follows the magic: opcode 0x01, its length (uint64), then the profile
+    (uint32 length, UTF-8). A file that does not start so is left to rosbags to refuse.
+    """
+    start = len(MCAP_MAGIC) + 9
+    with open(path, 'rb') as f:
+        head = f.read(start + 4 + 16)
+    if len(head) < start + 4 or head[len(MCAP_MAGIC)] != 0x01:
+        return True
+    size = int.from_bytes(head[start:start + 4], 'little')
+    return head[start + 4:start + 4 + size] == b'ros2'
 
 
 def _has_footer(path):
@@ -212,7 +235,7 @@ class SalvagedRecording:
     """
     A cut-off recording read as far as it goes, with the interface of :class:`Recording`.
 
-    ``notes`` holds one ``cut_off`` warning per recording path (see
+    ``notes`` holds one ``cut_off`` warning per recording path that was cut off (see
     :mod:`crb_stability.analyze.findings`) that says how much was read.
     """
 
@@ -234,7 +257,9 @@ class SalvagedRecording:
                 for source in opened:
                     _merge(own, source.scan())
                 _merge(spans, own)
-                self.notes.append(self._note(path, opened, own))
+                note = self._note(path, opened, own)
+                if note is not None:
+                    self.notes.append(note)
         except Exception:
             self.close()
             raise
@@ -247,7 +272,7 @@ class SalvagedRecording:
 
     @staticmethod
     def _open(path):
-        if path.suffix == '.mcap' and not _has_footer(path):
+        if _own_mcap(path):
             with open(path, 'rb') as f:
                 if f.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
                     raise AnalysisError(f'{path}: cannot read the recording (not an MCAP file: '
@@ -262,6 +287,7 @@ class SalvagedRecording:
     @staticmethod
     def _note(path, opened, spans):
         streamed = [f for f in opened if isinstance(f, _StreamedMcap)]
+        cut = [f for f in streamed if not _has_footer(f.path)]
         read = sum(f.read_bytes for f in opened)
         total = sum(f.path.stat().st_size for f in opened)
         messages = sum(span[0] for span in spans.values())
@@ -270,11 +296,12 @@ class SalvagedRecording:
         what = []
         if path.is_dir() and not (path / 'metadata.yaml').is_file():
             what.append('no metadata.yaml: the recorder writes it when it closes')
-        if streamed:
-            what.append(f'{", ".join(f.path.name for f in streamed)} without its index '
-                        '(footer)')
+        if cut:
+            what.append(f'{", ".join(f.path.name for f in cut)} without its index (footer)')
         what += [f'read no further than a chunk it refused: {f.refused}'
                  for f in streamed if f.refused]
+        if not what:                 # whole files of another profile: nothing was cut off
+            return None
         return {'code': 'cut_off', 'joints': [], 'message': (
             f'{path} was cut off ({"; ".join(what)}): read up to where it ends, {messages} '
             f'messages over {max(last - first, 0) * 1e-9:.1f} s, {read:,} of {total:,} bytes; '
