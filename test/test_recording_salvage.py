@@ -296,3 +296,58 @@ def test_a_whole_mcap_of_another_profile_is_read_in_full_without_a_warning(tmp_p
     assert needs_salvage(bag)
     recording = open_recording([bag])
     assert recording.notes == [] and len(read_all(recording)) == 300
+
+
+def test_a_cut_off_split_recordings_files_compressed_whole_are_read_too(tmp_path, written,
+                                                                        monkeypatch):
+    # rosbag2 --compression-mode file closes each split as name_k.mcap.zstd; the split being
+    # written when the recorder stopped is a plain .mcap without its footer, and there is no
+    # metadata.yaml. The closed splits were skipped without a word (451 of 2 000 joint states).
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.rosbag2.writer import CompressionFormat, CompressionMode
+    from crb_stability.recording import serializer
+    from crb_stability.recording.reader import open_recording
+    import tempfile
+    store, _ = serializer('mcap')
+    copies = tmp_path / 'copies'
+    copies.mkdir()
+    monkeypatch.setattr(tempfile, 'tempdir', str(copies))      # where the copy goes
+    bag = tmp_path / 'split'
+    writer = Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.set_compression(CompressionMode.FILE, CompressionFormat.ZSTD)
+    writer.open()
+    connections = {}
+    for topic, when, data in written[:700]:
+        if topic not in connections:
+            connections[topic] = writer.add_connection(topic, 'sensor_msgs/msg/JointState',
+                                                       typestore=store)
+        writer.write(connections[topic], when, data)
+    writer.close()
+    (closed,) = bag.glob('*.mcap.zstd')
+    closed.rename(bag / 'split_0.mcap.zstd')
+    (bag / 'metadata.yaml').unlink()
+    cut_mcap(bag / 'split_1.mcap', written[700:], fraction=0.7, chunk_size=1024)
+    assert [p.name for p in storage_files(bag)] == ['split_0.mcap.zstd', 'split_1.mcap']
+    recording = open_recording([bag])
+    got = read_all(recording)
+    assert got[:700] == written[:700]                  # the compressed split, whole
+    assert 700 < len(got) < len(written)               # and the cut one up to where it ends
+    assert 'split_1.mcap without its index' in recording.notes[0]['message']
+    assert not list(copies.iterdir())                  # the decompressed copy is deleted
+
+
+def test_a_file_compressed_whole_decompresses_within_its_cap(tmp_path):
+    from crb_stability.errors import McapChunkError
+    from crb_stability.recording import decompression
+    zstd = decompression._zstd()
+    source = tmp_path / 'big.mcap.zstd'
+    source.write_bytes(zstd.compress(b'\0' * (3 << 20)))
+    with open(tmp_path / 'out', 'wb') as target:
+        assert decompression.decompress_file(source, target, 'big', cap=3 << 20) == 3 << 20
+    with open(tmp_path / 'out', 'wb') as target, pytest.raises(McapChunkError, match='big: '):
+        decompression.decompress_file(source, target, 'big', cap=(3 << 20) - 1)
+    # Cut inside its frame: what came before the cut.
+    cut = tmp_path / 'cut.zstd'
+    cut.write_bytes(zstd.compress(bytes(range(256)) * 4096)[:-50])
+    with open(tmp_path / 'out', 'wb') as target:
+        assert 0 <= decompression.decompress_file(cut, target, 'cut') < 256 * 4096

@@ -3,7 +3,9 @@ An MCAP chunk's records, decompressed within the size its header claims and a ca
 
 Shared by the chunk reader (:mod:`.mcap_chunks`), the check of files ``rosbags`` reads and the
 salvage of cut-off files (:mod:`.salvage`): neither ``rosbags`` nor ``mcap`` limits what a chunk
-decompresses to.
+decompresses to. A storage file compressed whole (rosbag2's ``--compression-mode file``, a
+``.mcap.zstd`` split of a recording that was cut off) is decompressed to a file within a cap
+(:func:`decompress_file`).
 """
 
 from ..errors import McapChunkError
@@ -15,6 +17,11 @@ COMPRESSIONS = ('', 'zstd', 'lz4')
 #: A chunk whose header claims more is corrupt, and none is decompressed past what its header
 #: claims: a 406 KB file whose chunk inflated to 3 GB had taken the analyser to 3.26 GB.
 MAX_CHUNK_BYTES = 256 << 20
+#: The most a storage file compressed whole may decompress to [bytes]: rosbag2 splits at a
+#: configured size (``--max-bag-size``), commonly 1-8 GiB uncompressed.
+MAX_FILE_BYTES = 32 << 30
+#: Decompressed bytes written per step [bytes].
+_STEP_BYTES = 16 << 20
 
 
 def decompress_chunk(data, compression, size, where):
@@ -31,11 +38,7 @@ def decompress_chunk(data, compression, size, where):
     if compression == '':
         records = bytes(data)
     elif compression == 'zstd':
-        try:
-            from compression import zstd               # Python 3.14
-        except ImportError:
-            from backports import zstd                  # before it: as rosbags reads zstd
-        records = zstd.ZstdDecompressor().decompress(data, max_length=size + 1)
+        records = _zstd().ZstdDecompressor().decompress(data, max_length=size + 1)
     else:
         import lz4.frame
         records = lz4.frame.LZ4FrameDecompressor().decompress(data, max_length=size + 1)
@@ -43,3 +46,34 @@ def decompress_chunk(data, compression, size, where):
         more = ' or more' if len(records) > size else ''
         raise McapChunkError(f'{where}: {len(records)} bytes{more}, its header says {size}')
     return records
+
+
+def _zstd():
+    try:
+        from compression import zstd                   # Python 3.14
+    except ImportError:
+        from backports import zstd                      # before it: as rosbags reads zstd
+    return zstd
+
+
+def decompress_file(source, target, where, cap=MAX_FILE_BYTES):
+    """
+    Decompress the zstd file ``source`` into the open binary file ``target``; return its size.
+
+    At most ``cap`` bytes (:class:`McapChunkError` naming ``where`` past it, nothing more
+    written); a file cut off inside its frame gives what came before the cut.
+    """
+    decompressor = _zstd().ZstdDecompressor()
+    written = 0
+    with open(source, 'rb') as f:
+        while not decompressor.eof:
+            block = f.read(_STEP_BYTES) if decompressor.needs_input else b''
+            if decompressor.needs_input and not block:
+                break                                   # cut off inside the frame
+            out = decompressor.decompress(block, max_length=_STEP_BYTES)
+            written += len(out)
+            if written > cap:
+                raise McapChunkError(f'{where}: decompresses to more than the {cap} bytes a '
+                                     'storage file may hold')
+            target.write(out)
+    return written

@@ -12,7 +12,10 @@ order of its split index:
   record, up to the last whole chunk: the messages of the chunk being written when the
   recorder stopped are lost. So too a whole MCAP file whose header's profile is not ``ros2``
   (the ``mcap`` library's writer leaves it empty by default; rosbags refuses it), read to its
-  end without a warning.
+  end without a warning;
+- a file compressed whole (``.mcap.zstd``, ``.db3.zstd``: rosbag2's ``--compression-mode
+  file`` closes each split so), decompressed to a temporary file within
+  :data:`~.decompression.MAX_FILE_BYTES` and read as above.
 
 Each file is read twice: once to count the messages and find the time span (which the index
 would have said), once for the analysis. Messages come in the order they were written, which a
@@ -21,15 +24,18 @@ recorder writes in receive order.
 
 from dataclasses import dataclass
 import io
+import os
 from pathlib import Path
 import re
+import tempfile
 
 from .batches import batches_of
-from .decompression import decompress_chunk, MAX_CHUNK_BYTES
+from .decompression import decompress_chunk, decompress_file, MAX_CHUNK_BYTES
 from ..errors import AnalysisError, McapChunkError
 
-#: The storage files of a rosbag2 folder.
-STORAGE_SUFFIXES = ('.mcap', '.db3')
+#: The storage files of a rosbag2 folder (and the suffix of one compressed whole).
+STORAGE_SUFFIXES, WHOLE_FILE_SUFFIX = ('.mcap', '.db3'), '.zstd'
+
 #: The first and last bytes of an MCAP file (the specification's magic, version 0).
 MCAP_MAGIC = b'\x89MCAP0\r\n'
 
@@ -51,13 +57,22 @@ class TopicInfo:
 
 
 def storage_files(folder):
-    """Return a rosbag2 folder's storage files in split order (``name_0``, ``name_1``, ...)."""
+    """
+    Return a rosbag2 folder's storage files in split order (``name_0``, ``name_1``, ...).
+
+    Files compressed whole (``name_0.mcap.zstd``) count, in their place.
+    """
     def split_index(path):
-        match = re.search(r'_(\d+)$', path.stem)
+        match = re.search(r'_(\d+)$', _storage(path).stem)
         return (int(match.group(1)) if match else -1, path.name)
 
-    return sorted((p for p in Path(folder).iterdir() if p.suffix in STORAGE_SUFFIXES),
+    return sorted((p for p in Path(folder).iterdir() if _storage(p).suffix in STORAGE_SUFFIXES),
                   key=split_index)
+
+
+def _storage(path):
+    """Return the storage file's name a file compressed whole stands for (else ``path``)."""
+    return path.with_suffix('') if path.suffix == WHOLE_FILE_SUFFIX else path
 
 
 def needs_salvage(path):
@@ -205,6 +220,37 @@ class _StreamedMcap:
         """Nothing stays open between passes."""
 
 
+class _Decompressed:
+    """A storage file compressed whole, read from its decompressed copy (deleted on close)."""
+
+    def __init__(self, path, open_storage):
+        self.path = path
+        handle, name = tempfile.mkstemp(suffix=_storage(path).suffix, prefix='crb_stability_')
+        self._copy = Path(name)
+        try:
+            with os.fdopen(handle, 'wb') as target:
+                decompress_file(path, target, str(path))
+            self._inner = open_storage(self._copy)
+        except BaseException:
+            self._copy.unlink(missing_ok=True)
+            raise
+        self.refused = getattr(self._inner, 'refused', None)
+        self.read_bytes = path.stat().st_size
+
+    def scan(self):
+        """Return the decompressed file's spans (as the other files)."""
+        return self._inner.scan()
+
+    def messages(self, wanted):
+        """Return the decompressed file's messages of the wanted topics (as the other files)."""
+        return self._inner.messages(wanted)
+
+    def close(self):
+        """Close the copy and delete it."""
+        self._inner.close()
+        self._copy.unlink(missing_ok=True)
+
+
 def _chunk_records(data):
     """
     Yield the records of a chunk's decompressed ``data`` up to its end.
@@ -272,6 +318,8 @@ class SalvagedRecording:
 
     @staticmethod
     def _open(path):
+        if path.suffix == WHOLE_FILE_SUFFIX:
+            return _Decompressed(path, SalvagedRecording._open)
         if _own_mcap(path):
             with open(path, 'rb') as f:
                 if f.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
