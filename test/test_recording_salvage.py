@@ -351,3 +351,20 @@ def test_a_file_compressed_whole_decompresses_within_its_cap(tmp_path):
     cut.write_bytes(zstd.compress(bytes(range(256)) * 4096)[:-50])
     with open(tmp_path / 'out', 'wb') as target:
         assert 0 <= decompression.decompress_file(cut, target, 'cut') < 256 * 4096
+
+
+def test_a_compressed_split_that_is_no_zstd_or_too_big_is_one_line(tmp_path, monkeypatch):
+    from crb_stability.recording import decompression
+    from crb_stability.recording.reader import open_recording
+    bag = tmp_path / 'bag'
+    bag.mkdir()
+    (bag / 'run_0.mcap.zstd').write_bytes(b'not zstd at all')
+    with pytest.raises(AnalysisError, match=r'run_0.mcap.zstd: cannot read the recording '
+                                            r'\(not a whole zstd file'):
+        open_recording([bag])
+    (bag / 'run_0.mcap.zstd').write_bytes(decompression._zstd().compress(b'\0' * 100_000))
+    monkeypatch.setattr(decompression, 'MAX_FILE_BYTES', 50_000)
+    monkeypatch.setattr(decompression.decompress_file, '__defaults__', (50_000,))
+    with pytest.raises(AnalysisError, match=r'corrupt recording \(.*run_0.mcap.zstd: '
+                                            r'decompresses to more than the 50000 bytes'):
+        open_recording([bag])

@@ -319,7 +319,15 @@ class SalvagedRecording:
     @staticmethod
     def _open(path):
         if path.suffix == WHOLE_FILE_SUFFIX:
-            return _Decompressed(path, SalvagedRecording._open)
+            try:
+                return _Decompressed(path, SalvagedRecording._open)
+            except McapChunkError as err:
+                raise AnalysisError(f'corrupt recording ({err})') from None
+            except (OSError, AnalysisError) as err:
+                raise AnalysisError(f'{path}: cannot read the recording ({err})') from None
+            except Exception as err:      # zstd's errors: not a zstd file, a corrupt frame
+                raise AnalysisError(f'{path}: cannot read the recording (not a whole zstd '
+                                    f'file: {type(err).__name__}: {err})') from None
         if _own_mcap(path):
             with open(path, 'rb') as f:
                 if f.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
