@@ -364,7 +364,6 @@ def test_a_compressed_split_that_is_no_zstd_or_too_big_is_one_line(tmp_path, mon
         open_recording([bag])
     (bag / 'run_0.mcap.zstd').write_bytes(decompression._zstd().compress(b'\0' * 100_000))
     monkeypatch.setattr(decompression, 'MAX_FILE_BYTES', 50_000)
-    monkeypatch.setattr(decompression.decompress_file, '__defaults__', (50_000,))
     with pytest.raises(AnalysisError, match=r'corrupt recording \(.*run_0.mcap.zstd: '
                                             r'decompresses to more than the 50000 bytes'):
         open_recording([bag])

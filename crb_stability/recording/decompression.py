@@ -56,13 +56,15 @@ def _zstd():
     return zstd
 
 
-def decompress_file(source, target, where, cap=MAX_FILE_BYTES):
+def decompress_file(source, target, where, cap=None):
     """
     Decompress the zstd file ``source`` into the open binary file ``target``; return its size.
 
-    At most ``cap`` bytes (:class:`McapChunkError` naming ``where`` past it, nothing more
-    written); a file cut off inside its frame gives what came before the cut.
+    At most ``cap`` bytes (None: :data:`MAX_FILE_BYTES`; :class:`McapChunkError` naming
+    ``where`` past it, nothing more written); a file cut off inside its frame gives what came
+    before the cut.
     """
+    cap = MAX_FILE_BYTES if cap is None else cap
     decompressor = _zstd().ZstdDecompressor()
     written = 0
     with open(source, 'rb') as f:
