@@ -346,6 +346,14 @@ def test_a_file_compressed_whole_decompresses_within_its_cap(tmp_path):
         assert decompression.decompress_file(source, target, 'big', cap=3 << 20) == 3 << 20
     with open(tmp_path / 'out', 'wb') as target, pytest.raises(McapChunkError, match='big: '):
         decompression.decompress_file(source, target, 'big', cap=(3 << 20) - 1)
+    # Over several steps of 16 MiB (the decompressor holding output back between them).
+    many = tmp_path / 'many.zstd'
+    many.write_bytes(zstd.compress(bytes(range(256)) * (160 << 10)))    # 40 MiB
+    with open(tmp_path / 'out', 'wb') as target:
+        assert decompression.decompress_file(many, target, 'many') == 40 << 20
+    assert (tmp_path / 'out').read_bytes() == bytes(range(256)) * (160 << 10)
+    with open(tmp_path / 'out', 'wb') as target, pytest.raises(McapChunkError):
+        decompression.decompress_file(many, target, 'many', cap=(40 << 20) - 1)
     # Cut inside its frame: what came before the cut.
     cut = tmp_path / 'cut.zstd'
     cut.write_bytes(zstd.compress(bytes(range(256)) * 4096)[:-50])
@@ -360,10 +368,16 @@ def test_a_compressed_split_that_is_no_zstd_or_too_big_is_one_line(tmp_path, mon
     bag.mkdir()
     (bag / 'run_0.mcap.zstd').write_bytes(b'not zstd at all')
     with pytest.raises(AnalysisError, match=r'run_0.mcap.zstd: cannot read the recording '
-                                            r'\(not a whole zstd file'):
+                                            r'\(not a whole zstd file: ZstdError: '):
+        open_recording([bag])
+    # A whole zstd file of something that is no MCAP: the same, naming the split.
+    (bag / 'run_0.mcap.zstd').write_bytes(decompression._zstd().compress(b'no mcap' * 100))
+    with pytest.raises(AnalysisError, match=r'run_0.mcap.zstd: cannot read the recording '
+                                            r'\(.*not an MCAP file'):
         open_recording([bag])
     (bag / 'run_0.mcap.zstd').write_bytes(decompression._zstd().compress(b'\0' * 100_000))
     monkeypatch.setattr(decompression, 'MAX_FILE_BYTES', 50_000)
     with pytest.raises(AnalysisError, match=r'corrupt recording \(.*run_0.mcap.zstd: '
-                                            r'decompresses to more than the 50000 bytes'):
+                                            r'decompresses to more than the 50000 bytes a '
+                                            r'storage file may hold\)'):
         open_recording([bag])
