@@ -85,6 +85,12 @@
     chirp_duration: 20.0           # chirp sweep length; the sweep repeats [s]
     step_time: 1.0                 # step profile: 0 V before, amplitude after [s]
     command_timeout: 0.5           # /motor_voltages older than this hands back to the profile [s]
+    # With robot_description sim_node is the URDF arm's twin (doc/model.md):
+    initial_position: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]   # the pose it starts at rest in and holds [rad]
+    joint_controller: true         # motor-side PD + gravity feed-forward; false: the profile alone
+    position_gain: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]      # K_p [N m/rad]; 0: the joint's stiffness S
+    velocity_gain: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]      # K_d [N m s/rad]; 0: 1.4 sqrt(K_p I1)
+    integration_substeps: 0        # RK4 steps per published sample; 0: from the fastest pole
 
     # ---- monitor_node ----------------------------------------------------------------------
     stability_rate_hz: 10.0        # /stability arrays per second; 0 = one per joint state [Hz]

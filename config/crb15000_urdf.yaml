@@ -23,10 +23,14 @@
 #   the static deflection g(q)/S at most 0.028, 0.015, 0.013, 0.024 rad on axes 2-5 (axes 1 and
 #     6 carry no gravity), 12.5 mm at the tip of link 2: soft for an industrial arm, whose sag
 #     is a fraction of a millimetre; a stiffer S puts the mode higher.
-# sim_node does not read the URDF (the paper's independent joints): with these values its modes
-# against the link tubes would be 60, 62, 95, 11.6, 25 and 10 Hz. Use them with the monitor and
-# the analyser.
+# armature_voltage_max Va: 300 V, a servo drive on the DC bus of rectified 230 V AC [ASSUMED]. The
+#   paper's motor (Kt 0.11 N m/A, Ra 12 ohm: 0.85 N m/V on axes 1-2) at its 24 V gives 20 N m,
+#   and the URDF arm needs 27.7 N m on axes 2 and 3 at q = 0, 146 N m (172 V) on axis 2 with the
+#   rated 5 kg at the worst pose within the joint limits. Only sim_node's twin reads it.
+# With the URDF as robot_description sim_node is its twin (Spong's model on the URDF's dynamics,
+# doc/model.md): it starts at rest at initial_position and holds it.
 /**:
   ros__parameters:
     motor_side_inertia: [1.00014359, 1.00014359, 0.79730834, 0.07813622, 0.07813622, 0.07813622]
     joint_stiffness: [2153.04, 3298.45, 1954.69, 104.131, 58.1469, 7.70619]
+    armature_voltage_max: 300.0

@@ -4,7 +4,7 @@ An arm from its URDF (crb_stability.model.description) against closed forms, nev
 - a planar 2-link arm of point masses: M_11, M_22, g and the RNEA torque in closed form
   (Spong, Hutchinson and Vidyasagar, *Robot Modeling and Control*, section 7.4.1, with
   the gravity of links turning in a vertical plane), a payload by the parallel-axis theorem;
-- a 7-joint arm (the Franka Emika Panda) whose URDF this file writes from published
+- a 7-joint arm (the Franka Emika Panda) whose URDF bench/urdf_arms.py writes from published
   parameters: its kinematics and inertials as MuJoCo Menagerie's ``franka_emika_panda``
   carries them (Apache-2.0, after franka_description), checked against this file's own
   numpy forward kinematics: M_ii = sum over the links it moves of m |z x (c - o)|^2 +
@@ -14,6 +14,8 @@ An arm from its URDF (crb_stability.model.description) against closed forms, nev
 from pathlib import Path
 import time
 
+from bench.urdf_arms import (FINGER, FINGER_AT, FLANGE, HAND, joint as _joint, link as _link,
+                             panda, PANDA_JOINTS, PANDA_LINKS, robot as _robot)
 from crb_stability.errors import UrdfError
 from crb_stability.model import ArmDescription, Payload, pose_modes, read_tree
 from crb_stability.params import load_robot_params
@@ -22,28 +24,6 @@ import pytest
 
 G = 9.81
 M1, M2, L1, C1, C2, TOOL = 2.0, 1.5, 1.0, 0.5, 0.4, 0.8
-
-
-def _link(name, mass=None, com=(0, 0, 0), inertia=(0,) * 6, shape=False):
-    inertial = '' if mass is None else (
-        f'<inertial><origin xyz="{" ".join(map(str, com))}"/><mass value="{mass}"/>'
-        '<inertia ixx="{}" ixy="{}" ixz="{}" iyy="{}" iyz="{}" izz="{}"/></inertial>'.format(
-            *inertia))
-    visual = '<visual><geometry><box size="0.1 0.1 0.1"/></geometry></visual>' if shape else ''
-    return f'<link name="{name}">{inertial}{visual}</link>'
-
-
-def _joint(name, parent, child, kind='revolute', xyz=(0, 0, 0), rpy=(0, 0, 0), axis=(0, 0, 1)):
-    limit = '<limit lower="-3" upper="3" effort="1" velocity="1"/>' if kind in (
-        'revolute', 'prismatic') else ''
-    return (f'<joint name="{name}" type="{kind}"><parent link="{parent}"/>'
-            f'<child link="{child}"/><origin xyz="{" ".join(map(str, xyz))}" '
-            f'rpy="{" ".join(map(str, rpy))}"/><axis xyz="{" ".join(map(str, axis))}"/>'
-            f'{limit}</joint>')
-
-
-def _robot(*parts):
-    return '<robot name="test">' + ''.join(parts) + '</robot>'
 
 
 def planar(second='revolute', tool=TOOL):
@@ -147,59 +127,6 @@ def _rotation(axis, angle):
 
 def _rpy(roll, pitch, yaw):
     return _rotation((0, 0, 1), yaw) @ _rotation((0, 1, 0), pitch) @ _rotation((1, 0, 0), roll)
-
-
-# The Panda's kinematics (joint origins xyz, rpy; every axis z) and links (mass [kg], centre
-# of mass [m], inertia ixx ixy ixz iyy iyz izz [kg m^2] about it), as MuJoCo Menagerie's
-# franka_emika_panda carries them. The hand and fingers: franka_description's masses (0.73,
-# 0.015 kg), their centres and inertias assumed (this test needs them only to be rigid bodies).
-HALF_PI = np.pi / 2
-PANDA_JOINTS = [((0, 0, 0.333), (0, 0, 0)), ((0, 0, 0), (-HALF_PI, 0, 0)),
-                ((0, -0.316, 0), (HALF_PI, 0, 0)), ((0.0825, 0, 0), (HALF_PI, 0, 0)),
-                ((-0.0825, 0.384, 0), (-HALF_PI, 0, 0)), ((0, 0, 0), (HALF_PI, 0, 0)),
-                ((0.088, 0, 0), (HALF_PI, 0, 0))]
-PANDA_LINKS = [
-    (4.970684, (0.003875, 0.002081, -0.04762), (0.70337, -0.000139, 0.006772, 0.70661,
-                                                0.019169, 0.009117)),
-    (0.646926, (-0.003141, -0.02872, 0.003495), (0.007962, -0.003925, 0.010254, 0.02811,
-                                                 0.000704, 0.025995)),
-    (3.228604, (0.027518, 0.039252, -0.066502), (0.037242, -0.004761, -0.011396, 0.036155,
-                                                 -0.012805, 0.01083)),
-    (3.587895, (-0.05317, 0.104419, 0.027454), (0.025853, 0.007796, -0.001332, 0.019552,
-                                                0.008641, 0.028323)),
-    (1.225946, (-0.011953, 0.041065, -0.038437), (0.035549, -0.002117, -0.004037, 0.029474,
-                                                  0.000229, 0.008627)),
-    (1.666555, (0.060149, -0.014117, -0.010517), (0.001964, 0.000109, -0.001158, 0.004354,
-                                                  0.000341, 0.005433)),
-    (0.735522, (0.010517, -0.004252, 0.061597), (0.012516, -0.000428, -0.001196, 0.010027,
-                                                 -0.000741, 0.004815)),
-]
-HAND = (0.73, (0, 0, 0.03), (0.001, 0, 0, 0.0025, 0, 0.0017))
-FINGER = (0.015, (0, 0.01, 0.02), (2e-6, 0, 0, 2e-6, 0, 1e-6))
-FLANGE, FINGER_AT = 0.107, 0.0584
-
-
-def panda():
-    """Return the Panda's URDF: 7 arm joints, a hand, two prismatic fingers, a TCP frame."""
-    parts = [_link('panda_link0', 0.629769, (-0.041018, -0.00014, 0.049974),
-                   (0.00315, 0, 0.00015, 0.00388, 0, 0.004285), shape=True)]
-    for k, ((xyz, rpy), (mass, com, inertia)) in enumerate(zip(PANDA_JOINTS, PANDA_LINKS)):
-        parts += [_link(f'panda_link{k + 1}', mass, com, inertia, shape=True),
-                  _joint(f'panda_joint{k + 1}', f'panda_link{k}', f'panda_link{k + 1}',
-                         xyz=xyz, rpy=rpy)]
-    parts += [_link('panda_link8'), _link('panda_hand', *HAND, shape=True),
-              _link('panda_leftfinger', *FINGER, shape=True),
-              _link('panda_rightfinger', *FINGER, shape=True), _link('panda_hand_tcp'),
-              _joint('panda_joint8', 'panda_link7', 'panda_link8', 'fixed', xyz=(0, 0, FLANGE)),
-              _joint('panda_hand_joint', 'panda_link8', 'panda_hand', 'fixed',
-                     rpy=(0, 0, -np.pi / 4)),
-              _joint('panda_finger_joint1', 'panda_hand', 'panda_leftfinger', 'prismatic',
-                     xyz=(0, 0, FINGER_AT), axis=(0, 1, 0)),
-              _joint('panda_finger_joint2', 'panda_hand', 'panda_rightfinger', 'prismatic',
-                     xyz=(0, 0, FINGER_AT), axis=(0, -1, 0)),
-              _joint('panda_hand_tcp_joint', 'panda_hand', 'panda_hand_tcp', 'fixed',
-                     xyz=(0, 0, 0.1034))]
-    return _robot(*parts)
 
 
 def _tensor(ixx, ixy, ixz, iyy, iyz, izz):

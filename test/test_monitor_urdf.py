@@ -281,7 +281,8 @@ def test_the_pose_is_each_joints_last_finite_position_in_the_history_else_the_he
 def test_dual_encoders_grade_the_deflection_less_gravity_and_need_no_stiffness():
     stamps, q, dq, torque = stream()
     beta = torque / STIFFNESS                                 # what the two encoders differ by
-    motor = [(int(s), NAMES, list(p - b), [], []) for s, p, b in zip(stamps, q, beta)]
+    # the motor ahead of the link by the torque its spring delivers: link - motor = -tau / S
+    motor = [(int(s), NAMES, list(p + b), [], []) for s, p, b in zip(stamps, q, beta)]
     links = [(int(s), NAMES, list(p), list(v), []) for s, p, v in zip(stamps, q, dq)]
 
     def graded(**changes):

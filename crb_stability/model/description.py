@@ -186,6 +186,38 @@ class ArmDescription:
         tau, g = self._each(q, torque, _gravity)
         return tau - g
 
+    def forward_dynamics(self, q, dq, tau):
+        r"""
+        Return :math:`\ddot q = M(q)^{-1}(\tau - C(q,\dot q)\dot q - g(q))` [rad/s^2], shape (n,).
+
+        One instant (Pinocchio's ABA): ``q`` [rad], ``dq`` [rad/s], ``tau`` [N m], each (n,).
+        """
+        if self._direct:
+            return pinocchio.aba(self._model, self._data, q, dq, tau)
+        configuration = self._configurations(q)[0][0]
+        velocity, torque = self._velocities(dq)[0], self._velocities(tau)[0]
+        return pinocchio.aba(self._model, self._data, configuration, velocity,
+                             torque)[self._v_index]
+
+    def mass_matrix(self, q):
+        """Return the whole joint-space mass matrix M(q) [kg m^2], (n, n), of one pose (n,)."""
+        configuration = self._configurations(q)[0][0]
+        upper = pinocchio.crba(self._model, self._data, configuration)
+        whole = np.triu(upper) + np.triu(upper, 1).T
+        return whole[np.ix_(self._v_index, self._v_index)]
+
+    def gravity_stiffness(self, q):
+        """Return dg/dq [N m/rad], (n, n), of one pose ``q`` (n,) [rad] (Pinocchio's own)."""
+        configuration = self._configurations(q)[0][0]
+        derivative = pinocchio.computeGeneralizedGravityDerivatives(self._model, self._data,
+                                                                    configuration)
+        return derivative[np.ix_(self._v_index, self._v_index)]
+
+    def potential_energy(self, q):
+        """Return the potential energy of gravity [J] of one pose ``q`` (n,) [rad]."""
+        configuration = self._configurations(q)[0][0]
+        return float(pinocchio.computePotentialEnergy(self._model, self._data, configuration))
+
     def _configurations(self, q):
         """Return Pinocchio's configurations (K, nq) of ``q`` (..., n), and the batch shape."""
         q = np.asarray(q)

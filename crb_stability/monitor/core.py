@@ -201,7 +201,7 @@ class StabilityMonitor:
         scale = joint_scale if joint_scale is not None else (np.ones(arm.n_joints),) * 3
         if description is not None:
             self.description = description
-        self._grader = Grader(arm, classifier, scale, self._stale_ns, source == 'model',
+        self._grader = Grader(arm, classifier, scale, self._stale_ns, source,
                               self.description, self.settings.deflection_includes_gravity,
                               bool(self.awaiting_description))
         if hasattr(self, 'vibration_feed'):

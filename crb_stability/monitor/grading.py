@@ -11,7 +11,9 @@ With the arm's URDF (an :class:`~crb_stability.model.description.ArmDescription`
 of inertia is M_ii(q) at the pose of each assessment, and the deflection angle is split into
 its static part under gravity, g(q) / S, and the dynamic rest: ``torque_sensor`` (tau - g) / S,
 ``model`` the rigid-body torque without gravity M(q) alpha + C(q, dq) dq over S (eq. 10 for
-coupled links), ``dual_encoder`` beta - g / S. ``deflection_includes_gravity`` grades the whole.
+coupled links), ``dual_encoder`` beta + g / S: the motor winds its spring ahead of the link by
+the torque it delivers, so at rest link - motor = -g / S (a twin's, a real arm's).
+``deflection_includes_gravity`` grades the whole.
 """
 
 import numpy as np
@@ -34,8 +36,9 @@ class Grader:
         The fuzzy system sees acceleration, moment of inertia and deflection divided by these.
     stale_ns : int
         ``stale_timeout`` [ns].
-    model_deflection : bool
-        The deflection comes from the acceleration (``deflection_source: model``).
+    deflection_source : str
+        ``deflection_source``: ``model`` (from the acceleration), ``torque_sensor`` (tau / S)
+        or ``dual_encoder`` (link - motor, -tau / S).
     description : crb_stability.model.description.ArmDescription or None
         The arm from its URDF, its payload in force; None: the constant inertia of ``arm``.
     includes_gravity : bool
@@ -45,12 +48,14 @@ class Grader:
 
     """
 
-    def __init__(self, arm, classifier, joint_scale, stale_ns, model_deflection, description,
+    def __init__(self, arm, classifier, joint_scale, stale_ns, deflection_source, description,
                  includes_gravity, awaiting):
         self.arm, self.classifier = arm, classifier
         self._scale = tuple(np.asarray(s, dtype=float) for s in joint_scale)
         self._stale_ns = stale_ns
-        self._model_deflection = model_deflection
+        self._model_deflection = deflection_source == 'model'
+        #: the static part's sign in the angle: tau / S holds +g / S, link - motor -g / S
+        self._static_sign = -1.0 if deflection_source == 'dual_encoder' else 1.0
         self.description, self._includes_gravity = description, includes_gravity
         self._awaiting = awaiting
 
@@ -123,6 +128,6 @@ class Grader:
                 torque = torque - gravity                  # g(q) is at hand: no second call
             angle = np.where(np.isfinite(alpha), torque / stiffness, np.nan)
         elif not self._includes_gravity and stiffness is not None:
-            angle = angle - static_angle
+            angle = angle - self._static_sign * static_angle
         return (inertia, np.abs(angle) * arm.link_length, gravity,
                 np.abs(static_angle) * arm.link_length)

@@ -140,6 +140,27 @@ ROBOT_SPECS = MODEL_SPECS + (
 )
 
 
+#: sim_node's twin of a URDF arm (crb_stability.model.twin, doc/model.md).
+TWIN_SPECS = (
+    ParamSpec('initial_position', 'joint_array', 'rad', 'With robot_description: the pose the '
+              'arm starts in, at rest (its static equilibrium under gravity), and that the '
+              'controller holds until joint_commands come.', low=-1e3, high=1e3,
+              per_joint_default=0.0),
+    ParamSpec('joint_controller', 'bool', '', 'With robot_description: PD on the motor side '
+              'with gravity feed-forward holds initial_position or the last joint_commands, '
+              'the voltage profile on top; false: the voltage profile alone (the arm falls).'),
+    ParamSpec('position_gain', 'joint_array', 'N m/rad', "The controller's K_p on the motor "
+              "side; 0: the joint's stiffness S.", low=0.0, high=MAGNITUDE_HIGH,
+              per_joint_default=0.0),
+    ParamSpec('velocity_gain', 'joint_array', 'N m s/rad', "The controller's K_d on the "
+              'motor side; 0: 1.4 sqrt(K_p I1), the motor damped at 0.7 against its inertia.',
+              low=0.0, high=MAGNITUDE_HIGH, per_joint_default=0.0),
+    ParamSpec('integration_substeps', 'int', '', 'With robot_description: RK4 steps per '
+              'published sample; 0: chosen from the fastest pole at initial_position.',
+              low=0, high=100000),
+)
+
+
 VOLTAGE_PROFILES = ('constant', 'step', 'sine', 'chirp', 'stop_and_go')
 
 
@@ -164,7 +185,7 @@ SIM_SPECS = (
     ParamSpec('step_time', 'float', 's', 'Step profile: time of the step.', low=0.0, high=1e6),
     ParamSpec('command_timeout', 'float', 's', 'A /motor_voltages command older than this '
               'hands control back to the profile.', low=1e-3, high=1e6),
-)
+) + TWIN_SPECS
 
 
 DEFLECTION_SOURCES = ('dual_encoder', 'torque_sensor', 'model')
@@ -252,8 +273,8 @@ NODE_SPECS = (
 
 
 def spec_by_name(name):
-    for spec in (ARM_SPECS + ROBOT_SPECS + SIM_SPECS + MONITOR_SPECS + DESCRIPTION_SPECS
-                 + NODE_SPECS):
+    for spec in (ARM_SPECS + ROBOT_SPECS + SIM_SPECS + TWIN_SPECS + MONITOR_SPECS
+                 + DESCRIPTION_SPECS + NODE_SPECS):
         if spec.name == name:
             return spec
     raise KeyError(name)

@@ -1,0 +1,141 @@
+"""sim_node as the twin of a URDF arm (the packaged CRB 15000), a real process over DDS."""
+
+from pathlib import Path
+
+from crb_stability.model import ArmDescription
+from crb_stability.params import read_params_file, read_params_files
+import numpy as np
+import pytest
+import yaml
+
+pytestmark = pytest.mark.ros
+
+CONFIG = Path(__file__).resolve().parent.parent / 'config'
+STARTUP_TIMEOUT_S = 20.0
+POSE = [0.3, 0.2, -0.5, 0.1, 0.4, 0.0]
+URDF = (CONFIG / 'crb15000.urdf').read_text()
+
+
+def twin_file(tmp_path, **overrides):
+    """Write the CRB 15000 URDF arm's parameters, held still and noiseless, to a params file."""
+    values = {'robot_description': URDF, 'rate_hz': 250.0, 'sensor_noise_std': 0.0,
+              'voltage_profile': 'constant', 'voltage_amplitude': [0.0] * 6,
+              'initial_position': POSE, 'diagnostics_period': 0.2}
+    values.update(overrides)
+    path = tmp_path / 'twin.yaml'
+    path.write_text(yaml.safe_dump({'/**': {'ros__parameters': values}}))
+    return path
+
+
+def start_twin(start_node, tmp_path, **overrides):
+    return start_node('sim_node', '--ros-args', '--params-file', str(CONFIG / 'crb15000.yaml'),
+                      '--params-file', str(CONFIG / 'crb15000_urdf.yaml'), '--params-file',
+                      str(twin_file(tmp_path, **overrides)))
+
+
+def input_status(diagnostics):
+    found = [s for _, a in diagnostics for s in a.status if s.name == 'sim_node: input']
+    return found[-1] if found else None
+
+
+def counts(diagnostics):
+    status = input_status(diagnostics)
+    return {kv.key: int(kv.value) for kv in status.values} if status else {}
+
+
+def test_the_twin_starts_at_rest_at_its_initial_position_and_holds_it(start_node, listener,
+                                                                      tmp_path):
+    from sensor_msgs.msg import JointState
+    joints = listener.subscribe(JointState, 'joint_states')
+    motors = listener.subscribe(JointState, 'motor_states')
+    start_twin(start_node, tmp_path)
+    assert listener.spin_until(lambda: joints and motors, STARTUP_TIMEOUT_S)
+    assert listener.collect(joints, 200)
+    gravity = ArmDescription.from_urdf(URDF).gravity_torque(np.array(POSE))
+    stiffness = np.array(read_params_file(CONFIG / 'crb15000_urdf.yaml')['joint_stiffness'])
+    for _, message in joints:
+        np.testing.assert_allclose(message.position, POSE, atol=1e-9)
+        np.testing.assert_allclose(message.velocity, 0.0, atol=1e-9)
+        # the spring's torque on the link holds it up: ros2_control's effort, g(q) at rest
+        np.testing.assert_allclose(message.effort, gravity, rtol=1e-6, atol=1e-9)
+    motor = motors[-1][1]
+    np.testing.assert_allclose(np.array(motor.position) - POSE, gravity / stiffness, rtol=1e-6,
+                               atol=1e-12)
+
+
+def test_joint_commands_move_it_and_bad_ones_are_counted(start_node, listener, tmp_path):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+    joints = listener.subscribe(JointState, 'joint_states')
+    diagnostics = listener.subscribe(DiagnosticArray, '/diagnostics')
+    publisher = listener.node.create_publisher(JointState, 'joint_commands', 10)
+    start_twin(start_node, tmp_path)
+    assert listener.spin_until(lambda: joints, STARTUP_TIMEOUT_S)
+    assert listener.wait_for_subscribers(publisher)
+    for names, positions in ((['joint_9'], [0.1]), (['joint_2'], [9.0]),
+                             (['joint_2', 'joint_3'], [0.1])):
+        publisher.publish(JointState(name=names, position=positions))
+    # joint_3's NaN keeps its target: only joint_2 goes to 0.45
+    publisher.publish(JointState(name=['joint_3', 'joint_2'], position=[float('nan'), 0.45]))
+    target = np.array(POSE)
+    target[1] = 0.45
+    assert listener.spin_until(
+        lambda: np.abs(np.array(joints[-1][1].position) - target).max() < 1e-4, 20.0)
+    assert listener.spin_until(lambda: counts(diagnostics).get('accepted_joint_commands'), 5.0)
+    found = counts(diagnostics)
+    assert found['received_joint_commands'] == 4 and found['accepted_joint_commands'] == 1
+    assert (found['rejected_joint_commands_unknown_joint'],
+            found['rejected_joint_commands_outside_limits'],
+            found['rejected_joint_commands_length_mismatch']) == (1, 1, 1)
+
+
+def test_a_voltage_the_armature_limit_clamps_is_counted_and_warned(start_node, listener,
+                                                                   tmp_path):
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from sensor_msgs.msg import JointState
+    joints = listener.subscribe(JointState, 'joint_states')
+    diagnostics = listener.subscribe(DiagnosticArray, '/diagnostics')
+    publisher = listener.node.create_publisher(JointState, 'joint_commands', 10)
+    # 50 V holds the pose (joint_2 needs g_2 / b_2 = 42 V), not a move of a radian
+    node = start_twin(start_node, tmp_path, armature_voltage_max=50.0)
+    assert listener.spin_until(lambda: joints, STARTUP_TIMEOUT_S)
+    assert listener.spin_until(lambda: input_status(diagnostics), 5.0)
+    assert input_status(diagnostics).level == DiagnosticStatus.OK
+    assert counts(diagnostics)['saturated_samples'] == 0
+    assert listener.wait_for_subscribers(publisher)
+    publisher.publish(JointState(name=['joint_2'], position=[1.2]))
+    assert listener.spin_until(lambda: counts(diagnostics)['saturated_samples'] > 10, 10.0)
+    assert listener.spin_until(lambda: input_status(diagnostics).level == DiagnosticStatus.WARN
+                               and 'saturated' in input_status(diagnostics).message, 5.0)
+    node.stop()
+    assert 'armature voltage saturated at +/-50 V on joint_2' in node.stderr
+
+
+def test_a_twin_that_cannot_hold_itself_does_not_start(start_node, tmp_path):
+    paper = read_params_file(CONFIG / 'crb15000.yaml')
+    node = start_node('sim_node', '--ros-args', '--params-file', str(CONFIG / 'crb15000.yaml'),
+                      '--params-file', str(twin_file(tmp_path)))
+    code, _, err = node.wait(timeout=30)
+    assert code != 0
+    assert "invalid parameter 'joint_stiffness'" in err and 'config/crb15000_urdf.yaml' in err
+    assert paper['joint_stiffness'][2] == 0.0310255          # the sag named is joint_3's
+
+
+def test_the_twin_takes_its_urdf_from_a_topic(start_node, listener, tmp_path):
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+    joints = listener.subscribe(JointState, 'joint_states')
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    publisher = listener.node.create_publisher(String, '/robot_description', latched)
+    publisher.publish(String(data=URDF))            # before the node: it takes the last one
+    values = read_params_files([CONFIG / 'crb15000.yaml', CONFIG / 'crb15000_urdf.yaml'])
+    node = start_twin(start_node, tmp_path, robot_description='',
+                      robot_description_topic='/robot_description')
+    assert listener.spin_until(lambda: joints, STARTUP_TIMEOUT_S)
+    gravity = ArmDescription.from_urdf(URDF).gravity_torque(np.array(POSE))
+    np.testing.assert_allclose(joints[-1][1].effort, gravity, rtol=1e-6, atol=1e-9)
+    node.stop()
+    assert 'robot_description taken from /robot_description' in node.stderr
+    assert values['joint_names'] == list(joints[-1][1].name)
