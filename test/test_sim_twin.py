@@ -139,3 +139,62 @@ def test_the_twin_takes_its_urdf_from_a_topic(start_node, listener, tmp_path):
     node.stop()
     assert 'robot_description taken from /robot_description' in node.stderr
     assert values['joint_names'] == list(joints[-1][1].name)
+
+
+def test_the_monitor_grades_the_twins_inertia_and_reads_its_mode(start_node, listener,
+                                                                 tmp_path):
+    from crb_stability.model import twin_of
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+    joints = listener.subscribe(JointState, 'joint_states', qos=100)
+    stability = listener.subscribe(DiagnosticArray, 'stability', qos=100)
+    vibration = listener.subscribe(DiagnosticArray, 'vibration', qos=100)
+    # held still, then a 20 V step on joints 1 and 2 at 4 s: the arm rings down at a new pose
+    changes = dict(voltage_profile='step', step_time=4.0,
+                   voltage_amplitude=[20.0, 20.0] + [0.0] * 4, sensor_noise_std=1e-5,
+                   stability_rate_hz=5.0,
+                   **{'vibration.rate_hz': 2.0, 'vibration.window': 4.0,
+                      'vibration.min_frequency': 1.0})
+    start_twin(start_node, tmp_path, **changes)
+    start_node('monitor_node', '--ros-args', '--params-file', str(CONFIG / 'crb15000.yaml'),
+               '--params-file', str(CONFIG / 'crb15000_urdf.yaml'), '--params-file',
+               str(twin_file(tmp_path, **changes)))
+
+    def graded():
+        return [a for _, a in stability
+                if all('moment_of_inertia' in {kv.key for kv in s.values} for s in a.status)]
+
+    def as_of(array):
+        """Return the joint states received with stamps up to ``array``'s."""
+        stamp = (array.header.stamp.sec, array.header.stamp.nanosec)
+        return [m for _, m in joints if (m.header.stamp.sec, m.header.stamp.nanosec) <= stamp]
+
+    assert listener.spin_until(lambda: graded() and as_of(graded()[-1]),
+                               STARTUP_TIMEOUT_S + 10.0)
+    description = ArmDescription.from_urdf(URDF)
+    # M_ii at the published pose: the newest joint state as of the array's stamp
+    array = graded()[-1]
+    before = as_of(array)
+    inertia = [float({kv.key: kv.value for kv in s.values}['moment_of_inertia'])
+               for s in array.status]
+    np.testing.assert_allclose(inertia, description.moment_of_inertia(
+        np.array(before[-1].position)), rtol=1e-9)
+
+    def estimated():
+        found = [{kv.key: kv.value for kv in a.status[1].values} for _, a in vibration]
+        return [f for f in found if f.get('frequency')]
+
+    assert listener.spin_until(lambda: len(estimated()) >= 1, 40.0)
+    found = estimated()[-1]
+    values = read_params_files([CONFIG / 'crb15000.yaml', CONFIG / 'crb15000_urdf.yaml',
+                                twin_file(tmp_path, **changes)])
+    twin = twin_of(values, description)
+    frequencies, ratios = twin.modes(np.array(joints[-1][1].position))
+    nearest = np.argmin(np.abs(frequencies - float(found['frequency'])))
+    assert ratios[nearest] < 0.2
+    # the mode of the pose it rings at (2.23 Hz, zeta 0.10 there), inside the 90 % intervals
+    assert float(found['frequency_low']) <= frequencies[nearest] <= float(
+        found['frequency_high'])
+    assert float(found['damping_ratio_low']) <= ratios[nearest] <= float(
+        found['damping_ratio_high'])
+    assert float(found['frequency']) == pytest.approx(frequencies[nearest], rel=0.01)

@@ -160,7 +160,7 @@ def test_at_rest_the_deflection_is_the_static_one_under_gravity(arm):
 
 
 def ringdown_check(twin, pose, steps=3000):
-    """Return (predicted, measured) damped frequencies [Hz] of the lightly damped modes."""
+    """Return (predicted, measured) natural frequencies [Hz] of the lightly damped modes."""
     twin.hold(pose)
     kick = np.full(twin.n_joints, 5.0)
     states = run(twin, twin.rest_state(pose), steps + 100,
@@ -169,7 +169,7 @@ def ringdown_check(twin, pose, steps=3000):
     poles = esprit((links - links.mean(0)) * 1e3, 4 * twin.n_joints - 2)
     frequencies, ratios = twin.modes(pose)
     light = frequencies[ratios < 0.2]
-    measured = poles.imag / (2 * np.pi)
+    measured = np.abs(poles) / (2 * np.pi)
     return light, np.array([measured[np.argmin(np.abs(measured - f))] for f in light])
 
 

@@ -263,15 +263,16 @@ class FlexibleJointTwin:
 
     def modes(self, q):
         """
-        Return the oscillating modes about rest in pose ``q``: damped frequency [Hz], ζ.
+        Return the oscillating modes about rest in pose ``q``: natural frequency [Hz], ζ.
 
-        The complex pairs of :meth:`linearization`'s eigenvalues, slowest first; each an
-        array of shape (m,).
+        The complex pairs of :meth:`linearization`'s eigenvalues lambda, slowest first:
+        |lambda| / 2 pi (what the vibration estimates report) and -Re lambda / |lambda|; each
+        an array of shape (m,).
         """
         poles = np.linalg.eigvals(self.linearization(q))
-        pairs = np.sort_complex(poles[poles.imag > 0])
-        pairs = pairs[np.argsort(pairs.imag)]
-        return pairs.imag / (2.0 * np.pi), -pairs.real / np.abs(pairs)
+        pairs = poles[poles.imag > 0]
+        pairs = pairs[np.argsort(np.abs(pairs))]
+        return np.abs(pairs) / (2.0 * np.pi), -pairs.real / np.abs(pairs)
 
     def substeps(self, q, dt):
         """
