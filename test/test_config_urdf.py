@@ -80,3 +80,17 @@ def test_the_monitor_takes_it_with_the_urdf_and_its_mode_is_10_hz_at_home():
     monitor.process(joint_states=Messages(batch_of(messages), stamps), now_ns=int(stamps[-1]))
     natural, _ = monitor.vibration_feed.pose_modes
     np.testing.assert_allclose(natural / (2 * np.pi), 10.0, rtol=1e-5)
+
+
+def test_the_urdf_is_one_yaml_string_so_it_can_be_given_on_the_command_line(arm):
+    # -p robot_description:="$(cat config/crb15000.urdf)": rcl reads the value as YAML, which a
+    # ': ' in a comment once broke (mapping values are not allowed here); folded,
+    # it is the same arm (YAML folds its lines)
+    import yaml
+    _, description, _, poses = arm
+    text = (CONFIG / 'crb15000.urdf').read_text()
+    folded = yaml.safe_load(text)
+    assert isinstance(folded, str) and len(folded.splitlines()) < len(text.splitlines()) / 10
+    again = ArmDescription.from_urdf(folded)
+    np.testing.assert_array_equal(again.moment_of_inertia(poses[:100]),
+                                  description.moment_of_inertia(poses[:100]))

@@ -48,7 +48,10 @@ def test_the_twin_starts_at_rest_at_its_initial_position_and_holds_it(start_node
     from sensor_msgs.msg import JointState
     joints = listener.subscribe(JointState, 'joint_states')
     motors = listener.subscribe(JointState, 'motor_states')
-    start_twin(start_node, tmp_path)
+    # the URDF on the command line, as the README gives it: rcl reads it as one YAML string
+    start_node('sim_node', '--ros-args', '--params-file', str(CONFIG / 'crb15000.yaml'),
+               '--params-file', str(CONFIG / 'crb15000_urdf.yaml'), '--params-file',
+               str(twin_file(tmp_path, robot_description='')), '-p', f'robot_description:={URDF}')
     assert listener.spin_until(lambda: joints and motors, STARTUP_TIMEOUT_S)
     assert listener.collect(joints, 200)
     gravity = ArmDescription.from_urdf(URDF).gravity_torque(np.array(POSE))
@@ -180,8 +183,15 @@ def test_the_monitor_grades_the_twins_inertia_and_reads_its_mode(start_node, lis
     np.testing.assert_allclose(inertia, description.moment_of_inertia(
         np.array(before[-1].position)), rtol=1e-9)
 
+    def seconds(message):
+        return message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
+
+    stepped = seconds(joints[0][1]) + changes['step_time']      # (the first state received)
+
     def estimated():
-        found = [{kv.key: kv.value for kv in a.status[1].values} for _, a in vibration]
+        """Return joint_2's estimates of the arrays after the step, as {key: value}."""
+        found = [{kv.key: kv.value for kv in a.status[1].values} for _, a in vibration
+                 if seconds(a) > stepped + 1.0]
         return [f for f in found if f.get('frequency')]
 
     assert listener.spin_until(lambda: len(estimated()) >= 1, 40.0)
@@ -192,9 +202,27 @@ def test_the_monitor_grades_the_twins_inertia_and_reads_its_mode(start_node, lis
     frequencies, ratios = twin.modes(np.array(joints[-1][1].position))
     nearest = np.argmin(np.abs(frequencies - float(found['frequency'])))
     assert ratios[nearest] < 0.2
-    # the mode of the pose it rings at (2.23 Hz, zeta 0.10 there), inside the 90 % intervals
-    assert float(found['frequency_low']) <= frequencies[nearest] <= float(
-        found['frequency_high'])
-    assert float(found['damping_ratio_low']) <= ratios[nearest] <= float(
-        found['damping_ratio_high'])
+    # the mode of the pose it rings at (2.23 Hz, zeta 0.10 there); what a 90 % interval holds
+    # is measured in bench/ (doc/vibration.md), not asserted on one run
+    assert float(found['damping_ratio']) == pytest.approx(ratios[nearest], rel=0.1), estimated()
     assert float(found['frequency']) == pytest.approx(frequencies[nearest], rel=0.01)
+
+
+def test_a_payload_set_at_runtime_loads_the_twin_and_one_too_heavy_is_refused(
+        start_node, listener, tmp_path):
+    from crb_stability.model import Payload
+    from sensor_msgs.msg import JointState
+    joints = listener.subscribe(JointState, 'joint_states')
+    start_twin(start_node, tmp_path, payload_center_of_mass=[0.0, 0.0, 0.05])
+    assert listener.spin_until(lambda: joints, STARTUP_TIMEOUT_S)
+    assert listener.set_parameters('sim_node', payload_attached=True)[0].successful
+    refused = listener.set_parameters('sim_node', payload_mass=500.0)[0]
+    assert not refused.successful
+    assert "invalid parameter 'payload_mass': 500 kg on tool0 cannot be held" in refused.reason
+    assert listener.set_parameters('sim_node', payload_mass=5.0)[0].successful
+    # it sags, rings and settles back at its target, the spring now holding the payload too
+    loaded = ArmDescription.from_urdf(URDF).with_payload(Payload(5.0, (0.0, 0.0, 0.05)))
+    gravity = loaded.gravity_torque(np.array(POSE))
+    assert listener.spin_until(
+        lambda: np.abs(np.array(joints[-1][1].effort) - gravity).max() < 1e-6
+        and np.abs(np.array(joints[-1][1].position) - POSE).max() < 1e-7, 20.0)
