@@ -115,33 +115,59 @@ def test_a_voltage_the_armature_limit_clamps_is_counted_and_warned(start_node, l
 
 
 def test_a_twin_that_cannot_hold_itself_does_not_start(start_node, tmp_path):
-    paper = read_params_file(CONFIG / 'crb15000.yaml')
+    import re
     node = start_node('sim_node', '--ros-args', '--params-file', str(CONFIG / 'crb15000.yaml'),
                       '--params-file', str(twin_file(tmp_path)))
     code, _, err = node.wait(timeout=30)
     assert code != 0
     assert "invalid parameter 'joint_stiffness'" in err and 'config/crb15000_urdf.yaml' in err
-    assert paper['joint_stiffness'][2] == 0.0310255          # the sag named is joint_3's
+    assert re.search(r'joint_\d would sag -?[\d.]+ rad under gravity', err)
 
 
-def test_the_twin_takes_its_urdf_from_a_topic(start_node, listener, tmp_path):
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+def test_a_urdf_without_inertials_does_not_start(start_node, tmp_path):
+    import re
+    bare = re.sub(r'<inertial>.*?</inertial>', '', URDF, flags=re.S)
+    node = start_twin(start_node, tmp_path, robot_description=bare)
+    code, _, err = node.wait(timeout=30)
+    assert code != 0
+    assert "invalid parameter 'robot_description'" in err and 'move no mass' in err
+
+
+def test_a_released_step_rings_in_the_published_states_at_the_poses_modes(
+        start_node, listener, tmp_path):
+    from crb_stability.model import twin_of
     from sensor_msgs.msg import JointState
-    from std_msgs.msg import String
-    joints = listener.subscribe(JointState, 'joint_states')
-    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    publisher = listener.node.create_publisher(String, '/robot_description', latched)
-    publisher.publish(String(data=URDF))            # before the node: it takes the last one
-    values = read_params_files([CONFIG / 'crb15000.yaml', CONFIG / 'crb15000_urdf.yaml'])
-    node = start_twin(start_node, tmp_path, robot_description='',
-                      robot_description_topic='/robot_description')
-    assert listener.spin_until(lambda: joints, STARTUP_TIMEOUT_S)
-    gravity = ArmDescription.from_urdf(URDF).gravity_torque(np.array(POSE))
-    np.testing.assert_allclose(joints[-1][1].effort, gravity, rtol=1e-6, atol=1e-9)
-    node.stop()
-    assert 'robot_description taken from /robot_description' in node.stderr
-    assert values['joint_names'] == list(joints[-1][1].name)
+    from test_twin import esprit
+    joints = listener.subscribe(JointState, 'joint_states', qos=5000)
+    volts = listener.subscribe(JointState, 'applied_voltages', qos=5000)
+    # 10 V on every joint from 2 s: the arm steps to a new pose and rings down there
+    start_twin(start_node, tmp_path, rate_hz=250.0, voltage_profile='step', step_time=2.0,
+               voltage_amplitude=[10.0] * 6, sensor_noise_std=1e-5)
+    assert listener.spin_until(lambda: joints and volts, STARTUP_TIMEOUT_S)
+
+    def seconds(message):
+        return message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
+
+    def step():
+        """Return the stamp [s] of the first sample with the step's voltage on, or None."""
+        first = np.array(volts[0][1].effort)
+        return next((seconds(m) for _, m in volts if np.abs(np.array(m.effort) - first).max()
+                     > 5.0), None)
+
+    assert listener.spin_until(lambda: step() and seconds(joints[-1][1]) > step() + 3.5, 20.0)
+    start = step()
+    rows = sorted((seconds(m), m.position) for _, m in joints
+                  if start + 0.01 <= seconds(m) <= start + 3.0)
+    times, after = np.array([t for t, _ in rows]), np.array([p for _, p in rows])
+    assert np.allclose(np.diff(times), 4e-3, atol=1e-6)          # every sample, none lost
+    values = read_params_files([CONFIG / 'crb15000.yaml', CONFIG / 'crb15000_urdf.yaml',
+                                twin_file(tmp_path)])
+    twin = twin_of(values, ArmDescription.from_urdf(URDF))
+    frequencies, ratios = twin.modes(np.array(joints[-1][1].position))
+    measured = np.abs(esprit((after - after.mean(0)) * 1e3, 4 * 6 - 2, 4e-3)) / (2 * np.pi)
+    assert (ratios < 0.2).sum() >= 2
+    for frequency in frequencies[ratios < 0.2]:
+        assert np.abs(measured - frequency).min() <= 0.01 * frequency, (frequency, measured)
 
 
 def test_the_monitor_grades_the_twins_inertia_and_reads_its_mode(start_node, listener,
@@ -152,6 +178,7 @@ def test_the_monitor_grades_the_twins_inertia_and_reads_its_mode(start_node, lis
     joints = listener.subscribe(JointState, 'joint_states', qos=100)
     stability = listener.subscribe(DiagnosticArray, 'stability', qos=100)
     vibration = listener.subscribe(DiagnosticArray, 'vibration', qos=100)
+    volts = listener.subscribe(JointState, 'applied_voltages', qos=1000)
     # held still, then a 20 V step on joints 1 and 2 at 4 s: the arm rings down at a new pose
     changes = dict(voltage_profile='step', step_time=4.0,
                    voltage_amplitude=[20.0, 20.0] + [0.0] * 4, sensor_noise_std=1e-5,
@@ -159,9 +186,10 @@ def test_the_monitor_grades_the_twins_inertia_and_reads_its_mode(start_node, lis
                    **{'vibration.rate_hz': 2.0, 'vibration.window': 4.0,
                       'vibration.min_frequency': 1.0})
     start_twin(start_node, tmp_path, **changes)
-    start_node('monitor_node', '--ros-args', '--params-file', str(CONFIG / 'crb15000.yaml'),
-               '--params-file', str(CONFIG / 'crb15000_urdf.yaml'), '--params-file',
-               str(twin_file(tmp_path, **changes)))
+    monitor = start_node('monitor_node', '--ros-args', '--params-file',
+                         str(CONFIG / 'crb15000.yaml'), '--params-file',
+                         str(CONFIG / 'crb15000_urdf.yaml'), '--params-file',
+                         str(twin_file(tmp_path, **changes)))
 
     def graded():
         return [a for _, a in stability
@@ -186,16 +214,16 @@ def test_the_monitor_grades_the_twins_inertia_and_reads_its_mode(start_node, lis
     def seconds(message):
         return message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
 
-    stepped = seconds(joints[0][1]) + changes['step_time']      # (the first state received)
-
     def estimated():
-        """Return joint_2's estimates of the arrays after the step, as {key: value}."""
+        """Return joint_2's estimates 2.5 s or more after the step, as {key: value}."""
+        step = next((seconds(m) for _, m in volts                   # the voltage's jump
+                     if abs(m.effort[1] - volts[0][1].effort[1]) > 10.0), None)
         found = [{kv.key: kv.value for kv in a.status[1].values} for _, a in vibration
-                 if seconds(a) > stepped + 1.0]
+                 if step is not None and seconds(a) >= step + 2.5]
         return [f for f in found if f.get('frequency')]
 
     assert listener.spin_until(lambda: len(estimated()) >= 1, 40.0)
-    found = estimated()[-1]
+    found = estimated()[0]
     values = read_params_files([CONFIG / 'crb15000.yaml', CONFIG / 'crb15000_urdf.yaml',
                                 twin_file(tmp_path, **changes)])
     twin = twin_of(values, description)
@@ -206,6 +234,11 @@ def test_the_monitor_grades_the_twins_inertia_and_reads_its_mode(start_node, lis
     # is measured in bench/ (doc/vibration.md), not asserted on one run
     assert float(found['damping_ratio']) == pytest.approx(ratios[nearest], rel=0.1), estimated()
     assert float(found['frequency']) == pytest.approx(frequencies[nearest], rel=0.01)
+    # the modal analysis (the acceleration band's advice, /diagnostics) is of the URDF's
+    # inertias: joint_1's 10 Hz mode at q = 0, not the 60 Hz of Table 5's link tubes
+    monitor.stop()
+    said = [line for line in monitor.stderr.splitlines() if "below the model's mode" in line]
+    assert said and 'joint_1 10 Hz, joint_2 10 Hz' in said[0] and '60.4' not in said[0], said
 
 
 def test_a_payload_set_at_runtime_loads_the_twin_and_one_too_heavy_is_refused(

@@ -58,14 +58,14 @@ def run(twin, x, steps, profile, substeps):
     return out
 
 
-def esprit(y, order):
-    """Return the continuous poles [1/s] with positive imaginary part of samples y (T, c)."""
+def esprit(y, order, dt=DT):
+    """Return the continuous poles [1/s] with positive imaginary part of y (T, c) every dt."""
     window = y.shape[0] // 2
     hankel = np.hstack([np.lib.stride_tricks.sliding_window_view(y[:, c], window)
                         for c in range(y.shape[1])])
     basis = np.linalg.svd(hankel, full_matrices=False)[0][:, :order]
     shift = np.linalg.lstsq(basis[:-1], basis[1:], rcond=None)[0]
-    poles = np.log(np.linalg.eigvals(shift)) / DT
+    poles = np.log(np.linalg.eigvals(shift)) / dt
     return poles[poles.imag > 0]
 
 
@@ -236,6 +236,10 @@ def test_the_voltage_saturates_at_the_armature_limit_and_is_reported():
     twin.hold(pose + 0.5)                      # far away: the PD asks more than 60 V
     volts, saturated = twin.applied_voltage(x, np.zeros(6))
     assert saturated[:3].all() and np.abs(volts).max() == 60.0
+    twin.hold(pose - 0.5)                      # and the other way
+    below, saturated = twin.applied_voltage(x, np.zeros(6))
+    assert saturated[:3].all() and below.min() == -60.0
+    twin.hold(pose + 0.5)
     rates = twin.rates(x, np.zeros(6))
     np.testing.assert_allclose(rates[3, :3] * twin.robot.motor_side_inertia[:3],
                                twin.torque_per_volt[:3] * volts[:3]
@@ -254,7 +258,8 @@ def test_the_papers_stiffnesses_cannot_hold_the_urdf_arm_and_say_so():
     assert error.value.name == 'joint_stiffness'
     # g_3(0) = -27.73 N m (test_config_urdf's figure) over the paper's S_3 = 0.0310 N m/rad
     assert 'joint_3 would sag -893.7 rad' in str(error.value)
-    assert 'config/crb15000_urdf.yaml' in str(error.value)
+    assert str(error.value).endswith('(S^-1 g(q); at most 0.25); config/crb15000_urdf.yaml has '
+                                     'stiffnesses that hold the CRB 15000 URDF')
 
 
 def test_the_papers_24_volts_cannot_hold_it_and_a_payload_too_heavy_is_named():
@@ -277,6 +282,7 @@ def test_gains_too_weak_for_gravity_are_refused():
     with pytest.raises(ParameterError, match='not stable .* gravity stiffness') as error:
         twin_of(values, description)
     assert error.value.name == 'position_gain'
+    assert str(error.value).endswith('raise the position gains above the gravity stiffness dg/dq')
 
 
 def test_a_urdf_without_inertials_is_no_twin():
@@ -284,3 +290,83 @@ def test_a_urdf_without_inertials_is_no_twin():
         '<mass value="1.5"/>', '<mass value="0"/>')
     with pytest.raises(Exception, match='move no mass'):
         ArmDescription.from_urdf(text)
+
+
+def test_a_continuous_joint_moves_as_the_revolute_one_does():
+    # Pinocchio holds a continuous joint as (cos q, sin q): the twin's q is still the angle
+    twins = []
+    for second in ('revolute', 'continuous'):
+        values = two_link_values()
+        values['robot_description'] = planar(second)
+        twins.append(build(values))
+    pose = np.array([0.3, 0.5])
+    revolute, continuous = twins
+    for twin in twins:
+        twin.hold(pose)
+    x = revolute.rest_state(pose)
+    x[1] = x[0]
+    for name in ('mass_matrix', 'gravity_stiffness', 'potential_energy'):
+        np.testing.assert_allclose(getattr(continuous.description, name)(pose),
+                                   getattr(revolute.description, name)(pose), rtol=1e-12)
+    np.testing.assert_allclose(continuous.energy(x), revolute.energy(x), rtol=1e-12)
+    np.testing.assert_allclose(continuous.linearization(pose), revolute.linearization(pose),
+                               rtol=1e-12, atol=1e-12)
+    ours = run(continuous, x, 200, lambda k: np.array([1.0, -1.0]), 2)
+    theirs = run(revolute, x, 200, lambda k: np.array([1.0, -1.0]), 2)
+    assert np.ptp(theirs[:, 0]) > 1e-3
+    np.testing.assert_allclose(ours, theirs, rtol=0, atol=1e-12)
+
+
+def test_the_sensors_read_the_links_the_motors_and_the_springs_torque():
+    twin = build(crb_values())
+    pose = CRB_POSES[1]
+    x = twin.rest_state(pose) + np.array([[0.01], [0.02], [0.3], [0.4]]) * np.arange(1, 7)
+    volts = np.linspace(-5.0, 5.0, 6)
+    out = twin.outputs(x, volts)
+    np.testing.assert_array_equal(out.link_position, x[0])
+    np.testing.assert_array_equal(out.link_velocity, x[2])
+    np.testing.assert_array_equal(out.motor_position, x[1])
+    np.testing.assert_array_equal(out.motor_velocity, x[3])
+    stiffness = np.array(crb_values()['joint_stiffness'])
+    np.testing.assert_allclose(out.spring_torque, stiffness * (x[1] - x[0]), rtol=1e-15)
+    # the motor model of dynamics.py: b V - k_e theta_dot, b = eta_m eta_g Kt ig / Ra
+    values = crb_values()
+    b = (values['motor_efficiency'] * values['gearbox_efficiency'] * values['torque_constant']
+         * np.array(values['gear_ratio']) / values['armature_resistance'])
+    k_e = b * np.array(values['gear_ratio']) * values['back_emf_constant']
+    np.testing.assert_allclose(out.motor_torque, b * volts - k_e * x[3], rtol=1e-12)
+    # at rest the spring holds the link up: ros2_control's effort, g(q)
+    rest = twin.outputs(twin.rest_state(pose), np.zeros(6))
+    np.testing.assert_allclose(rest.spring_torque, twin.description.gravity_torque(pose),
+                               rtol=1e-12, atol=1e-12)
+
+
+def test_without_the_controller_the_profile_alone_drives_and_nothing_is_held():
+    values = crb_values(joint_controller=False)
+    twin = twin_of(values, ArmDescription.from_urdf(values['robot_description']))
+    assert twin.gains is None and twin.target is None
+    x = twin.rest_state(CRB_POSES[1])
+    volts, saturated = twin.applied_voltage(x, np.full(6, 300.0))
+    np.testing.assert_array_equal(volts, 300.0)          # at the limit is not past it
+    assert not saturated.any()
+    volts, saturated = twin.applied_voltage(x, np.full(6, -301.0))
+    np.testing.assert_array_equal(volts, -300.0)
+    assert saturated.all()
+
+
+def test_the_limits_are_refused_past_them_not_at_them():
+    values = crb_values()
+    description = ArmDescription.from_urdf(values['robot_description'])
+    pose = np.array(values['initial_position'])
+    gravity = description.gravity_torque(pose)
+    # S = 4 |g|: a sag of exactly 0.25 rad (a power of two: no rounding) on the loaded joints
+    stiffness = np.where(np.abs(gravity) > 1e-9, 4.0 * np.abs(gravity), values['joint_stiffness'])
+    try:
+        twin_of(dict(values, joint_stiffness=stiffness.tolist()), description)
+    except ParameterError as error:
+        assert error.name != 'joint_stiffness', error
+    twin = build(values)
+    limit = np.abs(gravity / twin.torque_per_volt).max()           # exactly what holds it
+    twin_of(dict(values, armature_voltage_max=float(limit)), description)
+    with pytest.raises(ParameterError, match='armature_voltage_max'):
+        twin_of(dict(values, armature_voltage_max=float(limit) * (1 - 1e-12)), description)

@@ -29,7 +29,7 @@ _EXPORTS = {
     'settings': ('check_declared', 'DECLARED_PARAMETERS', 'joint_scale', 'MONITOR_PARAMETERS',
                  'MonitorSettings', 'seconds_to_ns', 'VIEW_PERIOD', 'VIEW_SHOW_STAMP',
                  'watchdog_period_ns'),
-    'urdf_arm': ('arm_description', 'described_values'),
+    'urdf_arm': ('arm_description', 'described_values', 'with_description'),
     'statuses': ('array_stamp', 'as_faults', 'ERROR', 'IGNORED', 'ignored_names_note',
                  'input_counts', 'input_status', 'joint_statuses', 'levels_in_force', 'OK',
                  'stability_array', 'stability_scores', 'STALE', 'stale_action', 'STALE_ACTIONS',
@@ -46,7 +46,8 @@ __all__ = [
     'array_stamp', 'as_faults', 'batch_of', 'check_declared', 'ignored_names_note',
     'input_counts', 'input_status', 'joint_scale', 'joint_statuses', 'levels_in_force',
     'seconds_to_ns', 'stability_array', 'stability_scores', 'stale_action', 'stale_hints',
-    'stale_reason', 'true_up_to_hz', 'watchdog_period_ns', 'with_modal_analysis',
+    'stale_reason', 'true_up_to_hz', 'watchdog_period_ns', 'with_description',
+    'with_modal_analysis',
 ]
 
 __getattr__, __dir__ = exports(__name__, _EXPORTS)

@@ -157,7 +157,7 @@ TWIN_SPECS = (
               low=0.0, high=MAGNITUDE_HIGH, per_joint_default=0.0),
     ParamSpec('integration_substeps', 'int', '', 'With robot_description: RK4 steps per '
               'published sample; 0: chosen from the fastest pole at initial_position.',
-              low=0, high=100000),
+              low=0, high=1000),
 )
 
 

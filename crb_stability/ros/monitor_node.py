@@ -38,7 +38,7 @@ from ..model import analyze_values, at_pose
 from ..monitor import (acceleration_note, as_faults, IGNORED, ignored_names_note, input_status,
                        joint_scale, joint_statuses, levels_in_force, Messages,
                        MONITOR_PARAMETERS, stability_array, stability_scores, StabilityMonitor,
-                       stale_hints, watchdog_period_ns, with_modal_analysis)
+                       stale_hints, watchdog_period_ns, with_description, with_modal_analysis)
 from ..params import seconds_to_ns
 from ..serde import encode_diagnostic_array, JointStateDecoder, STALE
 from ..vibration import vibration_array, vibration_frequencies, vibration_statuses
@@ -148,7 +148,7 @@ class MonitorNode(Node):
         self._levels = levels_in_force(values['diagnostics_levels'], self.design['kind'])
         if self._monitor is not None:
             self._drain()                             # what waits, under the settings it came in
-        self._report_modes(values)
+        self._report_modes(with_description(values)[0])     # a URDF's inertias, not Table 5's
         monitor = StabilityMonitor.from_values(values)
         if (self._monitor is None or monitor.settings != self._monitor.settings
                 or monitor.vibration_settings != self._monitor.vibration_settings):

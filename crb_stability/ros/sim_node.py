@@ -124,7 +124,7 @@ class SimNode(Node):
                                    f"{values['robot_description_topic']}")
         elif not self._twin():
             self._arm.discretize(dt)
-            if self._state is None or self._state.shape[0] != len(self._names):
+            if not isinstance(former, FlexibleJointArm):    # first, or after a twin's (4, n)
                 self._state = np.zeros((len(self._names), 4))
         else:
             self._take_twin(former, values, dt)
