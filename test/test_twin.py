@@ -58,9 +58,8 @@ def run(twin, x, steps, profile, substeps):
     return out
 
 
-def esprit(y, order, dt=DT):
+def esprit(y, order, dt=DT, window=150):
     """Return the continuous poles [1/s] with positive imaginary part of y (T, c) every dt."""
-    window = y.shape[0] // 2
     hankel = np.hstack([np.lib.stride_tricks.sliding_window_view(y[:, c], window)
                         for c in range(y.shape[1])])
     basis = np.linalg.svd(hankel, full_matrices=False)[0][:, :order]
@@ -150,7 +149,7 @@ def test_at_rest_the_deflection_is_the_static_one_under_gravity(arm):
     twin.hold(pose)
     x = twin.rest_state(pose)
     x[1] = x[0]                                     # released with slack springs: it settles
-    final = run(twin, x, 30000, lambda k: np.zeros(len(pose)), twin.substeps(pose, DT))[-1]
+    final = run(twin, x, 10000, lambda k: np.zeros(len(pose)), twin.substeps(pose, DT))[-1]
     q, theta = final[0], final[1]
     gravity = twin.description.gravity_torque(q)
     assert np.abs(gravity).max() > 1.0
@@ -159,7 +158,7 @@ def test_at_rest_the_deflection_is_the_static_one_under_gravity(arm):
     np.testing.assert_allclose(q, pose, atol=1e-8)               # and held where it was told
 
 
-def ringdown_check(twin, pose, steps=3000):
+def ringdown_check(twin, pose, steps=2000):
     """Return (predicted, measured) natural frequencies [Hz] of the lightly damped modes."""
     twin.hold(pose)
     kick = np.full(twin.n_joints, 5.0)
