@@ -351,6 +351,14 @@ def test_without_the_controller_the_profile_alone_drives_and_nothing_is_held():
     volts, saturated = twin.applied_voltage(x, np.full(6, -301.0))
     np.testing.assert_array_equal(volts, -300.0)
     assert saturated.all()
+    before = twin.rates(x, np.full(6, 3.0))
+    twin.hold(CRB_POSES[0])                        # a target without a controller: no effect
+    np.testing.assert_array_equal(twin.rates(x, np.full(6, 3.0)), before)
+    # with gains and no target given, the controller holds q = 0
+    held = build(crb_values())
+    np.testing.assert_array_equal(held.target, np.zeros(6))
+    np.testing.assert_allclose(held.rates(held.rest_state(np.zeros(6)), np.zeros(6)), 0.0,
+                               atol=1e-9)
 
 
 def test_the_limits_are_refused_past_them_not_at_them():
@@ -369,3 +377,77 @@ def test_the_limits_are_refused_past_them_not_at_them():
     twin_of(dict(values, armature_voltage_max=float(limit)), description)
     with pytest.raises(ParameterError, match='armature_voltage_max'):
         twin_of(dict(values, armature_voltage_max=float(limit) * (1 - 1e-12)), description)
+
+
+def horizontal_values(**changes):
+    """Return a 2-link arm turning about z (gravity moves nothing), its springs very soft."""
+    from bench.urdf_arms import joint, link, robot
+    text = robot(link('base'), link('l1', 2.0, (0.5, 0, 0)), link('l2', 1.5, (0.4, 0, 0)),
+                 joint('j1', 'base', 'l1'), joint('j2', 'l1', 'l2', xyz=(1.0, 0, 0)))
+    values = dict(two_link_values(), robot_description=text, joint_stiffness=[1e-4, 1e-4],
+                  joint_damping=[0.0, 0.0], back_emf_constant=0.0)
+    return dict(values, **changes)
+
+
+def test_modes_are_the_oscillating_pairs_however_slow():
+    twin = build(horizontal_values(), controller=False)
+    pose = np.array([0.2, 0.4])
+    frequencies, ratios = twin.modes(pose)
+    poles = np.linalg.eigvals(twin.linearization(pose))
+    # the springs' two pairs: not the rigid double 0 that rounding splits (+/-2e-10 i)
+    assert len(frequencies) == (poles.imag > 1e-12).sum() - 1 == 2
+    assert frequencies.max() * 2 * np.pi < 1.0                       # below 1 rad/s
+    np.testing.assert_allclose(ratios, 0.0, atol=1e-9)              # undamped
+    # the spring against the motor and the links: sqrt(S (1/I1 + 1/M)) within the coupling
+    assert np.all(frequencies > 0) and frequencies.min() > 1e-3
+
+
+def test_substeps_follow_the_fastest_pole_oscillating_or_real():
+    slow = build(horizontal_values(), controller=False)
+    pose = np.array([0.2, 0.4])
+    poles = np.abs(np.linalg.eigvals(slow.linearization(pose)))
+    assert slow.substeps(pose, DT) == 1
+    # |lambda| 1.5 dt / 0.05 for the slow pair over 10 s samples
+    assert slow.substeps(pose, 10.0) == int(np.ceil(poles.max() * 1.5 * 10.0 / 0.05))
+    # a damper that overwhelms joint_6's link (0.002 kg m^2): a fast real pole sets the step
+    stiff = build(crb_values(joint_damping=[0.043, 0.019, 0.22, 0.0176, 0.7696, 100.0]))
+    poles = np.linalg.eigvals(stiff.linearization(CRB_POSES[1]))
+    real = np.abs(poles[poles.imag == 0]).max()
+    oscillating = np.abs(poles[poles.imag != 0]).max()
+    assert real / 0.5 > oscillating / 0.05
+    assert stiff.substeps(CRB_POSES[1], DT) == int(np.ceil(real * 1.5 * DT / 0.5))
+    # every pole real: no oscillating one to take the maximum of
+    damped = build(dict(two_link_values(), joint_damping=[1e4, 1e4]), controller=False)
+    assert damped.substeps(np.array([0.3, 0.5]), DT) >= 1
+
+
+def test_given_gains_are_used_as_given_and_zeros_replaced():
+    robot = RobotParams.from_values(crb_values())
+    given = automatic_gains(robot, np.full(6, 5.0), np.full(6, 0.5))
+    np.testing.assert_array_equal(given.position, 5.0)
+    np.testing.assert_array_equal(given.velocity, 0.5)
+    automatic = automatic_gains(robot, np.zeros(6), np.zeros(6))
+    stiffness = np.array(crb_values()['joint_stiffness'])
+    inertia = np.array(crb_values()['motor_side_inertia'])
+    np.testing.assert_array_equal(automatic.position, stiffness)
+    np.testing.assert_allclose(automatic.velocity, 1.4 * np.sqrt(stiffness * inertia),
+                               rtol=1e-15)
+    twin = build(crb_values())
+    twin.hold([0, 0, 0, 0, 0, 0])                    # whole numbers: the target is of floats
+    assert twin.target.dtype == float
+
+
+def test_the_results_follow_joint_names_order():
+    values = two_link_values()
+    forward = ArmDescription.from_urdf(values['robot_description'], ['j1', 'j2'])
+    backward = ArmDescription.from_urdf(values['robot_description'], ['j2', 'j1'])
+    pose = np.array([0.3, 0.5])
+    swap = np.array([1, 0])
+    np.testing.assert_allclose(backward.mass_matrix(pose[swap]),
+                               forward.mass_matrix(pose)[np.ix_(swap, swap)], rtol=1e-14)
+    np.testing.assert_allclose(backward.gravity_stiffness(pose[swap]),
+                               forward.gravity_stiffness(pose)[np.ix_(swap, swap)], rtol=1e-14)
+    torque = np.array([1.0, -2.0])
+    np.testing.assert_allclose(backward.forward_dynamics(pose[swap], 0 * pose, torque[swap]),
+                               forward.forward_dynamics(pose, 0 * pose, torque)[swap],
+                               rtol=1e-12)

@@ -343,3 +343,12 @@ def test_the_monitors_parameters_include_vibration_with_a_command_topic():
     settings = VibrationSettings.from_values(values)
     assert settings.command_topic == 'applied_voltages' and settings.command_field == 'effort'
     assert settings.enabled and settings.rate_hz == 1.0
+
+
+def test_an_estimate_is_supported_when_its_interval_is_no_wider_than_itself():
+    from crb_stability.vibration import supported
+    value = np.array([1.0, 1.0, -0.02, 0.02, np.nan, 1.0])
+    low = np.array([0.5, 0.0, -0.03, 0.0, 0.0, np.nan])
+    high = np.array([1.5, 1.01, -0.01, 0.021, 1.0, 2.0])
+    np.testing.assert_array_equal(supported(value, low, high),
+                                  [True, False, True, False, False, False])

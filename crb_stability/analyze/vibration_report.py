@@ -13,7 +13,7 @@ import numpy as np
 from .csv_output import csv_fields, ns_text, PartialCsv
 from .report import track_minimum
 from ..serde import ERROR, OK, STALE, WARN
-from ..vibration import CAUSES, ESTIMATES, RingdownEpisodes
+from ..vibration import CAUSES, ESTIMATES, RingdownEpisodes, supported
 from ..vibration.settings import AUTO_MAX_FREQUENCY
 
 TRANSIENT = ESTIMATES.index('transient')
@@ -81,7 +81,7 @@ class VibrationReport:
         # The lowest damping of the mode: a transient's (a start, a forced response) is none,
         # nor one whose 90 % interval is wider than itself (the lowest of those is the noise's).
         judged = (oscillating & ((v.estimate != TRANSIENT) | (v.level == ERROR))
-                  & (v.damping_high - v.damping_low <= np.abs(v.damping_ratio)))
+                  & supported(v.damping_ratio, v.damping_low, v.damping_high))
         track_minimum(np.where(judged, v.damping_ratio, np.inf), self.lowest_damping,
                       ((v.now_ns, self.lowest_damping_now),))
         self._track_episodes(v)

@@ -45,7 +45,7 @@ from ..errors import ParameterError
 from ..params import RobotParams
 
 __all__ = ['automatic_gains', 'ControllerGains', 'FlexibleJointTwin', 'MAX_STATIC_DEFLECTION',
-           'REAL_STEP', 'STEP_RADIANS', 'twin_of']
+           'REAL_STEP', 'ROUNDING', 'STEP_RADIANS', 'twin_of']
 
 #: Substeps are chosen so that the fastest pole's |lambda| h is at most this. RK4 loses
 #: (omega h)^6 / 72 of a mode's energy per step: 10 s of a 20 Hz mode lose 6e-7 at 0.05
@@ -62,6 +62,10 @@ POLE_MARGIN = 1.5
 #: wrist sags 0.105 rad on joint_5 with the rated 5 kg at tool0, and the paper's stiffnesses
 #: hundreds of radians.
 MAX_STATIC_DEFLECTION = 0.25
+#: A pole within this fraction of the largest |lambda| is a rigid mode's 0 (an arm without
+#: controller, or one of its joints free), which rounding splits by up to sqrt(eps) (a double 0
+#: read as +/-2e-10 i and +/-8e-11 against 0.08 1/s, measured): neither a mode nor a growth.
+ROUNDING = float(np.sqrt(np.finfo(float).eps))
 #: The automatic velocity gain's damping ratio of the motor against its own inertia [ASSUMED].
 MOTOR_DAMPING_RATIO = 0.7
 
@@ -98,7 +102,8 @@ class FlexibleJointTwin:
     robot : crb_stability.params.RobotParams
         The joints' S, Ct, I1, the motor constants and ``armature_voltage_max``.
     gains : ControllerGains, optional
-        The controller; None: open loop (the voltage profile alone).
+        The controller, holding q = 0 until :meth:`hold` gives another pose; None: open loop
+        (the voltage profile alone).
 
     """
 
@@ -110,10 +115,12 @@ class FlexibleJointTwin:
         self._stiffness, self._damping = robot.joint_stiffness, robot.joint_damping
         self._motor_inertia = robot.motor_side_inertia
         self._voltage_max = robot.armature_voltage_max
-        self.target = None
-        self._target_motor = self._target_gravity = None
         self._linear, self._voltage_per_state = self._linear_maps()
         self._acceleration_per_volt = self.torque_per_volt / self._motor_inertia
+        #: the controller's target pose q_d [rad] (n,); q = 0 until :meth:`hold` (None: none)
+        self.target = self._target_motor = self._target_gravity = None
+        if gains is not None:
+            self.hold(np.zeros(description.n_joints))
 
     @property
     def n_joints(self):
@@ -139,7 +146,7 @@ class FlexibleJointTwin:
         """
         Return the armature voltage [V] (n,) at state ``x`` (4, n), and where it saturates.
 
-        The controller's (when there are gains and a target) plus ``profile_voltage`` (n,) [V],
+        The controller's (when there are gains) plus ``profile_voltage`` (n,) [V],
         clamped to +/-armature_voltage_max; ``saturated`` (n,) bool: clamped.
         """
         voltage = self._offset(profile_voltage) + self._voltage_per_state @ x.reshape(-1)
@@ -166,7 +173,7 @@ class FlexibleJointTwin:
     def _offset(self, profile_voltage):
         """Return the voltage [V] (n,) that does not depend on the state: profile, target."""
         offset = np.asarray(profile_voltage, dtype=float)
-        if self.gains is not None and self.target is not None:
+        if self.gains is not None:
             offset = offset + ((self.gains.position * self._target_motor + self._target_gravity)
                                / self.torque_per_volt)
         return offset
@@ -270,7 +277,7 @@ class FlexibleJointTwin:
         an array of shape (m,).
         """
         poles = np.linalg.eigvals(self.linearization(q))
-        pairs = poles[poles.imag > 0]
+        pairs = poles[poles.imag > ROUNDING * np.abs(poles).max()]
         pairs = pairs[np.argsort(np.abs(pairs))]
         return np.abs(pairs) / (2.0 * np.pi), -pairs.real / np.abs(pairs)
 
@@ -283,7 +290,7 @@ class FlexibleJointTwin:
         pole taken :data:`POLE_MARGIN` times faster than at ``q``.
         """
         poles = np.linalg.eigvals(self.linearization(q)) * POLE_MARGIN
-        real = np.abs(poles.imag) <= 1e-9 * np.abs(poles)
+        real = np.abs(poles.imag) <= ROUNDING * np.abs(poles).max()
         rate = max(np.abs(poles[~real]).max(initial=0.0) / STEP_RADIANS,
                    np.abs(poles[real]).max(initial=0.0) / REAL_STEP)
         return max(1, int(np.ceil(rate * dt)))
@@ -313,7 +320,7 @@ class FlexibleJointTwin:
                                  f'gravity, beyond {self._voltage_max:g} V')
         poles = np.linalg.eigvals(self.linearization(q))
         growth = poles.real.max()
-        if growth > 1e-9 * np.abs(poles).max():        # rounding: a rigid mode's 0 (open loop)
+        if growth > ROUNDING * np.abs(poles).max():
             raise ParameterError('position_gain', f'the arm held at initial_position is not '
                                  f'stable (a mode grows at {growth:.3g} 1/s): raise the '
                                  'position gains above the gravity stiffness dg/dq')

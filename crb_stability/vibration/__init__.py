@@ -22,7 +22,7 @@ _EXPORTS = {
     'assessments': ('VibrationAssessments',),
     'bands': ('Band', 'band_top', 'BandPlan'),
     'cause': ('CAUSES', 'command_component', 'resonant_gain'),
-    'estimate': ('estimate_band', 'ESTIMATES', 'Estimates', 'NOTES'),
+    'estimate': ('estimate_band', 'ESTIMATES', 'Estimates', 'NOTES', 'supported'),
     'grid': ('UniformSignal',),
     'identification': ('Identified', 'identify', 'RingdownEpisodes', 'ringdowns',
                        'stiffness_and_damping'),
@@ -41,8 +41,8 @@ __all__ = [
     'VibrationAssessments', 'VibrationMonitor', 'VibrationSettings', 'band_top',
     'command_component', 'resonant_gain', 'dominant_peaks', 'estimate_band', 'fit_damped_sine',
     'fit_damped_sines', 'identify', 'matrix_pencil', 'message_of', 'ringdowns', 'ssi_cov',
-    'ssi_cov_interval', 'stiffness_and_damping', 'vibration_array', 'vibration_frequencies',
-    'vibration_statuses', 'welch',
+    'ssi_cov_interval', 'stiffness_and_damping', 'supported', 'vibration_array',
+    'vibration_frequencies', 'vibration_statuses', 'welch',
 ]
 
 __getattr__, __dir__ = exports(__name__, _EXPORTS)

@@ -354,6 +354,15 @@ def _ssi(x, lengths, fs, candidates):
     return out
 
 
+def supported(value, low, high):
+    """
+    Return where an estimate says something: its 90 % interval no wider than itself.
+
+    ``value``, ``low``, ``high`` broadcast together; False where any is NaN.
+    """
+    return np.asarray(high - low <= np.abs(value))
+
+
 def _consistent(out):
     """
     Leave out what the data cannot support, and a negative damping of no growth.
@@ -365,7 +374,7 @@ def _consistent(out):
     """
     for value, low, high in ((out.frequency, out.frequency_low, out.frequency_high),
                              (out.amplitude, out.amplitude_low, out.amplitude_high)):
-        vague = ~(high - low <= np.abs(value))
+        vague = ~supported(value, low, high)
         for field in (value, low, high):
             field[vague] = np.nan
     growth = (out.level == ERROR) | (out.estimate == TRANSIENT)
