@@ -384,7 +384,7 @@ def horizontal_values(**changes):
     from bench.urdf_arms import joint, link, robot
     text = robot(link('base'), link('l1', 2.0, (0.5, 0, 0)), link('l2', 1.5, (0.4, 0, 0)),
                  joint('j1', 'base', 'l1'), joint('j2', 'l1', 'l2', xyz=(1.0, 0, 0)))
-    values = dict(two_link_values(), robot_description=text, joint_stiffness=[1e-4, 1e-4],
+    values = dict(two_link_values(), robot_description=text, joint_stiffness=[5e-5, 5e-5],
                   joint_damping=[0.0, 0.0], back_emf_constant=0.0)
     return dict(values, **changes)
 
@@ -398,8 +398,15 @@ def test_modes_are_the_oscillating_pairs_however_slow():
     assert len(frequencies) == (poles.imag > 1e-12).sum() - 1 == 2
     assert frequencies.max() * 2 * np.pi < 1.0                       # below 1 rad/s
     np.testing.assert_allclose(ratios, 0.0, atol=1e-9)              # undamped
-    # the spring against the motor and the links: sqrt(S (1/I1 + 1/M)) within the coupling
     assert np.all(frequencies > 0) and frequencies.min() > 1e-3
+    # stiff springs: the rigid double 0 splits by 1.2e-6 i against 188 1/s, still no mode
+    stiff = build(horizontal_values(joint_stiffness=[1000.0, 500.0]), controller=False)
+    assert len(stiff.modes(pose)[0]) == 2
+    stiff.check_holds(pose)                 # nor a growth: nothing sags, nothing grows
+    # overdamped: no mode at all
+    damped = build(horizontal_values(joint_stiffness=[1000.0, 500.0],
+                                     joint_damping=[1e4, 1e4]), controller=False)
+    assert len(damped.modes(pose)[0]) == 0
 
 
 def test_substeps_follow_the_fastest_pole_oscillating_or_real():
@@ -416,9 +423,11 @@ def test_substeps_follow_the_fastest_pole_oscillating_or_real():
     oscillating = np.abs(poles[poles.imag != 0]).max()
     assert real / 0.5 > oscillating / 0.05
     assert stiff.substeps(CRB_POSES[1], DT) == int(np.ceil(real * 1.5 * DT / 0.5))
-    # every pole real: no oscillating one to take the maximum of
-    damped = build(dict(two_link_values(), joint_damping=[1e4, 1e4]), controller=False)
-    assert damped.substeps(np.array([0.3, 0.5]), DT) >= 1
+    # every pole real (but the rigid 0's rounding): no oscillating one to take the maximum of
+    damped = build(horizontal_values(joint_stiffness=[1000.0, 500.0],
+                                     joint_damping=[1e4, 1e4]), controller=False)
+    poles = np.abs(np.linalg.eigvals(damped.linearization(pose)))
+    assert damped.substeps(pose, DT) == int(np.ceil(poles.max() * 1.5 * DT / 0.5))
 
 
 def test_given_gains_are_used_as_given_and_zeros_replaced():
