@@ -133,6 +133,26 @@ def test_a_urdf_without_inertials_does_not_start(start_node, tmp_path):
     assert "invalid parameter 'robot_description'" in err and 'move no mass' in err
 
 
+def test_the_twin_takes_its_urdf_from_a_topic(start_node, listener, tmp_path):
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+    joints = listener.subscribe(JointState, 'joint_states')
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    publisher = listener.node.create_publisher(String, '/robot_description', latched)
+    publisher.publish(String(data=URDF))            # before the node: it takes the last one
+    values = read_params_files([CONFIG / 'crb15000.yaml', CONFIG / 'crb15000_urdf.yaml'])
+    node = start_twin(start_node, tmp_path, robot_description='',
+                      robot_description_topic='/robot_description')
+    assert listener.spin_until(lambda: joints, STARTUP_TIMEOUT_S)
+    gravity = ArmDescription.from_urdf(URDF).gravity_torque(np.array(POSE))
+    np.testing.assert_allclose(joints[-1][1].effort, gravity, rtol=1e-6, atol=1e-9)
+    node.stop()
+    assert 'robot_description taken from /robot_description' in node.stderr
+    assert values['joint_names'] == list(joints[-1][1].name)
+
+
 def test_a_released_step_rings_in_the_published_states_at_the_poses_modes(
         start_node, listener, tmp_path):
     from crb_stability.model import twin_of
@@ -165,8 +185,11 @@ def test_a_released_step_rings_in_the_published_states_at_the_poses_modes(
     twin = twin_of(values, ArmDescription.from_urdf(URDF))
     frequencies, ratios = twin.modes(np.array(joints[-1][1].position))
     measured = np.abs(esprit((after - after.mean(0)) * 1e3, 4 * 6 - 2, 4e-3)) / (2 * np.pi)
-    assert (ratios < 0.2).sum() >= 2
-    for frequency in frequencies[ratios < 0.2]:
+    # the modes that ring for a second or more (decay rate zeta omega <= 2 1/s; a 10 Hz mode at
+    # zeta 0.15 is gone in 0.3 s, under the noise): the controller's 2.2 Hz one here
+    ringing = frequencies[ratios * 2 * np.pi * frequencies <= 2.0]
+    assert ringing.size >= 1
+    for frequency in ringing:
         assert np.abs(measured - frequency).min() <= 0.01 * frequency, (frequency, measured)
 
 
@@ -205,11 +228,12 @@ def test_the_monitor_grades_the_twins_inertia_and_reads_its_mode(start_node, lis
     description = ArmDescription.from_urdf(URDF)
     # M_ii at the published pose: the newest joint state as of the array's stamp
     array = graded()[-1]
-    before = as_of(array)
     inertia = [float({kv.key: kv.value for kv in s.values}['moment_of_inertia'])
                for s in array.status]
-    np.testing.assert_allclose(inertia, description.moment_of_inertia(
-        np.array(before[-1].position)), rtol=1e-9)
+    # one of the newest poses before it (the monitor's newest used; the noise moves M_ii 5e-6)
+    poses = np.array([m.position for m in as_of(array)[-20:]])
+    error = np.abs(description.moment_of_inertia(poses) / inertia - 1).max(axis=1)
+    assert error.min() < 1e-9, error
 
     def seconds(message):
         return message.header.stamp.sec + message.header.stamp.nanosec * 1e-9

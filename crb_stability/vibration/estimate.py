@@ -355,11 +355,7 @@ def _ssi(x, lengths, fs, candidates):
 
 
 def supported(value, low, high):
-    """
-    Return where an estimate says something: its 90 % interval no wider than itself.
-
-    ``value``, ``low``, ``high`` broadcast together; False where any is NaN.
-    """
+    """Return where an estimate's 90 % interval is no wider than itself (False: any NaN)."""
     return np.asarray(high - low <= np.abs(value))
 
 
