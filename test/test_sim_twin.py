@@ -160,22 +160,27 @@ def test_a_released_step_rings_in_the_published_states_at_the_poses_modes(
     from test_twin import esprit
     joints = listener.subscribe(JointState, 'joint_states', qos=5000)
     volts = listener.subscribe(JointState, 'applied_voltages', qos=5000)
-    # 10 V on every joint from 2 s: the arm steps to a new pose and rings down there
-    start_twin(start_node, tmp_path, rate_hz=250.0, voltage_profile='step', step_time=2.0,
+    # 10 V on every joint from 8 s (after discovery, however slow): the arm steps to a new pose
+    # and rings down there
+    start_twin(start_node, tmp_path, rate_hz=250.0, voltage_profile='step', step_time=8.0,
                voltage_amplitude=[10.0] * 6, sensor_noise_std=1e-5)
     assert listener.spin_until(lambda: joints and volts, STARTUP_TIMEOUT_S)
 
     def seconds(message):
         return message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
 
-    def step():
-        """Return the stamp [s] of the first sample with the step's voltage on, or None."""
-        first = np.array(volts[0][1].effort)
-        return next((seconds(m) for _, m in volts if np.abs(np.array(m.effort) - first).max()
-                     > 5.0), None)
+    found = []                                   # the step's stamp, once seen
 
-    assert listener.spin_until(lambda: step() and seconds(joints[-1][1]) > step() + 3.5, 20.0)
-    start = step()
+    def stepped():
+        """Return whether the states run 3.5 s past the first sample with the step's voltage."""
+        while not found and len(volts) > 1:
+            _, message = volts.pop(1)
+            if np.abs(np.array(message.effort) - np.array(volts[0][1].effort)).max() > 5.0:
+                found.append(seconds(message))
+        return bool(found) and seconds(joints[-1][1]) > found[0] + 3.5
+
+    assert listener.spin_until(stepped, 30.0)
+    start = found[0]
     rows = sorted((seconds(m), m.position) for _, m in joints
                   if start + 0.01 <= seconds(m) <= start + 3.0)
     times, after = np.array([t for t, _ in rows]), np.array([p for _, p in rows])
@@ -202,8 +207,9 @@ def test_the_monitor_grades_the_twins_inertia_and_reads_its_mode(start_node, lis
     stability = listener.subscribe(DiagnosticArray, 'stability', qos=100)
     vibration = listener.subscribe(DiagnosticArray, 'vibration', qos=100)
     volts = listener.subscribe(JointState, 'applied_voltages', qos=1000)
-    # held still, then a 20 V step on joints 1 and 2 at 4 s: the arm rings down at a new pose
-    changes = dict(voltage_profile='step', step_time=4.0,
+    # held still, then a 20 V step on joints 1 and 2 at 8 s (after discovery, however slow):
+    # the arm rings down at a new pose
+    changes = dict(voltage_profile='step', step_time=8.0,
                    voltage_amplitude=[20.0, 20.0] + [0.0] * 4, sensor_noise_std=1e-5,
                    stability_rate_hz=5.0,
                    **{'vibration.rate_hz': 2.0, 'vibration.window': 4.0,
@@ -238,12 +244,16 @@ def test_the_monitor_grades_the_twins_inertia_and_reads_its_mode(start_node, lis
     def seconds(message):
         return message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
 
+    steps = []                                   # the voltage's jump, once seen
+
     def estimated():
         """Return joint_2's estimates 2.5 s or more after the step, as {key: value}."""
-        step = next((seconds(m) for _, m in volts                   # the voltage's jump
-                     if abs(m.effort[1] - volts[0][1].effort[1]) > 10.0), None)
+        while not steps and len(volts) > 1:      # each message looked at once
+            _, message = volts.pop(1)
+            if abs(message.effort[1] - volts[0][1].effort[1]) > 10.0:
+                steps.append(seconds(message))
         found = [{kv.key: kv.value for kv in a.status[1].values} for _, a in vibration
-                 if step is not None and seconds(a) >= step + 2.5]
+                 if steps and seconds(a) >= steps[0] + 2.5]
         return [f for f in found if f.get('frequency')]
 
     assert listener.spin_until(lambda: len(estimated()) >= 1, 40.0)
