@@ -23,18 +23,14 @@ import numpy as np
 
 from .common import best_time, report
 from .harness import collector, CpuMeter, isolate, params_file, start, stop
-from .urdf_arms import PANDA_POSE, panda_twin_values
+from .urdf_arms import crb15000_twin_values, PANDA_POSE, panda_twin_values
 
-CONFIG = Path(__file__).resolve().parent.parent / 'config'
 DT = 1e-3
 WARM_UP_S = 4.0
 
 
 def crb_values(**changes):
-    from crb_stability.params import read_params_files
-    values = read_params_files([CONFIG / 'crb15000.yaml', CONFIG / 'crb15000_urdf.yaml'])
-    values['robot_description'] = (CONFIG / 'crb15000.urdf').read_text()
-    return dict(values, **changes)
+    return dict(crb15000_twin_values(), **changes)
 
 
 def twin_of_values(values):

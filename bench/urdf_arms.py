@@ -4,13 +4,14 @@ URDF arms written from published parameters, for the benchmarks and the tests.
 :func:`panda`: the Franka Emika Panda (7 joints, a hand, two prismatic fingers): its kinematics
 and inertials as MuJoCo Menagerie's ``franka_emika_panda`` carries them (Apache-2.0, after
 franka_description). :func:`link`, :func:`joint` and :func:`robot` write URDF elements.
-:func:`panda_twin_values`: the parameters of a twin of it (sim_node's, crb_stability.model.twin).
+:func:`panda_twin_values`: the parameters of a twin of it (sim_node's, crb_stability.model.twin);
+:func:`crb15000_twin_values`: those of the packaged CRB 15000 URDF's twin.
 """
 
 import numpy as np
 
 __all__ = ['FINGER', 'FINGER_AT', 'FLANGE', 'HAND', 'joint', 'link', 'panda', 'PANDA_JOINTS',
-           'PANDA_LINKS', 'PANDA_POSE', 'panda_twin_values', 'robot']
+           'PANDA_LINKS', 'PANDA_POSE', 'crb15000_twin_values', 'panda_twin_values', 'robot']
 
 #: A pose of the Panda's seven joints [rad] within its limits, elbow bent.
 PANDA_POSE = (0.0, -0.3, 0.0, -2.0, 0.0, 1.6, 0.8)
@@ -107,4 +108,14 @@ def panda_twin_values():
                   joint_stiffness=[3000.0, 3000.0, 1500.0, 1500.0, 300.0, 300.0, 100.0],
                   initial_position=list(PANDA_POSE),
                   position_lower_limit=[-3.0] * 7, position_upper_limit=[3.0] * 7)
+    return values
+
+
+def crb15000_twin_values():
+    """Return the packaged CRB 15000 URDF's twin: config/crb15000.yaml, _urdf.yaml, the URDF."""
+    from pathlib import Path
+    from crb_stability.params import read_params_files
+    config = Path(__file__).resolve().parent.parent / 'config'
+    values = read_params_files([config / 'crb15000.yaml', config / 'crb15000_urdf.yaml'])
+    values['robot_description'] = (config / 'crb15000.urdf').read_text()
     return values

@@ -11,11 +11,11 @@ linearisation. On the packaged CRB 15000 URDF (config/crb15000_urdf.yaml's joint
 
 from pathlib import Path
 
-from bench.urdf_arms import PANDA_POSE, panda_twin_values
+from bench.urdf_arms import crb15000_twin_values, PANDA_POSE, panda_twin_values
 from crb_stability.errors import ParameterError
 from crb_stability.model import ArmDescription, FlexibleJointTwin, Payload, twin_of
 from crb_stability.model.twin import automatic_gains
-from crb_stability.params import read_params_file, read_params_files, RobotParams, select_joints
+from crb_stability.params import read_params_file, RobotParams, select_joints
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -29,9 +29,7 @@ CRB_POSES = np.array([[0.0, 0.0, -1.25, 0.0, 0.0, 0.0], np.zeros(6),
 
 
 def crb_values(**changes):
-    values = read_params_files([CONFIG / 'crb15000.yaml', CONFIG / 'crb15000_urdf.yaml'])
-    values['robot_description'] = (CONFIG / 'crb15000.urdf').read_text()
-    return dict(values, **changes)
+    return dict(crb15000_twin_values(), **changes)
 
 
 def panda_values(**changes):

@@ -115,7 +115,7 @@ class FlexibleJointTwin:
         self._stiffness, self._damping = robot.joint_stiffness, robot.joint_damping
         self._motor_inertia = robot.motor_side_inertia
         self._voltage_max = robot.armature_voltage_max
-        self._linear, self._voltage_per_state = self._linear_maps()
+        self._linear = self._linear_maps()
         self._acceleration_per_volt = self.torque_per_volt / self._motor_inertia
         #: the controller's target pose q_d [rad] (n,); q = 0 until :meth:`hold` (None: none)
         self.target = self._target_motor = self._target_gravity = None
@@ -149,7 +149,8 @@ class FlexibleJointTwin:
         The controller's (when there are gains) plus ``profile_voltage`` (n,) [V],
         clamped to +/-armature_voltage_max; ``saturated`` (n,) bool: clamped.
         """
-        voltage = self._offset(profile_voltage) + self._voltage_per_state @ x.reshape(-1)
+        n = self.n_joints
+        voltage = self._offset(profile_voltage) + self._linear[n:2 * n] @ x.reshape(-1)
         limit = self._voltage_max
         return np.clip(voltage, -limit, limit), np.abs(voltage) > limit
 
@@ -194,7 +195,7 @@ class FlexibleJointTwin:
 
     def _linear_maps(self):
         """
-        Return the rows (3n, 4n) that give the state's linear terms, and the voltage's (n, 4n).
+        Return the rows (3n, 4n) that give the state's linear terms, n of each below.
 
         Of the flat state [q, theta, dq, dtheta]: the spring's torque S(theta - q) +
         Ct(dtheta - dq); the controller's voltage -(K_p theta + (K_d - k_e) dtheta) / b (0
@@ -212,7 +213,7 @@ class FlexibleJointTwin:
                                          / self.torque_per_volt)
         motor = -spring / self._motor_inertia[:, None]
         motor[:, 3 * n:] -= eye * (self.back_emf_damping / self._motor_inertia)
-        return np.vstack([spring, voltage, motor]), voltage
+        return np.vstack([spring, voltage, motor])
 
     def outputs(self, x, voltage):
         """
@@ -248,24 +249,15 @@ class FlexibleJointTwin:
         target at ``q``), else the back-EMF alone on the motor; M(q), dg/dq, S, Ct, I1.
         """
         n = self.n_joints
-        stiffness, damping = np.diag(self._stiffness), np.diag(self._damping)
-        if self.gains is not None:
-            motor_stiffness, motor_damping = self.gains.position, self.gains.velocity
-        else:
-            motor_stiffness, motor_damping = np.zeros(n), self.back_emf_damping
-        inverse_mass = np.linalg.inv(self.description.mass_matrix(q))
-        inverse_motor = np.diag(1.0 / self._motor_inertia)
-        gravity = self.description.gravity_stiffness(q)
+        # the rates' own linear terms, unclamped: the spring's on the links against dg/dq; the
+        # motor's with the controller's voltage (without one, the back-EMF alone)
+        spring, voltage, motor = np.split(self._linear, 3)
+        gravity = np.zeros((n, 4 * n))
+        gravity[:, :n] = self.description.gravity_stiffness(q)
         a = np.zeros((4 * n, 4 * n))
         a[:2 * n, 2 * n:] = np.eye(2 * n)
-        a[2 * n:3 * n, :n] = -inverse_mass @ (gravity + stiffness)
-        a[2 * n:3 * n, n:2 * n] = inverse_mass @ stiffness
-        a[2 * n:3 * n, 2 * n:3 * n] = -inverse_mass @ damping
-        a[2 * n:3 * n, 3 * n:] = inverse_mass @ damping
-        a[3 * n:, :n] = inverse_motor @ stiffness
-        a[3 * n:, n:2 * n] = -inverse_motor @ (stiffness + np.diag(motor_stiffness))
-        a[3 * n:, 2 * n:3 * n] = inverse_motor @ damping
-        a[3 * n:, 3 * n:] = -inverse_motor @ (damping + np.diag(motor_damping))
+        a[2 * n:3 * n] = np.linalg.solve(self.description.mass_matrix(q), spring - gravity)
+        a[3 * n:] = motor + self._acceleration_per_volt[:, None] * voltage
         return a
 
     def modes(self, q):
