@@ -12,6 +12,8 @@ Vibration monitoring against known truth: accuracy, detection, cause, cost, iden
 - **excited modes through the monitor**: randomly excited stable modes (3-15 Hz, damping ratio
   0.01-0.05), 300 s each: the rows that show a frequency and a damping ratio, how often their
   intervals hold the mode's, the rows labelled ``transient``;
+- **close modes through the monitor**: two randomly excited modes 2-10 % apart: how often
+  the frequency interval holds either, the damping interval their damping ratio;
 - **detection**, through VibrationMonitor on a 10 Hz mode at ``vibration.rate_hz`` 10: cycles
   from the start of a growth (damping ratio -0.02) to ERROR, from the start of a sustained
   oscillation above ``amplitude_warn`` to WARN; false alarms (WARN or ERROR) per hour per joint
@@ -161,6 +163,51 @@ def excited_running(seeds):
            ['f [Hz]', 'zeta', 'rows', 'with a frequency [%]', 'transient [%]',
             'frequency interval holds [%]', 'with a damping ratio [%]',
             'damping interval holds [%]'], rows)
+    return rows
+
+
+#: Two randomly excited modes through the monitor: (first, second [Hz], damping ratio, the
+#: second's RMS over the first's).
+CLOSE = ((8.0, 8.4, 0.01, 1.0), (8.0, 8.4, 0.005, 1.0), (15.0, 15.75, 0.01, 1.0),
+         (8.0, 8.4, 0.01, 0.5), (8.0, 8.8, 0.01, 1.0), (4.0, 4.2, 0.02, 1.0),
+         (8.0, 8.16, 0.01, 1.0))
+
+
+def close_running(seeds):
+    """
+    Two close modes through VibrationMonitor: how often its intervals hold one of them.
+
+    Per case of :data:`CLOSE` and seed, as :func:`excited_running` (300 s at 500 Hz, RMS
+    0.3 mm the first, ``rate_hz`` 2, rows after 40 s): rows with a frequency, how often the
+    frequency interval holds either mode, the damping interval their damping ratio, and the
+    frequency interval's median half-width over the first mode's frequency.
+    """
+    rows = []
+    settings = VibrationSettings(rate_hz=2.0, max_frequency=25.0)
+    for f1, f2, zeta, second in CLOSE:
+        counts, widths = np.zeros(5), []
+        for seed in range(seeds):
+            rng = np.random.default_rng([seed, 7])
+            ns, t = stamps(rng, 300.0, 500.0)
+            x = (Mode(f1, zeta).random(rng, t, 3e-4) + Mode(f2, zeta).random(rng, t, 3e-4 * second)
+                 + rng.normal(0, 1e-5, t.size))
+            out = feed(VibrationMonitor(settings, np.ones(1)), ns, x[:, None], 50)
+            late = (out.stamp_ns - ns[0]) * 1e-9 > 40.0
+            low, high, z_low, z_high = (v[late, 0] for v in (
+                out.frequency_low, out.frequency_high, out.damping_low, out.damping_high))
+            held = ((low <= f1) & (f1 <= high)) | ((low <= f2) & (f2 <= high))
+            counts += [late.sum(), np.isfinite(low).sum(), held.sum(), np.isfinite(z_low).sum(),
+                       np.sum((z_low <= zeta) & (zeta <= z_high))]
+            widths.append(np.nanmedian((high - low) / 2 / f1))
+        total, shown, f_held, given, z_held = counts
+        rows.append([f'{f1:g} and {f2:g}', zeta, second, int(total), 100 * shown / total,
+                     100 * f_held / max(shown, 1), 100 * z_held / max(given, 1),
+                     float(np.mean(widths))])
+    report('vibration_close', f'Two close modes through the monitor ({seeds} seeds of 300 s, '
+           '500 Hz, RMS 0.3 mm the first)',
+           ['modes [Hz]', 'zeta', 'second RMS / first', 'rows', 'with a frequency [%]',
+            'frequency interval holds either [%]', 'damping interval holds [%]',
+            'median half-width / f'], rows)
     return rows
 
 
@@ -416,6 +463,7 @@ def main(argv=None):
     ringdown_accuracy(args.trials, rng)
     running_accuracy(args.trials, rng)
     excited_running(max(1, min(3, args.trials // 60)))
+    close_running(max(1, min(3, args.trials // 60)))
     detection(rng)
     cause(max(2, args.trials // 50), rng)
     moving_arm(max(1, min(3, args.trials // 60)))

@@ -219,6 +219,31 @@ def test_a_randomly_excited_stable_mode_is_estimated_as_running_its_intervals_ho
     assert_consistent(out)
 
 
+def test_two_close_modes_give_an_interval_that_holds_one_of_them():
+    # Two randomly excited modes 5 % apart (8.0 and 8.4 Hz, zeta 0.01, 0.3 mm RMS each): the
+    # running estimate's one pole lies between them. Before its interval was widened to the
+    # pair the longer Hankel matrix resolves, it held either in 6 % of the rows (bench
+    # close_running, 3 seeds); since, 91 %.
+    rng = np.random.default_rng(7)
+    ns, t = stamps(rng, 300.0, 500.0)
+    x = (Mode(8.0, 0.01).random(rng, t, 3e-4) + Mode(8.4, 0.01).random(rng, t, 3e-4)
+         + rng.normal(0, 1e-5, t.size))
+    out = feed(VibrationMonitor(VibrationSettings(rate_hz=2.0, max_frequency=25.0), np.ones(1)),
+               ns, x[:, None], 50)
+    late = (out.stamp_ns - ns[0]) * 1e-9 > 40.0
+    low, high = out.frequency_low[late, 0], out.frequency_high[late, 0]
+    shown = np.isfinite(low)
+    assert shown.mean() >= 0.85
+    held = ((low <= 8.0) & (8.0 <= high)) | ((low <= 8.4) & (8.4 <= high))
+    assert held[shown].mean() >= 0.85
+    z_low, z_high = out.damping_low[late, 0], out.damping_high[late, 0]
+    given = np.isfinite(z_low)
+    assert np.mean((z_low[given] <= 0.01) & (0.01 <= z_high[given])) >= 0.8
+    # Their beats reach the tip amplitude that WARNs (1 mm) at times; nothing grows.
+    assert ERROR not in out.level[late, 0]
+    assert_consistent(out)
+
+
 def test_a_randomly_excited_modes_decaying_stretch_is_no_ringdown_and_a_strike_on_it_is(
         monkeypatch):
     # bench_false_alarms' seed 0, first recording, joint_4 (8.0 Hz, zeta 0.027), 305 to 330 s:

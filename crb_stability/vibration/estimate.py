@@ -52,7 +52,7 @@ from .detect import candidates_of
 from .settings import DECAY_MIN_FALL, GROWTH_MIN_R2
 from .shapes import (crosses_regularly, grows_steadily, GROWTH_NOVELTY, GROWTH_NOVELTY_SEEN,
                      growth_onset, stands_out, steady_amplitude)
-from .subspace import ssi_cov_interval
+from .subspace import ssi_cov, ssi_cov_interval
 from ..serde import ERROR, OK, STALE, WARN
 
 #: An oscillation is what a damped sine explains this share of over the recent cycles at
@@ -168,7 +168,7 @@ def _seen_stable(past, fs, frequency):
     """
     if np.isfinite(steady_amplitude(past, fs, frequency[0])):
         return False
-    f_ssi, z_ssi, _, _ = ssi_cov_interval(past[None, :], fs, frequency)
+    f_ssi, z_ssi = ssi_cov(past[None, :], fs, frequency)
     return bool(near(f_ssi, frequency)[0] and STABLE_DAMPING < z_ssi[0] < SEEN_MODE_DAMPING)
 
 
