@@ -413,18 +413,45 @@ def test_a_topic_of_another_type_is_refused(tmp_path, capsys):
 
 
 def test_a_topic_of_two_other_types_names_both(tmp_path, capsys):
-    from rosbags.typesys import get_typestore, Stores
-    store = get_typestore(Stores.ROS2_JAZZY)
-    for name, msgtype, message in (
-            ('text', 'std_msgs/msg/String', store.types['std_msgs/msg/String'](data='a')),
-            ('number', 'std_msgs/msg/Float64', store.types['std_msgs/msg/Float64'](data=1.0))):
-        writer, add = open_writer(tmp_path / name, 'mcap')
-        writer.write(add('/joint_states', msgtype), 1, store.serialize_cdr(message, msgtype))
-        writer.close()
-    _fails(capsys, [str(tmp_path / 'text'), str(tmp_path / 'number'), '--out',
-                    str(tmp_path / 'out')],
+    from test_recording_merged import other_type_recordings
+    _fails(capsys, [str(p) for p in other_type_recordings(tmp_path, 'mcap')] + [
+        '--out', str(tmp_path / 'out')],
            'topic /joint_states has type std_msgs/msg/Float64, std_msgs/msg/String; expected '
            'sensor_msgs/msg/JointState')
+
+
+def test_a_topic_that_also_carries_another_type_is_read_for_its_joint_states(tmp_path):
+    # Two recordings merged: one's /joint_states are JointStates, the other's Float64s.
+    # Before: "topic /joint_states has type ..., std_msgs/msg/Float64 ..." for the whole.
+    from rosbags.typesys import get_typestore, Stores
+    store = get_typestore(Stores.ROS2_JAZZY)
+    _, serialize = serializer('mcap')
+    stream = Stream(DEFAULTS, 100.0, 3.0, seed=4)
+    position, velocity, effort = stream.joint_states()
+    write_messages(tmp_path / 'joints', 'mcap', [
+        ('/joint_states', stamp + ARRIVAL_DELAY_NS[1], serialize(
+            stamp, NAMES, position[k], velocity[k], effort[k]))
+        for k, stamp in enumerate(stream.stamps_ns.tolist())])
+    writer, add = open_writer(tmp_path / 'numbers', 'mcap')
+    number = add('/joint_states', 'std_msgs/msg/Float64')
+    value = store.serialize_cdr(store.types['std_msgs/msg/Float64'](data=1.0),
+                                'std_msgs/msg/Float64')
+    first = int(stream.stamps_ns[0]) + ARRIVAL_DELAY_NS[1]
+    for k in range(7):
+        # Within the joint states' span: the analysis's timers start with the recording.
+        writer.write(number, first + 1 + k * 100_000_000, value)
+    writer.close()
+    torque = ['-p', 'deflection_source:=torque_sensor']
+    assert main([str(tmp_path / 'joints'), '--out', str(tmp_path / 'alone'), *torque]) == 0
+    assert main([str(tmp_path / 'joints'), str(tmp_path / 'numbers'), '--out',
+                 str(tmp_path / 'merged'), *torque]) == 0
+    assert (tmp_path / 'merged' / 'stability.csv').read_text() == \
+        (tmp_path / 'alone' / 'stability.csv').read_text()
+    summary = json.loads((tmp_path / 'merged' / 'summary.json').read_text(encoding='utf-8'))
+    other, = [w for w in summary['warnings'] if w['code'] == 'other_types']
+    assert other['message'] == ('topic /joint_states also carries std_msgs/msg/Float64 (7 '
+                                'message(s), not read): its sensor_msgs/msg/JointState '
+                                'messages are read')
 
 
 def test_malformed_messages_in_a_bag_are_counted_as_the_node_counts_them(tmp_path):
@@ -1288,6 +1315,36 @@ def test_report_bins_hold_per_time_bin_extremes_and_stale():
     second.add(_assessments([[True]], [[0.7]], [['high']], [[1.0]], [[0.1]], [START],
                             [START - 1]))
     assert np.flatnonzero(~np.isnan(second.bins['score_min'][:, 0])).tolist() == [0]
+
+
+def test_a_recording_whose_clock_jumps_by_years_is_one_line_not_a_memory_error(tmp_path,
+                                                                               capsys):
+    # Another topic received 22 years before the joint states: the timers start with the
+    # recording, and 7e9 ticks at 10 Hz were a MemoryError (52 GiB).
+    from rosbags.typesys import get_typestore, Stores
+    store = get_typestore(Stores.ROS2_JAZZY)
+    _, serialize = serializer('mcap')
+    writer, add = open_writer(tmp_path / 'jump', 'mcap')
+    joint, number = add('/joint_states'), add('/clock_unset', 'std_msgs/msg/Float64')
+    writer.write(number, 10 ** 18, store.serialize_cdr(
+        store.types['std_msgs/msg/Float64'](data=1.0), 'std_msgs/msg/Float64'))
+    for k in range(5):
+        stamp = 1_700_000_000 * 10 ** 9 + k * 10_000_000
+        writer.write(joint, stamp, serialize(stamp, NAMES, [0.0] * 6, [0.0] * 6, [0.0] * 6))
+    writer.close()
+    _fails(capsys, [str(tmp_path / 'jump'), '--out', str(tmp_path / 'out'), '-p',
+                    'deflection_source:=torque_sensor'],
+           'the recording would be assessed 7000000000 times between', '8101.9 days',
+           'clock that was never set')
+
+
+def test_a_stretch_of_the_most_ticks_is_assessed_and_one_more_refused(monkeypatch):
+    from crb_stability.analyze import schedule
+    monkeypatch.setattr(schedule, 'MAX_TICKS', 10)
+    ticks = schedule.Schedule(START, 10.0, 10 ** 12).ticks
+    assert ticks(START, START + 10 ** 9)[0].size == 10          # 100 ms to 1 s: 10
+    with pytest.raises(AnalysisError, match='^the recording would be assessed 11 times '):
+        ticks(START, START + 11 * 10 ** 8)
 
 
 def test_schedule_ticks_of_the_rate_and_the_watchdog():

@@ -212,7 +212,7 @@ def test_a_line_above_the_band_is_passed_on():
 
 
 def test_every_code_is_listed_once_in_the_order_found():
-    assert len(set(WARNING_CODES)) == len(WARNING_CODES) == 13
+    assert len(set(WARNING_CODES)) == len(WARNING_CODES) == 14
     s = summary({n: grades(low=1.0, high=0.0, stale=0.0) for n in NAMES}, received=100,
                 accepted=10, rejected_non_finite=90)
     s['messages_unread'], s['window_advice'], s['acceleration_advice'] = 1, 'w', 'a'

@@ -48,11 +48,12 @@ def _batched_messages(path, size):
                 out[topic].extend((when, bytes(raw)) for when, raw in zip(times, raws))
         # Whole chunks of at least ``size`` messages (MCAP), or exactly ``size`` and a last one
         # shorter (rosbags).
-        if recording.chunks is not None:
+        chunks = getattr(recording, 'chunks', None)     # None too: a SalvagedRecording
+        if chunks is not None:
             assert all(count >= size for count in counts[:-1])
         else:
             assert all(count == size for count in counts[:-1]) and counts[-1] < size
-        return recording.chunks, out, counts
+        return chunks, out, counts
     finally:
         recording.close()
 
@@ -170,7 +171,9 @@ def test_chunks_that_overlap_in_time_are_left_to_rosbags(tmp_path):
     assert batched == _rosbags_messages(path)
 
 
-def test_a_file_with_records_outside_chunks_is_left_to_rosbags(tmp_path):
+def test_a_file_with_records_outside_chunks_is_read_in_file_order_as_rosbags_reads_it(
+        tmp_path):
+    # Not by the chunk reader: unindexed, it is read record by record (recording.salvage).
     path = tmp_path / 'unchunked.mcap'
     with open(path, 'wb') as f:
         writer = McapWriter(f, use_chunking=False)

@@ -6,7 +6,7 @@ from crb_stability.errors import AnalysisError
 from crb_stability.recording import write_messages
 from crb_stability.recording.salvage import (MCAP_MAGIC, needs_salvage, SalvagedRecording,
                                              storage_files)
-from mcap.writer import Writer as McapWriter
+from mcap.writer import IndexType, Writer as McapWriter
 import pytest
 from test_mcap_chunks import _mcap_file, _stream_messages
 
@@ -296,6 +296,119 @@ def test_a_whole_mcap_of_another_profile_is_read_in_full_without_a_warning(tmp_p
     assert needs_salvage(bag)
     recording = open_recording([bag])
     assert recording.notes == [] and len(read_all(recording)) == 300
+
+
+def unindexed_mcap(path, messages, **layout):
+    """Write ``(topic, receive time, bytes)`` in this order with the mcap library's Writer."""
+    from crb_stability.recording import serializer
+    store, _ = serializer('mcap')
+    definition = store.generate_msgdef('sensor_msgs/msg/JointState')[0].encode()
+    with open(path, 'wb') as f:
+        writer = McapWriter(f, **layout)
+        writer.start(profile='ros2', library='test')
+        schema = writer.register_schema('sensor_msgs/msg/JointState', 'ros2msg', definition)
+        channels = {topic: writer.register_channel(topic, 'cdr', schema)
+                    for topic in dict.fromkeys(m[0] for m in messages)}
+        for sequence, (topic, when, data) in enumerate(messages):
+            writer.add_message(channels[topic], log_time=when, data=data, publish_time=when,
+                               sequence=sequence)
+        writer.finish()
+    return path
+
+
+UNINDEXED = {
+    'unchunked': {'use_chunking': False},
+    'chunks without any index': {'index_types': IndexType.NONE, 'chunk_size': 4096},
+    'chunk indexes without message indexes': {'index_types': IndexType.CHUNK,
+                                              'chunk_size': 4096},
+}
+
+
+@pytest.mark.parametrize('layout', list(UNINDEXED))
+def test_an_mcap_whose_messages_are_not_indexed_is_read_in_full_in_file_order(
+        tmp_path, written, layout):
+    # rosbags scanned the first two and refused a message received before the one written
+    # before it ("Unindexed MCAP messages are not in timestamp order. Use an indexed file.",
+    # rosbag2 writes in callback order); it read no message of the third, without a word.
+    from crb_stability.recording.reader import open_recording
+    from crb_stability.recording.salvage import _messages_indexed
+    stepped = written[:100] + [written[101], written[100]] + written[102:]
+    whole = unindexed_mcap(tmp_path / 'whole.mcap', stepped, **UNINDEXED[layout])
+    halves = [unindexed_mcap(tmp_path / 'a.mcap', stepped[:600], **UNINDEXED[layout]),
+              unindexed_mcap(tmp_path / 'b.mcap', stepped[600:], **UNINDEXED[layout])]
+    indexed = unindexed_mcap(tmp_path / 'indexed.mcap', stepped, chunk_size=4096)
+    assert not _messages_indexed(whole) and needs_salvage(whole)
+    assert _messages_indexed(indexed) and not needs_salvage(indexed)
+    for paths in ([whole], halves):
+        recording = open_recording(paths)
+        assert recording.notes == []
+        assert read_all(recording) == stepped
+
+
+def test_a_footer_that_is_none_or_a_summary_too_long_is_left_to_rosbags(
+        tmp_path, written, monkeypatch):
+    from crb_stability.recording import salvage
+    path = unindexed_mcap(tmp_path / 'x.mcap', written[:50], index_types=IndexType.CHUNK)
+    assert not salvage._messages_indexed(path)
+    # Its summary is a few hundred bytes: one byte too many looked at is too long.
+    data = path.read_bytes()
+    footer = data[-len(MCAP_MAGIC) - salvage.FOOTER_BYTES:-len(MCAP_MAGIC)]
+    start = int.from_bytes(footer[9:17], 'little')
+    end = len(data) - len(MCAP_MAGIC) - salvage.FOOTER_BYTES
+    monkeypatch.setattr(salvage, 'MAX_SUMMARY_BYTES', end - start - 1)
+    assert salvage._messages_indexed(path)
+    monkeypatch.setattr(salvage, 'MAX_SUMMARY_BYTES', end - start)
+    assert not salvage._messages_indexed(path)
+    # A footer of another opcode, or a summary start past the footer: not an MCAP to judge.
+    for bad in (b'\x03' + footer[1:], footer[:9] + (end + 1).to_bytes(8, 'little') + footer[17:]):
+        path.write_bytes(data[:end] + bad + MCAP_MAGIC)
+        assert salvage._messages_indexed(path)
+    # A file too short for a footer.
+    path.write_bytes(MCAP_MAGIC + b'\x00' * (salvage.FOOTER_BYTES - 1) + MCAP_MAGIC)
+    assert salvage._messages_indexed(path)
+
+
+def chunk_index(indexes=True):
+    """Return a ChunkIndex record: four uint64, its message index offsets (one or none), ..."""
+    offsets = (10).to_bytes(4, 'little') + b'\x01\x00' + (99).to_bytes(8, 'little') \
+        if indexes else (0).to_bytes(4, 'little')
+    body = bytes(32) + offsets + bytes(8) + bytes(4) + bytes(16)
+    return b'\x08' + len(body).to_bytes(8, 'little') + body
+
+
+def summary_file(path, summary, start=None):
+    """Write MCAP magic, ``summary`` (from ``start``), a footer pointing at it, the magic."""
+    start = len(MCAP_MAGIC) if start is None else start
+    footer = b'\x02' + (20).to_bytes(8, 'little') + start.to_bytes(8, 'little') + bytes(12)
+    path.write_bytes(MCAP_MAGIC + summary + footer + MCAP_MAGIC)
+    return path
+
+
+def test_chunk_indexes_right_after_the_magic_are_read_to_the_summarys_end(tmp_path):
+    from crb_stability.recording.salvage import _messages_indexed
+    path = tmp_path / 'x.mcap'
+    assert _messages_indexed(summary_file(path, chunk_index() + chunk_index()))
+    assert not _messages_indexed(summary_file(path, chunk_index() + chunk_index(False)))
+    # A last record of a bare header: a chunk index with nothing in it has no message index.
+    assert not _messages_indexed(summary_file(path, chunk_index() + b'\x08' + bytes(8)))
+    assert _messages_indexed(summary_file(path, chunk_index() + b'\x09' + bytes(8)))
+    # No record at all between the magic and the footer, the shortest file with a footer.
+    assert not _messages_indexed(summary_file(path, b''))
+    assert not _messages_indexed(summary_file(path, b'', start=0))
+
+
+def test_a_summary_without_chunk_indexes_or_none_is_no_index(tmp_path, written):
+    from crb_stability.recording import salvage
+    # A summary start of 0 (none), and one pointing at the footer itself (empty).
+    path = unindexed_mcap(tmp_path / 'x.mcap', written[:50], chunk_size=4096)
+    assert salvage._messages_indexed(path)
+    data = path.read_bytes()
+    end = len(data) - len(MCAP_MAGIC) - salvage.FOOTER_BYTES
+    footer = data[end:end + salvage.FOOTER_BYTES]
+    for start in (0, end):
+        path.write_bytes(data[:end] + footer[:9] + start.to_bytes(8, 'little') + footer[17:]
+                         + MCAP_MAGIC)
+        assert not salvage._messages_indexed(path)
 
 
 def test_a_cut_off_split_recordings_files_compressed_whole_are_read_too(tmp_path, written,

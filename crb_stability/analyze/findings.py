@@ -11,7 +11,7 @@ from ..fuzzy import TERMS
 from ..vibration.settings import MIN_WINDOW_CYCLES
 
 #: Every warning's code, in the order they are listed.
-WARNING_CODES = ('cut_off', 'messages_unread', 'missing_joints', 'light_links',
+WARNING_CODES = ('cut_off', 'other_types', 'messages_unread', 'missing_joints', 'light_links',
                  'stamps_not_advancing',
                  'mostly_rejected', 'window_advice', 'acceleration_band', 'never_graded',
                  'mostly_stale', 'one_grade', 'vibration_short', 'vibration_above_band')
@@ -45,7 +45,7 @@ def find_warnings(summary, monitor, notes=()):
     monitor : crb_stability.monitor.StabilityMonitor
         The monitor after the recording: which joints were named, which stamps were used.
     notes : sequence of dict
-        Warnings found while reading the recording (``cut_off``).
+        Warnings found while reading the recording (``cut_off``, ``other_types``).
 
     """
     out = list(notes)

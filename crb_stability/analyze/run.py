@@ -198,10 +198,9 @@ def open_inputs(reader, values, joint_topic, motor_topic, vibration):
     if dual and motor_topic == joint_topic:
         raise AnalysisError('--joint-states and --motor-states name the same topic')
     command_topic = command_topic_of(vibration)
-    commands = ([c for c in reader.connections if c.topic == command_topic]
-                if command_topic else [])
-    if commands:
-        select_connections(reader, command_topic)          # a JointState, or an error
+    recorded = command_topic and any(c.topic == command_topic for c in reader.connections)
+    # A JointState topic (its other types left out, said), or an error.
+    commands = select_connections(reader, command_topic) if recorded else []
     return Inputs(joints, motors, commands, command_topic)
 
 

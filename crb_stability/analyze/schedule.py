@@ -2,6 +2,12 @@
 
 import numpy as np
 
+from ..errors import AnalysisError
+
+#: The most instants one stretch of a recording may be assessed at (80 MB of stamps): past it
+#: the recording's clock jumps by years (a topic from a machine whose clock was never set).
+MAX_TICKS = 10_000_000
+
 
 class Schedule:
     """
@@ -25,6 +31,12 @@ class Schedule:
                 continue
             first = max((after - self.origin) // period + 1, 1)      # a timer's first tick
             last = (upto - self.origin) // period
+            if last - first >= MAX_TICKS:
+                raise AnalysisError(
+                    f'the recording would be assessed {last - first + 1} times between '
+                    f'{after * 1e-9:.3f} s and {upto * 1e-9:.3f} s of its receive clock, '
+                    f'{(upto - after) * 1e-9 / 86400:.1f} days: are some of its topics '
+                    'stamped by a clock that was never set? Give the recording without them')
             if last >= first:
                 times = self.origin + np.arange(first, last + 1, dtype=np.int64) * period
                 parts.append(times)

@@ -7,6 +7,8 @@ Recordings: bags read and written with the ``rosbags`` library, and simulated re
   reads them straight from a whole MCAP file's chunks;
 - :mod:`.salvage`: :class:`SalvagedRecording`, a recording that was cut off, read as far as it
   goes (``rosbags`` and the ``mcap`` library's stream reader);
+- :mod:`.merged`: :class:`MergedRecordings`, several rosbag2 recordings read as one (without
+  the typestore that ``rosbags``' AnyReader refuses some of them for);
 - :mod:`.writer`: :func:`open_writer`, :func:`serializer`, :func:`write_messages`;
 - :mod:`.bag_output`: :class:`BagOutput`, the analyser's ``--write-bag`` (its mark:
   :func:`is_marked_bag`);
@@ -18,6 +20,7 @@ No rclpy import here (rosbags and mcap are pure Python).
 
 from .bag_output import BAG_OUTPUT_MARK, bag_output_target, BagOutput
 from .batches import Batch
+from .merged import MergedRecordings
 from .reader import (JOINT_STATE, open_recording, recorded_text, Recording,
                      select_connections)
 from .salvage import needs_salvage, SalvagedRecording
@@ -26,8 +29,7 @@ from .writer import is_marked_bag, MARK_KEY, open_writer, serializer, STORAGES, 
 
 __all__ = [
     'ARRIVAL_DELAY_NS', 'BAG_OUTPUT_MARK', 'BagOutput', 'Batch', 'JOINT_STATE', 'MARK_KEY',
-    'Recording', 'STORAGES', 'SalvagedRecording', 'bag_output_target', 'is_marked_bag',
-    'needs_salvage', 'open_recording', 'open_writer', 'recorded_text', 'select_connections',
-    'serializer',
-    'write_messages', 'write_stream',
+    'MergedRecordings', 'Recording', 'STORAGES', 'SalvagedRecording', 'bag_output_target',
+    'is_marked_bag', 'needs_salvage', 'open_recording', 'open_writer', 'recorded_text',
+    'select_connections', 'serializer', 'write_messages', 'write_stream',
 ]

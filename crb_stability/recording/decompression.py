@@ -8,7 +8,7 @@ decompresses to. A storage file compressed whole (rosbag2's ``--compression-mode
 (:func:`decompress_file`).
 """
 
-from ..errors import McapChunkError
+from ..errors import AnalysisError, McapChunkError
 
 #: The chunk compressions read (as rosbags reads them).
 COMPRESSIONS = ('', 'zstd', 'lz4')
@@ -22,6 +22,39 @@ MAX_CHUNK_BYTES = 256 << 20
 MAX_FILE_BYTES = 32 << 30
 #: Decompressed bytes written per step [bytes].
 _STEP_BYTES = 16 << 20
+#: The first bytes of a zstd frame (a CDR message starts with its encapsulation, 0x00 first).
+ZSTD_MAGIC = b'\x28\xb5\x2f\xfd'
+
+
+def expanded(messages):
+    """
+    Yield ``(connection, receive time [ns], raw)`` with each zstd frame decompressed.
+
+    rosbag2's ``--compression-mode message`` compresses each message with zstd and says so
+    in ``metadata.yaml`` only: a bare ``.db3`` (or a folder without its metadata) gives
+    ``rosbags`` no word of it, and every message was counted ``rejected_malformed``. A frame
+    is decompressed to at most :data:`MAX_CHUNK_BYTES` (past it, :class:`AnalysisError`: a
+    bomb); one that is no whole zstd frame is passed on as read (the decoder counts it
+    malformed).
+    """
+    for connection, when, raw in messages:
+        if raw[:4] == ZSTD_MAGIC:
+            raw = _message(raw)
+        yield connection, when, raw
+
+
+def _message(raw):
+    """Return a zstd-compressed message decompressed, or ``raw`` where it is no frame."""
+    zstd = _zstd()
+    decompressor = zstd.ZstdDecompressor()
+    try:
+        data = decompressor.decompress(raw, max_length=MAX_CHUNK_BYTES + 1)
+    except zstd.ZstdError:
+        return raw
+    if len(data) > MAX_CHUNK_BYTES:
+        raise AnalysisError(f'corrupt recording (a message decompresses to more than the '
+                            f'{MAX_CHUNK_BYTES} bytes a message may hold)')
+    return data if decompressor.eof else raw
 
 
 def decompress_chunk(data, compression, size, where):

@@ -9,7 +9,9 @@ whole MCAP file is read for them by :mod:`.mcap_chunks`, chunk by chunk.
 from pathlib import Path
 
 from .batches import batches_of
+from .decompression import expanded
 from .mcap_chunks import check_chunks, McapChunks
+from .merged import MergedRecordings
 from .salvage import needs_salvage, SalvagedRecording, storage_files
 from ..errors import AnalysisError, McapChunkError
 
@@ -21,8 +23,9 @@ class Recording:
     """
     Bags opened with rosbags, read as one recording.
 
-    One rosbag2 recording is read with ``rosbags.rosbag2.Reader``; several, or ROS 1 bags,
-    with ``rosbags.highlevel.AnyReader``, which merges them in time order.
+    One rosbag2 recording is read with ``rosbags.rosbag2.Reader``, several with
+    :class:`.merged.MergedRecordings` (a Reader each, merged in time order); ROS 1 bags with
+    ``rosbags.highlevel.AnyReader``.
     """
 
     def __init__(self, reader, ros1, chunks=None):
@@ -38,8 +41,8 @@ class Recording:
         self.notes = []
 
     def messages(self, connections):
-        """Yield ``(connection, receive time [ns], raw bytes)`` in time order."""
-        return self.reader.messages(connections=connections)
+        """Yield ``(connection, receive time [ns], raw bytes)`` in time order (zstd: expanded)."""
+        return expanded(self.reader.messages(connections=connections))
 
     def batches(self, connections_by_kind, size, keep_order=False):
         """
@@ -61,8 +64,6 @@ class Recording:
 
 def open_recording(paths):
     """Open bags (:class:`Recording`); raise AnalysisError with what is wrong."""
-    from rosbags.highlevel import AnyReader
-    from rosbags.rosbag2 import Reader
     paths = [Path(p) for p in paths]
     for path in paths:
         if not path.exists():
@@ -80,7 +81,7 @@ def open_recording(paths):
     if not ros1 and any(needs_salvage(p) for p in paths):
         return SalvagedRecording(paths)
     try:
-        reader = Reader(paths[0]) if len(paths) == 1 and not ros1 else AnyReader(paths)
+        reader = _reader(paths, ros1)
         reader.open()
         chunks = _chunks(paths, reader)
         if chunks is None and not ros1:
@@ -96,6 +97,17 @@ def open_recording(paths):
     except Exception as err:          # rosbags, sqlite, mcap and yaml errors: all bad input
         raise AnalysisError(f'{", ".join(map(str, paths))}: cannot read the recording '
                             f'({type(err).__name__}: {err})') from None
+
+
+def _reader(paths, ros1):
+    """Return the (unopened) reader of ``paths``: one rosbag2 recording, several, or ROS 1."""
+    if ros1:
+        from rosbags.highlevel import AnyReader
+        return AnyReader(paths)
+    if len(paths) == 1:
+        from rosbags.rosbag2 import Reader
+        return Reader(paths[0])
+    return MergedRecordings(paths)
 
 
 def _chunks(paths, reader):
@@ -114,22 +126,38 @@ def _topics_text(reader):
 
 
 def select_connections(reader, topic):
-    """Return the connections of ``topic`` (a JointState topic), or raise AnalysisError."""
+    """
+    Return the connections of ``topic`` (a JointState topic), or raise AnalysisError.
+
+    Where the topic also carries another type (recordings merged from several sources), its
+    JointState connections are read, and a note on ``reader.notes`` (code ``other_types``)
+    says what else it carries and how many of those messages are not read.
+    """
     connections = _typed(reader, topic, JOINT_STATE)
     if not connections:
         raise AnalysisError(f'no topic {topic} in the recording; it has: '
                             f'{_topics_text(reader) or "no topics"}')
+    others = [c for c in reader.connections if c.topic == topic and c.msgtype != JOINT_STATE]
+    if others:
+        types = ', '.join(sorted({c.msgtype for c in others}))
+        reader.notes.append({'code': 'other_types', 'joints': [], 'message': (
+            f'topic {topic} also carries {types} ({sum(c.msgcount for c in others)} '
+            f'message(s), not read): its {JOINT_STATE} messages are read')})
     return connections
 
 
 def _typed(reader, topic, msgtype):
-    """Return the connections of ``topic`` (maybe none); AnalysisError for other types."""
+    """
+    Return the connections of ``topic`` of ``msgtype`` (maybe none).
+
+    AnalysisError where the topic is there but carries no ``msgtype`` at all.
+    """
     connections = [c for c in reader.connections if c.topic == topic]
-    wrong = {c.msgtype for c in connections} - {msgtype}
-    if wrong:
-        raise AnalysisError(f'topic {topic} has type {", ".join(sorted(wrong))}; expected '
-                            f'{msgtype}')
-    return connections
+    typed = [c for c in connections if c.msgtype == msgtype]
+    if connections and not typed:
+        wrong = sorted({c.msgtype for c in connections})
+        raise AnalysisError(f'topic {topic} has type {", ".join(wrong)}; expected {msgtype}')
+    return typed
 
 
 def recorded_text(paths, topic):

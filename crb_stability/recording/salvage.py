@@ -10,9 +10,12 @@ order of its split index:
   rows of the last, unfinished transaction are not in the file), with ``rosbags``;
 - an MCAP file without its footer, with the ``mcap`` library's ``StreamReader``, record by
   record, up to the last whole chunk: the messages of the chunk being written when the
-  recorder stopped are lost. So too a whole MCAP file whose header's profile is not ``ros2``
-  (the ``mcap`` library's writer leaves it empty by default; rosbags refuses it), read to its
-  end without a warning;
+  recorder stopped are lost. So too, read to their end without a warning, a whole MCAP file
+  whose header's profile is not ``ros2`` (the ``mcap`` library's writer leaves it empty by
+  default; rosbags refuses it), and one whose summary does not index its messages: no chunk
+  index (unchunked, or chunks left out of the summary: rosbags scans it and refuses a message
+  received before the one written before it, which rosbag2 writes in callback order), or a
+  chunk index without message indexes (rosbags reads no message of it, without a word);
 - a file compressed whole (``.mcap.zstd``, ``.db3.zstd``: rosbag2's ``--compression-mode
   file`` closes each split so), decompressed to a temporary file within
   :data:`~.decompression.MAX_FILE_BYTES` and read as above.
@@ -30,7 +33,7 @@ import re
 import tempfile
 
 from .batches import batches_of
-from .decompression import decompress_chunk, decompress_file, MAX_CHUNK_BYTES
+from .decompression import decompress_chunk, decompress_file, expanded, MAX_CHUNK_BYTES
 from ..errors import AnalysisError, McapChunkError
 
 #: The storage files of a rosbag2 folder (and the suffix of one compressed whole).
@@ -38,6 +41,11 @@ STORAGE_SUFFIXES, WHOLE_FILE_SUFFIX = ('.mcap', '.db3'), '.zstd'
 
 #: The first and last bytes of an MCAP file (the specification's magic, version 0).
 MCAP_MAGIC = b'\x89MCAP0\r\n'
+#: An MCAP footer record's bytes: opcode, length, summary start, summary offset start, CRC.
+FOOTER_BYTES = 1 + 8 + 8 + 8 + 4
+#: The longest summary section looked at for its indexes [bytes] (a recorder's: ~100 bytes a
+#: chunk, 1 MiB chunks: 10 KiB a GiB).
+MAX_SUMMARY_BYTES = 64 << 20
 
 
 @dataclass(eq=False)
@@ -88,8 +96,43 @@ def needs_salvage(path):
 
 
 def _own_mcap(path):
-    """Return whether ``path`` is an MCAP file read here: cut off, or not of the ros2 profile."""
-    return path.suffix == '.mcap' and (not _has_footer(path) or not _ros2_profile(path))
+    """Return whether ``path`` is an MCAP file read here: cut off, not ros2, not indexed."""
+    return path.suffix == '.mcap' and (not _has_footer(path) or not _ros2_profile(path)
+                                       or not _messages_indexed(path))
+
+
+def _messages_indexed(path):
+    """
+    Return whether a whole MCAP file's summary indexes its messages, as rosbags reads them.
+
+    The footer (the last record, before the magic: opcode 0x02, its length, summary start,
+    summary offset start, CRC) gives where the summary starts (0: none). Indexed: a chunk
+    index (opcode 0x08) at least, each with message index offsets (its map's byte length
+    after four uint64, not 0). A summary longer than :data:`MAX_SUMMARY_BYTES`, or a footer
+    that is none, is left to rosbags.
+    """
+    with open(path, 'rb') as f:
+        end = f.seek(0, 2) - len(MCAP_MAGIC) - FOOTER_BYTES
+        if end < len(MCAP_MAGIC):
+            return True
+        f.seek(end)
+        footer = f.read(FOOTER_BYTES)
+        start = int.from_bytes(footer[9:17], 'little')
+        if footer[0] != 0x02 or start > end or end - start > MAX_SUMMARY_BYTES:
+            return True
+        if start < len(MCAP_MAGIC):
+            return False                        # no summary
+        f.seek(start)
+        summary = f.read(end - start)
+    chunk_indexes, at = 0, 0
+    while at + 9 <= len(summary):
+        length = int.from_bytes(summary[at + 1:at + 9], 'little')
+        if summary[at] == 0x08:
+            chunk_indexes += 1
+            if not any(summary[at + 41:at + 45]):
+                return False                    # a chunk without message indexes
+        at += 9 + length
+    return chunk_indexes > 0
 
 
 def _ros2_profile(path):
@@ -139,7 +182,7 @@ class _RosbagsFile:
     def messages(self, wanted):
         """Yield ``((topic, msgtype), receive time [ns], bytes)`` of the wanted topics."""
         connections = [c for c in self.reader.connections if (c.topic, c.msgtype) in wanted]
-        for c, when, data in self.reader.messages(connections=connections):
+        for c, when, data in expanded(self.reader.messages(connections=connections)):
             yield (c.topic, c.msgtype), when, data
 
     def close(self):
