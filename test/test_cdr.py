@@ -2,7 +2,8 @@
 
 from crb_stability.serde import (encode_diagnostic_array, encode_float64_multi_array,
                                  encode_keyed_statuses,
-                                 JointStateDecoder, MalformedMessage, MAX_LAYOUTS, MAX_SLACK,
+                                 JointStateDecoder, MalformedMessage, MAX_LAYOUTS, MAX_NAMES,
+                                 MAX_SLACK,
                                  parse_joint_state, ros1_joint_state_to_cdr)
 from hypothesis import given, settings, strategies as st
 import numpy as np
@@ -186,7 +187,8 @@ def test_a_flood_of_distinct_large_layouts_keeps_the_cache_bounded_in_bytes():
     layouts = Layouts([f'joint_{j}' for j in range(6)], InputCounts())
     held = []
     for k in range(24):
-        names = [f'n{k}_{i}' for i in range(20_000)] + ['joint_1']
+        # As many names as a JointState may have (MAX_NAMES), long ones: 1 MB a message.
+        names = [f'n{k}_{i}_' + 'x' * 1000 for i in range(1023)] + ['joint_1']
         blob = ROS2.serialize_cdr(_rosbags_message(ROS2, k, names, np.zeros(len(names)), [],
                                                    []), JOINT_STATE)
         decoded = decoder.decode([blob])
@@ -400,7 +402,16 @@ def test_malformed_messages_say_why_and_where():
     assert why(bytes(latin)) == 'string at byte 16 is not UTF-8'
     many = bytearray(blob)
     many[24:28] = (len(blob) + 1).to_bytes(4, 'little')         # the name count
-    assert why(bytes(many)) == f'{len(blob) + 1} names in {len(blob)} bytes'
+    assert why(bytes(many)) == (f'{len(blob) + 1} names in {len(blob)} bytes (at most '
+                                f'{MAX_NAMES})')
+    # More names than any arm has, each a byte: refused before one is read.
+    crowd = ROS2.serialize_cdr(_rosbags_message(ROS2, 1, ['j'] * (MAX_NAMES + 1), [], [], []),
+                               JOINT_STATE)
+    assert why(bytes(crowd)) == (f'{MAX_NAMES + 1} names in {len(crowd)} bytes (at most '
+                                 f'{MAX_NAMES})')
+    full = ROS2.serialize_cdr(_rosbags_message(ROS2, 1, ['j'] * MAX_NAMES, [], [], []),
+                              JOINT_STATE)
+    assert len(parse_joint_state(bytes(full))[1]) == MAX_NAMES
     assert why(blob + b'\x00' * (MAX_SLACK + 1)) == f'{MAX_SLACK + 1} bytes after the message'
     # The position count (at 44; its values aligned to 8 from 52): more than there are bytes.
     overrun = bytearray(blob)

@@ -180,6 +180,49 @@ def test_rate_override_through_params_file(start_node, listener, tmp_path):
     assert 20_000_000 <= steps[len(steps) // 2] <= 60_000_000     # the median step
 
 
+def _rss_bytes(pid):
+    """Return a process's resident set size [bytes] (Linux: /proc)."""
+    for line in Path(f'/proc/{pid}/status').read_text().splitlines():
+        if line.startswith('VmRSS:'):
+            return int(line.split()[1]) * 1024
+    raise AssertionError('no VmRSS')
+
+
+@pytest.mark.parametrize('count, width', [(20_000, 10), (1_023, 1_000)])
+def test_a_flood_of_distinct_large_layouts_keeps_the_monitor_within_twice_its_idle_memory(
+        start_node, listener, count, width):
+    # Issue 31: 274 messages of 480 KB, each a new layout, took the node from 140 MB to about
+    # 1 GB, 920 MB after; 20 000 names a message, 30 s, from 149 MB to 995 MB (2026-12-25),
+    # although the layouts kept were bounded in bytes. More than MAX_NAMES (1 024) is now
+    # malformed before a name is read; as many long names (1 MB a message) are parsed.
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+    arrays = listener.subscribe(DiagnosticArray, 'stability')
+    publisher = listener.node.create_publisher(JointState, 'joint_states', 10)
+    monitor = start_node('monitor_node')
+    assert listener.spin_until(lambda: len(arrays) >= 3, STARTUP_TIMEOUT_S)
+    assert listener.wait_for_subscribers(publisher)
+    idle = _rss_bytes(monitor.process.pid)
+    names = [f'link_{k:05d}_'.ljust(width, 'x') for k in range(count)]
+    values = [0.0] * len(names)
+    peak, sent, started = idle, 0, time.monotonic()
+    while time.monotonic() - started < 30.0:
+        # Each message another layout: its names' order turned by one.
+        turn = sent % len(names)
+        message = JointState(name=names[turn:] + names[:turn], position=values,
+                             velocity=values, effort=values)
+        message.header.stamp.sec = 1 + sent
+        publisher.publish(message)
+        sent += 1
+        listener.spin_for(0.05)
+        peak = max(peak, _rss_bytes(monitor.process.pid))
+    assert sent >= 200 and monitor.alive()
+    assert peak <= 2 * idle, (idle, peak)
+    arrays.clear()
+    assert listener.spin_until(lambda: len(arrays) >= 3, 30.0)    # still publishing
+    assert _rss_bytes(monitor.process.pid) <= 2 * idle
+
+
 def test_malformed_flood_leaves_the_monitor_alive_and_publishing(start_node, listener):
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState

@@ -266,3 +266,68 @@ def test_an_event_does_not_depend_on_an_offset_nor_on_the_other_rows():
 def test_a_ringdown_younger_than_three_of_its_cycles_is_no_event_yet():
     assert np.isnan(events(ringdown_at_end(2500, 6.0, 0.05, 1.5))[0])
     assert events(ringdown_at_end(2500, 6.0, 0.05, 4.0))[0] == pytest.approx(6.0, rel=0.05)
+
+
+def burst_blocks(samples, blocks, f, seed=0):
+    """Return noise with a unit sine at ``f`` [Hz] in the half-cycle blocks ``blocks``."""
+    x = noise(samples, seed)
+    for block in blocks:
+        k = np.arange(4 * block, 4 * block + 4)                # 4 samples a half cycle of 10 Hz
+        x[k] += np.sin(2 * np.pi * f * k / FS + 0.7)
+    return x
+
+
+def test_an_events_newest_pair_is_looked_for_fifty_pairs_back_and_no_further():
+    # 12 cycles of the octave's bottom (5 Hz at 83.3 Hz: 200 samples) in blocks of 4: the
+    # newest 50 pairs. 2 500 samples: 625 blocks, pairs 0-623; the newest 50 from pair 574.
+    assert int(np.ceil(detect.EVENT_CYCLES / (BAND.low / FS) / 4 - 1e-9)) == 50
+    assert np.isfinite(events(burst_blocks(2500, [574, 575], 8.0))[0])
+    assert np.isnan(events(burst_blocks(2500, [573, 574], 8.0))[0])
+    assert np.isfinite(events(burst_blocks(2500, [573, 574, 575], 8.0))[0])
+
+
+def test_an_events_record_starts_at_its_first_high_block_and_never_wraps_around():
+    # Three high blocks from the window's first: the record starts at block 0, 32 samples,
+    # 3 cycles of 7.9 Hz; from block 1 it would hold 2.6.
+    assert events(burst_blocks(32, [0, 1, 2], 8.6))[0] == pytest.approx(7.86, abs=0.05)
+    # A pair at the window's start and a lone high half cycle at its end: the walk back
+    # stops at block 0 (it does not read the last block as the one before it).
+    x = burst_blocks(204, [0, 1], 8.0)
+    x[-2] += 1.0
+    assert events(x)[0] == pytest.approx(6.37, abs=0.05)
+
+
+def test_an_events_walk_back_steps_over_one_low_half_cycle():
+    # High, low, high, high, then quiet, in 8 blocks: the record starts at block 0, 32
+    # samples, 3 cycles of 9.3 Hz; from block 2 it would hold 2.7, and be no event.
+    found = events(burst_blocks(32, [0, 2, 3], 8.6))[0]
+    assert BAND.low <= found <= BAND.high and 32 * found / FS >= 3.0
+
+
+def notch(frequency):
+    """Return a filter's gain: 0.05 from 7 to 8 Hz, 1 elsewhere."""
+    frequency = np.asarray(frequency, dtype=float)
+    return np.where((frequency >= 7.0) & (frequency <= 8.0), 0.05, 1.0)
+
+
+def test_a_line_in_a_notch_of_the_filters_is_seen_at_its_strength_before_them():
+    # Noise and a 7.5 Hz line through a notch (zero-phase, by the FFT): the line and the
+    # noise about it are 26 dB down, the floor beside it is not. Divided by the filters' gain
+    # (whitened), the line stands out of a flat floor; as read, under the floor beside it.
+    rng = np.random.default_rng(3)
+    raw = rng.normal(size=DETECT) + 0.3 * np.sin(2 * np.pi * 7.5 * np.arange(DETECT) / FS)
+    spectrum = np.fft.rfft(raw) * notch(np.fft.rfftfreq(DETECT, 1.0 / FS))
+    x = np.fft.irfft(spectrum, DETECT)[None, :]
+    lengths = np.array([DETECT])
+    assert candidates_of(x, lengths, FS, BAND, notch, None)[0][0] == pytest.approx(7.5, abs=0.1)
+    flat = (lambda f: np.ones_like(np.asarray(f, dtype=float)))
+    assert np.isnan(candidates_of(x, lengths, FS, BAND, flat, None)[0][0])
+
+
+def test_a_lone_high_half_cycle_at_the_windows_end_is_not_before_its_first_block():
+    # A pair at blocks 1 and 2, block 0 low: the record starts at block 1. A lone high block
+    # at the window's end changes nothing (it is no pair, and not the one before block 1).
+    x = burst_blocks(204, [1, 2], 8.0)
+    alone = events(x)[0]
+    x[-2] += 1.0
+    assert np.isfinite(alone) and events(x)[0] == alone

@@ -14,12 +14,14 @@ from .cdr import CDR_HEADER, CdrWriter
 from .encode import (encode_diagnostic_array, encode_float64_multi_array, encode_keyed_statuses,
                      ERROR, OK, STALE, WARN)
 from .joint_state import (DecodedBatch, JointStateDecoder, JointStateGroup, JointStateLayout,
-                          MAX_LAYOUTS, MAX_SLACK, parse_joint_state, ros1_joint_state_to_cdr)
+                          MAX_LAYOUTS, MAX_NAMES, MAX_SLACK, parse_joint_state,
+                          ros1_joint_state_to_cdr)
 from ..errors import MalformedMessage
 
 __all__ = [
     'CDR_HEADER', 'CdrWriter', 'DecodedBatch', 'ERROR', 'JointStateDecoder', 'JointStateGroup',
-    'JointStateLayout', 'MAX_LAYOUTS', 'MAX_SLACK', 'MalformedMessage', 'OK', 'STALE', 'WARN',
+    'JointStateLayout', 'MAX_LAYOUTS', 'MAX_NAMES', 'MAX_SLACK', 'MalformedMessage', 'OK',
+    'STALE', 'WARN',
     'encode_diagnostic_array', 'encode_float64_multi_array', 'encode_keyed_statuses',
     'parse_joint_state',
     'ros1_joint_state_to_cdr',

@@ -30,6 +30,10 @@ MAX_LAYOUT_BYTES = 64 << 20
 
 #: Most bytes accepted after the last field of a CDR message.
 MAX_SLACK = 64
+#: Most joint names a JointState may carry: no arm has more, and a flood of distinct large
+#: layouts (20 000 names, 760 KB each, 30 s) had taken a live monitor from 149 MB to 995 MB,
+#: the names' strings parsed and cached layout by layout.
+MAX_NAMES = 1024
 
 
 def _held_bytes(layout):
@@ -107,8 +111,8 @@ def _parse(data, ros1):
     pos += 8
     frame_id = take_string()
     count = take_u32()
-    if count > size:
-        raise MalformedMessage(f'{count} names in {size} bytes')
+    if count > min(size, MAX_NAMES):
+        raise MalformedMessage(f'{count} names in {size} bytes (at most {MAX_NAMES})')
     names = tuple(take_string() for _ in range(count))
     arrays = []
     for _ in range(3):                     # position, velocity, effort
