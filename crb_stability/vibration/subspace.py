@@ -61,6 +61,11 @@ def _autocorrelation(x, max_lag):
             / (samples - np.arange(max_lag + 1)))
 
 
+def _spacing(fs, frequency, lags_per_cycle):
+    """Return the lag spacing d [samples] (B,): ``lags_per_cycle`` lags a cycle, at least 1."""
+    return np.maximum(1, np.round(fs / (frequency * lags_per_cycle))).astype(np.int64)
+
+
 def _hankel_svd(x, fs, frequency, lags_per_cycle, block_rows, correlation=None):
     """
     Return the SVD (u, s) of each row's block_rows x block_rows Hankel matrix of correlations.
@@ -70,7 +75,7 @@ def _hankel_svd(x, fs, frequency, lags_per_cycle, block_rows, correlation=None):
     the rows' :func:`_autocorrelation` where the caller has it (computed again if it does not
     reach the longest lag).
     """
-    spacing = np.maximum(1, np.round(fs / (frequency * lags_per_cycle))).astype(np.int64)
+    spacing = _spacing(fs, frequency, lags_per_cycle)
     rows = x.shape[0]
     longest = 2 * block_rows * int(spacing.max())
     if correlation is None or correlation.shape[1] <= longest:
@@ -123,8 +128,7 @@ def ssi_cov(x, fs, candidate, correlation=None):
                 x[usable], fs, candidate[usable],
                 None if correlation is None else correlation[usable])
         return frequency, ratio
-    longest = np.max(np.maximum(1, np.round(fs / (candidate * LAGS_PER_CYCLE))))
-    if x.shape[1] <= 2 * BLOCK_ROWS * int(longest):
+    if x.shape[1] <= 2 * BLOCK_ROWS * int(_spacing(fs, candidate, LAGS_PER_CYCLE).max()):
         return np.full(rows, np.nan), np.full(rows, np.nan)
     u, s, spacing = _hankel_svd(x, fs, candidate, LAGS_PER_CYCLE, BLOCK_ROWS, correlation)
     # Two modes where the second carries energy, else one (the rest is noise: its poles are
@@ -184,8 +188,8 @@ def close_modes(x, fs, frequency, correlation=None):
     Resolve two lightly damped modes near ``frequency`` where the data hold them.
 
     ``x`` (B, N) and ``correlation`` as :func:`ssi_cov`, ``frequency`` (B,) the estimate
-    [Hz]. A longer Hankel
-    matrix (:data:`CLOSE_BLOCK_ROWS`, its lags spanning 16 cycles) of :data:`ORDER` states;
+    [Hz]. A longer Hankel matrix (:data:`CLOSE_BLOCK_ROWS`, its lags spanning 16 cycles) of
+    :data:`ORDER` states;
     the two poles as :func:`close_pair` returns them, (B, 2) each. NaN where ``frequency`` is
     none, or the record is shorter than twice the longest lag.
     """
@@ -194,8 +198,8 @@ def close_modes(x, fs, frequency, correlation=None):
     usable = np.flatnonzero(frequency > 0)
     if not usable.size:
         return pair_f, pair_z
-    longest = np.max(np.maximum(1, np.round(fs / (frequency[usable] * CLOSE_LAGS_PER_CYCLE))))
-    if x.shape[1] <= 4 * CLOSE_BLOCK_ROWS * int(longest):
+    longest = int(_spacing(fs, frequency[usable], CLOSE_LAGS_PER_CYCLE).max())
+    if x.shape[1] <= 4 * CLOSE_BLOCK_ROWS * longest:
         return pair_f, pair_z
     u, s, spacing = _hankel_svd(x[usable], fs, frequency[usable], CLOSE_LAGS_PER_CYCLE,
                                 CLOSE_BLOCK_ROWS,
