@@ -763,7 +763,11 @@ def test_live_deflection_is_that_of_the_joint_states_own_stamp(start_node, liste
     joints = listener.subscribe(JointState, 'joint_states', qos=1000)
     motors = listener.subscribe(JointState, 'motor_states', qos=1000)
     start_node('sim_node', '--ros-args', '-p', 'sensor_noise_std:=0.0')
-    start_node('monitor_node', '--ros-args', '-p', 'stability_rate_hz:=0.0')
+    # A motor state taken more than motor_state_max_age after its joint state pairs by nearest
+    # stamp, by design; a loaded CI machine can stall sim_node or this monitor that long between
+    # the two topics, so the wait is set to 2 s here: this test is about the exact partner.
+    start_node('monitor_node', '--ros-args', '-p', 'stability_rate_hz:=0.0',
+               '-p', 'motor_state_max_age:=2.0')
     assert listener.spin_until(lambda: arrays and _graded(arrays[-1][1]), STARTUP_TIMEOUT_S)
     length = load_robot_params().link_length
 
