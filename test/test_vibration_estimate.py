@@ -1,0 +1,257 @@
+"""
+The pieces of one band's estimate (vibration.estimate), each against what it must give.
+
+The empty estimate, the rows' write-back, what a row's values may say (:func:`_consistent`),
+the noise's colour through central differences (closed form: a white noise's density times
+sin(omega dt)^2 per difference, over its mean 1/2 or 3/8), SSI-COV on rows of several lengths
+and estimate_band's bookkeeping (durations, the detection it is given, the derivatives' gain),
+on sines and modes of known frequency (bench.arm_streams.Mode).
+"""
+
+from types import SimpleNamespace
+
+from bench.arm_streams import Mode
+from crb_stability.serde import ERROR, OK, STALE, WARN
+from crb_stability.vibration import ESTIMATES, NOTES, VibrationSettings
+from crb_stability.vibration.estimate import (_consistent, _noise_colour, _rows, _ssi,
+                                              empty_estimates, estimate_band, Estimates, put)
+import numpy as np
+import pytest
+
+FS = 200.0
+RINGDOWN, RUNNING, TRANSIENT = (ESTIMATES.index(e) for e in ('ringdown', 'running',
+                                                              'transient'))
+
+
+@pytest.mark.parametrize('note, level', [('collecting', STALE), ('stale', STALE),
+                                         ('no oscillation', OK), ('no fit', OK)])
+def test_an_empty_estimate_is_ok_or_stale_with_nothing_in_it(note, level):
+    out = empty_estimates(3, note, 2.5)
+    assert isinstance(out, Estimates) and len(out) == 19
+    np.testing.assert_array_equal(out.level, [level] * 3)
+    assert out.level.dtype == out.cause.dtype == out.estimate.dtype == out.note.dtype == np.int8
+    for field in out[1:11] + (out.above_band,):
+        assert field.shape == (3,) and np.isnan(field).all()
+    np.testing.assert_array_equal(out.note, [NOTES.index(note)] * 3)
+    np.testing.assert_array_equal(out.cause, [0, 0, 0])
+    np.testing.assert_array_equal(out.estimate, [0, 0, 0])
+    np.testing.assert_array_equal(out.duration, [2.5] * 3)
+    assert out.rate_too_low.dtype == out.above_warn.dtype == bool
+    assert not out.rate_too_low.any() and not out.above_warn.any()
+    np.testing.assert_array_equal(out.observed_low, [np.inf] * 3)
+    # Each field its own array: writing one row of one field changes no other.
+    out.frequency[0] = 1.0
+    assert np.isnan(out.frequency_low[0]) and np.isnan(out.above_band[0])
+    assert np.isnan(empty_estimates(2, 'no fit').duration).all()
+
+
+def test_put_writes_the_rows_of_every_field():
+    out = empty_estimates(4, 'no oscillation')
+    part = empty_estimates(2, 'collecting', 7.0)._replace(frequency=np.array([3.0, 4.0]))
+    put(out, np.array([1, 3]), part)
+    np.testing.assert_array_equal(out.level, [OK, STALE, OK, STALE])
+    np.testing.assert_array_equal(out.frequency, [np.nan, 3.0, np.nan, 4.0])
+    np.testing.assert_array_equal(out.duration, [np.nan, 7.0, np.nan, 7.0])
+    np.testing.assert_array_equal(out.note, [1, 3, 1, 3])
+
+
+def _row(**values):
+    """One estimate row with a frequency, an amplitude and a damping ratio, and these."""
+    out = empty_estimates(1, 'no oscillation')
+    base = dict(frequency=10.0, frequency_low=9.0, frequency_high=11.0, amplitude=1e-3,
+                amplitude_low=0.5e-3, amplitude_high=1.5e-3, damping_ratio=0.02,
+                damping_low=0.01, damping_high=0.03, level=OK, estimate=RUNNING)
+    base.update(values)
+    return out._replace(**{k: np.array([v], dtype=getattr(out, k).dtype)
+                           for k, v in base.items()})
+
+
+def test_a_row_whose_intervals_are_no_wider_than_its_values_keeps_them():
+    out = _consistent(_row())
+    assert (out.frequency[0], out.frequency_low[0], out.frequency_high[0]) == (10.0, 9.0, 11.0)
+    assert (out.amplitude[0], out.amplitude_low[0], out.amplitude_high[0]) == (
+        1e-3, 0.5e-3, 1.5e-3)
+    assert (out.damping_ratio[0], out.damping_low[0], out.damping_high[0]) == (
+        0.02, 0.01, 0.03)
+    # An interval exactly as wide as its value is still supported.
+    edge = _consistent(_row(frequency_low=5.0, frequency_high=15.0, amplitude_low=0.0,
+                            amplitude_high=1e-3))
+    assert edge.frequency[0] == 10.0 and edge.amplitude[0] == 1e-3
+
+
+@pytest.mark.parametrize('field', ['frequency', 'amplitude'])
+def test_a_frequency_or_amplitude_wider_than_itself_is_left_out_alone(field):
+    value = {'frequency': 10.0, 'amplitude': 1e-3}[field]
+    out = _consistent(_row(**{f'{field}_low': 0.0, f'{field}_high': 2.0001 * value}))
+    for name in (field, f'{field}_low', f'{field}_high'):
+        assert np.isnan(getattr(out, name)[0])
+    other = {'frequency': 'amplitude', 'amplitude': 'frequency'}[field]
+    assert getattr(out, other)[0] == {'frequency': 10.0, 'amplitude': 1e-3}[other]
+    assert out.damping_ratio[0] == 0.02
+
+
+@pytest.mark.parametrize('low, high', [(np.nan, 0.03), (0.01, np.nan), (-np.inf, 0.03)])
+def test_a_damping_ratio_without_a_finite_interval_is_left_out(low, high):
+    out = _consistent(_row(damping_low=low, damping_high=high))
+    assert np.isnan([out.damping_ratio[0], out.damping_low[0], out.damping_high[0]]).all()
+    assert out.frequency[0] == 10.0
+
+
+def test_a_wide_damping_interval_is_shown():
+    out = _consistent(_row(damping_low=-0.5, damping_high=0.5))
+    assert (out.damping_ratio[0], out.damping_low[0], out.damping_high[0]) == (0.02, -0.5, 0.5)
+
+
+@pytest.mark.parametrize('level, estimate, kept', [
+    (OK, RUNNING, False), (WARN, RUNNING, False), (OK, RINGDOWN, False),
+    (ERROR, RUNNING, True), (OK, TRANSIENT, True), (ERROR, TRANSIENT, True)])
+def test_a_negative_damping_ratio_comes_only_with_a_growth_or_a_transient(level, estimate, kept):
+    out = _consistent(_row(damping_ratio=-0.02, damping_low=-0.03, damping_high=-0.01,
+                           level=level, estimate=estimate))
+    assert np.isfinite(out.damping_ratio[0]) == kept
+    assert np.isfinite(out.damping_low[0]) == np.isfinite(out.damping_high[0]) == kept
+    # Zero is no negative damping ratio.
+    zero = _consistent(_row(damping_ratio=0.0, damping_low=-0.01, damping_high=0.01,
+                            level=level, estimate=estimate))
+    assert zero.damping_ratio[0] == 0.0
+
+
+def test_the_rows_of_a_batch_are_judged_each_on_its_own():
+    rows = [_row(), _row(frequency_high=30.0), _row(damping_ratio=-0.01, damping_low=-0.02,
+                                                    damping_high=0.0)]
+    batch = Estimates(*(np.concatenate(fields) for fields in zip(*rows)))
+    out = _consistent(batch)
+    np.testing.assert_array_equal(out.frequency, [10.0, np.nan, 10.0])
+    np.testing.assert_array_equal(out.damping_ratio, [0.02, 0.02, np.nan])
+
+
+def unit(frequency):
+    return np.ones_like(np.asarray(frequency, dtype=float))
+
+
+@pytest.mark.parametrize('f', [1.0, 7.5, 25.0, 49.0, 80.0])
+def test_the_noise_colour_is_that_of_white_noise_through_central_differences(f):
+    # A central difference's gain is sin(omega dt) / dt; white noise's density over [0, fs/2]
+    # then has the mean of sin^2 (1/2) or sin^4 (3/8): the colour is their ratio.
+    dt = 1 / FS
+    s = np.sin(2 * np.pi * f * dt)
+    frequency = np.array([f])
+    assert _noise_colour(frequency, unit, dt, 0) == pytest.approx([1.0], rel=1e-12)
+    assert _noise_colour(frequency, unit, dt, 1) == pytest.approx([s ** 2 / 0.5], rel=1e-12)
+    assert _noise_colour(frequency, unit, dt, 2) == pytest.approx([s ** 4 / 0.375], rel=1e-12)
+
+
+def test_the_noise_colour_weighs_the_filters_gain_over_the_whole_spectrum():
+    # A filter passing [0, fs/4] only (gain 1 there, 0 above): the mean density is half.
+    dt = 1 / FS
+
+    def half_band(f):
+        return (np.asarray(f) <= FS / 4).astype(float)
+    colour = _noise_colour(np.array([10.0, 30.0, 60.0]), half_band, dt, 0)
+    np.testing.assert_allclose(colour, [2.0, 2.0, 0.0], rtol=1e-12)
+
+    def slope(f):
+        return np.asarray(f, dtype=float) / FS
+    # The mean of (f / fs)^2 on the 64 mid-points of [0, fs/2]: ((k + 1/2) / 128)^2.
+    mean = np.mean(((np.arange(64) + 0.5) / 128) ** 2)
+    colour = _noise_colour(np.array([20.0, 50.0]), slope, dt, 0)
+    np.testing.assert_allclose(colour, [(0.1 ** 2) / mean, (0.25 ** 2) / mean], rtol=1e-12)
+
+
+def test_a_batchs_response_is_asked_for_its_own_rows():
+    asked = []
+
+    def response(frequency, ratio, rows):
+        asked.append((frequency, ratio, rows))
+        return frequency * 2
+    rows = np.array([2, 5])
+    restricted = _rows(response, rows)
+    assert restricted(np.array([1.0, 3.0]), np.array([0.1, 0.2])).tolist() == [2.0, 6.0]
+    (frequency, ratio, given), = asked
+    assert frequency.tolist() == [1.0, 3.0] and ratio.tolist() == [0.1, 0.2]
+    assert given is rows
+
+
+def test_ssi_cov_reads_each_row_on_its_own_valid_samples():
+    # Three rows of randomly excited modes (8, 12, 8 Hz), valid on 3 000, 2 000 and 3 000
+    # samples; zeros fill the shorter row's start, which SSI-COV must not read.
+    rng = np.random.default_rng(5)
+    t = np.arange(3000) / FS
+    x = np.stack([Mode(8.0, 0.02).random(rng, t, 1.0), Mode(12.0, 0.02).random(rng, t, 1.0),
+                  Mode(8.0, 0.02).random(rng, t, 1.0)])
+    x[1, :1000] = 0.0
+    x[1, 1000:] = Mode(12.0, 0.02).random(rng, t[:2000], 1.0)
+    lengths = np.array([3000, 2000, 3000])
+    frequency, ratio, f_half, z_half = _ssi(x, lengths, FS, np.array([8.0, 12.0, 8.0]))
+    np.testing.assert_allclose(frequency, [8.0, 12.0, 8.0], rtol=0.02)
+    assert ((ratio > 0) & (ratio < 0.05)).all()           # 0.02, over 120 to 180 cycles
+    assert (f_half > 0).all() and (z_half > 0).all()
+    # The short row alone, on its valid samples only, gives the same.
+    alone = _ssi(x[1:2, 1000:], np.array([2000]), FS, np.array([12.0]))
+    assert [v[0] for v in alone] == [frequency[1], ratio[1], f_half[1], z_half[1]]
+    # With its zeros read as data the short row reads otherwise.
+    zeros_read = _ssi(x[1:2], np.array([3000]), FS, np.array([12.0]))
+    assert zeros_read[1][0] != ratio[1]
+
+
+SETTINGS = VibrationSettings(rate_hz=10.0, max_frequency=40.0)
+BAND = SimpleNamespace(low=5.0, high=20.0, detect_s=5.0)
+
+
+def _sines(f=10.0, samples=2000, amplitude=1e-2, seed=6):
+    rng = np.random.default_rng(seed)
+    t = np.arange(samples) / FS
+    return t, amplitude * np.sin(2 * np.pi * f * t) + 1e-5 * rng.normal(size=samples)
+
+
+def test_estimate_band_finds_a_sustained_sine_and_keeps_the_detections_own_values():
+    _, x = _sines()
+    rows = np.stack([x, np.zeros_like(x)])
+    lengths = np.array([2000, 2000])
+    found = (np.array([10.0, np.nan]), np.array([5.0, 6.0]), np.array([np.nan, 33.0]))
+    out = estimate_band(rows, rows, lengths, 1 / FS, BAND, SETTINGS, np.array([2.0, 2.0]),
+                        (5.0, 20.0), found=found)
+    assert out.frequency[0] == pytest.approx(10.0, rel=1e-3)
+    assert out.amplitude[0] == pytest.approx(2.0 * 1e-2, rel=0.01)      # the scale: L
+    assert out.estimate[0] == RUNNING and out.level[0] == WARN
+    assert np.isnan(out.frequency[1]) and out.note[1] == NOTES.index('no oscillation')
+    np.testing.assert_array_equal(out.duration, [10.0, 10.0])
+    np.testing.assert_array_equal(out.observed_low, [5.0, 6.0])
+    np.testing.assert_array_equal(out.above_band, [np.nan, 33.0])
+
+
+def test_estimate_band_searches_itself_without_a_detection():
+    _, x = _sines(f=12.0)
+    out = estimate_band(x[None, :], x[None, :], np.array([2000]), 1 / FS, BAND, SETTINGS,
+                        np.array([1.0]), (5.0, 20.0))
+    assert out.frequency[0] == pytest.approx(12.0, rel=1e-3)
+    assert out.observed_low[0] == 5.0          # 10 s hold 3 cycles of all the band
+
+
+@pytest.mark.parametrize('power', [1, 2])
+def test_estimate_band_fits_a_velocity_or_position_as_its_derivative(power):
+    # x is the band's signal (a sine's integral, power times); level the same: the fits read
+    # its central differences, whose gain sin(omega dt) / dt per difference is divided out:
+    # the tip amplitude is that of the acceleration-shaped sine, times scale.
+    f, amplitude = 10.0, 1e-2
+    t = np.arange(2000) / FS
+    w = 2 * np.pi * f
+    integral = amplitude * np.sin(w * t - power * np.pi / 2) / w ** power
+    integral += 1e-9 * np.random.default_rng(7).normal(size=t.size)
+    out = estimate_band(integral[None, :], integral[None, :], np.array([2000]), 1 / FS, BAND,
+                        SETTINGS, np.array([1.0]), (5.0, 20.0), power=power,
+                        found=(np.array([f]), np.array([5.0]), np.array([np.nan])))
+    assert out.frequency[0] == pytest.approx(f, rel=1e-3)
+    assert out.amplitude[0] == pytest.approx(amplitude, rel=0.01)
+
+
+def test_estimate_band_divides_the_filters_gain_out_of_the_amplitude():
+    _, x = _sines()
+
+    def gain(f):
+        return np.full(np.shape(f), 0.5)
+
+    out = estimate_band(x[None, :], x[None, :], np.array([2000]), 1 / FS, BAND, SETTINGS,
+                        np.array([1.0]), (5.0, 20.0), gains=(gain, gain),
+                        found=(np.array([10.0]), np.array([5.0]), np.array([np.nan])))
+    assert out.amplitude[0] == pytest.approx(2 * 1e-2, rel=0.01)
