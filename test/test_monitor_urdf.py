@@ -540,3 +540,56 @@ def test_a_payload_attached_at_runtime_moves_the_poses_mode_at_once():
     natural, _ = monitor.vibration_feed.pose_modes
     np.testing.assert_allclose(natural, _modes_by_hand(v, inertia), rtol=1e-9)
     np.testing.assert_allclose(monitor.vibration.model_frequency, natural / (2 * np.pi))
+
+
+def test_the_analysers_poses_give_m_ii_at_each_estimates_own_stamp():
+    # --identify's inertia per ringdown: M_ii(q) (closed form) at the last joint state up to
+    # each estimate's stamp, each joint's position held across a NaN; before any, NaN.
+    stamps, moving, dq, torque = stream()
+    q = moving.copy()
+    q[20:40, 1] = np.nan                             # joint 2's position lost for 20 samples
+    monitor = StabilityMonitor.from_values(values(**{'vibration.enabled': True}))
+    feed = monitor.vibration_feed
+    assert np.isnan(feed.arm_inertia_at(stamps[:2])).all()         # not kept: NaN
+    feed.keep_poses()
+    run(monitor, stamps[:600], q[:600], dq[:600], torque[:600])
+    asked = np.array([stamps[0] - 1, stamps[10], stamps[30] + 1, stamps[300] + 1])
+    inertia = feed.arm_inertia_at(asked)
+
+    def m_ii(pose):
+        return closed_form(pose, np.zeros(2), np.zeros(2))[0]
+    assert np.isnan(inertia[0]).all()
+    np.testing.assert_allclose(inertia[1], m_ii(q[10]), rtol=1e-9)
+    np.testing.assert_allclose(inertia[2], m_ii([q[30, 0], q[19, 1]]), rtol=1e-9)
+    np.testing.assert_allclose(inertia[3], m_ii(q[300]), rtol=1e-9)
+    assert abs(m_ii([q[30, 0], q[19, 1]])[0] / m_ii(moving[30])[0] - 1) > 1e-4   # held
+    # Later estimates, after more joint states: what was before the last stamp asked is
+    # forgotten, the pose at it kept.
+    run(monitor, stamps[600:], q[600:], dq[600:], torque[600:])
+    later = feed.arm_inertia_at([stamps[300] + 2, stamps[650], stamps[-1] + 5])
+    np.testing.assert_allclose(later, [m_ii(q[300]), m_ii(q[650]), m_ii(q[-1])], rtol=1e-9)
+    assert feed._poses[0][0][0] == stamps[-1]
+    assert np.isnan(feed.arm_inertia_at(np.zeros(0, dtype=np.int64))).shape == (0, 2)
+
+
+def test_the_poses_start_anew_where_the_stamps_go_back():
+    stamps, q, dq, torque = stream()
+    monitor = StabilityMonitor.from_values(values(**{'vibration.enabled': True}))
+    feed = monitor.vibration_feed
+    feed.keep_poses()
+    run(monitor, stamps[600:900], q[600:900], dq[600:900], torque[600:900])
+    # A recording's second part stamped 3 s earlier (a restart: max_sample_gap 0.5 s).
+    run(monitor, stamps[:300], q[:300], dq[:300], torque[:300])
+    inertia = feed.arm_inertia_at([stamps[100], stamps[899]])
+    m_ii = closed_form(q[100], np.zeros(2), np.zeros(2))[0]
+    np.testing.assert_allclose(inertia[0], m_ii, rtol=1e-9)
+    np.testing.assert_allclose(inertia[1], closed_form(q[299], np.zeros(2), np.zeros(2))[0],
+                               rtol=1e-9)                  # the old part is gone
+
+
+def test_without_a_urdf_no_pose_is_kept():
+    from crb_stability.params import read_params_file
+    v = resolve(dict(read_params_file(None), **{'vibration.enabled': True}), MONITOR_PARAMETERS)
+    feed = StabilityMonitor.from_values(v).vibration_feed
+    feed.keep_poses()
+    assert feed._poses is None and np.isnan(feed.arm_inertia_at([1, 2])).all()

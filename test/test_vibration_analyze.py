@@ -152,7 +152,20 @@ def test_identify_writes_the_stiffness_and_damping_that_were_configured(example,
                                damping[identified], rtol=0.15)
     assert 'not identified' not in text
     assert f'# from the ringdowns of {example["bag"]}.' in text
-    assert text.count(' Hz, damping ratio ') == 6 and text.count('+/-') == 12
+    assert text.count(' Hz, damping ratio ') == 6 and text.count('+/-') == 24
+    # Each joint's S and Ct with their 90 % intervals, at the configured (constant) inertia:
+    # the intervals hold the configured stiffness, and the damping in 5 joints of 6 at least.
+    lines = [x for x in text.splitlines() if x.startswith('#     joint_stiffness ')]
+    held = []
+    for j, line in enumerate(lines):
+        words = line.split()
+        s, s_half, ct, ct_half = (float(words[i]) for i in (2, 4, 8, 10))
+        assert s == pytest.approx(found['joint_stiffness'][j], rel=1e-4)
+        assert abs(s - stiffness[j]) <= s_half
+        held.append(abs(ct - damping[j]) <= ct_half)
+        inertia = example['robot'].arm_inertia[j]
+        assert line.endswith(f'(90 %), at the configured I_arm {inertia:.4g} kg m^2')
+    assert len(lines) == 6 and sum(held) >= 5
 
 
 def test_the_identified_file_is_a_parameters_file_the_nodes_take_after_the_robots(example):

@@ -230,3 +230,143 @@ def test_identify_gives_the_model_of_each_joints_ringdowns_and_why_not_elsewhere
         np.testing.assert_allclose(found.damping_half[:4], 0.01 / np.sqrt(2))
         none = 'no ringdown of 5 cycles or more in the recording'
         assert found.reason == ('',) * 4 + (none, none)
+
+
+# ---- each ringdown at its own pose (a URDF's M_ii(q)) -----------------------------------------
+
+
+def posed_stream(robot, scales, cycles=(8.0, 6.0, 5.0), measured=lambda f, zeta: (f, zeta)):
+    """
+    Return assessments of three ringdown episodes per joint and their poses' I_arm (3, n).
+
+    Episode k rings at the mode the configured S and Ct give with I_arm = scales[k] times the
+    configured arm inertia (numpy's roots), as ``measured`` (f, zeta) (3, n) says it was; the
+    cycles fall from row to row: a new onset each.
+    """
+    k_e = FlexibleJointArm(robot).back_emf_damping
+    inertia = np.outer(scales, robot.arm_inertia)
+    modes = np.array([[mode_of(robot.motor_side_inertia[j], inertia[k, j],
+                               robot.joint_stiffness[j], robot.joint_damping[j] + k_e[j])[:2]
+                       for j in range(robot.n_joints)] for k in range(len(scales))])
+    estimate = np.full((len(scales), robot.n_joints), RINGDOWN)
+    frequency, zeta = measured(modes[:, :, 0].copy(), modes[:, :, 1].copy())
+    stream = assessments(estimate, frequency, np.array(cycles)[:, None], zeta=zeta)
+    return stream, inertia, modes
+
+
+def test_each_ringdown_at_its_own_pose_gives_the_stiffness_the_pose_does_not_move():
+    robot = stiff_robot()
+    stream, inertia, modes = posed_stream(robot, [0.5, 1.0, 2.0])
+    found = identify(robot, RingdownEpisodes(6).add(stream, inertia), min_cycles=5.0)
+    assert found.reason == ('',) * 6
+    np.testing.assert_allclose(found.joint_stiffness, robot.joint_stiffness, rtol=1e-9)
+    np.testing.assert_allclose(found.joint_damping, robot.joint_damping, rtol=1e-9)
+    np.testing.assert_array_equal(found.poses, [3] * 6)
+    np.testing.assert_allclose(found.inertia_low, 0.5 * robot.arm_inertia, rtol=1e-12)
+    np.testing.assert_allclose(found.inertia_high, 2.0 * robot.arm_inertia, rtol=1e-12)
+    np.testing.assert_allclose(found.pose_frequency, np.stack(
+        [modes[:, :, 0].min(axis=0), modes[:, :, 0].max(axis=0)], axis=1), rtol=1e-12)
+    np.testing.assert_allclose(found.pose_damping_ratio, np.stack(
+        [modes[:, :, 1].min(axis=0), modes[:, :, 1].max(axis=0)], axis=1), rtol=1e-12)
+    # The modes really move with the pose (the heavier arm's is lower) ...
+    assert np.all(modes[2, :, 0] < modes[0, :, 0])
+    # ... so one inertia for them all gives another stiffness.
+    constant = identify(robot, stream, min_cycles=5.0)
+    off = np.abs(constant.joint_stiffness / robot.joint_stiffness - 1) > 0.05
+    refused = np.isnan(constant.joint_stiffness)       # no S reproduces the pooled mode
+    assert np.all(off | refused) and off.sum() >= 3
+    np.testing.assert_array_equal(constant.poses, [0] * 6)
+    assert np.isnan(constant.inertia_low).all() and np.isnan(constant.pose_frequency).all()
+
+
+def test_the_poses_means_are_weighed_by_their_intervals():
+    # Two poses, the modes at them made to give two other stiffnesses (the second mode is of
+    # S2 = 1.1 S); f_half of the second ringdown 3 times the first's: S's half-width 3 times,
+    # its weight 9 times lower.
+    robot = stiff_robot()
+    k_e = FlexibleJointArm(robot).back_emf_damping
+    j, i1, c = 0, robot.motor_side_inertia[0], robot.joint_damping[0] + k_e[0]
+    inertia = robot.arm_inertia[0]
+    first = mode_of(i1, inertia, robot.joint_stiffness[0], c)[:2]
+    second = mode_of(i1, 2 * inertia, 1.1 * robot.joint_stiffness[0], c)[:2]
+    episodes = [(first[0], 0.01, first[1], 1e-9, 8.0, inertia),
+                (second[0], 0.03, second[1], 1e-9, 8.0, 2 * inertia)]
+    found = identify(robot, _episodes_of(robot, episodes, j), min_cycles=5.0)
+    s = robot.joint_stiffness[0]
+    s1, s2 = found_alone(robot, episodes[0]), found_alone(robot, episodes[1])
+    assert s1[0] == pytest.approx(s, rel=1e-6) and s2[0] == pytest.approx(1.1 * s, rel=1e-6)
+    w1, w2 = 1 / s1[1] ** 2, 1 / s2[1] ** 2
+    assert found.joint_stiffness[0] == pytest.approx((w1 * s1[0] + w2 * s2[0]) / (w1 + w2),
+                                                     rel=1e-12)
+    assert found.joint_stiffness_half[0] == pytest.approx(1 / np.sqrt(w1 + w2), rel=1e-12)
+    assert s2[1] == pytest.approx(3 * s1[1] * s2[0] / s1[0] * first[0] / second[0], rel=0.05)
+
+
+def _episodes_of(robot, episodes, j):
+    """Return a RingdownEpisodes holding ``episodes`` for joint j (none for the others)."""
+    collected = RingdownEpisodes(robot.n_joints)
+    collected.episodes[j] = list(episodes)
+    return collected
+
+
+def found_alone(robot, episode):
+    """Return (S, S_half) of joint 0 from one posed episode."""
+    found = identify(robot, _episodes_of(robot, [episode], 0), min_cycles=5.0)
+    return found.joint_stiffness[0], found.joint_stiffness_half[0]
+
+
+@pytest.mark.parametrize('which', ['frequency', 'damping'])
+def test_the_stiffness_interval_is_the_modes_carried_through_the_model(which):
+    # The model at S + S_half and Ct +/- Ct_half has the mode at f + f_half (zeta's interval
+    # nil), or at zeta + z_half (f's nil), to first order: numpy's roots say so.
+    robot = stiff_robot()
+    k_e = FlexibleJointArm(robot).back_emf_damping
+    i1, inertia, c = robot.motor_side_inertia[0], 1.5 * robot.arm_inertia[0], \
+        robot.joint_damping[0] + k_e[0]
+    f, zeta = mode_of(i1, inertia, robot.joint_stiffness[0], c)[:2]
+    f_half, z_half = (1e-3 * f, 1e-12) if which == 'frequency' else (1e-12, 1e-3 * zeta)
+    found = identify(robot, _episodes_of(robot, [(f, f_half, zeta, z_half, 8.0, inertia)], 0),
+                     min_cycles=5.0)
+    s, ct = found.joint_stiffness[0], found.joint_damping[0]
+    s_half, ct_half = found.joint_stiffness_half[0], found.joint_damping_half[0]
+    assert s == pytest.approx(robot.joint_stiffness[0], rel=1e-9) and s_half > 0
+    shifted = [mode_of(i1, inertia, s + ds, ct + dc + k_e[0])[:2]
+               for ds in (s_half, -s_half) for dc in (ct_half, -ct_half)]
+    target = (f + f_half, zeta) if which == 'frequency' else (f, zeta + z_half)
+    errors = [max(abs(m[0] - target[0]) / f, abs(m[1] - target[1]) / zeta) for m in shifted]
+    step = f_half / f if which == 'frequency' else z_half / zeta
+    assert min(errors) < 0.02 * step
+
+
+def test_a_ringdown_without_its_pose_is_left_out_where_others_have_one():
+    robot = stiff_robot()
+
+    def second_off(f, zeta):
+        f[1] *= 1.3                                     # a mode no pose of the model has
+        return f, zeta
+    stream, inertia, _ = posed_stream(robot, [0.5, 1.0, 2.0], measured=second_off)
+    inertia[1, :] = np.nan                              # the second ringdown's pose unknown
+    found = identify(robot, RingdownEpisodes(6).add(stream, inertia), min_cycles=5.0)
+    np.testing.assert_allclose(found.joint_stiffness, robot.joint_stiffness, rtol=1e-9)
+    np.testing.assert_array_equal(found.poses, [2] * 6)
+    assert found.ringdowns.tolist() == [3] * 6          # all three measured the mode
+
+
+def test_a_joint_whose_posed_ringdowns_the_model_cannot_have_says_why():
+    robot = stiff_robot()
+    stream, inertia, _ = posed_stream(robot, [0.5, 1.0, 2.0],
+                                      measured=lambda f, zeta: (f, -zeta))
+    found = identify(robot, RingdownEpisodes(6).add(stream, inertia), min_cycles=5.0)
+    assert np.isnan(found.joint_stiffness).all() and np.isnan(found.joint_stiffness_half).all()
+    assert found.reason[0].startswith('damping ratio -') and 'is not positive' in found.reason[0]
+    # A ringdown on the edge of the model's reach (zeta (1 + zeta) = I_arm / 4 I1, rho - 4
+    # zeta^2 = 4 zeta): its interval cannot be carried through (a step leaves the reach).
+    # There the real poles meet at -omega, so c = I1 omega (1 + 2 zeta): set to 2 k_e.
+    zeta = 0.05
+    i1 = robot.motor_side_inertia[0]
+    edge = i1 * (4 * zeta ** 2 + 4 * zeta) * (1 + 1e-12)
+    omega = 2 * FlexibleJointArm(robot).back_emf_damping[0] / (i1 * (1 + 2 * zeta))
+    episode = (omega / (2 * np.pi), 0.01, zeta, 1e-4, 8.0, edge)
+    found = identify(robot, _episodes_of(robot, [episode], 0), min_cycles=5.0)
+    assert found.reason[0] == 'no interval from its ringdowns'
+    assert np.isnan(found.joint_stiffness[0])

@@ -122,12 +122,22 @@ def write_identification(path, identified, model, paths):
     header = [IDENTIFICATION_MARK,
               f'# from the ringdowns of {", ".join(map(str, paths))}.',
               '# joint_stiffness and joint_damping give the model, with the configured inertias',
-              '# and motor, the flexible mode measured (natural frequency, damping ratio, 90 %',
-              '# intervals; see crb_stability.vibration.identification). Per joint:']
+              "# (with a URDF: M_ii at each ringdown's pose) and motor, the flexible mode",
+              '# measured (natural frequency, damping ratio, 90 % intervals; see',
+              '# crb_stability.vibration.identification). Per joint:']
     for j, name in enumerate(model.joint_names):
         if identified.reason[j]:
             header.append(f'#   {name}: not identified ({identified.reason[j]}); the configured '
                           'values are kept')
+        elif identified.poses[j]:
+            # Modes of several poses: their range (a mean of them would be no pose's mode).
+            header.append(
+                f'#   {name}: {identified.poses[j]} ringdown(s) at their poses, modes '
+                f'{identified.pose_frequency[j, 0]:.4g} to {identified.pose_frequency[j, 1]:.4g} '
+                f'Hz, damping ratios {identified.pose_damping_ratio[j, 0]:.3g} to '
+                f'{identified.pose_damping_ratio[j, 1]:.3g}, the longest '
+                f'{identified.cycles[j]:.1f} cycles')
+            header.append(_identified_model_line(identified, model, j))
         else:
             header.append(
                 f'#   {name}: {identified.frequency[j]:.4g} +/- '
@@ -135,6 +145,7 @@ def write_identification(path, identified, model, paths):
                 f'{identified.damping_ratio[j]:.4g} +/- {identified.damping_half[j]:.2g}, from '
                 f'{identified.ringdowns[j]} ringdown(s), the longest {identified.cycles[j]:.1f} '
                 'cycles')
+            header.append(_identified_model_line(identified, model, j))
     header.append('# Use: --params-file <robot>.yaml --params-file <this file> (later files '
                   'override).')
     body = yaml.safe_dump({'/**': {'ros__parameters': {
@@ -142,6 +153,19 @@ def write_identification(path, identified, model, paths):
         'joint_damping': [float(v) for v in damping]}}}, default_flow_style=None,
         sort_keys=False, width=math.inf)
     write_text(path, '\n'.join(header) + '\n' + body)
+
+
+def _identified_model_line(identified, model, j):
+    """Return the comment of joint j's S and Ct: their 90 % intervals and the inertia used."""
+    if identified.poses[j]:
+        inertia = (f'each ringdown at its own pose, I_arm {identified.inertia_low[j]:.4g} to '
+                   f'{identified.inertia_high[j]:.4g} kg m^2')
+    else:
+        inertia = f'at the configured I_arm {model.arm_inertia[j]:.4g} kg m^2'
+    return (f'#     joint_stiffness {identified.joint_stiffness[j]:.5g} +/- '
+            f'{identified.joint_stiffness_half[j]:.2g} N m/rad, joint_damping '
+            f'{identified.joint_damping[j]:.4g} +/- {identified.joint_damping_half[j]:.2g} '
+            f'N m s/rad (90 %), {inertia}')
 
 
 def write_calibration(path, design, paths, before, after):

@@ -243,6 +243,8 @@ class _Analysis:
                 out_dir, self.names, self.start, self.end, vibration)
             if figures:
                 monitor.keep_vibration_signal()
+            # Each ringdown's pose, for --identify (M_ii there: nothing without a URDF).
+            monitor.vibration_feed.keep_poses()
         if write_bag is not None:
             self.bag = BagOutput(write_bag, inputs.every, reader.ros1)
         self.schedule = Schedule(self.start, values['stability_rate_hz'],
@@ -311,7 +313,8 @@ class _Analysis:
         if vibration is None:
             return None
         estimates = vibration.take()
-        self.vibration_report.add(estimates)
+        self.vibration_report.add(estimates,
+                                  self.monitor.vibration_feed.arm_inertia_at(estimates.stamp_ns))
         if self.figures:
             times, signal = vibration.drain_signal()
             if times.size:

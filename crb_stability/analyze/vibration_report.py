@@ -67,8 +67,13 @@ class VibrationReport:
         self._spectrum_counts = np.zeros(SPECTROGRAM_COLUMNS)
         self._carry = None
 
-    def add(self, v):
-        """Take VibrationAssessments (times: their ``now_ns``, on the analysis's time base)."""
+    def add(self, v, arm_inertia=None):
+        """
+        Take VibrationAssessments (times: their ``now_ns``, on the analysis's time base).
+
+        ``arm_inertia`` (K, n): M_ii at each estimate's pose [kg m^2] (NaN or None: unknown),
+        kept with the ringdowns for identification.
+        """
         k = len(v)
         if not k:
             return
@@ -85,7 +90,7 @@ class VibrationReport:
         track_minimum(np.where(judged, v.damping_ratio, np.inf), self.lowest_damping,
                       ((v.now_ns, self.lowest_damping_now),))
         self._track_episodes(v)
-        self.ringdowns.add(v)
+        self.ringdowns.add(v, arm_inertia)
         if self._csv is not None:
             self._write_rows(v)
 

@@ -16,7 +16,9 @@ otherwise (the cause is then ``unknown``).
 With the arm's URDF, the model's mode is the pose's (:func:`~crb_stability.model.pose_modes`
 against M_ii(q) at each block's last finite position, the payload in force): the vibration
 estimates' ``model_natural_frequency`` and their ``mechanical`` cause follow the pose, and
-:attr:`VibrationFeed.pose_modes` gives it to the node's ``/diagnostics``.
+:attr:`VibrationFeed.pose_modes` gives it to the node's ``/diagnostics``. The analyser's
+``--identify`` asks for M_ii at each estimate's own pose (:meth:`VibrationFeed.keep_poses`,
+:meth:`VibrationFeed.arm_inertia_at`).
 """
 
 import numpy as np
@@ -78,6 +80,9 @@ class VibrationFeed:
         #: (n,) each; None without a URDF and the model, or before a position
         self.pose_modes = None
         self._pose = np.zeros(arm.n_joints)      # each joint's last finite position [rad]
+        # The used samples' stamps [ns] and positions since arm_inertia_at last asked
+        # (None: not kept; the live node never asks).
+        self._poses = None
         self._model_source = deflection_source == 'model'
         self._stale_ns = stale_ns
         self._model_frequency = model_frequency
@@ -122,6 +127,43 @@ class VibrationFeed:
         if self.monitor is not None:
             self.monitor.model_frequency = self.pose_modes[0] / (2 * np.pi)
 
+    def keep_poses(self):
+        """Keep the used samples' poses until :meth:`arm_inertia_at` asks (with a URDF)."""
+        if self._description is not None and self._poses is None:
+            self._poses = ([np.zeros(0, dtype=np.int64)],
+                           [np.full((0, self._pose.size), np.nan)])
+
+    def arm_inertia_at(self, stamps_ns):
+        """
+        Return M_ii [kg m^2] (K, n) at the pose of the last sample up to each stamp (K,).
+
+        The pose holds each joint's last finite position (as :meth:`_follow_pose`); NaN
+        without kept poses, before any sample, or while any joint has had no position (M_ii
+        depends on them all). The samples before the last one up to the newest stamp are then
+        forgotten. Stamps come in order; a sample whose stamp goes back (a restart) starts
+        the poses anew.
+        """
+        stamps_ns = np.asarray(stamps_ns, dtype=np.int64)
+        out = np.full((stamps_ns.size, self._pose.size), np.nan)
+        if self._poses is None:
+            return out
+        times, positions = (np.concatenate(part) for part in self._poses)
+        back = np.flatnonzero(np.diff(times) < 0)
+        if back.size:
+            times, positions = times[back[-1] + 1:], positions[back[-1] + 1:]
+        filled = positions[last_finite_rows(positions), np.arange(positions.shape[1])] \
+            if times.size else positions
+        at = np.searchsorted(times, stamps_ns, side='right') - 1
+        rows = np.flatnonzero(at >= 0)
+        pose = filled[at[rows]]
+        known = np.isfinite(pose).all(axis=1)       # M_ii depends on the other joints too
+        if known.any():
+            out[rows[known]] = self._description.moment_of_inertia(pose[known])
+        # Later estimates are of later stamps: the pose at the newest one asked is kept.
+        keep = max(0, int(at.max())) if at.size else 0
+        self._poses = ([times[keep:]], [filled[keep:]])
+        return out
+
     def keep_signal(self):
         """Keep the vibration signal's grid points for the analyser (now and once created)."""
         self._keep_signal = True
@@ -142,6 +184,9 @@ class VibrationFeed:
                     self.monitor.keep_signal()
             beta = rows.velocity if self.monitor.kind == 'velocity' else rows.position
         self._follow_pose(rows.position[samples])
+        if self._poses is not None:
+            self._poses[0].append(rows.stamp[samples])
+            self._poses[1].append(rows.position[samples])
         self.monitor.add(rows.stamp[samples], beta[samples], rows.restart[samples],
                          ready[samples])
 

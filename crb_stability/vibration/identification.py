@@ -17,6 +17,12 @@ pole, each giving a (c, S) that reproduces the mode exactly. Of the two, the one
 nearer the configured one is kept (the motor's k_e is known from its constants, so c moves only
 with Ct), among those with c >= k_e; then Ct = c - k_e. The inertias and the motor constants
 are those configured.
+
+With the arm's URDF each ringdown comes with the arm's inertia about its joint at its pose,
+M_ii(q): its own (S, Ct) is solved with that I_arm (the mode moves with the pose; the joint's
+spring does not), its 90 % half-widths by the delta method from the mode's (both derivatives
+by central differences), and the joint's S and Ct are the inverse-variance means over its
+ringdowns (:func:`per_pose`).
 """
 
 from typing import NamedTuple
@@ -40,6 +46,13 @@ class Identified(NamedTuple):
     joint_stiffness: np.ndarray    #: S [N m/rad], NaN where not identified
     joint_damping: np.ndarray      #: Ct [N m s/rad]
     reason: tuple                  #: '' where identified, else why not
+    joint_stiffness_half: np.ndarray  #: half-width of S's 90 % interval [N m/rad]
+    joint_damping_half: np.ndarray    #: half-width of Ct's [N m s/rad]
+    inertia_low: np.ndarray        #: the lowest I_arm of the poses [kg m^2] (NaN: no URDF)
+    inertia_high: np.ndarray       #: the highest
+    poses: np.ndarray              #: how many ringdowns came with their pose's I_arm
+    pose_frequency: np.ndarray     #: (n, 2) their lowest and highest frequency [Hz] (NaN: none)
+    pose_damping_ratio: np.ndarray  #: (n, 2) their lowest and highest damping ratio
 
 
 class RingdownEpisodes:
@@ -48,7 +61,9 @@ class RingdownEpisodes:
 
     An episode is a run of consecutive ringdown estimates of a joint (a new one starts where
     the cycles it rests on fall: another onset); of each, the estimate on the most cycles is
-    kept as (frequency, f_half, zeta, z_half, cycles), half-widths of the 90 % intervals.
+    kept as (frequency, f_half, zeta, z_half, cycles, arm_inertia), half-widths of the 90 %
+    intervals, and the arm's inertia about the joint at that estimate's pose [kg m^2] (None:
+    not given).
     """
 
     def __init__(self, n):
@@ -56,8 +71,12 @@ class RingdownEpisodes:
         self._best = [None] * n
         self._cycles = [-np.inf] * n
 
-    def add(self, assessments):
-        """Take VibrationAssessments (in time order); return self."""
+    def add(self, assessments, arm_inertia=None):
+        """
+        Take VibrationAssessments (in time order); return self.
+
+        ``arm_inertia`` (K, n): M_ii at each estimate's pose [kg m^2] (NaN: none known).
+        """
         a = assessments
         for j in range(len(self.episodes)):
             for k in range(len(a)):
@@ -67,10 +86,12 @@ class RingdownEpisodes:
                 cycles = float(a.cycles[k, j])
                 if cycles < self._cycles[j]:
                     self._close(j)                      # the cycles fell: a new onset
+                inertia = None if arm_inertia is None or not np.isfinite(
+                    arm_inertia[k, j]) else float(arm_inertia[k, j])
                 row = (float(a.frequency[k, j]),
                        0.5 * float(a.frequency_high[k, j] - a.frequency_low[k, j]),
                        float(a.damping_ratio[k, j]),
-                       0.5 * float(a.damping_high[k, j] - a.damping_low[k, j]), cycles)
+                       0.5 * float(a.damping_high[k, j] - a.damping_low[k, j]), cycles, inertia)
                 if self._best[j] is None or cycles >= self._best[j][4]:
                     self._best[j] = row
                 self._cycles[j] = cycles
@@ -94,6 +115,11 @@ def ringdowns(assessments):
     return RingdownEpisodes(n).add(assessments).finish()
 
 
+def usable(episodes, min_cycles):
+    """Return the episodes on ``min_cycles`` cycles or more with both intervals."""
+    return [e for e in episodes if e[4] >= min_cycles and e[1] > 0 and e[3] > 0]
+
+
 def combine(episodes, min_cycles):
     """
     Combine a joint's ringdowns (each resting on at least ``min_cycles`` cycles).
@@ -102,10 +128,10 @@ def combine(episodes, min_cycles):
     taken as 1.645 standard deviations); returns (f, f_half, zeta, z_half, count, cycles) or
     None.
     """
-    kept = [e for e in episodes if e[4] >= min_cycles and e[1] > 0 and e[3] > 0]
+    kept = usable(episodes, min_cycles)
     if not kept:
         return None
-    f, f_half, z, z_half, cycles = (np.array(v) for v in zip(*kept))
+    f, f_half, z, z_half, cycles = (np.array(v) for v in list(zip(*kept))[:5])
     wf, wz = (Z90 / f_half) ** 2, (Z90 / z_half) ** 2
     return (float(np.sum(wf * f) / wf.sum()), float(Z90 / np.sqrt(wf.sum())),
             float(np.sum(wz * z) / wz.sum()), float(Z90 / np.sqrt(wz.sum())), len(kept),
@@ -133,43 +159,93 @@ def stiffness_and_damping(model, frequency, damping_ratio):
         '' where it can, else why not.
 
     """
-    arm = FlexibleJointArm(model)
-    i1, i_arm = model.motor_side_inertia, model.arm_inertia
-    k_e = arm.back_emf_damping
-    configured = model.joint_damping + k_e
+    constants = _constants(model)
     omega = 2 * np.pi * np.asarray(frequency, dtype=float)
     zeta = np.asarray(damping_ratio, dtype=float)
-    n = omega.size
-    stiffness, damping = np.full(n, np.nan), np.full(n, np.nan)
-    reasons = []
-    for j in range(n):
-        if not (np.isfinite(omega[j]) and np.isfinite(zeta[j])):
-            reasons.append('no mode measured')
-            continue
-        if zeta[j] <= 0:
-            reasons.append(f'damping ratio {zeta[j]:.3g} is not positive: the model (c > 0) '
-                           'cannot grow or ring undamped')
-            continue
-        rho = i_arm[j] / i1[j]
-        b = rho - 4 * zeta[j] ** 2
-        discriminant = b ** 2 - 16 * zeta[j] ** 2
-        if discriminant < 0:
-            reasons.append(f'damping ratio {zeta[j]:.3g} too large for I_arm / I1 = {rho:.3g} '
-                           f'(the model reaches zeta (1 + zeta) <= {rho / 4:.3g})')
-            continue
-        roots = omega[j] * (-b + np.array([1.0, -1.0]) * np.sqrt(discriminant)) / (4 * zeta[j])
-        c = i1[j] * (2 * zeta[j] * omega[j] - roots)
-        if np.all(c < k_e[j]):
-            reasons.append(f'the mode needs c = Ct + k_e = {c.max():.3g} N m s/rad at most, '
-                           f"below the motor's k_e {k_e[j]:.3g}: Ct would be negative (are the "
-                           "motor constants the arm's?)")
-            continue
-        pick = int(np.argmin(np.where(c >= k_e[j], np.abs(c - configured[j]), np.inf)))
-        pole = roots[pick]
-        damping[j] = c[pick] - k_e[j]
-        stiffness[j] = (omega[j] ** 2 - 2 * zeta[j] * omega[j] * pole) / (1 / i1[j] + 1 / i_arm[j])
-        reasons.append('')
-    return stiffness, damping, tuple(reasons)
+    solved = [_invert(omega[j], zeta[j], model.arm_inertia[j], *constants[j])
+              for j in range(omega.size)]
+    stiffness, damping, reasons = zip(*solved) if solved else ((), (), ())
+    return np.array(stiffness, dtype=float), np.array(damping, dtype=float), tuple(reasons)
+
+
+def _constants(model):
+    """Return per joint (I1, k_e, the configured c = Ct + k_e): what the inversion keeps."""
+    k_e = FlexibleJointArm(model).back_emf_damping
+    return list(zip(model.motor_side_inertia, k_e, model.joint_damping + k_e))
+
+
+def _invert(omega, zeta, i_arm, i1, k_e, configured):
+    """Return (S, Ct, reason) of one joint whose mode is omega [rad/s], zeta (module text)."""
+    nan = float('nan')
+    if not (np.isfinite(omega) and np.isfinite(zeta)):
+        return nan, nan, 'no mode measured'
+    if zeta <= 0:
+        return nan, nan, (f'damping ratio {zeta:.3g} is not positive: the model (c > 0) '
+                          'cannot grow or ring undamped')
+    rho = i_arm / i1
+    b = rho - 4 * zeta ** 2
+    discriminant = b ** 2 - 16 * zeta ** 2
+    if discriminant < 0:
+        return nan, nan, (f'damping ratio {zeta:.3g} too large for I_arm / I1 = {rho:.3g} '
+                          f'(the model reaches zeta (1 + zeta) <= {rho / 4:.3g})')
+    roots = omega * (-b + np.array([1.0, -1.0]) * np.sqrt(discriminant)) / (4 * zeta)
+    c = i1 * (2 * zeta * omega - roots)
+    if np.all(c < k_e):
+        return nan, nan, (f'the mode needs c = Ct + k_e = {c.max():.3g} N m s/rad at most, '
+                          f"below the motor's k_e {k_e:.3g}: Ct would be negative (are the "
+                          "motor constants the arm's?)")
+    pick = int(np.argmin(np.where(c >= k_e, np.abs(c - configured), np.inf)))
+    stiffness = (omega ** 2 - 2 * zeta * omega * roots[pick]) / (1 / i1 + 1 / i_arm)
+    return float(stiffness), float(c[pick] - k_e), ''
+
+
+#: The step of the delta method's central differences, a share of the frequency and damping.
+DELTA_STEP = 1e-6
+
+
+def _solved(mode, i_arm, constants):
+    """
+    Return (S, S_half, Ct, Ct_half, reason) of one joint's mode at arm inertia ``i_arm``.
+
+    ``mode`` (f [Hz], f_half, zeta, z_half, ...): the 90 % half-widths of S and Ct are the
+    mode's through the inversion's derivatives (central differences, the delta method; the two
+    taken as independent). NaN half-widths where a step leaves the model's reach.
+    """
+    omega, omega_half, zeta, zeta_half = 2 * np.pi * mode[0], 2 * np.pi * mode[1], mode[2], \
+        mode[3]
+    stiffness, damping, reason = _invert(omega, zeta, i_arm, *constants)
+    if reason:
+        return stiffness, np.nan, damping, np.nan, reason
+    slopes = []
+    for d_omega, d_zeta in ((DELTA_STEP * omega, 0.0), (0.0, DELTA_STEP * zeta)):
+        up = _invert(omega + d_omega, zeta + d_zeta, i_arm, *constants)
+        down = _invert(omega - d_omega, zeta - d_zeta, i_arm, *constants)
+        slopes.append([(u - v) / (2 * (d_omega + d_zeta)) for u, v in zip(up[:2], down[:2])])
+    (s_omega, c_omega), (s_zeta, c_zeta) = slopes
+    return (stiffness, float(np.hypot(s_omega * omega_half, s_zeta * zeta_half)), damping,
+            float(np.hypot(c_omega * omega_half, c_zeta * zeta_half)), '')
+
+
+def per_pose(episodes, constants):
+    """
+    Return one joint's (S, S_half, Ct, Ct_half, reason) from ringdowns each at its own pose.
+
+    ``episodes``: (f, f_half, zeta, z_half, cycles, arm_inertia) each (:class:`RingdownEpisodes`,
+    the inertia given); ``constants`` the joint's (I1, k_e, configured c). Each ringdown's S
+    and Ct with its own I_arm (:func:`_solved`), then their inverse-variance means; a ringdown
+    the model cannot have, or without a finite half-width, is left out (the first reason is
+    given where none is left).
+    """
+    solved = [_solved(e, e[5], constants) for e in episodes]
+    good = [r for r in solved if not r[4] and r[1] > 0 and r[3] > 0]
+    if not good:
+        reasons = [r[4] for r in solved if r[4]]
+        return (np.nan, np.nan, np.nan, np.nan,
+                reasons[0] if reasons else 'no interval from its ringdowns')
+    stiffness, s_half, damping, c_half = (np.array(v) for v in list(zip(*good))[:4])
+    ws, wc = 1 / s_half ** 2, 1 / c_half ** 2
+    return (float(np.sum(ws * stiffness) / ws.sum()), float(1 / np.sqrt(ws.sum())),
+            float(np.sum(wc * damping) / wc.sum()), float(1 / np.sqrt(wc.sum())), '')
 
 
 def identify(model, assessments, min_cycles):
@@ -177,18 +253,40 @@ def identify(model, assessments, min_cycles):
     Identify each joint's stiffness and damping from the ringdowns of a stream's estimates.
 
     ``model`` the configured ModelParams, ``assessments`` all VibrationAssessments of a
-    recording (or a RingdownEpisodes that collected them), ``min_cycles`` the fewest cycles a
-    ringdown must rest on. Returns Identified.
+    recording (or a RingdownEpisodes that collected them, with their poses' I_arm), ``min_cycles``
+    the fewest cycles a ringdown must rest on. A joint whose ringdowns came with their pose's
+    I_arm is identified pose by pose (:func:`per_pose`, those without one left out), else from
+    the combined mode at the configured inertia. Returns Identified.
     """
     n = model.n_joints
     episodes = assessments.finish() if isinstance(assessments, RingdownEpisodes) else \
         ringdowns(assessments)
+    episodes = list(episodes) + [[]] * (n - len(episodes))
     measured = [combine(joint, min_cycles) for joint in episodes]
-    measured += [None] * (n - len(measured))
     columns = [np.array([np.nan if m is None else m[i] for m in measured]) for i in range(6)]
-    stiffness, damping, reasons = stiffness_and_damping(model, columns[0], columns[2])
-    reasons = tuple(f'no ringdown of {min_cycles:g} cycles or more in the recording'
-                    if m is None else r for m, r in zip(measured, reasons))
+    constants = _constants(model)
+    names = ('stiffness', 's_half', 'damping', 'c_half', 'low', 'high')
+    out = {name: np.full(n, np.nan) for name in names}
+    poses = np.zeros(n, dtype=int)
+    spans = np.full((2, n, 2), np.nan)             # the posed ringdowns' f and zeta ranges
+    reasons = []
+    for j in range(n):
+        posed = [e for e in usable(episodes[j], min_cycles) if e[5] is not None]
+        if measured[j] is None:
+            reasons.append(f'no ringdown of {min_cycles:g} cycles or more in the recording')
+            continue
+        if posed:
+            result = per_pose(posed, constants[j])
+            inertia = [e[5] for e in posed]
+            out['low'][j], out['high'][j], poses[j] = min(inertia), max(inertia), len(posed)
+            for span, column in zip(spans, (0, 2)):
+                span[j] = min(e[column] for e in posed), max(e[column] for e in posed)
+        else:
+            result = _solved(measured[j], model.arm_inertia[j], constants[j])
+        for name, value in zip(('stiffness', 's_half', 'damping', 'c_half'), result[:4]):
+            out[name][j] = value
+        reasons.append(result[4])
     return Identified(columns[0], columns[1], columns[2], columns[3],
-                      np.nan_to_num(columns[4]).astype(int), columns[5], stiffness, damping,
-                      reasons)
+                      np.nan_to_num(columns[4]).astype(int), columns[5], out['stiffness'],
+                      out['damping'], tuple(reasons), out['s_half'], out['c_half'],
+                      out['low'], out['high'], poses, spans[0], spans[1])
