@@ -494,3 +494,90 @@ def test_a_compressed_split_that_is_no_zstd_or_too_big_is_one_line(tmp_path, mon
                                             r'decompresses to more than the 50000 bytes a '
                                             r'storage file may hold\)'):
         open_recording([bag])
+
+
+# ---- recordings rosbag2 compressed, with their metadata ---------------------------------------
+
+
+def compressed_recording(path, messages, mode, storage):
+    """Write ``messages`` with rosbags' writer, compressed per ``mode`` (message / file)."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.rosbag2.writer import CompressionFormat, CompressionMode
+    from crb_stability.recording import serializer
+    store, _ = serializer(storage)
+    writer = Writer(path, version=9, storage_plugin=StoragePlugin[storage.upper()])
+    writer.set_compression(CompressionMode[mode.upper()], CompressionFormat.ZSTD)
+    writer.open()
+    connections = {}
+    for topic, when, data in messages:
+        if topic not in connections:
+            connections[topic] = writer.add_connection(topic, 'sensor_msgs/msg/JointState',
+                                                       typestore=store)
+        writer.write(connections[topic], when, data)
+    writer.close()
+    return path
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+@pytest.mark.parametrize('mode', ['message', 'file'])
+def test_a_recording_compressed_by_message_or_file_is_read_here_whole(tmp_path, written, mode,
+                                                                      storage):
+    # rosbags decompresses these without a limit; they are read here, within the caps, and
+    # give the messages written, without a cut_off note.
+    from crb_stability.recording.reader import open_recording
+    from crb_stability.recording.salvage import compressed_by_rosbag2
+    bag = compressed_recording(tmp_path / 'bag', written, mode, storage)
+    assert compressed_by_rosbag2(bag)
+    recording = open_recording([bag])
+    assert isinstance(recording, SalvagedRecording) and recording.notes == []
+    assert {c.topic: c.msgcount for c in recording.connections} == {
+        '/joint_states': len(written) // 2, '/motor_states': len(written) // 2}
+    got = read_all(recording)
+    assert sorted(got, key=lambda m: (m[1], m[0])) == sorted(written, key=lambda m: (m[1], m[0]))
+
+
+def test_the_compression_mode_is_read_from_the_metadata_as_text(tmp_path):
+    from crb_stability.recording.salvage import compressed_by_rosbag2
+    assert not compressed_by_rosbag2(tmp_path)                    # no metadata.yaml
+    for text, compressed in (("  compression_mode: ''\n", False),
+                             ('  compression_mode: none\n', False),
+                             ('  compression_mode: MESSAGE\n', True),
+                             ('  compression_mode: "file"\n', True),
+                             ("  compression_mode: 'FILE'\n", True),
+                             ('  compression_mode:\n', False),
+                             ('  compression_format: zstd\n  mode: file\n', False),
+                             ('  other: 1\n# compression_mode: file\n', False),
+                             ('x' * (1 << 20) + '\n  compression_mode: file\n', False)):
+        (tmp_path / 'metadata.yaml').write_text('rosbag2_bagfile_information:\n' + text)
+        assert compressed_by_rosbag2(tmp_path) == compressed, text[:40]
+
+
+def test_a_message_that_decompresses_past_its_cap_is_one_line_naming_its_file(
+        tmp_path, written, monkeypatch, capsys):
+    # A message-compressed recording (its metadata says so) with one message a zstd bomb:
+    # through rosbags, a 33 KB message of 1 GiB took the analyser to 2.2 GB. Here the cap
+    # (256 MiB; 1 MiB for the test) ends it in one line. The messages are written compressed
+    # by rosbags' writer without compression, and the metadata made to say it.
+    from crb_stability.analyze.cli import main
+    from crb_stability.recording import decompression
+    zstd = decompression._zstd()
+    messages = [(t, w, zstd.compress(bytes(d))) for t, w, d in written]
+    k = next(i for i in range(600, len(messages)) if messages[i][0] == '/joint_states')
+    messages[k] = (messages[k][0], messages[k][1], zstd.compress(bytes(4 << 20)))
+    bag = tmp_path / 'bomb'
+    write_messages(bag, 'mcap', messages)
+    metadata = (bag / 'metadata.yaml').read_text()
+    (bag / 'metadata.yaml').write_text(metadata.replace(
+        "compression_format: ''", 'compression_format: zstd').replace(
+        "compression_mode: ''", 'compression_mode: message'))
+    monkeypatch.setattr(decompression, 'MAX_CHUNK_BYTES', 1 << 20)
+    assert main([str(bag), '--out', str(tmp_path / 'out'), '-p',
+                 'deflection_source:=torque_sensor']) == 1
+    (storage,) = bag.glob('*.mcap')
+    assert capsys.readouterr().err == (
+        f'stability_analyze: {storage}: corrupt recording (a message decompresses to more '
+        f'than the {1 << 20} bytes a message may hold)\n')
+    # Under the cap, the same recording is read whole.
+    monkeypatch.setattr(decompression, 'MAX_CHUNK_BYTES', 8 << 20)
+    assert main([str(bag), '--out', str(tmp_path / 'out2'), '-p',
+                 'deflection_source:=torque_sensor']) == 0

@@ -42,6 +42,8 @@ def _with_last(batches, paths):
     def following():
         try:
             return next(batches, None)
+        except AnalysisError:         # already one line naming what is wrong (a bomb)
+            raise
         except Exception as err:      # rosbags / storage errors mid-file: corrupt input
             raise AnalysisError(f'{", ".join(map(str, paths))}: corrupt or truncated '
                                 f'recording ({type(err).__name__}: {err})') from None

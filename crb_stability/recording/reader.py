@@ -12,7 +12,7 @@ from .batches import batches_of
 from .decompression import expanded
 from .mcap_chunks import check_chunks, McapChunks
 from .merged import MergedRecordings
-from .salvage import needs_salvage, SalvagedRecording, storage_files
+from .salvage import compressed_by_rosbag2, needs_salvage, SalvagedRecording, storage_files
 from ..errors import AnalysisError, McapChunkError
 
 JOINT_STATE = 'sensor_msgs/msg/JointState'
@@ -78,7 +78,7 @@ def open_recording(paths):
     if len({p.suffix == '.bag' for p in paths}) > 1:
         raise AnalysisError('ROS 1 .bag files and rosbag2 recordings cannot be mixed')
     ros1 = paths[0].suffix == '.bag'
-    if not ros1 and any(needs_salvage(p) for p in paths):
+    if not ros1 and any(needs_salvage(p) or compressed_by_rosbag2(p) for p in paths):
         return SalvagedRecording(paths)
     try:
         reader = _reader(paths, ros1)

@@ -18,7 +18,12 @@ order of its split index:
   chunk index without message indexes (rosbags reads no message of it, without a word);
 - a file compressed whole (``.mcap.zstd``, ``.db3.zstd``: rosbag2's ``--compression-mode
   file`` closes each split so), decompressed to a temporary file within
-  :data:`~.decompression.MAX_FILE_BYTES` and read as above.
+  :data:`~.decompression.MAX_FILE_BYTES` and read as above;
+- messages compressed one by one (``--compression-mode message``), each expanded within
+  :data:`~.decompression.MAX_CHUNK_BYTES`.
+
+A whole recording whose metadata.yaml says it is compressed either way is read here too
+(:func:`compressed_by_rosbag2`): rosbags would decompress it without a limit.
 
 Each file is read twice: once to count the messages and find the time span (which the index
 would have said), once for the analysis. Messages come in the order they were written, which a
@@ -81,6 +86,30 @@ def storage_files(folder):
 def _storage(path):
     """Return the storage file's name a file compressed whole stands for (else ``path``)."""
     return path.with_suffix('') if path.suffix == WHOLE_FILE_SUFFIX else path
+
+
+#: How far into metadata.yaml its compression mode is looked for [bytes] (rosbag2 writes it
+#: in the first kilobyte).
+METADATA_HEAD_BYTES = 1 << 20
+
+
+def compressed_by_rosbag2(path):
+    """
+    Return whether a rosbag2 folder's metadata.yaml says its messages or files are compressed.
+
+    rosbag2's ``--compression-mode message`` or ``file``: rosbags decompresses each message,
+    or each file to a temporary one, without a limit (a 33 KB message of a message-compressed
+    recording took the analyser to 2.2 GB), so such a recording is read here, file by file,
+    within the caps of :mod:`.decompression`. The mode is read from the file's first
+    :data:`METADATA_HEAD_BYTES` as text, not parsed (nothing in it is expanded).
+    """
+    metadata = Path(path) / 'metadata.yaml'
+    if not metadata.is_file():
+        return False
+    with open(metadata, 'rb') as f:
+        head = f.read(METADATA_HEAD_BYTES).decode('utf-8', 'replace')
+    mode = re.search(r'^\s*compression_mode:\s*["\']?(\w*)', head, re.MULTILINE)
+    return bool(mode) and mode.group(1).lower() in ('message', 'file')
 
 
 def needs_salvage(path):
@@ -182,7 +211,7 @@ class _RosbagsFile:
     def messages(self, wanted):
         """Yield ``((topic, msgtype), receive time [ns], bytes)`` of the wanted topics."""
         connections = [c for c in self.reader.connections if (c.topic, c.msgtype) in wanted]
-        for c, when, data in expanded(self.reader.messages(connections=connections)):
+        for c, when, data in self.reader.messages(connections=connections):
             yield (c.topic, c.msgtype), when, data
 
     def close(self):
@@ -410,8 +439,13 @@ class SalvagedRecording:
         """Yield ``(connection, receive time [ns], raw bytes)``, file by file."""
         by_key = {(c.topic, c.msgtype): c for c in connections}
         for source in self.files:
-            for key, when, data in source.messages(by_key):
-                yield by_key[key], when, data
+            # Messages compressed one by one (rosbag2's --compression-mode message), in any
+            # file: expanded within a cap.
+            try:
+                for key, when, data in expanded(source.messages(by_key)):
+                    yield by_key[key], when, data
+            except AnalysisError as err:
+                raise AnalysisError(f'{source.path}: {err}') from None
 
     def batches(self, connections_by_kind, size, keep_order=False):
         """Yield the messages of the connections as Batches (:func:`.batches_of`)."""
