@@ -8,6 +8,8 @@ decompresses to. A storage file compressed whole (rosbag2's ``--compression-mode
 (:func:`decompress_file`).
 """
 
+import functools
+
 from ..errors import AnalysisError, McapChunkError
 
 #: The chunk compressions read (as rosbags reads them).
@@ -81,7 +83,10 @@ def decompress_chunk(data, compression, size, where):
     return records
 
 
+@functools.lru_cache(maxsize=1)
 def _zstd():
+    # Once: a failed import is not cached by Python, and searched the path again per message
+    # (60 000 messages: 18.8 s of a 29 s analysis).
     try:
         from compression import zstd                   # Python 3.14
     except ImportError:
