@@ -7,6 +7,7 @@ from crb_stability.recording import write_messages
 from crb_stability.recording.salvage import (MCAP_MAGIC, needs_salvage, SalvagedRecording,
                                              storage_files)
 from mcap.writer import IndexType, Writer as McapWriter
+import numpy as np
 import pytest
 from test_mcap_chunks import _mcap_file, _stream_messages
 
@@ -581,3 +582,74 @@ def test_a_message_that_decompresses_past_its_cap_is_one_line_naming_its_file(
     monkeypatch.setattr(decompression, 'MAX_CHUNK_BYTES', 8 << 20)
     assert main([str(bag), '--out', str(tmp_path / 'out2'), '-p',
                  'deflection_source:=torque_sensor']) == 0
+
+
+# ---- ROS 1 bags' compressed chunks -----------------------------------------------------------
+
+
+def ros1_bag(path, messages, compression, chunk_threshold=1 << 16):
+    """Write ROS 1 ``messages`` with rosbags' rosbag1 writer, its chunks compressed so."""
+    from rosbags.rosbag1 import Writer
+    from crb_stability.recording import serializer
+    store, _ = serializer('ros1')
+    writer = Writer(path)
+    writer.set_compression(Writer.CompressionFormat[compression.upper()])
+    writer.chunk_threshold = chunk_threshold
+    writer.open()
+    connections = {}
+    for topic, when, data in messages:
+        if topic not in connections:
+            connections[topic] = writer.add_connection(topic, 'sensor_msgs/msg/JointState',
+                                                       typestore=store)
+        writer.write(connections[topic], when, data)
+    writer.close()
+    return path
+
+
+@pytest.fixture(scope='module')
+def ros1_messages():
+    """Return 1 200 ROS 1 joint states at 200 Hz (receive order)."""
+    from crb_stability.recording import serializer
+    _, serialize = serializer('ros1')
+    names = [f'joint_{i}' for i in range(1, 7)]
+    stamps = 10 ** 18 + 5 * 10 ** 6 * np.arange(1200)
+    return [('/joint_states', int(t) + 10 ** 5,
+             serialize(int(t), names, [0.01 * k] * 6, [0.0] * 6, [0.5] * 6))
+            for k, t in enumerate(stamps)]
+
+
+@pytest.mark.parametrize('compression', ['bz2', 'lz4'])
+def test_a_ros1_bags_compressed_chunks_are_read_within_their_claims(tmp_path, ros1_messages,
+                                                                    compression, monkeypatch):
+    # rosbags decompresses a ROS 1 chunk without a limit. Within its header's size: read as
+    # written; a chunk that claims more than the cap is refused before anything is read.
+    from crb_stability.recording import decompression
+    from crb_stability.recording.reader import open_recording
+    bag = ros1_bag(tmp_path / 'run.bag', ros1_messages, compression)
+    recording = open_recording([bag])
+    got = read_all(recording)
+    assert [(t, w, bytes(d)) for t, w, d in got] == [
+        (t, w, bytes(d)) for t, w, d in ros1_messages]
+    monkeypatch.setattr(decompression, 'MAX_CHUNK_BYTES', 1 << 10)
+    with pytest.raises(AnalysisError, match=rf'corrupt recording \({bag}: the chunk at byte '
+                                            r'\d+ claims \d+ bytes, more than the 1024 a '
+                                            r'chunk may hold\)'):
+        open_recording([bag])
+
+
+def test_a_ros1_chunk_that_inflates_past_its_claim_is_refused_when_read(tmp_path, ros1_messages):
+    # The chunk header's size is made to claim 1 000 bytes less than its records: what
+    # rosbags would have decompressed whole is cut at the claim, and the file refused.
+    from crb_stability.errors import McapChunkError
+    from crb_stability.recording.reader import open_recording
+    bag = ros1_bag(tmp_path / 'run.bag', ros1_messages, 'bz2', chunk_threshold=1 << 30)
+    data = bytearray(bag.read_bytes())
+    at = data.index(b'size=') + len(b'size=')
+    claimed = int.from_bytes(data[at:at + 4], 'little')
+    data[at:at + 4] = (claimed - 1000).to_bytes(4, 'little')
+    bag.write_bytes(bytes(data))
+    recording = open_recording([bag])
+    with pytest.raises(McapChunkError, match=rf'{bag}: the chunk at byte \d+: '
+                                             rf'{claimed - 999} bytes or more, its header says '
+                                             rf'{claimed - 1000}'):
+        read_all(recording)

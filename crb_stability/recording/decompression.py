@@ -74,6 +74,9 @@ def decompress_chunk(data, compression, size, where):
         records = bytes(data)
     elif compression == 'zstd':
         records = _zstd().ZstdDecompressor().decompress(data, max_length=size + 1)
+    elif compression == 'bz2':                      # ROS 1 bags
+        import bz2
+        records = bz2.BZ2Decompressor().decompress(data, max_length=size + 1)
     else:
         import lz4.frame
         records = lz4.frame.LZ4FrameDecompressor().decompress(data, max_length=size + 1)
@@ -117,3 +120,36 @@ def decompress_file(source, target, where, cap=None):
                                      'storage file may hold')
             target.write(out)
     return written
+
+
+#: ROS 1 chunk compressions and their names here.
+ROS1_COMPRESSIONS = {'none': '', 'bz2': 'bz2', 'lz4': 'lz4'}
+
+
+def bound_ros1_chunks(readers):
+    """
+    Make each chunk of open ROS 1 bag ``readers`` (rosbags') decompress within its claim.
+
+    rosbags decompresses a ROS 1 chunk (bz2, lz4) without a limit. Each chunk record's header
+    says its decompressed ``size``: one above :data:`MAX_CHUNK_BYTES` is refused here, before
+    anything is read (:class:`McapChunkError`), and the reader's decompressor is replaced by
+    :func:`decompress_chunk` within that size (a chunk that inflates past its claim is refused
+    when read).
+    """
+    from rosbags.rosbag1.reader import Chunk, Header, RecordType
+    for reader in readers:
+        for position, chunk in list(reader.chunks.items()):
+            reader.bio.seek(position)
+            header = Header.read(reader.bio, RecordType.CHUNK)
+            size = header.get_uint32('size')
+            compression = ROS1_COMPRESSIONS.get(header.get_string('compression'))
+            where = f'{reader.path}: the chunk at byte {position}'
+            if size > MAX_CHUNK_BYTES or chunk.datasize > MAX_CHUNK_BYTES:
+                raise McapChunkError(f'{where} claims {max(size, chunk.datasize)} bytes, more '
+                                     f'than the {MAX_CHUNK_BYTES} a chunk may hold')
+            if compression is None:
+                continue                                # rosbags refuses it when read
+
+            def bounded(data, compression=compression, size=size, where=where):
+                return decompress_chunk(data, compression, size, where)
+            reader.chunks[position] = Chunk(chunk.datasize, chunk.datapos, bounded)

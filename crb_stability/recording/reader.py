@@ -9,7 +9,7 @@ whole MCAP file is read for them by :mod:`.mcap_chunks`, chunk by chunk.
 from pathlib import Path
 
 from .batches import batches_of
-from .decompression import expanded
+from .decompression import bound_ros1_chunks, expanded
 from .mcap_chunks import check_chunks, McapChunks
 from .merged import MergedRecordings
 from .salvage import compressed_by_rosbag2, needs_salvage, SalvagedRecording, storage_files
@@ -83,6 +83,8 @@ def open_recording(paths):
     try:
         reader = _reader(paths, ros1)
         reader.open()
+        if ros1:
+            bound_ros1_chunks(reader.readers)
         chunks = _chunks(paths, reader)
         if chunks is None and not ros1:
             # rosbags decompresses a chunk without a limit: each is checked within its
