@@ -255,3 +255,166 @@ def test_estimate_band_divides_the_filters_gain_out_of_the_amplitude():
                         np.array([1.0]), (5.0, 20.0), gains=(gain, gain),
                         found=(np.array([10.0]), np.array([5.0]), np.array([np.nan])))
     assert out.amplitude[0] == pytest.approx(2 * 1e-2, rel=0.01)
+
+
+# ---- what grows: the recent fit's gates, then the record's shape -----------------------------
+
+
+def _growth(rng, zeta=-0.02, cycles=12, fs=100.0, f=10.0, past_s=10.0, start=5.0):
+    """Return a growth of ``cycles`` cycles from ``start`` times the noise, after a quiet past."""
+    t = np.arange(int(cycles * fs / f)) / fs
+    w = 2 * np.pi * f
+    noise = rng.normal(0, 1.0, int(past_s * fs) + t.size)
+    x = noise.copy()
+    x[-t.size:] += start * np.exp(-zeta * w * t) * np.sin(w * t)
+    return x, start * np.exp(-zeta * w * t[-1])
+
+
+def _trend(rows, **given):
+    """A DampedSine of ``rows`` rows of a 10 Hz growth (zeta -0.02 +/- 0.005, r2 0.9)."""
+    from crb_stability.vibration.ringdown import DampedSine
+    base = dict(frequency=10.0, damping_ratio=-0.02, amplitude_start=1.0, amplitude_end=1.0,
+                frequency_half=0.01, damping_half=0.005, amplitude_half=0.01, r2=0.9,
+                duration=0.5)
+    base.update(given)
+    return DampedSine(**{k: np.broadcast_to(np.asarray(v, dtype=float), (rows,)).copy()
+                         for k, v in base.items()})
+
+
+def test_a_growth_must_be_below_zero_across_its_interval_fit_well_and_not_too_fast():
+    from crb_stability.vibration.estimate import _growing, GROWTH_MAX_RATE
+    from crb_stability.vibration.settings import GROWTH_MIN_R2
+    x, end = _growth(np.random.default_rng(8))
+    # Each row the same record; the recent fit's values set each gate at and past its edge.
+    cases = [  # (damping_ratio, damping_half, r2, grows)
+        (-0.02, 0.005, 0.9, True),
+        (-0.02, 0.02, 0.9, False),                 # its interval reaches 0
+        (-0.02, 0.03, 0.9, False),                 # across 0
+        (-0.02, 0.0199, 0.9, True),
+        (-0.02, 0.005, GROWTH_MIN_R2, True),       # fits just well enough
+        (-0.02, 0.005, GROWTH_MIN_R2 - 1e-9, False),
+        (-GROWTH_MAX_RATE, 0.005, 0.9, True),      # as fast as a growth may be
+        (-GROWTH_MAX_RATE - 1e-9, 0.005, 0.9, False),
+        (-0.02, 0.005, 0.4, False), (-0.5, 0.005, 0.9, False)]
+    ratio, half, r2, grows = (np.array(v) for v in zip(*cases))
+    rows = len(cases)
+    trend = _trend(rows, damping_ratio=ratio, damping_half=half, r2=r2, amplitude_end=end)
+    band_x = np.tile(x, (rows, 1))
+    got = _growing(band_x, np.full(rows, x.size), 100.0, np.full(rows, 50), trend, np.ones(rows))
+    np.testing.assert_array_equal(got, grows)
+
+
+def test_a_growths_newest_cycle_stands_four_envelopes_out_of_noise_six_out_of_a_mode():
+    # The past before the growth is noise: 4 RMS envelopes are enough; a randomly excited
+    # mode at the growth's frequency with the same RMS: 6 are needed (SSI-COV sees it stable
+    # over the past, cut where the growth began). The growth's newest peak is 7 RMS (4.9
+    # envelopes) in both.
+    from bench.arm_streams import Mode
+    from crb_stability.vibration.estimate import _growing
+    fs, f = 100.0, 10.0
+    rng = np.random.default_rng(9)
+    t = np.arange(int(8 * fs / f)) / fs
+    w = 2 * np.pi * f
+    growth = 7.0 * np.exp(0.02 * w * (t - t[-1])) * np.sin(w * t)
+    past_t = np.arange(int(20 * fs)) / fs
+    noisy = np.concatenate([rng.normal(size=past_t.size), growth])
+    moded = np.concatenate([Mode(f, 0.02).random(rng, past_t, 1.0), growth])
+    band_x = np.stack([noisy, moded])
+    trend = _trend(2, amplitude_end=growth[-8:].max())
+    got = _growing(band_x, np.full(2, band_x.shape[1]), fs, np.full(2, 50), trend, np.ones(2))
+    np.testing.assert_array_equal(got, [True, False])
+
+
+def test_a_slow_growth_is_judged_over_the_record_since_it_began():
+    # zeta -0.005 rises by 1.17 in the 5 recent cycles, short of GROWTH_FACTOR, by 2.6 over
+    # the 30 since it began: found where it began (the recent fit's rate and end amplitude,
+    # through the band's gain: here the band holds twice the fitted signal).
+    from crb_stability.vibration.estimate import _growing
+    from crb_stability.vibration.shapes import GROWTH_FACTOR
+    fs, f = 100.0, 10.0
+    rng = np.random.default_rng(10)
+    t = np.arange(int(30 * fs / f)) / fs
+    w = 2 * np.pi * f
+    growth = 6.0 * np.exp(0.005 * w * t) * np.sin(w * t)
+    assert np.exp(0.005 * w * 5 / f) < GROWTH_FACTOR < np.exp(0.005 * w * 30 / f)
+    band_x = np.concatenate([0.3 * rng.normal(size=int(20 * fs)), growth])[None, :]
+    end = 6.0 * np.exp(0.005 * w * t[-1])
+    trend = _trend(1, damping_ratio=-0.005, damping_half=0.002, amplitude_end=end / 2)
+    assert _growing(band_x, np.array([band_x.size]), fs, np.array([50]), trend,
+                    np.array([2.0]))[0]
+
+
+def _sine_fit(limits, candidate=10.0, scale=2.0, tip_gain=unit):
+    """Return _recent_fit of a 10 Hz sine (200 Hz, 10 s) against ``limits``."""
+    from crb_stability.vibration.estimate import _recent_fit
+    _, x = _sines()
+    gains = (tip_gain, unit, unit)
+    return _recent_fit(x[None, :], np.array([x.size]), 1 / FS, SETTINGS, limits,
+                       np.array([candidate]), np.array([scale]), gains)
+
+
+def test_a_recent_fit_counts_in_the_band_on_its_edges_within_its_own_interval():
+    wide = _sine_fit((1.0, 50.0))
+    f, half = wide.trend.frequency[0], wide.trend.frequency_half[0]
+    assert wide.fitted[0] and f == pytest.approx(10.0, rel=1e-3) and 0 < half < 0.01
+    for limits, fitted in (((f + half, 50.0), True), ((f + half + 1e-9, 50.0), False),
+                           ((f - half / 2, 50.0), True), ((1.0, f - half), True),
+                           ((1.0, f - half - 1e-9), False), ((1.0, f + half / 2), True)):
+        fit = _sine_fit(limits)
+        assert fit.fitted[0] == fitted, limits
+        assert np.isnan(fit.trend.frequency[0]) != fitted        # masked where not fitted
+    # A candidate 30 % off is no fit of it, however well the sine fits.
+    assert not _sine_fit((1.0, 50.0), candidate=13.0).fitted[0]
+
+
+def test_the_tip_amplitude_per_unit_is_the_scale_over_the_gain_at_the_fitted_frequency():
+    # The gain at the fitted frequency (10 Hz), not at the candidate's (10.5 Hz).
+    def rising(f):
+        return np.asarray(f, dtype=float) / 10.0
+    fit = _sine_fit((1.0, 50.0), candidate=10.5, scale=2.0, tip_gain=rising)
+    f = fit.trend.frequency[0]
+    assert fit.tip_per_unit[0] == pytest.approx(2.0 / (f / 10.0), rel=1e-12)
+    low = min(fit.trend.amplitude_start[0], fit.trend.amplitude_end[0])
+    assert fit.tip_low[0] == pytest.approx(low * fit.tip_per_unit[0], rel=1e-12)
+    assert fit.tip_low[0] == pytest.approx(2.0 * 1e-2, rel=0.01)
+
+
+def _band_estimate(x, candidate=10.0, scale=1.0, settings=SETTINGS):
+    found = (np.array([candidate]), np.array([5.0]), np.array([np.nan]))
+    return estimate_band(x[None, :], x[None, :], np.array([x.size]), 1 / FS, BAND, settings,
+                         np.array([scale]), (5.0, 20.0), found=found)
+
+
+def test_a_candidate_that_no_oscillation_fits_has_no_estimate():
+    out = _band_estimate(1e-3 * np.random.default_rng(11).normal(size=2000))
+    assert out.estimate[0] == ESTIMATES.index('') and out.note[0] == NOTES.index('no fit')
+    assert out.level[0] == OK and np.isnan(out.frequency[0])
+
+
+def test_a_ringdowns_cycles_are_those_since_its_onset_not_the_recent_fits():
+    # A free decay 8 cycles old (zeta 0.02) after a quiet second: a ringdown resting on its
+    # 8 cycles, more than the 5 of the recent fit.
+    rng = np.random.default_rng(12)
+    t = np.arange(int(0.8 * FS)) / FS
+    w = 2 * np.pi * 10.0
+    x = np.concatenate([np.zeros(int(9.2 * FS)), 1e-2 * np.exp(-0.02 * w * t) * np.sin(w * t)])
+    out = _band_estimate(x + 1e-5 * rng.normal(size=x.size))
+    assert out.estimate[0] == RINGDOWN
+    assert out.cycles[0] == pytest.approx(8.0, abs=1.0)
+    assert out.damping_ratio[0] == pytest.approx(0.02, rel=0.1)
+
+
+@pytest.mark.parametrize('share, warn', [(0.9, False), (1.1, True)])
+def test_a_sustained_oscillation_is_warn_when_its_lowest_envelope_less_its_interval_is_above(
+        share, warn):
+    # WARN iff tip_low - amplitude_half x tip_per_unit >= amplitude_warn (scale 2: the tip is
+    # twice the signal); the recent fit's own values set amplitude_warn either side of it.
+    fit = _sine_fit((5.0, 20.0), scale=2.0)
+    half = fit.trend.amplitude_half[0] * fit.tip_per_unit[0]
+    assert half > 0
+    _, x = _sines()
+    settings = VibrationSettings(rate_hz=10.0, max_frequency=40.0,
+                                 amplitude_warn=fit.tip_low[0] - share * half)
+    out = _band_estimate(x, scale=2.0, settings=settings)
+    assert out.estimate[0] == RUNNING and out.above_warn[0] == warn
+    assert out.level[0] == (WARN if warn else OK)
