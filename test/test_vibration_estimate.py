@@ -19,8 +19,8 @@ import numpy as np
 import pytest
 
 FS = 200.0
-RINGDOWN, RUNNING, TRANSIENT = (ESTIMATES.index(e) for e in ('ringdown', 'running',
-                                                              'transient'))
+RINGDOWN, RUNNING, TRANSIENT = (
+    ESTIMATES.index(e) for e in ('ringdown', 'running', 'transient'))
 
 
 @pytest.mark.parametrize('note, level', [('collecting', STALE), ('stale', STALE),
@@ -58,9 +58,10 @@ def test_put_writes_the_rows_of_every_field():
 def _row(**values):
     """One estimate row with a frequency, an amplitude and a damping ratio, and these."""
     out = empty_estimates(1, 'no oscillation')
-    base = dict(frequency=10.0, frequency_low=9.0, frequency_high=11.0, amplitude=1e-3,
-                amplitude_low=0.5e-3, amplitude_high=1.5e-3, damping_ratio=0.02,
-                damping_low=0.01, damping_high=0.03, level=OK, estimate=RUNNING)
+    base = {'frequency': 10.0, 'frequency_low': 9.0, 'frequency_high': 11.0,
+            'amplitude': 1e-3, 'amplitude_low': 0.5e-3, 'amplitude_high': 1.5e-3,
+            'damping_ratio': 0.02, 'damping_low': 0.01, 'damping_high': 0.03, 'level': OK,
+            'estimate': RUNNING}
     base.update(values)
     return out._replace(**{k: np.array([v], dtype=getattr(out, k).dtype)
                            for k, v in base.items()})
@@ -271,11 +272,11 @@ def _growth(rng, zeta=-0.02, cycles=12, fs=100.0, f=10.0, past_s=10.0, start=5.0
 
 
 def _trend(rows, **given):
-    """A DampedSine of ``rows`` rows of a 10 Hz growth (zeta -0.02 +/- 0.005, r2 0.9)."""
+    """Return a DampedSine of ``rows`` rows of a 10 Hz growth (zeta -0.02 +/- 0.005, r2 0.9)."""
     from crb_stability.vibration.ringdown import DampedSine
-    base = dict(frequency=10.0, damping_ratio=-0.02, amplitude_start=1.0, amplitude_end=1.0,
-                frequency_half=0.01, damping_half=0.005, amplitude_half=0.01, r2=0.9,
-                duration=0.5)
+    base = {'frequency': 10.0, 'damping_ratio': -0.02, 'amplitude_start': 1.0,
+            'amplitude_end': 1.0, 'frequency_half': 0.01, 'damping_half': 0.005,
+            'amplitude_half': 0.01, 'r2': 0.9, 'duration': 0.5}
     base.update(given)
     return DampedSine(**{k: np.broadcast_to(np.asarray(v, dtype=float), (rows,)).copy()
                          for k, v in base.items()})
