@@ -593,7 +593,8 @@ def ros1_bag(path, messages, compression, chunk_threshold=1 << 16):
     from crb_stability.recording import serializer
     store, _ = serializer('ros1')
     writer = Writer(path)
-    writer.set_compression(Writer.CompressionFormat[compression.upper()])
+    if compression != 'none':
+        writer.set_compression(Writer.CompressionFormat[compression.upper()])
     writer.chunk_threshold = chunk_threshold
     writer.open()
     connections = {}
@@ -634,6 +635,39 @@ def test_a_ros1_bags_compressed_chunks_are_read_within_their_claims(tmp_path, ro
     with pytest.raises(AnalysisError, match=rf'corrupt recording \({bag}: the chunk at byte '
                                             r'\d+ claims \d+ bytes, more than the 1024 a '
                                             r'chunk may hold\)'):
+        open_recording([bag])
+    # The claim is the decompressed size: a cap between it and the compressed size refuses.
+    stored, claimed = ros1_chunk_sizes(bag)
+    assert max(stored) < max(claimed)
+    monkeypatch.setattr(decompression, 'MAX_CHUNK_BYTES', (max(stored) + max(claimed)) // 2)
+    with pytest.raises(AnalysisError, match='a chunk may hold'):
+        open_recording([bag])
+
+
+def ros1_chunk_sizes(bag):
+    """Return each chunk's stored and claimed (decompressed) size, read with rosbags."""
+    from rosbags.rosbag1 import Reader
+    from rosbags.rosbag1.reader import Header, RecordType
+    with Reader(bag) as reader:
+        stored, claimed = [], []
+        for position, chunk in reader.chunks.items():
+            reader.bio.seek(position)
+            claimed.append(Header.read(reader.bio, RecordType.CHUNK).get_uint32('size'))
+            stored.append(chunk.datasize)
+    return stored, claimed
+
+
+def test_an_uncompressed_ros1_chunk_may_be_as_large_as_the_cap(tmp_path, ros1_messages,
+                                                               monkeypatch):
+    from crb_stability.recording import decompression
+    from crb_stability.recording.reader import open_recording
+    bag = ros1_bag(tmp_path / 'run.bag', ros1_messages, 'none')
+    stored, claimed = ros1_chunk_sizes(bag)
+    assert stored == claimed
+    monkeypatch.setattr(decompression, 'MAX_CHUNK_BYTES', max(claimed))
+    assert len(read_all(open_recording([bag]))) == len(ros1_messages)
+    monkeypatch.setattr(decompression, 'MAX_CHUNK_BYTES', max(claimed) - 1)
+    with pytest.raises(AnalysisError, match='a chunk may hold'):
         open_recording([bag])
 
 

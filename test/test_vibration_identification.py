@@ -358,7 +358,11 @@ def test_a_joint_whose_posed_ringdowns_the_model_cannot_have_says_why():
                                       measured=lambda f, zeta: (f, -zeta))
     found = identify(robot, RingdownEpisodes(6).add(stream, inertia), min_cycles=5.0)
     assert np.isnan(found.joint_stiffness).all() and np.isnan(found.joint_stiffness_half).all()
-    assert found.reason[0].startswith('damping ratio -') and 'is not positive' in found.reason[0]
+    # The first ringdown's reason (each names its own damping ratio).
+    first = stream.damping_ratio[0, 0]
+    assert found.reason[0] == (f'damping ratio {first:.3g} is not positive: the model (c > 0) '
+                               'cannot grow or ring undamped')
+    assert f'{stream.damping_ratio[1, 0]:.3g}' != f'{first:.3g}'
     # A ringdown on the edge of the model's reach (zeta (1 + zeta) = I_arm / 4 I1, rho - 4
     # zeta^2 = 4 zeta): its interval cannot be carried through (a step leaves the reach).
     # There the real poles meet at -omega, so c = I1 omega (1 + 2 zeta): set to 2 k_e.

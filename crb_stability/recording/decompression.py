@@ -142,13 +142,12 @@ def bound_ros1_chunks(readers):
             reader.bio.seek(position)
             header = Header.read(reader.bio, RecordType.CHUNK)
             size = header.get_uint32('size')
-            compression = ROS1_COMPRESSIONS.get(header.get_string('compression'))
+            # (rosbags refused any other compression when it opened the bag.)
+            compression = ROS1_COMPRESSIONS[header.get_string('compression')]
             where = f'{reader.path}: the chunk at byte {position}'
             if size > MAX_CHUNK_BYTES or chunk.datasize > MAX_CHUNK_BYTES:
                 raise McapChunkError(f'{where} claims {max(size, chunk.datasize)} bytes, more '
                                      f'than the {MAX_CHUNK_BYTES} a chunk may hold')
-            if compression is None:
-                continue                                # rosbags refuses it when read
 
             def bounded(data, compression=compression, size=size, where=where):
                 return decompress_chunk(data, compression, size, where)
