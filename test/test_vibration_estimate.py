@@ -419,3 +419,48 @@ def test_a_sustained_oscillation_is_warn_when_its_lowest_envelope_less_its_inter
     out = _band_estimate(x, scale=2.0, settings=settings)
     assert out.estimate[0] == RUNNING and out.above_warn[0] == warn
     assert out.level[0] == (WARN if warn else OK)
+
+
+def test_each_value_lies_inside_its_interval_and_the_cycles_are_the_records():
+    # The running estimate of a 10 s sustained sine rests on its 10 s (100 cycles); the
+    # ringdown on its span (above). Lower bound below the value, upper above, each (a
+    # sustained sine's damping ratio, about 0 either side, is left out where below 0).
+    _, x = _sines()
+    out = _band_estimate(x, scale=2.0)
+    assert out.estimate[0] == RUNNING
+    for value, low, high in ((out.frequency, out.frequency_low, out.frequency_high),
+                             (out.amplitude, out.amplitude_low, out.amplitude_high)):
+        assert low[0] < value[0] < high[0]
+    assert out.cycles[0] == pytest.approx(100.0, rel=0.01)
+    t = np.arange(int(0.8 * FS)) / FS
+    w = 2 * np.pi * 10.0
+    decay = np.concatenate([np.zeros(int(9.2 * FS)),
+                            1e-2 * np.exp(-0.02 * w * t) * np.sin(w * t)])
+    ring = _band_estimate(decay + 1e-5 * np.random.default_rng(12).normal(size=decay.size))
+    assert ring.estimate[0] == RINGDOWN
+    for value, low, high in ((ring.frequency, ring.frequency_low, ring.frequency_high),
+                             (ring.damping_ratio, ring.damping_low, ring.damping_high),
+                             (ring.amplitude, ring.amplitude_low, ring.amplitude_high)):
+        assert low[0] < value[0] < high[0]
+
+
+def test_estimate_band_looks_above_the_band_when_asked_without_a_detection():
+    _, x = _sines(f=30.0)
+    out = estimate_band(x[None, :], x[None, :], np.array([2000]), 1 / FS, BAND, SETTINGS,
+                        np.array([1.0]), (5.0, 20.0), above_limit=50.0)
+    assert out.above_band[0] == pytest.approx(30.0, rel=0.01)
+    assert np.isnan(out.frequency[0])
+
+
+@pytest.mark.parametrize('model, cause', [(None, 'mechanical'), (10.0, 'mechanical'),
+                                          (15.0, 'unknown')])
+def test_with_a_command_that_does_not_move_the_cause_is_the_models_mode_or_unknown(
+        model, cause):
+    from crb_stability.vibration import CAUSES
+    _, x = _sines()
+    found = (np.array([10.0]), np.array([5.0]), np.array([np.nan]))
+    out = estimate_band(x[None, :], x[None, :], np.array([2000]), 1 / FS, BAND, SETTINGS,
+                        np.array([1.0]), (5.0, 20.0), found=found,
+                        model_frequency=None if model is None else np.array([model]),
+                        command=np.zeros((1, 2000)))
+    assert CAUSES[out.cause[0]] == cause

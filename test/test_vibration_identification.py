@@ -262,6 +262,7 @@ def test_each_ringdown_at_its_own_pose_gives_the_stiffness_the_pose_does_not_mov
     np.testing.assert_allclose(found.joint_stiffness, robot.joint_stiffness, rtol=1e-9)
     np.testing.assert_allclose(found.joint_damping, robot.joint_damping, rtol=1e-9)
     np.testing.assert_array_equal(found.poses, [3] * 6)
+    assert found.poses.dtype.kind == 'i'                # a count, printed as one
     np.testing.assert_allclose(found.inertia_low, 0.5 * robot.arm_inertia, rtol=1e-12)
     np.testing.assert_allclose(found.inertia_high, 2.0 * robot.arm_inertia, rtol=1e-12)
     np.testing.assert_allclose(found.pose_frequency, np.stack(
