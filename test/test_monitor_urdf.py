@@ -579,12 +579,13 @@ def test_the_poses_start_anew_where_the_stamps_go_back():
     feed.keep_poses()
     run(monitor, stamps[600:900], q[600:900], dq[600:900], torque[600:900])
     # A recording's second part stamped 3 s earlier (a restart: max_sample_gap 0.5 s).
-    run(monitor, stamps[:300], q[:300], dq[:300], torque[:300])
-    inertia = feed.arm_inertia_at([stamps[100], stamps[899]])
-    m_ii = closed_form(q[100], np.zeros(2), np.zeros(2))[0]
-    np.testing.assert_allclose(inertia[0], m_ii, rtol=1e-9)
-    np.testing.assert_allclose(inertia[1], closed_form(q[299], np.zeros(2), np.zeros(2))[0],
-                               rtol=1e-9)                  # the old part is gone
+    run(monitor, stamps[:100], q[:100], dq[:100], torque[:100])
+    inertia = feed.arm_inertia_at([stamps[50], stamps[300], stamps[899]])
+
+    def m_ii(k):
+        return closed_form(q[k], np.zeros(2), np.zeros(2))[0]
+    # After the new part's last sample the pose is its own: the old part is gone.
+    np.testing.assert_allclose(inertia, [m_ii(50), m_ii(99), m_ii(99)], rtol=1e-9)
 
 
 def test_without_a_urdf_no_pose_is_kept():

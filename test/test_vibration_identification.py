@@ -128,6 +128,12 @@ def test_a_mode_the_model_cannot_have_is_refused_with_the_reason():
                           "arm's?)")
 
 
+def test_no_mode_asked_for_gives_nothing():
+    stiffness, damping, reasons = stiffness_and_damping(load_robot_params(), [], [])
+    assert stiffness.shape == damping.shape == (0,) and reasons == ()
+    assert stiffness.dtype == damping.dtype == float
+
+
 def test_a_joint_refused_leaves_the_next_joints_identified():
     robot = load_robot_params()
     stiffness, _, reasons = stiffness_and_damping(robot, np.full(6, 10.0),
