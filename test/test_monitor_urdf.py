@@ -553,11 +553,15 @@ def test_the_analysers_poses_give_m_ii_at_each_estimates_own_stamp():
     assert np.isnan(feed.arm_inertia_at(stamps[:2])).all()         # not kept: NaN
     feed.keep_poses()
     run(monitor, stamps[:600], q[:600], dq[:600], torque[:600])
-    asked = np.array([stamps[0] - 1, stamps[10], stamps[30] + 1, stamps[300] + 1])
-    inertia = feed.arm_inertia_at(asked)
 
     def m_ii(pose):
         return closed_form(pose, np.zeros(2), np.zeros(2))[0]
+    # Asked for none, then twice at the first sample: the first sample stays.
+    assert feed.arm_inertia_at(np.zeros(0, dtype=np.int64)).shape == (0, 2)
+    for _ in range(2):
+        np.testing.assert_allclose(feed.arm_inertia_at([stamps[0]])[0], m_ii(q[0]), rtol=1e-9)
+    asked = np.array([stamps[0] - 1, stamps[10], stamps[30] + 1, stamps[300] + 1])
+    inertia = feed.arm_inertia_at(asked)
     assert np.isnan(inertia[0]).all()
     np.testing.assert_allclose(inertia[1], m_ii(q[10]), rtol=1e-9)
     np.testing.assert_allclose(inertia[2], m_ii([q[30, 0], q[19, 1]]), rtol=1e-9)
@@ -570,6 +574,20 @@ def test_the_analysers_poses_give_m_ii_at_each_estimates_own_stamp():
     np.testing.assert_allclose(later, [m_ii(q[300]), m_ii(q[650]), m_ii(q[-1])], rtol=1e-9)
     assert feed._poses[0][0][0] == stamps[-1]
     assert np.isnan(feed.arm_inertia_at(np.zeros(0, dtype=np.int64))).shape == (0, 2)
+
+
+def test_no_inertia_while_a_joint_has_had_no_position_yet():
+    stamps, q, dq, torque = stream()
+    q = q.copy()
+    q[:10, 1] = np.nan                               # joint 2 without a position at first
+    monitor = StabilityMonitor.from_values(values(**{'vibration.enabled': True}))
+    feed = monitor.vibration_feed
+    feed.keep_poses()
+    run(monitor, stamps[:300], q[:300], dq[:300], torque[:300])
+    inertia = feed.arm_inertia_at([stamps[5], stamps[100]])
+    assert np.isnan(inertia[0]).all()                # M_11 needs q2 too
+    np.testing.assert_allclose(inertia[1], closed_form(q[100], np.zeros(2), np.zeros(2))[0],
+                               rtol=1e-9)
 
 
 def test_the_poses_start_anew_where_the_stamps_go_back():

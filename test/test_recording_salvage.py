@@ -551,6 +551,10 @@ def test_the_compression_mode_is_read_from_the_metadata_as_text(tmp_path):
                              ('x' * (1 << 20) + '\n  compression_mode: file\n', False)):
         (tmp_path / 'metadata.yaml').write_text('rosbag2_bagfile_information:\n' + text)
         assert compressed_by_rosbag2(tmp_path) == compressed, text[:40]
+    # Bytes that are no UTF-8 before it (a custom_data field) do not hide it.
+    (tmp_path / 'metadata.yaml').write_bytes(b'rosbag2_bagfile_information:\n  custom: \xff\xfe'
+                                             b'\n  compression_mode: message\n')
+    assert compressed_by_rosbag2(tmp_path)
 
 
 def test_a_message_that_decompresses_past_its_cap_is_one_line_naming_its_file(
