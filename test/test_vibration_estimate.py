@@ -209,7 +209,7 @@ def test_estimate_band_finds_a_sustained_sine_and_keeps_the_detections_own_value
     _, x = _sines()
     rows = np.stack([x, np.zeros_like(x)])
     lengths = np.array([2000, 2000])
-    found = (np.array([10.0, np.nan]), np.array([5.0, 6.0]), np.array([np.nan, 33.0]))
+    found = (np.array([10.0, np.nan]), np.array([5.0, 6.0]), np.array([40.0, 33.0]))
     out = estimate_band(rows, rows, lengths, 1 / FS, BAND, SETTINGS, np.array([2.0, 2.0]),
                         (5.0, 20.0), found=found)
     assert out.frequency[0] == pytest.approx(10.0, rel=1e-3)
@@ -218,7 +218,7 @@ def test_estimate_band_finds_a_sustained_sine_and_keeps_the_detections_own_value
     assert np.isnan(out.frequency[1]) and out.note[1] == NOTES.index('no oscillation')
     np.testing.assert_array_equal(out.duration, [10.0, 10.0])
     np.testing.assert_array_equal(out.observed_low, [5.0, 6.0])
-    np.testing.assert_array_equal(out.above_band, [np.nan, 33.0])
+    np.testing.assert_array_equal(out.above_band, [40.0, 33.0])      # each row's own
 
 
 def test_estimate_band_searches_itself_without_a_detection():
