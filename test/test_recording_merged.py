@@ -18,6 +18,7 @@ from crb_stability.recording.reader import open_recording
 from mcap.writer import Writer as McapWriter
 import pytest
 from test_mcap_chunks import _stream_messages
+from test_recording_salvage import write_all
 
 NAMES = tuple(f'joint_{i}' for i in range(1, 7))
 #: rosbag2's ros2idl for a type that includes another: what AnyReader cannot parse.
@@ -307,14 +308,7 @@ def test_a_bare_message_compressed_db3_is_read_as_its_folder_is(tmp_path, messag
     store, _ = serializer('sqlite3')
     writer = Writer(tmp_path / 'compressed', version=9, storage_plugin=StoragePlugin.SQLITE3)
     writer.set_compression(CompressionMode.MESSAGE, CompressionFormat.ZSTD)
-    writer.open()
-    connections = {}
-    for topic, when, data in messages:
-        if topic not in connections:
-            connections[topic] = writer.add_connection(topic, 'sensor_msgs/msg/JointState',
-                                                       typestore=store)
-        writer.write(connections[topic], when, data)
-    writer.close()
+    write_all(writer, messages, store)
     db3, = (tmp_path / 'compressed').glob('*.db3')
     with sqlite3.connect(db3) as connection:
         stored, = connection.execute('SELECT data FROM messages LIMIT 1').fetchone()

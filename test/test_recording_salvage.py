@@ -500,14 +500,8 @@ def test_a_compressed_split_that_is_no_zstd_or_too_big_is_one_line(tmp_path, mon
 # ---- recordings rosbag2 compressed, with their metadata ---------------------------------------
 
 
-def compressed_recording(path, messages, mode, storage):
-    """Write ``messages`` with rosbags' writer, compressed per ``mode`` (message / file)."""
-    from rosbags.rosbag2 import StoragePlugin, Writer
-    from rosbags.rosbag2.writer import CompressionFormat, CompressionMode
-    from crb_stability.recording import serializer
-    store, _ = serializer(storage)
-    writer = Writer(path, version=9, storage_plugin=StoragePlugin[storage.upper()])
-    writer.set_compression(CompressionMode[mode.upper()], CompressionFormat.ZSTD)
+def write_all(writer, messages, store):
+    """Open rosbags' ``writer``, write JointState ``messages`` (topic, time, data), close it."""
     writer.open()
     connections = {}
     for topic, when, data in messages:
@@ -516,6 +510,17 @@ def compressed_recording(path, messages, mode, storage):
                                                        typestore=store)
         writer.write(connections[topic], when, data)
     writer.close()
+
+
+def compressed_recording(path, messages, mode, storage):
+    """Write ``messages`` with rosbags' writer, compressed per ``mode`` (message / file)."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.rosbag2.writer import CompressionFormat, CompressionMode
+    from crb_stability.recording import serializer
+    store, _ = serializer(storage)
+    writer = Writer(path, version=9, storage_plugin=StoragePlugin[storage.upper()])
+    writer.set_compression(CompressionMode[mode.upper()], CompressionFormat.ZSTD)
+    write_all(writer, messages, store)
     return path
 
 
@@ -600,14 +605,7 @@ def ros1_bag(path, messages, compression, chunk_threshold=1 << 16):
     if compression != 'none':
         writer.set_compression(Writer.CompressionFormat[compression.upper()])
     writer.chunk_threshold = chunk_threshold
-    writer.open()
-    connections = {}
-    for topic, when, data in messages:
-        if topic not in connections:
-            connections[topic] = writer.add_connection(topic, 'sensor_msgs/msg/JointState',
-                                                       typestore=store)
-        writer.write(connections[topic], when, data)
-    writer.close()
+    write_all(writer, messages, store)
     return path
 
 
