@@ -29,7 +29,6 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .decays import Z90
 from .estimate import RINGDOWN
 from ..model import FlexibleJointArm
 
@@ -132,10 +131,20 @@ def combine(episodes, min_cycles):
     if not kept:
         return None
     f, f_half, z, z_half, cycles = (np.array(v) for v in list(zip(*kept))[:5])
-    wf, wz = (Z90 / f_half) ** 2, (Z90 / z_half) ** 2
-    return (float(np.sum(wf * f) / wf.sum()), float(Z90 / np.sqrt(wf.sum())),
-            float(np.sum(wz * z) / wz.sum()), float(Z90 / np.sqrt(wz.sum())), len(kept),
+    return (*inverse_variance_mean(f, f_half), *inverse_variance_mean(z, z_half), len(kept),
             float(cycles.max()))
+
+
+def inverse_variance_mean(values, halves):
+    """
+    Return the inverse-variance weighted mean of ``values`` (k,) and its 90 % half-width.
+
+    ``halves`` (k,) are the values' 90 % half-widths, each 1.645 standard deviations: the weights
+    are 1 / half^2 and the mean's half-width 1 / sqrt(sum of the weights) (the 1.645 cancels).
+    """
+    weights = 1.0 / np.asarray(halves) ** 2
+    return (float(np.sum(weights * np.asarray(values)) / weights.sum()),
+            float(1.0 / np.sqrt(weights.sum())))
 
 
 def stiffness_and_damping(model, frequency, damping_ratio):
@@ -243,9 +252,8 @@ def per_pose(episodes, constants):
         return (np.nan, np.nan, np.nan, np.nan,
                 reasons[0] if reasons else 'no interval from its ringdowns')
     stiffness, s_half, damping, c_half = (np.array(v) for v in list(zip(*good))[:4])
-    ws, wc = 1 / s_half ** 2, 1 / c_half ** 2
-    return (float(np.sum(ws * stiffness) / ws.sum()), float(1 / np.sqrt(ws.sum())),
-            float(np.sum(wc * damping) / wc.sum()), float(1 / np.sqrt(wc.sum())), '')
+    return (*inverse_variance_mean(stiffness, s_half), *inverse_variance_mean(damping, c_half),
+            '')
 
 
 def identify(model, assessments, min_cycles):
