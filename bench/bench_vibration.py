@@ -14,6 +14,9 @@ Vibration monitoring against known truth: accuracy, detection, cause, cost, iden
   intervals hold the mode's, the rows labelled ``transient``;
 - **close modes through the monitor**: two randomly excited modes 2-10 % apart: how often
   the frequency interval holds either, the damping interval their damping ratio;
+- **lines in other octaves through the monitor**: two sines (or randomly excited modes) an
+  octave or more apart, or one above the band: how often a row's estimate is one of them,
+  and its amplitude;
 - **detection**, through VibrationMonitor on a 10 Hz mode at ``vibration.rate_hz`` 10: cycles
   from the start of a growth (damping ratio -0.02) to ERROR, from the start of a sustained
   oscillation above ``amplitude_warn`` to WARN; false alarms (WARN or ERROR) per hour per joint
@@ -208,6 +211,59 @@ def close_running(seeds):
            ['modes [Hz]', 'zeta', 'second RMS / first', 'rows', 'with a frequency [%]',
             'frequency interval holds either [%]', 'damping interval holds [%]',
             'median half-width / f'], rows)
+    return rows
+
+
+#: Lines in different octaves (or above the band), through the monitor: (lines [Hz], kind).
+#: ``sine``: sustained sines of 0.5 mm; ``random``: randomly excited modes (zeta 0.02) of RMS
+#: 0.35 mm, beside a sustained 0.5 mm line where there is a second frequency above the band.
+OTHER_LINES = (((12.0,), 'sine'), ((12.0, 7.0), 'sine'), ((12.0, 36.0), 'sine'),
+               ((17.0, 9.0), 'sine'), ((12.0, 24.0), 'sine'), ((8.0, 2.3), 'sine'),
+               ((3.0, 7.0), 'sine'), ((12.0, 7.0), 'random'), ((12.0, 36.0), 'random'))
+
+
+def other_lines(seeds=3, seconds=60.0):
+    """
+    Lines in other octaves through VibrationMonitor: how often a row's estimate is one.
+
+    Per case of :data:`OTHER_LINES` and seed: 500 Hz (jittered stamps), sensor noise 1e-5,
+    ``rate_hz`` 2, ``max_frequency`` 25 (the band's top octave reads up to 50 Hz above it),
+    rows once the 30 s window is full. Per case: rows with a frequency, rows whose frequency
+    lies within 1 % of a line in the band, the median error of a sine's amplitude (of the rows
+    that show one: a dash where the data did not support one), WARN/ERROR
+    (none should be: every line is below ``amplitude_warn``).
+    """
+    rows = []
+    settings = VibrationSettings(rate_hz=2.0, max_frequency=25.0)
+    for lines, kind in OTHER_LINES:
+        counts, errors = np.zeros(4), []
+        for seed in range(seeds):
+            rng = np.random.default_rng([seed, 11])
+            ns, t = stamps(rng, seconds, 500.0)
+            x = rng.normal(0, 1e-5, t.size)
+            for f in lines:
+                if kind == 'sine' or f > settings.max_frequency:
+                    x = x + Mode(f, 0.0).sine(t, 5e-4, rng.uniform(0, 2 * np.pi))
+                else:
+                    x = x + Mode(f, 0.02).random(rng, t, 3.5e-4)
+            out = feed(VibrationMonitor(settings, np.ones(1)), ns, x[:, None], 50)
+            late = (out.stamp_ns - ns[0]) * 1e-9 >= settings.window
+            frequency = out.frequency[late, 0]
+            inside = [f for f in lines if f <= settings.max_frequency]
+            on_line = np.min([np.abs(frequency / f - 1) for f in inside], axis=0) <= 0.01
+            counts += [late.sum(), np.isfinite(frequency).sum(), on_line.sum(),
+                       np.isin(out.level[late, 0], (WARN, ERROR)).sum()]
+            if kind == 'sine':
+                errors.append(np.abs(out.amplitude[late, 0][on_line] / 5e-4 - 1))
+        total, shown, right, alarms = counts
+        error = (100 * np.nanmedian(np.concatenate(errors))
+                 if errors and np.isfinite(np.concatenate(errors)).any() else float('nan'))
+        rows.append([' + '.join(f'{f:g}' for f in lines), kind, int(total),
+                     100 * shown / total, 100 * right / total, error, int(alarms)])
+    report('vibration_other_lines', f'Lines in other octaves through the monitor ({seeds} '
+           f'seeds of {seconds:g} s, 500 Hz, 25 Hz band)',
+           ['lines [Hz]', 'kind', 'rows', 'with a frequency [%]', 'at a line (1 %) [%]',
+            'amplitude error median [%]', 'WARN/ERROR'], rows)
     return rows
 
 
@@ -464,6 +520,7 @@ def main(argv=None):
     running_accuracy(args.trials, rng)
     excited_running(max(1, min(3, args.trials // 60)))
     close_running(max(1, min(3, args.trials // 60)))
+    other_lines(max(1, min(3, args.trials // 60)))
     detection(rng)
     cause(max(2, args.trials // 50), rng)
     moving_arm(max(1, min(3, args.trials // 60)))

@@ -346,9 +346,12 @@ def hand_made(peaks, floor=1.0):
     return white, np.full_like(white, floor)
 
 
-def strongest(white, floor, lowest=0.0, f_high=29.5, top=29.5, limit=4.0):
-    frequency, prominence, above = spectrum._lines(white, floor, FREQS, STEP, limit, lowest,
-                                                   f_high, top, WIDTH)
+def strongest(white, floor, lowest=0.0, f_high=29.5, top=29.5, limit=4.0, gain2=None,
+              overlap=(0.0, 0.0)):
+    power = white if gain2 is None else white * gain2
+    frequency, prominence, above = spectrum._lines(
+        power, np.ones_like(white) if gain2 is None else gain2, floor, FREQS, STEP, limit,
+        lowest, f_high, top, WIDTH, overlap)
     return frequency[0], prominence[0], above[0]
 
 
@@ -459,3 +462,55 @@ def test_no_recent_span_short_of_three_cycles_of_the_band_top_is_searched():
     x = line(4.0, 1.0, 100.0, amplitude=0.0, seed=3)
     peaks = dominant_peaks(x, 100.0, 2.5, 5.0, recent=3)
     assert np.isnan(peaks.frequency).all() and peaks.prominence_db.shape == (1,)
+
+
+def test_a_line_highest_as_computed_is_a_line_though_whitening_lifts_a_stop_band_bin():
+    # A clean line's leakage at bin 3, where the filters pass 1 % of the power: whitened it
+    # stands above the line at bin 8 (and hid it), as computed it is 50 times below it.
+    white, floor = hand_made({3: 20.0, 8: 10.0})
+    gain2 = np.ones_like(white)
+    gain2[0, 3] = 0.01
+    assert strongest(white, floor, lowest=FREQS[5], gain2=gain2)[0] == FREQS[8]
+    # Where the filters are flat, the higher bin is higher either way: no line at bin 8.
+    assert np.isnan(strongest(white, floor, lowest=FREQS[5])[0])
+
+
+def test_a_line_highest_only_as_computed_is_placed_within_half_a_bin_of_it():
+    # As computed, bin 10 is the maximum (the filters fall across it); whitened, the power
+    # still rises to bin 13 (no line there: under its floor). The whitened parabola's vertex
+    # through bins 9-11 would lie 0.83 bins away: kept at half a bin.
+    white, floor = hand_made({10: 5.0, 11: 6.0, 12: 7.0, 13: 8.0})
+    gain2 = np.ones_like(white)
+    gain2[0, 11:14] = [0.1, 0.05, 0.02]
+    floor[0, 13] = 100.0
+    assert strongest(white, floor, gain2=gain2)[0] == FREQS[10] + 0.5 * STEP
+
+
+def test_an_octaves_shared_edges_reach_their_overlap_beyond_it():
+    # Bin 25 (12.5 Hz) on the top, the vertex 0.2 bins (0.8 %) above it: in the band where
+    # the edge is shared (2 %), not above it. Refined by the noise just outside each octave
+    # that shares it, the line was in neither.
+    shared = (0.02, 0.02)
+    white, floor = hand_made({24: 6.0, 25: 10.0, 26: 8.0})
+    frequency, _, above = strongest(white, floor, f_high=FREQS[25], overlap=shared)
+    assert FREQS[25] < frequency < FREQS[25] + 0.5 * STEP and np.isnan(above)
+    assert np.isnan(strongest(white, floor, f_high=frequency / 1.02 * (1 - 1e-9),
+                              overlap=shared)[0])
+    assert strongest(white, floor, f_high=frequency / 1.02 * (1 + 1e-9),
+                     overlap=shared)[0] == frequency
+    # The band's own top reaches nothing beyond: the line is above it.
+    line_above = strongest(white, floor, f_high=FREQS[25], top=FREQS[30], overlap=(0.02, 0))
+    assert np.isnan(line_above[0]) and line_above[2] == frequency
+    # On the bottom, the vertex below it: in it too, within the overlap below.
+    white, floor = hand_made({24: 8.0, 25: 10.0, 26: 6.0})
+    frequency, _, _ = strongest(white, floor, lowest=(FREQS[25], 0.0), overlap=(0.02, 0.0))
+    assert FREQS[25] - 0.5 * STEP < frequency < FREQS[25]
+    assert np.isnan(strongest(white, floor, lowest=(frequency / 0.98 * (1 + 1e-9), 0.0),
+                              overlap=(0.02, 0.0))[0])
+    assert strongest(white, floor, lowest=(frequency / 0.98 * (1 - 1e-9), 0.0),
+                     overlap=(0.02, 0.0))[0] == frequency
+    assert np.isnan(strongest(white, floor, lowest=(FREQS[25], 0.0), overlap=(0.0, 0.02))[0])
+    # Below what a filling window observes (3 of its cycles), no overlap: the vertex decides.
+    assert np.isnan(strongest(white, floor, lowest=(0.0, FREQS[25]), overlap=shared)[0])
+    assert strongest(white, floor, lowest=(0.0, frequency))[0] == frequency
+    assert np.isnan(strongest(white, floor, lowest=FREQS[25], overlap=shared)[0])   # both

@@ -26,9 +26,10 @@ class BandWindows(NamedTuple):
     band: object                    #: :class:`~.bands.Band` (``low``, ``high``, ``detect_s``)
     gain: Callable                  #: ``gain(frequency [Hz])`` of its filters
     above_limit: Optional[float]    #: look above the band up to this [Hz] (None: not)
+    overlap: tuple = (0.0, 0.0)     #: the band's reach below and above it (shares)
 
 
-def candidates_of(x, lengths, fs, band, gain, above_limit):
+def candidates_of(x, lengths, fs, band, gain, above_limit, overlap=(0.0, 0.0)):
     """
     Return each row's candidate frequency [Hz], the lowest it could observe, a line above.
 
@@ -39,7 +40,7 @@ def candidates_of(x, lengths, fs, band, gain, above_limit):
     amplitude in 5 cycles) has little left for any spectrum by the time it is 5 cycles old.
     """
     return candidates_of_bands([BandWindows(x, np.asarray(lengths), fs, band, gain,
-                                            above_limit)])[0]
+                                            above_limit, tuple(overlap))])[0]
 
 
 def candidates_of_bands(items):
@@ -69,7 +70,7 @@ def candidates_of_bands(items):
             top = item.above_limit
             shape = (size, key >= 0, item.band.low / item.fs, item.band.high / item.fs,
                      float(search_low[group[0]]) / item.fs,
-                     None if top is None else top / item.fs)
+                     None if top is None else top / item.fs, tuple(item.overlap))
             spectral.setdefault(shape, []).append((i, group))
     for shape, parts in spectral.items():
         _spectral(items, parts, shape, out)
@@ -91,7 +92,7 @@ def candidates_of_bands(items):
 
 def _spectral(items, parts, shape, out):
     """Search the rows ``parts`` [(item, rows)] of one spectral ``shape`` for their lines."""
-    size, single, low, high, search_low, top = shape
+    size, single, low, high, search_low, top, overlap = shape
     x = np.concatenate([items[i].x[group, items[i].x.shape[1] - size:] for i, group in parts])
 
     def whitening(frequency):
@@ -102,7 +103,7 @@ def _spectral(items, parts, shape, out):
 
     peaks = dominant_peaks(x, 1.0, low, high, whitening=whitening, search_low=search_low,
                            single=single, above_limit=top,
-                           recent=0 if single else RECENT_SPANS)
+                           recent=0 if single else RECENT_SPANS, overlap=overlap)
     _scatter(peaks.frequency, parts, items, out, 0)
     _scatter(peaks.above, parts, items, out, 2)
 

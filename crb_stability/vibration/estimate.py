@@ -17,8 +17,7 @@ Per window (a row), in one octave of the band (:mod:`.bands`), on its high-passe
    (the envelope's last rise: :mod:`.decays`); it is a ``ringdown`` only when the
    oscillation **rose** there (:func:`~.shapes.rose_at`: a free decay starts on a quieter
    joint; a randomly excited mode's envelope has no such start) and nothing drives it on
-   (:func:`~.shapes.free_decay`: its fit leaves no oscillation at its frequency in the
-   residual);
+   (:func:`~.shapes.free_decay`: its fit leaves no oscillation at its frequency behind);
 4. a sustained oscillation is identified over the band's running window by SSI-COV
    (:mod:`.subspace`, ``running``); so is a stretch of a randomly excited mode, a recent fit
    that decays or that an onset seems to cut where nothing rose at the onset (its own fit is
@@ -26,7 +25,8 @@ Per window (a row), in one octave of the band (:mod:`.bands`), on its high-passe
 5. otherwise it is a ``transient`` (a growth, a start, a forced response, a decay too young).
 
 The fits read the level's signal before the band's high-pass (differentiated to beta's shape
-for a velocity or a position), the motion a trend under the oscillation. Then the cause
+for a velocity or a position), the motion a trend under the oscillation, the lines the other
+octaves found taken out first (:mod:`.interference`; as from the band's signal). Then the cause
 (:mod:`.cause`), the amplitude (the fitted one divided by the filters' and the derivatives'
 gain at the frequency) and the level:
 
@@ -36,9 +36,9 @@ gain at the frequency) and the level:
 - ERROR: a growing one.
 
 A row's values agree with its level: a damping ratio below 0 only with ERROR or a transient,
-a damping ratio only with its interval, and a frequency or amplitude whose 90 % interval is
-wider than the value itself is left out (NaN). Every row is
-computed with the same operations, so a window gives the same estimate alone or in a batch.
+always with its interval; a frequency or amplitude whose 90 % interval is wider than itself is
+left out (NaN). Every row is computed with the same operations, so a window gives the same
+estimate alone or in a batch.
 """
 
 from typing import NamedTuple
@@ -49,6 +49,7 @@ from .cause import BLOCK_CYCLES, row_causes
 from .decays import (fit_newest, fit_ringdowns, forced_levels, free_decays, masked, near,
                      RINGDOWN_MIN_R2, with_forcing)
 from .detect import candidates_of
+from .interference import without_lines_of_both
 from .settings import DECAY_MIN_FALL, GROWTH_MIN_R2
 from .shapes import (crosses_regularly, grows_steadily, GROWTH_NOVELTY, GROWTH_NOVELTY_SEEN,
                      growth_onset, stands_out, steady_amplitude)
@@ -383,7 +384,7 @@ def _consistent(out):
 
 def estimate_band(x, level, lengths, dt, band, settings, scale, limits, power=0, gains=None,
                   model_frequency=None, command=None, response=None, above_limit=None,
-                  found=None):
+                  found=None, others=None):
     """
     Estimate the dominant oscillation in one band of R signal windows.
 
@@ -405,15 +406,13 @@ def estimate_band(x, level, lengths, dt, band, settings, scale, limits, power=0,
     scale : ndarray, shape (R,)
         Tip displacement per unit of beta's shape [m] (the link length L for beta).
     limits : (float, float)
-        The whole band [Hz]: no estimate lies outside it (one on its edge, within its own
-        90 % interval of it).
+        The whole band [Hz]: no estimate lies outside it (on its edge: within its interval).
     power : int
         0: the signal is beta's shape; 1, 2: its first or second integral (a velocity, a
         position whose acceleration is beta's shape): the fits read ``level`` differentiated
         as often (central differences, their gain at the frequency divided out).
     gains : (callable, callable), optional
-        ``gain(frequency)`` of the filters from the input to ``x`` and to ``level`` (1
-        without).
+        ``gain(frequency)`` of the filters from the input to ``x`` and to ``level`` (1: none).
     model_frequency : ndarray, shape (R,), optional
         The model's flexible mode [Hz] (NaN: none).
     command : ndarray, shape (R, N), optional
@@ -424,8 +423,9 @@ def estimate_band(x, level, lengths, dt, band, settings, scale, limits, power=0,
     above_limit : float, optional
         Also look for a line above the band, up to this [Hz] (:attr:`Estimates.above_band`).
     found : tuple of ndarray, optional
-        What :func:`~.detect.candidates_of` returns for these rows, where it was already
-        searched (:func:`~.detect.candidates_of_bands`, all of a plan's octaves at once).
+        :func:`~.detect.candidates_of` of these rows, where already searched (all octaves).
+    others : ndarray, shape (R, M), optional
+        Lines found elsewhere in each row [Hz] (NaN: none), taken out first (:mod:`.interference`).
 
     Returns
     -------
@@ -453,6 +453,9 @@ def estimate_band(x, level, lengths, dt, band, settings, scale, limits, power=0,
                 # one at a row's first valid sample reads the zeros before it.
                 fit_x = (fit_x[:, 2:] - fit_x[:, :-2]) / (2.0 * dt)
                 fit_lengths = np.maximum(fit_lengths - 2, 0)
+            band_x, fit_x = (x[chosen], fit_x) if others is None else without_lines_of_both(
+                (x[chosen], fit_x), (lengths[chosen], fit_lengths), dt, candidates[chosen],
+                np.asarray(others)[chosen])
 
             def tip_gain(frequency):
                 omega_dt = 2 * np.pi * frequency * dt
@@ -471,7 +474,7 @@ def estimate_band(x, level, lengths, dt, band, settings, scale, limits, power=0,
                        None if command is None else command[chosen],
                        None if response is None else _rows(response, chosen),
                        ONSET_SKIP_CYCLES * power)
-            part = _oscillations(x[chosen], fit_x, fit_lengths, dt, settings, limits,
+            part = _oscillations(band_x, fit_x, fit_lengths, dt, settings, limits,
                                  candidates[chosen], context)
             put(out, chosen, part._replace(observed_low=observed_low[chosen],
                                            above_band=above[chosen]))

@@ -22,6 +22,7 @@ from .estimate import empty_estimates, estimate_band, Estimates, NOTES, put
 from .grid import UniformSignal
 from .history import TimedRows
 from .settings import BRIDGE_FRACTION, MIN_SAMPLES_PER_CYCLE
+from .spectrum import EDGE_OVERLAP
 from .statuses import message_of
 from ..params import NEVER, seconds_to_ns
 from ..serde import ERROR, STALE, WARN
@@ -131,10 +132,12 @@ class VibrationMonitor:
             return np.zeros(0, dtype=np.int64), np.zeros((0, self.n))
         times = np.concatenate([t for t, _ in tap])
         values = np.concatenate([v for _, v in tap])
-        if self._power and values.shape[0] > 1:
+        if self._power:
             dt = self.signal.dt_ns * 1e-9
             for _ in range(self._power):
-                values = np.gradient(values, dt, axis=0)
+                # One point alone has no derivative.
+                values = (np.gradient(values, dt, axis=0) if values.shape[0] > 1
+                          else np.full_like(values, np.nan))
         return times, values * self.scale
 
     def _wanted(self):
@@ -263,10 +266,11 @@ class VibrationMonitor:
                       for k in range(len(plan.bands))]
             found = candidates_of_bands([BandWindows(
                 x, lengths, band.rate, band, (lambda f, k=k: plan.gain(k, f)),
-                _above_limit(plan, k)) for k, (band, x, _, lengths, _) in
+                _above_limit(plan, k), _overlap(plan, k)) for k, (band, x, _, lengths, _) in
                 enumerate(inputs)])
             for k, (band_input, band_found) in enumerate(zip(inputs, found)):
-                _merge(out, index, self._estimate_band(plan, k, band_input, band_found))
+                _merge(out, index, self._estimate_band(plan, k, band_input, band_found,
+                                                       _other_lines(found, k)))
         ages = np.concatenate([s.age for s in snapshots])
         stale = ages > self._stale_s
         put(out, np.flatnonzero(stale), empty_estimates(int(stale.sum()), 'stale'))
@@ -285,8 +289,8 @@ class VibrationMonitor:
         self.latest = VibrationAssessments(*(field[-1:] for field in assessments))
         return assessments
 
-    def _estimate_band(self, plan, k, band_input, found):
-        """Estimate band ``k`` from its :func:`_band_input` and its candidates ``found``."""
+    def _estimate_band(self, plan, k, band_input, found, others):
+        """Estimate band ``k`` from its :func:`_band_input`, candidates and ``others`` lines."""
         band, x, level_x, lengths, command = band_input
         joints = np.tile(np.arange(self.n), x.shape[0] // self.n)
         model = None if self.model_frequency is None else np.asarray(self.model_frequency)[
@@ -297,7 +301,8 @@ class VibrationMonitor:
             x, level_x, lengths, 1.0 / band.rate, band, self.settings, self.scale[joints],
             (self.settings.min_frequency, plan.top), self._power,
             (lambda f: plan.gain(k, f), lambda f: plan.gain(k, f, highpass=False)),
-            model, command, response, above_limit=_above_limit(plan, k), found=found)
+            model, command, response, above_limit=_above_limit(plan, k), found=found,
+            others=others)
 
     def _rate_check(self, out, snapshots):
         """Flag a rate too low for the band asked for (or the model's mode): WARN."""
@@ -317,11 +322,13 @@ class VibrationMonitor:
         stamps, values = self._commands.times, self._commands.values
         if not times.size or not stamps.size:
             return out
+        # On a clock from the first command: float64 stamps of today's ns are 256 ns apart.
+        at, since = (times - stamps[0]).astype(float), (stamps - stamps[0]).astype(float)
         for j in range(self.n):
             have = np.isfinite(values[:, j])
             # Commands must reach the window's end (a topic that stopped is no command).
             if have.sum() >= 2 and times[-1] - stamps[have][-1] <= self._stale_ns:
-                out[:, j] = np.interp(times, stamps[have], values[have, j])
+                out[:, j] = np.interp(at, since[have], values[have, j])
         return out
 
 
@@ -345,6 +352,16 @@ def _band_input(n, plan, k, windows, count):
         if command is not None:
             command[rows, size - values.shape[0]:] = joint_command.T
     return band, x, level_x, lengths, command
+
+
+def _other_lines(found, k):
+    """Return the lines band ``k``'s rows have elsewhere (R, M) [Hz]: other octaves', above."""
+    return np.stack([part[0] for j, part in enumerate(found) if j != k] + [found[0][2]], axis=1)
+
+
+def _overlap(plan, k):
+    """Return how far octave ``k`` reaches below and above it (shares): where it has neighbours."""
+    return (0.0 if k == len(plan.bands) - 1 else EDGE_OVERLAP, 0.0 if k == 0 else EDGE_OVERLAP)
 
 
 def _above_limit(plan, k):

@@ -86,7 +86,8 @@ def _model(t, powers, p):
     return oscillation + np.einsum('bnk,bk->bn', powers, p[:, 4:]), jacobian
 
 
-def fit_damped_sines(x, weight, dt, sigma, omega, residuals=False, trend=0, noise_colour=None):
+def fit_damped_sines(x, weight, dt, sigma, omega, residuals=False, trend=0, noise_colour=None,
+                     parts=False):
     """
     Fit one damped oscillation to each record of a batch.
 
@@ -110,6 +111,9 @@ def fit_damped_sines(x, weight, dt, sigma, omega, residuals=False, trend=0, nois
         The noise's spectral density at the oscillation's frequency over its mean (1, the
         default: white). The residuals measure the noise's mean power, the parameters feel its
         power near the frequency: the covariance is scaled by it.
+    parts : bool
+        Return ``(DampedSine, residuals, oscillation)``: the fitted damped oscillation alone
+        too (B, N), without the trend, 0 where a record has no sample.
 
     Returns
     -------
@@ -184,6 +188,8 @@ def fit_damped_sines(x, weight, dt, sigma, omega, residuals=False, trend=0, nois
                    & (gain > TOLERANCE * TOLERANCE * cost))
     colour = np.ones(rows) if noise_colour is None else np.asarray(noise_colour, dtype=float)
     fit = _statistics(x, weight, t, p, jacobian, cost, counts, powers, colour)
+    if parts:
+        return fit, residual, _model(t, powers[..., :0], p[:, :4])[0] * weight
     return (fit, residual) if residuals else fit
 
 

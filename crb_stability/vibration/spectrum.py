@@ -8,10 +8,12 @@ filters (so their roll-off is not taken for a quieter floor) and each bin compar
 bins either side. A broad bump (the arm's motion, coloured noise, a differentiated signal's
 rising floor) is floor; a line stands above it. A candidate is a local maximum that pure noise
 would exceed with probability :data:`~.settings.PEAK_FALSE_ALARM` (the chi-squared quantile of
-the spectrum's degrees of freedom over its median); its frequency is refined by a parabola
-through the log spectrum and must lie in the band. A maximum at the band's edge counts, as
-long as it is a maximum (a line just outside has its skirt there, not a maximum). Of the
-candidates, the strongest is the band's.
+the spectrum's degrees of freedom over its median) and the highest of its neighbours, as
+computed or as whitened (:func:`_lines`); its frequency is refined by a parabola through the
+log spectrum and must lie in the band. A maximum at the band's edge counts, as long as it is
+a maximum (a line just outside has its skirt there, not a maximum), and an edge that another
+octave shares reaches :data:`EDGE_OVERLAP` beyond it. Of the candidates, the strongest is
+the band's.
 """
 
 import functools
@@ -23,6 +25,9 @@ import scipy.special
 
 from .settings import FLOOR_BINS, PEAK_FALSE_ALARM
 
+#: An octave's edge that its neighbour shares reaches this share beyond it (a line on it is
+#: in both; the band's own bottom and top do not).
+EDGE_OVERLAP = 0.02
 #: Degrees of freedom of a bin of three half-overlapping Hann segments (Welch's formula, the
 #: overlap's correlation 0.167) and of one periodogram.
 WELCH_DOF, PERIODOGRAM_DOF = 2 * 9 / (3 + 4 * 0.167 ** 2), 2.0
@@ -87,7 +92,7 @@ class Peaks:
 
 
 def dominant_peaks(x, fs, f_low, f_high, whitening=None, search_low=None, single=False,
-                   above_limit=None, recent=0):
+                   above_limit=None, recent=0, overlap=(0.0, 0.0)):
     """
     Find the strongest spectral line of each signal inside a band.
 
@@ -113,6 +118,10 @@ def dominant_peaks(x, fs, f_low, f_high, whitening=None, search_low=None, single
         window's last half, quarter, ... (``recent`` of them, each 3 cycles of ``f_high`` at
         least), against the same floor scaled to their length: a ringdown a few cycles old is
         a small part of the window, and the Hann taper weighs its newest samples least.
+    overlap : (float, float)
+        How far the band reaches below its bottom and above its top, as a share of each: an
+        octave's edge that its neighbour shares (:data:`EDGE_OVERLAP`), where a line refined
+        by the noise just outside each octave would be in neither.
 
     Returns
     -------
@@ -128,6 +137,9 @@ def dominant_peaks(x, fs, f_low, f_high, whitening=None, search_low=None, single
     dof = PERIODOGRAM_DOF if single else WELCH_DOF
     step = freqs[1] - freqs[0]
     lowest = f_low if search_low is None else max(f_low, search_low)
+    # Below the band's bottom by its overlap, a line is still the band's; below 3 cycles of a
+    # filling window, not observable.
+    observable = search_low if search_low is not None and search_low > f_low else 0.0
     top = f_high if above_limit is None else max(f_high, above_limit)
     # The spectrum around the band (its floor needs bins either side), never DC.
     # The floor's width in the spectrum's own resolution: the periodogram's bins are half as
@@ -146,8 +158,9 @@ def dominant_peaks(x, fs, f_low, f_high, whitening=None, search_low=None, single
                             np.maximum(whitening(band_freqs), 1e-2) ** 2, (n, band_freqs.size))
     white = power[:, band] / gain2
     floor = local_floor(white, width)
-    frequency, prominence, above = _lines(white, floor, band_freqs, step, threshold(dof),
-                                          lowest, f_high, top, width)
+    frequency, prominence, above = _lines(power[:, band], gain2, floor, band_freqs, step,
+                                          threshold(dof), (f_low, observable), f_high, top,
+                                          width, overlap)
     if single or not recent:
         return Peaks(frequency, prominence, above)
     # The recent spans, on the Welch grid (zero-padded to a segment), against its floor: a
@@ -162,13 +175,13 @@ def dominant_peaks(x, fs, f_low, f_high, whitening=None, search_low=None, single
     for i, size in enumerate(spans):
         frames = x[missing, samples - size:]
         frames = (frames - frames.mean(axis=1, keepdims=True)) * _hann(size)
-        white_span = (np.abs(np.fft.rfft(frames, segment)) ** 2)[:, band] / \
-            gain2[missing]
+        span_power = (np.abs(np.fft.rfft(frames, segment)) ** 2)[:, band]
         # Zero-padded to a segment: the span's own bins are segment / size of these wide (a
         # strong line's main lobe and sidelobes reach as far in them).
-        f_span[i], p_span[i], _ = _lines(white_span, floor[missing] * (size / segment),
-                                         band_freqs, step, ratio_threshold, lowest, f_high,
-                                         f_high, FLOOR_BINS * segment // size)
+        f_span[i], p_span[i], _ = _lines(span_power, gain2[missing],
+                                         floor[missing] * (size / segment), band_freqs, step,
+                                         ratio_threshold, (f_low, observable), f_high, f_high,
+                                         FLOOR_BINS * segment // size, overlap)
     best = np.argmax(np.where(np.isfinite(p_span), p_span, -np.inf), axis=0)
     columns = np.arange(missing.size)
     frequency[missing] = f_span[best, columns]
@@ -182,35 +195,61 @@ def _median_ratio(dof):
     return float(2.0 * scipy.special.gammainccinv(dof / 2.0, 0.5) / dof)
 
 
-def _lines(white, floor, freqs, step, limit, lowest, f_high, top, width=FLOOR_BINS):
+def _lines(power, gain2, floor, freqs, step, limit, low, f_high, top, width=FLOOR_BINS,
+           overlap=(0.0, 0.0)):
     """
-    Return per row the strongest line in [lowest, f_high] and one in (f_high, top].
+    Return per row the strongest line in the band and one above it, up to ``top``.
 
-    A line is the highest bin within ``width`` bins either side: a strong line's taper
-    sidelobes are local maxima too, each above a median of its neighbours (a 3 mm line at
-    10 Hz gave "lines" at 4.6 and 41 Hz in the octaves beside it), but none is the highest of
-    its neighbourhood, which rises toward the line.
+    ``low``: the band's bottom, and the lowest frequency observable (3 cycles of the window;
+    or one number for both). A line is in the band when its frequency lies in [bottom,
+    ``f_high``] widened by ``overlap`` (shares below and above) and is observable; above it
+    when it lies above that, up to ``top``.
+
+    ``power`` is the spectrum as computed, ``gain2`` the filters' squared gain (whitened:
+    ``power / gain2``, the scale of ``floor``). A line is a local maximum that is the highest
+    bin within ``width`` bins either side: a strong line's taper sidelobes are local maxima
+    too, each above a median of its neighbours (a 3 mm line at 10 Hz gave "lines" at 4.6 and
+    41 Hz in the octaves beside it), but none is the highest of its neighbourhood, which rises
+    toward the line. The highest either as computed or as whitened:
+
+    - leakage is the computed spectrum's, after the filters. Whitened, a clean line's
+      sidelobes in the high-pass's stop band rose by up to 40 dB, above the line itself (a
+      1 mm sine at 2.2, 3 or 10 Hz with 1 um of noise read "no oscillation" once the window
+      was full);
+    - a line the filters attenuate more than its neighbours stands out only whitened.
     """
+    white = power / gain2
     with np.errstate(divide='ignore', invalid='ignore'):
         ratio = white / floor
-    highest = scipy.ndimage.maximum_filter1d(white, 2 * width + 1, axis=1, mode='constant',
-                                             cval=-np.inf)
     inner = np.zeros_like(ratio, dtype=bool)
-    inner[:, 1:-1] = ((white[:, 1:-1] >= white[:, :-2]) & (white[:, 1:-1] > white[:, 2:])
-                      & (white[:, 1:-1] >= highest[:, 1:-1]))
+    for spectrum in (power, white):
+        highest = scipy.ndimage.maximum_filter1d(spectrum, 2 * width + 1, axis=1,
+                                                 mode='constant', cval=-np.inf)
+        inner[:, 1:-1] |= ((spectrum[:, 1:-1] >= spectrum[:, :-2])
+                           & (spectrum[:, 1:-1] > spectrum[:, 2:])
+                           & (spectrum[:, 1:-1] >= highest[:, 1:-1]))
     rows, bins = np.nonzero(inner & (ratio >= limit) & np.isfinite(ratio))
-    # The peak between bins: a parabola through the log power of the bin and its neighbours;
-    # its vertex lies within half a bin, the bin being a maximum (b >= a, b > c).
+    # The peak between bins: a parabola through the log power of the bin and its neighbours
+    # (whitened: the filters' slope across a line is small); its vertex lies within half a
+    # bin where the bin is a maximum (b >= a, b > c), and is kept within it.
     with np.errstate(divide='ignore', invalid='ignore'):
         a, b, c = (np.log(white[rows, bins + d]) for d in (-1, 0, 1))
-        shift = 0.5 * (a - c) / (a - 2.0 * b + c)
+        shift = np.clip(0.5 * (a - c) / (a - 2.0 * b + c), -0.5, 0.5)
     refined = freqs[bins] + np.where(np.isfinite(shift), shift, 0.0) * step
-    power, prominence = white[rows, bins], 10.0 * np.log10(ratio[rows, bins])
+    strength, prominence = white[rows, bins], 10.0 * np.log10(ratio[rows, bins])
     count = white.shape[0]
-    inside = (refined >= lowest) & (refined <= f_high)
-    above = (refined > f_high) & (refined <= top)
-    frequency, strength = _strongest(count, rows, inside, power, refined, prominence)
-    return frequency, strength, _strongest(count, rows, above, power, refined, prominence)[0]
+    # An edge two octaves share reaches EDGE_OVERLAP beyond (``overlap``): a line on it,
+    # refined by the noise just outside each, was in neither (10.0 Hz between 5-10 and 10-20
+    # read "no oscillation" in 2 of 5 estimates); it is in both now. (Half a bin was too much:
+    # 12 Hz then was the 12.5-25 Hz octave's line, and 24 Hz in it none.)
+    bottom, observable = np.broadcast_to(low, 2)
+    below, over = overlap
+    inside = ((refined >= bottom * (1 - below)) & (refined <= f_high * (1 + over))
+              & (refined >= observable))
+    above = (refined > f_high * (1 + over)) & (refined <= top)
+    frequency, prominence_db = _strongest(count, rows, inside, strength, refined, prominence)
+    return (frequency, prominence_db,
+            _strongest(count, rows, above, strength, refined, prominence)[0])
 
 
 def _strongest(count, rows, chosen, power, refined, prominence):
