@@ -9,7 +9,7 @@ the signal's own (its frequency, its amplitude times the scale) or a count of st
 from types import SimpleNamespace
 
 from crb_stability.serde import ERROR, OK, STALE, WARN
-from crb_stability.vibration import NOTES, VibrationMonitor, VibrationSettings
+from crb_stability.vibration import CAUSES, NOTES, VibrationMonitor, VibrationSettings
 from crb_stability.vibration.estimate import empty_estimates, Estimates
 from crb_stability.vibration.monitor import _above_limit, _band_input, _merge
 import numpy as np
@@ -174,6 +174,10 @@ def test_a_gap_shorter_than_the_stale_timeout_and_an_eighth_period_is_bridged():
         monitor = VibrationMonitor(SETTINGS, np.ones(1), stale_ns=stale_ns)
         run(monitor, stamps[keep], x[keep])
         assert (monitor.signal.bridged, monitor.signal.restarts) == (bridged, restarts)
+    keep[200:220] = False                               # 105 ms: longer than 31 ms, a restart
+    monitor = VibrationMonitor(SETTINGS, np.ones(1))
+    run(monitor, stamps[keep], x[keep])
+    assert (monitor.signal.bridged, monitor.signal.restarts) == (0, 1)
 
 
 # ---- what it says about the stream ---------------------------------------------------------
@@ -185,10 +189,16 @@ def test_the_rate_is_judged_against_the_band_asked_for_and_the_models_mode():
     stamps, x = stream(1.0, (12.0, 1e-3), joints=2, fs=80.0)       # 4 x 20 Hz: enough
     run(monitor, stamps, x)
     assert monitor.rate_note() is None and monitor.top == 20.0
+    assert monitor.above_note(['a', 'b']) is None                  # no line above it seen
     monitor.reconfigure(np.ones(2), np.array([30.0, np.nan]))      # a mode above the band
     assert monitor.rate_note() == (
         'joint-state rate 80 Hz too low for vibration up to 30 Hz (needs 120 Hz: 4 samples per '
         'cycle; lower vibration.max_frequency or raise the rate)')
+    out = run(monitor, stamps + 10 ** 9, x)
+    assert out.message[-1, 0].startswith('joint-state rate too low: 80 Hz gives fewer than 4 '
+                                         'samples per cycle of 30 Hz (needs 120 Hz)')
+    assert out.message[-1, 1].startswith('joint-state rate too low: 80 Hz gives fewer than 4 '
+                                         'samples per cycle of 20 Hz (needs 80 Hz)')
     monitor.reconfigure(np.ones(2), np.array([np.nan, np.nan]))
     assert monitor.rate_note() is None
 
@@ -197,35 +207,38 @@ def test_a_rate_too_low_is_warn_but_never_hides_an_error_or_a_stale_joint():
     monitor = VibrationMonitor(SETTINGS, np.ones(4))
     out = empty_estimates(4, 'no oscillation')
     out.level[:] = [OK, WARN, ERROR, STALE]
-    monitor._rate_check(out, None)                      # no rate yet: nothing said
+    monitor._rate_check(out)                      # no rate yet: nothing said
     assert not out.rate_too_low.any() and out.level.tolist() == [OK, WARN, ERROR, STALE]
     stamps, x = stream(1.0, (5.0, 1e-3), joints=4, fs=79.0)
     run(monitor, stamps, x)
-    monitor._rate_check(out, None)
+    monitor._rate_check(out)
     assert out.rate_too_low.all() and out.level.tolist() == [WARN, WARN, ERROR, STALE]
     fast = VibrationMonitor(SETTINGS, np.ones(4))
     run(fast, *stream(1.0, (5.0, 1e-3), joints=4, fs=80.0))
     out.level[:] = [OK, WARN, ERROR, STALE]
-    fast._rate_check(out, None)
+    fast._rate_check(out)
     assert not out.rate_too_low.any() and out.level.tolist() == [OK, WARN, ERROR, STALE]
 
 
 def test_the_highest_line_seen_above_the_band_is_kept_and_said():
-    # Joint 0: 36 Hz for 3 s, then 25 Hz; joint 1: 31 Hz; joint 2: 50 Hz, beyond what the top
-    # octave looks at (twice the band's top, 40 Hz).
-    monitor = VibrationMonitor(SETTINGS, np.ones(3))
-    assert monitor.above_note(['a', 'b', 'c']) is None
-    stamps, x = stream(6.0, joints=3)
+    # Joint 1: 36 Hz for 3 s, then 25 Hz; joint 0: 31 Hz; joint 2: 50 Hz, beyond what the top
+    # octave looks at (twice the band's top, 40 Hz); joint 3: 20.3 Hz, 1.5 % above the top (the
+    # band's own top reaches nothing beyond it).
+    monitor = VibrationMonitor(SETTINGS, np.ones(4))
+    assert monitor.above_note(['a', 'b', 'c', 'd']) is None
+    stamps, x = stream(6.0, joints=4)
     t = (stamps - T0) * 1e-9
-    x[:, 0] += 1e-3 * np.where(t < 3.0, np.sin(2 * np.pi * 36.0 * t), np.sin(2 * np.pi * 25 * t))
-    x[:, 1] += 1e-3 * np.sin(2 * np.pi * 31.0 * t)
+    x[:, 1] += 1e-3 * np.where(t < 3.0, np.sin(2 * np.pi * 36.0 * t), np.sin(2 * np.pi * 25 * t))
+    x[:, 0] += 1e-3 * np.sin(2 * np.pi * 31.0 * t)
     x[:, 2] += 1e-3 * np.sin(2 * np.pi * 50.0 * t)
+    x[:, 3] += 1e-3 * np.sin(2 * np.pi * 20.3 * t)
     out = run(monitor, stamps, x)
-    np.testing.assert_allclose(monitor.above_band[:2], [36.0, 31.0], rtol=0.01)
+    np.testing.assert_allclose(monitor.above_band[[0, 1, 3]], [31.0, 36.0, 20.3], rtol=0.01)
     assert np.isnan(monitor.above_band[2]) and np.isnan(out.above_band[:, 2]).all()
-    np.testing.assert_allclose(out.above_band[-1, :2], [25.0, 31.0], rtol=0.01)
-    assert monitor.above_note(['a', 'b', 'c']) == (
-        'a spectral line at 36 Hz above the vibration band (up to 20 Hz) on a: '
+    np.testing.assert_allclose(out.above_band[-1, :2], [31.0, 25.0], rtol=0.01)
+    assert np.isnan(out.frequency[full(out, 1.0), 3]).all()
+    assert monitor.above_note(['a', 'b', 'c', 'd']) == (
+        'a spectral line at 36 Hz above the vibration band (up to 20 Hz) on b: '
         'vibration.max_frequency 45 would see it')
 
 
@@ -235,14 +248,16 @@ def test_the_level_signal_is_drained_as_tip_displacement_from_when_it_is_kept():
     run(monitor, stamps[:100], x[:100])
     times, values = monitor.drain_signal()              # not kept: nothing
     assert times.dtype == np.int64 and times.shape == (0,) and values.shape == (0, 2)
+    run(monitor, stamps[100:110], x[100:110])           # nor after a drain
+    assert monitor.drain_signal()[0].size == 0 and monitor.signal.tap is None
     monitor.keep_signal()
-    run(monitor, stamps[100:300], x[100:300])
+    run(monitor, stamps[110:300], x[110:300])
     monitor.keep_signal()                               # asked again: what is kept stays
     run(monitor, stamps[300:], x[300:])
     times, values = monitor.drain_signal()
     # At 200 Hz the grid's points are the samples themselves (no decimation).
-    np.testing.assert_array_equal(times, stamps[100:])
-    np.testing.assert_allclose(values, x[100:] * [1.0, 2.0], rtol=1e-12, atol=1e-18)
+    np.testing.assert_array_equal(times, stamps[110:])
+    np.testing.assert_allclose(values, x[110:] * [1.0, 2.0], rtol=1e-12, atol=1e-18)
     assert monitor.drain_signal()[0].size == 0
 
 
@@ -263,6 +278,12 @@ def test_a_velocity_or_position_is_drained_as_its_acceleration(kind, shape):
     times, values = monitor.drain_signal()              # one point: no derivative
     np.testing.assert_array_equal(times, stamps[100:101])
     assert values.shape == (1, 1) and np.isnan(values).all()
+    monitor.add(stamps[101:103], shape(t[101:103])[:, None], np.zeros(2, dtype=bool))
+    values = monitor.drain_signal()[1]                  # two: a first difference
+    if kind == 'velocity':
+        np.testing.assert_allclose(values[:, 0], 0.5 * 3.0, rtol=1e-6)
+    else:
+        assert np.isfinite(values).all()
 
 
 # ---- the command ----------------------------------------------------------------------------
@@ -275,14 +296,14 @@ def test_commands_are_read_where_fresh_and_each_joint_has_two():
     assert VibrationMonitor(SETTINGS, np.ones(3))._command_on(times) is None
     assert np.isnan(monitor._command_on(times)).all()            # none yet
     stamps = T0 + np.array([0, 100, 200], dtype=np.int64) * 1_000_000
-    values = np.array([[0.0, 1.0, 5.0], [1.0, np.nan, 5.0], [2.0, np.nan, 5.0]])
+    values = np.array([[0.0, 1.0, 5.0], [1.0, np.nan, np.nan], [2.0, np.nan, 5.0]])
     monitor.add_commands(stamps[2:], values[2:])                  # out of order: sorted
     monitor.add_commands(stamps[:2], values[:2])
     monitor.add_commands(np.zeros(0, dtype=np.int64), np.zeros((0, 3)))
     on = monitor._command_on(times)
     np.testing.assert_allclose(on[:, 0], [0.0, 0.5, 1.0, 1.5, 2.0])   # interpolated
     assert np.isnan(on[:, 1]).all()                                     # one command only
-    np.testing.assert_array_equal(on[:, 2], [5.0] * 5)
+    np.testing.assert_array_equal(on[:, 2], [5.0] * 5)             # two commands: enough
     # The window ends 100 ms after the newest command: still fresh; 1 ns later it is not.
     later = times + 100_000_000
     assert np.isfinite(monitor._command_on(later)[:, 0]).all()
@@ -298,6 +319,11 @@ def test_commands_are_merged_in_blocks_and_forgotten_beyond_the_window():
     assert len(monitor._commands) == 0                    # kept back until read or many
     monitor.add_commands(np.array([T0 + 63 * 10 ** 8]), np.array([[63.0]]))
     assert len(monitor._commands) == 64
+    np.testing.assert_array_equal(monitor._commands.values[:, 0], np.arange(64.0))
+    # A block between the kept ones (after the second, before the last) is sorted in.
+    monitor.add_commands(np.array([T0 + 625 * 10 ** 7]), np.array([[99.0]]))
+    np.testing.assert_allclose(monitor._command_on(np.array([T0 + 625 * 10 ** 7]))[:, 0], 99.0)
+    assert np.all(np.diff(monitor._commands.times) > 0)
     # Kept: the window (5 s) and 2 s more before the newest (6.3 s): from 0.3 s on.
     monitor.add_commands(np.array([T0 + 100 * 10 ** 8]), np.array([[100.0]]))
     monitor._command_on(np.array([T0 + 100 * 10 ** 8]))
@@ -375,3 +401,85 @@ def test_an_octave_that_observes_lifts_a_row_out_of_collecting_and_a_no_fit_is_s
     _merge(wide, np.array([1, 3]), two)
     np.testing.assert_array_equal(wide.frequency, [nan, 2.5, nan, 2.5])
     np.testing.assert_array_equal(wide.observed_low, [np.inf, 2.0, np.inf, 2.0])
+
+
+def test_a_nan_amplitude_weighs_nothing_and_a_no_fit_is_said_beside_no_oscillation():
+    nan = np.nan
+    out = _estimates(frequency=[nan, 5.0, 5.0, nan], amplitude=[nan, 0.5, nan, nan],
+                     observed_low=[3.0] * 4)
+    part = _estimates(frequency=[6.0, 6.0, 6.0, nan], amplitude=[nan, nan, 0.5, nan],
+                      observed_low=[3.0] * 4)
+    part.note[3] = NOTES.index('no fit')
+    _merge(out, np.arange(4), part)
+    # An oscillation beats none, whatever its amplitude; a NaN amplitude does not beat 0.5; 0.5
+    # beats a NaN; an octave's no fit is said where no octave found an oscillation.
+    np.testing.assert_array_equal(out.frequency, [6.0, 5.0, 6.0, nan])
+    assert NOTES[out.note[3]] == 'no fit'
+
+
+def test_the_octaves_overlap_where_they_meet_and_not_at_the_bands_ends():
+    from crb_stability.vibration.monitor import _overlap
+    from crb_stability.vibration.spectrum import EDGE_OVERLAP
+    three = SimpleNamespace(bands=[None] * 3)
+    assert [_overlap(three, k) for k in range(3)] == [
+        (EDGE_OVERLAP, 0.0), (EDGE_OVERLAP, EDGE_OVERLAP), (0.0, EDGE_OVERLAP)]
+    assert _overlap(SimpleNamespace(bands=[None]), 0) == (0.0, 0.0)
+
+
+def test_an_early_estimate_says_what_the_window_waits_for():
+    stamps, x = stream(0.3, (12.0, 1e-3))
+    out = run(VibrationMonitor(VibrationSettings(rate_hz=10.0, window=5.0, min_frequency=2.0,
+                                                 max_frequency=20.0), np.ones(1)), stamps, x)
+    message = out.message[0, 0]
+    assert message.startswith('collecting: the window holds 0.1')             # 0.1 s in
+    assert message.endswith(', 3 cycles of 20 Hz need 0.15 s')
+
+
+def test_a_joint_valid_later_reads_its_own_window_only():
+    # Joint 1 has no sample for its first 3 s: at 3.5 s its window holds 0.5 s, joint 0's 3.5.
+    stamps, x = stream(4.0, (12.0, 1e-3), joints=2)
+    x[:600, 1] = np.nan
+    out = run(VibrationMonitor(SETTINGS, np.ones(2)), stamps, x)
+    at = (out.stamp_ns[-1] - T0) * 1e-9
+    assert at == 3.5
+    assert out.duration[-1, 0] == pytest.approx(at, abs=0.05)
+    assert out.duration[-1, 1] == pytest.approx(at - 3.0, abs=0.05)
+
+
+def test_the_cause_reads_each_joints_command_model_and_response():
+    # 12 Hz on both joints; joint 0's command a 12 Hz sine (coherent), joint 1's constant.
+    # A response that can produce it: joint 0 is the command's; joint 1 none's (mechanical
+    # by its model's mode, unknown with a model 30 Hz away). One that cannot: mechanical.
+    settings = VibrationSettings(**{**SETTINGS.__dict__, 'command_topic': 'cmd'})
+    stamps, x = stream(8.0, (12.0, 1e-3), joints=2)
+    t = (stamps - T0) * 1e-9
+    command = np.stack([np.sin(2 * np.pi * 12.0 * t + 0.3), np.full(t.size, 0.5)], axis=1)
+    calls = []
+
+    def response(bound):
+        def bounded(frequency, ratio, joints):
+            calls.append((np.asarray(frequency), np.asarray(ratio), np.asarray(joints)))
+            return np.full(np.size(frequency), bound)
+        return bounded
+
+    monitor = VibrationMonitor(settings, np.ones(2), model_frequency=np.array([12.0, 30.0]),
+                               response=response(1.0))
+    out = feed_with_commands(monitor, stamps, x, command)
+    rows = full(out)
+    assert {CAUSES[c] for c in out.cause[rows, 0]} == {'command'}
+    assert {CAUSES[c] for c in out.cause[rows, 1]} == {'unknown'}
+    frequency, ratio, joints = (np.concatenate(v) for v in zip(*calls))
+    assert set(joints.tolist()) == {0, 1} and joints.size == frequency.size == ratio.size
+    assert np.nanmax(np.abs(frequency / 12.0 - 1)) < 0.01
+    monitor.reconfigure(np.ones(2), np.array([12.0, 12.0]), response(0.0))
+    out = feed_with_commands(monitor, stamps + 8 * 10 ** 9, x, command)
+    assert {CAUSES[c] for c in out.cause[full(out, 13.0)].ravel()} == {'mechanical'}
+
+
+def feed_with_commands(monitor, stamps, x, command, block=50):
+    """Feed the joint states and their commands as a node gets them; return the estimates."""
+    for a in range(0, stamps.size, block):
+        b = min(a + block, stamps.size)
+        monitor.add_commands(stamps[a:b], command[a:b])
+        monitor.add(stamps[a:b], x[a:b], np.zeros(b - a, dtype=bool))
+    return monitor.take()

@@ -66,7 +66,6 @@ class VibrationMonitor:
                  model_frequency=None, response=None):
         self.settings = settings
         self.scale = np.asarray(scale, dtype=float)
-        self.kind = kind
         self._power = KINDS[kind]
         self.n = n = self.scale.size
         self._stale_ns = int(stale_ns)
@@ -274,11 +273,10 @@ class VibrationMonitor:
         ages = np.concatenate([s.age for s in snapshots])
         stale = ages > self._stale_s
         put(out, np.flatnonzero(stale), empty_estimates(int(stale.sum()), 'stale'))
-        self._rate_check(out, snapshots)
-        above = out.above_band.reshape(count, n)
-        for i in range(count):
-            seen = np.isfinite(above[i])
-            self.above_band[seen] = np.fmax(self.above_band[seen], above[i][seen])
+        self._rate_check(out)
+        # The highest line seen above the band (fmax: a NaN, none seen, gives way).
+        self.above_band = np.fmax(self.above_band,
+                                  np.fmax.reduce(out.above_band.reshape(count, n)))
         model = (np.full(n, np.nan) if self.model_frequency is None
                  else np.asarray(self.model_frequency))
         input_rate = self.signal.input_rate_hz
@@ -304,7 +302,7 @@ class VibrationMonitor:
             model, command, response, above_limit=_above_limit(plan, k), found=found,
             others=others)
 
-    def _rate_check(self, out, snapshots):
+    def _rate_check(self, out):
         """Flag a rate too low for the band asked for (or the model's mode): WARN."""
         rate = self.signal.input_rate_hz
         if rate is None:
