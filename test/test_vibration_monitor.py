@@ -96,7 +96,9 @@ def test_a_velocity_or_position_is_read_as_its_acceleration(kind, power):
     # beta's shape is the link acceleration: a position sine of a has (2 pi f)^2 a of it.
     f, a = 12.0, 1e-6
     stamps, x = stream(6.0, (f, a), noise=1e-12)
-    out = run(VibrationMonitor(SETTINGS, np.ones(1), kind), stamps, x)
+    monitor = VibrationMonitor(SETTINGS, np.ones(1), kind)
+    assert monitor.kind == kind                     # what the feed reads the joint states by
+    out = run(monitor, stamps, x)
     rows = full(out)
     np.testing.assert_allclose(out.frequency[rows, 0], f, rtol=0.002)
     np.testing.assert_allclose(out.amplitude[rows, 0], a * (2 * np.pi * f) ** power, rtol=0.02)

@@ -66,6 +66,7 @@ class VibrationMonitor:
                  model_frequency=None, response=None):
         self.settings = settings
         self.scale = np.asarray(scale, dtype=float)
+        self.kind = kind                   # the feed picks the joint states' field by it
         self._power = KINDS[kind]
         self.n = n = self.scale.size
         self._stale_ns = int(stale_ns)
