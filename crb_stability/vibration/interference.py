@@ -117,11 +117,10 @@ def _strong(records, weight, dt, candidates, lines):
     # About the trend the fits take with each line (the motion under it).
     detrended = _detrended(records, weight)
     # (The halves' own means and trends are small beside a line: its projection ignores them.)
-    counts = [np.maximum(part.sum(axis=1, keepdims=True), 1.0)
-              for part in (weight, weight * first, weight * ~first)]
+    parts = (weight, weight * first, weight * ~first)
+    counts = [np.maximum(part.sum(axis=1, keepdims=True), 1.0) for part in parts]
     (whole, at), (early, _), (late, _) = (
-        _peaks(detrended * part, count, dt, frequencies)
-        for part, count in zip((weight, weight * first, weight * ~first), counts))
+        _peaks(detrended * part, count, dt, frequencies) for part, count in zip(parts, counts))
     # A sine's share of what the other sines leave: what its fit would explain (LINE_MIN_R2),
     # read before fitting it (a moving arm's motion and ringdowns are seldom lines).
     variance = np.einsum('bn,bn->b', detrended, detrended)[:, None] / counts[0]
