@@ -2,8 +2,7 @@
 The pieces of one band's estimate (vibration.estimate), each against what it must give.
 
 The empty estimate, the rows' write-back, what a row's values may say (:func:`_consistent`),
-the noise's colour through central differences (closed form: a white noise's density times
-sin(omega dt)^2 per difference, over its mean 1/2 or 3/8), SSI-COV on rows of several lengths
+SSI-COV on rows of several lengths
 and estimate_band's bookkeeping (durations, the detection it is given, the derivatives' gain),
 on sines and modes of known frequency (bench.arm_streams.Mode).
 """
@@ -13,8 +12,8 @@ from types import SimpleNamespace
 from bench.arm_streams import Mode
 from crb_stability.serde import ERROR, OK, STALE, WARN
 from crb_stability.vibration import ESTIMATES, NOTES, VibrationSettings
-from crb_stability.vibration.estimate import (_consistent, _noise_colour, _rows, _ssi,
-                                              empty_estimates, estimate_band, Estimates, put)
+from crb_stability.vibration.estimate import (_consistent, _rows, _ssi, empty_estimates,
+                                              estimate_band, Estimates, put)
 import numpy as np
 import pytest
 
@@ -130,35 +129,6 @@ def unit(frequency):
     return np.ones_like(np.asarray(frequency, dtype=float))
 
 
-@pytest.mark.parametrize('f', [1.0, 7.5, 25.0, 49.0, 80.0])
-def test_the_noise_colour_is_that_of_white_noise_through_central_differences(f):
-    # A central difference's gain is sin(omega dt) / dt; white noise's density over [0, fs/2]
-    # then has the mean of sin^2 (1/2) or sin^4 (3/8): the colour is their ratio.
-    dt = 1 / FS
-    s = np.sin(2 * np.pi * f * dt)
-    frequency = np.array([f])
-    assert _noise_colour(frequency, unit, dt, 0) == pytest.approx([1.0], rel=1e-12)
-    assert _noise_colour(frequency, unit, dt, 1) == pytest.approx([s ** 2 / 0.5], rel=1e-12)
-    assert _noise_colour(frequency, unit, dt, 2) == pytest.approx([s ** 4 / 0.375], rel=1e-12)
-
-
-def test_the_noise_colour_weighs_the_filters_gain_over_the_whole_spectrum():
-    # A filter passing [0, fs/4] only (gain 1 there, 0 above): the mean density is half.
-    dt = 1 / FS
-
-    def half_band(f):
-        return (np.asarray(f) <= FS / 4).astype(float)
-    colour = _noise_colour(np.array([10.0, 30.0, 60.0]), half_band, dt, 0)
-    np.testing.assert_allclose(colour, [2.0, 2.0, 0.0], rtol=1e-12)
-
-    def slope(f):
-        return np.asarray(f, dtype=float) / FS
-    # The mean of (f / fs)^2 on the 64 mid-points of [0, fs/2]: ((k + 1/2) / 128)^2.
-    mean = np.mean(((np.arange(64) + 0.5) / 128) ** 2)
-    colour = _noise_colour(np.array([20.0, 50.0]), slope, dt, 0)
-    np.testing.assert_allclose(colour, [(0.1 ** 2) / mean, (0.25 ** 2) / mean], rtol=1e-12)
-
-
 def test_a_batchs_response_is_asked_for_its_own_rows():
     asked = []
 
@@ -208,7 +178,7 @@ def _sines(f=10.0, samples=2000, amplitude=1e-2, seed=6):
 def test_estimate_band_finds_a_sustained_sine_and_keeps_the_detections_own_values():
     _, x = _sines()
     rows = np.stack([x, np.zeros_like(x)])
-    lengths = np.array([2000, 2000])
+    lengths = np.array([2000, 1])
     found = (np.array([10.0, np.nan]), np.array([5.0, 6.0]), np.array([40.0, 33.0]))
     out = estimate_band(rows, rows, lengths, 1 / FS, BAND, SETTINGS, np.array([2.0, 2.0]),
                         (5.0, 20.0), found=found)
@@ -216,7 +186,8 @@ def test_estimate_band_finds_a_sustained_sine_and_keeps_the_detections_own_value
     assert out.amplitude[0] == pytest.approx(2.0 * 1e-2, rel=0.01)      # the scale: L
     assert out.estimate[0] == RUNNING and out.level[0] == WARN
     assert np.isnan(out.frequency[1]) and out.note[1] == NOTES.index('no oscillation')
-    np.testing.assert_array_equal(out.duration, [10.0, 10.0])
+    # The span of the window's samples: 2000 at 200 Hz span 9.995 s; one spans none.
+    np.testing.assert_allclose(out.duration, [1999 / FS, 0.0], rtol=1e-12)
     np.testing.assert_array_equal(out.observed_low, [5.0, 6.0])
     np.testing.assert_array_equal(out.above_band, [40.0, 33.0])      # each row's own
 

@@ -437,6 +437,19 @@ def test_an_early_estimate_says_what_the_window_waits_for():
     assert message.endswith(', 3 cycles of 20 Hz need 0.15 s')
 
 
+def test_collecting_says_the_time_since_the_first_sample_and_not_a_coarse_octaves_step():
+    # At 1 kHz a 0.5-20 Hz band's lowest octave is on a grid of 1000 / 128 Hz: its one
+    # sample 0.1 s in was counted as 0.128 s ("the window holds 0.13 s" for 0.10).
+    stamps, x = stream(0.2, (12.0, 1e-3), fs=1000.0)
+    settings = VibrationSettings(rate_hz=50.0, max_frequency=20.0)
+    out = run(VibrationMonitor(settings, np.ones(1)), stamps, x, block=10)
+    collecting = [(m, t) for m, t in zip(out.message[:, 0], (out.stamp_ns - T0) * 1e-9)
+                  if m.startswith('collecting')]
+    assert len(collecting) == 7                    # 0.02-0.14 s: 3 cycles of 20 Hz in 0.15
+    for message, since in collecting:
+        assert message.startswith(f'collecting: the window holds {since:.2f} s,')
+
+
 def test_a_joint_valid_later_reads_its_own_window_only():
     # Joint 1 has no sample for its first 3 s: at 3.5 s its window holds 0.5 s, joint 0's 3.5.
     stamps, x = stream(4.0, (12.0, 1e-3), joints=2)

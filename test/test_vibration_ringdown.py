@@ -396,3 +396,19 @@ def test_eight_samples_and_a_quadratic_trend_leave_one_degree_of_freedom():
     spread = 1.645 * np.std([fit.frequency[0] for fit in fits])
     median = np.median([fit.frequency_half[0] for fit in fits])
     assert median / spread == pytest.approx(6.314 * np.sqrt(0.455) / 1.645, rel=0.15)
+
+
+def test_the_least_squares_residual_is_each_rows_own_polyfit_residual_where_weighted():
+    from crb_stability.vibration.ringdown import least_squares_residual
+    rng = np.random.default_rng(3)
+    t = np.linspace(-1.0, 1.0, 40)
+    x = rng.normal(size=(3, 40)) + np.array([[1.0], [-2.0], [0.5]]) * t ** 2
+    weight = np.ones((3, 40))
+    weight[1, :7] = 0.0                                       # a record that starts later
+    basis = t[None, :, None] ** np.arange(3) * weight[..., None]
+    out = least_squares_residual(x * weight, basis, weight)
+    for row in range(3):
+        keep = weight[row] > 0
+        fitted = np.polyval(np.polyfit(t[keep], x[row, keep], 2), t[keep])
+        np.testing.assert_allclose(out[row, keep], x[row, keep] - fitted, atol=1e-12)
+        assert np.all(out[row, ~keep] == 0.0)

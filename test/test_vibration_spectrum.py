@@ -486,6 +486,15 @@ def test_a_line_highest_only_as_computed_is_placed_within_half_a_bin_of_it():
     assert strongest(white, floor, gain2=gain2)[0] == FREQS[10] + 0.5 * STEP
 
 
+def test_a_line_highest_only_as_computed_is_placed_within_half_a_bin_below_it():
+    # The mirror of the above: whitened, the power rises to bin 7 below the maximum at 10.
+    white, floor = hand_made({10: 5.0, 9: 6.0, 8: 7.0, 7: 8.0})
+    gain2 = np.ones_like(white)
+    gain2[0, 7:10] = [0.02, 0.05, 0.1]
+    floor[0, 7] = 100.0
+    assert strongest(white, floor, gain2=gain2)[0] == FREQS[10] - 0.5 * STEP
+
+
 def test_an_octaves_shared_edges_reach_their_overlap_beyond_it():
     # Bin 25 (12.5 Hz) on the top, the vertex 0.2 bins (0.8 %) above it: in the band where
     # the edge is shared (2 %), not above it. Refined by the noise just outside each octave
@@ -514,3 +523,144 @@ def test_an_octaves_shared_edges_reach_their_overlap_beyond_it():
     assert np.isnan(strongest(white, floor, lowest=(0.0, FREQS[25]), overlap=shared)[0])
     assert strongest(white, floor, lowest=(0.0, frequency))[0] == frequency
     assert np.isnan(strongest(white, floor, lowest=FREQS[25], overlap=shared)[0])   # both
+
+
+def reference_prominence(x, fs, f_low, f_high, single, width, search_low=None,
+                         whitening=None):
+    """
+    Return each row's strongest in-band bin's prominence [dB], from scipy and numpy's median.
+
+    The floor as documented: a running median of 2 width + 1 bins over the spectrum from a
+    quarter of the band's lowest searched frequency to twice its top (and one bin), never DC
+    nor past Nyquist, mirrored at its ends; at least 2 width + 3 bins, widened downwards.
+    """
+    samples = x.shape[1]
+    if single:
+        freqs, power = scipy.signal.periodogram(x, fs, window='hann', nfft=2 * samples,
+                                                return_onesided=False, scaling='spectrum')
+        bins = samples + 1
+    else:
+        segment = samples // 2
+        freqs, power = scipy.signal.welch(x, fs, window='hann', nperseg=segment,
+                                          noverlap=segment // 2, return_onesided=False,
+                                          scaling='spectrum')
+        bins = segment // 2 + 1
+    freqs, power = np.abs(freqs[:bins]), power[:, :bins]
+    if whitening is not None:
+        power = power / np.maximum(whitening(freqs), 1e-2) ** 2
+    step = freqs[1]
+    lowest = f_low if search_low is None else max(f_low, search_low)
+    first = max(1, int(np.floor(0.25 * lowest / step)))
+    last = min(bins - 1, int(np.ceil(2.0 * f_high / step)) + 1)
+    if last - first < 2 * width + 3:
+        first = max(1, last - 2 * width - 3)
+    context = power[:, first:last + 1]
+    padded = np.pad(context, ((0, 0), (width, width)), mode='reflect')
+    floor = np.median(np.lib.stride_tricks.sliding_window_view(padded, 2 * width + 1, axis=1),
+                      axis=2)
+    inside = np.flatnonzero((freqs[first:last + 1] >= lowest)
+                            & (freqs[first:last + 1] <= f_high))
+    k = inside[np.argmax(context[:, inside], axis=1)]
+    rows = np.arange(x.shape[0])
+    return 10.0 * np.log10(context[rows, k] / floor[rows, k])
+
+
+@pytest.mark.parametrize('single, samples, fs, f_low, f_high, f, search_low', [
+    (False, 1000, 100.0, 0.5, 5.0, 0.8, None),   # the floor mirrored at bin 1, the first
+    (False, 256, 100.0, 10.0, 49.0, 47.0, None),  # the context cut at Nyquist, mirrored there
+    (True, 50, 100.0, 8.0, 9.0, 8.5, None),      # a narrow band low down: the context widened
+    (True, 48, 100.0, 30.0, 48.0, 45.0, None),   # a short window's band to near Nyquist
+    (True, 100, 100.0, 4.0, 7.0, 4.5, None),     # 27 bins from first to last: not widened
+    (True, 28, 56.0, 8.0, 20.0, 8.5, None),      # cut at Nyquist, 26 bins: widened
+    (True, 100, 100.0, 1.0, 20.0, 6.0, 5.0),     # the context from a quarter of search_low
+])
+@pytest.mark.parametrize('whitened', [False, True])
+def test_a_lines_prominence_is_over_the_median_of_the_documented_context(
+        single, samples, fs, f_low, f_high, f, search_low, whitened):
+    # Whitened: the spectrum over the square of a smooth gain (0.5 at a third of Nyquist).
+    def gain(freqs):
+        return 1.0 / (1.0 + (6.0 * freqs / fs) ** 2)
+    whitening = gain if whitened else None
+    x = line(f, samples / fs, fs, amplitude=6.0, seed=4, rows=8)
+    peaks = dominant_peaks(x, fs, f_low, f_high, single=single, search_low=search_low,
+                           whitening=whitening)
+    width = spectrum.FLOOR_BINS * (2 if single else 1)
+    np.testing.assert_allclose(peaks.prominence_db, reference_prominence(
+        x, fs, f_low, f_high, single, width, search_low, whitening), rtol=0, atol=1e-9)
+
+
+def test_a_single_periodogram_holds_a_line_to_the_threshold_of_two_degrees_of_freedom():
+    # One periodogram of 2 s: 10.3 dB over the floor (the reference's), between the chi-
+    # squared thresholds of Welch's 5.6 degrees of freedom (8.7 dB) and of 2 (13.0 dB): no
+    # line. 13.8 dB: a line.
+    def ratio_db(dof):
+        return 10 * np.log10(scipy.stats.chi2.isf(spectrum.PEAK_FALSE_ALARM, dof)
+                             / scipy.stats.chi2.median(dof))
+    weak, strong = (line(8.0, 2.0, 100.0, amplitude=a, seed=s) for a, s in ((0.5, 0), (0.6, 1)))
+    assert ratio_db(spectrum.WELCH_DOF) < reference_prominence(weak, 100.0, 2.0, 20.0, True,
+                                                               12) < ratio_db(2)
+    assert np.isnan(dominant_peaks(weak, 100.0, 2.0, 20.0, single=True).frequency[0])
+    assert ratio_db(2) < reference_prominence(strong, 100.0, 2.0, 20.0, True, 12)
+    assert dominant_peaks(strong, 100.0, 2.0, 20.0, single=True).frequency[0] == \
+        pytest.approx(8.0, rel=0.01)
+
+
+@pytest.mark.parametrize('below, found', [(8, False), (12, False), (16, True), (18, True)])
+def test_a_periodograms_line_is_the_highest_of_twelve_padded_bins_either_side(below, found):
+    # 1 s at 100 Hz, zero-padded to bins of 0.5 Hz (half Welch's): a line's neighbourhood is
+    # 12 of them, as its floor's. A line 20 dB under a strong one just above a 2-20 Hz band,
+    # ``below`` bins under it, is none while the strong one's main lobe (3 bins down to the
+    # weak line's height) reaches into its 12; 16 bins down it is a line. (Within 6 bins, 12
+    # bins down read a line.)
+    x = line(21.0, 1.0, 100.0, noise=1e-4) + line(21.0 - 0.5 * below, 1.0, 100.0, 0.1, 0.0)
+    frequency = dominant_peaks(x, 100.0, 2.0, 20.0, single=True).frequency[0]
+    if found:
+        assert frequency == pytest.approx(21.0 - 0.5 * below, abs=0.1)
+    else:
+        assert np.isnan(frequency)
+
+
+def test_a_recent_span_of_exactly_three_cycles_of_the_band_top_is_searched():
+    # 1.2 s at 100 Hz: segments of 60 samples, spans 60, 30 and 15, the last exactly 3 cycles
+    # of 20 Hz. An 18 Hz ringdown in the last 12 samples (5 times the noise) is seen in each
+    # of 10 seeds with the three spans, in 2 without the last.
+    t = np.arange(120) / 100.0
+    tau = np.maximum(t - 1.08, 0.0)
+    found = []
+    for recent in (3, 2):
+        noise = np.stack([0.01 * np.random.default_rng(seed).normal(size=t.size)
+                          for seed in range(10)])
+        ringdown = 0.05 * np.exp(-0.05 * 2 * np.pi * 18.0 * tau) * np.sin(2 * np.pi * 18.0 * tau)
+        x = noise + np.where(t >= 1.08, ringdown, 0.0)
+        frequency = dominant_peaks(x, 100.0, 5.0, 20.0, recent=recent).frequency
+        found.append(np.isfinite(frequency).sum())
+        assert np.all(np.abs(frequency[np.isfinite(frequency)] - 18.0) < 3.0)
+    assert found == [10, 2]
+
+
+@pytest.mark.parametrize('recent, f', [(0, 10.1), (3, 10.2)])
+def test_the_overlap_reaches_the_welch_search_and_the_recent_spans(recent, f):
+    # A 10 s window's 10.1 Hz line (Welch's), or a ringdown at 10.2 Hz over its last 0.6 s
+    # (a recent span's, refined to 10.15): above a 5-10 Hz band, in it with an overlap of 2 %.
+    t = np.arange(1000) / 100.0
+    if recent:
+        tau = np.maximum(t - 9.4, 0.0)
+        x = np.where(t >= 9.4, np.exp(-0.3 * tau) * np.sin(2 * np.pi * f * tau), 0.0)
+    else:
+        x = np.sin(2 * np.pi * f * t)
+    x = (x + 0.01 * np.random.default_rng(5).normal(size=t.size))[None, :]
+    assert np.isnan(dominant_peaks(x, 100.0, 5.0, 10.0, recent=recent).frequency[0])
+    reached = dominant_peaks(x, 100.0, 5.0, 10.0, recent=recent, overlap=(0.0, 0.02))
+    assert reached.frequency[0] == pytest.approx(f, abs=0.06)
+    assert np.isnan(dominant_peaks(x, 100.0, 5.0, 10.0, overlap=(0.0, 0.02)).frequency[0]) \
+        == bool(recent)
+
+
+def test_a_search_from_the_bands_bottom_keeps_the_overlap_below_it():
+    # search_low at the bottom itself limits nothing: a line 1 % below a 10-20 Hz band is in
+    # it with an overlap of 2 %; from 10.05 Hz on, it is not observable.
+    x = line(9.9, 10.0, 100.0, noise=0.01)
+    for search_low, found in ((None, True), (10.0, True), (10.05, False)):
+        frequency = dominant_peaks(x, 100.0, 10.0, 20.0, search_low=search_low,
+                                   overlap=(0.02, 0.0)).frequency[0]
+        assert (frequency == pytest.approx(9.9, abs=0.02)) if found else np.isnan(frequency)

@@ -48,6 +48,7 @@ import numpy as np
 from .cause import BLOCK_CYCLES, row_causes
 from .decays import (fit_newest, fit_ringdowns, forced_levels, free_decays, masked, near,
                      RINGDOWN_MIN_R2, with_forcing)
+from .derivatives import differentiated, fit_gains
 from .detect import candidates_of
 from .interference import without_lines_of_both
 from .settings import DECAY_MIN_FALL, GROWTH_MIN_R2
@@ -76,8 +77,6 @@ STABLE_DAMPING, SEEN_MODE_DAMPING = 0.0, 0.1
 #: from this many cycles after its onset (measured, 12 Hz, zeta 0.02, a still arm: the damping
 #: ratio's spread 2.2 % without, 0.3 % with).
 ONSET_SKIP_CYCLES = 0.25
-#: Frequencies the noise's mean spectral density on the fits' samples is taken over.
-COLOUR_POINTS = 64
 #: What an estimate rests on.
 ESTIMATES = ('', 'ringdown', 'running', 'transient')
 NO_ESTIMATE, RINGDOWN, RUNNING, TRANSIENT = range(len(ESTIMATES))
@@ -102,7 +101,7 @@ class Estimates(NamedTuple):
     cause: np.ndarray            #: index into CAUSES
     estimate: np.ndarray         #: index into ESTIMATES
     note: np.ndarray             #: index into NOTES
-    duration: np.ndarray         #: seconds of data in the window
+    duration: np.ndarray         #: seconds the window's samples span (first to last)
     rate_too_low: np.ndarray     #: the rate gives fewer than 4 samples per cycle of the band
     above_warn: np.ndarray       #: sustained above amplitude_warn for min_cycles cycles
     observed_low: np.ndarray     #: the lowest frequency the data could show yet [Hz] (inf)
@@ -190,7 +189,7 @@ def _recent_fit(x, lengths, dt, settings, limits, candidates, scale, gains):
     """
     Fit one damped oscillation to each row's last ``min_cycles`` cycles (:class:`_Recent`).
 
-    ``gains``: the band's tip gain, its band-per-fit gain and the noise's colour, per frequency.
+    ``gains``: the band's :class:`~.derivatives.FitGains`.
     """
     tip_gain, band_per_fit, noise_colour = gains
     fs = 1.0 / dt
@@ -317,7 +316,7 @@ def _oscillations(band_x, x, lengths, dt, settings, limits, candidates, context)
         damping_high=ratio + z_half, amplitude=tip_end, amplitude_low=tip_end - amplitude_half,
         amplitude_high=tip_end + amplitude_half, cycles=record * dt * frequency, cause=cause,
         estimate=estimate, note=np.where(fitted, 0, NOTES.index('no fit')).astype(np.int8),
-        duration=lengths * dt, rate_too_low=np.zeros(rows, dtype=bool),
+        duration=np.maximum(lengths - 1, 0) * dt, rate_too_low=np.zeros(rows, dtype=bool),
         above_warn=above_warn, observed_low=np.full(rows, np.inf),
         above_band=np.full(rows, np.nan))
     return _consistent(out)
@@ -439,37 +438,18 @@ def estimate_band(x, level, lengths, dt, band, settings, scale, limits, power=0,
     gain, level_gain = gains if gains is not None else (unit, unit)
     model = np.full(rows, np.nan) if model_frequency is None else np.asarray(model_frequency)
     out = empty_estimates(rows, 'no oscillation')
-    out.duration[:] = lengths * dt
+    out.duration[:] = np.maximum(lengths - 1, 0) * dt
     with np.errstate(all='ignore'):
         candidates, observed_low, above = found if found is not None else candidates_of(
             x, lengths, fs, band, gain, above_limit)
         out.observed_low[:], out.above_band[:] = observed_low, above
         chosen = np.flatnonzero(np.isfinite(candidates))
         if chosen.size:
-            fit_x, fit_lengths = level[chosen], lengths[chosen]
-            for _ in range(power):
-                # Central differences only (a one-sided one at the newest sample has another
-                # gain and phase: it biased the damping ratio by +15 % at 12 Hz, zeta 0.02);
-                # one at a row's first valid sample reads the zeros before it.
-                fit_x = (fit_x[:, 2:] - fit_x[:, :-2]) / (2.0 * dt)
-                fit_lengths = np.maximum(fit_lengths - 2, 0)
+            fit_x, fit_lengths = differentiated(level[chosen], lengths[chosen], dt, power)
             band_x, fit_x = (x[chosen], fit_x) if others is None else without_lines_of_both(
                 (x[chosen], fit_x), (lengths[chosen], fit_lengths), dt, candidates[chosen],
                 np.asarray(others)[chosen])
-
-            def tip_gain(frequency):
-                omega_dt = 2 * np.pi * frequency * dt
-                return level_gain(frequency) * (np.sin(omega_dt) / omega_dt) ** power
-
-            def band_per_fit(frequency):
-                # A central difference multiplies a sine's amplitude by sin(omega dt) / dt.
-                return gain(frequency) / level_gain(frequency) / (
-                    np.sin(2 * np.pi * frequency * dt) / dt) ** power
-
-            def noise_colour(frequency):
-                return _noise_colour(frequency, level_gain, dt, power)
-
-            context = (np.asarray(scale)[chosen], (tip_gain, band_per_fit, noise_colour),
+            context = (np.asarray(scale)[chosen], fit_gains(gain, level_gain, dt, power),
                        model[chosen],
                        None if command is None else command[chosen],
                        None if response is None else _rows(response, chosen),
@@ -479,20 +459,6 @@ def estimate_band(x, level, lengths, dt, band, settings, scale, limits, power=0,
             put(out, chosen, part._replace(observed_low=observed_low[chosen],
                                            above_band=above[chosen]))
     return out
-
-
-def _noise_colour(frequency, level_gain, dt, power):
-    """
-    Return the noise's colour on the fits' samples at ``frequency`` [Hz] (R,).
-
-    White input noise through the filters (``level_gain``) and ``power`` central differences:
-    its spectral density at the frequency over its mean on [0, fs / 2], which is what the fits'
-    residuals measure.
-    """
-    def fit_power(f):
-        return (level_gain(f) * np.sin(2 * np.pi * f * dt) ** power) ** 2
-    grid = (np.arange(COLOUR_POINTS) + 0.5) * (0.5 / dt / COLOUR_POINTS)
-    return fit_power(frequency) / np.mean(fit_power(grid))
 
 
 def _rows(response, rows):

@@ -15,7 +15,7 @@ within :data:`~.decays.CANDIDATE_TOLERANCE` of the band's candidate is the candi
 import numpy as np
 
 from .decays import CANDIDATE_TOLERANCE, right_aligned, TREND_DEGREE
-from .ringdown import fit_damped_sines
+from .ringdown import fit_damped_sines, least_squares_residual
 
 #: A line is removed where one damped sine explains this share of the record about its trend
 #: (with the other lines out): a ringdown that starts inside a 5 s window, fitted so, gave
@@ -157,9 +157,7 @@ def _detrended(records, weight):
     span = np.maximum(weight.sum(axis=1, keepdims=True) - 1.0, 1.0)
     basis = ((2.0 * position / span - 1.0)[..., None] ** np.arange(TREND_DEGREE + 1)
              * weight[..., None])
-    normal = np.einsum('bni,bnj->bij', basis, basis) + 1e-300 * np.eye(TREND_DEGREE + 1)
-    coefficients = np.linalg.solve(normal, np.einsum('bni,bn->bi', basis, records)[..., None])
-    return (records - np.einsum('bni,bi->bn', basis, coefficients[..., 0])) * weight
+    return least_squares_residual(records, basis, weight)
 
 
 def _line(records, weight, dt, frequency, judged):

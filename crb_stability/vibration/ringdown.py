@@ -247,16 +247,19 @@ def _statistics(x, weight, t, p, jacobian, cost, counts, powers, colour):
 
     # The share of the record's variance about its trend alone (the polynomial fitted by
     # itself) that the oscillation explains: a motion the trend follows explains nothing.
-    basis = powers * weight[..., None]
-    coefficients = np.linalg.solve(np.einsum('bni,bnj->bij', basis, basis)
-                                   + 1e-300 * np.eye(basis.shape[2]),
-                                   np.einsum('bni,bn->bi', basis, x)[..., None])[..., 0]
-    detrended = (x - np.einsum('bni,bi->bn', basis, coefficients)) * weight
+    detrended = least_squares_residual(x, powers * weight[..., None], weight)
     spread = np.einsum('bn,bn->b', detrended, detrended)
     r2 = np.where(spread > 0, 1.0 - cost / np.where(spread > 0, spread, 1.0), 0.0)
     fields = (natural / (2 * np.pi), sigma / safe, magnitude, end, half(grad_f), half(grad_z),
               half(grad_a), r2, duration)
     return DampedSine(*(np.where(good, v, np.nan) for v in fields))
+
+
+def least_squares_residual(x, basis, weight):
+    """Return rows ``x`` (B, N) less their least-squares fit on ``basis`` (B, N, P), weighted."""
+    normal = np.einsum('bni,bnj->bij', basis, basis) + 1e-300 * np.eye(basis.shape[2])
+    coefficients = np.linalg.solve(normal, np.einsum('bni,bn->bi', basis, x)[..., None])
+    return (x - np.einsum('bni,bi->bn', basis, coefficients[..., 0])) * weight
 
 
 def fit_damped_sine(x, dt, candidate, pole=None):
