@@ -573,6 +573,7 @@ def reference_prominence(x, fs, f_low, f_high, single, width, search_low=None,
     (True, 100, 100.0, 4.0, 7.0, 4.5, None),     # 27 bins from first to last: not widened
     (True, 28, 56.0, 8.0, 20.0, 8.5, None),      # cut at Nyquist, 26 bins: widened
     (True, 100, 100.0, 1.0, 20.0, 6.0, 5.0),     # the context from a quarter of search_low
+    (True, 100, 100.0, 6.0, 7.0, 6.3, None),     # 26 bins from bin 3: widened to bin 2 only
 ])
 @pytest.mark.parametrize('whitened', [False, True])
 def test_a_lines_prominence_is_over_the_median_of_the_documented_context(
@@ -664,3 +665,15 @@ def test_a_search_from_the_bands_bottom_keeps_the_overlap_below_it():
         frequency = dominant_peaks(x, 100.0, 10.0, 20.0, search_low=search_low,
                                    overlap=(0.02, 0.0)).frequency[0]
         assert (frequency == pytest.approx(9.9, abs=0.02)) if found else np.isnan(frequency)
+
+
+@pytest.mark.parametrize('samples, fs, found', [(24, 120.0, True), (20, 100.0, False)])
+def test_a_context_of_six_bins_past_dc_is_searched_and_of_five_is_not(samples, fs, found):
+    # Welch's segments of 12 (10) samples: bins of 10 Hz, 1-6 (1-5) past DC for a 10-40 Hz
+    # band. A clean 20 Hz line on bin 2 has Hann's zeros two bins either side: 64 dB over
+    # the median of six bins, a line; five bins are too few to search.
+    t = np.arange(samples) / fs
+    x = np.sin(2 * np.pi * 20.0 * t)[None, :] + 1e-3 * np.random.default_rng(0).normal(
+        size=(1, samples))
+    frequency = dominant_peaks(x, fs, 10.0, 40.0).frequency[0]
+    assert (frequency == pytest.approx(20.0, abs=0.01)) if found else np.isnan(frequency)
