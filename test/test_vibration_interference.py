@@ -189,3 +189,15 @@ def test_a_decay_that_falls_fourfold_from_half_to_half_is_left_and_rows_without_
     x[1, :-3] = 0.0
     left = without_lines(x, np.array([0, 3]), 1 / FS, np.full(2, 12.0), np.full((2, 1), 7.0))
     assert np.array_equal(left, x)
+
+
+@pytest.mark.parametrize('start, strong', [(0.0, True), (0.28, True), (0.36, False)])
+def test_a_line_is_worth_fitting_while_its_halves_lie_within_three_times(start, strong):
+    # A 7 Hz line from ``start`` of the window on: over the window's first half its sine's
+    # amplitude is (0.5 - start) / 0.5 of that over the second, 0.44 at 0.28 (within 3
+    # times), 0.28 at 0.36 (not). A split at a third would read 0.16 at 0.28.
+    from crb_stability.vibration.interference import _strong
+    x = (sine(12.0) + np.where(T >= start * T[-1], sine(7.0), 0.0))[None, :]
+    found, at = _strong(x, np.ones_like(x), 1 / FS, np.array([12.0]), np.array([[7.0]]))
+    assert found.tolist() == [[strong]]
+    assert at[0, 0] == pytest.approx(7.0, abs=0.05)

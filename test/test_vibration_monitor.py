@@ -60,6 +60,29 @@ def test_a_clean_sine_is_estimated_in_every_estimate_of_a_full_window(frequency)
     np.testing.assert_allclose(out.amplitude[rows, 0], 1e-3, rtol=0.02)
 
 
+@pytest.mark.parametrize('frequency', [2.02, 5.05, 10.1])
+def test_a_clean_sine_at_an_octaves_bottom_reads_its_amplitude_to_a_ten_thousandth(frequency):
+    # The fits read the level before the octave's high-pass: its gain is divided out, the
+    # high-pass's is not (at the octave's bottom, twice its corner, a 4th-order Butterworth
+    # passes 0.998: +0.2 % if divided out too). Measured: within 5e-7 in 1 nm of noise.
+    stamps, x = stream(8.0, (frequency, 1e-3), noise=1e-9)
+    out = run(VibrationMonitor(SETTINGS, np.ones(1)), stamps, x)
+    rows = full(out)
+    assert rows.sum() == 6
+    np.testing.assert_allclose(out.amplitude[rows, 0], 1e-3, rtol=1e-4)
+
+
+def test_a_clean_sine_near_the_top_reads_its_amplitude_through_the_low_passes_gain():
+    # At 1 kHz into a 2-20 Hz band the anti-alias low-pass and the halvings pass 0.999994 of
+    # 19.6 Hz (the octaves' plan): divided out, the amplitude is within 1e-6 (measured 3e-7).
+    settings = VibrationSettings(rate_hz=2.0, window=5.0, min_frequency=2.0, max_frequency=20.0)
+    stamps, x = stream(8.0, (19.6, 1e-3), noise=1e-9, fs=1000.0)
+    out = run(VibrationMonitor(settings, np.ones(1)), stamps, x, block=100)
+    rows = full(out)
+    assert rows.sum() == 6
+    np.testing.assert_allclose(out.amplitude[rows, 0], 1e-3, rtol=1e-6)
+
+
 @pytest.mark.parametrize('lines', [((12.0, 1e-3), (7.0, 1e-3)), ((12.0, 1e-3), (36.0, 3e-3)),
                                    ((17.0, 1e-3), (9.0, 1e-3)), ((12.0, 1e-3), (24.0, 1e-3)),
                                    ((8.0, 1e-3), (2.3, 1e-3))])

@@ -17,6 +17,7 @@ the band's.
 """
 
 import functools
+from typing import NamedTuple
 
 import numpy as np
 import scipy.ndimage
@@ -141,52 +142,81 @@ def dominant_peaks(x, fs, f_low, f_high, whitening=None, search_low=None, single
     # filling window, not observable.
     observable = search_low if search_low is not None and search_low > f_low else 0.0
     top = f_high if above_limit is None else max(f_high, above_limit)
-    # The spectrum around the band (its floor needs bins either side), never DC.
     # The floor's width in the spectrum's own resolution: the periodogram's bins are half as
     # wide (zero-padded to 2N), and a narrower median sat on a short window's main lobe (a
     # 6 Hz ringdown in a 2 s window stood 7.5 times above such a floor, 20 needed).
     width = FLOOR_BINS * (2 if single else 1)
-    first = max(1, int(np.floor(0.25 * lowest / step)))
-    last = min(freqs.size - 1, int(np.ceil(2.0 * top / step)) + 1)
-    if last - first < 2 * width + 3:
-        first = max(1, min(first, last - 2 * width - 3))
-    if last - first < 5:
+    band = _context(freqs.size, step, lowest, top, width)
+    if band is None:
         return Peaks(nan, nan.copy(), nan.copy())
-    band = slice(first, last + 1)
     band_freqs = freqs[band]
     gain2 = np.broadcast_to(1.0 if whitening is None else
                             np.maximum(whitening(band_freqs), 1e-2) ** 2, (n, band_freqs.size))
-    white = power[:, band] / gain2
-    floor = local_floor(white, width)
+    floor = local_floor(power[:, band] / gain2, width)
+    searched = _Searched(band_freqs, step, (f_low, observable), f_high, overlap)
     frequency, prominence, above = _lines(power[:, band], gain2, floor, band_freqs, step,
-                                          threshold(dof), (f_low, observable), f_high, top,
-                                          width, overlap)
-    if single or not recent:
-        return Peaks(frequency, prominence, above)
-    # The recent spans, on the Welch grid (zero-padded to a segment), against its floor: a
-    # Hann periodogram of L samples holds L / segment times a segment's noise power.
-    spans = [segment >> j for j in range(recent) if (segment >> j) * f_high >= 3 * fs]
+                                          threshold(dof), searched.low, f_high, top, width,
+                                          overlap)
     missing = np.flatnonzero(~np.isfinite(frequency))
-    if not spans or not missing.size:
-        return Peaks(frequency, prominence, above)
+    if not single and recent and missing.size:
+        frequency[missing], prominence[missing] = _recent_spans(
+            x[missing], fs, segment, recent, dof, band, gain2[missing], floor[missing],
+            searched)
+    return Peaks(frequency, prominence, above)
+
+
+def _context(bins, step, lowest, top, width):
+    """
+    Return the bins the floor is taken over (a slice of ``bins`` from DC), or None: too few.
+
+    The spectrum around the band (its floor needs bins either side): from a quarter of the
+    lowest frequency searched to twice the top [Hz] (and one bin), never DC nor past Nyquist,
+    at least ``2 width + 3`` bins (widened downwards); six at the very least.
+    """
+    first = max(1, int(np.floor(0.25 * lowest / step)))
+    last = min(bins - 1, int(np.ceil(2.0 * top / step)) + 1)
+    if last - first < 2 * width + 3:
+        first = max(1, min(first, last - 2 * width - 3))
+    return None if last - first < 5 else slice(first, last + 1)
+
+
+class _Searched(NamedTuple):
+    """Where a band's lines are looked for: its bins [Hz], their step, and its limits."""
+
+    freqs: np.ndarray
+    step: float
+    low: tuple                    #: (the band's bottom, the lowest observable) [Hz]
+    f_high: float
+    overlap: tuple
+
+
+def _recent_spans(x, fs, segment, recent, dof, band, gain2, floor, searched):
+    """
+    Return each row's strongest line (frequency [Hz], prominence [dB]) in its recent spans.
+
+    The periodograms of the window's last half, quarter, ... (``recent`` of them, each 3
+    cycles of the band's top at least), on the Welch grid (zero-padded to a ``segment``),
+    against its ``floor``: a Hann periodogram of L samples holds L / segment times a segment's
+    noise power.
+    """
+    rows, samples = x.shape
+    spans = [segment >> j for j in range(recent) if (segment >> j) * searched.f_high >= 3 * fs]
+    f_span, p_span = (np.full((max(len(spans), 1), rows), np.nan) for _ in range(2))
     ratio_threshold = threshold(PERIODOGRAM_DOF) * _median_ratio(PERIODOGRAM_DOF) / \
         _median_ratio(dof)
-    f_span, p_span = (np.empty((len(spans), missing.size)) for _ in range(2))
     for i, size in enumerate(spans):
-        frames = x[missing, samples - size:]
-        frames = (frames - frames.mean(axis=1, keepdims=True)) * _hann(size)
+        frames = (x[:, samples - size:] - x[:, samples - size:].mean(axis=1, keepdims=True)
+                  ) * _hann(size)
         span_power = (np.abs(np.fft.rfft(frames, segment)) ** 2)[:, band]
         # Zero-padded to a segment: the span's own bins are segment / size of these wide (a
         # strong line's main lobe and sidelobes reach as far in them).
-        f_span[i], p_span[i], _ = _lines(span_power, gain2[missing],
-                                         floor[missing] * (size / segment), band_freqs, step,
-                                         ratio_threshold, (f_low, observable), f_high, f_high,
-                                         FLOOR_BINS * segment // size, overlap)
+        f_span[i], p_span[i], _ = _lines(span_power, gain2, floor * (size / segment),
+                                         searched.freqs, searched.step, ratio_threshold,
+                                         searched.low, searched.f_high, searched.f_high,
+                                         FLOOR_BINS * segment // size, searched.overlap)
     best = np.argmax(np.where(np.isfinite(p_span), p_span, -np.inf), axis=0)
-    columns = np.arange(missing.size)
-    frequency[missing] = f_span[best, columns]
-    prominence[missing] = p_span[best, columns]
-    return Peaks(frequency, prominence, above)
+    columns = np.arange(rows)
+    return f_span[best, columns], p_span[best, columns]
 
 
 @functools.lru_cache(maxsize=8)
