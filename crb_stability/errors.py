@@ -22,7 +22,8 @@ A message quotes what it got through :func:`excerpt`: a bounded excerpt, never a
 import reprlib
 
 __all__ = ['AnalysisError', 'MalformedMessage', 'McapChunkError', 'OutputError',
-           'ParameterError', 'ParameterFileError', 'UrdfError', 'excerpt', 'shortened']
+           'ParameterError', 'ParameterFileError', 'UrdfError', 'YamlBoundError', 'excerpt',
+           'shortened']
 
 #: At most this many characters of any value a message quotes.
 EXCERPT_CHARS = 80
@@ -67,6 +68,14 @@ class UrdfError(ValueError):
     def __init__(self, source, message, line=None):
         super().__init__(f'{source}{"" if line is None else f":{line}"}: {message}')
         self.source, self.reason, self.line = str(source), message, line
+
+
+class YamlBoundError(ValueError):
+    """A YAML file past its bounds or no YAML: ``reason``, and the ``line`` where known."""
+
+    def __init__(self, reason, line=None):
+        super().__init__(reason if line is None else f'line {line}: {reason}')
+        self.reason, self.line = reason, line
 
 
 class MalformedMessage(ValueError):

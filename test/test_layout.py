@@ -12,8 +12,9 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGE = ROOT / 'crb_stability'
 #: Each subpackage (or top-level module) imports only from layers before its own.
-LAYERS = (('errors', 'lazy'), ('params', 'targets'), ('model', 'fuzzy', 'serde'), ('vibration',),
-          ('monitor', 'recording'), ('analyze', 'design_report'), ('ros',))
+LAYERS = (('errors', 'lazy'), ('bounded_yaml',), ('params', 'targets'),
+          ('model', 'fuzzy', 'serde'), ('vibration',), ('monitor', 'recording'),
+          ('analyze', 'design_report'), ('ros',))
 LAYER_OF = {name: k for k, names in enumerate(LAYERS) for name in names}
 #: Where a class or a module asks to be split (the developers' guide).
 LARGEST_CLASS, LARGEST_MODULE = 300, 500

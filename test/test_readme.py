@@ -18,6 +18,7 @@ PAGES = ('parameters', 'topics', 'input-rules', 'deployment', 'own-robot', 'anal
 DOC = {name: (ROOT / 'doc' / f'{name}.md').read_text(encoding='utf-8') for name in PAGES}
 #: The subpackages whose API doc/api.md lists.
 API = ('crb_stability', 'crb_stability.errors', 'crb_stability.lazy', 'crb_stability.targets',
+       'crb_stability.bounded_yaml',
        'crb_stability.params',
        'crb_stability.model',
        'crb_stability.fuzzy', 'crb_stability.serde', 'crb_stability.vibration',

@@ -10,6 +10,7 @@ from mcap.writer import IndexType, Writer as McapWriter
 import numpy as np
 import pytest
 from test_mcap_chunks import _mcap_file, _stream_messages
+import yaml
 
 LOST = 'the messages being written when it stopped are lost'
 
@@ -542,24 +543,85 @@ def test_a_recording_compressed_by_message_or_file_is_read_here_whole(tmp_path, 
     assert sorted(got, key=lambda m: (m[1], m[0])) == sorted(written, key=lambda m: (m[1], m[0]))
 
 
-def test_the_compression_mode_is_read_from_the_metadata_as_text(tmp_path):
+def test_the_compression_mode_is_read_from_the_metadata_as_rosbags_reads_it(tmp_path):
     from crb_stability.recording.salvage import compressed_by_rosbag2
     assert not compressed_by_rosbag2(tmp_path)                    # no metadata.yaml
-    for text, compressed in (("  compression_mode: ''\n", False),
-                             ('  compression_mode: none\n', False),
-                             ('  compression_mode: MESSAGE\n', True),
-                             ('  compression_mode: "file"\n', True),
-                             ("  compression_mode: 'FILE'\n", True),
-                             ('  compression_mode:\n', False),
-                             ('  compression_format: zstd\n  mode: file\n', False),
-                             ('  other: 1\n# compression_mode: file\n', False),
-                             ('x' * (1 << 20) + '\n  compression_mode: file\n', False)):
-        (tmp_path / 'metadata.yaml').write_text('rosbag2_bagfile_information:\n' + text)
-        assert compressed_by_rosbag2(tmp_path) == compressed, text[:40]
+    block = 'rosbag2_bagfile_information:\n'
+    for text, compressed in ((block + "  compression_mode: ''\n", False),
+                             (block + '  compression_mode: none\n', False),
+                             (block + '  compression_mode: MESSAGE\n', True),
+                             (block + '  compression_mode: "file"\n', True),
+                             (block + "  compression_mode: 'FILE'\n", True),
+                             (block + '  compression_mode:\n', False),
+                             (block + '  compression_format: zstd\n  mode: file\n', False),
+                             (block + '  other: 1\n# compression_mode: file\n', False),
+                             (block + '  compression_mode: [file]\n', False),
+                             ('other:\n  compression_mode: file\n', False),
+                             # Flow style, a quoted key, an alias, a repeated key: rosbags'
+                             # YAML loader reads each as compressed (the text search did not).
+                             ('{rosbag2_bagfile_information: {version: 8, '
+                              'compression_mode: message}}\n', True),
+                             (block + '  "compression_mode": file\n', True),
+                             ('mode: &m message\n' + block + '  compression_mode: *m\n', True),
+                             (block + '  compression_mode: none\n  compression_mode: file\n',
+                              True)):
+        (tmp_path / 'metadata.yaml').write_text(text)
+        assert compressed_by_rosbag2(tmp_path) == compressed, text[:60]
     # Bytes that are no UTF-8 before it (a custom_data field) do not hide it.
     (tmp_path / 'metadata.yaml').write_bytes(b'rosbag2_bagfile_information:\n  custom: \xff\xfe'
                                              b'\n  compression_mode: message\n')
     assert compressed_by_rosbag2(tmp_path)
+
+
+@pytest.mark.parametrize('text, reason', [
+    ('a: &a [x, x, x, x, x, x, x, x, x, x]\n' + ''.join(
+        f'{chr(98 + k)}: &{chr(98 + k)} [' + ', '.join([f'*{chr(97 + k)}'] * 10) + ']\n'
+        for k in range(8)) + 'rosbag2_bagfile_information:\n  topics: *i\n',
+     ':1: more than 100000 values (its aliases expand them): not a rosbag2 metadata file'),
+    ('rosbag2_bagfile_information: ' + '[' * 40 + ']' * 40 + '\n',
+     ':1: nested deeper than 32 levels: not a rosbag2 metadata file'),
+    ('rosbag2_bagfile_information: ' + '[' * 20_000 + ']' * 20_000 + '\n',
+     ': nested too deep: not a rosbag2 metadata file'),
+    ('rosbag2_bagfile_information: [\n',
+     ":2: not a YAML file: expected the node content, but found '<stream end>': not a "
+     'rosbag2 metadata file'),
+])
+def test_a_metadata_bomb_or_a_broken_metadata_is_one_line_before_rosbags_reads_it(
+        tmp_path, written, text, reason):
+    # A whole recording whose metadata.yaml is a 600-byte "billion laughs": rosbags' YAML
+    # loader would expand it. (A recording cut off is read without its metadata.)
+    from crb_stability.recording import open_recording
+    bag = tmp_path / 'bag'
+    write_messages(bag, 'mcap', written[:50])
+    (bag / 'metadata.yaml').write_text(text)
+    with pytest.raises(AnalysisError) as raised:
+        open_recording([bag])
+    assert str(raised.value) == f'{bag / "metadata.yaml"}{reason}'
+
+
+def test_a_flow_style_metadata_of_a_message_compressed_recording_is_read_within_the_caps(
+        tmp_path, written, monkeypatch, capsys):
+    # The same bomb as below, its metadata in flow style: the text search missed its mode,
+    # and rosbags decompressed the 4 MiB message without a cap.
+    from crb_stability.analyze.cli import main
+    from crb_stability.recording import decompression
+    zstd = decompression._zstd()
+    messages = [(t, w, zstd.compress(bytes(d))) for t, w, d in written]
+    k = next(i for i in range(600, len(messages)) if messages[i][0] == '/joint_states')
+    messages[k] = (messages[k][0], messages[k][1], zstd.compress(bytes(4 << 20)))
+    bag = tmp_path / 'bomb'
+    write_messages(bag, 'mcap', messages)
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text())
+    info['rosbag2_bagfile_information'].update(compression_format='zstd',
+                                               compression_mode='message')
+    (bag / 'metadata.yaml').write_text(yaml.safe_dump(info, default_flow_style=True))
+    monkeypatch.setattr(decompression, 'MAX_CHUNK_BYTES', 1 << 20)
+    assert main([str(bag), '--out', str(tmp_path / 'out'), '-p',
+                 'deflection_source:=torque_sensor']) == 1
+    (storage,) = bag.glob('*.mcap')
+    assert capsys.readouterr().err == (
+        f'stability_analyze: {storage}: corrupt recording (a message decompresses to more '
+        f'than the {1 << 20} bytes a message may hold)\n')
 
 
 def test_a_message_that_decompresses_past_its_cap_is_one_line_naming_its_file(

@@ -331,3 +331,22 @@ def test_a_lone_high_half_cycle_at_the_windows_end_is_not_before_its_first_block
     alone = events(x)[0]
     x[-2] += 1.0
     assert np.isfinite(alone) and events(x)[0] == alone
+
+
+@pytest.mark.parametrize('f, kink', [(0.0314, 0.0), (0.05, 0.0), (0.0314, 3.0)])
+def test_an_events_record_is_twelve_cycles_of_the_top_from_its_first_high_block(f, kink):
+    # In cycles per sample: a band's top of 0.125 (half cycles of 4 samples), 12 of its cycles
+    # 96 samples. A clean ringdown from block 400 on, a 100 times stronger line from 96 samples
+    # later: the record is the ringdown's alone, its pole exact (|pole| = 2 pi f hypot(1,
+    # zeta)). At 0.0314 the 96 samples hold 3.01 cycles: in, where 95 would hold 2.98; 97
+    # would take in the line (20 whole cycles: the window's mean stays 0), and its pole moves.
+    # With a kink's decay at the onset (3 exp(-0.5 k)), the pencil lists its real pole first,
+    # at 0.0796 "cycles" a sample: no oscillation.
+    onset, samples, zeta = 1600, 1896, 0.002
+    k = np.arange(samples - onset)
+    x = 1e-9 * np.random.default_rng(0).normal(size=samples)
+    x[onset:] += np.exp(-zeta * 2 * np.pi * f * k) * np.sin(2 * np.pi * f * k) + kink * np.exp(
+        -0.5 * k)
+    x[onset + 96:] += 100.0 * np.cos(2 * np.pi * 0.1 * np.arange(samples - onset - 96))
+    found = _events(x[None, :], 0.03, 0.125, np.array([0.03]))
+    assert found[0] == pytest.approx(f * np.hypot(1.0, zeta), rel=1e-7)

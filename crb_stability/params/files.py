@@ -9,13 +9,16 @@ give the provenance of every value.
 """
 
 import difflib
+import errno
 import math
+import os
 from pathlib import Path
 import re
 
 import yaml
 
-from ..errors import excerpt, ParameterError, ParameterFileError, shortened
+from ..bounded_yaml import compose_file
+from ..errors import excerpt, ParameterError, ParameterFileError, YamlBoundError
 
 PACKAGE_NAME = 'crb_stability'
 #: Parameters rclpy declares on every node (besides ``qos_overrides.*``).
@@ -98,29 +101,6 @@ def rcl_scalar(text, quoted=False):
     return text
 
 
-#: A parameters file's bounds: its size [bytes], the values its aliases expand to, and how
-#: deep it nests. A 510-byte "billion laughs" file had run 68 s to 2.7 GB and a MemoryError,
-#: and the nodes 63 s before rcl saw it; the package's own files hold about 2 000 values.
-MAX_FILE_BYTES, MAX_VALUES, MAX_DEPTH = 16 << 20, 100_000, 32
-
-
-def _check_size(root, path):
-    """Refuse a composed file that expands to more than MAX_VALUES or nests past MAX_DEPTH."""
-    stack, count = [(root, 0)] if root is not None else [], 0
-    while stack:
-        node, depth = stack.pop()
-        count += 1
-        if count > MAX_VALUES or depth > MAX_DEPTH:
-            what = (f'more than {MAX_VALUES} values (its aliases expand them)'
-                    if count > MAX_VALUES else f'nested deeper than {MAX_DEPTH} levels')
-            raise ParameterFileError(path, f'{what}: not a parameters file',
-                                     node.start_mark.line + 1)
-        if isinstance(node, yaml.MappingNode):
-            stack += [(n, depth + 1) for pair in node.value for n in pair]
-        elif isinstance(node, yaml.SequenceNode):
-            stack += [(n, depth + 1) for n in node.value]
-
-
 def _rcl_value(node, path):
     """Convert a composed YAML node to parameter values with rcl's scalar rules."""
     if isinstance(node, yaml.MappingNode):
@@ -152,20 +132,12 @@ def read_params_file(path=None, node_name=None, any_namespace=False):
     read it. ``None`` reads the packaged defaults.
     """
     path = default_params_path() if path is None else Path(path)
-    if path.exists() and (not path.is_file() or path.stat().st_size > MAX_FILE_BYTES):
-        raise ParameterFileError(path, f'not a regular file of at most {MAX_FILE_BYTES} bytes')
-    with open(path, encoding='utf-8') as stream:
-        try:
-            root = yaml.compose(stream, Loader=yaml.SafeLoader)
-        except yaml.YAMLError as err:
-            mark = getattr(err, 'problem_mark', None)
-            problem = getattr(err, 'problem', None) or str(err)
-            raise ParameterFileError(path, 'not a YAML file: '
-                                     + shortened(' '.join(str(problem).split())),
-                                     None if mark is None else mark.line + 1) from None
-        except RecursionError:
-            raise ParameterFileError(path, 'nested too deep for a parameters file') from None
-    _check_size(root, path)
+    if not path.exists():                   # as open() says it
+        raise FileNotFoundError(errno.ENOENT, os.strerror(errno.ENOENT), str(path))
+    try:
+        root = compose_file(path)
+    except YamlBoundError as err:
+        raise ParameterFileError(path, f'{err.reason}: not a parameters file', err.line) from None
     if root is not None and not isinstance(root, yaml.MappingNode):
         raise ParameterFileError(path, 'expected a ROS 2 parameters file: a mapping of node '
                                  'names ("/**", "monitor_node", ...) to ros__parameters')

@@ -37,9 +37,12 @@ from pathlib import Path
 import re
 import tempfile
 
+import yaml
+
 from .batches import batches_of
 from .decompression import decompress_chunk, decompress_file, expanded, MAX_CHUNK_BYTES
-from ..errors import AnalysisError, McapChunkError
+from ..bounded_yaml import compose_file
+from ..errors import AnalysisError, McapChunkError, YamlBoundError
 
 #: The storage files of a rosbag2 folder (and the suffix of one compressed whole).
 STORAGE_SUFFIXES, WHOLE_FILE_SUFFIX = ('.mcap', '.db3'), '.zstd'
@@ -88,11 +91,6 @@ def _storage(path):
     return path.with_suffix('') if path.suffix == WHOLE_FILE_SUFFIX else path
 
 
-#: How far into metadata.yaml its compression mode is looked for [bytes] (rosbag2 writes it
-#: in the first kilobyte).
-METADATA_HEAD_BYTES = 1 << 20
-
-
 def compressed_by_rosbag2(path):
     """
     Return whether a rosbag2 folder's metadata.yaml says its messages or files are compressed.
@@ -100,16 +98,32 @@ def compressed_by_rosbag2(path):
     rosbag2's ``--compression-mode message`` or ``file``: rosbags decompresses each message,
     or each file to a temporary one, without a limit (a 33 KB message of a message-compressed
     recording took the analyser to 2.2 GB), so such a recording is read here, file by file,
-    within the caps of :mod:`.decompression`. The mode is read from the file's first
-    :data:`METADATA_HEAD_BYTES` as text, not parsed (nothing in it is expanded).
+    within the caps of :mod:`.decompression`. The metadata is composed within the bounds of
+    :mod:`~crb_stability.bounded_yaml` (nothing in it is expanded; a file past them is refused
+    in one line, before rosbags' YAML loader would expand it), in block or flow style, its
+    keys quoted or not, its value through an alias: as rosbags reads it. Bytes that are no
+    UTF-8 (a ``custom_data`` field) do not hide it.
     """
     metadata = Path(path) / 'metadata.yaml'
     if not metadata.is_file():
         return False
-    with open(metadata, 'rb') as f:
-        head = f.read(METADATA_HEAD_BYTES).decode('utf-8', 'replace')
-    mode = re.search(r'^\s*compression_mode:\s*["\']?(\w*)', head, re.MULTILINE)
-    return bool(mode) and mode.group(1).lower() in ('message', 'file')
+    try:
+        root = compose_file(metadata, errors='replace')
+    except YamlBoundError as err:
+        raise AnalysisError(f'{metadata}{"" if err.line is None else f":{err.line}"}: '
+                            f'{err.reason}: not a rosbag2 metadata file') from None
+    modes = [value.value for info in _values(root, 'rosbag2_bagfile_information')
+             for value in _values(info, 'compression_mode')
+             if isinstance(value, yaml.ScalarNode)]
+    return any(mode.lower() in ('message', 'file') for mode in modes)
+
+
+def _values(node, key):
+    """Return the value nodes of ``key`` in a composed YAML mapping (none: not a mapping)."""
+    if not isinstance(node, yaml.MappingNode):
+        return []
+    return [value for name, value in node.value
+            if isinstance(name, yaml.ScalarNode) and name.value == key]
 
 
 def needs_salvage(path):
