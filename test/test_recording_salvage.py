@@ -599,10 +599,15 @@ def test_a_metadata_bomb_or_a_broken_metadata_is_one_line_before_rosbags_reads_i
     assert str(raised.value) == f'{bag / "metadata.yaml"}{reason}'
 
 
-def test_a_flow_style_metadata_of_a_message_compressed_recording_is_read_within_the_caps(
-        tmp_path, written, monkeypatch, capsys):
-    # The same bomb as below, its metadata in flow style: the text search missed its mode,
-    # and rosbags decompressed the 4 MiB message without a cap.
+@pytest.mark.parametrize('flow', [False, True])
+def test_a_message_that_decompresses_past_its_cap_is_one_line_naming_its_file(
+        tmp_path, written, monkeypatch, capsys, flow):
+    # A message-compressed recording (its metadata says so) with one message a zstd bomb:
+    # through rosbags, a 33 KB message of 1 GiB took the analyser to 2.2 GB. Here the cap
+    # (256 MiB; 1 MiB for the test) ends it in one line. The messages are written compressed
+    # by rosbags' writer without compression, and the metadata made to say it, in block or
+    # flow style (a text search had missed the flow style's mode, and rosbags decompressed
+    # the bomb without a cap).
     from crb_stability.analyze.cli import main
     from crb_stability.recording import decompression
     zstd = decompression._zstd()
@@ -614,34 +619,7 @@ def test_a_flow_style_metadata_of_a_message_compressed_recording_is_read_within_
     info = yaml.safe_load((bag / 'metadata.yaml').read_text())
     info['rosbag2_bagfile_information'].update(compression_format='zstd',
                                                compression_mode='message')
-    (bag / 'metadata.yaml').write_text(yaml.safe_dump(info, default_flow_style=True))
-    monkeypatch.setattr(decompression, 'MAX_CHUNK_BYTES', 1 << 20)
-    assert main([str(bag), '--out', str(tmp_path / 'out'), '-p',
-                 'deflection_source:=torque_sensor']) == 1
-    (storage,) = bag.glob('*.mcap')
-    assert capsys.readouterr().err == (
-        f'stability_analyze: {storage}: corrupt recording (a message decompresses to more '
-        f'than the {1 << 20} bytes a message may hold)\n')
-
-
-def test_a_message_that_decompresses_past_its_cap_is_one_line_naming_its_file(
-        tmp_path, written, monkeypatch, capsys):
-    # A message-compressed recording (its metadata says so) with one message a zstd bomb:
-    # through rosbags, a 33 KB message of 1 GiB took the analyser to 2.2 GB. Here the cap
-    # (256 MiB; 1 MiB for the test) ends it in one line. The messages are written compressed
-    # by rosbags' writer without compression, and the metadata made to say it.
-    from crb_stability.analyze.cli import main
-    from crb_stability.recording import decompression
-    zstd = decompression._zstd()
-    messages = [(t, w, zstd.compress(bytes(d))) for t, w, d in written]
-    k = next(i for i in range(600, len(messages)) if messages[i][0] == '/joint_states')
-    messages[k] = (messages[k][0], messages[k][1], zstd.compress(bytes(4 << 20)))
-    bag = tmp_path / 'bomb'
-    write_messages(bag, 'mcap', messages)
-    metadata = (bag / 'metadata.yaml').read_text()
-    (bag / 'metadata.yaml').write_text(metadata.replace(
-        "compression_format: ''", 'compression_format: zstd').replace(
-        "compression_mode: ''", 'compression_mode: message'))
+    (bag / 'metadata.yaml').write_text(yaml.safe_dump(info, default_flow_style=flow))
     monkeypatch.setattr(decompression, 'MAX_CHUNK_BYTES', 1 << 20)
     assert main([str(bag), '--out', str(tmp_path / 'out'), '-p',
                  'deflection_source:=torque_sensor']) == 1
