@@ -310,13 +310,14 @@ def _oscillations(band_x, x, lengths, dt, settings, limits, candidates, context)
     level = np.where(kinds.growing & fitted, ERROR, np.where(above_warn, WARN, OK))
     tip_end = trend.amplitude_end * fit.tip_per_unit
     amplitude_half = trend.amplitude_half * fit.tip_per_unit
+    # The window's duration, observed_low and above_band are estimate_band's (put over these).
     out = Estimates(
         level=level.astype(np.int8), frequency=frequency, frequency_low=frequency - f_half,
         frequency_high=frequency + f_half, damping_ratio=ratio, damping_low=ratio - z_half,
         damping_high=ratio + z_half, amplitude=tip_end, amplitude_low=tip_end - amplitude_half,
         amplitude_high=tip_end + amplitude_half, cycles=record * dt * frequency, cause=cause,
         estimate=estimate, note=np.where(fitted, 0, NOTES.index('no fit')).astype(np.int8),
-        duration=np.maximum(lengths - 1, 0) * dt, rate_too_low=np.zeros(rows, dtype=bool),
+        duration=np.full(rows, np.nan), rate_too_low=np.zeros(rows, dtype=bool),
         above_warn=above_warn, observed_low=np.full(rows, np.inf),
         above_band=np.full(rows, np.nan))
     return _consistent(out)
@@ -457,7 +458,8 @@ def estimate_band(x, level, lengths, dt, band, settings, scale, limits, power=0,
             part = _oscillations(band_x, fit_x, fit_lengths, dt, settings, limits,
                                  candidates[chosen], context)
             put(out, chosen, part._replace(observed_low=observed_low[chosen],
-                                           above_band=above[chosen]))
+                                           above_band=above[chosen],
+                                           duration=out.duration[chosen]))
     return out
 
 

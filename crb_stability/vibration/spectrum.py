@@ -154,9 +154,9 @@ def dominant_peaks(x, fs, f_low, f_high, whitening=None, search_low=None, single
                             np.maximum(whitening(band_freqs), 1e-2) ** 2, (n, band_freqs.size))
     floor = local_floor(power[:, band] / gain2, width)
     searched = _Searched(band_freqs, step, (f_low, observable), f_high, overlap)
-    frequency, prominence, above = _lines(power[:, band], gain2, floor, band_freqs, step,
-                                          threshold(dof), searched.low, f_high, top, width,
-                                          overlap)
+    frequency, prominence, above = _lines(power[:, band], gain2, floor, searched.freqs,
+                                          searched.step, threshold(dof), searched.low,
+                                          searched.f_high, top, width, searched.overlap)
     missing = np.flatnonzero(~np.isfinite(frequency))
     if not single and recent and missing.size:
         frequency[missing], prominence[missing] = _recent_spans(
@@ -205,8 +205,8 @@ def _recent_spans(x, fs, segment, recent, dof, band, gain2, floor, searched):
     ratio_threshold = threshold(PERIODOGRAM_DOF) * _median_ratio(PERIODOGRAM_DOF) / \
         _median_ratio(dof)
     for i, size in enumerate(spans):
-        frames = (x[:, samples - size:] - x[:, samples - size:].mean(axis=1, keepdims=True)
-                  ) * _hann(size)
+        span = x[:, samples - size:]
+        frames = (span - span.mean(axis=1, keepdims=True)) * _hann(size)
         span_power = (np.abs(np.fft.rfft(frames, segment)) ** 2)[:, band]
         # Zero-padded to a segment: the span's own bins are segment / size of these wide (a
         # strong line's main lobe and sidelobes reach as far in them).
